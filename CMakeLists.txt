@@ -1,0 +1,92 @@
+cmake_minimum_required(VERSION 3.16)
+# C is enabled because PCL pulls in VTK, which needs MPI::MPI_C on Debian 12.
+project(touchcal VERSION 0.1.0 LANGUAGES C CXX)
+
+set(CMAKE_CXX_STANDARD 17)
+set(CMAKE_CXX_STANDARD_REQUIRED ON)
+set(CMAKE_EXPORT_COMPILE_COMMANDS ON)
+if(NOT CMAKE_BUILD_TYPE AND NOT CMAKE_CONFIGURATION_TYPES)
+  set(CMAKE_BUILD_TYPE Release CACHE STRING "Build type" FORCE)
+endif()
+
+option(TOUCHCAL_BUILD_TESTS "Build the tests" ON)
+option(TOUCHCAL_BUILD_BENCHMARKS "Build the Google Benchmark targets" OFF)
+option(TOUCHCAL_SANITIZE "Build with AddressSanitizer and UBSan" OFF)
+
+if(TOUCHCAL_SANITIZE)
+  add_compile_options(-fsanitize=address,undefined -fno-omit-frame-pointer)
+  add_link_options(-fsanitize=address,undefined)
+endif()
+
+find_package(Eigen3 3.3 REQUIRED NO_MODULE)
+find_package(Ceres 2.1 REQUIRED)
+find_package(OpenCV 4 REQUIRED COMPONENTS core imgproc imgcodecs calib3d aruco)
+find_package(PCL 1.12 REQUIRED COMPONENTS common sample_consensus)
+find_package(yaml-cpp REQUIRED)
+find_package(gflags REQUIRED)
+
+# ---- library ---------------------------------------------------------------
+file(GLOB TOUCHCAL_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/src/*.cc)
+add_library(touchcal ${TOUCHCAL_SOURCES})
+add_library(touchcal::touchcal ALIAS touchcal)
+target_include_directories(touchcal
+  PUBLIC
+    $<BUILD_INTERFACE:${CMAKE_CURRENT_SOURCE_DIR}/include>
+    $<INSTALL_INTERFACE:include>
+  PRIVATE
+    ${CMAKE_CURRENT_SOURCE_DIR})  # problems/*.h
+target_link_libraries(touchcal
+  PUBLIC Eigen3::Eigen ${OpenCV_LIBS}
+  PRIVATE Ceres::ceres yaml-cpp ${PCL_LIBRARIES})
+# PCL stays private: only src/plane_fit.cc includes it.
+target_include_directories(touchcal SYSTEM PRIVATE ${PCL_INCLUDE_DIRS})
+target_compile_definitions(touchcal PRIVATE ${PCL_DEFINITIONS})
+target_compile_options(touchcal PRIVATE -Wall -Wextra)
+
+# ---- tools -----------------------------------------------------------------
+file(GLOB TOUCHCAL_TOOLS CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/tools/*.cc)
+foreach(tool_src ${TOUCHCAL_TOOLS})
+  get_filename_component(tool ${tool_src} NAME_WE)
+  string(REPLACE "_" "-" tool_name ${tool})
+  add_executable(${tool_name} ${tool_src})
+  target_link_libraries(${tool_name} PRIVATE touchcal::touchcal gflags)
+  set_target_properties(${tool_name} PROPERTIES RUNTIME_OUTPUT_DIRECTORY ${CMAKE_BINARY_DIR}/bin)
+  install(TARGETS ${tool_name} RUNTIME DESTINATION bin)
+endforeach()
+
+install(TARGETS touchcal EXPORT touchcalTargets
+  ARCHIVE DESTINATION lib LIBRARY DESTINATION lib)
+install(DIRECTORY include/touchcal DESTINATION include)
+install(EXPORT touchcalTargets NAMESPACE touchcal:: DESTINATION lib/cmake/touchcal)
+
+# ---- tests -----------------------------------------------------------------
+if(TOUCHCAL_BUILD_TESTS)
+  enable_testing()
+  find_package(GTest REQUIRED)
+  include(GoogleTest)
+  # touchcal_add_test(<name> <source>): one GoogleTest executable per file.
+  function(touchcal_add_test name src)
+    add_executable(${name} ${src})
+    target_link_libraries(${name} PRIVATE touchcal::touchcal Ceres::ceres yaml-cpp GTest::gtest GTest::gtest_main)
+    target_include_directories(${name} PRIVATE ${CMAKE_CURRENT_SOURCE_DIR})
+    target_compile_definitions(${name} PRIVATE
+      TOUCHCAL_SOURCE_DIR="${CMAKE_CURRENT_SOURCE_DIR}"
+      TOUCHCAL_BINARY_DIR="${CMAKE_BINARY_DIR}")
+    gtest_discover_tests(${name} DISCOVERY_TIMEOUT 60 PROPERTIES TIMEOUT 900)
+  endfunction()
+  file(GLOB TOUCHCAL_TESTS CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/tests/*_test.cc)
+  foreach(test_src ${TOUCHCAL_TESTS})
+    get_filename_component(test_name ${test_src} NAME_WE)
+    touchcal_add_test(${test_name} ${test_src})
+  endforeach()
+endif()
+
+if(TOUCHCAL_BUILD_BENCHMARKS)
+  find_package(benchmark REQUIRED)
+  file(GLOB TOUCHCAL_BENCHES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/benchmarks/*.cc)
+  foreach(bench_src ${TOUCHCAL_BENCHES})
+    get_filename_component(bench ${bench_src} NAME_WE)
+    add_executable(${bench} ${bench_src})
+    target_link_libraries(${bench} PRIVATE touchcal::touchcal benchmark::benchmark)
+  endforeach()
+endif()

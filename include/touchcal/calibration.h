@@ -1,0 +1,70 @@
+// A calibration result or ground truth (touchcal-calibration/1).
+#pragma once
+
+#include <filesystem>
+#include <map>
+#include <optional>
+#include <string>
+#include <vector>
+
+#include "touchcal/geometry.h"
+
+namespace touchcal {
+
+struct TransformEstimate {
+  std::string parent;
+  std::string child;
+  Rigid3 T_parent_child;
+  // Convention of geometry.h: [tx, ty, tz, rx, ry, rz], parent frame.
+  std::optional<Matrix6d> covariance;
+};
+
+// Statistics of one group of residuals (touches, corners, depth, ...).
+struct ResidualGroup {
+  std::string name;
+  std::string unit;     // unit of rms: "mm" or "px"
+  int count = 0;        // number of scalar residuals
+  double rms = 0;       // in unit
+  double chi2 = 0;      // sum of squared whitened residuals
+  double variance_factor = 0;  // chi2 / group's share of the dof
+};
+
+struct OutlierReport {
+  std::string group;  // e.g. "touch"
+  std::string what;   // e.g. "PSM1 dot 3"
+  double normalized_residual = 0;  // in sigmas
+};
+
+struct Calibration {
+  std::string format = "touchcal-calibration/1";
+  std::string method;
+  std::string reference = "board";
+  std::vector<TransformEstimate> transforms;
+
+  // Optional extras (results only).
+  std::string status;  // e.g. "converged", "closed-form (solve did not converge)"
+  std::vector<ResidualGroup> residuals;
+  std::vector<OutlierReport> outliers;
+  std::vector<std::string> warnings;
+  double variance_factor = 0;  // overall chi2 / dof, 0 when not computed
+  std::map<int, Eigen::Vector3d> dot_corrections;  // board frame, m, by dot id
+  // Derived transforms between tools (e.g. PSM2 <- PSM1) with covariances
+  // from the joint cross-covariances; written under relative_transforms.
+  std::vector<TransformEstimate> relative_transforms;
+  int solver_iterations = 0;
+  double solver_seconds = 0;  // build + solve + covariance, wall
+
+  const TransformEstimate* Find(const std::string& parent,
+                                const std::string& child) const;
+  // Adds or replaces the transform parent->child.
+  void Set(const TransformEstimate& estimate);
+};
+
+Calibration LoadCalibration(const std::filesystem::path& file);
+std::string CalibrationToYaml(const Calibration& calibration);
+// Atomic write (temporary file + rename). Refuses to overwrite an existing
+// file unless overwrite is true (throws OutputError).
+void SaveCalibration(const Calibration& calibration,
+                     const std::filesystem::path& file, bool overwrite = true);
+
+}  // namespace touchcal

@@ -1,0 +1,43 @@
+// Typed errors. Library code throws; only tools/ mains map them to exit codes.
+#pragma once
+
+#include <stdexcept>
+#include <string>
+
+namespace touchcal {
+
+// Exit codes of every tool (documented in docs/tools.md).
+enum ExitCode : int {
+  kExitOk = 0,
+  kExitFailure = 1,        // unexpected internal error
+  kExitUsage = 2,          // bad command line
+  kExitInvalidInput = 3,   // invalid session / calibration / scenario file
+  kExitCalibrationFailed = 4,  // degenerate data, solve failed
+};
+
+// Bad input: names the file and the field, and says what was expected.
+class InputError : public std::runtime_error {
+ public:
+  InputError(std::string file, std::string field, const std::string& message);
+  const std::string& file() const { return file_; }
+  const std::string& field() const { return field_; }
+
+ private:
+  std::string file_;
+  std::string field_;
+};
+
+// The data are valid but do not determine a calibration (degenerate points,
+// no marker found, ...).
+class CalibrationError : public std::runtime_error {
+ public:
+  using std::runtime_error::runtime_error;
+};
+
+// Refusal to write output (exists without --force, inside the session, ...).
+class OutputError : public std::runtime_error {
+ public:
+  using std::runtime_error::runtime_error;
+};
+
+}  // namespace touchcal

@@ -1,0 +1,124 @@
+// What the sensors saw, in the form every solver consumes. Produced from a
+// recorded session by Observe() (marker detection in colour, board points in
+// depth) or directly by the simulator's fast observation-level mode.
+#pragma once
+
+#include <array>
+#include <optional>
+#include <string>
+#include <vector>
+
+#include <Eigen/Core>
+
+#include "touchcal/geometry.h"
+#include "touchcal/session.h"
+
+namespace touchcal {
+
+// One touched contact, reduced to its measurement.
+struct TouchObservation {
+  bool is_top = false;
+  int dot_index = -1;  // index into Board::dots; -1 for the top point
+  Eigen::Vector3d p_in_arm = Eigen::Vector3d::Zero();  // mean of the samples
+  int num_samples = 1;
+};
+
+struct ArmObservations {
+  std::string name;
+  double touch_sigma = 1.0e-3;
+  std::vector<TouchObservation> touches;
+};
+
+// A plane n . p + d = 0 with |n| = 1.
+struct Plane {
+  Eigen::Vector3d normal = Eigen::Vector3d::UnitZ();
+  double d = 0;
+  double SignedDistance(const Eigen::Vector3d& p) const {
+    return normal.dot(p) + d;
+  }
+};
+
+struct ViewObservations {
+  size_t view_index = 0;
+  bool marker_found = false;
+  // Marker corners in pixels, OpenCV ArUco order (see docs/session-format.md).
+  std::array<Eigen::Vector2d, 4> corners_px;
+  // Reference dot centres found in the colour image: (dot index, pixel).
+  std::vector<std::pair<int, Eigen::Vector2d>> dots_px;
+  // Marker pose from solvePnP (IPPE_SQUARE), before plane alignment.
+  Rigid3 T_camera_board_pnp;
+  // Board points back-projected from depth, camera frame, m.
+  std::vector<Eigen::Vector3d> depth_points;
+  // Plane fitted to depth_points (RANSAC + least squares), camera frame.
+  std::optional<Plane> plane_in_camera;
+  // Marker pose aligned on the depth plane (the paper's alignment).
+  Rigid3 T_camera_board_aligned;
+  // Arm-mounted camera: the carrying arm's recorded tip pose T_<arm>_<arm>_tip.
+  std::optional<Rigid3> T_arm_tip;
+  std::vector<std::string> warnings;
+};
+
+struct Observations {
+  Board board;
+  std::vector<ArmObservations> arms;
+  std::optional<Camera> camera;
+  std::vector<ViewObservations> views;
+  std::vector<std::string> warnings;
+
+  const ArmObservations* FindArm(const std::string& name) const;
+  int NumViewsWithMarker() const;
+};
+
+// Reduce touches (sample means, dot ids -> indices).
+std::vector<ArmObservations> ObserveArms(const Session& session);
+
+// Options of the camera front end.
+struct ObserveOptions {
+  // Refine ArUco corners by fitting the marker's edge lines (removes the
+  // inward bias of OpenCV's sub-pixel corners on blurred markers).
+  bool edge_line_refinement = true;
+  // Depth pixels closer than this to the marker's edge or to the board rim
+  // are skipped (m, on the board).
+  double edge_margin = 0.004;
+  // Radius of the board region used for depth (m); 0 = from the dots.
+  double board_radius = 0;
+  // RANSAC inlier threshold as a multiple of the depth sigma at the board.
+  double ransac_sigmas = 3.0;
+  // Keep at most this many depth points per view (uniform subsample); 0 = all.
+  size_t max_depth_points = 0;
+};
+
+// Runs marker detection and depth extraction on every view of the session.
+Observations Observe(const Session& session, const ObserveOptions& options = {});
+
+// ---- Building blocks of Observe (also for the simulator's fast mode and
+// tests); implemented in src/observe.cc.
+
+// Radius of the board region used for depth: options.board_radius, or the
+// largest dot radius + 10 mm.
+double BoardRegionRadius(const Board& board, const ObserveOptions& options);
+
+// Board points back-projected from a depth image (CV_16U, aligned to colour,
+// 0 = hole) inside the board region predicted by T_camera_board (camera
+// frame, m). Skipped: holes, pixels within options.edge_margin of the
+// marker's outer edge or of the region's rim, readings far (> 20 mm + 5 %)
+// from the predicted board plane, e.g. a tool in front of the board.
+std::vector<Eigen::Vector3d> ExtractBoardDepthPoints(
+    const cv::Mat& depth, const Camera& camera, const Board& board,
+    const Rigid3& T_camera_board, const ObserveOptions& options);
+
+// RANSAC threshold for the depth plane at distance z: ransac_sigmas times
+// the stereo sigma_z, and at least 2 depth quantisation steps.
+double DepthPlaneThreshold(const Camera& camera, double z,
+                           const ObserveOptions& options);
+
+// Completes a view from view->corners_px (when marker_found) and
+// view->depth_points: T_camera_board_pnp (IPPE_SQUARE), plane_in_camera
+// (PCL RANSAC + least squares, normal towards the camera) and
+// T_camera_board_aligned (the paper's alignment; the PnP pose when there is
+// no usable plane, with a warning in view->warnings).
+void CompleteViewGeometry(const Board& board, const Camera& camera,
+                          const ObserveOptions& options,
+                          ViewObservations* view);
+
+}  // namespace touchcal

@@ -1,0 +1,148 @@
+// A recorded session (touchcal-session/1), exactly as in
+// docs/session-format.md. Loading validates everything that can be checked
+// without running a detector, and throws InputError naming file and field.
+#pragma once
+
+#include <array>
+#include <filesystem>
+#include <optional>
+#include <string>
+#include <vector>
+
+#include <Eigen/Core>
+#include <opencv2/core.hpp>
+
+#include "touchcal/geometry.h"
+
+namespace touchcal {
+
+struct Marker {
+  std::string dictionary = "DICT_4X4_50";  // an OpenCV predefined dictionary
+  int id = 0;
+  double size = 0.030;  // side of the black square, m
+};
+
+struct Dot {
+  int id = 0;
+  Eigen::Vector3d xyz = Eigen::Vector3d::Zero();  // nominal, board frame
+};
+
+struct TopPoint {
+  // Without xyz the top point only orients the normal (it is somewhere above
+  // the board, on its +z side).
+  std::optional<Eigen::Vector3d> xyz;
+};
+
+struct Tolerance {
+  double in_plane = 1.0e-4;  // 1-sigma manufacturing error in plane, m
+  double flatness = 5.0e-5;  // 1-sigma out of plane, m
+};
+
+struct Board {
+  Marker marker;
+  std::vector<Dot> dots;
+  std::optional<TopPoint> top;
+  Tolerance tolerance;
+
+  // Index into dots of the dot with this id, or -1.
+  int DotIndex(int id) const;
+};
+
+// One contact of a tool tip with a dot (or the top point). Several readings
+// of the same contact are kept as samples; their mean is the measurement.
+struct Touch {
+  bool is_top = false;
+  int dot = -1;  // dot id (not index); unused when is_top
+  std::vector<Eigen::Vector3d> samples;  // tool tip in the arm frame, m
+  Eigen::Vector3d Mean() const;
+};
+
+struct Arm {
+  std::string name;
+  double touch_sigma = 1.0e-3;  // 1-sigma per axis of one touch, m
+  std::vector<Touch> touches;
+};
+
+struct ColorIntrinsics {
+  int width = 640;
+  int height = 480;
+  double fx = 615.0, fy = 615.0, cx = 320.0, cy = 240.0;
+  std::array<double, 5> distortion{0, 0, 0, 0, 0};  // OpenCV k1 k2 p1 p2 k3
+
+  cv::Mat CameraMatrix() const;      // 3x3 CV_64F
+  cv::Mat DistortionCoeffs() const;  // 1x5 CV_64F
+  bool HasDistortion() const;
+};
+
+struct DepthModel {
+  double scale = 0.001;  // metres per depth unit
+  bool aligned_to_color = true;
+  double subpixel = 0.08;   // stereo matching sub-pixel error, px
+  double baseline = 0.050;  // stereo baseline, m
+  // sigma_z = z^2 * subpixel / (fx * baseline)
+  double SigmaZ(double z, double fx) const {
+    return z * z * subpixel / (fx * baseline);
+  }
+};
+
+struct Camera {
+  std::string name = "camera";
+  std::string mount = "fixed";  // or the name of the arm that carries it
+  ColorIntrinsics color;
+  DepthModel depth;
+  double corner_sigma_px = 0.3;
+
+  bool IsFixed() const { return mount == "fixed"; }
+};
+
+struct View {
+  std::string color;  // path relative to the session folder
+  std::string depth;  // path relative to the session folder; may be empty
+  std::optional<Rigid3> arm_pose;  // T_<arm>_<arm>_tip of the carrying arm
+};
+
+struct Session {
+  std::string format = "touchcal-session/1";
+  std::string name;
+  Board board;
+  std::vector<Arm> arms;
+  std::optional<Camera> camera;
+  std::vector<View> views;
+
+  // Folder of session.yaml; image paths are relative to it. Empty for a
+  // session that only lives in memory.
+  std::filesystem::path dir;
+
+  const Arm* FindArm(const std::string& name) const;
+};
+
+// Loads and validates <path>/session.yaml (path may also name the YAML file
+// itself). Checks the YAML and that every referenced image exists inside the
+// session folder; image size and bit depth are checked when images are
+// loaded (LoadColorImage / LoadDepthImage) and by ValidateSessionImages().
+Session LoadSession(const std::filesystem::path& path);
+
+// Writes session.yaml into dir (images are not touched). Atomic: writes a
+// temporary file in dir, then renames. Without overwrite, an existing
+// session.yaml is an OutputError.
+void SaveSession(const Session& session, const std::filesystem::path& dir,
+                 bool overwrite = true);
+std::string SessionToYaml(const Session& session);
+
+// Applies every check of LoadSession() except the image files to a session
+// built in memory (e.g. by the simulator); throws InputError.
+void ValidateSession(const Session& session);
+
+// The cv::aruco::PREDEFINED_DICTIONARY_NAME of an OpenCV dictionary name
+// ("DICT_4X4_50", ..., "DICT_APRILTAG_36h11"), or -1 if unknown.
+int ArucoDictionaryId(const std::string& name);
+
+// Loads and validates every image of the session (size, bit depth).
+void ValidateSessionImages(const Session& session);
+
+// Colour image of a view: 8-bit, 1 or 3 channels, returned as 8-bit grey.
+cv::Mat LoadColorImage(const Session& session, size_t view_index);
+// Depth image of a view: CV_16U of the colour size (0 = no reading).
+cv::Mat LoadDepthImage(const Session& session, size_t view_index);
+
+}  // namespace touchcal

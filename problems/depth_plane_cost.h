@@ -1,0 +1,115 @@
+// Depth points of one view against the board plane z = 0.
+//
+// A depth pixel gives p (camera frame), z = p.z. The sensor's spatially
+// correlated error is modelled per view as a depth error along the pixel ray,
+// linear in the normalised image coordinates g = (1, x/z, y/z):
+//     dz = nu . g = o + a * x / z + b * y / z       (nuisance nu = [o, a, b])
+// and the corrected point is p_c = p * (z - dz) / z. Each point's residual is
+// its distance to the board plane in the board frame, whitened by the stereo
+// noise projected on the board normal n (camera frame, at the seed):
+//     r_i = (T_board_camera(view) * p_c,i).z / sigma_i,
+//     sigma_i = sigma_z(z_i) * |n . p_i| / z_i,  sigma_z = z^2 sub / (fx b).
+//
+// With rho (row 3 of R_board_camera) and tau (its z translation),
+//     r_i = a_i . psi,  psi = [rho, tau, nu (x) rho]              (13)
+//     a_i = [p_i, 1, -(g_i (x) p_i) / z_i] / sigma_i
+// so sum_i r_i^2 = psi^T M psi with M = sum_i a_i a_i^T. The cost returns
+// the 13 residuals D^1/2 V^T psi (M = V D V^T): the same cost, gradient and
+// Gauss-Newton Hessian (J^T J = dpsi^T M dpsi) as the N point residuals, at
+// a cost independent of N. Per-point residuals for statistics are computed
+// by PointResiduals(). Depth outliers are removed before (RANSAC inliers),
+// since a robust loss cannot act on single points here.
+#pragma once
+
+#include <ceres/autodiff_cost_function.h>
+
+#include <Eigen/Core>
+#include <Eigen/Eigenvalues>
+#include <vector>
+
+#include "problems/camera_chain.h"
+
+namespace touchcal {
+
+struct DepthPlaneCost {
+  using Vector13d = Eigen::Matrix<double, 13, 1>;
+
+  static Vector13d Row(const Eigen::Vector3d& p, double sigma) {
+    Vector13d a;
+    a.head<3>() = p;
+    a[3] = 1.0;
+    const Eigen::Vector3d g(1.0, p.x() / p.z(), p.y() / p.z());
+    for (int m = 0; m < 3; ++m)
+      for (int k = 0; k < 3; ++k) a[4 + 3 * m + k] = -g[m] * p[k] / p.z();
+    return a / sigma;
+  }
+
+  DepthPlaneCost(const std::vector<Eigen::Vector3d>& points_in_camera,
+                 const std::vector<double>& sigmas, const Rigid3& T_mount_tip)
+      : T_mount_tip_(T_mount_tip) {
+    Eigen::Matrix<double, 13, 13> M = Eigen::Matrix<double, 13, 13>::Zero();
+    for (size_t i = 0; i < points_in_camera.size(); ++i) {
+      const Vector13d a = Row(points_in_camera[i], sigmas[i]);
+      M.selfadjointView<Eigen::Lower>().rankUpdate(a);
+    }
+    M = M.selfadjointView<Eigen::Lower>();
+    Eigen::SelfAdjointEigenSolver<Eigen::Matrix<double, 13, 13>> eig(M);
+    const Vector13d d = eig.eigenvalues().cwiseMax(0.0).cwiseSqrt();
+    factor_ = d.asDiagonal() * eig.eigenvectors().transpose();
+  }
+
+  template <typename T>
+  static Eigen::Matrix<T, 13, 1> Psi(const T* pose_board_mount,
+                                     const Rigid3& T_mount_tip,
+                                     const T* pose_tip_camera, const T* nuisance) {
+    // z_board(p) = rho . p + tau, read off the chain at 0 and the unit axes.
+    const Eigen::Matrix<T, 3, 1> zero = Eigen::Matrix<T, 3, 1>::Zero();
+    const T tau = CameraToBoard(pose_board_mount, T_mount_tip, pose_tip_camera, zero)[2];
+    Eigen::Matrix<T, 13, 1> psi;
+    for (int k = 0; k < 3; ++k) {
+      Eigen::Matrix<T, 3, 1> e = zero;
+      e[k] = T(1);
+      psi[k] = CameraToBoard(pose_board_mount, T_mount_tip, pose_tip_camera, e)[2] - tau;
+    }
+    psi[3] = tau;
+    for (int m = 0; m < 3; ++m)
+      for (int k = 0; k < 3; ++k) psi[4 + 3 * m + k] = nuisance[m] * psi[k];
+    return psi;
+  }
+
+  template <typename T>
+  bool operator()(const T* pose_board_mount, const T* pose_tip_camera,
+                  const T* nuisance, T* residual) const {
+    const Eigen::Matrix<T, 13, 1> psi =
+        Psi(pose_board_mount, T_mount_tip_, pose_tip_camera, nuisance);
+    Eigen::Map<Eigen::Matrix<T, 13, 1>> out(residual);
+    out = factor_.cast<T>() * psi;
+    return true;
+  }
+
+  // Whitened per-point residuals at the given parameters (statistics only).
+  static std::vector<double> PointResiduals(
+      const std::vector<Eigen::Vector3d>& points_in_camera,
+      const std::vector<double>& sigmas, const double* pose_board_mount,
+      const Rigid3& T_mount_tip, const double* pose_tip_camera,
+      const double* nuisance) {
+    const Eigen::Matrix<double, 13, 1> psi =
+        Psi(pose_board_mount, T_mount_tip, pose_tip_camera, nuisance);
+    std::vector<double> r(points_in_camera.size());
+    for (size_t i = 0; i < r.size(); ++i)
+      r[i] = Row(points_in_camera[i], sigmas[i]).dot(psi);
+    return r;
+  }
+
+  static ceres::CostFunction* Create(const std::vector<Eigen::Vector3d>& points_in_camera,
+                                     const std::vector<double>& sigmas,
+                                     const Rigid3& T_mount_tip) {
+    return new ceres::AutoDiffCostFunction<DepthPlaneCost, 13, 7, 7, 3>(
+        new DepthPlaneCost(points_in_camera, sigmas, T_mount_tip));
+  }
+
+  Eigen::Matrix<double, 13, 13> factor_;
+  Rigid3 T_mount_tip_;
+};
+
+}  // namespace touchcal

@@ -1,0 +1,80 @@
+// Reduction of the recorded touches to measurements (ObserveArms) and small
+// queries on Observations. The camera front end, Observe(), is in observe.cc.
+#include "touchcal/observations.h"
+
+#include <cmath>
+
+#include "touchcal/errors.h"
+
+namespace touchcal {
+
+namespace {
+
+std::string SessionFileName(const Session& session) {
+  return session.dir.empty() ? std::string("<in-memory session>")
+                             : (session.dir / "session.yaml").string();
+}
+
+}  // namespace
+
+std::vector<ArmObservations> ObserveArms(const Session& session) {
+  std::vector<ArmObservations> result;
+  result.reserve(session.arms.size());
+  for (size_t a = 0; a < session.arms.size(); ++a) {
+    const Arm& arm = session.arms[a];
+    ArmObservations obs;
+    obs.name = arm.name;
+    obs.touch_sigma = arm.touch_sigma;
+    for (size_t k = 0; k < arm.touches.size(); ++k) {
+      const Touch& touch = arm.touches[k];
+      const std::string field = "arms[" + std::to_string(a) + "].touches[" +
+                                std::to_string(k) + "]";
+      // Sessions from LoadSession are valid already; these guard sessions
+      // built in memory.
+      if (touch.samples.empty()) {
+        throw InputError(SessionFileName(session), field,
+                         "has no readings; give xyz or samples");
+      }
+      TouchObservation t;
+      t.is_top = touch.is_top;
+      if (touch.is_top) {
+        if (!session.board.top) {
+          throw InputError(SessionFileName(session), field + ".dot",
+                           "touches the top point but the board has none");
+        }
+      } else {
+        t.dot_index = session.board.DotIndex(touch.dot);
+        if (t.dot_index < 0) {
+          throw InputError(SessionFileName(session), field + ".dot",
+                           "dot id " + std::to_string(touch.dot) +
+                               " is not on the board");
+        }
+      }
+      t.p_in_arm = touch.Mean();
+      if (!t.p_in_arm.allFinite()) {
+        throw InputError(SessionFileName(session), field,
+                         "has a non-finite reading; every number must be "
+                         "finite");
+      }
+      t.num_samples = static_cast<int>(touch.samples.size());
+      obs.touches.push_back(t);
+    }
+    result.push_back(std::move(obs));
+  }
+  return result;
+}
+
+const ArmObservations* Observations::FindArm(const std::string& name) const {
+  for (const ArmObservations& a : arms) {
+    if (a.name == name) return &a;
+  }
+  return nullptr;
+}
+
+int Observations::NumViewsWithMarker() const {
+  int n = 0;
+  for (const ViewObservations& v : views) n += v.marker_found ? 1 : 0;
+  return n;
+}
+
+}  // namespace touchcal

@@ -1,0 +1,232 @@
+// The camera front end: marker detection in colour, board points in depth,
+// plane fit and the paper's alignment of the marker pose on the plane.
+#include <algorithm>
+#include <cmath>
+#include <string>
+
+#include "touchcal/board_alignment.h"
+#include "touchcal/errors.h"
+#include "touchcal/marker_detection.h"
+#include "touchcal/observations.h"
+#include "touchcal/plane_fit.h"
+
+namespace touchcal {
+namespace {
+
+// Fewer depth points than this are not trusted for a plane.
+constexpr size_t kMinDepthPoints = 50;
+
+// Distance in the board plane from (x, y) to the boundary of the marker's
+// black square of side s (inside and outside alike).
+double DistanceToMarkerEdge(double x, double y, double s) {
+  const double h = 0.5 * s;
+  const double ax = std::abs(x), ay = std::abs(y);
+  if (ax <= h && ay <= h) return h - std::max(ax, ay);
+  const double dx = std::max(ax - h, 0.0), dy = std::max(ay - h, 0.0);
+  return std::hypot(dx, dy);
+}
+
+std::string ViewLabel(const Session& session, size_t i) {
+  return "view " + std::to_string(i) + " (" + session.views[i].color + ")";
+}
+
+}  // namespace
+
+double BoardRegionRadius(const Board& board, const ObserveOptions& options) {
+  if (options.board_radius > 0) return options.board_radius;
+  double r = 0;
+  for (const auto& dot : board.dots) r = std::max(r, dot.xyz.head<2>().norm());
+  return r + 0.010;
+}
+
+double DepthPlaneThreshold(const Camera& camera, double z,
+                           const ObserveOptions& options) {
+  const double sigma = camera.depth.SigmaZ(z, camera.color.fx);
+  return std::max(options.ransac_sigmas * sigma, 2.0 * camera.depth.scale);
+}
+
+std::vector<Eigen::Vector3d> ExtractBoardDepthPoints(
+    const cv::Mat& depth, const Camera& camera, const Board& board,
+    const Rigid3& T_camera_board, const ObserveOptions& options) {
+  std::vector<Eigen::Vector3d> points;
+  if (depth.empty() || depth.type() != CV_16UC1) return points;
+  const ColorIntrinsics& K = camera.color;
+  const double radius = BoardRegionRadius(board, options);
+  const double keep_radius = radius - options.edge_margin;
+
+  // Bounding box of the region's projection (its rim sampled densely).
+  std::vector<Eigen::Vector3d> rim;
+  for (int k = 0; k < 64; ++k) {
+    const double a = 2 * M_PI * k / 64;
+    rim.push_back(T_camera_board *
+                  Eigen::Vector3d(radius * std::cos(a), radius * std::sin(a), 0));
+  }
+  for (const auto& p : rim)
+    if (p.z() <= 0) return points;  // region not in front of the camera
+  const std::vector<Eigen::Vector2d> rim_px = ProjectPoints(rim, K);
+  double x0 = 1e300, y0 = 1e300, x1 = -1e300, y1 = -1e300;
+  for (const auto& q : rim_px) {
+    x0 = std::min(x0, q.x()), y0 = std::min(y0, q.y());
+    x1 = std::max(x1, q.x()), y1 = std::max(y1, q.y());
+  }
+  const int ix0 = std::max(0, static_cast<int>(std::floor(x0)) - 1);
+  const int iy0 = std::max(0, static_cast<int>(std::floor(y0)) - 1);
+  const int ix1 = std::min(depth.cols - 1, static_cast<int>(std::ceil(x1)) + 1);
+  const int iy1 = std::min(depth.rows - 1, static_cast<int>(std::ceil(y1)) + 1);
+  if (ix1 < ix0 || iy1 < iy0) return points;
+
+  std::vector<Eigen::Vector2d> pixels;
+  std::vector<double> z_measured;
+  for (int y = iy0; y <= iy1; ++y) {
+    const uint16_t* row = depth.ptr<uint16_t>(y);
+    for (int x = ix0; x <= ix1; ++x) {
+      if (row[x] == 0) continue;  // hole
+      pixels.emplace_back(x, y);
+      z_measured.push_back(row[x] * camera.depth.scale);
+    }
+  }
+  const std::vector<Eigen::Vector2d> rays = UndistortToNormalized(pixels, K);
+
+  // Board membership from the ray's intersection with the predicted plane:
+  // n . (lambda r) + d = 0 with n = R e_z, d = -n . t.
+  const Eigen::Matrix3d R = T_camera_board.rotation();
+  const Eigen::Vector3d n = R.col(2);
+  const double d = -n.dot(T_camera_board.t);
+  const double s = board.marker.size;
+  for (size_t i = 0; i < rays.size(); ++i) {
+    const Eigen::Vector3d r(rays[i].x(), rays[i].y(), 1.0);
+    const double nr = n.dot(r);
+    if (std::abs(nr) < 1e-9) continue;
+    const double lambda = -d / nr;  // = predicted z, since r.z = 1
+    if (lambda <= 0) continue;
+    const Eigen::Vector3d p_board = R.transpose() * (lambda * r - T_camera_board.t);
+    if (p_board.head<2>().norm() > keep_radius) continue;
+    if (DistanceToMarkerEdge(p_board.x(), p_board.y(), s) < options.edge_margin)
+      continue;
+    if (std::abs(z_measured[i] - lambda) > 0.02 + 0.05 * lambda) continue;
+    points.push_back(z_measured[i] * r);
+  }
+  if (options.max_depth_points > 0 && points.size() > options.max_depth_points) {
+    // Uniform subsample (deterministic).
+    std::vector<Eigen::Vector3d> kept;
+    kept.reserve(options.max_depth_points);
+    const double step =
+        static_cast<double>(points.size()) / options.max_depth_points;
+    for (size_t k = 0; k < options.max_depth_points; ++k)
+      kept.push_back(points[static_cast<size_t>(k * step)]);
+    points.swap(kept);
+  }
+  return points;
+}
+
+void CompleteViewGeometry(const Board& board, const Camera& camera,
+                          const ObserveOptions& options,
+                          ViewObservations* view) {
+  view->plane_in_camera.reset();
+  if (!view->marker_found) return;
+  view->T_camera_board_pnp =
+      SolveMarkerPose(view->corners_px, board.marker.size, camera.color);
+  view->T_camera_board_aligned = view->T_camera_board_pnp;
+  const Rigid3& T_pnp = view->T_camera_board_pnp;
+
+  if (view->depth_points.size() < kMinDepthPoints) {
+    view->warnings.push_back(
+        "only " + std::to_string(view->depth_points.size()) +
+        " depth points on the board; marker pose not aligned to depth");
+    return;
+  }
+  // Threshold at the farthest part of the board region.
+  const double radius = BoardRegionRadius(board, options);
+  double z_far = T_pnp.t.z();
+  for (int k = 0; k < 8; ++k) {
+    const double a = 2 * M_PI * k / 8;
+    z_far = std::max(z_far, (T_pnp * Eigen::Vector3d(radius * std::cos(a),
+                                                     radius * std::sin(a), 0))
+                                .z());
+  }
+  PlaneRansacOptions ransac;
+  ransac.threshold = DepthPlaneThreshold(camera, z_far, options);
+  PlaneFit fit;
+  try {
+    fit = FitPlaneRansac(view->depth_points, ransac);
+  } catch (const CalibrationError& e) {
+    view->warnings.push_back(std::string("depth plane fit failed (") +
+                             e.what() + "); marker pose not aligned to depth");
+    return;
+  }
+  // Board +z points to the camera: the camera origin is on the +n side.
+  OrientPlaneTowards(Eigen::Vector3d::Zero(), &fit.plane);
+  view->plane_in_camera = fit.plane;
+  const double inlier_fraction =
+      static_cast<double>(fit.inliers.size()) / view->depth_points.size();
+  if (inlier_fraction < 0.5) {
+    view->warnings.push_back("only " +
+                             std::to_string(static_cast<int>(100 * inlier_fraction)) +
+                             " % of the board's depth points fit its plane");
+  }
+  const double tilt_deg =
+      std::acos(std::clamp(fit.plane.normal.dot(T_pnp.rotation().col(2)), -1.0,
+                           1.0)) *
+      180 / M_PI;
+  if (tilt_deg > 15) {
+    view->warnings.push_back("depth plane and marker pose differ by " +
+                             std::to_string(tilt_deg) + " deg");
+  }
+  try {
+    view->T_camera_board_aligned = AlignPoseToPlane(T_pnp, fit.plane);
+  } catch (const CalibrationError& e) {
+    view->warnings.push_back(std::string("alignment to the depth plane "
+                                         "failed (") +
+                             e.what() + "); PnP pose used");
+    view->T_camera_board_aligned = T_pnp;
+  }
+}
+
+Observations Observe(const Session& session, const ObserveOptions& options) {
+  Observations obs;
+  obs.board = session.board;
+  obs.arms = ObserveArms(session);
+  obs.camera = session.camera;
+  if (!session.camera) return obs;
+  const Camera& camera = *session.camera;
+  MarkerDetectionOptions detection_options;
+  detection_options.edge_line_refinement = options.edge_line_refinement;
+
+  for (size_t i = 0; i < session.views.size(); ++i) {
+    const View& view_in = session.views[i];
+    ViewObservations view;
+    view.view_index = i;
+    view.T_arm_tip = view_in.arm_pose;
+    const cv::Mat grey = LoadColorImage(session, i);
+    const MarkerDetection detection =
+        DetectMarker(grey, session.board.marker, camera.color, detection_options);
+    for (const auto& w : detection.warnings) view.warnings.push_back(w);
+    view.marker_found = detection.found;
+    if (!detection.found) {
+      view.warnings.push_back("marker " + session.board.marker.dictionary +
+                              " id " + std::to_string(session.board.marker.id) +
+                              " not found");
+    } else {
+      view.corners_px = detection.corners_px;
+      const Rigid3 T_pnp =
+          SolveMarkerPose(view.corners_px, session.board.marker.size, camera.color);
+      if (view_in.depth.empty()) {
+        view.warnings.push_back("no depth image");
+      } else {
+        const cv::Mat depth = LoadDepthImage(session, i);
+        view.depth_points = ExtractBoardDepthPoints(depth, camera, session.board,
+                                                    T_pnp, options);
+      }
+      CompleteViewGeometry(session.board, camera, options, &view);
+    }
+    for (const auto& w : view.warnings)
+      obs.warnings.push_back(ViewLabel(session, i) + ": " + w);
+    obs.views.push_back(std::move(view));
+  }
+  if (!session.views.empty() && obs.NumViewsWithMarker() == 0) {
+    obs.warnings.push_back("the marker was found in no view");
+  }
+  return obs;
+}
+
+}  // namespace touchcal

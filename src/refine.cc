@@ -1,0 +1,503 @@
+// The joint refinement (see problems/calibration_problem.h and the cost
+// headers under problems/ for the maths of each term).
+#include "touchcal/refine.h"
+
+#include <Eigen/Eigenvalues>
+#include <algorithm>
+#include <chrono>
+#include <cmath>
+#include <sstream>
+
+#include "problems/calibration_problem.h"
+#include "problems/depth_nuisance_prior_cost.h"
+#include "problems/depth_plane_cost.h"
+#include "problems/dot_tolerance_cost.h"
+#include "problems/pose_manifold.h"
+#include "problems/reprojection_cost.h"
+#include "problems/touch_cost.h"
+#include "touchcal/errors.h"
+
+namespace touchcal {
+
+namespace {
+
+constexpr double kMetresToMm = 1000.0;
+
+PinholeModel ModelOf(const Camera& camera) {
+  const auto& c = camera.color;
+  return PinholeModel{c.fx,           c.fy,           c.cx,
+                      c.cy,           c.distortion[0], c.distortion[1],
+                      c.distortion[2], c.distortion[3], c.distortion[4]};
+}
+
+std::array<Eigen::Vector3d, 4> MarkerCornersInBoard(double size) {
+  const double h = size / 2;
+  return {Eigen::Vector3d(-h, h, 0), Eigen::Vector3d(h, h, 0),
+          Eigen::Vector3d(h, -h, 0), Eigen::Vector3d(-h, -h, 0)};
+}
+
+ceres::LossFunction* MakeLoss(const RefineOptions& options) {
+  if (options.loss == "none") return nullptr;
+  // Whitened residuals: the scale is in sigmas. Ceres' losses act on the
+  // squared norm of a residual block, so a is the block's norm threshold.
+  const double a = options.loss_scale_sigmas;
+  if (options.loss == "huber") return new ceres::HuberLoss(a);
+  if (options.loss == "cauchy") return new ceres::CauchyLoss(a);
+  if (options.loss == "soft-l1") return new ceres::SoftLOneLoss(a);
+  throw InputError("(options)", "loss",
+                   "unknown robust loss '" + options.loss +
+                       "': expected huber, cauchy, soft-l1 or none");
+}
+
+}  // namespace
+
+CalibrationProblem::CalibrationProblem(const Observations& obs,
+                                       const Calibration& seed,
+                                       const RefineOptions& options)
+    : obs_(obs), seed_(seed), options_(options) {}
+
+std::string CalibrationProblem::MountName() const {
+  if (!obs_.camera || obs_.camera->IsFixed()) return "";
+  return obs_.camera->mount;
+}
+
+Rigid3 CalibrationProblem::MountTip(const ViewObservations& view) const {
+  if (MountName().empty()) return Rigid3::Identity();
+  if (!view.T_arm_tip)
+    throw InputError("session.yaml", "views[" + std::to_string(view.view_index) + "].arm_pose",
+                     "an arm-mounted camera needs the tip pose of every view");
+  return *view.T_arm_tip;
+}
+
+double* CalibrationProblem::CameraMountBlock() {
+  const std::string mount = MountName();
+  if (mount.empty()) return identity_pose_.data();
+  auto it = arm_poses_.find(mount);
+  if (it == arm_poses_.end())
+    throw CalibrationError("the camera rides on arm '" + mount +
+                           "', but that arm has no calibrated base (it needs at least 3 "
+                           "touched dots)");
+  return it->second.data();
+}
+
+void CalibrationProblem::Build() {
+  // Arm bases from the seed.
+  for (const auto& arm : obs_.arms) {
+    const auto* est = seed_.Find("board", arm.name);
+    if (!est) continue;
+    PoseBlock& block = arm_poses_[arm.name];
+    PoseToBlock(est->T_parent_child, block.data());
+  }
+  // Dot corrections, seeded from the seed's when present.
+  dot_corrections_.assign(obs_.board.dots.size(), {0, 0, 0});
+  for (size_t i = 0; i < obs_.board.dots.size(); ++i) {
+    auto it = seed_.dot_corrections.find(obs_.board.dots[i].id);
+    if (it != seed_.dot_corrections.end())
+      for (int k = 0; k < 3; ++k) dot_corrections_[i][k] = it->second[k];
+  }
+
+  AddTouches();
+  AddCamera();
+
+  // One manifold instance serves every pose block; the problem owns it.
+  auto* pose_manifold = new PoseManifold();
+  bool used = false;
+  for (auto& [name, block] : arm_poses_) {
+    if (!problem_.HasParameterBlock(block.data())) continue;
+    problem_.SetManifold(block.data(), pose_manifold);
+    used = true;
+  }
+  if (has_camera_ && problem_.HasParameterBlock(camera_pose_.data())) {
+    problem_.SetManifold(camera_pose_.data(), pose_manifold);
+    used = true;
+  }
+  if (problem_.HasParameterBlock(identity_pose_.data())) {
+    problem_.SetManifold(identity_pose_.data(), pose_manifold);
+    used = true;
+  }
+  if (!used) delete pose_manifold;
+  if (problem_.HasParameterBlock(identity_pose_.data()))
+    problem_.SetParameterBlockConstant(identity_pose_.data());
+  if (problem_.HasParameterBlock(zero_correction_.data()))
+    problem_.SetParameterBlockConstant(zero_correction_.data());
+
+  // Board tolerance priors (and the gauge).
+  for (size_t i = 0; i < dot_corrections_.size(); ++i) {
+    double* c = dot_corrections_[i].data();
+    if (!problem_.HasParameterBlock(c)) continue;
+    if (!options_.estimate_dot_corrections) {
+      problem_.SetParameterBlockConstant(c);
+      continue;
+    }
+    ResidualEntry e;
+    e.group = "board";
+    e.what = "dot " + std::to_string(obs_.board.dots[i].id) + " tolerance";
+    e.size = 3;
+    e.id = problem_.AddResidualBlock(
+        DotToleranceCost::Create(obs_.board.tolerance.in_plane,
+                                 obs_.board.tolerance.flatness),
+        nullptr, c);
+    entries_.push_back(e);
+  }
+}
+
+void CalibrationProblem::AddTouches() {
+  for (const auto& arm : obs_.arms) {
+    auto it = arm_poses_.find(arm.name);
+    if (it == arm_poses_.end()) continue;
+    for (const auto& touch : arm.touches) {
+      Eigen::Vector3d nominal;
+      double* correction = zero_correction_.data();
+      std::string what = arm.name;
+      if (touch.is_top) {
+        if (!obs_.board.top || !obs_.board.top->xyz) continue;  // orients only
+        nominal = *obs_.board.top->xyz;
+        what += " top";
+      } else {
+        nominal = obs_.board.dots[touch.dot_index].xyz;
+        correction = dot_corrections_[touch.dot_index].data();
+        what += " dot " + std::to_string(obs_.board.dots[touch.dot_index].id);
+      }
+      ResidualEntry e;
+      e.group = "touch";
+      e.what = what;
+      e.size = 3;
+      e.sigma = arm.touch_sigma;
+      e.unit_scale = kMetresToMm;
+      e.robust = options_.loss != "none";
+      e.id = problem_.AddResidualBlock(
+          TouchCost::Create(touch.p_in_arm, nominal, arm.touch_sigma), MakeLoss(options_),
+          it->second.data(), correction);
+      entries_.push_back(e);
+    }
+  }
+}
+
+void CalibrationProblem::AddCamera() {
+  if (!obs_.camera) return;
+  const Camera& camera = *obs_.camera;
+  const std::string mount = MountName();
+  const TransformEstimate* est =
+      mount.empty() ? seed_.Find("board", "camera") : seed_.Find(mount + "_tip", "camera");
+  if (!est) return;
+  if (obs_.NumViewsWithMarker() == 0) return;
+  PoseToBlock(est->T_parent_child, camera_pose_.data());
+  has_camera_ = true;
+  double* mount_block = CameraMountBlock();
+  const PinholeModel model = ModelOf(camera);
+  const auto corners = MarkerCornersInBoard(obs_.board.marker.size);
+
+  for (const auto& view : obs_.views) {
+    if (!view.marker_found) continue;
+    const Rigid3 T_mount_tip = MountTip(view);
+    const std::string vname = "view " + std::to_string(view.view_index);
+    if (options_.use_corners) {
+      for (int j = 0; j < 4; ++j) {
+        ResidualEntry e;
+        e.group = "corner";
+        e.what = vname + " corner " + std::to_string(j);
+        e.size = 2;
+        e.sigma = camera.corner_sigma_px;
+        e.robust = options_.loss != "none";
+        e.id = problem_.AddResidualBlock(
+            ReprojectionCost::Create(view.corners_px[j], corners[j], model, T_mount_tip,
+                                     camera.corner_sigma_px),
+            MakeLoss(options_), mount_block, camera_pose_.data(), zero_correction_.data());
+        entries_.push_back(e);
+      }
+    }
+    if (options_.use_dot_centres) {
+      for (const auto& [dot_index, u] : view.dots_px) {
+        ResidualEntry e;
+        e.group = "dot";
+        e.what = vname + " dot " + std::to_string(obs_.board.dots[dot_index].id);
+        e.size = 2;
+        e.sigma = camera.corner_sigma_px;
+        e.robust = options_.loss != "none";
+        e.id = problem_.AddResidualBlock(
+            ReprojectionCost::Create(u, obs_.board.dots[dot_index].xyz, model, T_mount_tip,
+                                     camera.corner_sigma_px),
+            MakeLoss(options_), mount_block, camera_pose_.data(),
+            dot_corrections_[dot_index].data());
+        entries_.push_back(e);
+      }
+    }
+    if (options_.use_depth && view.depth_points.size() >= 3) {
+      // Whitening weights at the seed: the normal of the board in the camera.
+      const Rigid3 T_board_mount = BlockToPose(mount_block);
+      const Rigid3 T_board_camera =
+          T_board_mount * T_mount_tip * BlockToPose(camera_pose_.data());
+      const Eigen::Vector3d n_in_camera =
+          T_board_camera.rotation().transpose() * Eigen::Vector3d::UnitZ();
+      DepthViewData data;
+      data.view = view.view_index;
+      data.T_mount_tip = T_mount_tip;
+      data.points = view.depth_points;
+      data.sigmas.reserve(view.depth_points.size());
+      const double q2 = camera.depth.scale * camera.depth.scale / 12.0;  // quantisation
+      for (const auto& p : view.depth_points) {
+        const double sz = camera.depth.SigmaZ(p.z(), camera.color.fx);
+        const double sigma_z = std::sqrt(sz * sz + q2);
+        const double proj = std::max(std::abs(n_in_camera.dot(p)) / p.z(), 0.2);
+        data.sigmas.push_back(sigma_z * proj);
+      }
+      auto& nu = depth_nuisance_[view.view_index];
+      nu = {0, 0, 0};
+      ResidualEntry e;
+      e.group = "depth";
+      e.what = vname + " depth";
+      e.size = 13;
+      e.unit_scale = kMetresToMm;
+      e.id = problem_.AddResidualBlock(
+          DepthPlaneCost::Create(data.points, data.sigmas, T_mount_tip), nullptr, mount_block,
+          camera_pose_.data(), nu.data());
+      entries_.push_back(e);
+      if (options_.depth_nuisance) {
+        ResidualEntry p;
+        p.group = "depth-nuisance";
+        p.what = vname + " depth offset/tilt prior";
+        p.size = 3;
+        p.id = problem_.AddResidualBlock(
+            DepthNuisancePriorCost::Create(options_.depth_offset_prior, options_.depth_tilt_prior),
+            nullptr, nu.data());
+        entries_.push_back(p);
+      } else {
+        problem_.SetParameterBlockConstant(nu.data());
+      }
+      depth_views_.push_back(std::move(data));
+    }
+  }
+}
+
+ceres::Solver::Summary CalibrationProblem::Solve() {
+  ceres::Solver::Options so;
+  so.linear_solver_type = ceres::DENSE_QR;
+  so.max_num_iterations = options_.max_iterations;
+  so.num_threads = options_.num_threads;
+  so.function_tolerance = 1e-12;
+  so.gradient_tolerance = 1e-14;
+  so.parameter_tolerance = 1e-14;
+  so.logging_type = ceres::SILENT;
+  ceres::Solver::Summary summary;
+  if (options_.max_iterations > 0) ceres::Solve(so, &problem_, &summary);
+  return summary;
+}
+
+int CalibrationProblem::NumTangentParameters() const {
+  std::vector<double*> blocks;
+  problem_.GetParameterBlocks(&blocks);
+  int n = 0;
+  for (double* b : blocks)
+    if (!problem_.IsParameterBlockConstant(b)) n += problem_.ParameterBlockTangentSize(b);
+  return n;
+}
+int CalibrationProblem::NumResiduals() const { return problem_.NumResiduals(); }
+
+namespace {
+
+// Names a tangent direction of a pose block for rank messages.
+std::string DirectionName(const std::string& parent, const std::string& child, int k) {
+  static const char* kAxes[] = {"x", "y", "z"};
+  std::string frame = parent == "board" ? "the board" : parent;
+  if (k < 3) return "translation of " + child + " along " + frame + " " + kAxes[k];
+  if (parent == "board" && k == 5) return "rotation of " + child + " about the board normal";
+  return "rotation of " + child + " about " + frame + " " + kAxes[k - 3];
+}
+
+}  // namespace
+
+bool CalibrationProblem::ComputeCovariance(Calibration* result, std::string* message) {
+  // Pose blocks in output order.
+  struct Named {
+    std::string parent, child;
+    double* block;
+  };
+  std::vector<Named> poses;
+  for (auto& [name, block] : arm_poses_)
+    if (problem_.HasParameterBlock(block.data())) poses.push_back({"board", name, block.data()});
+  if (has_camera_) {
+    const std::string mount = MountName();
+    poses.push_back({mount.empty() ? "board" : mount + "_tip", "camera", camera_pose_.data()});
+  }
+  if (poses.empty()) return true;
+
+  ceres::Covariance::Options co;
+  co.algorithm_type = ceres::DENSE_SVD;
+  co.null_space_rank = 0;
+  co.min_reciprocal_condition_number = 1e-14;
+  co.apply_loss_function = true;
+  ceres::Covariance covariance(co);
+  std::vector<std::pair<const double*, const double*>> pairs;
+  for (size_t i = 0; i < poses.size(); ++i)
+    for (size_t j = i; j < poses.size(); ++j) pairs.push_back({poses[i].block, poses[j].block});
+  const bool ok = covariance.Compute(pairs, &problem_);
+  if (!ok) {
+    // Name the weak direction from the information matrix of the poses.
+    ceres::Problem::EvaluateOptions eo;
+    for (const auto& p : poses) eo.parameter_blocks.push_back(p.block);
+    for (auto& [i, nu] : depth_nuisance_)
+      if (problem_.HasParameterBlock(nu.data()) && !problem_.IsParameterBlockConstant(nu.data()))
+        eo.parameter_blocks.push_back(nu.data());
+    for (auto& c : dot_corrections_)
+      if (problem_.HasParameterBlock(c.data()) && !problem_.IsParameterBlockConstant(c.data()))
+        eo.parameter_blocks.push_back(c.data());
+    ceres::CRSMatrix crs;
+    problem_.Evaluate(eo, nullptr, nullptr, nullptr, &crs);
+    Eigen::MatrixXd J = Eigen::MatrixXd::Zero(crs.num_rows, crs.num_cols);
+    for (int r = 0; r < crs.num_rows; ++r)
+      for (int k = crs.rows[r]; k < crs.rows[r + 1]; ++k) J(r, crs.cols[k]) = crs.values[k];
+    Eigen::SelfAdjointEigenSolver<Eigen::MatrixXd> eig(J.transpose() * J);
+    const Eigen::VectorXd v = eig.eigenvectors().col(0);
+    int best = 0;
+    v.head(6 * poses.size()).cwiseAbs().maxCoeff(&best);
+    std::ostringstream os;
+    os << "covariance is rank-deficient: the data do not determine the "
+       << DirectionName(poses[best / 6].parent, poses[best / 6].child, best % 6)
+       << " (smallest eigenvalue of the information " << eig.eigenvalues()[0] << ")";
+    *message = os.str();
+    return false;
+  }
+  std::vector<Matrix6d> cov(poses.size() * poses.size());
+  for (size_t i = 0; i < poses.size(); ++i)
+    for (size_t j = i; j < poses.size(); ++j) {
+      Eigen::Matrix<double, 6, 6, Eigen::RowMajor> C;
+      covariance.GetCovarianceBlockInTangentSpace(poses[i].block, poses[j].block, C.data());
+      cov[i * poses.size() + j] = C;
+      cov[j * poses.size() + i] = C.transpose();
+    }
+  for (size_t i = 0; i < poses.size(); ++i) {
+    for (auto& t : result->transforms)
+      if (t.parent == poses[i].parent && t.child == poses[i].child)
+        t.covariance = cov[i * poses.size() + i];
+  }
+  // Relative transforms between every pair of board-parented tools:
+  // T_a_b = T_board_a^-1 * T_board_b, with the cross-covariances.
+  result->relative_transforms.clear();
+  for (size_t i = 0; i < poses.size(); ++i)
+    for (size_t j = 0; j < poses.size(); ++j) {
+      if (i == j || poses[i].parent != "board" || poses[j].parent != "board") continue;
+      const Rigid3 T_board_a = BlockToPose(poses[i].block);
+      const Rigid3 T_board_b = BlockToPose(poses[j].block);
+      const Rigid3 T_a_board = T_board_a.inverse();
+      Matrix6d J_inv_part, J_b;
+      ComposeJacobians(T_a_board, T_board_b, &J_inv_part, &J_b);
+      const Matrix6d J_a = J_inv_part * InverseJacobian(T_board_a);
+      const Matrix6d C = J_a * cov[i * poses.size() + i] * J_a.transpose() +
+                         J_b * cov[j * poses.size() + j] * J_b.transpose() +
+                         J_a * cov[i * poses.size() + j] * J_b.transpose() +
+                         J_b * cov[j * poses.size() + i] * J_a.transpose();
+      TransformEstimate rel;
+      rel.parent = poses[i].child;
+      rel.child = poses[j].child;
+      rel.T_parent_child = T_a_board * T_board_b;
+      rel.covariance = C;
+      result->relative_transforms.push_back(rel);
+    }
+  return true;
+}
+
+Calibration CalibrationProblem::Result() const {
+  Calibration result;
+  result.method = "refined";
+  result.reference = "board";
+  for (const auto& [name, block] : arm_poses_) {
+    if (!problem_.HasParameterBlock(const_cast<double*>(block.data()))) continue;
+    result.transforms.push_back({"board", name, BlockToPose(block.data()), std::nullopt});
+  }
+  if (has_camera_) {
+    const std::string mount = MountName();
+    result.transforms.push_back({mount.empty() ? "board" : mount + "_tip", "camera",
+                                 BlockToPose(camera_pose_.data()), std::nullopt});
+  }
+  if (options_.estimate_dot_corrections)
+    for (size_t i = 0; i < dot_corrections_.size(); ++i)
+      if (problem_.HasParameterBlock(const_cast<double*>(dot_corrections_[i].data())))
+        result.dot_corrections[obs_.board.dots[i].id] =
+            Eigen::Vector3d(dot_corrections_[i][0], dot_corrections_[i][1],
+                            dot_corrections_[i][2]);
+  return result;
+}
+
+void CalibrationProblem::ResidualStatistics(Calibration* result) const {
+  // Whitened residuals per block, without the robust loss.
+  std::map<std::string, ResidualGroup> groups;
+  const int dof_total = std::max(1, NumResiduals() - NumTangentParameters());
+  double chi2_total = 0;
+  for (const auto& e : entries_) {
+    const ceres::CostFunction* cost = problem_.GetCostFunctionForResidualBlock(e.id);
+    std::vector<double*> blocks;
+    problem_.GetParameterBlocksForResidualBlock(e.id, &blocks);
+    std::vector<double> r(cost->num_residuals());
+    cost->Evaluate(blocks.data(), r.data(), nullptr);
+    double s2 = 0;
+    for (double v : r) s2 += v * v;
+    chi2_total += s2;
+    ResidualGroup& g = groups[e.group];
+    g.name = e.group;
+    g.chi2 += s2;
+    if (e.group == "depth") continue;  // per-point statistics below
+    g.count += e.size;
+    g.rms += s2 * e.sigma * e.sigma * e.unit_scale * e.unit_scale;
+    g.unit = e.group == "touch" ? "mm" : (e.group == "corner" || e.group == "dot") ? "px" : "sigma";
+    if (e.group == "board" || e.group == "depth-nuisance") g.rms = g.chi2;  // in sigmas
+    const double norm = std::sqrt(s2);
+    if ((e.group == "touch" || e.group == "corner" || e.group == "dot") &&
+        norm > options_.outlier_threshold_sigmas)
+      result->outliers.push_back({e.group, e.what, norm});
+  }
+  // Depth: RMS of the point-to-plane distances in mm.
+  for (const auto& d : depth_views_) {
+    auto it = depth_nuisance_.find(d.view);
+    const double* mount = nullptr;
+    const std::string m = MountName();
+    mount = m.empty() ? identity_pose_.data() : arm_poses_.at(m).data();
+    const auto r = DepthPlaneCost::PointResiduals(d.points, d.sigmas, mount, d.T_mount_tip,
+                                                  camera_pose_.data(), it->second.data());
+    ResidualGroup& g = groups["depth"];
+    g.unit = "mm";
+    for (size_t i = 0; i < r.size(); ++i) {
+      const double mm = r[i] * d.sigmas[i] * kMetresToMm;
+      g.rms += mm * mm;
+      ++g.count;
+    }
+  }
+  result->residuals.clear();
+  for (auto& [name, g] : groups) {
+    if (g.count > 0) g.rms = std::sqrt(g.rms / g.count);
+    // The group's share of the redundancy, in proportion to its residuals.
+    const double share = static_cast<double>(dof_total) * g.count / std::max(1, NumResiduals());
+    g.variance_factor = share > 0 ? g.chi2 / share : 0;
+    result->residuals.push_back(g);
+  }
+  result->variance_factor = chi2_total / dof_total;
+}
+
+Calibration Refine(const Observations& obs, const Calibration& seed,
+                   const RefineOptions& options) {
+  const auto start = std::chrono::steady_clock::now();
+  CalibrationProblem problem(obs, seed, options);
+  problem.Build();
+  const ceres::Solver::Summary summary = problem.Solve();
+  const bool solved = options.max_iterations == 0 || summary.IsSolutionUsable();
+  if (!solved || summary.termination_type == ceres::NO_CONVERGENCE) {
+    Calibration fallback = seed;
+    fallback.status = "closed-form (refinement did not converge: " + summary.message + ")";
+    fallback.warnings.push_back("refinement did not converge; the result is the " +
+                                seed.method + " seed");
+    return fallback;
+  }
+  Calibration result = problem.Result();
+  result.status = options.max_iterations == 0 ? "evaluated at the seed" : "converged";
+  problem.ResidualStatistics(&result);
+  if (options.compute_covariance) {
+    std::string message;
+    if (!problem.ComputeCovariance(&result, &message)) result.warnings.push_back(message);
+  }
+  for (const auto& w : obs.warnings) result.warnings.push_back(w);
+  result.solver_iterations = static_cast<int>(summary.iterations.size());
+  result.solver_seconds =
+      std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+  return result;
+}
+
+}  // namespace touchcal

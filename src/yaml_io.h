@@ -1,0 +1,83 @@
+// Private helpers of the YAML readers and writers (session, calibration):
+// typed access that throws InputError with file, field path and line, and
+// exact, readable number formatting for output.
+#pragma once
+
+#include <filesystem>
+#include <string>
+#include <vector>
+
+#include <Eigen/Core>
+#include <yaml-cpp/yaml.h>
+
+#include "touchcal/geometry.h"
+
+namespace touchcal::yaml_io {
+
+// The whole file; a missing, non-regular or unreadable file is an
+// InputError whose message ends with how_to_fix.
+std::string ReadTextFile(const std::filesystem::path& file,
+                         const std::string& how_to_fix);
+
+// "a.b", "a[3]": field paths as they appear in error messages.
+std::string Join(const std::string& path, const std::string& key);
+std::string Index(const std::string& path, size_t i);
+
+// Reads typed values out of a parsed document; every failure is an
+// InputError naming file_, the field path and the line of the node.
+class Reader {
+ public:
+  explicit Reader(std::string file) : file_(std::move(file)) {}
+  const std::string& file() const { return file_; }
+
+  // Parses text; malformed YAML is an InputError with the line number.
+  YAML::Node Parse(const std::string& text) const;
+
+  [[noreturn]] void Fail(const YAML::Node& node, const std::string& field,
+                         const std::string& message) const;
+
+  // A map with unique scalar keys (a repeated key is an error: YAML readers
+  // disagree on which one wins).
+  void ExpectMap(const YAML::Node& node, const std::string& field) const;
+  void ExpectSequence(const YAML::Node& node, const std::string& field) const;
+
+  // map[key], which must be present and not null; expected describes the
+  // value for the error message.
+  YAML::Node Required(const YAML::Node& map, const std::string& path,
+                      const std::string& key,
+                      const std::string& expected) const;
+  // map[key], or an undefined node when absent or null.
+  static YAML::Node Optional(const YAML::Node& map, const std::string& key);
+  static bool Has(const YAML::Node& map, const std::string& key);
+
+  double Double(const YAML::Node& node, const std::string& field) const;
+  // Non-finite values allowed (result statistics may be undefined).
+  double DoubleOrNan(const YAML::Node& node, const std::string& field) const;
+  int Int(const YAML::Node& node, const std::string& field) const;
+  bool Bool(const YAML::Node& node, const std::string& field) const;
+  std::string String(const YAML::Node& node, const std::string& field) const;
+  // A flow sequence of exactly n finite numbers.
+  std::vector<double> Doubles(const YAML::Node& node, const std::string& field,
+                              size_t n) const;
+  Eigen::Vector3d Vector3(const YAML::Node& node,
+                          const std::string& field) const;
+  // {xyz: [..], quat_xyzw: [..]} inside map (fields xyz and quat_xyzw).
+  // The quaternion must be unit within 1e-3; tiny deviations are normalised
+  // and the sign is chosen with w >= 0.
+  Rigid3 Pose(const YAML::Node& map, const std::string& path) const;
+
+ private:
+  std::string file_;
+};
+
+// Shortest text that reads back to exactly the same double, always with a
+// '.' or exponent so that every YAML reader sees a float; .nan / .inf for
+// non-finite values.
+std::string FormatDouble(double value);
+// A plain scalar when that is unambiguous, else a double-quoted string.
+std::string FormatString(const std::string& value);
+std::string FormatVector3(const Eigen::Vector3d& v);
+// [x, y, z, w]
+std::string FormatQuaternion(const Eigen::Quaterniond& q);
+
+}  // namespace touchcal::yaml_io

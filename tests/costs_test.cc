@@ -1,0 +1,209 @@
+// Each cost term of problems/: a residual checked by hand, zero at the
+// truth, and the autodiff Jacobian against numeric differences
+// (ceres::GradientChecker), with the pose manifold in place.
+#include <ceres/gradient_checker.h>
+#include <ceres/manifold_test_utils.h>
+#include <gtest/gtest.h>
+
+#include <array>
+#include <memory>
+#include <random>
+
+#include "problems/depth_nuisance_prior_cost.h"
+#include "problems/depth_plane_cost.h"
+#include "problems/dot_tolerance_cost.h"
+#include "problems/pose_manifold.h"
+#include "problems/reprojection_cost.h"
+#include "problems/touch_cost.h"
+
+namespace touchcal {
+namespace {
+
+using Block7 = std::array<double, 7>;
+
+Block7 ToBlock(const Rigid3& T) {
+  Block7 b;
+  PoseToBlock(T, b.data());
+  return b;
+}
+
+// Checks a cost's Jacobians against central differences. Relative precision
+// 1e-7: the costs are smooth and O(1) after whitening.
+void ExpectGradientsMatch(const ceres::CostFunction* cost,
+                          const std::vector<const ceres::Manifold*>& manifolds,
+                          std::vector<double*> parameters) {
+  ceres::NumericDiffOptions numeric_options;
+  numeric_options.relative_step_size = 1e-7;
+  ceres::GradientChecker checker(cost, &manifolds, numeric_options);
+  ceres::GradientChecker::ProbeResults results;
+  EXPECT_TRUE(checker.Probe(parameters.data(), 1e-6, &results)) << results.error_log;
+}
+
+const Rigid3 kT_board_arm = Rigid3::FromRotationVector(Eigen::Vector3d(0.3, -0.2, 2.0),
+                                                       Eigen::Vector3d(0.12, -0.05, 0.2));
+// Camera 0.3 m above the board, looking down (camera z = -board z).
+const Rigid3 kT_board_camera =
+    Rigid3::FromRotationVector(Eigen::Vector3d(M_PI * 0.95, 0.05, 0.0),
+                               Eigen::Vector3d(0.01, -0.08, 0.29));
+
+TEST(PoseManifold, Invariants) {
+  PoseManifold manifold;
+  Block7 x = ToBlock(kT_board_arm);
+  const Eigen::Matrix<double, 6, 1> delta =
+      (Eigen::Matrix<double, 6, 1>() << 0.01, 0.02, -0.03, 0.1, -0.2, 0.05).finished();
+  Eigen::Map<const Eigen::Matrix<double, 7, 1>> xv(x.data());
+  EXPECT_THAT_MANIFOLD_INVARIANTS_HOLD(manifold, xv, delta, Eigen::Matrix<double, 7, 1>(xv),
+                                       1e-9);
+  // Plus is the file convention's Perturb.
+  Block7 y;
+  manifold.Plus(x.data(), delta.data(), y.data());
+  const Rigid3 expected = Perturb(kT_board_arm, delta);
+  EXPECT_LT((BlockToPose(y.data()).t - expected.t).norm(), 1e-15);
+  EXPECT_LT(RotationError(BlockToPose(y.data()), expected), 1e-12);
+}
+
+TEST(TouchCost, HandValueZeroAtTruthAndGradient) {
+  const Eigen::Vector3d dot(0.05, 0.0, 0.0);
+  const Eigen::Vector3d correction(1e-4, -2e-4, 5e-5);
+  const Eigen::Vector3d p_in_arm = kT_board_arm.inverse() * (dot + correction);
+  Block7 pose = ToBlock(kT_board_arm);
+  std::array<double, 3> c{correction.x(), correction.y(), correction.z()};
+  std::unique_ptr<ceres::CostFunction> cost(TouchCost::Create(p_in_arm, dot, 1e-3));
+  double r[3];
+  const double* params[] = {pose.data(), c.data()};
+  ASSERT_TRUE(cost->Evaluate(params, r, nullptr));
+  for (double v : r) EXPECT_NEAR(v, 0, 1e-12);
+  // By hand: an arm reading 2 mm off along the arm's x axis gives -2 sigma.
+  std::unique_ptr<ceres::CostFunction> off(
+      TouchCost::Create(p_in_arm + Eigen::Vector3d(2e-3, 0, 0), dot, 1e-3));
+  ASSERT_TRUE(off->Evaluate(params, r, nullptr));
+  EXPECT_NEAR(r[0], -2.0, 1e-9);
+  EXPECT_NEAR(r[1], 0.0, 1e-9);
+  PoseManifold manifold;
+  ExpectGradientsMatch(off.get(), {&manifold, nullptr}, {pose.data(), c.data()});
+}
+
+TEST(ReprojectionCost, HandValueZeroAtTruthAndGradient) {
+  const PinholeModel model{615, 615, 320, 240, 0.1, -0.2, 0.001, -0.002, 0.05};
+  const Eigen::Vector3d corner(-0.015, 0.015, 0);
+  const Eigen::Vector3d p_in_camera = kT_board_camera.inverse() * corner;
+  const Eigen::Vector2d u = model.Project(p_in_camera);
+  // By hand, without distortion: u = fx x / z + cx.
+  const PinholeModel plain{615, 615, 320, 240, 0, 0, 0, 0, 0};
+  const Eigen::Vector2d u_plain = plain.Project(p_in_camera);
+  EXPECT_NEAR(u_plain.x(), 615 * p_in_camera.x() / p_in_camera.z() + 320, 1e-9);
+  // Radial distortion by hand at a point with p = 0.
+  const double x = p_in_camera.x() / p_in_camera.z(), y = p_in_camera.y() / p_in_camera.z();
+  const double r2 = x * x + y * y;
+  const PinholeModel radial{615, 615, 320, 240, 0.1, -0.2, 0, 0, 0.05};
+  EXPECT_NEAR(radial.Project(p_in_camera).y(),
+              615 * y * (1 + 0.1 * r2 - 0.2 * r2 * r2 + 0.05 * r2 * r2 * r2) + 240, 1e-9);
+
+  Block7 identity = ToBlock(Rigid3());
+  Block7 cam = ToBlock(kT_board_camera);
+  std::array<double, 3> zero{0, 0, 0};
+  std::unique_ptr<ceres::CostFunction> cost(
+      ReprojectionCost::Create(u, corner, model, Rigid3(), 0.5));
+  const double* params[] = {identity.data(), cam.data(), zero.data()};
+  double r[2];
+  ASSERT_TRUE(cost->Evaluate(params, r, nullptr));
+  EXPECT_NEAR(r[0], 0, 1e-9);
+  EXPECT_NEAR(r[1], 0, 1e-9);
+  std::unique_ptr<ceres::CostFunction> off(ReprojectionCost::Create(
+      u + Eigen::Vector2d(1.0, 0), corner, model, Rigid3(), 0.5));
+  ASSERT_TRUE(off->Evaluate(params, r, nullptr));
+  EXPECT_NEAR(r[0], -2.0, 1e-9);  // 1 px / 0.5 px
+  PoseManifold manifold;
+  ExpectGradientsMatch(off.get(), {&manifold, &manifold, nullptr},
+                       {identity.data(), cam.data(), zero.data()});
+
+  // Arm-mounted chain: T_board_camera = T_board_arm * T_arm_tip * T_tip_camera.
+  const Rigid3 T_arm_tip = Rigid3::FromRotationVector(Eigen::Vector3d(0.1, 0.2, 0.3),
+                                                      Eigen::Vector3d(0.02, 0.01, -0.1));
+  const Rigid3 T_tip_camera = (kT_board_arm * T_arm_tip).inverse() * kT_board_camera;
+  Block7 arm = ToBlock(kT_board_arm), hand_eye = ToBlock(T_tip_camera);
+  std::unique_ptr<ceres::CostFunction> chained(
+      ReprojectionCost::Create(u, corner, model, T_arm_tip, 0.5));
+  const double* chained_params[] = {arm.data(), hand_eye.data(), zero.data()};
+  ASSERT_TRUE(chained->Evaluate(chained_params, r, nullptr));
+  EXPECT_NEAR(r[0], 0, 1e-8);
+  EXPECT_NEAR(r[1], 0, 1e-8);
+  ExpectGradientsMatch(chained.get(), {&manifold, &manifold, nullptr},
+                       {arm.data(), hand_eye.data(), zero.data()});
+}
+
+TEST(DepthPlaneCost, EqualsPointResidualsAndGradient) {
+  std::mt19937 rng(5);
+  std::uniform_real_distribution<double> u(-0.05, 0.05);
+  std::normal_distribution<double> noise(0, 3e-4);
+  const Rigid3 T_camera_board = kT_board_camera.inverse();
+  std::vector<Eigen::Vector3d> points;
+  std::vector<double> sigmas;
+  for (int i = 0; i < 500; ++i) {
+    Eigen::Vector3d p = T_camera_board * Eigen::Vector3d(u(rng), u(rng), 0);
+    p *= (p.z() + noise(rng)) / p.z();  // depth noise along the ray
+    points.push_back(p);
+    sigmas.push_back(3e-4 + 1e-4 * (i % 3));
+  }
+  Block7 identity = ToBlock(Rigid3());
+  Block7 cam = ToBlock(kT_board_camera);
+  std::array<double, 3> nu{2e-4, -1e-4, 3e-4};
+  // Sum of squares of the 13 compressed residuals = sum over the points of
+  // (distance to the plane / sigma)^2, computed by hand here.
+  double expected = 0;
+  for (size_t i = 0; i < points.size(); ++i) {
+    const Eigen::Vector3d& p = points[i];
+    const double dz = nu[0] + nu[1] * p.x() / p.z() + nu[2] * p.y() / p.z();
+    const Eigen::Vector3d pc = p * (p.z() - dz) / p.z();
+    const double d = (kT_board_camera * pc).z() / sigmas[i];
+    expected += d * d;
+  }
+  std::unique_ptr<ceres::CostFunction> cost(DepthPlaneCost::Create(points, sigmas, Rigid3()));
+  const double* params[] = {identity.data(), cam.data(), nu.data()};
+  double r[13];
+  ASSERT_TRUE(cost->Evaluate(params, r, nullptr));
+  double got = 0;
+  for (double v : r) got += v * v;
+  EXPECT_NEAR(got / expected, 1.0, 1e-9);
+  const auto pr = DepthPlaneCost::PointResiduals(points, sigmas, identity.data(), Rigid3(),
+                                                 cam.data(), nu.data());
+  double by_point = 0;
+  for (double v : pr) by_point += v * v;
+  EXPECT_NEAR(by_point / expected, 1.0, 1e-9);
+
+  // Zero at the truth: noise-free points on the plane, no nuisance.
+  std::vector<Eigen::Vector3d> exact;
+  for (int i = 0; i < 50; ++i) exact.push_back(T_camera_board * Eigen::Vector3d(u(rng), u(rng), 0));
+  std::unique_ptr<ceres::CostFunction> exact_cost(
+      DepthPlaneCost::Create(exact, std::vector<double>(50, 3e-4), Rigid3()));
+  std::array<double, 3> nu0{0, 0, 0};
+  const double* params0[] = {identity.data(), cam.data(), nu0.data()};
+  ASSERT_TRUE(exact_cost->Evaluate(params0, r, nullptr));
+  for (double v : r) EXPECT_NEAR(v, 0, 1e-6);  // residuals of ~1e-10 m / 3e-4
+
+  PoseManifold manifold;
+  ExpectGradientsMatch(cost.get(), {&manifold, &manifold, nullptr},
+                       {identity.data(), cam.data(), nu.data()});
+}
+
+TEST(PriorCosts, HandValues) {
+  std::unique_ptr<ceres::CostFunction> dot(DotToleranceCost::Create(1e-4, 5e-5));
+  std::array<double, 3> c{1e-4, -2e-4, 1e-4};
+  const double* p[] = {c.data()};
+  double r[3];
+  ASSERT_TRUE(dot->Evaluate(p, r, nullptr));
+  EXPECT_NEAR(r[0], 1.0, 1e-12);
+  EXPECT_NEAR(r[1], -2.0, 1e-12);
+  EXPECT_NEAR(r[2], 2.0, 1e-12);
+  std::unique_ptr<ceres::CostFunction> nu(DepthNuisancePriorCost::Create(1e-3, 2e-3));
+  std::array<double, 3> n{1e-3, 2e-3, -4e-3};
+  const double* q[] = {n.data()};
+  ASSERT_TRUE(nu->Evaluate(q, r, nullptr));
+  EXPECT_NEAR(r[0], 1.0, 1e-12);
+  EXPECT_NEAR(r[1], 1.0, 1e-12);
+  EXPECT_NEAR(r[2], -2.0, 1e-12);
+  ExpectGradientsMatch(dot.get(), {nullptr}, {c.data()});
+}
+
+}  // namespace
+}  // namespace touchcal
