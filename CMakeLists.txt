@@ -67,7 +67,7 @@ if(TOUCHCAL_BUILD_TESTS)
   # touchcal_add_test(<name> <source>): one GoogleTest executable per file.
   function(touchcal_add_test name src)
     add_executable(${name} ${src})
-    target_link_libraries(${name} PRIVATE touchcal::touchcal Ceres::ceres yaml-cpp GTest::gtest GTest::gtest_main)
+    target_link_libraries(${name} PRIVATE touchcal::touchcal Ceres::ceres yaml-cpp GTest::gmock GTest::gtest GTest::gtest_main)
     target_include_directories(${name} PRIVATE ${CMAKE_CURRENT_SOURCE_DIR})
     target_compile_definitions(${name} PRIVATE
       TOUCHCAL_SOURCE_DIR="${CMAKE_CURRENT_SOURCE_DIR}"

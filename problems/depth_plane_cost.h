@@ -13,10 +13,11 @@
 // With rho (row 3 of R_board_camera) and tau (its z translation),
 //     r_i = a_i . psi,  psi = [rho, tau, nu (x) rho]              (13)
 //     a_i = [p_i, 1, -(g_i (x) p_i) / z_i] / sigma_i
-// so sum_i r_i^2 = psi^T M psi with M = sum_i a_i a_i^T. The cost returns
-// the 13 residuals D^1/2 V^T psi (M = V D V^T): the same cost, gradient and
-// Gauss-Newton Hessian (J^T J = dpsi^T M dpsi) as the N point residuals, at
-// a cost independent of N. Per-point residuals for statistics are computed
+// so sum_i r_i^2 = |A psi|^2 with A the N x 13 matrix of rows a_i. With
+// A = Q R (Householder QR, once at construction) the cost returns the 13
+// residuals R psi: the same cost, gradient and Gauss-Newton Hessian
+// (J^T J = dpsi^T A^T A dpsi) as the N point residuals, at an evaluation
+// cost independent of N. Per-point residuals for statistics are computed
 // by PointResiduals(). Depth outliers are removed before (RANSAC inliers),
 // since a robust loss cannot act on single points here.
 #pragma once
@@ -24,7 +25,8 @@
 #include <ceres/autodiff_cost_function.h>
 
 #include <Eigen/Core>
-#include <Eigen/Eigenvalues>
+#include <Eigen/QR>
+#include <algorithm>
 #include <vector>
 
 #include "problems/camera_chain.h"
@@ -47,15 +49,17 @@ struct DepthPlaneCost {
   DepthPlaneCost(const std::vector<Eigen::Vector3d>& points_in_camera,
                  const std::vector<double>& sigmas, const Rigid3& T_mount_tip)
       : T_mount_tip_(T_mount_tip) {
-    Eigen::Matrix<double, 13, 13> M = Eigen::Matrix<double, 13, 13>::Zero();
-    for (size_t i = 0; i < points_in_camera.size(); ++i) {
-      const Vector13d a = Row(points_in_camera[i], sigmas[i]);
-      M.selfadjointView<Eigen::Lower>().rankUpdate(a);
+    // R of a QR of the stacked rows A (N x 13): |A psi| = |R psi| without
+    // squaring the condition number as M = A^T A would.
+    Eigen::Matrix<double, Eigen::Dynamic, 13> A(points_in_camera.size(), 13);
+    for (size_t i = 0; i < points_in_camera.size(); ++i)
+      A.row(i) = Row(points_in_camera[i], sigmas[i]).transpose();
+    factor_.setZero();
+    if (A.rows() > 0) {
+      Eigen::HouseholderQR<Eigen::Matrix<double, Eigen::Dynamic, 13>> qr(A);
+      const int n = std::min<int>(13, A.rows());
+      factor_.topRows(n) = qr.matrixQR().topRows(n).template triangularView<Eigen::Upper>();
     }
-    M = M.selfadjointView<Eigen::Lower>();
-    Eigen::SelfAdjointEigenSolver<Eigen::Matrix<double, 13, 13>> eig(M);
-    const Vector13d d = eig.eigenvalues().cwiseMax(0.0).cwiseSqrt();
-    factor_ = d.asDiagonal() * eig.eigenvectors().transpose();
   }
 
   template <typename T>

@@ -97,7 +97,8 @@ Calibration ParseCalibration(const Reader& r, const std::string& text) {
     }
     r.Fail(root["format"], "format", "'" + cal.format + "': " + why);
   }
-  if (Reader::Has(root, "method")) cal.method = r.String(root["method"], "method");
+  if (Reader::Has(root, "method"))
+    cal.method = r.String(root["method"], "method");
   if (Reader::Has(root, "reference")) {
     cal.reference = r.String(root["reference"], "reference");
   }
@@ -139,7 +140,8 @@ Calibration ParseCalibration(const Reader& r, const std::string& text) {
   }
 
   // Extras.
-  if (Reader::Has(root, "status")) cal.status = r.String(root["status"], "status");
+  if (Reader::Has(root, "status"))
+    cal.status = r.String(root["status"], "status");
   if (Reader::Has(root, "variance_factor")) {
     cal.variance_factor =
         r.DoubleOrNan(root["variance_factor"], "variance_factor");
@@ -154,15 +156,18 @@ Calibration ParseCalibration(const Reader& r, const std::string& text) {
       ResidualGroup g;
       g.name = r.String(r.Required(n, path, "name", "the group's name"),
                         Join(path, "name"));
-      if (Reader::Has(n, "unit")) g.unit = r.String(n["unit"], Join(path, "unit"));
-      if (Reader::Has(n, "count")) g.count = r.Int(n["count"], Join(path, "count"));
-      if (Reader::Has(n, "rms")) g.rms = r.DoubleOrNan(n["rms"], Join(path, "rms"));
+      if (Reader::Has(n, "unit"))
+        g.unit = r.String(n["unit"], Join(path, "unit"));
+      if (Reader::Has(n, "count"))
+        g.count = r.Int(n["count"], Join(path, "count"));
+      if (Reader::Has(n, "rms"))
+        g.rms = r.DoubleOrNan(n["rms"], Join(path, "rms"));
       if (Reader::Has(n, "chi2")) {
         g.chi2 = r.DoubleOrNan(n["chi2"], Join(path, "chi2"));
       }
       if (Reader::Has(n, "variance_factor")) {
-        g.variance_factor = r.DoubleOrNan(n["variance_factor"],
-                                          Join(path, "variance_factor"));
+        g.variance_factor =
+            r.DoubleOrNan(n["variance_factor"], Join(path, "variance_factor"));
       }
       cal.residuals.push_back(g);
     }
@@ -175,8 +180,10 @@ Calibration ParseCalibration(const Reader& r, const std::string& text) {
       const YAML::Node n = list[i];
       r.ExpectMap(n, path);
       OutlierReport o;
-      if (Reader::Has(n, "group")) o.group = r.String(n["group"], Join(path, "group"));
-      if (Reader::Has(n, "what")) o.what = r.String(n["what"], Join(path, "what"));
+      if (Reader::Has(n, "group"))
+        o.group = r.String(n["group"], Join(path, "group"));
+      if (Reader::Has(n, "what"))
+        o.what = r.String(n["what"], Join(path, "what"));
       if (Reader::Has(n, "normalized_residual")) {
         o.normalized_residual = r.DoubleOrNan(
             n["normalized_residual"], Join(path, "normalized_residual"));
@@ -236,11 +243,16 @@ void Calibration::Set(const TransformEstimate& estimate) {
 Calibration LoadCalibration(const fs::path& file) {
   const std::string text = yaml_io::ReadTextFile(
       file, "pass a calibration file (format: touchcal-calibration/1)");
-  const Reader reader(file.string());
+  return CalibrationFromYaml(text, file.string());
+}
+
+Calibration CalibrationFromYaml(const std::string& yaml,
+                                const std::string& file_for_errors) {
+  const Reader reader(file_for_errors);
   try {
-    return ParseCalibration(reader, text);
+    return ParseCalibration(reader, yaml);
   } catch (const YAML::Exception& e) {
-    throw InputError(file.string(), "",
+    throw InputError(file_for_errors, "",
                      std::string("unexpected YAML structure: ") + e.what());
   }
 }
@@ -254,7 +266,8 @@ std::string CalibrationToYaml(const Calibration& cal) {
   out << "format: " << FormatString(cal.format) << "\n";
   out << "method: " << FormatString(cal.method) << "\n";
   out << "reference: " << FormatString(cal.reference) << "\n";
-  if (!cal.status.empty()) out << "status: " << FormatString(cal.status) << "\n";
+  if (!cal.status.empty())
+    out << "status: " << FormatString(cal.status) << "\n";
   if (cal.variance_factor != 0) {
     out << "variance_factor: " << FormatDouble(cal.variance_factor) << "\n";
   }

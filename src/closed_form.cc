@@ -173,7 +173,8 @@ ResidualGroup TouchResiduals(const Board& board, const ArmObservations& arm,
     }
     const Eigen::Vector3d r = T_board_arm * touch.p_in_arm - target;
     sum_sq += r.squaredNorm();
-    const double sigma = arm.touch_sigma / std::sqrt(std::max(1, touch.num_samples));
+    const double sigma =
+        arm.touch_sigma / std::sqrt(std::max(1, touch.num_samples));
     group.chi2 += r.squaredNorm() / (sigma * sigma);
     group.count += 3;
   }
@@ -238,7 +239,8 @@ Rigid3 ToolFrameClosedForm(const ToolPoints& points) {
   try {
     fit = points.points_in_tool.size() <= kSmallSet
               ? FitPlaneRansacSmall(points.points_in_tool, threshold)
-              : FitPlaneRansac(points.points_in_tool, {threshold, 1000, 0.999, 3});
+              : FitPlaneRansac(points.points_in_tool,
+                               {threshold, 1000, 0.999, 3});
   } catch (const CalibrationError& e) {
     throw CalibrationError(tool + ": " + e.what());
   }
@@ -261,7 +263,8 @@ Rigid3 ToolFrameClosedForm(const ToolPoints& points) {
   Eigen::Vector3d n_b = Eigen::Vector3d::UnitZ();
   if (SpreadRatio(b) > 0) {
     Plane board_plane = FitPlaneLeastSquares(b);
-    n_b = board_plane.normal.z() >= 0 ? board_plane.normal : -board_plane.normal;
+    n_b =
+        board_plane.normal.z() >= 0 ? board_plane.normal : -board_plane.normal;
   }
   Eigen::Vector3d u_b, v_b;
   PlaneBasis(n_b, &u_b, &v_b);
@@ -290,7 +293,8 @@ Rigid3 ToolFrameClosedForm(const ToolPoints& points) {
     if (height < 0) n = -n;
     if ((height < 0) != (det < 0)) {
       throw CalibrationError(
-          tool + ": the top point and the order of the touched dots disagree "
+          tool +
+          ": the top point and the order of the touched dots disagree "
           "on which side of the board is up; check the dot ids and the top "
           "touch");
     }
@@ -333,10 +337,11 @@ Rigid3 KabschRegistration(const std::vector<Eigen::Vector3d>& points_in_tool,
   Eigen::Matrix3d H = Eigen::Matrix3d::Zero();
   for (size_t i = 0; i < points_in_tool.size(); ++i)
     H += (points_in_tool[i] - ca) * (points_in_board[i] - cb).transpose();
-  Eigen::JacobiSVD<Eigen::Matrix3d> svd(H, Eigen::ComputeFullU |
-                                               Eigen::ComputeFullV);
+  Eigen::JacobiSVD<Eigen::Matrix3d> svd(
+      H, Eigen::ComputeFullU | Eigen::ComputeFullV);
   Eigen::Matrix3d D = Eigen::Matrix3d::Identity();
-  D(2, 2) = (svd.matrixV() * svd.matrixU().transpose()).determinant() < 0 ? -1 : 1;
+  D(2, 2) =
+      (svd.matrixV() * svd.matrixU().transpose()).determinant() < 0 ? -1 : 1;
   const Eigen::Matrix3d R = svd.matrixV() * D * svd.matrixU().transpose();
   return Rigid3(R, Eigen::Vector3d(cb - R * ca));
 }
@@ -376,9 +381,11 @@ std::vector<std::string> AvailableSeedMethods(const Observations& obs) {
   return methods;
 }
 
-Calibration SolveSeedMethod(const Observations& obs, const std::string& method) {
+Calibration SolveSeedMethod(const Observations& obs,
+                            const std::string& method) {
   const std::vector<std::string> available = AvailableSeedMethods(obs);
-  if (std::find(available.begin(), available.end(), method) == available.end()) {
+  if (std::find(available.begin(), available.end(), method) ==
+      available.end()) {
     std::string list;
     for (const auto& m : available) list += (list.empty() ? "" : ", ") + m;
     throw InputError("", "method",
@@ -424,14 +431,15 @@ Calibration SolveSeedMethod(const Observations& obs, const std::string& method) 
       continue;
     }
     views.push_back(&view - obs.views.data());
-    T_board_camera.push_back(SolveTool(CameraToolPoints(obs.board, view), kabsch));
+    T_board_camera.push_back(
+        SolveTool(CameraToolPoints(obs.board, view), kabsch));
   }
   if (views.empty()) {
-    throw CalibrationError(
-        "the marker (" + obs.board.marker.dictionary + " id " +
-        std::to_string(obs.board.marker.id) + ") was found in no usable view " +
-        "of " + std::to_string(obs.views.size()) +
-        "; check the dictionary, id and images");
+    throw CalibrationError("the marker (" + obs.board.marker.dictionary +
+                           " id " + std::to_string(obs.board.marker.id) +
+                           ") was found in no usable view " + "of " +
+                           std::to_string(obs.views.size()) +
+                           "; check the dictionary, id and images");
   }
 
   std::vector<Rigid3> T_camera_board_model;  // per used view, for residuals
@@ -470,12 +478,14 @@ Calibration SolveSeedMethod(const Observations& obs, const std::string& method) 
       T_board_mount = board_arm->T_parent_child;
       std::vector<Rigid3> Xs;
       for (size_t k = 0; k < views.size(); ++k)
-        Xs.push_back((T_board_mount * T_arm_tip[k]).inverse() * T_board_camera[k]);
+        Xs.push_back((T_board_mount * T_arm_tip[k]).inverse() *
+                     T_board_camera[k]);
       X = AverageTransforms(Xs);
     }
     cal.Set({mount + "_tip", "camera", X, std::nullopt});
     for (size_t k = 0; k < views.size(); ++k)
-      T_camera_board_model.push_back((T_board_mount * T_arm_tip[k] * X).inverse());
+      T_camera_board_model.push_back(
+          (T_board_mount * T_arm_tip[k] * X).inverse());
   }
   cal.residuals.push_back(CornerResiduals(obs, views, T_camera_board_model));
   return cal;

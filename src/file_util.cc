@@ -161,9 +161,9 @@ void WriteFileAtomic(const fs::path& path, const std::string& content,
   fs::path tmp;
   int fd = -1;
   for (int attempt = 0; attempt < 100 && fd < 0; ++attempt) {
-    tmp = parent / ("." + path.filename().string() + ".tmp." +
-                    std::to_string(::getpid()) + "." +
-                    std::to_string(counter++));
+    tmp =
+        parent / ("." + path.filename().string() + ".tmp." +
+                  std::to_string(::getpid()) + "." + std::to_string(counter++));
     fd = ::open(tmp.c_str(), O_WRONLY | O_CREAT | O_EXCL | O_CLOEXEC, 0666);
     if (fd < 0 && errno != EEXIST) {
       ThrowOutput(path, "cannot create a temporary file in " + Quoted(parent),

@@ -53,10 +53,11 @@ Rigid3 Join(const cv::Mat& R, const cv::Mat& t) {
   cv::cv2eigen(R64, Re);
   cv::cv2eigen(t64.reshape(1, 3), te);
   // OpenCV's linear solvers may return a slightly non-orthonormal R.
-  Eigen::JacobiSVD<Eigen::Matrix3d> svd(Re, Eigen::ComputeFullU |
-                                                Eigen::ComputeFullV);
+  Eigen::JacobiSVD<Eigen::Matrix3d> svd(
+      Re, Eigen::ComputeFullU | Eigen::ComputeFullV);
   Eigen::Matrix3d D = Eigen::Matrix3d::Identity();
-  if ((svd.matrixU() * svd.matrixV().transpose()).determinant() < 0) D(2, 2) = -1;
+  if ((svd.matrixU() * svd.matrixV().transpose()).determinant() < 0)
+    D(2, 2) = -1;
   return Rigid3(Eigen::Matrix3d(svd.matrixU() * D * svd.matrixV().transpose()),
                 te);
 }
@@ -79,13 +80,15 @@ HandEyeResult SolveHandEye(const std::vector<Rigid3>& T_arm_tip,
     throw CalibrationError("hand-eye: unknown OpenCV method '" + method + "'");
   }
   if (T_arm_tip.size() != T_camera_board.size()) {
-    throw CalibrationError("hand-eye: arm poses and marker poses differ in "
-                           "number");
+    throw CalibrationError(
+        "hand-eye: arm poses and marker poses differ in "
+        "number");
   }
   if (T_arm_tip.size() < 3) {
-    throw CalibrationError(
-        "hand-eye (" + method + "): needs at least 3 views with the marker "
-        "and an arm pose, got " + std::to_string(T_arm_tip.size()));
+    throw CalibrationError("hand-eye (" + method +
+                           "): needs at least 3 views with the marker "
+                           "and an arm pose, got " +
+                           std::to_string(T_arm_tip.size()));
   }
   HandEyeResult result;
   try {
@@ -96,14 +99,15 @@ HandEyeResult SolveHandEye(const std::vector<Rigid3>& T_arm_tip,
         Split(T_camera_board[i], &R_t2c, &t_t2c);
       }
       cv::Mat R_c2g, t_c2g;
-      cv::calibrateHandEye(R_g2b, t_g2b, R_t2c, t_t2c, R_c2g, t_c2g,
-                           static_cast<cv::HandEyeCalibrationMethod>(chosen->id));
+      cv::calibrateHandEye(
+          R_g2b, t_g2b, R_t2c, t_t2c, R_c2g, t_c2g,
+          static_cast<cv::HandEyeCalibrationMethod>(chosen->id));
       result.T_tip_camera = Join(R_c2g, t_c2g);
       // Z from the chain, averaged on SE(3): Z_i = T_B_C(i) X^-1 T_A_E(i)^-1.
       std::vector<Rigid3> Z;
       for (size_t i = 0; i < T_arm_tip.size(); ++i)
-        Z.push_back(T_camera_board[i].inverse() * result.T_tip_camera.inverse() *
-                    T_arm_tip[i].inverse());
+        Z.push_back(T_camera_board[i].inverse() *
+                    result.T_tip_camera.inverse() * T_arm_tip[i].inverse());
       result.T_board_arm = AverageTransforms(Z);
     } else {
       std::vector<cv::Mat> R_w2c, t_w2c, R_b2g, t_b2g;
@@ -119,8 +123,8 @@ HandEyeResult SolveHandEye(const std::vector<Rigid3>& T_arm_tip,
       result.T_tip_camera = Join(R_g2c, t_g2c).inverse();
     }
   } catch (const cv::Exception& e) {
-    throw CalibrationError("hand-eye (" + method + "): OpenCV failed: " +
-                           e.what());
+    throw CalibrationError("hand-eye (" + method +
+                           "): OpenCV failed: " + e.what());
   }
   if (!result.T_tip_camera.t.allFinite() ||
       !result.T_tip_camera.q.coeffs().allFinite() ||

@@ -4,7 +4,6 @@
 #include <Eigen/SVD>
 #include <algorithm>
 #include <cmath>
-#include <map>
 #include <opencv2/aruco.hpp>
 #include <opencv2/calib3d.hpp>
 #include <opencv2/imgproc.hpp>
@@ -14,8 +13,9 @@
 namespace touchcal {
 namespace {
 
-const cv::TermCriteria kUndistortCriteria(
-    cv::TermCriteria::COUNT | cv::TermCriteria::EPS, 100, 1e-15);
+const cv::TermCriteria kUndistortCriteria(cv::TermCriteria::COUNT |
+                                              cv::TermCriteria::EPS,
+                                          100, 1e-15);
 
 // Ideal (undistorted) pixel coordinates <-> pixels. Lines are straight only
 // in ideal coordinates, so the edge fit lives there.
@@ -23,7 +23,8 @@ std::vector<Eigen::Vector2d> ToIdealPixels(
     const std::vector<Eigen::Vector2d>& pixels, const ColorIntrinsics& K) {
   if (!K.HasDistortion()) return pixels;
   std::vector<Eigen::Vector2d> n = UndistortToNormalized(pixels, K);
-  for (auto& p : n) p = Eigen::Vector2d(K.fx * p.x() + K.cx, K.fy * p.y() + K.cy);
+  for (auto& p : n)
+    p = Eigen::Vector2d(K.fx * p.x() + K.cx, K.fy * p.y() + K.cy);
   return n;
 }
 
@@ -152,15 +153,17 @@ EdgeFit FitEdge(const cv::Mat& grey, const std::vector<Eigen::Vector2d>& ideal,
       const double d = r.dot(normal), u = r.dot(dir);
       if (d < -w_in || d > w_out) continue;
       if (std::abs(u) > 0.5 * length - corner_gap) continue;
-      band.push_back({d, u / length,
-                      static_cast<double>(grey.at<uint8_t>(pixel_of[i]))});
+      band.push_back(
+          {d, u / length, static_cast<double>(grey.at<uint8_t>(pixel_of[i]))});
     }
     if (band.size() < 20) return fit;
     Eigen::Matrix<double, 7, 1> p;
     if (!FitStepModel(band, std::max(w_in, w_out), &p)) return fit;
     // Edge at t: mid + dir * t * length + normal * (e0 + e1 t).
-    const Eigen::Vector2d pa = mid - 0.5 * length * dir + normal * (p(4) - 0.5 * p(5));
-    const Eigen::Vector2d pb = mid + 0.5 * length * dir + normal * (p(4) + 0.5 * p(5));
+    const Eigen::Vector2d pa =
+        mid - 0.5 * length * dir + normal * (p(4) - 0.5 * p(5));
+    const Eigen::Vector2d pb =
+        mid + 0.5 * length * dir + normal * (p(4) + 0.5 * p(5));
     a = pa;
     b = pb;
     fit.ok = true;
@@ -182,40 +185,6 @@ bool IntersectLines(const EdgeFit& l1, const EdgeFit& l2, Eigen::Vector2d* x) {
 }
 
 }  // namespace
-
-int ArucoDictionaryId(const std::string& name) {
-  static const std::map<std::string, int> kIds = {
-      {"DICT_4X4_50", cv::aruco::DICT_4X4_50},
-      {"DICT_4X4_100", cv::aruco::DICT_4X4_100},
-      {"DICT_4X4_250", cv::aruco::DICT_4X4_250},
-      {"DICT_4X4_1000", cv::aruco::DICT_4X4_1000},
-      {"DICT_5X5_50", cv::aruco::DICT_5X5_50},
-      {"DICT_5X5_100", cv::aruco::DICT_5X5_100},
-      {"DICT_5X5_250", cv::aruco::DICT_5X5_250},
-      {"DICT_5X5_1000", cv::aruco::DICT_5X5_1000},
-      {"DICT_6X6_50", cv::aruco::DICT_6X6_50},
-      {"DICT_6X6_100", cv::aruco::DICT_6X6_100},
-      {"DICT_6X6_250", cv::aruco::DICT_6X6_250},
-      {"DICT_6X6_1000", cv::aruco::DICT_6X6_1000},
-      {"DICT_7X7_50", cv::aruco::DICT_7X7_50},
-      {"DICT_7X7_100", cv::aruco::DICT_7X7_100},
-      {"DICT_7X7_250", cv::aruco::DICT_7X7_250},
-      {"DICT_7X7_1000", cv::aruco::DICT_7X7_1000},
-      {"DICT_ARUCO_ORIGINAL", cv::aruco::DICT_ARUCO_ORIGINAL},
-      {"DICT_APRILTAG_16h5", cv::aruco::DICT_APRILTAG_16h5},
-      {"DICT_APRILTAG_25h9", cv::aruco::DICT_APRILTAG_25h9},
-      {"DICT_APRILTAG_36h10", cv::aruco::DICT_APRILTAG_36h10},
-      {"DICT_APRILTAG_36h11", cv::aruco::DICT_APRILTAG_36h11},
-  };
-  const auto it = kIds.find(name);
-  if (it == kIds.end()) {
-    throw InputError("session.yaml", "board.marker.dictionary",
-                     "unknown ArUco dictionary '" + name +
-                         "'; expected an OpenCV predefined name such as "
-                         "DICT_4X4_50");
-  }
-  return it->second;
-}
 
 std::array<Eigen::Vector3d, 4> MarkerCornersInBoard(double size) {
   const double h = 0.5 * size;
@@ -286,8 +255,10 @@ bool RefineCornersByEdgeLines(const cv::Mat& grey,
   const double grow = std::max(w_in, w_out) + 3.0;
   const int ix0 = std::max(0, static_cast<int>(std::floor(x0 - grow)));
   const int iy0 = std::max(0, static_cast<int>(std::floor(y0 - grow)));
-  const int ix1 = std::min(grey.cols - 1, static_cast<int>(std::ceil(x1 + grow)));
-  const int iy1 = std::min(grey.rows - 1, static_cast<int>(std::ceil(y1 + grow)));
+  const int ix1 =
+      std::min(grey.cols - 1, static_cast<int>(std::ceil(x1 + grow)));
+  const int iy1 =
+      std::min(grey.rows - 1, static_cast<int>(std::ceil(y1 + grow)));
   if (ix1 <= ix0 || iy1 <= iy0) return false;
   std::vector<cv::Point> pixel_of;
   std::vector<Eigen::Vector2d> pix;
@@ -302,9 +273,9 @@ bool RefineCornersByEdgeLines(const cv::Mat& grey,
   for (const auto& c : ideal_corners) centre += 0.25 * c;
   std::array<EdgeFit, 4> edges;
   for (int k = 0; k < 4; ++k) {
-    edges[k] = FitEdge(grey, ideal, pixel_of, ideal_corners[k],
-                       ideal_corners[(k + 1) % 4], centre, w_in, w_out,
-                       corner_gap);
+    edges[k] =
+        FitEdge(grey, ideal, pixel_of, ideal_corners[k],
+                ideal_corners[(k + 1) % 4], centre, w_in, w_out, corner_gap);
     if (!edges[k].ok) return false;
   }
   // Corner k is where edge k-1 (from corner k-1) meets edge k.
@@ -316,7 +287,8 @@ bool RefineCornersByEdgeLines(const cv::Mat& grey,
       FromIdealPixels(refined_ideal, intrinsics);
   // The refinement corrects sub-pixel biases; a large move means a bad fit.
   for (int k = 0; k < 4; ++k)
-    if ((refined[k] - start[k]).norm() > std::max(2.0, 0.5 * cell)) return false;
+    if ((refined[k] - start[k]).norm() > std::max(2.0, 0.5 * cell))
+      return false;
   for (int k = 0; k < 4; ++k) (*corners)[k] = refined[k];
   return true;
 }
@@ -325,8 +297,15 @@ MarkerDetection DetectMarker(const cv::Mat& grey, const Marker& marker,
                              const ColorIntrinsics& intrinsics,
                              const MarkerDetectionOptions& options) {
   MarkerDetection result;
+  const int dictionary_id = ArucoDictionaryId(marker.dictionary);
+  if (dictionary_id < 0) {
+    throw InputError("session.yaml", "board.marker.dictionary",
+                     "unknown ArUco dictionary '" + marker.dictionary +
+                         "'; expected an OpenCV predefined name such as "
+                         "DICT_4X4_50");
+  }
   const cv::Ptr<cv::aruco::Dictionary> dictionary =
-      cv::aruco::getPredefinedDictionary(ArucoDictionaryId(marker.dictionary));
+      cv::aruco::getPredefinedDictionary(dictionary_id);
   cv::Ptr<cv::aruco::DetectorParameters> params =
       cv::aruco::DetectorParameters::create();
   params->cornerRefinementMethod = cv::aruco::CORNER_REFINE_SUBPIX;
@@ -346,14 +325,15 @@ MarkerDetection DetectMarker(const cv::Mat& grey, const Marker& marker,
     if (area <= best_area) continue;
     best_area = area;
     for (int k = 0; k < 4; ++k)
-      result.corners_subpix_px[k] = Eigen::Vector2d(found[i][k].x, found[i][k].y);
+      result.corners_subpix_px[k] =
+          Eigen::Vector2d(found[i][k].x, found[i][k].y);
   }
   if (result.candidates_with_id == 0) return result;
   result.found = true;
   if (result.candidates_with_id > 1) {
-    result.warnings.push_back(
-        std::to_string(result.candidates_with_id) + " markers with id " +
-        std::to_string(marker.id) + " found; the largest is used");
+    result.warnings.push_back(std::to_string(result.candidates_with_id) +
+                              " markers with id " + std::to_string(marker.id) +
+                              " found; the largest is used");
   }
   result.corners_px = result.corners_subpix_px;
   if (options.edge_line_refinement) {
@@ -368,6 +348,64 @@ MarkerDetection DetectMarker(const cv::Mat& grey, const Marker& marker,
     }
   }
   return result;
+}
+
+std::vector<std::pair<int, Eigen::Vector2d>> DetectDotCentres(
+    const cv::Mat& grey, const std::vector<Eigen::Vector2d>& predicted_px,
+    const std::vector<double>& search_radius_px) {
+  std::vector<std::pair<int, Eigen::Vector2d>> found;
+  if (grey.empty() || grey.type() != CV_8UC1) return found;
+  for (size_t i = 0; i < predicted_px.size(); ++i) {
+    const double r = std::max(3.0, search_radius_px[i]);
+    constexpr double kTaper = 1.5;  // px, half-width of the window's edge
+    const int reach = static_cast<int>(std::ceil(r + kTaper)) + 1;
+    Eigen::Vector2d c = predicted_px[i];
+    bool ok = false;
+    for (int it = 0; it < 30; ++it) {
+      const int cx = static_cast<int>(std::lround(c.x()));
+      const int cy = static_cast<int>(std::lround(c.y()));
+      if (cx - reach < 0 || cy - reach < 0 || cx + reach >= grey.cols ||
+          cy + reach >= grey.rows)
+        break;  // too close to the image border
+      std::vector<double> values;
+      for (int y = cy - reach; y <= cy + reach; ++y)
+        for (int x = cx - reach; x <= cx + reach; ++x)
+          if (std::hypot(x - c.x(), y - c.y()) <= r)
+            values.push_back(grey.at<uint8_t>(y, x));
+      if (values.size() < 9) break;
+      std::sort(values.begin(), values.end());
+      const double ink = values.front();
+      const double paper =
+          values[static_cast<size_t>(0.9 * (values.size() - 1))];
+      if (paper - ink < 30) break;  // no dark dot here
+      // Darkness in [0, 1] with a small dead zone against noise on paper,
+      // times a window that falls linearly to 0 over +/- kTaper around r.
+      double sw = 0;
+      Eigen::Vector2d m = Eigen::Vector2d::Zero();
+      for (int y = cy - reach; y <= cy + reach; ++y)
+        for (int x = cx - reach; x <= cx + reach; ++x) {
+          const double d = std::hypot(x - c.x(), y - c.y());
+          const double window =
+              std::clamp((r + kTaper - d) / (2 * kTaper), 0.0, 1.0);
+          if (window <= 0) continue;
+          double dark = (paper - grey.at<uint8_t>(y, x)) / (paper - ink);
+          dark = std::clamp((dark - 0.1) / 0.9, 0.0, 1.0);
+          sw += window * dark;
+          m += window * dark * Eigen::Vector2d(x, y);
+        }
+      if (sw < 2.0) break;  // less than ~2 px of ink
+      const Eigen::Vector2d next = m / sw;
+      const double step = (next - c).norm();
+      c = next;
+      if ((c - predicted_px[i]).norm() > r) break;
+      if (step < 1e-4) {
+        ok = true;
+        break;
+      }
+    }
+    if (ok) found.emplace_back(static_cast<int>(i), c);
+  }
+  return found;
 }
 
 Rigid3 SolveMarkerPose(const MarkerCorners& corners_px, double marker_size,

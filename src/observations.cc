@@ -27,8 +27,8 @@ std::vector<ArmObservations> ObserveArms(const Session& session) {
     obs.touch_sigma = arm.touch_sigma;
     for (size_t k = 0; k < arm.touches.size(); ++k) {
       const Touch& touch = arm.touches[k];
-      const std::string field = "arms[" + std::to_string(a) + "].touches[" +
-                                std::to_string(k) + "]";
+      const std::string field =
+          "arms[" + std::to_string(a) + "].touches[" + std::to_string(k) + "]";
       // Sessions from LoadSession are valid already; these guard sessions
       // built in memory.
       if (touch.samples.empty()) {
@@ -45,9 +45,9 @@ std::vector<ArmObservations> ObserveArms(const Session& session) {
       } else {
         t.dot_index = session.board.DotIndex(touch.dot);
         if (t.dot_index < 0) {
-          throw InputError(SessionFileName(session), field + ".dot",
-                           "dot id " + std::to_string(touch.dot) +
-                               " is not on the board");
+          throw InputError(
+              SessionFileName(session), field + ".dot",
+              "dot id " + std::to_string(touch.dot) + " is not on the board");
         }
       }
       t.p_in_arm = touch.Mean();

@@ -26,6 +26,29 @@ double DistanceToMarkerEdge(double x, double y, double s) {
   return std::hypot(dx, dy);
 }
 
+// Reference dots near where the aligned pose puts them.
+void DetectViewDots(const cv::Mat& grey, const Board& board,
+                    const Camera& camera, const ObserveOptions& options,
+                    ViewObservations* view) {
+  std::vector<Eigen::Vector3d> p;
+  std::vector<double> radius_px;
+  for (const auto& dot : board.dots) {
+    p.push_back(view->T_camera_board_aligned * dot.xyz);
+    radius_px.push_back(camera.color.fx * options.dot_search_radius /
+                        std::max(p.back().z(), 1e-3));
+  }
+  for (const auto& q : p)
+    if (q.z() <= 0) return;
+  const auto found =
+      DetectDotCentres(grey, ProjectPoints(p, camera.color), radius_px);
+  view->dots_px = found;
+  if (found.size() < board.dots.size()) {
+    view->warnings.push_back(std::to_string(board.dots.size() - found.size()) +
+                             " of " + std::to_string(board.dots.size()) +
+                             " reference dots not found in colour");
+  }
+}
+
 std::string ViewLabel(const Session& session, size_t i) {
   return "view " + std::to_string(i) + " (" + session.views[i].color + ")";
 }
@@ -58,8 +81,8 @@ std::vector<Eigen::Vector3d> ExtractBoardDepthPoints(
   std::vector<Eigen::Vector3d> rim;
   for (int k = 0; k < 64; ++k) {
     const double a = 2 * M_PI * k / 64;
-    rim.push_back(T_camera_board *
-                  Eigen::Vector3d(radius * std::cos(a), radius * std::sin(a), 0));
+    rim.push_back(T_camera_board * Eigen::Vector3d(radius * std::cos(a),
+                                                   radius * std::sin(a), 0));
   }
   for (const auto& p : rim)
     if (p.z() <= 0) return points;  // region not in front of the camera
@@ -99,14 +122,16 @@ std::vector<Eigen::Vector3d> ExtractBoardDepthPoints(
     if (std::abs(nr) < 1e-9) continue;
     const double lambda = -d / nr;  // = predicted z, since r.z = 1
     if (lambda <= 0) continue;
-    const Eigen::Vector3d p_board = R.transpose() * (lambda * r - T_camera_board.t);
+    const Eigen::Vector3d p_board =
+        R.transpose() * (lambda * r - T_camera_board.t);
     if (p_board.head<2>().norm() > keep_radius) continue;
     if (DistanceToMarkerEdge(p_board.x(), p_board.y(), s) < options.edge_margin)
       continue;
     if (std::abs(z_measured[i] - lambda) > 0.02 + 0.05 * lambda) continue;
     points.push_back(z_measured[i] * r);
   }
-  if (options.max_depth_points > 0 && points.size() > options.max_depth_points) {
+  if (options.max_depth_points > 0 &&
+      points.size() > options.max_depth_points) {
     // Uniform subsample (deterministic).
     std::vector<Eigen::Vector3d> kept;
     kept.reserve(options.max_depth_points);
@@ -160,9 +185,9 @@ void CompleteViewGeometry(const Board& board, const Camera& camera,
   const double inlier_fraction =
       static_cast<double>(fit.inliers.size()) / view->depth_points.size();
   if (inlier_fraction < 0.5) {
-    view->warnings.push_back("only " +
-                             std::to_string(static_cast<int>(100 * inlier_fraction)) +
-                             " % of the board's depth points fit its plane");
+    view->warnings.push_back(
+        "only " + std::to_string(static_cast<int>(100 * inlier_fraction)) +
+        " % of the board's depth points fit its plane");
   }
   const double tilt_deg =
       std::acos(std::clamp(fit.plane.normal.dot(T_pnp.rotation().col(2)), -1.0,
@@ -198,8 +223,8 @@ Observations Observe(const Session& session, const ObserveOptions& options) {
     view.view_index = i;
     view.T_arm_tip = view_in.arm_pose;
     const cv::Mat grey = LoadColorImage(session, i);
-    const MarkerDetection detection =
-        DetectMarker(grey, session.board.marker, camera.color, detection_options);
+    const MarkerDetection detection = DetectMarker(
+        grey, session.board.marker, camera.color, detection_options);
     for (const auto& w : detection.warnings) view.warnings.push_back(w);
     view.marker_found = detection.found;
     if (!detection.found) {
@@ -208,16 +233,18 @@ Observations Observe(const Session& session, const ObserveOptions& options) {
                               " not found");
     } else {
       view.corners_px = detection.corners_px;
-      const Rigid3 T_pnp =
-          SolveMarkerPose(view.corners_px, session.board.marker.size, camera.color);
+      const Rigid3 T_pnp = SolveMarkerPose(
+          view.corners_px, session.board.marker.size, camera.color);
       if (view_in.depth.empty()) {
         view.warnings.push_back("no depth image");
       } else {
         const cv::Mat depth = LoadDepthImage(session, i);
-        view.depth_points = ExtractBoardDepthPoints(depth, camera, session.board,
-                                                    T_pnp, options);
+        view.depth_points = ExtractBoardDepthPoints(
+            depth, camera, session.board, T_pnp, options);
       }
       CompleteViewGeometry(session.board, camera, options, &view);
+      if (options.detect_dots)
+        DetectViewDots(grey, session.board, camera, options, &view);
     }
     for (const auto& w : view.warnings)
       obs.warnings.push_back(ViewLabel(session, i) + ": " + w);

@@ -16,9 +16,10 @@
 namespace touchcal {
 namespace {
 
-// Below this ratio of the second to the first singular value of the centred
-// points they are treated as collinear (pure round-off level).
-constexpr double kCollinearRatio = 1e-9;
+// Below this ratio of the second to the first eigenvalue of the scatter
+// matrix the points are treated as collinear (round-off level: the scatter
+// squares the points' condition number).
+constexpr double kCollinearRatio = 1e-12;
 
 Plane LeastSquaresOnSubset(const std::vector<Eigen::Vector3d>& points,
                            const std::vector<size_t>& subset) {
@@ -85,7 +86,7 @@ Plane FitPlaneLeastSquares(const std::vector<Eigen::Vector3d>& points) {
   for (const auto& p : points) scatter += (p - c) * (p - c).transpose();
   Eigen::JacobiSVD<Eigen::Matrix3d> svd(scatter, Eigen::ComputeFullV);
   const Eigen::Vector3d s = svd.singularValues();  // eigenvalues, descending
-  if (!(s(0) > 0) || std::sqrt(s(1)) <= kCollinearRatio * std::sqrt(s(0))) {
+  if (!(s(0) > 0) || s(1) <= kCollinearRatio * s(0)) {
     throw CalibrationError(
         "plane fit: the points are collinear or coincide; no plane is "
         "defined");

@@ -241,6 +241,12 @@ void CalibrationProblem::AddCamera() {
         const double proj = std::max(std::abs(n_in_camera.dot(p)) / p.z(), 0.2);
         data.sigmas.push_back(sigma_z * proj);
       }
+      if (options_.depth_effective_points > 0 &&
+          data.points.size() > static_cast<size_t>(options_.depth_effective_points)) {
+        const double inflate =
+            std::sqrt(static_cast<double>(data.points.size()) / options_.depth_effective_points);
+        for (double& s : data.sigmas) s *= inflate;
+      }
       auto& nu = depth_nuisance_[view.view_index];
       nu = {0, 0, 0};
       ResidualEntry e;

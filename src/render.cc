@@ -134,19 +134,6 @@ cv::Mat MarkerCells(const Marker& marker, const std::string& source) {
   return cells;
 }
 
-double SimDepthField::Evaluate(const ColorIntrinsics& K, double u, double v,
-                               const Eigen::Vector3d& p_in_camera) const {
-  double e = offset + tilt.x() * (u - K.cx) / (0.5 * K.width) +
-             tilt.y() * (v - K.cy) / (0.5 * K.height);
-  for (size_t k = 0; k < wave_directions.size(); ++k) {
-    e += wave_amplitude *
-         std::sin(2 * M_PI * wave_directions[k].dot(p_in_camera.head<2>()) /
-                      wave_length +
-                  wave_phases[k]);
-  }
-  return e;
-}
-
 SimDepthField DrawDepthField(const SimDepthError& error, bool enabled,
                              std::mt19937& rng) {
   std::normal_distribution<double> n01(0.0, 1.0);
@@ -383,7 +370,9 @@ Board CircleBoard(int num_dots, double radius, double marker_size) {
     d.id = i;
     d.xyz = Eigen::Vector3d(radius * std::cos(a), radius * std::sin(a), 0.0);
     // Round to the micrometre like a printed drawing's coordinates.
-    for (int k = 0; k < 2; ++k) d.xyz[k] = std::round(d.xyz[k] * 1e6) / 1e6;
+    // (+ 0.0 turns a rounded -0 into 0.)
+    for (int k = 0; k < 2; ++k)
+      d.xyz[k] = std::round(d.xyz[k] * 1e6) / 1e6 + 0.0;
     b.dots.push_back(d);
   }
   TopPoint top;
@@ -393,4 +382,18 @@ Board CircleBoard(int num_dots, double radius, double marker_size) {
 }
 
 }  // namespace sim
+
+double SimDepthField::Evaluate(const ColorIntrinsics& K, double u, double v,
+                               const Eigen::Vector3d& p_in_camera) const {
+  double e = offset + tilt.x() * (u - K.cx) / (0.5 * K.width) +
+             tilt.y() * (v - K.cy) / (0.5 * K.height);
+  for (size_t k = 0; k < wave_directions.size(); ++k) {
+    e += wave_amplitude *
+         std::sin(2 * M_PI * wave_directions[k].dot(p_in_camera.head<2>()) /
+                      wave_length +
+                  wave_phases[k]);
+  }
+  return e;
+}
+
 }  // namespace touchcal

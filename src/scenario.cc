@@ -124,6 +124,15 @@ std::vector<std::string> BuiltinScenarioNames() {
           "noise-free-ecm"};
 }
 
+namespace {
+std::string BuiltinNameList() {
+  std::string names;
+  for (const std::string& n : BuiltinScenarioNames())
+    names += (names.empty() ? "" : ", ") + n;
+  return names;
+}
+}  // namespace
+
 Scenario BuiltinScenario(const std::string& name) {
   if (name == "paper-fixed-camera") return PaperFixedCamera();
   if (name == "ecm-mounted") return EcmMounted();
@@ -140,12 +149,9 @@ Scenario BuiltinScenario(const std::string& name) {
     MakeNoiseFree(&s);
     return s;
   }
-  std::string names;
-  for (const std::string& n : BuiltinScenarioNames())
-    names += (names.empty() ? "" : ", ") + n;
-  throw InputError("", "scenario",
-                   "unknown built-in scenario '" + name +
-                       "'; expected one of " + names + " or a YAML file");
+  throw InputError(name, "scenario",
+                   "not a built-in scenario (" + BuiltinNameList() +
+                       ") and not an existing scenario YAML file");
 }
 
 // ---- scenario files -------------------------------------------------------
@@ -360,8 +366,7 @@ Scenario LoadScenario(const std::filesystem::path& file) {
   if (!in) {
     throw InputError(source, "",
                      "cannot read the scenario file; give a built-in name (" +
-                         std::string("e.g. paper-fixed-camera") +
-                         ") or an existing YAML file");
+                         BuiltinNameList() + ") or an existing YAML file");
   }
   std::stringstream text;
   text << in.rdbuf();
@@ -406,12 +411,13 @@ Scenario LoadScenario(const std::filesystem::path& file) {
 
   std::string base = "paper-fixed-camera";
   ReadString(rd, root, "", "base", &base);
-  Scenario s;
-  try {
-    s = BuiltinScenario(base);
-  } catch (const InputError& e) {
-    rd.Fail(root["base"], "base", e.what());
+  const auto builtins = BuiltinScenarioNames();
+  if (std::find(builtins.begin(), builtins.end(), base) == builtins.end()) {
+    rd.Fail(root["base"], "base",
+            "unknown base scenario '" + base + "'; expected one of " +
+                BuiltinNameList());
   }
+  Scenario s = BuiltinScenario(base);
   s.name = file.stem().string();
   ReadString(rd, root, "", "name", &s.name);
 

@@ -13,12 +13,11 @@
 #include <fstream>
 #include <limits>
 #include <map>
-#include <set>
-#include <sstream>
-
 #include <opencv2/aruco.hpp>
 #include <opencv2/imgcodecs.hpp>
 #include <opencv2/imgproc.hpp>
+#include <set>
+#include <sstream>
 
 #include "touchcal/errors.h"
 #include "touchcal/file_util.h"
@@ -132,8 +131,9 @@ class SessionParser {
     if (format == kSessionFormat) return format;
     std::string why;
     if (format.rfind("touchcal-calibration/", 0) == 0) {
-      why = "this is a calibration file, not a session; pass the session "
-            "folder or its session.yaml";
+      why =
+          "this is a calibration file, not a session; pass the session "
+          "folder or its session.yaml";
     } else if (format.rfind("touchcal-session/", 0) == 0) {
       why = "this version is not supported; this touchcal reads " +
             std::string(kSessionFormat);
@@ -147,16 +147,16 @@ class SessionParser {
                   const std::string& unit_hint) {
     const double v = r_.Double(node, field);
     if (!(v > 0)) {
-      r_.Fail(node, field, "is " + Num(v) + "; must be > 0 (" + unit_hint +
-                               ")");
+      r_.Fail(node, field,
+              "is " + Num(v) + "; must be > 0 (" + unit_hint + ")");
     }
     return v;
   }
 
   // A positive length that must be below max_m; larger values are reported
   // as millimetres.
-  double Length(const YAML::Node& node, const std::string& field,
-                double max_m, const std::string& hint) {
+  double Length(const YAML::Node& node, const std::string& field, double max_m,
+                const std::string& hint) {
     const double v = Positive(node, field, hint);
     if (v > max_m) {
       r_.Fail(node, field,
@@ -183,8 +183,9 @@ class SessionParser {
     const std::string path = "board.marker";
     r_.ExpectMap(node, path);
     Marker m;
-    const YAML::Node dict = r_.Required(
-        node, path, "dictionary", "an OpenCV dictionary name, e.g. DICT_4X4_50");
+    const YAML::Node dict =
+        r_.Required(node, path, "dictionary",
+                    "an OpenCV dictionary name, e.g. DICT_4X4_50");
     m.dictionary = r_.String(dict, Join(path, "dictionary"));
     const int dict_id = ArucoDictionaryId(m.dictionary);
     if (dict_id < 0) {
@@ -199,14 +200,15 @@ class SessionParser {
                   "of " +
                   names);
     }
-    const YAML::Node id = r_.Required(node, path, "id",
-                                      "the marker's id in its dictionary");
+    const YAML::Node id =
+        r_.Required(node, path, "id", "the marker's id in its dictionary");
     m.id = r_.Int(id, Join(path, "id"));
-    const int size = cv::aruco::getPredefinedDictionary(dict_id)->bytesList.rows;
+    const int size =
+        cv::aruco::getPredefinedDictionary(dict_id)->bytesList.rows;
     if (m.id < 0 || m.id >= size) {
       r_.Fail(id, Join(path, "id"),
-              "is " + std::to_string(m.id) + "; " + m.dictionary + " has ids 0 to " +
-                  std::to_string(size - 1));
+              "is " + std::to_string(m.id) + "; " + m.dictionary +
+                  " has ids 0 to " + std::to_string(size - 1));
     }
     m.size = Length(r_.Required(node, path, "size",
                                 "the side of the black square in metres, "
@@ -271,12 +273,12 @@ class SessionParser {
       r_.ExpectMap(tol, "board.tolerance");
       const std::string hint = "a 1-sigma manufacturing error in metres";
       if (Reader::Has(tol, "in_plane")) {
-        b.tolerance.in_plane = Length(tol["in_plane"],
-                                      "board.tolerance.in_plane", 0.01, hint);
+        b.tolerance.in_plane =
+            Length(tol["in_plane"], "board.tolerance.in_plane", 0.01, hint);
       }
       if (Reader::Has(tol, "flatness")) {
-        b.tolerance.flatness = Length(tol["flatness"],
-                                      "board.tolerance.flatness", 0.01, hint);
+        b.tolerance.flatness =
+            Length(tol["flatness"], "board.tolerance.flatness", 0.01, hint);
       }
     }
     return b;
@@ -286,8 +288,8 @@ class SessionParser {
                    const Board& board) {
     r_.ExpectMap(node, path);
     Touch t;
-    const YAML::Node dot = r_.Required(
-        node, path, "dot", "the id of the touched dot, or 'top'");
+    const YAML::Node dot =
+        r_.Required(node, path, "dot", "the id of the touched dot, or 'top'");
     if (dot.IsScalar() && dot.Scalar() == "top") {
       t.is_top = true;
       if (!board.top) {
@@ -306,8 +308,8 @@ class SessionParser {
         for (const Dot& d : board.dots) ids.push_back(d.id);
         r_.Fail(dot, Join(path, "dot"),
                 "dot id " + std::to_string(t.dot) +
-                    " is not on the board (board.dots has ids " +
-                    JoinIds(ids) + "); fix the id or add the dot");
+                    " is not on the board (board.dots has ids " + JoinIds(ids) +
+                    "); fix the id or add the dot");
       }
     }
     const bool has_xyz = Reader::Has(node, "xyz");
@@ -395,7 +397,8 @@ class SessionParser {
         for (size_t k = 0; k < touches.size(); ++k) {
           arm.touches.push_back(
               ParseTouch(touches[k], Index(tpath, k), s->board));
-          if (!arm.touches.back().is_top) distinct.insert(arm.touches.back().dot);
+          if (!arm.touches.back().is_top)
+            distinct.insert(arm.touches.back().dot);
         }
         if (distinct.size() < 3 && !(carries_camera && touches.size() == 0)) {
           r_.Fail(touches, tpath,
@@ -412,13 +415,15 @@ class SessionParser {
   Camera ParseCamera(const YAML::Node& node, const Session& s) {
     r_.ExpectMap(node, "camera");
     Camera c;
-    if (Reader::Has(node, "name")) c.name = r_.String(node["name"], "camera.name");
+    if (Reader::Has(node, "name"))
+      c.name = r_.String(node["name"], "camera.name");
     if (Reader::Has(node, "mount")) {
       const YAML::Node mount = node["mount"];
       c.mount = r_.String(mount, "camera.mount");
       if (c.mount != "fixed" && !s.FindArm(c.mount)) {
         std::string names;
-        for (const Arm& a : s.arms) names += (names.empty() ? "" : ", ") + a.name;
+        for (const Arm& a : s.arms)
+          names += (names.empty() ? "" : ", ") + a.name;
         r_.Fail(mount, "camera.mount",
                 "'" + c.mount +
                     "' is neither 'fixed' nor the name of an arm (arms: " +
@@ -561,10 +566,10 @@ class SessionParser {
       const YAML::Node v = views[i];
       r_.ExpectMap(v, path);
       View view;
-      view.color = ImagePath(
-          r_.Required(v, path, "color",
-                      "the colour image path, e.g. color/000.png"),
-          Join(path, "color"));
+      view.color =
+          ImagePath(r_.Required(v, path, "color",
+                                "the colour image path, e.g. color/000.png"),
+                    Join(path, "color"));
       if (Reader::Has(v, "depth")) {
         view.depth = ImagePath(v["depth"], Join(path, "depth"));
       }
@@ -578,8 +583,8 @@ class SessionParser {
       if (!cam.IsFixed() && !has_pose) {
         r_.Fail(v, Join(path, "arm_pose"),
                 "missing; the camera is carried by " + cam.mount +
-                    ", so every view needs that arm's tip pose T_" +
-                    cam.mount + "_" + cam.mount +
+                    ", so every view needs that arm's tip pose T_" + cam.mount +
+                    "_" + cam.mount +
                     "_tip as arm_pose: {xyz: [...], quat_xyzw: [...]}");
       }
       if (has_pose) {
@@ -636,19 +641,18 @@ cv::Mat ReadImage(const Session& session, const std::string& rel,
     image.release();
   }
   if (image.empty()) {
-    throw InputError(file, field,
-                     "image file '" + rel +
-                         "' cannot be decoded; expected a PNG image");
+    throw InputError(
+        file, field,
+        "image file '" + rel + "' cannot be decoded; expected a PNG image");
   }
   const ColorIntrinsics& k = session.camera->color;
   if (image.cols != k.width || image.rows != k.height) {
-    throw InputError(file, field,
-                     "image '" + rel + "' is " + std::to_string(image.cols) +
-                         "x" + std::to_string(image.rows) +
-                         " pixels but camera.color says " +
-                         std::to_string(k.width) + "x" +
-                         std::to_string(k.height) +
-                         "; fix the intrinsics or record at that size");
+    throw InputError(
+        file, field,
+        "image '" + rel + "' is " + std::to_string(image.cols) + "x" +
+            std::to_string(image.rows) + " pixels but camera.color says " +
+            std::to_string(k.width) + "x" + std::to_string(k.height) +
+            "; fix the intrinsics or record at that size");
   }
   return image;
 }
@@ -743,26 +747,25 @@ Session LoadSession(const fs::path& path) {
       "session.yaml file itself");
   fs::path dir = file.parent_path();
   if (dir.empty()) dir = ".";
-  SessionParser parser(file.string(), dir, /*check_files=*/true);
+  return SessionFromYaml(text, dir, /*check_files=*/true, file.string());
+}
+
+Session SessionFromYaml(const std::string& yaml, const fs::path& dir,
+                        bool check_files, const std::string& file_for_errors) {
+  SessionParser parser(file_for_errors, dir, check_files);
   try {
-    return parser.Parse(text);
+    return parser.Parse(yaml);
   } catch (const YAML::Exception& e) {
     // The parser checks node kinds before use; this is a last guard so that
     // no yaml-cpp exception escapes as anything but an InputError.
-    throw InputError(file.string(), "",
+    throw InputError(file_for_errors, "",
                      std::string("unexpected YAML structure: ") + e.what());
   }
 }
 
 void ValidateSession(const Session& session) {
-  SessionParser parser(SessionFile(session), session.dir,
-                       /*check_files=*/false);
-  try {
-    parser.Parse(SessionToYaml(session));
-  } catch (const YAML::Exception& e) {
-    throw InputError(SessionFile(session), "",
-                     std::string("unexpected YAML structure: ") + e.what());
-  }
+  SessionFromYaml(SessionToYaml(session), session.dir, /*check_files=*/false,
+                  SessionFile(session));
 }
 
 std::string SessionToYaml(const Session& s) {
@@ -797,8 +800,8 @@ std::string SessionToYaml(const Session& s) {
     out << "    touch_sigma: " << FormatDouble(a.touch_sigma) << "\n";
     out << "    touches:" << (a.touches.empty() ? " []" : "") << "\n";
     for (const Touch& t : a.touches) {
-      out << "      - {dot: " << (t.is_top ? std::string("top")
-                                           : std::to_string(t.dot));
+      out << "      - {dot: "
+          << (t.is_top ? std::string("top") : std::to_string(t.dot));
       if (t.samples.size() == 1) {
         out << ", xyz: " << FormatVector3(t.samples[0]);
       } else {

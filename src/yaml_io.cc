@@ -6,8 +6,8 @@
 #include <cstdio>
 #include <fstream>
 #include <limits>
-#include <sstream>
 #include <set>
+#include <sstream>
 
 #include "touchcal/errors.h"
 
@@ -70,8 +70,7 @@ std::string ReadTextFile(const std::filesystem::path& file,
     throw InputError(file.string(), "", "file not found; " + how_to_fix);
   }
   if (!std::filesystem::is_regular_file(file, ec)) {
-    throw InputError(file.string(), "",
-                     "is not a regular file; " + how_to_fix);
+    throw InputError(file.string(), "", "is not a regular file; " + how_to_fix);
   }
   std::ifstream in(file, std::ios::binary);
   if (!in) {
@@ -107,9 +106,9 @@ YAML::Node Reader::Parse(const std::string& text) const {
                          "; fix the syntax (check indentation, brackets and "
                          "quotes)");
   } catch (const YAML::Exception& e) {
-    throw InputError(file_, "",
-                     std::string("malformed YAML: ") + e.what() +
-                         "; fix the syntax");
+    throw InputError(
+        file_, "",
+        std::string("malformed YAML: ") + e.what() + "; fix the syntax");
   }
 }
 
@@ -134,8 +133,8 @@ void Reader::ExpectMap(const YAML::Node& node, const std::string& field) const {
   std::set<std::string> keys;
   for (const auto& kv : node) {
     if (!kv.first.IsScalar()) {
-      Fail(kv.first, field, "keys must be plain names, found " +
-                                Describe(kv.first));
+      Fail(kv.first, field,
+           "keys must be plain names, found " + Describe(kv.first));
     }
     if (!keys.insert(kv.first.Scalar()).second) {
       Fail(kv.first, Join(field, kv.first.Scalar()),
@@ -166,8 +165,7 @@ YAML::Node Reader::Required(const YAML::Node& map, const std::string& path,
                             const std::string& key,
                             const std::string& expected) const {
   if (!Has(map, key)) {
-    Fail(map, Join(path, key),
-         "missing required field; expected " + expected);
+    Fail(map, Join(path, key), "missing required field; expected " + expected);
   }
   return map[key];
 }
@@ -247,9 +245,9 @@ Eigen::Vector3d Reader::Vector3(const YAML::Node& node,
 
 Rigid3 Reader::Pose(const YAML::Node& map, const std::string& path) const {
   ExpectMap(map, path);
-  const Eigen::Vector3d t = Vector3(
-      Required(map, path, "xyz", "a translation [x, y, z] in metres"),
-      Join(path, "xyz"));
+  const Eigen::Vector3d t =
+      Vector3(Required(map, path, "xyz", "a translation [x, y, z] in metres"),
+              Join(path, "xyz"));
   const std::string qfield = Join(path, "quat_xyzw");
   const YAML::Node qnode =
       Required(map, path, "quat_xyzw", "a unit quaternion [x, y, z, w]");
@@ -294,9 +292,9 @@ std::string FormatDouble(double value) {
 }
 
 std::string FormatString(const std::string& value) {
-  bool plain = !value.empty() &&
-               (std::isalpha(static_cast<unsigned char>(value[0])) ||
-                value[0] == '_');
+  bool plain =
+      !value.empty() &&
+      (std::isalpha(static_cast<unsigned char>(value[0])) || value[0] == '_');
   for (const char c : value) {
     const unsigned char u = static_cast<unsigned char>(c);
     if (!(std::isalnum(u) || c == '_' || c == '-' || c == '.' || c == '/')) {

@@ -1,7 +1,6 @@
 // Each cost term of problems/: a residual checked by hand, zero at the
 // truth, and the autodiff Jacobian against numeric differences
 // (ceres::GradientChecker), with the pose manifold in place.
-#include <ceres/gradient_checker.h>
 #include <ceres/manifold_test_utils.h>
 #include <gtest/gtest.h>
 
@@ -27,20 +26,71 @@ Block7 ToBlock(const Rigid3& T) {
   return b;
 }
 
-// Checks a cost's Jacobians against central differences. Relative precision
-// 1e-7: the costs are smooth and O(1) after whitening.
+// Checks a cost's autodiff Jacobians, mapped into the tangent spaces by
+// each manifold's PlusJacobian, against central differences taken through
+// Manifold::Plus. The comparison is relative to each block's Jacobian norm:
+// structurally zero entries come out as round-off numerically. h = 1e-6 on
+// O(1) whitened residuals: truncation ~1e-12, round-off ~1e-10 relative.
 void ExpectGradientsMatch(const ceres::CostFunction* cost,
                           const std::vector<const ceres::Manifold*>& manifolds,
                           std::vector<double*> parameters) {
-  ceres::NumericDiffOptions numeric_options;
-  numeric_options.relative_step_size = 1e-7;
-  ceres::GradientChecker checker(cost, &manifolds, numeric_options);
-  ceres::GradientChecker::ProbeResults results;
-  EXPECT_TRUE(checker.Probe(parameters.data(), 1e-6, &results)) << results.error_log;
+  const int nr = cost->num_residuals();
+  const auto& sizes = cost->parameter_block_sizes();
+  std::vector<std::vector<double>> jac(sizes.size());
+  std::vector<double*> jac_ptrs;
+  for (size_t b = 0; b < sizes.size(); ++b) {
+    jac[b].resize(nr * sizes[b]);
+    jac_ptrs.push_back(jac[b].data());
+  }
+  std::vector<double> r0(nr);
+  ASSERT_TRUE(cost->Evaluate(parameters.data(), r0.data(), jac_ptrs.data()));
+  for (size_t b = 0; b < sizes.size(); ++b) {
+    const int ambient = sizes[b];
+    const int tangent = manifolds[b] ? manifolds[b]->TangentSize() : ambient;
+    Eigen::MatrixXd J_ambient = Eigen::Map<
+        Eigen::Matrix<double, Eigen::Dynamic, Eigen::Dynamic, Eigen::RowMajor>>(
+        jac[b].data(), nr, ambient);
+    Eigen::MatrixXd plus = Eigen::MatrixXd::Identity(ambient, tangent);
+    if (manifolds[b]) {
+      Eigen::Matrix<double, Eigen::Dynamic, Eigen::Dynamic, Eigen::RowMajor> P(
+          ambient, tangent);
+      manifolds[b]->PlusJacobian(parameters[b], P.data());
+      plus = P;
+    }
+    const Eigen::MatrixXd J = J_ambient * plus;
+    Eigen::MatrixXd N(nr, tangent);
+    const std::vector<double> x(parameters[b], parameters[b] + ambient);
+    const double h = 1e-6;
+    for (int k = 0; k < tangent; ++k) {
+      std::vector<double> rp(nr), rm(nr), xp(ambient), xm(ambient),
+          d(tangent, 0.0);
+      d[k] = h;
+      if (manifolds[b]) {
+        manifolds[b]->Plus(x.data(), d.data(), xp.data());
+        d[k] = -h;
+        manifolds[b]->Plus(x.data(), d.data(), xm.data());
+      } else {
+        xp = x;
+        xm = x;
+        xp[k] += h;
+        xm[k] -= h;
+      }
+      std::copy(xp.begin(), xp.end(), parameters[b]);
+      ASSERT_TRUE(cost->Evaluate(parameters.data(), rp.data(), nullptr));
+      std::copy(xm.begin(), xm.end(), parameters[b]);
+      ASSERT_TRUE(cost->Evaluate(parameters.data(), rm.data(), nullptr));
+      std::copy(x.begin(), x.end(), parameters[b]);
+      for (int i = 0; i < nr; ++i) N(i, k) = (rp[i] - rm[i]) / (2 * h);
+    }
+    const double scale = std::max(J.norm(), 1e-12);
+    EXPECT_LT((J - N).norm() / scale, 1e-6) << "block " << b << "\nautodiff\n"
+                                            << J << "\nnumeric\n"
+                                            << N;
+  }
 }
 
-const Rigid3 kT_board_arm = Rigid3::FromRotationVector(Eigen::Vector3d(0.3, -0.2, 2.0),
-                                                       Eigen::Vector3d(0.12, -0.05, 0.2));
+const Rigid3 kT_board_arm = Rigid3::FromRotationVector(
+    Eigen::Vector3d(0.3, -0.2, 2.0), Eigen::Vector3d(0.12, -0.05, 0.2));
 // Camera 0.3 m above the board, looking down (camera z = -board z).
 const Rigid3 kT_board_camera =
     Rigid3::FromRotationVector(Eigen::Vector3d(M_PI * 0.95, 0.05, 0.0),
@@ -50,10 +100,14 @@ TEST(PoseManifold, Invariants) {
   PoseManifold manifold;
   Block7 x = ToBlock(kT_board_arm);
   const Eigen::Matrix<double, 6, 1> delta =
-      (Eigen::Matrix<double, 6, 1>() << 0.01, 0.02, -0.03, 0.1, -0.2, 0.05).finished();
-  Eigen::Map<const Eigen::Matrix<double, 7, 1>> xv(x.data());
-  EXPECT_THAT_MANIFOLD_INVARIANTS_HOLD(manifold, xv, delta, Eigen::Matrix<double, 7, 1>(xv),
-                                       1e-9);
+      (Eigen::Matrix<double, 6, 1>() << 0.01, 0.02, -0.03, 0.1, -0.2, 0.05)
+          .finished();
+  using Vector7d = Eigen::Matrix<double, 7, 1>;
+  const Vector7d xv = Eigen::Map<const Vector7d>(x.data());
+  Block7 other = ToBlock(kT_board_camera);
+  const Vector7d yv = Eigen::Map<const Vector7d>(other.data());
+  using namespace ceres;  // the invariant macro names ceres helpers unqualified
+  EXPECT_THAT_MANIFOLD_INVARIANTS_HOLD(manifold, xv, delta, yv, 1e-9);
   // Plus is the file convention's Perturb.
   Block7 y;
   manifold.Plus(x.data(), delta.data(), y.data());
@@ -68,7 +122,8 @@ TEST(TouchCost, HandValueZeroAtTruthAndGradient) {
   const Eigen::Vector3d p_in_arm = kT_board_arm.inverse() * (dot + correction);
   Block7 pose = ToBlock(kT_board_arm);
   std::array<double, 3> c{correction.x(), correction.y(), correction.z()};
-  std::unique_ptr<ceres::CostFunction> cost(TouchCost::Create(p_in_arm, dot, 1e-3));
+  std::unique_ptr<ceres::CostFunction> cost(
+      TouchCost::Create(p_in_arm, dot, 1e-3));
   double r[3];
   const double* params[] = {pose.data(), c.data()};
   ASSERT_TRUE(cost->Evaluate(params, r, nullptr));
@@ -80,7 +135,8 @@ TEST(TouchCost, HandValueZeroAtTruthAndGradient) {
   EXPECT_NEAR(r[0], -2.0, 1e-9);
   EXPECT_NEAR(r[1], 0.0, 1e-9);
   PoseManifold manifold;
-  ExpectGradientsMatch(off.get(), {&manifold, nullptr}, {pose.data(), c.data()});
+  ExpectGradientsMatch(off.get(), {&manifold, nullptr},
+                       {pose.data(), c.data()});
 }
 
 TEST(ReprojectionCost, HandValueZeroAtTruthAndGradient) {
@@ -93,11 +149,14 @@ TEST(ReprojectionCost, HandValueZeroAtTruthAndGradient) {
   const Eigen::Vector2d u_plain = plain.Project(p_in_camera);
   EXPECT_NEAR(u_plain.x(), 615 * p_in_camera.x() / p_in_camera.z() + 320, 1e-9);
   // Radial distortion by hand at a point with p = 0.
-  const double x = p_in_camera.x() / p_in_camera.z(), y = p_in_camera.y() / p_in_camera.z();
+  const double x = p_in_camera.x() / p_in_camera.z(),
+               y = p_in_camera.y() / p_in_camera.z();
   const double r2 = x * x + y * y;
   const PinholeModel radial{615, 615, 320, 240, 0.1, -0.2, 0, 0, 0.05};
-  EXPECT_NEAR(radial.Project(p_in_camera).y(),
-              615 * y * (1 + 0.1 * r2 - 0.2 * r2 * r2 + 0.05 * r2 * r2 * r2) + 240, 1e-9);
+  EXPECT_NEAR(
+      radial.Project(p_in_camera).y(),
+      615 * y * (1 + 0.1 * r2 - 0.2 * r2 * r2 + 0.05 * r2 * r2 * r2) + 240,
+      1e-9);
 
   Block7 identity = ToBlock(Rigid3());
   Block7 cam = ToBlock(kT_board_camera);
@@ -118,9 +177,10 @@ TEST(ReprojectionCost, HandValueZeroAtTruthAndGradient) {
                        {identity.data(), cam.data(), zero.data()});
 
   // Arm-mounted chain: T_board_camera = T_board_arm * T_arm_tip * T_tip_camera.
-  const Rigid3 T_arm_tip = Rigid3::FromRotationVector(Eigen::Vector3d(0.1, 0.2, 0.3),
-                                                      Eigen::Vector3d(0.02, 0.01, -0.1));
-  const Rigid3 T_tip_camera = (kT_board_arm * T_arm_tip).inverse() * kT_board_camera;
+  const Rigid3 T_arm_tip = Rigid3::FromRotationVector(
+      Eigen::Vector3d(0.1, 0.2, 0.3), Eigen::Vector3d(0.02, 0.01, -0.1));
+  const Rigid3 T_tip_camera =
+      (kT_board_arm * T_arm_tip).inverse() * kT_board_camera;
   Block7 arm = ToBlock(kT_board_arm), hand_eye = ToBlock(T_tip_camera);
   std::unique_ptr<ceres::CostFunction> chained(
       ReprojectionCost::Create(u, corner, model, T_arm_tip, 0.5));
@@ -158,28 +218,30 @@ TEST(DepthPlaneCost, EqualsPointResidualsAndGradient) {
     const double d = (kT_board_camera * pc).z() / sigmas[i];
     expected += d * d;
   }
-  std::unique_ptr<ceres::CostFunction> cost(DepthPlaneCost::Create(points, sigmas, Rigid3()));
+  std::unique_ptr<ceres::CostFunction> cost(
+      DepthPlaneCost::Create(points, sigmas, Rigid3()));
   const double* params[] = {identity.data(), cam.data(), nu.data()};
   double r[13];
   ASSERT_TRUE(cost->Evaluate(params, r, nullptr));
   double got = 0;
   for (double v : r) got += v * v;
   EXPECT_NEAR(got / expected, 1.0, 1e-9);
-  const auto pr = DepthPlaneCost::PointResiduals(points, sigmas, identity.data(), Rigid3(),
-                                                 cam.data(), nu.data());
+  const auto pr = DepthPlaneCost::PointResiduals(
+      points, sigmas, identity.data(), Rigid3(), cam.data(), nu.data());
   double by_point = 0;
   for (double v : pr) by_point += v * v;
   EXPECT_NEAR(by_point / expected, 1.0, 1e-9);
 
   // Zero at the truth: noise-free points on the plane, no nuisance.
   std::vector<Eigen::Vector3d> exact;
-  for (int i = 0; i < 50; ++i) exact.push_back(T_camera_board * Eigen::Vector3d(u(rng), u(rng), 0));
+  for (int i = 0; i < 50; ++i)
+    exact.push_back(T_camera_board * Eigen::Vector3d(u(rng), u(rng), 0));
   std::unique_ptr<ceres::CostFunction> exact_cost(
       DepthPlaneCost::Create(exact, std::vector<double>(50, 3e-4), Rigid3()));
   std::array<double, 3> nu0{0, 0, 0};
   const double* params0[] = {identity.data(), cam.data(), nu0.data()};
   ASSERT_TRUE(exact_cost->Evaluate(params0, r, nullptr));
-  for (double v : r) EXPECT_NEAR(v, 0, 1e-6);  // residuals of ~1e-10 m / 3e-4
+  for (double v : r) EXPECT_NEAR(v, 0, 1e-8);  // round-off of |A| |psi| ~ 1e-12
 
   PoseManifold manifold;
   ExpectGradientsMatch(cost.get(), {&manifold, &manifold, nullptr},
@@ -187,7 +249,8 @@ TEST(DepthPlaneCost, EqualsPointResidualsAndGradient) {
 }
 
 TEST(PriorCosts, HandValues) {
-  std::unique_ptr<ceres::CostFunction> dot(DotToleranceCost::Create(1e-4, 5e-5));
+  std::unique_ptr<ceres::CostFunction> dot(
+      DotToleranceCost::Create(1e-4, 5e-5));
   std::array<double, 3> c{1e-4, -2e-4, 1e-4};
   const double* p[] = {c.data()};
   double r[3];
@@ -195,7 +258,8 @@ TEST(PriorCosts, HandValues) {
   EXPECT_NEAR(r[0], 1.0, 1e-12);
   EXPECT_NEAR(r[1], -2.0, 1e-12);
   EXPECT_NEAR(r[2], 2.0, 1e-12);
-  std::unique_ptr<ceres::CostFunction> nu(DepthNuisancePriorCost::Create(1e-3, 2e-3));
+  std::unique_ptr<ceres::CostFunction> nu(
+      DepthNuisancePriorCost::Create(1e-3, 2e-3));
   std::array<double, 3> n{1e-3, 2e-3, -4e-3};
   const double* q[] = {n.data()};
   ASSERT_TRUE(nu->Evaluate(q, r, nullptr));

@@ -10,8 +10,9 @@ namespace {
 
 Rigid3 RandomTransform(std::mt19937& rng) {
   std::normal_distribution<double> n(0.0, 1.0);
-  return Rigid3::FromRotationVector(Eigen::Vector3d(n(rng), n(rng), n(rng)),
-                                    Eigen::Vector3d(n(rng), n(rng), n(rng)) * 0.2);
+  return Rigid3::FromRotationVector(
+      Eigen::Vector3d(n(rng), n(rng), n(rng)),
+      Eigen::Vector3d(n(rng), n(rng), n(rng)) * 0.2);
 }
 
 TEST(Geometry, ExpLogRoundTrip) {
@@ -29,8 +30,8 @@ TEST(Geometry, ExpLogRoundTrip) {
 
 TEST(Geometry, HandComputedComposition) {
   // 90 deg about z, then translation.
-  const Rigid3 T_a_b = Rigid3::FromRotationVector(Eigen::Vector3d(0, 0, M_PI / 2),
-                                                  Eigen::Vector3d(1, 0, 0));
+  const Rigid3 T_a_b = Rigid3::FromRotationVector(
+      Eigen::Vector3d(0, 0, M_PI / 2), Eigen::Vector3d(1, 0, 0));
   const Eigen::Vector3d p_b(1, 0, 0);
   const Eigen::Vector3d p_a = T_a_b * p_b;  // rotate to (0,1,0), then +x
   EXPECT_NEAR((p_a - Eigen::Vector3d(1, 1, 0)).norm(), 0, 1e-15);
@@ -72,15 +73,16 @@ TEST(Geometry, JacobiansMatchNumeric) {
     Matrix6d J_ab, J_bc;
     ComposeJacobians(A, B, &J_ab, &J_bc);
     const Rigid3 AB = A * B;
-    const Matrix6d N_ab =
-        NumericJacobian([&](const Vector6d& e) { return BoxMinus(Perturb(A, e) * B, AB); });
-    const Matrix6d N_bc =
-        NumericJacobian([&](const Vector6d& e) { return BoxMinus(A * Perturb(B, e), AB); });
+    const Matrix6d N_ab = NumericJacobian(
+        [&](const Vector6d& e) { return BoxMinus(Perturb(A, e) * B, AB); });
+    const Matrix6d N_bc = NumericJacobian(
+        [&](const Vector6d& e) { return BoxMinus(A * Perturb(B, e), AB); });
     // Central differences with h = 1e-7: truncation ~1e-14, rounding ~1e-9.
     EXPECT_LT((J_ab - N_ab).norm(), 1e-6);
     EXPECT_LT((J_bc - N_bc).norm(), 1e-6);
-    const Matrix6d N_inv = NumericJacobian(
-        [&](const Vector6d& e) { return BoxMinus(Perturb(A, e).inverse(), A.inverse()); });
+    const Matrix6d N_inv = NumericJacobian([&](const Vector6d& e) {
+      return BoxMinus(Perturb(A, e).inverse(), A.inverse());
+    });
     EXPECT_LT((InverseJacobian(A) - N_inv).norm(), 1e-6);
     const Eigen::Vector3d p(0.1, -0.2, 0.3);
     Eigen::Matrix<double, 3, 6> Np;
@@ -105,9 +107,9 @@ TEST(Geometry, RotationAveragingHandCases) {
   EXPECT_NEAR(LogSO3(Rw).z(), (3 * th - th) / 4, 1e-10);
   // Differs from naive quaternion component means for large spreads? The
   // geodesic mean of 0, 0, 2.4 rad about z is 0.8 rad exactly.
-  const std::vector<Eigen::Matrix3d> Rs3 = {
-      Eigen::Matrix3d::Identity(), Eigen::Matrix3d::Identity(),
-      ExpSO3(Eigen::Vector3d(0, 0, 2.4))};
+  const std::vector<Eigen::Matrix3d> Rs3 = {Eigen::Matrix3d::Identity(),
+                                            Eigen::Matrix3d::Identity(),
+                                            ExpSO3(Eigen::Vector3d(0, 0, 2.4))};
   EXPECT_NEAR(LogSO3(AverageRotations(Rs3)).z(), 0.8, 1e-10);
 }
 

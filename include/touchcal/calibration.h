@@ -61,6 +61,11 @@ struct Calibration {
 };
 
 Calibration LoadCalibration(const std::filesystem::path& file);
+// Parses and validates calibration YAML held in memory; errors name
+// file_for_errors.
+Calibration CalibrationFromYaml(
+    const std::string& yaml,
+    const std::string& file_for_errors = "calibration.yaml");
 std::string CalibrationToYaml(const Calibration& calibration);
 // Atomic write (temporary file + rename). Refuses to overwrite an existing
 // file unless overwrite is true (throws OutputError).

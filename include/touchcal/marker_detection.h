@@ -3,12 +3,11 @@
 // IPPE_SQUARE pose.
 #pragma once
 
+#include <Eigen/Core>
 #include <array>
+#include <opencv2/core.hpp>
 #include <string>
 #include <vector>
-
-#include <Eigen/Core>
-#include <opencv2/core.hpp>
 
 #include "touchcal/geometry.h"
 #include "touchcal/session.h"
@@ -16,11 +15,6 @@
 namespace touchcal {
 
 using MarkerCorners = std::array<Eigen::Vector2d, 4>;
-
-// OpenCV predefined dictionary id (cv::aruco::PREDEFINED_DICTIONARY_NAME)
-// of a name such as "DICT_4X4_50". Throws InputError naming
-// board.marker.dictionary for an unknown name.
-int ArucoDictionaryId(const std::string& name);
 
 // The marker's corners in the board frame, OpenCV ArUco order: corner 0 at
 // (-s/2, +s/2, 0), then clockwise seen from +z: (+s/2, +s/2),
@@ -66,6 +60,18 @@ bool RefineCornersByEdgeLines(const cv::Mat& grey,
 // fails.
 Rigid3 SolveMarkerPose(const MarkerCorners& corners_px, double marker_size,
                        const ColorIntrinsics& intrinsics);
+
+// Centres of dark, roughly round reference dots near their predicted
+// pixels: the darkness-weighted centroid inside a smoothly tapered circular
+// window of search_radius_px, re-centred until it settles (the window is then
+// symmetric about the blob, so blur and straight lines through the dot, such
+// as a printed circle, do not bias it). Darkness is measured against the
+// window's own paper (90th percentile) and ink (minimum) levels. Returns
+// (index into predicted_px, centre) for the dots that were found: enough
+// contrast, a settled centre within search_radius_px of the prediction.
+std::vector<std::pair<int, Eigen::Vector2d>> DetectDotCentres(
+    const cv::Mat& grey, const std::vector<Eigen::Vector2d>& predicted_px,
+    const std::vector<double>& search_radius_px);
 
 // Projection of camera-frame points with the intrinsics (and distortion).
 std::vector<Eigen::Vector2d> ProjectPoints(

@@ -86,6 +86,11 @@ struct ObserveOptions {
   double ransac_sigmas = 3.0;
   // Keep at most this many depth points per view (uniform subsample); 0 = all.
   size_t max_depth_points = 0;
+  // Find the reference dots' centres in colour (ViewObservations::dots_px)
+  // near their positions predicted by the aligned pose, searching within
+  // this radius on the board (m).
+  bool detect_dots = true;
+  double dot_search_radius = 0.004;
 };
 
 // Runs marker detection and depth extraction on every view of the session.

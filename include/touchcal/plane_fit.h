@@ -3,10 +3,9 @@
 // src/plane_fit.cc; this header only speaks Eigen.
 #pragma once
 
+#include <Eigen/Core>
 #include <cstddef>
 #include <vector>
-
-#include <Eigen/Core>
 
 #include "touchcal/observations.h"
 

@@ -21,8 +21,15 @@ struct RefineOptions {
   bool depth_nuisance = true;
   // Depth error model per view: dz = offset + a * x/z + b * y/z along the
   // ray (x/z, y/z normalised image coordinates).
-  double depth_offset_prior = 1.0e-3;  // m, 1-sigma of offset
-  double depth_tilt_prior = 1.0e-3;    // m per unit normalised coordinate
+  // Defaults: a D435-like sensor at 0.2-0.5 m (offset of a few tenths of a
+  // mm, tilt of a few tenths of a mm at the image edge).
+  double depth_offset_prior = 0.3e-3;  // m, 1-sigma of offset
+  double depth_tilt_prior = 0.7e-3;    // m per unit normalised coordinate
+  // Depth errors that the nuisance does not model (quantisation patterns,
+  // waviness) are correlated across pixels, so n pixels carry less than n
+  // independent readings: a view's depth information is capped at that of
+  // this many independent points (sigmas scaled by sqrt(n / cap)); 0 = no cap.
+  int depth_effective_points = 500;
   bool compute_covariance = true;
   int max_iterations = 100;
   int num_threads = 1;

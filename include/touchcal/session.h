@@ -129,6 +129,14 @@ void SaveSession(const Session& session, const std::filesystem::path& dir,
                  bool overwrite = true);
 std::string SessionToYaml(const Session& session);
 
+// Parses and validates session YAML held in memory (the same checks as
+// LoadSession; image files are checked only when check_files is true, with
+// paths relative to dir). Errors name file_for_errors.
+Session SessionFromYaml(const std::string& yaml,
+                        const std::filesystem::path& dir = {},
+                        bool check_files = false,
+                        const std::string& file_for_errors = "session.yaml");
+
 // Applies every check of LoadSession() except the image files to a session
 // built in memory (e.g. by the simulator); throws InputError.
 void ValidateSession(const Session& session);

@@ -1,0 +1,443 @@
+// Calibration files: exact round trips with and without covariance and with
+// every extra, unknown keys ignored, validation errors, bundled ground truth.
+#include <gtest/gtest.h>
+#include <unistd.h>
+#include <yaml-cpp/yaml.h>
+
+#include <algorithm>
+#include <atomic>
+#include <cmath>
+#include <filesystem>
+#include <fstream>
+#include <iostream>
+#include <random>
+#include <sstream>
+#include <string>
+
+#include "touchcal/calibration.h"
+#include "touchcal/errors.h"
+
+namespace touchcal {
+namespace {
+
+namespace fs = std::filesystem;
+
+class TempDir {
+ public:
+  TempDir() {
+    static std::atomic<int> counter{0};
+    path_ = fs::temp_directory_path() /
+            ("touchcal-calibration-test-" + std::to_string(::getpid()) + "-" +
+             std::to_string(counter++));
+    fs::remove_all(path_);
+    fs::create_directories(path_);
+  }
+  ~TempDir() {
+    std::error_code ec;
+    fs::remove_all(path_, ec);
+  }
+  const fs::path& path() const { return path_; }
+
+ private:
+  fs::path path_;
+};
+
+std::vector<std::string> Listing(const fs::path& dir) {
+  std::vector<std::string> names;
+  for (const auto& e : fs::directory_iterator(dir)) {
+    names.push_back(e.path().filename().string() + ":" +
+                    std::to_string(e.is_regular_file() ? e.file_size() : 0));
+  }
+  std::sort(names.begin(), names.end());
+  return names;
+}
+
+void WriteText(const fs::path& file, const std::string& text) {
+  std::ofstream out(file, std::ios::binary);
+  out << text;
+}
+
+std::string ReadText(const fs::path& file) {
+  std::ifstream in(file, std::ios::binary);
+  std::ostringstream s;
+  s << in.rdbuf();
+  return s.str();
+}
+
+Rigid3 RandomPose(std::mt19937& rng) {
+  std::uniform_real_distribution<double> u(-1, 1);
+  return Rigid3::FromRotationVector(
+      Eigen::Vector3d(u(rng), u(rng), u(rng)) * 2.0,
+      Eigen::Vector3d(u(rng), u(rng), u(rng)) * 0.3);
+}
+
+// A random symmetric positive definite matrix with realistic scales
+// (0.1 mm, 1 mrad).
+Matrix6d RandomCovariance(std::mt19937& rng) {
+  std::normal_distribution<double> n(0, 1);
+  Matrix6d A;
+  for (int i = 0; i < 36; ++i) A(i / 6, i % 6) = n(rng);
+  const Vector6d scale =
+      (Vector6d() << 1e-4, 1e-4, 1e-4, 1e-3, 1e-3, 1e-3).finished();
+  Matrix6d cov = scale.asDiagonal() * (A * A.transpose()) * scale.asDiagonal();
+  return 0.5 * (cov + cov.transpose());  // exactly symmetric
+}
+
+Calibration MakeCalibration(std::mt19937& rng, bool with_covariance) {
+  Calibration c;
+  c.method = "refined";
+  for (const char* child : {"PSM1", "PSM2", "ECM", "camera"}) {
+    TransformEstimate e;
+    e.parent = "board";
+    e.child = child;
+    e.T_parent_child = RandomPose(rng);
+    if (with_covariance) e.covariance = RandomCovariance(rng);
+    c.transforms.push_back(e);
+  }
+  return c;
+}
+
+void AddExtras(Calibration* c) {
+  c->status = "closed-form (solve did not converge)";
+  c->variance_factor = 1.0234567890123457;
+  c->residuals = {{"touch", "mm", 48, 0.81234, 45.1, 0.97},
+                  {"corner", "px", 64, 0.31, 70.2, std::nan("")}};
+  c->outliers = {{"touch", "PSM1 dot 3", 5.25}};
+  c->warnings = {"view 2: marker not found, skipped",
+                 "quotes \" and backslash \\ and: colon # hash\nnew line"};
+  c->dot_corrections = {{0, Eigen::Vector3d(1e-5, -2e-5, 3e-6)},
+                        {7, Eigen::Vector3d(0, 1.0 / 3.0 * 1e-4, 0)}};
+}
+
+void ExpectCalibrationsEqual(const Calibration& a, const Calibration& b) {
+  EXPECT_EQ(a.format, b.format);
+  EXPECT_EQ(a.method, b.method);
+  EXPECT_EQ(a.reference, b.reference);
+  ASSERT_EQ(a.transforms.size(), b.transforms.size());
+  for (size_t i = 0; i < a.transforms.size(); ++i) {
+    const TransformEstimate& x = a.transforms[i];
+    const TransformEstimate& y = b.transforms[i];
+    EXPECT_EQ(x.parent, y.parent);
+    EXPECT_EQ(x.child, y.child);
+    // Exact: the file must keep every bit.
+    EXPECT_EQ(x.T_parent_child.t, y.T_parent_child.t);
+    EXPECT_EQ(x.T_parent_child.q.coeffs(), y.T_parent_child.q.coeffs());
+    ASSERT_EQ(x.covariance.has_value(), y.covariance.has_value());
+    if (x.covariance) EXPECT_EQ(*x.covariance, *y.covariance);
+  }
+  EXPECT_EQ(a.status, b.status);
+  EXPECT_EQ(a.variance_factor, b.variance_factor);
+  ASSERT_EQ(a.residuals.size(), b.residuals.size());
+  for (size_t i = 0; i < a.residuals.size(); ++i) {
+    const ResidualGroup& x = a.residuals[i];
+    const ResidualGroup& y = b.residuals[i];
+    EXPECT_EQ(x.name, y.name);
+    EXPECT_EQ(x.unit, y.unit);
+    EXPECT_EQ(x.count, y.count);
+    EXPECT_EQ(x.rms, y.rms);
+    EXPECT_EQ(x.chi2, y.chi2);
+    if (std::isnan(x.variance_factor)) {
+      EXPECT_TRUE(std::isnan(y.variance_factor));
+    } else {
+      EXPECT_EQ(x.variance_factor, y.variance_factor);
+    }
+  }
+  ASSERT_EQ(a.outliers.size(), b.outliers.size());
+  for (size_t i = 0; i < a.outliers.size(); ++i) {
+    EXPECT_EQ(a.outliers[i].group, b.outliers[i].group);
+    EXPECT_EQ(a.outliers[i].what, b.outliers[i].what);
+    EXPECT_EQ(a.outliers[i].normalized_residual,
+              b.outliers[i].normalized_residual);
+  }
+  EXPECT_EQ(a.warnings, b.warnings);
+  EXPECT_EQ(a.dot_corrections, b.dot_corrections);
+}
+
+TEST(CalibrationRoundTrip, WithoutCovariance) {
+  std::mt19937 rng(1);
+  const Calibration c = MakeCalibration(rng, false);
+  TempDir dir;
+  const fs::path file = dir.path() / "result.yaml";
+  SaveCalibration(c, file);
+  const Calibration loaded = LoadCalibration(file);
+  ExpectCalibrationsEqual(c, loaded);
+  EXPECT_EQ(CalibrationToYaml(loaded), ReadText(file));
+  EXPECT_EQ(ReadText(file).find("covariance"), std::string::npos);
+}
+
+TEST(CalibrationRoundTrip, WithCovarianceAndExtras) {
+  std::mt19937 rng(2);
+  Calibration c = MakeCalibration(rng, true);
+  AddExtras(&c);
+  TempDir dir;
+  const fs::path file = dir.path() / "result.yaml";
+  SaveCalibration(c, file);
+  const Calibration loaded = LoadCalibration(file);
+  ExpectCalibrationsEqual(c, loaded);
+  EXPECT_EQ(CalibrationToYaml(loaded), CalibrationToYaml(c));
+  SaveCalibration(loaded, file);
+  ExpectCalibrationsEqual(c, LoadCalibration(file));
+}
+
+TEST(CalibrationRoundTrip, CovarianceIs36FiniteSymmetricNumbersRowMajor) {
+  std::mt19937 rng(3);
+  const Calibration c = MakeCalibration(rng, true);
+  // Read the file with yaml-cpp alone, as another program would.
+  const YAML::Node root = YAML::Load(CalibrationToYaml(c));
+  ASSERT_EQ(root["transforms"].size(), c.transforms.size());
+  for (size_t t = 0; t < c.transforms.size(); ++t) {
+    const YAML::Node cov = root["transforms"][t]["covariance"];
+    ASSERT_TRUE(cov.IsSequence());
+    ASSERT_EQ(cov.size(), 36u);
+    for (int i = 0; i < 6; ++i) {
+      for (int j = 0; j < 6; ++j) {
+        const double v = cov[6 * i + j].as<double>();
+        EXPECT_TRUE(std::isfinite(v));
+        EXPECT_EQ(v, (*c.transforms[t].covariance)(i, j));  // row-major
+        EXPECT_EQ(v, cov[6 * j + i].as<double>());          // symmetric
+      }
+    }
+    const std::vector<double> q =
+        root["transforms"][t]["quat_xyzw"].as<std::vector<double>>();
+    ASSERT_EQ(q.size(), 4u);
+    EXPECT_EQ(q[3], c.transforms[t].T_parent_child.q.w());  // w is last
+    EXPECT_EQ(q[0], c.transforms[t].T_parent_child.q.x());
+  }
+  EXPECT_EQ(root["format"].as<std::string>(), "touchcal-calibration/1");
+}
+
+TEST(CalibrationRoundTrip, FromYamlInMemory) {
+  std::mt19937 rng(6);
+  Calibration c = MakeCalibration(rng, true);
+  AddExtras(&c);
+  ExpectCalibrationsEqual(c, CalibrationFromYaml(CalibrationToYaml(c)));
+  try {
+    CalibrationFromYaml("format: touchcal-calibration/1\n", "mem.yaml");
+    ADD_FAILURE();
+  } catch (const InputError& e) {
+    EXPECT_EQ(e.file(), "mem.yaml");
+    EXPECT_EQ(e.field(), "transforms");
+  }
+}
+
+TEST(CalibrationLoad, UnknownKeysAreIgnored) {
+  TempDir dir;
+  const fs::path file = dir.path() / "future.yaml";
+  WriteText(file,
+            "format: touchcal-calibration/1\n"
+            "method: kabsch\n"
+            "solver_version: 7\n"
+            "relative_transforms:\n"
+            "  - {parent: PSM1, child: PSM2, xyz: [0, 0, 0]}\n"
+            "transforms:\n"
+            "  - {parent: board, child: PSM1, xyz: [0.1, 0.2, -0.3],\n"
+            "     quat_xyzw: [0, 0, 0, 1], frame_rate: 30, note: {a: b}}\n"
+            "residuals:\n"
+            "  - {name: touch, rms: 0.5, histogram: [1, 2, 3]}\n");
+  const Calibration c = LoadCalibration(file);
+  EXPECT_EQ(c.method, "kabsch");
+  EXPECT_EQ(c.reference, "board");  // default
+  ASSERT_EQ(c.transforms.size(), 1u);
+  EXPECT_EQ(c.transforms[0].T_parent_child.t, Eigen::Vector3d(0.1, 0.2, -0.3));
+  EXPECT_FALSE(c.transforms[0].covariance.has_value());
+  ASSERT_EQ(c.residuals.size(), 1u);
+  EXPECT_EQ(c.residuals[0].rms, 0.5);
+}
+
+TEST(CalibrationLoad, TinyQuaternionDeviationIsNormalised) {
+  TempDir dir;
+  const fs::path file = dir.path() / "c.yaml";
+  // Norm 1.0005: a quaternion printed with 4 digits.
+  WriteText(file,
+            "format: touchcal-calibration/1\n"
+            "transforms:\n"
+            "  - {parent: board, child: camera, xyz: [0, 0, 0.3],\n"
+            "     quat_xyzw: [1.0005, 0, 0, 0]}\n");
+  const Calibration c = LoadCalibration(file);
+  EXPECT_NEAR(c.transforms[0].T_parent_child.q.norm(), 1.0, 1e-15);
+  EXPECT_NEAR(c.transforms[0].T_parent_child.q.x(), 1.0, 1e-15);
+}
+
+struct BadCalibration {
+  std::string name;
+  std::string text;
+  std::vector<std::string> expected;
+};
+
+void PrintTo(const BadCalibration& c, std::ostream* os) { *os << c.name; }
+
+class InvalidCalibrationTest : public ::testing::TestWithParam<BadCalibration> {
+};
+
+TEST_P(InvalidCalibrationTest, ThrowsInputErrorAndWritesNothing) {
+  TempDir dir;
+  const fs::path file = dir.path() / "calibration.yaml";
+  WriteText(file, GetParam().text);
+  const auto before = Listing(dir.path());
+  try {
+    LoadCalibration(file);
+    ADD_FAILURE() << "no error";
+  } catch (const InputError& e) {
+    EXPECT_EQ(e.file(), file.string());
+    for (const std::string& part : GetParam().expected) {
+      EXPECT_NE(std::string(e.what()).find(part), std::string::npos)
+          << "'" << part << "' not in: " << e.what();
+    }
+  }
+  EXPECT_EQ(Listing(dir.path()), before);
+}
+
+const char kHead[] = "format: touchcal-calibration/1\ntransforms:\n";
+
+std::string One(const std::string& fields) {
+  return std::string(kHead) + "  - {parent: board, child: PSM1, " + fields +
+         "}\n";
+}
+
+std::string Covariance(int n, double off_diagonal_10 = 0) {
+  std::ostringstream s;
+  s.precision(17);
+  s << "covariance: [";
+  for (int i = 0; i < n; ++i) {
+    double v = (i % 7 == 0) ? 1e-6 : 0.0;
+    if (i == 6) v = off_diagonal_10;  // entry (1, 0)
+    s << (i ? ", " : "") << v;
+  }
+  s << "]";
+  return s.str();
+}
+
+INSTANTIATE_TEST_SUITE_P(
+    Calibration, InvalidCalibrationTest,
+    ::testing::Values(
+        BadCalibration{"Empty", "", {"empty"}},
+        BadCalibration{
+            "Malformed", "format: [touchcal\n", {"malformed YAML", "line"}},
+        BadCalibration{
+            "MissingFormat", "transforms: []\n", {"format", "missing"}},
+        BadCalibration{"SessionGiven",
+                       "format: touchcal-session/1\ntransforms: []\n",
+                       {"format", "session file, not a calibration"}},
+        BadCalibration{"WrongVersion",
+                       "format: touchcal-calibration/9\ntransforms: []\n",
+                       {"format", "not supported"}},
+        BadCalibration{"MissingTransforms",
+                       "format: touchcal-calibration/1\n",
+                       {"transforms", "missing required field"}},
+        BadCalibration{"MissingChild",
+                       std::string(kHead) +
+                           "  - {parent: board, xyz: [0, 0, 0], quat_xyzw: "
+                           "[0, 0, 0, 1]}\n",
+                       {"transforms[0].child", "missing"}},
+        BadCalibration{"BadQuaternion",
+                       One("xyz: [0, 0, 0], quat_xyzw: [0.5, 0, 0, 0.5]"),
+                       {"transforms[0].quat_xyzw", "norm 0.707107", "unit"}},
+        BadCalibration{"QuaternionNotNumbers",
+                       One("xyz: [0, 0, 0], quat_xyzw: [a, b, c, d]"),
+                       {"transforms[0].quat_xyzw[0]", "expected a number"}},
+        BadCalibration{"NanTranslation",
+                       One("xyz: [0, .nan, 0], quat_xyzw: [0, 0, 0, 1]"),
+                       {"transforms[0].xyz[1]", "finite"}},
+        BadCalibration{"Millimetres",
+                       One("xyz: [100, 200, -300], quat_xyzw: [0, 0, 0, 1]"),
+                       {"transforms[0].xyz", "looks like millimetres"}},
+        BadCalibration{
+            "CovarianceTooShort",
+            One("xyz: [0, 0, 0], quat_xyzw: [0, 0, 0, 1], " + Covariance(35)),
+            {"transforms[0].covariance", "list of 36 numbers"}},
+        BadCalibration{"CovarianceNotSymmetric",
+                       One("xyz: [0, 0, 0], quat_xyzw: [0, 0, 0, 1], " +
+                           Covariance(36, 5e-7)),
+                       {"transforms[0].covariance", "not symmetric"}},
+        BadCalibration{"CovarianceNegativeVariance",
+                       One("xyz: [0, 0, 0], quat_xyzw: [0, 0, 0, 1], "
+                           "covariance: [-1, 0, 0, 0, 0, 0, 0, 1, 0, 0, 0, 0, "
+                           "0, 0, 1, 0, 0, 0, 0, 0, 0, 1, 0, 0, 0, 0, 0, 0, "
+                           "1, 0, 0, 0, 0, 0, 0, 1]"),
+                       {"transforms[0].covariance", "non-negative"}},
+        BadCalibration{"DuplicateTransform",
+                       One("xyz: [0, 0, 0], quat_xyzw: [0, 0, 0, 1]") +
+                           "  - {parent: board, child: PSM1, xyz: [0, 0, 0], "
+                           "quat_xyzw: [0, 0, 0, 1]}\n",
+                       {"transforms[1]", "board -> PSM1"}},
+        BadCalibration{"SameParentAndChild",
+                       std::string(kHead) +
+                           "  - {parent: PSM1, child: PSM1, xyz: [0, 0, 0], "
+                           "quat_xyzw: [0, 0, 0, 1]}\n",
+                       {"transforms[0]", "both 'PSM1'"}},
+        BadCalibration{"TransformsNotAList",
+                       "format: touchcal-calibration/1\ntransforms: 3\n",
+                       {"transforms", "expected a list"}}),
+    [](const ::testing::TestParamInfo<BadCalibration>& info) {
+      return info.param.name;
+    });
+
+TEST(CalibrationLoad, MissingFile) {
+  TempDir dir;
+  EXPECT_THROW(LoadCalibration(dir.path() / "none.yaml"), InputError);
+  EXPECT_THROW(LoadCalibration(dir.path()), InputError);  // a folder
+  EXPECT_TRUE(fs::is_empty(dir.path()));
+}
+
+TEST(CalibrationSave, RefusesToOverwriteWithoutForce) {
+  std::mt19937 rng(4);
+  const Calibration c = MakeCalibration(rng, true);
+  TempDir dir;
+  const fs::path file = dir.path() / "result.yaml";
+  WriteText(file, "precious");
+  try {
+    SaveCalibration(c, file, /*overwrite=*/false);
+    ADD_FAILURE();
+  } catch (const OutputError& e) {
+    EXPECT_NE(std::string(e.what()).find(file.string()), std::string::npos);
+    EXPECT_NE(std::string(e.what()).find("--force"), std::string::npos);
+  }
+  EXPECT_EQ(ReadText(file), "precious");
+  EXPECT_EQ(Listing(dir.path()).size(), 1u);  // no temporary left behind
+  SaveCalibration(c, file, /*overwrite=*/true);
+  ExpectCalibrationsEqual(c, LoadCalibration(file));
+}
+
+TEST(CalibrationMembers, FindAndSet) {
+  std::mt19937 rng(5);
+  Calibration c = MakeCalibration(rng, false);
+  ASSERT_NE(c.Find("board", "ECM"), nullptr);
+  EXPECT_EQ(c.Find("board", "ECM")->child, "ECM");
+  EXPECT_EQ(c.Find("ECM", "board"), nullptr);  // direction matters
+  TransformEstimate e;
+  e.parent = "board";
+  e.child = "ECM";
+  e.T_parent_child = RandomPose(rng);
+  c.Set(e);
+  EXPECT_EQ(c.transforms.size(), 4u);  // replaced
+  EXPECT_EQ(c.Find("board", "ECM")->T_parent_child.t, e.T_parent_child.t);
+  e.parent = "ECM_tip";
+  e.child = "camera";
+  c.Set(e);
+  EXPECT_EQ(c.transforms.size(), 5u);  // added
+  EXPECT_NE(c.Find("ECM_tip", "camera"), nullptr);
+}
+
+TEST(CalibrationRoundTrip, EveryBundledGroundTruth) {
+  const fs::path datasets = fs::path(TOUCHCAL_SOURCE_DIR) / "datasets";
+  int tested = 0;
+  if (fs::is_directory(datasets)) {
+    for (const auto& entry : fs::directory_iterator(datasets)) {
+      const fs::path file = entry.path() / "ground_truth.yaml";
+      if (!fs::is_regular_file(file)) continue;
+      SCOPED_TRACE(file.string());
+      const Calibration original = LoadCalibration(file);
+      EXPECT_FALSE(original.transforms.empty());
+      TempDir dir;
+      SaveCalibration(original, dir.path() / "copy.yaml");
+      const Calibration again = LoadCalibration(dir.path() / "copy.yaml");
+      ExpectCalibrationsEqual(original, again);
+      EXPECT_EQ(CalibrationToYaml(again), CalibrationToYaml(original));
+      ++tested;
+    }
+  }
+  std::cout << "round-tripped " << tested << " bundled ground truth file(s)\n";
+}
+
+}  // namespace
+}  // namespace touchcal

@@ -1,0 +1,232 @@
+// The joint refinement on observation-level simulations (fixed seeds):
+// exact recovery, efficiency against the Cramér-Rao bound, honest
+// covariance (NEES) and robustness to a mis-touch.
+#include "touchcal/refine.h"
+
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <random>
+
+#include "touchcal/closed_form.h"
+#include "touchcal/metrics.h"
+#include "touchcal/simulator.h"
+
+namespace touchcal {
+namespace {
+
+Calibration PerturbedSeed(const Calibration& truth, std::mt19937& rng,
+                          double dt, double dr) {
+  std::normal_distribution<double> n(0, 1);
+  Calibration seed = truth;
+  seed.method = "perturbed";
+  for (auto& t : seed.transforms) {
+    Vector6d d;
+    for (int k = 0; k < 3; ++k) d[k] = dt * n(rng);
+    for (int k = 3; k < 6; ++k) d[k] = dr * n(rng);
+    t.T_parent_child = Perturb(t.T_parent_child, d);
+  }
+  seed.dot_corrections.clear();
+  return seed;
+}
+
+void ExpectRecovered(const std::string& scenario_name) {
+  std::mt19937 rng(11);
+  SimTruth truth;
+  const Observations obs =
+      SimulateObservations(BuiltinScenario(scenario_name), rng, &truth);
+  const Calibration seed = PerturbedSeed(truth.truth, rng, 0.005, 0.02);
+  RefineOptions options;
+  options.loss = "none";
+  const Calibration result = Refine(obs, seed, options);
+  ASSERT_EQ(result.status, "converged");
+  ASSERT_EQ(result.transforms.size(), truth.truth.transforms.size());
+  for (const auto& t : truth.truth.transforms) {
+    const TransformEstimate* est = result.Find(t.parent, t.child);
+    ASSERT_NE(est, nullptr) << t.parent << " <- " << t.child;
+    EXPECT_LT(TranslationError(est->T_parent_child, t.T_parent_child), 1e-7)
+        << scenario_name << " " << t.parent << " <- " << t.child;
+    EXPECT_LT(RotationError(est->T_parent_child, t.T_parent_child), 1e-6)
+        << scenario_name << " " << t.parent << " <- " << t.child;
+    EXPECT_TRUE(est->covariance.has_value());
+  }
+}
+
+TEST(Refine, NoiseFreeFixedCameraRecoveredFromPerturbedSeed) {
+  ExpectRecovered("noise-free-fixed");
+}
+
+TEST(Refine, NoiseFreeEcmMountedCameraRecoveredFromPerturbedSeed) {
+  ExpectRecovered("noise-free-ecm");
+}
+
+// Monte-Carlo over the paper setup: per trial the closed form, the refined
+// result, and the covariance evaluated at the truth (the CRLB).
+struct MonteCarlo {
+  double refined_ms_12 = 0, closed_ms_12 = 0, crlb_ms_12 = 0;
+  double refined_ms_c1 = 0, closed_ms_c1 = 0, crlb_ms_c1 = 0;
+  std::map<std::string, double> nees;  // mean per transform
+  int trials = 0;
+};
+
+MonteCarlo RunMonteCarlo(const Scenario& scenario, const RefineOptions& options, int trials,
+                         unsigned seed) {
+  std::mt19937 rng(seed);
+  MonteCarlo mc;
+  const auto workspace = WorkspacePoints();
+  for (int i = 0; i < trials; ++i) {
+    SimTruth truth;
+    const Observations obs = SimulateObservations(scenario, rng, &truth);
+    const Calibration closed = SolveSeedMethod(obs, "closed-form");
+    const Calibration refined = Refine(obs, closed, options);
+    RefineOptions at_truth = options;
+    at_truth.max_iterations = 0;
+    at_truth.loss = "none";
+    const Calibration crlb = Refine(obs, truth.truth, at_truth);
+
+    const Rigid3 T12 = RelativeTransform(truth.truth, "PSM1", "PSM2");
+    const Rigid3 T2b = RelativeTransform(truth.truth, "PSM2", "board");
+    const Rigid3 Tc1 = RelativeTransform(truth.truth, "camera", "PSM1");
+    const Rigid3 T1b = RelativeTransform(truth.truth, "PSM1", "board");
+    auto sq = [](double x) { return x * x; };
+    mc.refined_ms_12 +=
+        sq(PointTransferError(RelativeTransform(refined, "PSM1", "PSM2"), T12,
+                              T2b, workspace)
+               .rms);
+    mc.closed_ms_12 +=
+        sq(PointTransferError(RelativeTransform(closed, "PSM1", "PSM2"), T12,
+                              T2b, workspace)
+               .rms);
+    mc.refined_ms_c1 +=
+        sq(PointTransferError(RelativeTransform(refined, "camera", "PSM1"), Tc1,
+                              T1b, workspace)
+               .rms);
+    mc.closed_ms_c1 +=
+        sq(PointTransferError(RelativeTransform(closed, "camera", "PSM1"), Tc1,
+                              T1b, workspace)
+               .rms);
+    for (const auto& r : crlb.relative_transforms) {
+      if (r.parent == "PSM1" && r.child == "PSM2")
+        mc.crlb_ms_12 += sq(PredictedTransferRms(
+            r.T_parent_child, *r.covariance, T2b, workspace));
+      if (r.parent == "camera" && r.child == "PSM1")
+        mc.crlb_ms_c1 += sq(PredictedTransferRms(
+            r.T_parent_child, *r.covariance, T1b, workspace));
+    }
+    for (const auto& t : refined.transforms) {
+      const TransformEstimate* tt = truth.truth.Find(t.parent, t.child);
+      if (tt && t.covariance)
+        mc.nees[t.parent + "<-" + t.child] +=
+            Nees(tt->T_parent_child, t.T_parent_child, *t.covariance) / trials;
+    }
+    ++mc.trials;
+  }
+  return mc;
+}
+
+void ExpectEfficientAndHonest(const Scenario& scenario, const RefineOptions& options,
+                              unsigned seed) {
+  const int trials = 200;
+  const MonteCarlo mc = RunMonteCarlo(scenario, options, trials, seed);
+  const double refined12 = std::sqrt(mc.refined_ms_12 / trials) * 1e3;
+  const double crlb12 = std::sqrt(mc.crlb_ms_12 / trials) * 1e3;
+  const double closed12 = std::sqrt(mc.closed_ms_12 / trials) * 1e3;
+  const double refinedc1 = std::sqrt(mc.refined_ms_c1 / trials) * 1e3;
+  const double crlbc1 = std::sqrt(mc.crlb_ms_c1 / trials) * 1e3;
+  const double closedc1 = std::sqrt(mc.closed_ms_c1 / trials) * 1e3;
+  std::printf(
+      "[%s] PSM1<->PSM2 transfer RMS: refined %.3f mm, CRLB %.3f mm, closed "
+      "form %.3f mm\n",
+      scenario.name.c_str(), refined12, crlb12, closed12);
+  std::printf(
+      "[%s] camera<->PSM1 transfer RMS: refined %.3f mm, CRLB %.3f mm, closed "
+      "form %.3f mm\n",
+      scenario.name.c_str(), refinedc1, crlbc1, closedc1);
+  // Within 10% of the bound (200 trials: the RMS itself is known to ~5%).
+  EXPECT_NEAR(refined12 / crlb12, 1.0, 0.10);
+  EXPECT_NEAR(refinedc1 / crlbc1, 1.0, 0.10);
+  EXPECT_LE(refined12, closed12);
+  EXPECT_LE(refinedc1, closedc1);
+  for (const auto& [name, nees] : mc.nees) {
+    std::printf("[%s] mean NEES %s = %.2f (6 dof)\n", scenario.name.c_str(),
+                name.c_str(), nees);
+    EXPECT_GE(nees, 4.5) << name;
+    EXPECT_LE(nees, 7.5) << name;
+  }
+}
+
+TEST(RefineMonteCarlo, PaperSetupEfficientAndHonest) {
+  // A world without a correlated depth field: the model says so (no depth
+  // nuisance, no cap on the depth information); quantisation stays.
+  Scenario scenario = BuiltinScenario("paper-fixed-camera");
+  scenario.correlated_depth = false;
+  RefineOptions options;
+  options.depth_nuisance = false;
+  options.depth_effective_points = 0;
+  ExpectEfficientAndHonest(scenario, options, 2024);
+}
+
+TEST(RefineMonteCarlo, PaperSetupWithCorrelatedDepthFieldHonest) {
+  Scenario scenario = BuiltinScenario("paper-fixed-camera");
+  scenario.correlated_depth = true;
+  ExpectEfficientAndHonest(scenario, RefineOptions(), 2025);  // the defaults
+}
+
+TEST(RefineMonteCarlo, OneMisTouchIsDownWeightedAndFlagged) {
+  // Paired trials: the same observations with and without one PSM1 touch
+  // displaced by 8 mm along the board (a mis-touch on the neighbouring spot).
+  const Scenario scenario = BuiltinScenario("paper-fixed-camera");
+  const int trials = 100;
+  const auto workspace = WorkspacePoints();
+  double clean_ms = 0, dirty_ms = 0;
+  int flagged = 0;
+  std::mt19937 rng(77);
+  std::uniform_real_distribution<double> angle(0, 2 * M_PI);
+  for (int i = 0; i < trials; ++i) {
+    SimTruth truth;
+    const Observations clean = SimulateObservations(scenario, rng, &truth);
+    Observations dirty = clean;
+    ArmObservations* psm1 = nullptr;
+    for (auto& arm : dirty.arms)
+      if (arm.name == "PSM1") psm1 = &arm;
+    ASSERT_NE(psm1, nullptr);
+    const Rigid3 T_board_psm1 =
+        truth.truth.Find("board", "PSM1")->T_parent_child;
+    const double phi = angle(rng);
+    const Eigen::Vector3d d_in_board(8e-3 * std::cos(phi), 8e-3 * std::sin(phi),
+                                     0);
+    const size_t k = i % psm1->touches.size();
+    psm1->touches[k].p_in_arm +=
+        T_board_psm1.rotation().transpose() * d_in_board;
+
+    const Calibration rc = Refine(clean, SolveSeedMethod(clean, "closed-form"));
+    const Calibration rd = Refine(dirty, SolveSeedMethod(dirty, "closed-form"));
+    auto err = [&](const Calibration& est) {
+      return PointTransferError(RelativeTransform(est, "PSM1", "PSM2"),
+                                RelativeTransform(truth.truth, "PSM1", "PSM2"),
+                                RelativeTransform(truth.truth, "PSM2", "board"),
+                                workspace)
+          .rms;
+    };
+    clean_ms += std::pow(err(rc), 2);
+    dirty_ms += std::pow(err(rd), 2);
+    for (const auto& o : rd.outliers)
+      if (o.group == "touch" && o.what.rfind("PSM1", 0) == 0) {
+        ++flagged;
+        break;
+      }
+  }
+  const double clean_rms = std::sqrt(clean_ms / trials),
+               dirty_rms = std::sqrt(dirty_ms / trials);
+  std::printf(
+      "PSM1<->PSM2 transfer RMS: outlier-free %.3f mm, one 8 mm mis-touch %.3f "
+      "mm; "
+      "flagged in %d/%d trials\n",
+      clean_rms * 1e3, dirty_rms * 1e3, flagged, trials);
+  EXPECT_LE(dirty_rms, 1.2 * clean_rms);
+  EXPECT_GE(flagged,
+            trials * 95 / 100);  // a 8 sigma touch is flagged nearly always
+}
+
+}  // namespace
+}  // namespace touchcal

@@ -1,0 +1,193 @@
+// simulate-session: a realistic recorded session with ground truth.
+//
+//   simulate-session --scenario NAME|FILE --seed N --output DIR [--force]
+//                    [--fast] [overrides...]
+//
+// Writes DIR/session.yaml, DIR/color/NNN.png, DIR/depth/NNN.png and
+// DIR/ground_truth.yaml. With --fast nothing is rendered: DIR gets
+// observations.yaml (the observation-level mode) and ground_truth.yaml.
+// Scenarios and overrides: docs/simulator.md. Exit codes: docs/tools.md
+// (0 ok, 2 usage or refused output, 3 invalid scenario, 1 internal error).
+#include <gflags/gflags.h>
+
+#include <filesystem>
+#include <iostream>
+#include <random>
+#include <sstream>
+
+#include "touchcal/errors.h"
+#include "touchcal/file_util.h"
+#include "touchcal/simulator.h"
+
+DEFINE_string(scenario, "",
+              "built-in scenario (paper-fixed-camera, ecm-mounted, hard, "
+              "noise-free-fixed, noise-free-ecm) or a scenario YAML file");
+DEFINE_uint64(seed, 1, "random seed; the same seed gives identical files");
+DEFINE_string(output, "", "output folder");
+DEFINE_bool(force, false, "write into a non-empty output folder");
+DEFINE_bool(fast, false,
+            "observation-level mode: no images, writes observations.yaml");
+DEFINE_bool(list, false, "list the built-in scenarios and exit");
+// Overrides of the scenario (applied after it is loaded).
+DEFINE_string(name, "", "session name");
+DEFINE_double(touch_noise, -1,
+              "every arm: actual touch noise, 1-sigma per axis (m); also the "
+              "declared touch_sigma unless --touch_sigma is given");
+DEFINE_double(touch_sigma, -1, "every arm: declared touch_sigma (m)");
+DEFINE_int32(samples_per_touch, 0, "every arm: readings per contact");
+DEFINE_int32(outliers, -1, "mis-touches of --outlier_arm");
+DEFINE_string(outlier_arm, "", "arm of --outliers (default: the first arm)");
+DEFINE_double(outlier_size, -1, "mis-touch displacement (m)");
+DEFINE_int32(num_views, 0, "number of views");
+DEFINE_string(correlated_depth, "",
+              "true/false: the spatially correlated depth error field");
+DEFINE_double(corner_noise_px, -1, "fast mode: corner noise (px)");
+DEFINE_double(image_noise, -1, "colour noise, grey levels 1-sigma");
+DEFINE_double(blur_sigma_px, -1, "optical blur (px)");
+DEFINE_double(depth_scale, -1, "depth unit (m per unit)");
+DEFINE_double(depth_hole_fraction, -1, "fraction of depth pixels lost");
+DEFINE_string(distortion, "", "k1,k2,p1,p2,k3 of the colour camera");
+DEFINE_int32(fast_depth_points, 0, "fast mode: depth points per view");
+DEFINE_int32(supersample, 0, "anti-aliasing factor");
+
+namespace {
+
+using namespace touchcal;
+
+// A bad command-line value (exit code kExitUsage).
+struct UsageError : std::runtime_error {
+  using std::runtime_error::runtime_error;
+};
+
+bool Given(const char* flag) {
+  return !gflags::GetCommandLineFlagInfoOrDie(flag).is_default;
+}
+
+// Scenario overrides from the command line; bad values are usage errors.
+void ApplyFlags(Scenario* s) {
+  auto usage = [](const std::string& msg) { throw UsageError(msg); };
+  if (Given("name")) s->name = FLAGS_name;
+  if (Given("touch_noise")) {
+    if (FLAGS_touch_noise < 0) usage("--touch_noise: expected >= 0 (m)");
+    for (SimArm& a : s->arms) {
+      a.touch_noise = FLAGS_touch_noise;
+      if (FLAGS_touch_noise > 0) a.touch_sigma = FLAGS_touch_noise;
+    }
+  }
+  if (Given("touch_sigma"))
+    for (SimArm& a : s->arms) a.touch_sigma = FLAGS_touch_sigma;
+  if (Given("samples_per_touch"))
+    for (SimArm& a : s->arms) a.samples_per_touch = FLAGS_samples_per_touch;
+  if (Given("outliers") || Given("outlier_size")) {
+    if (s->arms.empty()) usage("--outliers: the scenario has no arms");
+    SimArm* arm = &s->arms.front();
+    if (Given("outlier_arm")) {
+      arm = nullptr;
+      for (SimArm& a : s->arms)
+        if (a.name == FLAGS_outlier_arm) arm = &a;
+      if (!arm) usage("--outlier_arm: no arm named " + FLAGS_outlier_arm);
+    }
+    if (Given("outliers")) arm->outliers = FLAGS_outliers;
+    if (Given("outlier_size")) arm->outlier_size = FLAGS_outlier_size;
+  }
+  if (Given("num_views")) s->num_views = FLAGS_num_views;
+  if (Given("correlated_depth")) {
+    if (FLAGS_correlated_depth == "true") {
+      s->correlated_depth = true;
+    } else if (FLAGS_correlated_depth == "false") {
+      s->correlated_depth = false;
+    } else {
+      usage("--correlated_depth: expected true or false");
+    }
+  }
+  if (Given("corner_noise_px")) s->corner_noise_px = FLAGS_corner_noise_px;
+  if (Given("image_noise")) s->image_noise = FLAGS_image_noise;
+  if (Given("blur_sigma_px")) s->blur_sigma_px = FLAGS_blur_sigma_px;
+  if (Given("depth_scale")) s->camera.depth.scale = FLAGS_depth_scale;
+  if (Given("depth_hole_fraction"))
+    s->depth_hole_fraction = FLAGS_depth_hole_fraction;
+  if (Given("fast_depth_points"))
+    s->fast_depth_points = FLAGS_fast_depth_points;
+  if (Given("supersample")) s->supersample = FLAGS_supersample;
+  if (Given("distortion")) {
+    std::stringstream in(FLAGS_distortion);
+    std::string item;
+    size_t i = 0;
+    while (std::getline(in, item, ',')) {
+      if (i >= 5) usage("--distortion: expected 5 numbers k1,k2,p1,p2,k3");
+      try {
+        size_t used = 0;
+        s->camera.color.distortion[i] = std::stod(item, &used);
+        if (used != item.size()) throw std::invalid_argument(item);
+      } catch (const std::exception&) {
+        usage("--distortion: '" + item + "' is not a number");
+      }
+      ++i;
+    }
+    if (i != 5) usage("--distortion: expected 5 numbers k1,k2,p1,p2,k3");
+  }
+  ValidateScenario(*s, "command line");
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  gflags::SetUsageMessage(
+      "simulate-session --scenario NAME|FILE --seed N --output DIR [--force] "
+      "[--fast]");
+  gflags::ParseCommandLineFlags(&argc, &argv, true);
+  if (FLAGS_list) {
+    for (const std::string& n : BuiltinScenarioNames()) std::cout << n << "\n";
+    return kExitOk;
+  }
+  if (FLAGS_scenario.empty() || FLAGS_output.empty() || argc > 1) {
+    std::cerr << "usage: simulate-session --scenario NAME|FILE --seed N "
+                 "--output DIR [--force] [--fast]\n";
+    return kExitUsage;
+  }
+  try {
+    Scenario scenario = ResolveScenario(FLAGS_scenario);
+    ApplyFlags(&scenario);
+    std::mt19937 rng(static_cast<std::mt19937::result_type>(FLAGS_seed));
+    const std::filesystem::path out = FLAGS_output;
+    if (FLAGS_fast) {
+      std::error_code ec;
+      if (std::filesystem::is_directory(out, ec) &&
+          !std::filesystem::is_empty(out, ec) && !FLAGS_force) {
+        throw OutputError("output folder " + out.string() +
+                          " is not empty; choose another folder or use "
+                          "--force");
+      }
+      SimTruth truth;
+      const Observations obs = SimulateObservations(scenario, rng, &truth);
+      WriteFileAtomic(out / "observations.yaml", ObservationsToYaml(obs), true);
+      WriteFileAtomic(out / "ground_truth.yaml", CalibrationToYaml(truth.truth),
+                      true);
+      std::cerr << "simulate-session: " << scenario.name << " (seed "
+                << FLAGS_seed << ", fast): " << obs.views.size() << " views, "
+                << obs.arms.size() << " arms -> " << out.string() << "\n";
+      return kExitOk;
+    }
+    const SimulatedSession sim = SimulateSession(scenario, rng);
+    WriteSimulatedSession(sim, out, FLAGS_force);
+    std::cerr << "simulate-session: " << scenario.name << " (seed "
+              << FLAGS_seed << "): " << sim.session.views.size() << " views, "
+              << sim.session.arms.size() << " arms -> " << out.string() << "\n";
+    return kExitOk;
+  } catch (const UsageError& e) {
+    std::cerr << "usage error: " << e.what() << "\n";
+    return kExitUsage;
+  } catch (const InputError& e) {
+    std::cerr << "error: " << e.what() << "\n";
+    return kExitInvalidInput;
+  } catch (const CalibrationError& e) {
+    std::cerr << "simulation failed: " << e.what() << "\n";
+    return kExitCalibrationFailed;
+  } catch (const OutputError& e) {
+    std::cerr << "error: " << e.what() << "\n";
+    return kExitUsage;
+  } catch (const std::exception& e) {
+    std::cerr << "internal error: " << e.what() << "\n";
+    return kExitFailure;
+  }
+}
