@@ -35,6 +35,7 @@ struct DepthViewData {
   std::vector<Eigen::Vector3d> points;
   std::vector<double> sigmas;
   Rigid3 T_mount_tip;
+  double inflation = 1;  // sigmas = noise-model sigma * inflation
 };
 
 class CalibrationProblem {

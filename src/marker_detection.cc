@@ -61,10 +61,11 @@ struct EdgeFit {
 // spread function puts the 50 % level on the true edge, so e0 + e1 t is an
 // unbiased estimate of the edge even where the blur is not Gaussian.
 // Levenberg-Marquardt over p = [a0 a1 b0 b1 e0 e1 sigma].
-bool FitStepModel(const std::vector<EdgePixel>& px, double max_shift,
+bool FitStepModel(const std::vector<EdgePixel>& pixels, double max_shift,
                   Eigen::Matrix<double, 7, 1>* params) {
   using Vec7 = Eigen::Matrix<double, 7, 1>;
   using Mat7 = Eigen::Matrix<double, 7, 7>;
+  std::vector<EdgePixel> px = pixels;
   double in_sum = 0, out_sum = 0;
   int in_n = 0, out_n = 0;
   for (const auto& p : px) {
@@ -75,51 +76,69 @@ bool FitStepModel(const std::vector<EdgePixel>& px, double max_shift,
   Vec7 x;
   x << in_sum / in_n, 0, out_sum / out_n - in_sum / in_n, 0, 0, 0, 1.0;
 
+  auto residual = [](const Vec7& p, const EdgePixel& e) {
+    const double z = (e.d - p(4) - p(5) * e.t) / p(6);
+    return e.intensity -
+           (p(0) + p(1) * e.t + (p(2) + p(3) * e.t) * NormalCdf(z));
+  };
   auto cost_of = [&](const Vec7& p) {
     double c = 0;
-    for (const auto& e : px) {
-      const double z = (e.d - p(4) - p(5) * e.t) / p(6);
-      const double m = p(0) + p(1) * e.t + (p(2) + p(3) * e.t) * NormalCdf(z);
-      c += (e.intensity - m) * (e.intensity - m);
-    }
+    for (const auto& e : px) c += std::pow(residual(p, e), 2);
     return c;
   };
-  double cost = cost_of(x);
-  double lambda = 1e-3;
-  for (int it = 0; it < 50; ++it) {
-    Mat7 JtJ = Mat7::Zero();
-    Vec7 Jtr = Vec7::Zero();
-    for (const auto& e : px) {
-      const double z = (e.d - x(4) - x(5) * e.t) / x(6);
-      const double Phi = NormalCdf(z), phi = NormalPdf(z);
-      const double b = x(2) + x(3) * e.t;
-      const double m = x(0) + x(1) * e.t + b * Phi;
-      Vec7 J;
-      J << 1, e.t, Phi, e.t * Phi, -b * phi / x(6), -b * phi * e.t / x(6),
-          -b * phi * z / x(6);
-      JtJ += J * J.transpose();
-      Jtr += J * (e.intensity - m);
-    }
-    bool improved = false;
-    for (int tries = 0; tries < 10 && !improved; ++tries) {
-      Mat7 A = JtJ;
-      A.diagonal() += lambda * JtJ.diagonal().cwiseMax(1e-9);
-      const Vec7 step = A.ldlt().solve(Jtr);
-      Vec7 next = x + step;
-      next(6) = std::max(next(6), 0.05);
-      const double next_cost = cost_of(next);
-      if (next_cost < cost) {
-        const double rel = (cost - next_cost) / std::max(cost, 1e-300);
-        x = next;
-        cost = next_cost;
-        lambda = std::max(lambda * 0.3, 1e-9);
-        improved = true;
-        if (rel < 1e-12) it = 1000;  // converged
-      } else {
-        lambda *= 10;
+  double cost = 0;
+  auto levenberg_marquardt = [&]() {
+    cost = cost_of(x);
+    double lambda = 1e-3;
+    for (int it = 0; it < 50; ++it) {
+      Mat7 JtJ = Mat7::Zero();
+      Vec7 Jtr = Vec7::Zero();
+      for (const auto& e : px) {
+        const double z = (e.d - x(4) - x(5) * e.t) / x(6);
+        const double Phi = NormalCdf(z), phi = NormalPdf(z);
+        const double b = x(2) + x(3) * e.t;
+        Vec7 J;
+        J << 1, e.t, Phi, e.t * Phi, -b * phi / x(6), -b * phi * e.t / x(6),
+            -b * phi * z / x(6);
+        JtJ += J * J.transpose();
+        Jtr += J * residual(x, e);
       }
+      bool improved = false, converged = false;
+      for (int tries = 0; tries < 10 && !improved; ++tries) {
+        Mat7 A = JtJ;
+        A.diagonal() += lambda * JtJ.diagonal().cwiseMax(1e-9);
+        Vec7 next = x + A.ldlt().solve(Jtr);
+        next(6) = std::max(next(6), 0.05);
+        const double next_cost = cost_of(next);
+        if (next_cost < cost) {
+          converged = (cost - next_cost) < 1e-12 * std::max(cost, 1e-300);
+          x = next;
+          cost = next_cost;
+          lambda = std::max(lambda * 0.3, 1e-9);
+          improved = true;
+        } else {
+          lambda *= 10;
+        }
+      }
+      if (!improved || converged) break;
     }
-    if (!improved) break;
+  };
+  levenberg_marquardt();
+  // Pixels that do not follow the edge (a tool or a highlight over it) are
+  // dropped once: residuals beyond 5 robust sigmas (MAD), then refit.
+  std::vector<double> abs_r;
+  for (const auto& e : px) abs_r.push_back(std::abs(residual(x, e)));
+  std::vector<double> sorted = abs_r;
+  std::nth_element(sorted.begin(), sorted.begin() + sorted.size() / 2,
+                   sorted.end());
+  const double limit = std::max(5.0 * 1.4826 * sorted[sorted.size() / 2], 8.0);
+  std::vector<EdgePixel> kept;
+  for (size_t i = 0; i < px.size(); ++i)
+    if (abs_r[i] <= limit) kept.push_back(px[i]);
+  if (kept.size() < px.size()) {
+    if (kept.size() < 20) return false;
+    px.swap(kept);
+    levenberg_marquardt();
   }
   // Plausibility: dark inside, clearly brighter outside, a blur that fits
   // in the window, and a line that stayed near the start.

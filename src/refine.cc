@@ -246,6 +246,7 @@ void CalibrationProblem::AddCamera() {
         const double inflate =
             std::sqrt(static_cast<double>(data.points.size()) / options_.depth_effective_points);
         for (double& s : data.sigmas) s *= inflate;
+        data.inflation = inflate;
       }
       auto& nu = depth_nuisance_[view.view_index];
       nu = {0, 0, 0};
@@ -426,8 +427,14 @@ Calibration CalibrationProblem::Result() const {
 
 void CalibrationProblem::ResidualStatistics(Calibration* result) const {
   // Whitened residuals per block, without the robust loss.
+  // Depth is counted per point (the problem holds 13 compressed residuals
+  // per view) and its chi2 is taken against the noise model's sigmas,
+  // before the correlation cap, so that its variance factor reads as usual.
   std::map<std::string, ResidualGroup> groups;
-  const int dof_total = std::max(1, NumResiduals() - NumTangentParameters());
+  int n_total = 0;
+  for (const auto& e : entries_) n_total += e.group == "depth" ? 0 : e.size;
+  for (const auto& d : depth_views_) n_total += static_cast<int>(d.points.size());
+  const int dof_total = std::max(1, n_total - NumTangentParameters());
   double chi2_total = 0;
   for (const auto& e : entries_) {
     const ceres::CostFunction* cost = problem_.GetCostFunctionForResidualBlock(e.id);
@@ -435,13 +442,13 @@ void CalibrationProblem::ResidualStatistics(Calibration* result) const {
     problem_.GetParameterBlocksForResidualBlock(e.id, &blocks);
     std::vector<double> r(cost->num_residuals());
     cost->Evaluate(blocks.data(), r.data(), nullptr);
+    if (e.group == "depth") continue;  // per-point statistics below
     double s2 = 0;
     for (double v : r) s2 += v * v;
     chi2_total += s2;
     ResidualGroup& g = groups[e.group];
     g.name = e.group;
     g.chi2 += s2;
-    if (e.group == "depth") continue;  // per-point statistics below
     g.count += e.size;
     g.rms += s2 * e.sigma * e.sigma * e.unit_scale * e.unit_scale;
     g.unit = e.group == "touch" ? "mm" : (e.group == "corner" || e.group == "dot") ? "px" : "sigma";
@@ -460,10 +467,14 @@ void CalibrationProblem::ResidualStatistics(Calibration* result) const {
     const auto r = DepthPlaneCost::PointResiduals(d.points, d.sigmas, mount, d.T_mount_tip,
                                                   camera_pose_.data(), it->second.data());
     ResidualGroup& g = groups["depth"];
+    g.name = "depth";
     g.unit = "mm";
     for (size_t i = 0; i < r.size(); ++i) {
       const double mm = r[i] * d.sigmas[i] * kMetresToMm;
       g.rms += mm * mm;
+      const double raw = r[i] * d.inflation;
+      g.chi2 += raw * raw;
+      chi2_total += raw * raw;
       ++g.count;
     }
   }
@@ -471,7 +482,7 @@ void CalibrationProblem::ResidualStatistics(Calibration* result) const {
   for (auto& [name, g] : groups) {
     if (g.count > 0) g.rms = std::sqrt(g.rms / g.count);
     // The group's share of the redundancy, in proportion to its residuals.
-    const double share = static_cast<double>(dof_total) * g.count / std::max(1, NumResiduals());
+    const double share = static_cast<double>(dof_total) * g.count / std::max(1, n_total);
     g.variance_factor = share > 0 ? g.chi2 / share : 0;
     result->residuals.push_back(g);
   }

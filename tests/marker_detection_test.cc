@@ -259,6 +259,37 @@ TEST(MarkerDetectionTest, UndistortInvertsProjection) {
     EXPECT_LT((n[i] - p[i].head<2>() / p[i].z()).norm(), 1e-12);
 }
 
+TEST(MarkerDetectionTest, EdgeLinesSurviveAPartlyOccludedEdge) {
+  // A 3 px wide grey smudge on the paper against the middle of edge 0 (it
+  // must not cut the black border, or ArUco loses the marker): the edge fit
+  // drops those pixels (robust refit) instead of bending the line.
+  const ColorIntrinsics K;
+  std::mt19937 rng(77);
+  const Rigid3 T = RandomView(rng, 0.3, 0.4);
+  cv::Mat img = RenderMarkers(K, T, 0.030, {{0, {0, 0}}}, 1.0, 2.0, rng);
+  const auto truth = TrueCorners(T, K, 0.030);
+  const Eigen::Vector2d mid = 0.5 * (truth[0] + truth[1]);
+  const Eigen::Vector2d along = (truth[1] - truth[0]).normalized();
+  const Eigen::Vector2d across(-along.y(), along.x());
+  // Outward normal of edge 0: away from the marker centre.
+  Eigen::Vector2d centre = Eigen::Vector2d::Zero();
+  for (const auto& c : truth) centre += 0.25 * c;
+  const Eigen::Vector2d out =
+      across.dot(mid - centre) > 0 ? across : Eigen::Vector2d(-across);
+  const Eigen::Vector2d a = mid + 0.1 * (truth[1] - truth[0]) + 1.5 * out;
+  const Eigen::Vector2d b = mid + 0.1 * (truth[1] - truth[0]) + 10 * out;
+  cv::line(img, cv::Point(std::lround(a.x()), std::lround(a.y())),
+           cv::Point(std::lround(b.x()), std::lround(b.y())), cv::Scalar(150),
+           3);
+  const MarkerDetection det = DetectMarker(img, BoardMarker(), K);
+  ASSERT_TRUE(det.found);
+  ASSERT_TRUE(det.edge_refined);
+  double err = 0;
+  for (int k = 0; k < 4; ++k) err += (det.corners_px[k] - truth[k]).norm() / 4;
+  // Unoccluded views reach ~0.02 px; the occlusion costs ~10 % of one edge.
+  EXPECT_LT(err, 0.06);
+}
+
 TEST(DotDetectionTest, CentroidOfBlurredDotWithLineThroughIt) {
   // A 7 px wide dark dot at a sub-pixel centre, a 1.2 px printed line
   // through it (as on the board's printed circle), blur 1 px, noise 2.
