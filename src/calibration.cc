@@ -103,41 +103,53 @@ Calibration ParseCalibration(const Reader& r, const std::string& text) {
     cal.reference = r.String(root["reference"], "reference");
   }
 
-  const YAML::Node transforms = r.Required(
-      root, "", "transforms",
-      "a list of {parent, child, xyz, quat_xyzw, covariance (optional)}");
-  r.ExpectSequence(transforms, "transforms");
-  std::set<std::pair<std::string, std::string>> seen;
-  for (size_t i = 0; i < transforms.size(); ++i) {
-    const std::string path = Index("transforms", i);
-    const YAML::Node t = transforms[i];
-    r.ExpectMap(t, path);
-    TransformEstimate e;
-    e.parent = NonEmptyString(r, t, path, "parent", "a frame name, e.g. board");
-    e.child = NonEmptyString(r, t, path, "child", "a frame name, e.g. PSM1");
-    if (e.parent == e.child) {
-      r.Fail(t, path,
-             "parent and child are both '" + e.parent +
-                 "'; a transform links two different frames");
+  // One parser for transforms and relative_transforms (same entry form).
+  auto parse_list = [&](const YAML::Node& transforms, const std::string& key,
+                        std::vector<TransformEstimate>* out) {
+  r.ExpectSequence(transforms, key);
+    std::set<std::pair<std::string, std::string>> seen;
+    for (size_t i = 0; i < transforms.size(); ++i) {
+      const std::string path = Index(key, i);
+      const YAML::Node t = transforms[i];
+      r.ExpectMap(t, path);
+      TransformEstimate e;
+      e.parent = NonEmptyString(r, t, path, "parent", "a frame name, e.g. board");
+      e.child = NonEmptyString(r, t, path, "child", "a frame name, e.g. PSM1");
+      if (e.parent == e.child) {
+        r.Fail(t, path,
+               "parent and child are both '" + e.parent +
+                   "'; a transform links two different frames");
+      }
+      if (!seen.emplace(e.parent, e.child).second) {
+        r.Fail(t, path,
+               "a second transform " + e.parent + " -> " + e.child +
+                   "; keep one entry per parent/child pair");
+      }
+      e.T_parent_child = r.Pose(t, path);
+      if (e.T_parent_child.t.norm() > kMaxDistance) {
+        r.Fail(t["xyz"], Join(path, "xyz"),
+               "is " + Num(e.T_parent_child.t.norm()) +
+                   " m long; looks like millimetres; the format uses metres "
+                   "(divide by 1000)");
+      }
+      if (Reader::Has(t, "covariance")) {
+        e.covariance =
+            ParseCovariance(r, t["covariance"], Join(path, "covariance"));
+      }
+      out->push_back(e);
     }
-    if (!seen.emplace(e.parent, e.child).second) {
-      r.Fail(t, path,
-             "a second transform " + e.parent + " -> " + e.child +
-                 "; keep one entry per parent/child pair");
-    }
-    e.T_parent_child = r.Pose(t, path);
-    if (e.T_parent_child.t.norm() > kMaxDistance) {
-      r.Fail(t["xyz"], Join(path, "xyz"),
-             "is " + Num(e.T_parent_child.t.norm()) +
-                 " m long; looks like millimetres; the format uses metres "
-                 "(divide by 1000)");
-    }
-    if (Reader::Has(t, "covariance")) {
-      e.covariance =
-          ParseCovariance(r, t["covariance"], Join(path, "covariance"));
-    }
-    cal.transforms.push_back(e);
-  }
+
+  };
+  parse_list(r.Required(root, "", "transforms",
+                        "a list of {parent, child, xyz, quat_xyzw, covariance (optional)}"),
+             "transforms", &cal.transforms);
+  if (Reader::Has(root, "relative_transforms"))
+    parse_list(root["relative_transforms"], "relative_transforms", &cal.relative_transforms);
+  if (Reader::Has(root, "solver_iterations"))
+    cal.solver_iterations = static_cast<int>(
+        r.DoubleOrNan(root["solver_iterations"], "solver_iterations"));
+  if (Reader::Has(root, "solver_seconds"))
+    cal.solver_seconds = r.DoubleOrNan(root["solver_seconds"], "solver_seconds");
 
   // Extras.
   if (Reader::Has(root, "status"))
@@ -271,25 +283,32 @@ std::string CalibrationToYaml(const Calibration& cal) {
   if (cal.variance_factor != 0) {
     out << "variance_factor: " << FormatDouble(cal.variance_factor) << "\n";
   }
-  out << "transforms:" << (cal.transforms.empty() ? " []" : "") << "\n";
-  for (const TransformEstimate& e : cal.transforms) {
-    out << "  - {parent: " << FormatString(e.parent)
-        << ", child: " << FormatString(e.child)
-        << ", xyz: " << FormatVector3(e.T_parent_child.t)
-        << ",\n     quat_xyzw: " << FormatQuaternion(e.T_parent_child.q);
-    if (e.covariance) {
-      // Row-major, one matrix row per line.
-      out << ",\n     covariance: [";
-      for (int i = 0; i < 6; ++i) {
-        if (i) out << ",\n                  ";
-        for (int j = 0; j < 6; ++j) {
-          out << (j ? ", " : "") << FormatDouble((*e.covariance)(i, j));
+  auto write_list = [&](const char* key, const std::vector<TransformEstimate>& list) {
+    out << key << ":" << (list.empty() ? " []" : "") << "\n";
+  for (const TransformEstimate& e : list) {
+      out << "  - {parent: " << FormatString(e.parent)
+          << ", child: " << FormatString(e.child)
+          << ", xyz: " << FormatVector3(e.T_parent_child.t)
+          << ",\n     quat_xyzw: " << FormatQuaternion(e.T_parent_child.q);
+      if (e.covariance) {
+        // Row-major, one matrix row per line.
+        out << ",\n     covariance: [";
+        for (int i = 0; i < 6; ++i) {
+          if (i) out << ",\n                  ";
+          for (int j = 0; j < 6; ++j) {
+            out << (j ? ", " : "") << FormatDouble((*e.covariance)(i, j));
+          }
         }
+        out << "]";
       }
-      out << "]";
+      out << "}\n";
     }
-    out << "}\n";
-  }
+  };
+  write_list("transforms", cal.transforms);
+  if (!cal.relative_transforms.empty()) write_list("relative_transforms", cal.relative_transforms);
+  if (cal.solver_iterations != 0) out << "solver_iterations: " << cal.solver_iterations << "\n";
+  if (cal.solver_seconds != 0)
+    out << "solver_seconds: " << FormatDouble(cal.solver_seconds) << "\n";
   if (!cal.residuals.empty()) {
     out << "residuals:\n";
     for (const ResidualGroup& g : cal.residuals) {

@@ -227,7 +227,7 @@ TEST(CalibrationLoad, UnknownKeysAreIgnored) {
             "format: touchcal-calibration/1\n"
             "method: kabsch\n"
             "solver_version: 7\n"
-            "relative_transforms:\n"
+            "future_transforms:\n"
             "  - {parent: PSM1, child: PSM2, xyz: [0, 0, 0]}\n"
             "transforms:\n"
             "  - {parent: board, child: PSM1, xyz: [0.1, 0.2, -0.3],\n"
@@ -437,6 +437,33 @@ TEST(CalibrationRoundTrip, EveryBundledGroundTruth) {
     }
   }
   std::cout << "round-tripped " << tested << " bundled ground truth file(s)\n";
+}
+
+TEST(CalibrationRoundTrip, RelativeTransformsAndSolverStatistics) {
+  Calibration cal;
+  cal.method = "refined";
+  cal.transforms.push_back({"board", "PSM1",
+                            Rigid3::FromRotationVector(Eigen::Vector3d(0.1, 0.2, 0.3),
+                                                       Eigen::Vector3d(0.1, -0.2, 0.15)),
+                            std::nullopt});
+  Matrix6d cov = Matrix6d::Identity() * 1e-6;
+  cov(0, 3) = cov(3, 0) = 2e-7;
+  cal.relative_transforms.push_back(
+      {"PSM1", "PSM2",
+       Rigid3::FromRotationVector(Eigen::Vector3d(-0.4, 0.1, 2.0), Eigen::Vector3d(0.3, 0.1, 0)),
+       cov});
+  cal.solver_iterations = 7;
+  cal.solver_seconds = 0.125;
+  const Calibration back = CalibrationFromYaml(CalibrationToYaml(cal), "mem.yaml");
+  ASSERT_EQ(back.relative_transforms.size(), 1u);
+  EXPECT_EQ(back.relative_transforms[0].parent, "PSM1");
+  EXPECT_EQ(back.relative_transforms[0].child, "PSM2");
+  EXPECT_EQ(back.relative_transforms[0].T_parent_child.t, cal.relative_transforms[0].T_parent_child.t);
+  ASSERT_TRUE(back.relative_transforms[0].covariance.has_value());
+  EXPECT_EQ(*back.relative_transforms[0].covariance, cov);
+  EXPECT_EQ(back.solver_iterations, 7);
+  EXPECT_EQ(back.solver_seconds, 0.125);
+  EXPECT_EQ(CalibrationToYaml(back), CalibrationToYaml(cal));
 }
 
 }  // namespace

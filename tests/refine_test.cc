@@ -60,6 +60,29 @@ TEST(Refine, NoiseFreeEcmMountedCameraRecoveredFromPerturbedSeed) {
   ExpectRecovered("noise-free-ecm");
 }
 
+TEST(Refine, RankDeficientCovarianceNamesTheWeakDirection) {
+  // Depth alone fixes the board plane in the camera, not the camera's
+  // position along the board or its rotation about the normal.
+  std::mt19937 rng(3);
+  SimTruth truth;
+  const Observations obs = SimulateObservations(BuiltinScenario("paper-fixed-camera"), rng, &truth);
+  RefineOptions options;
+  options.use_corners = false;
+  options.use_dot_centres = false;
+  options.depth_nuisance = false;
+  const Calibration result = Refine(obs, truth.truth, options);
+  const TransformEstimate* camera = result.Find("board", "camera");
+  ASSERT_NE(camera, nullptr);
+  EXPECT_FALSE(camera->covariance.has_value());
+  bool named = false;
+  for (const auto& w : result.warnings)
+    if (w.find("rank-deficient") != std::string::npos &&
+        (w.find("camera along the board") != std::string::npos ||
+         w.find("camera about the board normal") != std::string::npos))
+      named = true;
+  EXPECT_TRUE(named) << (result.warnings.empty() ? "" : result.warnings.front());
+}
+
 // Monte-Carlo over the paper setup: per trial the closed form, the refined
 // result, and the covariance evaluated at the truth (the CRLB).
 struct MonteCarlo {
