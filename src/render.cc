@@ -88,34 +88,17 @@ cv::Mat NormalizedSampleGrid(const ColorIntrinsics& K, int ss) {
   return grid;
 }
 
+// The session's dictionary names (session.h); unknown names are an error of
+// the scenario's board.
 int DictionaryId(const std::string& name, const std::string& source) {
-  static const std::map<std::string, int> kNames = {
-      {"DICT_4X4_50", cv::aruco::DICT_4X4_50},
-      {"DICT_4X4_100", cv::aruco::DICT_4X4_100},
-      {"DICT_4X4_250", cv::aruco::DICT_4X4_250},
-      {"DICT_4X4_1000", cv::aruco::DICT_4X4_1000},
-      {"DICT_5X5_50", cv::aruco::DICT_5X5_50},
-      {"DICT_5X5_100", cv::aruco::DICT_5X5_100},
-      {"DICT_5X5_250", cv::aruco::DICT_5X5_250},
-      {"DICT_5X5_1000", cv::aruco::DICT_5X5_1000},
-      {"DICT_6X6_50", cv::aruco::DICT_6X6_50},
-      {"DICT_6X6_100", cv::aruco::DICT_6X6_100},
-      {"DICT_6X6_250", cv::aruco::DICT_6X6_250},
-      {"DICT_6X6_1000", cv::aruco::DICT_6X6_1000},
-      {"DICT_7X7_50", cv::aruco::DICT_7X7_50},
-      {"DICT_7X7_100", cv::aruco::DICT_7X7_100},
-      {"DICT_7X7_250", cv::aruco::DICT_7X7_250},
-      {"DICT_7X7_1000", cv::aruco::DICT_7X7_1000},
-      {"DICT_ARUCO_ORIGINAL", cv::aruco::DICT_ARUCO_ORIGINAL},
-  };
-  const auto it = kNames.find(name);
-  if (it == kNames.end()) {
+  const int id = ArucoDictionaryId(name);
+  if (id < 0) {
     throw InputError(source, "board.marker.dictionary",
                      "unknown ArUco dictionary '" + name +
                          "'; expected an OpenCV predefined name such as "
                          "DICT_4X4_50");
   }
-  return it->second;
+  return id;
 }
 
 cv::Mat MarkerCells(const Marker& marker, const std::string& source) {
