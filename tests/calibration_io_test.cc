@@ -14,6 +14,7 @@
 #include <sstream>
 #include <string>
 
+#include "tests/test_util.h"
 #include "touchcal/calibration.h"
 #include "touchcal/errors.h"
 
@@ -22,25 +23,6 @@ namespace {
 
 namespace fs = std::filesystem;
 
-class TempDir {
- public:
-  TempDir() {
-    static std::atomic<int> counter{0};
-    path_ = fs::temp_directory_path() /
-            ("touchcal-calibration-test-" + std::to_string(::getpid()) + "-" +
-             std::to_string(counter++));
-    fs::remove_all(path_);
-    fs::create_directories(path_);
-  }
-  ~TempDir() {
-    std::error_code ec;
-    fs::remove_all(path_, ec);
-  }
-  const fs::path& path() const { return path_; }
-
- private:
-  fs::path path_;
-};
 
 std::vector<std::string> Listing(const fs::path& dir) {
   std::vector<std::string> names;

@@ -1,5 +1,6 @@
 // Atomic output, refusal to overwrite, paths that must stay inside a session
 // folder, and outputs that must stay outside it.
+#include "tests/test_util.h"
 #include "touchcal/file_util.h"
 
 #include <gtest/gtest.h>
@@ -20,25 +21,6 @@ namespace {
 
 namespace fs = std::filesystem;
 
-class TempDir {
- public:
-  TempDir() {
-    static std::atomic<int> counter{0};
-    path_ = fs::temp_directory_path() /
-            ("touchcal-file-util-test-" + std::to_string(::getpid()) + "-" +
-             std::to_string(counter++));
-    fs::remove_all(path_);
-    fs::create_directories(path_);
-  }
-  ~TempDir() {
-    std::error_code ec;
-    fs::remove_all(path_, ec);
-  }
-  const fs::path& path() const { return path_; }
-
- private:
-  fs::path path_;
-};
 
 std::string ReadText(const fs::path& file) {
   std::ifstream in(file, std::ios::binary);

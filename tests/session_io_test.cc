@@ -22,6 +22,7 @@
 #include <sstream>
 #include <string>
 
+#include "tests/test_util.h"
 #include "touchcal/errors.h"
 #include "touchcal/observations.h"
 #include "touchcal/session.h"
@@ -31,25 +32,6 @@ namespace {
 
 namespace fs = std::filesystem;
 
-class TempDir {
- public:
-  TempDir() {
-    static std::atomic<int> counter{0};
-    path_ = fs::temp_directory_path() /
-            ("touchcal-session-test-" + std::to_string(::getpid()) + "-" +
-             std::to_string(counter++));
-    fs::remove_all(path_);
-    fs::create_directories(path_);
-  }
-  ~TempDir() {
-    std::error_code ec;
-    fs::remove_all(path_, ec);
-  }
-  const fs::path& path() const { return path_; }
-
- private:
-  fs::path path_;
-};
 
 // Every file under dir with its size and modification time: "nothing was
 // written" means this does not change.

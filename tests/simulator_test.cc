@@ -1,5 +1,6 @@
 // The simulator's truth draws, noise models, scenarios, determinism and the
 // simulate-session tool.
+#include "tests/test_util.h"
 #include "touchcal/simulator.h"
 
 #include <gtest/gtest.h>
@@ -20,23 +21,6 @@ namespace {
 
 namespace fs = std::filesystem;
 
-class TempDir {
- public:
-  TempDir() {
-    std::random_device rd;
-    path_ = fs::temp_directory_path() /
-            ("touchcal_sim_" + std::to_string(rd()) + std::to_string(rd()));
-    fs::create_directories(path_);
-  }
-  ~TempDir() {
-    std::error_code ec;
-    fs::remove_all(path_, ec);
-  }
-  const fs::path& path() const { return path_; }
-
- private:
-  fs::path path_;
-};
 
 std::string ReadFile(const fs::path& p) {
   std::ifstream in(p, std::ios::binary);
