@@ -114,7 +114,9 @@ class SessionParser {
     if (Reader::Has(root, "name")) s.name = r_.String(root["name"], "name");
     s.board = ParseBoard(r_.Required(
         root, "", "board", "a map with marker, dots and optional top"));
+    CheckNotBothMoving(root, s.board);
     ParseArms(root, &s);
+    CheckBoardMount(root, s);
     if (Reader::Has(root, "camera")) s.camera = ParseCamera(root["camera"], s);
     ParseViews(root, &s);
     return s;
@@ -218,21 +220,146 @@ class SessionParser {
     return m;
   }
 
+  // A dictionary name from the list of OpenCV's predefined ones.
+  std::string Dictionary(const YAML::Node& node, const std::string& field) {
+    const std::string name = r_.String(node, field);
+    if (ArucoDictionaryId(name) < 0) {
+      std::string names;
+      for (const auto& d : Dictionaries()) {
+        names += names.empty() ? "" : ", ";
+        names += d.name;
+      }
+      r_.Fail(node, field,
+              "'" + name +
+                  "' is not an OpenCV predefined dictionary; expected one "
+                  "of " +
+                  names);
+    }
+    return name;
+  }
+
+  // [nx, ny]: two positive integers.
+  void Counts(const YAML::Node& node, const std::string& field, int min,
+              const std::string& what, int* nx, int* ny) {
+    if (!node.IsSequence() || node.size() != 2) {
+      r_.Fail(node, field, "expected two integers [nx, ny]: " + what);
+    }
+    *nx = r_.Int(node[0], Index(field, 0));
+    *ny = r_.Int(node[1], Index(field, 1));
+    if (*nx < min || *ny < min || *nx > 1000 || *ny > 1000) {
+      r_.Fail(node, field,
+              "is [" + std::to_string(*nx) + ", " + std::to_string(*ny) +
+                  "]; each must be " + std::to_string(min) + " to 1000 (" +
+                  what + ")");
+    }
+  }
+
+  Target ParseTarget(const YAML::Node& node) {
+    const std::string path = "board.target";
+    r_.ExpectMap(node, path);
+    Target t;
+    const YAML::Node type = r_.Required(
+        node, path, "type", "one of chessboard, charuco, aruco-grid");
+    t.type = r_.String(type, Join(path, "type"));
+    const std::string length_hint = "a length in metres, e.g. 0.025";
+    auto length = [&](const char* key, const std::string& what) {
+      return Length(r_.Required(node, path, key, what + " in metres"),
+                    Join(path, key), 1.0, length_hint);
+    };
+    auto dictionary = [&]() {
+      t.dictionary = Dictionary(
+          r_.Required(node, path, "dictionary",
+                      "the markers' OpenCV dictionary, e.g. DICT_6X6_250"),
+          Join(path, "dictionary"));
+      if (Reader::Has(node, "first_id")) {
+        t.first_id = r_.Int(node["first_id"], Join(path, "first_id"));
+        if (t.first_id < 0) {
+          r_.Fail(node["first_id"], Join(path, "first_id"),
+                  "is negative; marker ids start at 0");
+        }
+      }
+    };
+    if (t.type == "chessboard") {
+      Counts(r_.Required(node, path, "inner_corners",
+                         "[corners per row, rows] of inner corners, e.g. "
+                         "[9, 6]"),
+             Join(path, "inner_corners"), 2,
+             "inner corners per row and per column", &t.nx, &t.ny);
+      t.square = length("square", "the side of one square");
+    } else if (t.type == "charuco") {
+      Counts(r_.Required(node, path, "squares",
+                         "[squares along x, squares along y], e.g. [5, 7]"),
+             Join(path, "squares"), 2, "squares along x and y", &t.nx, &t.ny);
+      t.square = length("square", "the side of one square");
+      t.marker = length("marker", "the side of one marker");
+      if (!(t.marker < t.square)) {
+        r_.Fail(node["marker"], Join(path, "marker"),
+                "is " + Num(t.marker) + " m, not smaller than the square (" +
+                    Num(t.square) +
+                    " m); a ChArUco marker sits inside its "
+                    "white square");
+      }
+      dictionary();
+    } else if (t.type == "aruco-grid") {
+      Counts(r_.Required(node, path, "markers",
+                         "[markers along x, markers along y], e.g. [4, 3]"),
+             Join(path, "markers"), 1, "markers along x and y", &t.nx, &t.ny);
+      t.marker = length("marker", "the side of one marker");
+      t.separation = length("separation", "the gap between markers");
+      dictionary();
+    } else {
+      r_.Fail(type, Join(path, "type"),
+              "'" + t.type +
+                  "' is not a target type; expected chessboard, charuco or "
+                  "aruco-grid (a single ArUco or AprilTag marker is "
+                  "board.marker instead)");
+    }
+    if (!t.dictionary.empty()) {
+      const int size =
+          cv::aruco::getPredefinedDictionary(ArucoDictionaryId(t.dictionary))
+              ->bytesList.rows;
+      const int needed = t.type == "charuco" ? (t.nx * t.ny) / 2 : t.nx * t.ny;
+      if (t.first_id + needed > size) {
+        r_.Fail(node, path,
+                "needs marker ids " + std::to_string(t.first_id) + " to " +
+                    std::to_string(t.first_id + needed - 1) + " but " +
+                    t.dictionary + " has ids 0 to " + std::to_string(size - 1) +
+                    "; use a larger dictionary or a smaller first_id");
+      }
+    }
+    return t;
+  }
+
   Board ParseBoard(const YAML::Node& node) {
     r_.ExpectMap(node, "board");
     Board b;
-    b.marker = ParseMarker(r_.Required(node, "board", "marker",
-                                       "{dictionary: DICT_4X4_50, id: 0, "
-                                       "size: 0.030}"));
-    const YAML::Node dots = r_.Required(
-        node, "board", "dots", "a list of {id: N, xyz: [x, y, z]} in metres");
-    r_.ExpectSequence(dots, "board.dots");
-    if (dots.size() == 0) {
-      r_.Fail(dots, "board.dots",
-              "is empty; list the reference dots as {id: N, xyz: [x, y, z]}");
+    const bool has_marker = Reader::Has(node, "marker");
+    const bool has_target = Reader::Has(node, "target");
+    if (has_marker && has_target) {
+      r_.Fail(node["target"], "board.target",
+              "the board has both marker and target; give exactly one: "
+              "marker for the single ArUco/AprilTag marker, target for a "
+              "chessboard, ChArUco or ArUco grid");
+    }
+    if (has_target) {
+      b.target = ParseTarget(node["target"]);
+    } else {
+      b.marker = ParseMarker(r_.Required(
+          node, "board", "marker",
+          "{dictionary: DICT_4X4_50, id: 0, size: 0.030} (or target: for a "
+          "chessboard, ChArUco or ArUco grid)"));
+    }
+    if (Reader::Has(node, "mount")) {
+      b.mount = r_.String(node["mount"], "board.mount");
+      // The arm is checked once the arms are known (CheckMounts).
+    }
+    const YAML::Node dots = Reader::Optional(node, "dots");
+    if (dots.IsDefined() && !dots.IsNull()) {
+      r_.ExpectSequence(dots, "board.dots");
     }
     std::map<int, size_t> seen;
-    for (size_t i = 0; i < dots.size(); ++i) {
+    const size_t num_dots = dots.IsSequence() ? dots.size() : 0;
+    for (size_t i = 0; i < num_dots; ++i) {
       const std::string path = Index("board.dots", i);
       const YAML::Node d = dots[i];
       r_.ExpectMap(d, path);
@@ -307,8 +434,9 @@ class SessionParser {
         std::vector<int> ids;
         for (const Dot& d : board.dots) ids.push_back(d.id);
         r_.Fail(dot, Join(path, "dot"),
-                "dot id " + std::to_string(t.dot) +
-                    " is not on the board (board.dots has ids " + JoinIds(ids) +
+                "dot id " + std::to_string(t.dot) + " is not on the board (" +
+                    (ids.empty() ? std::string("board.dots is empty")
+                                 : "board.dots has ids " + JoinIds(ids)) +
                     "); fix the id or add the dot");
       }
     }
@@ -348,10 +476,11 @@ class SessionParser {
     r_.ExpectSequence(arms, "arms");
     // The arm that carries the camera may have no touches (hand-eye alone
     // places it); find it before checking touches.
-    std::string carrier;
+    std::string carrier = s->board.mount != "fixed" ? s->board.mount : "";
     if (Reader::Has(root, "camera") && root["camera"].IsMap() &&
         Reader::Has(root["camera"], "mount") &&
-        root["camera"]["mount"].IsScalar()) {
+        root["camera"]["mount"].IsScalar() &&
+        root["camera"]["mount"].Scalar() != "fixed") {
       carrier = root["camera"]["mount"].Scalar();
     }
     std::map<std::string, size_t> names;
@@ -409,6 +538,55 @@ class SessionParser {
         }
       }
       s->arms.push_back(arm);
+    }
+  }
+
+  std::string ArmNames(const Session& s) {
+    std::string names;
+    for (const Arm& a : s.arms) names += (names.empty() ? "" : ", ") + a.name;
+    return names.empty() ? "none" : names;
+  }
+
+  void CheckNotBothMoving(const YAML::Node& root, const Board& board) {
+    if (board.mount == "fixed" || !Reader::Has(root, "camera") ||
+        !root["camera"].IsMap() || !Reader::Has(root["camera"], "mount")) {
+      return;
+    }
+    const YAML::Node mount = root["camera"]["mount"];
+    const std::string name = r_.String(mount, "camera.mount");
+    if (name == "fixed") return;
+    r_.Fail(mount, "camera.mount",
+            "is '" + name + "' but the board is carried by " + board.mount +
+                "; touchcal calibrates a camera on an arm looking at a "
+                "fixed board, or a fixed camera looking at a board on an "
+                "arm, not both moving: set one mount to fixed");
+  }
+
+  void CheckBoardMount(const YAML::Node& root, const Session& s) {
+    if (s.board.mount == "fixed") return;
+    const YAML::Node mount = root["board"]["mount"];
+    const Arm* arm = s.FindArm(s.board.mount);
+    if (!arm) {
+      r_.Fail(mount, "board.mount",
+              "'" + s.board.mount +
+                  "' is neither 'fixed' nor the name of an arm (arms: " +
+                  ArmNames(s) +
+                  "); use fixed or the name of the arm whose tip carries the "
+                  "board");
+    }
+    for (const Arm& a : s.arms) {
+      if (!a.touches.empty()) {
+        r_.Fail(mount, "board.mount",
+                "the board is carried by " + s.board.mount +
+                    " (it moves between views), but arm " + a.name +
+                    " has touches; touches need a fixed board: record them "
+                    "in a separate session with board.mount: fixed");
+      }
+    }
+    if (!Reader::Has(root, "camera")) {
+      r_.Fail(mount, "board.mount",
+              "the board is carried by an arm but the session has no "
+              "camera; a moving board is calibrated through camera views");
     }
   }
 
@@ -574,18 +752,21 @@ class SessionParser {
         view.depth = ImagePath(v["depth"], Join(path, "depth"));
       }
       const bool has_pose = Reader::Has(v, "arm_pose");
-      if (cam.IsFixed() && has_pose) {
+      const std::string carrier = s->CarrierArm();
+      if (carrier.empty() && has_pose) {
         r_.Fail(v["arm_pose"], Join(path, "arm_pose"),
-                "the camera is fixed (camera.mount: fixed) but this view has "
-                "an arm pose; set camera.mount to the arm that carries the "
-                "camera, or remove arm_pose");
+                "the camera and the board are fixed (camera.mount and "
+                "board.mount: fixed) but this view has an arm pose; set "
+                "camera.mount (or board.mount) to the arm that carries the "
+                "camera (or the board), or remove arm_pose");
       }
-      if (!cam.IsFixed() && !has_pose) {
-        r_.Fail(v, Join(path, "arm_pose"),
-                "missing; the camera is carried by " + cam.mount +
-                    ", so every view needs that arm's tip pose T_" + cam.mount +
-                    "_" + cam.mount +
-                    "_tip as arm_pose: {xyz: [...], quat_xyzw: [...]}");
+      if (!carrier.empty() && !has_pose) {
+        r_.Fail(
+            v, Join(path, "arm_pose"),
+            "missing; the " + std::string(cam.IsFixed() ? "board" : "camera") +
+                " is carried by " + carrier +
+                ", so every view needs that arm's tip pose T_" + carrier + "_" +
+                carrier + "_tip as arm_pose: {xyz: [...], quat_xyzw: [...]}");
       }
       if (has_pose) {
         const std::string pp = Join(path, "arm_pose");
@@ -720,6 +901,12 @@ bool ColorIntrinsics::HasDistortion() const {
   return false;
 }
 
+std::string Session::CarrierArm() const {
+  if (camera && !camera->IsFixed()) return camera->mount;
+  if (board.mount != "fixed") return board.mount;
+  return "";
+}
+
 const Arm* Session::FindArm(const std::string& arm_name) const {
   for (const Arm& a : arms) {
     if (a.name == arm_name) return &a;
@@ -778,10 +965,33 @@ std::string SessionToYaml(const Session& s) {
   out << "name: " << FormatString(s.name) << "\n";
   const Board& b = s.board;
   out << "board:\n";
-  out << "  marker: {dictionary: " << FormatString(b.marker.dictionary)
-      << ", id: " << b.marker.id << ", size: " << FormatDouble(b.marker.size)
-      << "}\n";
-  out << "  dots:\n";
+  const Target& t = b.target;
+  if (t.IsMarker()) {
+    out << "  marker: {dictionary: " << FormatString(b.marker.dictionary)
+        << ", id: " << b.marker.id << ", size: " << FormatDouble(b.marker.size)
+        << "}\n";
+  } else {
+    out << "  target: {type: " << FormatString(t.type);
+    const std::string counts =
+        "[" + std::to_string(t.nx) + ", " + std::to_string(t.ny) + "]";
+    if (t.type == "chessboard") {
+      out << ", inner_corners: " << counts
+          << ", square: " << FormatDouble(t.square);
+    } else if (t.type == "charuco") {
+      out << ", squares: " << counts << ", square: " << FormatDouble(t.square)
+          << ", marker: " << FormatDouble(t.marker);
+    } else {
+      out << ", markers: " << counts << ", marker: " << FormatDouble(t.marker)
+          << ", separation: " << FormatDouble(t.separation);
+    }
+    if (!t.dictionary.empty()) {
+      out << ",\n           dictionary: " << FormatString(t.dictionary)
+          << ", first_id: " << t.first_id;
+    }
+    out << "}\n";
+  }
+  if (b.mount != "fixed") out << "  mount: " << FormatString(b.mount) << "\n";
+  out << "  dots:" << (b.dots.empty() ? " []" : "") << "\n";
   for (const Dot& d : b.dots) {
     out << "    - {id: " << d.id << ", xyz: " << FormatVector3(d.xyz) << "}\n";
   }

@@ -32,7 +32,6 @@ namespace {
 
 namespace fs = std::filesystem;
 
-
 // Every file under dir with its size and modification time: "nothing was
 // written" means this does not change.
 std::map<std::string, std::pair<uintmax_t, fs::file_time_type>> Snapshot(
@@ -396,10 +395,10 @@ std::vector<BadCase> BadCases() {
                {"board.marker.size", "missing required field", "metres"}});
   c.push_back({"MissingDots",
                [](N& r) { r["board"].remove("dots"); },
-               {"board.dots", "missing required field"}});
+               {"arms[0].touches[0].dot", "board.dots is empty"}});
   c.push_back({"EmptyDots",
                [](N& r) { r["board"]["dots"] = N(YAML::NodeType::Sequence); },
-               {"board.dots", "is empty"}});
+               {"arms[0].touches[0].dot", "board.dots is empty"}});
   c.push_back({"MissingArms",
                [](N& r) { r.remove("arms"); },
                {"arms", "missing required field"}});
@@ -490,7 +489,7 @@ std::vector<BadCase> BadCases() {
                  MakeArmMounted(r);
                  r["camera"]["mount"] = "fixed";
                },
-               {"views[0].arm_pose", "camera is fixed"}});
+               {"views[0].arm_pose", "the board are fixed"}});
   c.push_back({"ViewsWithoutCamera",
                [](N& r) { r.remove("camera"); },
                {"views", "no camera"}});
@@ -583,6 +582,65 @@ std::vector<BadCase> BadCases() {
   c.push_back({"ImagePathLeavesFolderInside",
                [](N& r) { r["views"][1]["color"] = "color/../../x.png"; },
                {"views[1].color", "leaves the session folder"}});
+  // targets and a board carried by an arm
+  auto chessboard = [](N& r) {
+    r["board"].remove("marker");
+    r["board"]["target"] =
+        YAML::Load("{type: chessboard, inner_corners: [9, 6], square: 0.0236}");
+  };
+  c.push_back({"MarkerAndTarget",
+               [](N& r) {
+                 r["board"]["target"] = YAML::Load(
+                     "{type: chessboard, inner_corners: [9, 6], square: 0.02}");
+               },
+               {"board.target", "both marker and target"}});
+  c.push_back({"UnknownTargetType",
+               [&](N& r) {
+                 chessboard(r);
+                 r["board"]["target"]["type"] = "circles";
+               },
+               {"board.target.type", "'circles'", "chessboard, charuco"}});
+  c.push_back({"ChessboardOneCount",
+               [&](N& r) {
+                 chessboard(r);
+                 r["board"]["target"]["inner_corners"] = YAML::Load("[9]");
+               },
+               {"board.target.inner_corners", "two integers"}});
+  c.push_back({"ChessboardSquareInMillimetres",
+               [&](N& r) {
+                 chessboard(r);
+                 r["board"]["target"]["square"] = 23.6;
+               },
+               {"board.target.square", "looks like millimetres"}});
+  c.push_back({"CharucoMarkerLargerThanSquare",
+               [](N& r) {
+                 r["board"].remove("marker");
+                 r["board"]["target"] = YAML::Load(
+                     "{type: charuco, squares: [5, 7], square: 0.03, "
+                     "marker: 0.04, dictionary: DICT_6X6_250}");
+               },
+               {"board.target.marker", "not smaller than the square"}});
+  c.push_back({"GridNeedsMoreIdsThanTheDictionary",
+               [](N& r) {
+                 r["board"].remove("marker");
+                 r["board"]["target"] = YAML::Load(
+                     "{type: aruco-grid, markers: [8, 8], marker: 0.02, "
+                     "separation: 0.005, dictionary: DICT_4X4_50}");
+               },
+               {"board.target", "ids 0 to 63", "DICT_4X4_50 has ids 0 to 49"}});
+  c.push_back({"BoardMountUnknownArm",
+               [](N& r) { r["board"]["mount"] = "ABB"; },
+               {"board.mount", "'ABB'", "PSM1"}});
+  c.push_back({"BoardOnArmWithTouches",
+               [](N& r) { r["board"]["mount"] = "PSM1"; },
+               {"board.mount", "has touches"}});
+  c.push_back({"BoardAndCameraBothOnArms",
+               [](N& r) {
+                 MakeArmMounted(r);
+                 for (auto a : r["arms"]) a.remove("touches");
+                 r["board"]["mount"] = "PSM1";
+               },
+               {"camera.mount", "not both moving"}});
   c.push_back({"MissingImageFile",
                [](N& r) { r["views"][1]["color"] = "color/009.png"; },
                {"views[1].color", "color/009.png", "not found"}});
@@ -774,6 +832,50 @@ TEST(SessionLoad, CarrierArmMayHaveNoTouches) {
   for (View& v : s.views) v.arm_pose.reset();
   SaveSession(s, dir.path());
   EXPECT_THROW(LoadSession(dir.path()), InputError);
+}
+
+TEST(SessionRoundTrip, TargetsAndBoardOnArm) {
+  std::mt19937 rng(29);
+  for (const char* target :
+       {"{type: chessboard, inner_corners: [9, 6], square: 0.0236}",
+        "{type: charuco, squares: [5, 7], square: 0.036195, marker: 0.018256, "
+        "dictionary: DICT_6X6_250, first_id: 3}",
+        "{type: aruco-grid, markers: [4, 3], marker: 0.0256, separation: "
+        "0.0066, dictionary: DICT_4X4_250}"}) {
+    SCOPED_TRACE(target);
+    Session s = MakeSession(rng);
+    YAML::Node root = YAML::Load(SessionToYaml(s));
+    root["board"].remove("marker");
+    root["board"]["target"] = YAML::Load(target);
+    root["board"]["mount"] = "PSM2";
+    root["board"]["dots"] = YAML::Node(YAML::NodeType::Sequence);
+    // Only the carrier: without touches, and without even the key.
+    YAML::Node carrier = YAML::Load("{name: PSM2, touch_sigma: 0.001}");
+    root["arms"] = YAML::Node(YAML::NodeType::Sequence);
+    root["arms"].push_back(carrier);
+    for (auto v : root["views"])
+      v["arm_pose"] =
+          YAML::Load("{xyz: [0.1, 0.2, 0.3], quat_xyzw: [0, 0, 0, 1]}");
+    YAML::Emitter emitter;
+    emitter << root;
+    const Session parsed = SessionFromYaml(emitter.c_str());
+    EXPECT_EQ(parsed.board.mount, "PSM2");
+    EXPECT_EQ(parsed.CarrierArm(), "PSM2");
+    EXPECT_TRUE(parsed.TargetOnArm());
+    EXPECT_FALSE(parsed.board.target.IsMarker());
+    EXPECT_TRUE(parsed.board.dots.empty());
+    const std::string yaml = SessionToYaml(parsed);
+    const Session again = SessionFromYaml(yaml);
+    EXPECT_EQ(SessionToYaml(again), yaml);
+    EXPECT_EQ(again.board.target.type, parsed.board.target.type);
+    EXPECT_EQ(again.board.target.nx, parsed.board.target.nx);
+    EXPECT_EQ(again.board.target.ny, parsed.board.target.ny);
+    EXPECT_EQ(again.board.target.square, parsed.board.target.square);
+    EXPECT_EQ(again.board.target.marker, parsed.board.target.marker);
+    EXPECT_EQ(again.board.target.separation, parsed.board.target.separation);
+    EXPECT_EQ(again.board.target.dictionary, parsed.board.target.dictionary);
+    EXPECT_EQ(again.board.target.first_id, parsed.board.target.first_id);
+  }
 }
 
 TEST(SessionValidate, FromYamlInMemory) {

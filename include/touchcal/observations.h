@@ -3,12 +3,11 @@
 // depth) or directly by the simulator's fast observation-level mode.
 #pragma once
 
+#include <Eigen/Core>
 #include <array>
 #include <optional>
 #include <string>
 #include <vector>
-
-#include <Eigen/Core>
 
 #include "touchcal/geometry.h"
 #include "touchcal/session.h"
@@ -38,14 +37,28 @@ struct Plane {
   }
 };
 
+// A point of a calibration target (chessboard, ChArUco, ArUco grid) seen in
+// a colour image: its id in the target (see include/touchcal/target.h), its
+// position in the board frame and its pixel.
+struct TargetPoint {
+  int id = 0;
+  Eigen::Vector3d p_board = Eigen::Vector3d::Zero();
+  Eigen::Vector2d px = Eigen::Vector2d::Zero();
+};
+
 struct ViewObservations {
   size_t view_index = 0;
+  // The target was found (for the single marker: the marker and its id).
   bool marker_found = false;
   // Marker corners in pixels, OpenCV ArUco order (see docs/session-format.md).
   std::array<Eigen::Vector2d, 4> corners_px;
   // Reference dot centres found in the colour image: (dot index, pixel).
   std::vector<std::pair<int, Eigen::Vector2d>> dots_px;
-  // Marker pose from solvePnP (IPPE_SQUARE), before plane alignment.
+  // Targets other than the single marker: the detected points (the marker's
+  // corners stay in corners_px).
+  std::vector<TargetPoint> target_points;
+  // Target pose from solvePnP (IPPE_SQUARE for the marker, planar PnP for
+  // other targets), before plane alignment.
   Rigid3 T_camera_board_pnp;
   // Board points back-projected from depth, camera frame, m.
   std::vector<Eigen::Vector3d> depth_points;
@@ -94,7 +107,8 @@ struct ObserveOptions {
 };
 
 // Runs marker detection and depth extraction on every view of the session.
-Observations Observe(const Session& session, const ObserveOptions& options = {});
+Observations Observe(const Session& session,
+                     const ObserveOptions& options = {});
 
 // ---- Building blocks of Observe (also for the simulator's fast mode and
 // tests); implemented in src/observe.cc.

@@ -3,14 +3,13 @@
 // without running a detector, and throws InputError naming file and field.
 #pragma once
 
+#include <Eigen/Core>
 #include <array>
 #include <filesystem>
+#include <opencv2/core.hpp>
 #include <optional>
 #include <string>
 #include <vector>
-
-#include <Eigen/Core>
-#include <opencv2/core.hpp>
 
 #include "touchcal/geometry.h"
 
@@ -20,6 +19,28 @@ struct Marker {
   std::string dictionary = "DICT_4X4_50";  // an OpenCV predefined dictionary
   int id = 0;
   double size = 0.030;  // side of the black square, m
+};
+
+// The visual target, when it is not the single marker of the paper's board.
+// Board frames follow OpenCV's own definition of each target's points, with
+// z out of the target towards the camera (docs/session-format.md):
+// - chessboard: inner_corners = [nx, ny] (corners per row, rows), square side;
+//   corner k = (c = k % nx, r = k / nx) at (c * square, -r * square, 0),
+//   i.e. origin at OpenCV's first corner, x along its first row.
+// - charuco: squares = [nx, ny], square and marker side, dictionary, first
+//   marker id (OpenCV 4.6 cv::aruco::CharucoBoard with those arguments).
+// - aruco-grid: markers = [nx, ny], marker side, separation, dictionary,
+//   first marker id (cv::aruco::GridBoard).
+struct Target {
+  std::string type =
+      "marker";  // "marker", "chessboard", "charuco", "aruco-grid"
+  int nx = 0, ny = 0;
+  double square = 0;       // chessboard, charuco: square side, m
+  double marker = 0;       // charuco, aruco-grid: marker side, m
+  double separation = 0;   // aruco-grid: gap between markers, m
+  std::string dictionary;  // charuco, aruco-grid
+  int first_id = 0;        // charuco, aruco-grid
+  bool IsMarker() const { return type == "marker"; }
 };
 
 struct Dot {
@@ -39,8 +60,13 @@ struct Tolerance {
 };
 
 struct Board {
-  Marker marker;
-  std::vector<Dot> dots;
+  Marker marker;  // the single ArUco/AprilTag marker (target.type "marker")
+  Target target;
+  // "fixed", or the name of the arm whose tip carries the board (eye-to-hand:
+  // a fixed camera looks at a target on the arm; views then carry that arm's
+  // tip pose).
+  std::string mount = "fixed";
+  std::vector<Dot> dots;  // may be empty (camera-only sessions)
   std::optional<TopPoint> top;
   Tolerance tolerance;
 
@@ -98,7 +124,8 @@ struct Camera {
 struct View {
   std::string color;  // path relative to the session folder
   std::string depth;  // path relative to the session folder; may be empty
-  std::optional<Rigid3> arm_pose;  // T_<arm>_<arm>_tip of the carrying arm
+  // T_<arm>_<arm>_tip of the arm that carries the camera or the board.
+  std::optional<Rigid3> arm_pose;
 };
 
 struct Session {
@@ -114,6 +141,9 @@ struct Session {
   std::filesystem::path dir;
 
   const Arm* FindArm(const std::string& name) const;
+  // The arm that carries the camera or the board, or "" when both are fixed.
+  std::string CarrierArm() const;
+  bool TargetOnArm() const { return board.mount != "fixed"; }
 };
 
 // Loads and validates <path>/session.yaml (path may also name the YAML file
