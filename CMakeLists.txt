@@ -13,8 +13,23 @@ option(TOUCHCAL_BUILD_TESTS "Build the tests" ON)
 option(TOUCHCAL_BUILD_BENCHMARKS "Build the Google Benchmark targets" OFF)
 option(TOUCHCAL_SANITIZE "Build with AddressSanitizer and UBSan" OFF)
 
+option(TOUCHCAL_FUZZ "Build the libFuzzer targets in fuzz/ (clang)" OFF)
+
 if(TOUCHCAL_SANITIZE)
-  add_compile_options(-fsanitize=address,undefined -fno-omit-frame-pointer)
+  # UB aborts the test (no recovery), so a sanitizer finding fails ctest.
+  add_compile_options(-fsanitize=address,undefined -fno-sanitize-recover=undefined
+                      -fno-omit-frame-pointer)
+  add_link_options(-fsanitize=address,undefined)
+endif()
+if(TOUCHCAL_FUZZ)
+  if(NOT CMAKE_CXX_COMPILER_ID MATCHES "Clang")
+    message(FATAL_ERROR "TOUCHCAL_FUZZ needs clang: configure with "
+                        "-DCMAKE_C_COMPILER=clang -DCMAKE_CXX_COMPILER=clang++")
+  endif()
+  # Everything is instrumented for coverage and checked by ASan + UBSan (UB
+  # aborts, so the fuzzer sees it); only the fuzz targets link libFuzzer.
+  add_compile_options(-fsanitize=fuzzer-no-link,address,undefined
+                      -fno-sanitize-recover=undefined -fno-omit-frame-pointer)
   add_link_options(-fsanitize=address,undefined)
 endif()
 
@@ -37,7 +52,7 @@ target_include_directories(touchcal
     ${CMAKE_CURRENT_SOURCE_DIR})  # problems/*.h
 target_link_libraries(touchcal
   PUBLIC Eigen3::Eigen ${OpenCV_LIBS}
-  PRIVATE Ceres::ceres yaml-cpp ${PCL_LIBRARIES})
+  PRIVATE Ceres::ceres yaml-cpp gflags ${PCL_LIBRARIES})  # gflags: src/tool_main.cc
 # PCL stays private: only src/plane_fit.cc includes it.
 target_include_directories(touchcal SYSTEM PRIVATE ${PCL_INCLUDE_DIRS})
 target_compile_definitions(touchcal PRIVATE ${PCL_DEFINITIONS})
@@ -53,6 +68,19 @@ foreach(tool_src ${TOUCHCAL_TOOLS})
   set_target_properties(${tool_name} PROPERTIES RUNTIME_OUTPUT_DIRECTORY ${CMAKE_BINARY_DIR}/bin)
   install(TARGETS ${tool_name} RUNTIME DESTINATION bin)
 endforeach()
+
+# ---- fuzz targets (fuzz/*_fuzzer.cc -> fuzz/<name>; see fuzz/README.md) ----
+if(TOUCHCAL_FUZZ)
+  file(GLOB TOUCHCAL_FUZZERS CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/fuzz/*_fuzzer.cc)
+  foreach(fuzz_src ${TOUCHCAL_FUZZERS})
+    get_filename_component(fuzzer ${fuzz_src} NAME_WE)
+    add_executable(${fuzzer} ${fuzz_src})
+    target_link_libraries(${fuzzer} PRIVATE touchcal::touchcal)
+    target_include_directories(${fuzzer} PRIVATE ${CMAKE_CURRENT_SOURCE_DIR})
+    target_link_options(${fuzzer} PRIVATE -fsanitize=fuzzer)
+    set_target_properties(${fuzzer} PROPERTIES RUNTIME_OUTPUT_DIRECTORY ${CMAKE_BINARY_DIR}/fuzz)
+  endforeach()
+endif()
 
 install(TARGETS touchcal EXPORT touchcalTargets
   ARCHIVE DESTINATION lib LIBRARY DESTINATION lib)

@@ -11,6 +11,7 @@
 #include <string>
 #include <vector>
 
+#include "problems/camera_chain.h"
 #include "touchcal/calibration.h"
 #include "touchcal/observations.h"
 #include "touchcal/refine.h"
@@ -34,7 +35,8 @@ struct DepthViewData {
   size_t view = 0;
   std::vector<Eigen::Vector3d> points;
   std::vector<double> sigmas;
-  Rigid3 T_mount_tip;
+  MountLink link;
+  double* delta = nullptr;  // the view's arm-pose error block
   double inflation = 1;  // sigmas = noise-model sigma * inflation
 };
 
@@ -53,12 +55,28 @@ class CalibrationProblem {
   int NumTangentParameters() const;
   int NumResiduals() const;
 
+  // Variance components at the current solution: per group ("pixel",
+  // "arm-pose-t", "arm-pose-r") the chi^2 of its whitened residuals and its
+  // redundancy r_g = n_g - sum of the leverages of its rows (the diagonal of
+  // J (J^T J)^-1 J^T), so that chi2_g / r_g estimates the factor by which
+  // that group's sigma^2 is off. Robust weights are applied.
+  struct VarianceComponent {
+    double chi2 = 0;
+    double redundancy = 0;
+    int count = 0;
+  };
+  std::map<std::string, VarianceComponent> VarianceComponents();
+  int NumArmPoseErrors() const { return static_cast<int>(arm_pose_errors_.size()); }
+
  private:
   void AddTouches();
   void AddCamera();
   std::string MountName() const;  // "" for a fixed camera
-  Rigid3 MountTip(const ViewObservations& view) const;
+  MountLink MountLinkOf(const ViewObservations& view) const;
+  // The view's arm-pose error block (free with a prior) or the zero block.
+  double* ArmPoseError(const ViewObservations& view);
   double* CameraMountBlock();
+  const double* CameraMountBlock() const;
 
   const Observations& obs_;
   const Calibration& seed_;
@@ -68,10 +86,16 @@ class CalibrationProblem {
   std::map<std::string, PoseBlock> arm_poses_;  // T_board_<arm>
   PoseBlock camera_pose_{};  // T_board_camera or T_<arm>_tip_camera
   PoseBlock identity_pose_{0, 0, 0, 0, 0, 0, 1};
+  // Board carried by an arm (eye-to-hand): the chain's first block is
+  // T_board_<arm>_tip, and camera_pose_ is T_<arm>_camera.
+  bool target_on_arm_ = false;
+  PoseBlock board_tip_pose_{0, 0, 0, 0, 0, 0, 1};
   bool has_camera_ = false;
   std::vector<std::array<double, 3>> dot_corrections_;
   std::array<double, 3> zero_correction_{0, 0, 0};
   std::map<size_t, std::array<double, 3>> depth_nuisance_;
+  std::map<size_t, std::array<double, 6>> arm_pose_errors_;  // by view
+  std::array<double, 6> zero_delta_{0, 0, 0, 0, 0, 0};
   std::vector<DepthViewData> depth_views_;
   std::vector<ResidualEntry> entries_;
 };

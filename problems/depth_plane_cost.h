@@ -47,8 +47,8 @@ struct DepthPlaneCost {
   }
 
   DepthPlaneCost(const std::vector<Eigen::Vector3d>& points_in_camera,
-                 const std::vector<double>& sigmas, const Rigid3& T_mount_tip)
-      : T_mount_tip_(T_mount_tip) {
+                 const std::vector<double>& sigmas, const MountLink& link)
+      : link_(link) {
     // R of a QR of the stacked rows A (N x 13): |A psi| = |R psi| without
     // squaring the condition number as M = A^T A would.
     Eigen::Matrix<double, Eigen::Dynamic, 13> A(points_in_camera.size(), 13);
@@ -64,16 +64,16 @@ struct DepthPlaneCost {
 
   template <typename T>
   static Eigen::Matrix<T, 13, 1> Psi(const T* pose_board_mount,
-                                     const Rigid3& T_mount_tip,
+                                     const MountLink& link, const T* delta,
                                      const T* pose_tip_camera, const T* nuisance) {
     // z_board(p) = rho . p + tau, read off the chain at 0 and the unit axes.
     const Eigen::Matrix<T, 3, 1> zero = Eigen::Matrix<T, 3, 1>::Zero();
-    const T tau = CameraToBoard(pose_board_mount, T_mount_tip, pose_tip_camera, zero)[2];
+    const T tau = CameraToBoard(pose_board_mount, link, delta, pose_tip_camera, zero)[2];
     Eigen::Matrix<T, 13, 1> psi;
     for (int k = 0; k < 3; ++k) {
       Eigen::Matrix<T, 3, 1> e = zero;
       e[k] = T(1);
-      psi[k] = CameraToBoard(pose_board_mount, T_mount_tip, pose_tip_camera, e)[2] - tau;
+      psi[k] = CameraToBoard(pose_board_mount, link, delta, pose_tip_camera, e)[2] - tau;
     }
     psi[3] = tau;
     for (int m = 0; m < 3; ++m)
@@ -83,9 +83,9 @@ struct DepthPlaneCost {
 
   template <typename T>
   bool operator()(const T* pose_board_mount, const T* pose_tip_camera,
-                  const T* nuisance, T* residual) const {
+                  const T* nuisance, const T* delta, T* residual) const {
     const Eigen::Matrix<T, 13, 1> psi =
-        Psi(pose_board_mount, T_mount_tip_, pose_tip_camera, nuisance);
+        Psi(pose_board_mount, link_, delta, pose_tip_camera, nuisance);
     Eigen::Map<Eigen::Matrix<T, 13, 1>> out(residual);
     out = factor_.cast<T>() * psi;
     return true;
@@ -95,10 +95,10 @@ struct DepthPlaneCost {
   static std::vector<double> PointResiduals(
       const std::vector<Eigen::Vector3d>& points_in_camera,
       const std::vector<double>& sigmas, const double* pose_board_mount,
-      const Rigid3& T_mount_tip, const double* pose_tip_camera,
+      const MountLink& link, const double* delta, const double* pose_tip_camera,
       const double* nuisance) {
     const Eigen::Matrix<double, 13, 1> psi =
-        Psi(pose_board_mount, T_mount_tip, pose_tip_camera, nuisance);
+        Psi(pose_board_mount, link, delta, pose_tip_camera, nuisance);
     std::vector<double> r(points_in_camera.size());
     for (size_t i = 0; i < r.size(); ++i)
       r[i] = Row(points_in_camera[i], sigmas[i]).dot(psi);
@@ -107,13 +107,13 @@ struct DepthPlaneCost {
 
   static ceres::CostFunction* Create(const std::vector<Eigen::Vector3d>& points_in_camera,
                                      const std::vector<double>& sigmas,
-                                     const Rigid3& T_mount_tip) {
-    return new ceres::AutoDiffCostFunction<DepthPlaneCost, 13, 7, 7, 3>(
-        new DepthPlaneCost(points_in_camera, sigmas, T_mount_tip));
+                                     const MountLink& link) {
+    return new ceres::AutoDiffCostFunction<DepthPlaneCost, 13, 7, 7, 3, 6>(
+        new DepthPlaneCost(points_in_camera, sigmas, link));
   }
 
   Eigen::Matrix<double, 13, 13> factor_;
-  Rigid3 T_mount_tip_;
+  MountLink link_;
 };
 
 }  // namespace touchcal

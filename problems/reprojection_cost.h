@@ -2,7 +2,8 @@
 // (correction fixed at zero: the marker is the board's reference print) or a
 // reference dot centre (with its correction c_i).
 //
-//     p_in_camera = T_board_camera(view)^-1 * (d + c)     (camera_chain.h)
+//     p_in_camera = T_board_camera(view)^-1 * (d + c)     (camera_chain.h,
+//                   with the view's arm-pose error delta)
 //     r = (Project(p_in_camera) - u_detected) / sigma_px   (2 residuals)
 //
 // Project() is the OpenCV pinhole model with k1 k2 p1 p2 k3 distortion, so
@@ -20,21 +21,21 @@ namespace touchcal {
 struct ReprojectionCost {
   ReprojectionCost(const Eigen::Vector2d& u_detected,
                    const Eigen::Vector3d& point_in_board,
-                   const PinholeModel& model, const Rigid3& T_mount_tip,
+                   const PinholeModel& model, const MountLink& link,
                    double sigma_px)
       : u_detected_(u_detected),
         point_in_board_(point_in_board),
         model_(model),
-        T_mount_tip_(T_mount_tip),
+        link_(link),
         inv_sigma_(1.0 / sigma_px) {}
 
   template <typename T>
   bool operator()(const T* pose_board_mount, const T* pose_tip_camera,
-                  const T* correction, T* residual) const {
+                  const T* correction, const T* delta, T* residual) const {
     const Eigen::Matrix<T, 3, 1> p_in_board =
         point_in_board_.cast<T>() + Eigen::Map<const Eigen::Matrix<T, 3, 1>>(correction);
     const Eigen::Matrix<T, 3, 1> p_in_camera =
-        BoardToCamera(pose_board_mount, T_mount_tip_, pose_tip_camera, p_in_board);
+        BoardToCamera(pose_board_mount, link_, delta, pose_tip_camera, p_in_board);
     if (p_in_camera[2] <= T(1e-6)) return false;  // behind the camera
     const Eigen::Matrix<T, 2, 1> u = model_.Project(p_in_camera);
     residual[0] = (u[0] - T(u_detected_[0])) * T(inv_sigma_);
@@ -45,16 +46,15 @@ struct ReprojectionCost {
   static ceres::CostFunction* Create(const Eigen::Vector2d& u_detected,
                                      const Eigen::Vector3d& point_in_board,
                                      const PinholeModel& model,
-                                     const Rigid3& T_mount_tip, double sigma_px) {
-    return new ceres::AutoDiffCostFunction<ReprojectionCost, 2, 7, 7, 3>(
-        new ReprojectionCost(u_detected, point_in_board, model, T_mount_tip,
-                             sigma_px));
+                                     const MountLink& link, double sigma_px) {
+    return new ceres::AutoDiffCostFunction<ReprojectionCost, 2, 7, 7, 3, 6>(
+        new ReprojectionCost(u_detected, point_in_board, model, link, sigma_px));
   }
 
   Eigen::Vector2d u_detected_;
   Eigen::Vector3d point_in_board_;
   PinholeModel model_;
-  Rigid3 T_mount_tip_;
+  MountLink link_;
   double inv_sigma_;
 };
 

@@ -145,9 +145,16 @@ Calibration ParseCalibration(const Reader& r, const std::string& text) {
              "transforms", &cal.transforms);
   if (Reader::Has(root, "relative_transforms"))
     parse_list(root["relative_transforms"], "relative_transforms", &cal.relative_transforms);
-  if (Reader::Has(root, "solver_iterations"))
-    cal.solver_iterations = static_cast<int>(
-        r.DoubleOrNan(root["solver_iterations"], "solver_iterations"));
+  if (Reader::Has(root, "solver_iterations")) {
+    // An integer: casting an arbitrary double (.nan, 1e300) to int is
+    // undefined behaviour.
+    const YAML::Node n = root["solver_iterations"];
+    cal.solver_iterations = r.Int(n, "solver_iterations");
+    if (cal.solver_iterations < 0) {
+      r.Fail(n, "solver_iterations",
+             "is negative; expected the number of solver iterations");
+    }
+  }
   if (Reader::Has(root, "solver_seconds"))
     cal.solver_seconds = r.DoubleOrNan(root["solver_seconds"], "solver_seconds");
 

@@ -192,14 +192,14 @@ ResidualGroup CornerResiduals(const Observations& obs,
   group.name = "corners";
   group.unit = "px";
   const Camera& camera = *obs.camera;
-  const auto corners_in_board = MarkerCornersInBoard(obs.board.marker.size);
   double sum_sq = 0;
   for (size_t k = 0; k < views.size(); ++k) {
+    const auto points = ImagePoints(obs.board, obs.views[views[k]]);
     std::vector<Eigen::Vector3d> p;
-    for (const auto& c : corners_in_board) p.push_back(T_camera_board[k] * c);
+    for (const auto& c : points) p.push_back(T_camera_board[k] * c.p_board);
     const auto px = ProjectPoints(p, camera.color);
-    for (int c = 0; c < 4; ++c) {
-      const Eigen::Vector2d r = px[c] - obs.views[views[k]].corners_px[c];
+    for (size_t c = 0; c < points.size(); ++c) {
+      const Eigen::Vector2d r = px[c] - points[c].px;
       sum_sq += r.squaredNorm();
       group.chi2 += r.squaredNorm() / std::pow(camera.corner_sigma_px, 2);
       group.count += 2;
@@ -210,6 +210,43 @@ ResidualGroup CornerResiduals(const Observations& obs,
     group.variance_factor = group.chi2 / group.count;
   }
   return group;
+}
+
+// Eye-to-hand: a fixed camera looks at a board carried by the tip of arm m.
+// Per view T_board_camera(i) = T_board_tip * T_tip_m(i) * T_m_camera with
+// T_tip_m(i) = T_m_tip(i)^-1, the same form as a camera on an arm
+// (T_board_arm * T_arm_tip(i) * T_tip_camera) with the recorded poses
+// inverted, so the hand-eye solvers apply as they are.
+void SolveTargetOnArm(const Observations& obs, const std::string& method,
+                      const std::vector<size_t>& views,
+                      const std::vector<Rigid3>& T_board_camera,
+                      Calibration* cal) {
+  const std::string& arm = obs.board.mount;
+  std::vector<Rigid3> T_tip_arm, T_camera_board;
+  for (size_t k = 0; k < views.size(); ++k) {
+    T_tip_arm.push_back(obs.views[views[k]].T_arm_tip->inverse());
+    T_camera_board.push_back(T_board_camera[k].inverse());
+  }
+  const bool hand_eye = IsHandEyeMethod(method);
+  const std::string he = hand_eye ? method.substr(7) : "park";
+  const HandEyeResult r = SolveHandEye(T_tip_arm, T_camera_board, he);
+  const Rigid3 T_arm_camera = r.T_tip_camera;
+  const Rigid3 T_board_tip = r.T_board_arm;
+  cal->reference = arm;
+  cal->Set({arm, "camera", T_arm_camera, std::nullopt});
+  cal->Set({arm + "_tip", "board", T_board_tip.inverse(), std::nullopt});
+  cal->status = hand_eye ? method + ": T_" + arm + "_camera and T_" + arm +
+                               "_tip_board by OpenCV (" + he + ")"
+                         : method;
+  if (!hand_eye) {
+    cal->warnings.push_back("the board rides on " + arm + ": T_" + arm +
+                            "_camera and T_" + arm +
+                            "_tip_board seeded by OpenCV's Park hand-eye");
+  }
+  std::vector<Rigid3> model;
+  for (size_t k = 0; k < views.size(); ++k)
+    model.push_back((T_board_tip * T_tip_arm[k] * T_arm_camera).inverse());
+  cal->residuals.push_back(CornerResiduals(obs, views, model));
 }
 
 }  // namespace
@@ -374,7 +411,7 @@ void Fit2DRigid(const std::vector<Eigen::Vector2d>& a,
 
 std::vector<std::string> AvailableSeedMethods(const Observations& obs) {
   std::vector<std::string> methods = {"closed-form", "kabsch"};
-  if (obs.camera && !obs.camera->IsFixed()) {
+  if (obs.camera && (!obs.camera->IsFixed() || obs.board.mount != "fixed")) {
     for (const auto& name : HandEyeMethodNames())
       methods.push_back("opencv-" + name);
   }
@@ -404,7 +441,7 @@ Calibration SolveSeedMethod(const Observations& obs,
   // Arms.
   for (const auto& arm : obs.arms) {
     if (arm.touches.empty()) {
-      if (arm.name != mount)
+      if (arm.name != mount && arm.name != obs.board.mount)
         cal.warnings.push_back(arm.name + ": no touches; not calibrated");
       continue;
     }
@@ -425,21 +462,32 @@ Calibration SolveSeedMethod(const Observations& obs,
                              ": marker not found; view skipped");
       continue;
     }
-    if (!mount.empty() && !view.T_arm_tip) {
+    if ((!mount.empty() || obs.board.mount != "fixed") && !view.T_arm_tip) {
       cal.warnings.push_back("view " + std::to_string(view.view_index) +
-                             ": no " + mount + " pose; view skipped");
+                             ": no arm pose; view skipped");
       continue;
     }
     views.push_back(&view - obs.views.data());
+    // Without dots the camera's generated points would be the target's own:
+    // the per-view closed form is then exactly the inverse PnP pose.
     T_board_camera.push_back(
-        SolveTool(CameraToolPoints(obs.board, view), kabsch));
+        obs.board.dots.size() >= 3
+            ? SolveTool(CameraToolPoints(obs.board, view), kabsch)
+            : view.T_camera_board_aligned.inverse());
   }
   if (views.empty()) {
-    throw CalibrationError("the marker (" + obs.board.marker.dictionary +
-                           " id " + std::to_string(obs.board.marker.id) +
-                           ") was found in no usable view " + "of " +
+    const std::string what =
+        obs.board.target.IsMarker()
+            ? "the marker (" + obs.board.marker.dictionary + " id " +
+                  std::to_string(obs.board.marker.id) + ")"
+            : "the " + obs.board.target.type;
+    throw CalibrationError(what + " was found in no usable view of " +
                            std::to_string(obs.views.size()) +
-                           "; check the dictionary, id and images");
+                           "; check the target description and the images");
+  }
+  if (obs.board.mount != "fixed") {
+    SolveTargetOnArm(obs, method, views, T_board_camera, &cal);
+    return cal;
   }
 
   std::vector<Rigid3> T_camera_board_model;  // per used view, for residuals

@@ -5,6 +5,7 @@
 #include <cmath>
 
 #include "touchcal/errors.h"
+#include "touchcal/marker_detection.h"
 
 namespace touchcal {
 
@@ -62,6 +63,16 @@ std::vector<ArmObservations> ObserveArms(const Session& session) {
     result.push_back(std::move(obs));
   }
   return result;
+}
+
+std::vector<TargetPoint> ImagePoints(const Board& board,
+                                     const ViewObservations& view) {
+  if (!view.marker_found) return {};
+  if (!board.target.IsMarker()) return view.target_points;
+  const auto corners = MarkerCornersInBoard(board.marker.size);
+  std::vector<TargetPoint> points(4);
+  for (int k = 0; k < 4; ++k) points[k] = {k, corners[k], view.corners_px[k]};
+  return points;
 }
 
 const ArmObservations* Observations::FindArm(const std::string& name) const {

@@ -9,6 +9,7 @@
 #include "touchcal/marker_detection.h"
 #include "touchcal/observations.h"
 #include "touchcal/plane_fit.h"
+#include "touchcal/target.h"
 
 namespace touchcal {
 namespace {
@@ -51,6 +52,34 @@ void DetectViewDots(const cv::Mat& grey, const Board& board,
 
 std::string ViewLabel(const Session& session, size_t i) {
   return "view " + std::to_string(i) + " (" + session.views[i].color + ")";
+}
+
+// A view of a chessboard, ChArUco or ArUco grid: its points and PnP pose.
+// Depth is not used with these targets (their board region and edges are
+// not modelled by the depth extraction).
+void ObserveTargetView(const Session& session, size_t i, const cv::Mat& grey,
+                       const ObserveOptions& options, ViewObservations* view) {
+  const Camera& camera = *session.camera;
+  const TargetDetection detection =
+      DetectTarget(grey, session.board, camera.color);
+  for (const auto& w : detection.warnings) view->warnings.push_back(w);
+  view->marker_found = detection.found;
+  if (!detection.found) {
+    view->warnings.push_back(session.board.target.type + " not found");
+    return;
+  }
+  view->target_points = detection.points;
+  if (!session.views[i].depth.empty())
+    view->warnings.push_back("depth is not used with a " +
+                             session.board.target.type + " target");
+  try {
+    CompleteViewGeometry(session.board, camera, options, view);
+  } catch (const CalibrationError& e) {
+    view->marker_found = false;
+    view->target_points.clear();
+    view->warnings.push_back(std::string("target pose failed (") + e.what() +
+                             "); view skipped");
+  }
 }
 
 }  // namespace
@@ -150,10 +179,15 @@ void CompleteViewGeometry(const Board& board, const Camera& camera,
   view->plane_in_camera.reset();
   if (!view->marker_found) return;
   view->T_camera_board_pnp =
-      SolveMarkerPose(view->corners_px, board.marker.size, camera.color);
+      board.target.IsMarker()
+          ? SolveMarkerPose(view->corners_px, board.marker.size, camera.color)
+          : SolveTargetPose(view->target_points, camera.color);
   view->T_camera_board_aligned = view->T_camera_board_pnp;
   const Rigid3& T_pnp = view->T_camera_board_pnp;
 
+  // A session without depth (or a target whose depth is not used) has
+  // nothing to align to and nothing to warn about.
+  if (view->depth_points.empty() && !board.target.IsMarker()) return;
   if (view->depth_points.size() < kMinDepthPoints) {
     view->warnings.push_back(
         "only " + std::to_string(view->depth_points.size()) +
@@ -223,6 +257,13 @@ Observations Observe(const Session& session, const ObserveOptions& options) {
     view.view_index = i;
     view.T_arm_tip = view_in.arm_pose;
     const cv::Mat grey = LoadColorImage(session, i);
+    if (!session.board.target.IsMarker()) {
+      ObserveTargetView(session, i, grey, options, &view);
+      for (const auto& w : view.warnings)
+        obs.warnings.push_back(ViewLabel(session, i) + ": " + w);
+      obs.views.push_back(std::move(view));
+      continue;
+    }
     const MarkerDetection detection = DetectMarker(
         grey, session.board.marker, camera.color, detection_options);
     for (const auto& w : detection.warnings) view.warnings.push_back(w);
@@ -251,7 +292,11 @@ Observations Observe(const Session& session, const ObserveOptions& options) {
     obs.views.push_back(std::move(view));
   }
   if (!session.views.empty() && obs.NumViewsWithMarker() == 0) {
-    obs.warnings.push_back("the marker was found in no view");
+    obs.warnings.push_back(std::string("the ") +
+                           (session.board.target.IsMarker()
+                                ? "marker"
+                                : session.board.target.type) +
+                           " was found in no view");
   }
   return obs;
 }

@@ -8,6 +8,7 @@
 #include <cmath>
 #include <sstream>
 
+#include "problems/arm_pose_prior_cost.h"
 #include "problems/calibration_problem.h"
 #include "problems/depth_nuisance_prior_cost.h"
 #include "problems/depth_plane_cost.h"
@@ -28,12 +29,6 @@ PinholeModel ModelOf(const Camera& camera) {
   return PinholeModel{c.fx,           c.fy,           c.cx,
                       c.cy,           c.distortion[0], c.distortion[1],
                       c.distortion[2], c.distortion[3], c.distortion[4]};
-}
-
-std::array<Eigen::Vector3d, 4> MarkerCornersInBoard(double size) {
-  const double h = size / 2;
-  return {Eigen::Vector3d(-h, h, 0), Eigen::Vector3d(h, h, 0),
-          Eigen::Vector3d(h, -h, 0), Eigen::Vector3d(-h, -h, 0)};
 }
 
 ceres::LossFunction* MakeLoss(const RefineOptions& options) {
@@ -61,15 +56,41 @@ std::string CalibrationProblem::MountName() const {
   return obs_.camera->mount;
 }
 
-Rigid3 CalibrationProblem::MountTip(const ViewObservations& view) const {
-  if (MountName().empty()) return Rigid3::Identity();
+MountLink CalibrationProblem::MountLinkOf(const ViewObservations& view) const {
+  if (MountName().empty() && !target_on_arm_) return MountLink{};
   if (!view.T_arm_tip)
     throw InputError("session.yaml", "views[" + std::to_string(view.view_index) + "].arm_pose",
-                     "an arm-mounted camera needs the tip pose of every view");
-  return *view.T_arm_tip;
+                     "a camera or board on an arm needs the tip pose of every view");
+  // Board on the arm: T_board_camera = T_board_tip * T_tip_arm(i) * T_arm_camera.
+  return MountLink{*view.T_arm_tip, target_on_arm_};
+}
+
+double* CalibrationProblem::ArmPoseError(const ViewObservations& view) {
+  if ((MountName().empty() && !target_on_arm_) || !view.T_arm_tip ||
+      !(options_.arm_pose_sigma_t > 0 && options_.arm_pose_sigma_r > 0))
+    return zero_delta_.data();
+  auto it = arm_pose_errors_.find(view.view_index);
+  if (it != arm_pose_errors_.end()) return it->second.data();
+  auto& delta = arm_pose_errors_[view.view_index];
+  delta = {0, 0, 0, 0, 0, 0};
+  ResidualEntry e;
+  e.group = "arm-pose";
+  e.what = "view " + std::to_string(view.view_index) + " arm pose error";
+  e.size = 6;
+  e.id = problem_.AddResidualBlock(
+      ArmPosePriorCost::Create(options_.arm_pose_sigma_t, options_.arm_pose_sigma_r),
+      MakeLoss(options_), delta.data());
+  e.robust = options_.loss != "none";
+  entries_.push_back(e);
+  return delta.data();
+}
+
+const double* CalibrationProblem::CameraMountBlock() const {
+  return const_cast<CalibrationProblem*>(this)->CameraMountBlock();
 }
 
 double* CalibrationProblem::CameraMountBlock() {
+  if (target_on_arm_) return board_tip_pose_.data();
   const std::string mount = MountName();
   if (mount.empty()) return identity_pose_.data();
   auto it = arm_poses_.find(mount);
@@ -111,6 +132,10 @@ void CalibrationProblem::Build() {
     problem_.SetManifold(camera_pose_.data(), pose_manifold);
     used = true;
   }
+  if (target_on_arm_ && problem_.HasParameterBlock(board_tip_pose_.data())) {
+    problem_.SetManifold(board_tip_pose_.data(), pose_manifold);
+    used = true;
+  }
   if (problem_.HasParameterBlock(identity_pose_.data())) {
     problem_.SetManifold(identity_pose_.data(), pose_manifold);
     used = true;
@@ -120,6 +145,8 @@ void CalibrationProblem::Build() {
     problem_.SetParameterBlockConstant(identity_pose_.data());
   if (problem_.HasParameterBlock(zero_correction_.data()))
     problem_.SetParameterBlockConstant(zero_correction_.data());
+  if (problem_.HasParameterBlock(zero_delta_.data()))
+    problem_.SetParameterBlockConstant(zero_delta_.data());
 
   // Board tolerance priors (and the gauge).
   for (size_t i = 0; i < dot_corrections_.size(); ++i) {
@@ -177,32 +204,43 @@ void CalibrationProblem::AddCamera() {
   if (!obs_.camera) return;
   const Camera& camera = *obs_.camera;
   const std::string mount = MountName();
+  target_on_arm_ = obs_.board.mount != "fixed";
+  const std::string carrier = obs_.board.mount;
   const TransformEstimate* est =
-      mount.empty() ? seed_.Find("board", "camera") : seed_.Find(mount + "_tip", "camera");
+      target_on_arm_  ? seed_.Find(carrier, "camera")
+      : mount.empty() ? seed_.Find("board", "camera")
+                      : seed_.Find(mount + "_tip", "camera");
   if (!est) return;
   if (obs_.NumViewsWithMarker() == 0) return;
+  if (target_on_arm_) {
+    const TransformEstimate* tip_board = seed_.Find(carrier + "_tip", "board");
+    if (!tip_board) return;
+    PoseToBlock(tip_board->T_parent_child.inverse(), board_tip_pose_.data());
+  }
   PoseToBlock(est->T_parent_child, camera_pose_.data());
   has_camera_ = true;
   double* mount_block = CameraMountBlock();
   const PinholeModel model = ModelOf(camera);
-  const auto corners = MarkerCornersInBoard(obs_.board.marker.size);
+  const bool marker = obs_.board.target.IsMarker();
 
   for (const auto& view : obs_.views) {
     if (!view.marker_found) continue;
-    const Rigid3 T_mount_tip = MountTip(view);
+    if ((target_on_arm_ || !mount.empty()) && !view.T_arm_tip) continue;
+    const MountLink link = MountLinkOf(view);
+    double* delta = ArmPoseError(view);
+    const double pixel_sigma = camera.corner_sigma_px * options_.pixel_sigma_scale;
     const std::string vname = "view " + std::to_string(view.view_index);
     if (options_.use_corners) {
-      for (int j = 0; j < 4; ++j) {
+      for (const TargetPoint& point : ImagePoints(obs_.board, view)) {
         ResidualEntry e;
         e.group = "corner";
-        e.what = vname + " corner " + std::to_string(j);
+        e.what = vname + (marker ? " corner " : " point ") + std::to_string(point.id);
         e.size = 2;
-        e.sigma = camera.corner_sigma_px;
+        e.sigma = pixel_sigma;
         e.robust = options_.loss != "none";
         e.id = problem_.AddResidualBlock(
-            ReprojectionCost::Create(view.corners_px[j], corners[j], model, T_mount_tip,
-                                     camera.corner_sigma_px),
-            MakeLoss(options_), mount_block, camera_pose_.data(), zero_correction_.data());
+            ReprojectionCost::Create(point.px, point.p_board, model, link, pixel_sigma),
+            MakeLoss(options_), mount_block, camera_pose_.data(), zero_correction_.data(), delta);
         entries_.push_back(e);
       }
     }
@@ -212,26 +250,30 @@ void CalibrationProblem::AddCamera() {
         e.group = "dot";
         e.what = vname + " dot " + std::to_string(obs_.board.dots[dot_index].id);
         e.size = 2;
-        e.sigma = camera.corner_sigma_px;
+        e.sigma = pixel_sigma;
         e.robust = options_.loss != "none";
         e.id = problem_.AddResidualBlock(
-            ReprojectionCost::Create(u, obs_.board.dots[dot_index].xyz, model, T_mount_tip,
-                                     camera.corner_sigma_px),
+            ReprojectionCost::Create(u, obs_.board.dots[dot_index].xyz, model, link,
+                                     pixel_sigma),
             MakeLoss(options_), mount_block, camera_pose_.data(),
-            dot_corrections_[dot_index].data());
+            dot_corrections_[dot_index].data(), delta);
         entries_.push_back(e);
       }
     }
     if (options_.use_depth && view.depth_points.size() >= 3) {
       // Whitening weights at the seed: the normal of the board in the camera.
       const Rigid3 T_board_mount = BlockToPose(mount_block);
+      Eigen::Quaterniond q_mt;
+      Eigen::Vector3d t_mt;
+      link.Evaluate(zero_delta_.data(), &q_mt, &t_mt);
       const Rigid3 T_board_camera =
-          T_board_mount * T_mount_tip * BlockToPose(camera_pose_.data());
+          T_board_mount * Rigid3(q_mt, t_mt) * BlockToPose(camera_pose_.data());
       const Eigen::Vector3d n_in_camera =
           T_board_camera.rotation().transpose() * Eigen::Vector3d::UnitZ();
       DepthViewData data;
       data.view = view.view_index;
-      data.T_mount_tip = T_mount_tip;
+      data.link = link;
+      data.delta = delta;
       data.points = view.depth_points;
       data.sigmas.reserve(view.depth_points.size());
       const double q2 = camera.depth.scale * camera.depth.scale / 12.0;  // quantisation
@@ -256,8 +298,8 @@ void CalibrationProblem::AddCamera() {
       e.size = 13;
       e.unit_scale = kMetresToMm;
       e.id = problem_.AddResidualBlock(
-          DepthPlaneCost::Create(data.points, data.sigmas, T_mount_tip), nullptr, mount_block,
-          camera_pose_.data(), nu.data());
+          DepthPlaneCost::Create(data.points, data.sigmas, link), nullptr, mount_block,
+          camera_pose_.data(), nu.data(), delta);
       entries_.push_back(e);
       if (options_.depth_nuisance) {
         ResidualEntry p;
@@ -300,6 +342,52 @@ int CalibrationProblem::NumTangentParameters() const {
 }
 int CalibrationProblem::NumResiduals() const { return problem_.NumResiduals(); }
 
+std::map<std::string, CalibrationProblem::VarianceComponent>
+CalibrationProblem::VarianceComponents() {
+  ceres::Problem::EvaluateOptions eo;
+  std::vector<double*> blocks;
+  problem_.GetParameterBlocks(&blocks);
+  for (double* b : blocks)
+    if (!problem_.IsParameterBlockConstant(b)) eo.parameter_blocks.push_back(b);
+  std::vector<std::string> row_group;
+  for (const auto& e : entries_) {
+    eo.residual_blocks.push_back(e.id);
+    for (int k = 0; k < e.size; ++k) {
+      std::string g;
+      if (e.group == "corner" || e.group == "dot") g = "pixel";
+      if (e.group == "arm-pose") g = k < 3 ? "arm-pose-t" : "arm-pose-r";
+      row_group.push_back(g);
+    }
+  }
+  eo.apply_loss_function = true;
+  std::vector<double> residuals;
+  ceres::CRSMatrix crs;
+  problem_.Evaluate(eo, nullptr, &residuals, nullptr, &crs);
+  Eigen::MatrixXd J = Eigen::MatrixXd::Zero(crs.num_rows, crs.num_cols);
+  for (int r = 0; r < crs.num_rows; ++r)
+    for (int k = crs.rows[r]; k < crs.rows[r + 1]; ++k) J(r, crs.cols[k]) = crs.values[k];
+  // Leverages h_i = J_i N^-1 J_i^T with N = J^T J (pseudo-inverse through
+  // the eigen-decomposition, so a weak direction does not blow up).
+  const Eigen::MatrixXd N = J.transpose() * J;
+  Eigen::SelfAdjointEigenSolver<Eigen::MatrixXd> eig(N);
+  const Eigen::VectorXd ev = eig.eigenvalues();
+  const double floor = std::max(ev.maxCoeff(), 0.0) * 1e-14;
+  Eigen::VectorXd inv = Eigen::VectorXd::Zero(ev.size());
+  for (int k = 0; k < ev.size(); ++k)
+    if (ev[k] > floor) inv[k] = 1.0 / ev[k];
+  const Eigen::MatrixXd JV = J * eig.eigenvectors();
+  std::map<std::string, VarianceComponent> out;
+  for (int r = 0; r < crs.num_rows && r < static_cast<int>(row_group.size()); ++r) {
+    if (row_group[r].empty()) continue;
+    VarianceComponent& c = out[row_group[r]];
+    const double h = (JV.row(r).array().square() * inv.transpose().array()).sum();
+    c.chi2 += residuals[r] * residuals[r];
+    c.redundancy += 1.0 - h;
+    ++c.count;
+  }
+  return out;
+}
+
 namespace {
 
 // Names a tangent direction of a pose block for rank messages.
@@ -324,8 +412,15 @@ bool CalibrationProblem::ComputeCovariance(Calibration* result, std::string* mes
     if (problem_.HasParameterBlock(block.data())) poses.push_back({"board", name, block.data()});
   if (has_camera_) {
     const std::string mount = MountName();
-    poses.push_back({mount.empty() ? "board" : mount + "_tip", "camera", camera_pose_.data()});
+    poses.push_back({target_on_arm_  ? obs_.board.mount
+                     : mount.empty() ? "board"
+                                     : mount + "_tip",
+                     "camera", camera_pose_.data()});
   }
+  // The block is T_board_<arm>_tip; its covariance is converted to that of
+  // T_<arm>_tip_board below.
+  if (target_on_arm_ && has_camera_)
+    poses.push_back({"board", obs_.board.mount + "_tip", board_tip_pose_.data()});
   if (poses.empty()) return true;
 
   ceres::Covariance::Options co;
@@ -373,10 +468,15 @@ bool CalibrationProblem::ComputeCovariance(Calibration* result, std::string* mes
       cov[j * poses.size() + i] = C.transpose();
     }
   for (size_t i = 0; i < poses.size(); ++i) {
-    for (auto& t : result->transforms)
+    for (auto& t : result->transforms) {
       if (t.parent == poses[i].parent && t.child == poses[i].child)
         t.covariance = cov[i * poses.size() + i];
+      if (t.parent == poses[i].child && t.child == poses[i].parent)  // inverted block
+        t.covariance =
+            InverseCovariance(BlockToPose(poses[i].block), cov[i * poses.size() + i]);
+    }
   }
+  if (target_on_arm_) return true;  // no board-parented tools to relate
   // Relative transforms between every pair of board-parented tools:
   // T_a_b = T_board_a^-1 * T_board_b, with the cross-covariances.
   result->relative_transforms.clear();
@@ -411,7 +511,13 @@ Calibration CalibrationProblem::Result() const {
     if (!problem_.HasParameterBlock(const_cast<double*>(block.data()))) continue;
     result.transforms.push_back({"board", name, BlockToPose(block.data()), std::nullopt});
   }
-  if (has_camera_) {
+  if (has_camera_ && target_on_arm_) {
+    const std::string& arm = obs_.board.mount;
+    result.reference = arm;
+    result.transforms.push_back({arm, "camera", BlockToPose(camera_pose_.data()), std::nullopt});
+    result.transforms.push_back(
+        {arm + "_tip", "board", BlockToPose(board_tip_pose_.data()).inverse(), std::nullopt});
+  } else if (has_camera_) {
     const std::string mount = MountName();
     result.transforms.push_back({mount.empty() ? "board" : mount + "_tip", "camera",
                                  BlockToPose(camera_pose_.data()), std::nullopt});
@@ -461,10 +567,8 @@ void CalibrationProblem::ResidualStatistics(Calibration* result) const {
   // Depth: RMS of the point-to-plane distances in mm.
   for (const auto& d : depth_views_) {
     auto it = depth_nuisance_.find(d.view);
-    const double* mount = nullptr;
-    const std::string m = MountName();
-    mount = m.empty() ? identity_pose_.data() : arm_poses_.at(m).data();
-    const auto r = DepthPlaneCost::PointResiduals(d.points, d.sigmas, mount, d.T_mount_tip,
+    const double* mount = CameraMountBlock();
+    const auto r = DepthPlaneCost::PointResiduals(d.points, d.sigmas, mount, d.link, d.delta,
                                                   camera_pose_.data(), it->second.data());
     ResidualGroup& g = groups["depth"];
     g.name = "depth";
@@ -489,8 +593,39 @@ void CalibrationProblem::ResidualStatistics(Calibration* result) const {
   result->variance_factor = chi2_total / dof_total;
 }
 
-Calibration Refine(const Observations& obs, const Calibration& seed,
-                   const RefineOptions& options) {
+namespace {
+
+// chi^2/dof of a consistent model is ~ N(1, 2/dof) for large dof; above
+// 1 + 3.1 sqrt(2/dof) (the 99.9 % one-sided quantile) the noise model is
+// rejected and the covariance takes the observed scatter.
+void ScaleCovarianceIfInconsistent(const CalibrationProblem& problem,
+                                   const RefineOptions& options, Calibration* result) {
+  // Only at the least-squares minimum is chi^2/dof an estimate of the noise
+  // scale (evaluated at a seed, e.g. the truth for a Cramer-Rao bound, it is
+  // not).
+  if (!options.scale_covariance_by_variance_factor || options.max_iterations == 0) return;
+  const int dof = problem.NumResiduals() - problem.NumTangentParameters();
+  if (dof <= 0 || !(result->variance_factor > 0)) return;
+  const double limit = 1.0 + 3.1 * std::sqrt(2.0 / dof);
+  if (result->variance_factor <= limit) return;
+  const double f = result->variance_factor;
+  for (auto& t : result->transforms)
+    if (t.covariance) *t.covariance *= f;
+  for (auto& t : result->relative_transforms)
+    if (t.covariance) *t.covariance *= f;
+  std::ostringstream os;
+  os.precision(3);
+  os << "residuals are " << std::sqrt(f)
+     << " times larger than the noise model (chi^2/dof " << f
+     << "); covariances scaled by chi^2/dof. Check touch_sigma and corner_sigma_px, "
+        "or the robot's kinematic accuracy";
+  result->warnings.push_back(os.str());
+}
+
+}  // namespace
+
+Calibration RefineOnce(const Observations& obs, const Calibration& seed,
+                       const RefineOptions& options) {
   const auto start = std::chrono::steady_clock::now();
   CalibrationProblem problem(obs, seed, options);
   problem.Build();
@@ -509,9 +644,109 @@ Calibration Refine(const Observations& obs, const Calibration& seed,
   if (options.compute_covariance) {
     std::string message;
     if (!problem.ComputeCovariance(&result, &message)) result.warnings.push_back(message);
+    ScaleCovarianceIfInconsistent(problem, options, &result);
   }
   for (const auto& w : obs.warnings) result.warnings.push_back(w);
   result.solver_iterations = static_cast<int>(summary.iterations.size());
+  result.solver_seconds =
+      std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+  return result;
+}
+
+}  // namespace touchcal
+
+namespace touchcal {
+
+namespace {
+
+int NumViewsWithArmPose(const Observations& obs) {
+  int n = 0;
+  for (const auto& v : obs.views) n += v.marker_found && v.T_arm_tip ? 1 : 0;
+  return n;
+}
+
+std::string Fixed(double v, int digits) {
+  std::ostringstream os;
+  os.setf(std::ios::fixed);
+  os.precision(digits);
+  os << v;
+  return os.str();
+}
+
+}  // namespace
+
+// With a camera or board on an arm, the recorded tip poses carry an error of
+// unknown size, and the pixel sigma of a real target is rarely known: both
+// are estimated by variance-component estimation (Helmert / Foerstner):
+// solve, then for each group g scale sigma_g^2 by chi2_g / r_g (r_g its
+// redundancy), and repeat until every factor is within 5 % of 1.
+Calibration Refine(const Observations& obs, const Calibration& seed,
+                   const RefineOptions& options) {
+  const bool has_link = obs.camera && (!obs.camera->IsFixed() || obs.board.mount != "fixed");
+  if (!options.estimate_noise || options.max_iterations == 0 || !has_link ||
+      !(options.arm_pose_sigma_t > 0 && options.arm_pose_sigma_r > 0) ||
+      NumViewsWithArmPose(obs) < options.min_views_for_noise_estimation)
+    return RefineOnce(obs, seed, options);
+
+  const auto start = std::chrono::steady_clock::now();
+  RefineOptions o = options;
+  o.compute_covariance = false;
+  Calibration current = seed;
+  bool settled = false;
+  int rounds = 0;
+  std::map<std::string, double> redundancy;  // group -> r_g of the last round
+  constexpr int kMaxRounds = 10;
+  for (; rounds < kMaxRounds && !settled; ++rounds) {
+    CalibrationProblem problem(obs, current, o);
+    problem.Build();
+    const ceres::Solver::Summary summary = problem.Solve();
+    if (!summary.IsSolutionUsable()) break;
+    const auto vc = problem.VarianceComponents();
+    settled = true;
+    auto update = [&](const std::string& group, double* sigma, double min_sigma) {
+      auto it = vc.find(group);
+      if (it == vc.end() || it->second.redundancy < 2) return;  // not estimable
+      redundancy[group] = it->second.redundancy;
+      const double f = std::clamp(it->second.chi2 / it->second.redundancy, 1e-4, 1e4);
+      *sigma = std::max(*sigma * std::sqrt(f), min_sigma);
+      if (std::abs(f - 1) > 0.05) settled = false;
+    };
+    update("pixel", &o.pixel_sigma_scale, 1e-3);
+    update("arm-pose-t", &o.arm_pose_sigma_t, 1e-7);
+    update("arm-pose-r", &o.arm_pose_sigma_r, 1e-7);
+    Calibration next = problem.Result();
+    next.method = seed.method;
+    current = next;
+  }
+  // An estimated sigma^2 scatters like sigma^2 chi2(r) / r: a covariance
+  // built on it is too small on average by E[r / chi2(r)] = r / (r - 2)
+  // (the Student-t correction), which matters for the arm poses of a few
+  // views. Each estimated group's variance takes that factor, so that the
+  // covariance is honest over repeated recordings (tests/arm_chain_test.cc).
+  o.compute_covariance = options.compute_covariance;
+  auto inflate = [&](const std::string& group, double* sigma) {
+    auto it = redundancy.find(group);
+    if (it == redundancy.end()) return;
+    *sigma *= std::sqrt(it->second / std::max(it->second - 2.0, 1.0));
+  };
+  const RefineOptions estimated = o;
+  inflate("pixel", &o.pixel_sigma_scale);
+  inflate("arm-pose-t", &o.arm_pose_sigma_t);
+  inflate("arm-pose-r", &o.arm_pose_sigma_r);
+  Calibration result = RefineOnce(obs, current, o);
+  if (result.status.rfind("closed-form", 0) == 0) return RefineOnce(obs, seed, options);
+  const Camera& camera = *obs.camera;
+  result.warnings.insert(
+      result.warnings.begin(),
+      std::string(settled ? "noise estimated from the residuals"
+                          : "noise estimation did not settle") +
+          " (" + std::to_string(rounds) + " rounds): corner/dot 1-sigma " +
+          Fixed(camera.corner_sigma_px * estimated.pixel_sigma_scale, 3) +
+          " px, arm pose 1-sigma " + Fixed(estimated.arm_pose_sigma_t * 1e3, 3) + " mm, " +
+          Fixed(estimated.arm_pose_sigma_r * 180 / M_PI, 4) + " deg per axis" +
+          " (redundancy " + Fixed(redundancy["arm-pose-t"], 1) + " and " +
+          Fixed(redundancy["arm-pose-r"], 1) +
+          "; covariances include the uncertainty of these estimates)");
   result.solver_seconds =
       std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
   return result;

@@ -8,7 +8,9 @@
 // line, and says what was expected.
 #include "touchcal/session.h"
 
+#include <algorithm>
 #include <cmath>
+#include <cstdint>
 #include <cstdio>
 #include <fstream>
 #include <limits>
@@ -804,6 +806,46 @@ const View& CheckedView(const Session& session, size_t view_index) {
   return session.views[view_index];
 }
 
+// The header of a PNG file: size, bit depth per channel and colour type
+// (0 grey, 2 RGB, 3 palette, 4 grey + alpha, 6 RGBA). False when bytes are
+// not a PNG.
+struct PngHeader {
+  uint32_t width = 0, height = 0;
+  int bit_depth = 0, colour_type = 0;
+};
+
+bool ParsePngHeader(const std::string& bytes, PngHeader* h) {
+  static const unsigned char kSignature[8] = {0x89, 'P',  'N',  'G',
+                                              '\r', '\n', 0x1a, '\n'};
+  // Signature, then the IHDR chunk: length (13), "IHDR", width, height,
+  // bit depth, colour type, ... (all integers big-endian).
+  if (bytes.size() < 8 + 8 + 13) return false;
+  const auto* b = reinterpret_cast<const unsigned char*>(bytes.data());
+  if (!std::equal(kSignature, kSignature + 8, b)) return false;
+  if (std::string(bytes.data() + 12, 4) != "IHDR") return false;
+  auto be32 = [&](size_t at) {
+    return (uint32_t{b[at]} << 24) | (uint32_t{b[at + 1]} << 16) |
+           (uint32_t{b[at + 2]} << 8) | uint32_t{b[at + 3]};
+  };
+  h->width = be32(16);
+  h->height = be32(20);
+  h->bit_depth = b[24];
+  h->colour_type = b[25];
+  return true;
+}
+
+std::string SizeMismatch(const std::string& rel, uint64_t w, uint64_t h,
+                         const ColorIntrinsics& k) {
+  return "image '" + rel + "' is " + std::to_string(w) + "x" +
+         std::to_string(h) + " pixels but camera.color says " +
+         std::to_string(k.width) + "x" + std::to_string(k.height) +
+         "; fix the intrinsics or record at that size (depth must be "
+         "aligned to colour: one depth pixel per colour pixel)";
+}
+
+// Reads a PNG of the session's image size. The header is checked before
+// decoding, so a wrong size is reported precisely and a damaged header
+// claiming a huge image never makes the decoder allocate it.
 cv::Mat ReadImage(const Session& session, const std::string& rel,
                   const std::string& field) {
   const std::string file = SessionFile(session);
@@ -815,25 +857,73 @@ cv::Mat ReadImage(const Session& session, const std::string& rel,
                          "' not found in the session folder; fix the path "
                          "(relative to session.yaml) or add the image");
   }
+  const ColorIntrinsics& k = session.camera->color;
+  // A PNG is at most a few bytes per pixel plus headers; far larger files
+  // are not images of this camera.
+  const uintmax_t size = fs::file_size(full, ec);
+  const uintmax_t max_size = std::min<uintmax_t>(
+      uintmax_t{16} * static_cast<uintmax_t>(k.width) * k.height + (1u << 20),
+      uintmax_t{1} << 30);
+  if (ec || size > max_size) {
+    throw InputError(file, field,
+                     "image file '" + rel + "' is " +
+                         (ec ? std::string("unreadable")
+                             : std::to_string(size) + " bytes") +
+                         ", far more than a PNG of " + std::to_string(k.width) +
+                         "x" + std::to_string(k.height) +
+                         " pixels can be; check the path");
+  }
+  std::string bytes;
+  {
+    std::ifstream in(full, std::ios::binary);
+    std::ostringstream buffer;
+    buffer << in.rdbuf();
+    if (!in) {
+      throw InputError(file, field,
+                       "image file '" + rel +
+                           "' cannot be read; check its permissions");
+    }
+    bytes = buffer.str();
+  }
+  PngHeader header;
+  if (!ParsePngHeader(bytes, &header)) {
+    throw InputError(file, field,
+                     "image file '" + rel +
+                         "' cannot be decoded: it is not a PNG file; "
+                         "session images are PNG "
+                         "(docs/session-format.md): convert it, e.g. with "
+                         "cv::imwrite(\"x.png\", image)");
+  }
+  if (header.width != static_cast<uint32_t>(k.width) ||
+      header.height != static_cast<uint32_t>(k.height)) {
+    throw InputError(file, field,
+                     SizeMismatch(rel, header.width, header.height, k));
+  }
+  // 2^28 pixels (16k x 16k) is far beyond any RGB-D camera; decoding more
+  // would need gigabytes.
+  if (static_cast<uint64_t>(k.width) * static_cast<uint64_t>(k.height) >
+      (uint64_t{1} << 28)) {
+    throw InputError(file, "camera.color",
+                     "is " + std::to_string(k.width) + "x" +
+                         std::to_string(k.height) +
+                         " pixels, too large to load; check width and "
+                         "height");
+  }
   cv::Mat image;
   try {
-    image = cv::imread(full.string(), cv::IMREAD_UNCHANGED);
+    const cv::Mat raw(1, static_cast<int>(bytes.size()), CV_8U, bytes.data());
+    image = cv::imdecode(raw, cv::IMREAD_UNCHANGED);
   } catch (const cv::Exception& e) {
     image.release();
   }
   if (image.empty()) {
-    throw InputError(
-        file, field,
-        "image file '" + rel + "' cannot be decoded; expected a PNG image");
+    throw InputError(file, field,
+                     "image file '" + rel +
+                         "' cannot be decoded (a damaged or truncated PNG); "
+                         "re-export the image");
   }
-  const ColorIntrinsics& k = session.camera->color;
   if (image.cols != k.width || image.rows != k.height) {
-    throw InputError(
-        file, field,
-        "image '" + rel + "' is " + std::to_string(image.cols) + "x" +
-            std::to_string(image.rows) + " pixels but camera.color says " +
-            std::to_string(k.width) + "x" + std::to_string(k.height) +
-            "; fix the intrinsics or record at that size");
+    throw InputError(file, field, SizeMismatch(rel, image.cols, image.rows, k));
   }
   return image;
 }

@@ -232,7 +232,8 @@ double MetricCrlb(const MetricPlan& m, const Calibration& at_truth,
   switch (m.kind) {
     case MetricPlan::kArmPair:
     case MetricPlan::kCameraArm: {
-      const std::string parent = m.kind == MetricPlan::kArmPair ? m.a : "camera";
+      const std::string parent =
+          m.kind == MetricPlan::kArmPair ? m.a : "camera";
       const std::string child = m.kind == MetricPlan::kArmPair ? m.b : m.a;
       const TransformEstimate* r = FindRelative(at_truth, parent, child);
       if (!r) return kNaN;
@@ -255,10 +256,26 @@ double MetricCrlb(const MetricPlan& m, const Calibration& at_truth,
   return kNaN;
 }
 
+// The problem of the bound: the refinement's model evaluated at the truth,
+// with the noise levels the simulation actually used where the model has a
+// knob for them (the refinement itself has to estimate those): the recorded
+// tip poses' kinematic noise (0 = exact) and the pixel noise.
+RefineOptions BoundOptions(const Scenario& scenario, RefineOptions options) {
+  options.max_iterations = 0;
+  options.loss = "none";
+  options.compute_covariance = true;
+  options.arm_pose_sigma_t = scenario.arm_pose_noise_t;
+  options.arm_pose_sigma_r = scenario.arm_pose_noise_r;
+  if (scenario.corner_noise_px > 0 && scenario.camera.corner_sigma_px > 0)
+    options.pixel_sigma_scale =
+        scenario.corner_noise_px / scenario.camera.corner_sigma_px;
+  return options;
+}
+
 struct SeedRecord {
   // errors[method index][metric index]
   std::vector<std::vector<double>> errors;
-  std::vector<double> crlb;  // per metric
+  std::vector<double> crlb;     // per metric
   std::vector<double> seconds;  // per method
   bool refined_converged = true;
   bool crlb_ok = false;
@@ -293,9 +310,11 @@ SeedRecord RunSeed(const Scenario& scenario, const Plan& plan,
     try {
       if (method == "refined") {
         const Calibration& seed_cal = closed();
+        const auto refine_start = Clock::now();
         est = Refine(obs, seed_cal, options.refine);
         rec.refined_converged = est->status == "converged";
-        rec.seconds[k] = Seconds(start);  // includes the closed-form seed
+        // The pipeline's cost: the closed-form seed plus the refinement.
+        rec.seconds[k] = closed_form_seconds + Seconds(refine_start);
       } else if (method == "closed-form") {
         est = closed();
         rec.seconds[k] = closed_form_seconds;
@@ -313,10 +332,7 @@ SeedRecord RunSeed(const Scenario& scenario, const Plan& plan,
   }
 
   // The bound: the refinement's problem evaluated at the truth.
-  RefineOptions at_truth = options.refine;
-  at_truth.max_iterations = 0;
-  at_truth.loss = "none";
-  at_truth.compute_covariance = true;
+  const RefineOptions at_truth = BoundOptions(scenario, options.refine);
   rec.crlb.assign(plan.metrics.size(), kNaN);
   try {
     const Calibration c = Refine(obs, truth.truth, at_truth);
@@ -378,9 +394,9 @@ StudyResult RunStudy(const Scenario& scenario, const StudyOptions& options) {
       const int i = next.fetch_add(1);
       if (i >= n) return;
       try {
-        records[i] = RunSeed(scenario, plan, options,
-                             options.first_seed + static_cast<unsigned>(i),
-                             workspace);
+        records[i] =
+            RunSeed(scenario, plan, options,
+                    options.first_seed + static_cast<unsigned>(i), workspace);
       } catch (...) {
         std::lock_guard<std::mutex> lock(mutex);
         if (!failure) failure = std::current_exception();
@@ -500,8 +516,9 @@ std::vector<SweepPoint> MakeSweep(const Scenario& base,
     Scenario& s = p.scenario;
     if (sweep == "touch-noise") {
       if (!(v > 0 && v <= 100))
-        throw InputError("(command line)", "values",
-                         "touch noise must be in (0, 100] mm, got " + Number(v));
+        throw InputError(
+            "(command line)", "values",
+            "touch noise must be in (0, 100] mm, got " + Number(v));
       for (SimArm& arm : s.arms) arm.touch_noise = arm.touch_sigma = v * 1e-3;
       p.label = Number(v) + " mm";
     } else if (sweep == "dots") {
@@ -514,8 +531,8 @@ std::vector<SweepPoint> MakeSweep(const Scenario& base,
       s.board.dots.clear();
       for (int i = 0; i < count; ++i) {
         const double a = 2 * M_PI * i / count;
-        s.board.dots.push_back(
-            Dot{i, Eigen::Vector3d(radius * std::cos(a), radius * std::sin(a), 0)});
+        s.board.dots.push_back(Dot{
+            i, Eigen::Vector3d(radius * std::cos(a), radius * std::sin(a), 0)});
       }
       for (SimArm& arm : s.arms) {
         arm.touched_dots.clear();
@@ -527,9 +544,9 @@ std::vector<SweepPoint> MakeSweep(const Scenario& base,
       p.label = std::to_string(s.num_views) + " views";
     } else {  // outlier
       if (!(v >= 0 && v <= 200))
-        throw InputError("(command line)", "values",
-                         "outlier sizes must be in [0, 200] mm, got " +
-                             Number(v));
+        throw InputError(
+            "(command line)", "values",
+            "outlier sizes must be in [0, 200] mm, got " + Number(v));
       if (s.arms.empty())
         throw InputError(base.name, "arms", "the outlier sweep needs an arm");
       for (SimArm& arm : s.arms) arm.outliers = 0;
@@ -576,7 +593,8 @@ struct TextTable {
       };
       line(header);
       os << "|";
-      for (size_t i = 0; i < header.size(); ++i) os << (i == 0 ? "---|" : "---:|");
+      for (size_t i = 0; i < header.size(); ++i)
+        os << (i == 0 ? "---|" : "---:|");
       os << "\n";
       for (const auto& r : rows) line(r);
       return os.str();
@@ -629,8 +647,8 @@ std::string Notes(const StudyResult& r) {
 // One result (no sweep): a row per (metric, method).
 std::string FormatSingle(const StudyResult& r, bool markdown) {
   TextTable t;
-  t.header = {"metric", "method", "RMS", "CRLB", "efficiency",
-              "ratio to refined", "failures"};
+  t.header = {"metric",     "method",           "RMS",     "CRLB",
+              "efficiency", "ratio to refined", "failures"};
   for (const StudyMetric& m : r.metrics)
     for (const std::string& method : r.methods) {
       const MethodMetricResult* row = r.Find(method, m.name);
@@ -669,8 +687,10 @@ std::string FormatSweep(const std::vector<const StudyResult*>& points,
         std::string cell = "n/a";
         if (c) {
           cell = Fixed(c->rms, 3);
-          if (method != "refined") cell += " (" + Fixed(c->ratio_to_refined, 2) + ")";
-          if (c->failures > 0) cell += " [" + std::to_string(c->failures) + " failed]";
+          if (method != "refined")
+            cell += " (" + Fixed(c->ratio_to_refined, 2) + ")";
+          if (c->failures > 0)
+            cell += " [" + std::to_string(c->failures) + " failed]";
         }
         row.push_back(cell);
       }
@@ -710,9 +730,9 @@ std::string FormatStudy(const std::vector<StudyResult>& results,
                         const std::string& format) {
   if (format == "csv") return FormatCsv(results);
   if (format != "table" && format != "markdown")
-    throw InputError("(command line)", "format",
-                     "unknown format '" + format +
-                         "'; expected table, markdown or csv");
+    throw InputError(
+        "(command line)", "format",
+        "unknown format '" + format + "'; expected table, markdown or csv");
   const bool markdown = format == "markdown";
   std::string out;
   for (size_t i = 0; i < results.size();) {

@@ -9,6 +9,7 @@
 #include <random>
 
 #include "problems/depth_nuisance_prior_cost.h"
+#include "problems/arm_pose_prior_cost.h"
 #include "problems/depth_plane_cost.h"
 #include "problems/dot_tolerance_cost.h"
 #include "problems/pose_manifold.h"
@@ -162,19 +163,20 @@ TEST(ReprojectionCost, HandValueZeroAtTruthAndGradient) {
   Block7 cam = ToBlock(kT_board_camera);
   std::array<double, 3> zero{0, 0, 0};
   std::unique_ptr<ceres::CostFunction> cost(
-      ReprojectionCost::Create(u, corner, model, Rigid3(), 0.5));
-  const double* params[] = {identity.data(), cam.data(), zero.data()};
+      ReprojectionCost::Create(u, corner, model, MountLink{}, 0.5));
+  std::array<double, 6> no_delta{0, 0, 0, 0, 0, 0};
+  const double* params[] = {identity.data(), cam.data(), zero.data(), no_delta.data()};
   double r[2];
   ASSERT_TRUE(cost->Evaluate(params, r, nullptr));
   EXPECT_NEAR(r[0], 0, 1e-9);
   EXPECT_NEAR(r[1], 0, 1e-9);
   std::unique_ptr<ceres::CostFunction> off(ReprojectionCost::Create(
-      u + Eigen::Vector2d(1.0, 0), corner, model, Rigid3(), 0.5));
+      u + Eigen::Vector2d(1.0, 0), corner, model, MountLink{}, 0.5));
   ASSERT_TRUE(off->Evaluate(params, r, nullptr));
   EXPECT_NEAR(r[0], -2.0, 1e-9);  // 1 px / 0.5 px
   PoseManifold manifold;
-  ExpectGradientsMatch(off.get(), {&manifold, &manifold, nullptr},
-                       {identity.data(), cam.data(), zero.data()});
+  ExpectGradientsMatch(off.get(), {&manifold, &manifold, nullptr, nullptr},
+                       {identity.data(), cam.data(), zero.data(), no_delta.data()});
 
   // Arm-mounted chain: T_board_camera = T_board_arm * T_arm_tip * T_tip_camera.
   const Rigid3 T_arm_tip = Rigid3::FromRotationVector(
@@ -183,13 +185,51 @@ TEST(ReprojectionCost, HandValueZeroAtTruthAndGradient) {
       (kT_board_arm * T_arm_tip).inverse() * kT_board_camera;
   Block7 arm = ToBlock(kT_board_arm), hand_eye = ToBlock(T_tip_camera);
   std::unique_ptr<ceres::CostFunction> chained(
-      ReprojectionCost::Create(u, corner, model, T_arm_tip, 0.5));
-  const double* chained_params[] = {arm.data(), hand_eye.data(), zero.data()};
+      ReprojectionCost::Create(u, corner, model, MountLink{T_arm_tip, false}, 0.5));
+  const double* chained_params[] = {arm.data(), hand_eye.data(), zero.data(),
+                                    no_delta.data()};
   ASSERT_TRUE(chained->Evaluate(chained_params, r, nullptr));
   EXPECT_NEAR(r[0], 0, 1e-8);
   EXPECT_NEAR(r[1], 0, 1e-8);
-  ExpectGradientsMatch(chained.get(), {&manifold, &manifold, nullptr},
-                       {arm.data(), hand_eye.data(), zero.data()});
+  // An arm-pose error delta acts as the recorded pose perturbed by it
+  // (geometry.h's Perturb), and its gradient matches numeric differences.
+  Vector6d d;
+  d << 1e-3, -2e-3, 5e-4, 2e-3, -1e-3, 3e-3;
+  std::array<double, 6> delta;
+  for (int k = 0; k < 6; ++k) delta[k] = d[k];
+  const double* delta_params[] = {arm.data(), hand_eye.data(), zero.data(), delta.data()};
+  double r_delta[2], r_perturbed[2];
+  ASSERT_TRUE(chained->Evaluate(delta_params, r_delta, nullptr));
+  std::unique_ptr<ceres::CostFunction> perturbed(ReprojectionCost::Create(
+      u, corner, model, MountLink{Perturb(T_arm_tip, d), false}, 0.5));
+  ASSERT_TRUE(perturbed->Evaluate(chained_params, r_perturbed, nullptr));
+  EXPECT_NEAR(r_delta[0], r_perturbed[0], 1e-9);
+  EXPECT_NEAR(r_delta[1], r_perturbed[1], 1e-9);
+  EXPECT_GT(std::abs(r_delta[0]) + std::abs(r_delta[1]), 1.0);  // it does act
+  ExpectGradientsMatch(chained.get(), {&manifold, &manifold, nullptr, nullptr},
+                       {arm.data(), hand_eye.data(), zero.data(), delta.data()});
+
+  // Board on the arm: T_board_camera = T_board_tip * T_arm_tip^-1 * T_arm_camera.
+  const Rigid3 T_board_tip = kT_board_arm;
+  const Rigid3 T_arm_camera = T_arm_tip * T_board_tip.inverse() * kT_board_camera;
+  Block7 board_tip = ToBlock(T_board_tip), arm_camera = ToBlock(T_arm_camera);
+  std::unique_ptr<ceres::CostFunction> inverted(
+      ReprojectionCost::Create(u, corner, model, MountLink{T_arm_tip, true}, 0.5));
+  const double* inverted_params[] = {board_tip.data(), arm_camera.data(), zero.data(),
+                                     no_delta.data()};
+  ASSERT_TRUE(inverted->Evaluate(inverted_params, r, nullptr));
+  EXPECT_NEAR(r[0], 0, 1e-8);
+  EXPECT_NEAR(r[1], 0, 1e-8);
+  std::unique_ptr<ceres::CostFunction> inverted_perturbed(ReprojectionCost::Create(
+      u, corner, model, MountLink{Perturb(T_arm_tip, d), true}, 0.5));
+  const double* inverted_delta[] = {board_tip.data(), arm_camera.data(), zero.data(),
+                                    delta.data()};
+  ASSERT_TRUE(inverted->Evaluate(inverted_delta, r_delta, nullptr));
+  ASSERT_TRUE(inverted_perturbed->Evaluate(inverted_params, r_perturbed, nullptr));
+  EXPECT_NEAR(r_delta[0], r_perturbed[0], 1e-9);
+  EXPECT_NEAR(r_delta[1], r_perturbed[1], 1e-9);
+  ExpectGradientsMatch(inverted.get(), {&manifold, &manifold, nullptr, nullptr},
+                       {board_tip.data(), arm_camera.data(), zero.data(), delta.data()});
 }
 
 TEST(DepthPlaneCost, EqualsPointResidualsAndGradient) {
@@ -219,15 +259,16 @@ TEST(DepthPlaneCost, EqualsPointResidualsAndGradient) {
     expected += d * d;
   }
   std::unique_ptr<ceres::CostFunction> cost(
-      DepthPlaneCost::Create(points, sigmas, Rigid3()));
-  const double* params[] = {identity.data(), cam.data(), nu.data()};
+      DepthPlaneCost::Create(points, sigmas, MountLink{}));
+  std::array<double, 6> no_delta{0, 0, 0, 0, 0, 0};
+  const double* params[] = {identity.data(), cam.data(), nu.data(), no_delta.data()};
   double r[13];
   ASSERT_TRUE(cost->Evaluate(params, r, nullptr));
   double got = 0;
   for (double v : r) got += v * v;
   EXPECT_NEAR(got / expected, 1.0, 1e-9);
   const auto pr = DepthPlaneCost::PointResiduals(
-      points, sigmas, identity.data(), Rigid3(), cam.data(), nu.data());
+      points, sigmas, identity.data(), MountLink{}, no_delta.data(), cam.data(), nu.data());
   double by_point = 0;
   for (double v : pr) by_point += v * v;
   EXPECT_NEAR(by_point / expected, 1.0, 1e-9);
@@ -237,15 +278,15 @@ TEST(DepthPlaneCost, EqualsPointResidualsAndGradient) {
   for (int i = 0; i < 50; ++i)
     exact.push_back(T_camera_board * Eigen::Vector3d(u(rng), u(rng), 0));
   std::unique_ptr<ceres::CostFunction> exact_cost(
-      DepthPlaneCost::Create(exact, std::vector<double>(50, 3e-4), Rigid3()));
+      DepthPlaneCost::Create(exact, std::vector<double>(50, 3e-4), MountLink{}));
   std::array<double, 3> nu0{0, 0, 0};
-  const double* params0[] = {identity.data(), cam.data(), nu0.data()};
+  const double* params0[] = {identity.data(), cam.data(), nu0.data(), no_delta.data()};
   ASSERT_TRUE(exact_cost->Evaluate(params0, r, nullptr));
   for (double v : r) EXPECT_NEAR(v, 0, 1e-8);  // round-off of |A| |psi| ~ 1e-12
 
   PoseManifold manifold;
-  ExpectGradientsMatch(cost.get(), {&manifold, &manifold, nullptr},
-                       {identity.data(), cam.data(), nu.data()});
+  ExpectGradientsMatch(cost.get(), {&manifold, &manifold, nullptr, nullptr},
+                       {identity.data(), cam.data(), nu.data(), no_delta.data()});
 }
 
 TEST(PriorCosts, HandValues) {
@@ -267,6 +308,15 @@ TEST(PriorCosts, HandValues) {
   EXPECT_NEAR(r[1], 1.0, 1e-12);
   EXPECT_NEAR(r[2], -2.0, 1e-12);
   ExpectGradientsMatch(dot.get(), {nullptr}, {c.data()});
+  std::unique_ptr<ceres::CostFunction> arm_pose(ArmPosePriorCost::Create(1e-3, 2e-3));
+  std::array<double, 6> e{1e-3, -3e-3, 0, 2e-3, 0, -1e-3};
+  const double* a[] = {e.data()};
+  double r6[6];
+  ASSERT_TRUE(arm_pose->Evaluate(a, r6, nullptr));
+  EXPECT_NEAR(r6[0], 1.0, 1e-12);
+  EXPECT_NEAR(r6[1], -3.0, 1e-12);
+  EXPECT_NEAR(r6[3], 1.0, 1e-12);
+  EXPECT_NEAR(r6[5], -0.5, 1e-12);
 }
 
 }  // namespace

@@ -1,22 +1,32 @@
 // refine-calibration: a recorded session in, a calibration file out.
 //
 //   refine-calibration --session DIR [--method refined|closed-form|kabsch|opencv-<name>]
-//                      [--output FILE [--force]] [--loss huber|cauchy|none]
+//                      [--output FILE [--force]] [--allow_output_in_session]
+//                      [--loss huber|cauchy|soft-l1|none]
 //
 // Without --output the calibration file goes to stdout; the summary always
-// goes to stderr. Exit codes: docs/tools.md (0 ok, 2 usage, 3 invalid
-// input, 4 calibration failed).
+// goes to stderr. The output is checked before any work (an existing file
+// needs --force, the session folder needs --allow_output_in_session, the
+// session's own files are never replaced) and written atomically. Exit
+// codes: docs/tools.md (0 ok, 2 usage or refused output, 3 invalid input,
+// 4 calibration failed, 1 internal error), via RunToolMain.
 #include <gflags/gflags.h>
 
+#include <algorithm>
+#include <cmath>
 #include <filesystem>
 #include <iostream>
+#include <string>
+#include <vector>
 
 #include "touchcal/calibration.h"
+#include "touchcal/closed_form.h"
 #include "touchcal/errors.h"
 #include "touchcal/file_util.h"
 #include "touchcal/pipeline.h"
 #include "touchcal/session.h"
 #include "touchcal/summary.h"
+#include "touchcal/tool_main.h"
 
 DEFINE_string(session, "", "session folder (containing session.yaml)");
 DEFINE_string(method, "refined",
@@ -34,47 +44,94 @@ DEFINE_bool(use_depth, true, "use the depth points in the refinement");
 DEFINE_bool(covariance, true, "compute the covariance");
 DEFINE_bool(quiet, false, "no summary on stderr");
 
+namespace {
+
+using namespace touchcal;
+
+// Command-line values the library would only reject after the (slow)
+// observation step, or with a less helpful message.
+void CheckFlagValues(const Session& session) {
+  std::vector<std::string> methods = {"refined", "closed-form", "kabsch"};
+  const bool carried = !session.CarrierArm().empty();
+  for (const std::string& m : HandEyeMethodNames()) {
+    methods.push_back("opencv-" + m);
+  }
+  if (std::find(methods.begin(), methods.end(), FLAGS_method) ==
+      methods.end()) {
+    std::string list;
+    for (const auto& m : methods) list += (list.empty() ? "" : ", ") + m;
+    throw UsageError("--method: '" + FLAGS_method +
+                     "' is not a method; expected one of " + list);
+  }
+  if (FLAGS_method.rfind("opencv-", 0) == 0 && !carried) {
+    throw UsageError("--method " + FLAGS_method +
+                     ": the OpenCV hand-eye methods need a camera or a board "
+                     "carried by an arm, and this session's camera and board "
+                     "are fixed; use refined, closed-form or kabsch");
+  }
+  if (FLAGS_loss != "huber" && FLAGS_loss != "cauchy" &&
+      FLAGS_loss != "soft-l1" && FLAGS_loss != "none") {
+    throw UsageError("--loss: '" + FLAGS_loss +
+                     "' is not a loss; expected huber, cauchy, soft-l1 or "
+                     "none");
+  }
+  if (!(FLAGS_loss_scale > 0) || !std::isfinite(FLAGS_loss_scale)) {
+    throw UsageError("--loss_scale: expected a positive number of sigmas");
+  }
+  if (!(FLAGS_outlier_threshold > 0) ||
+      !std::isfinite(FLAGS_outlier_threshold)) {
+    throw UsageError(
+        "--outlier_threshold: expected a positive number of sigmas");
+  }
+}
+
+int Run(int argc, char** argv) {
+  ParseToolFlags(
+      "refine-calibration --session DIR [--method M] [--output FILE "
+      "[--force]] [--allow_output_in_session]",
+      &argc, &argv);
+  if (FLAGS_session.empty()) {
+    throw UsageError("--session is required: the session folder (or its "
+                     "session.yaml)");
+  }
+  if (FLAGS_output.empty() && FLAGS_force) {
+    throw UsageError("--force without --output: nothing to overwrite");
+  }
+  // Refuse an existing output before reading anything, then again with the
+  // session's own files known.
+  const std::filesystem::path session_dir = SessionFolderOf(FLAGS_session);
+  if (!FLAGS_output.empty()) {
+    CheckToolOutput(FLAGS_output, session_dir, FLAGS_force,
+                    FLAGS_allow_output_in_session);
+  }
+  const Session session = LoadSession(FLAGS_session);
+  if (!FLAGS_output.empty()) {
+    CheckToolOutput(FLAGS_output, session.dir, FLAGS_force,
+                    FLAGS_allow_output_in_session, SessionInputFiles(session));
+  }
+  CheckFlagValues(session);
+  PipelineOptions options;
+  options.method = FLAGS_method;
+  options.refine.loss = FLAGS_loss;
+  options.refine.loss_scale_sigmas = FLAGS_loss_scale;
+  options.refine.outlier_threshold_sigmas = FLAGS_outlier_threshold;
+  options.refine.use_depth = FLAGS_use_depth;
+  options.refine.compute_covariance = FLAGS_covariance;
+  const Calibration calibration = CalibrateSession(session, options);
+  if (!FLAGS_quiet) std::cerr << FormatSummary(calibration);
+  if (FLAGS_output.empty()) {
+    std::cout << CalibrationToYaml(calibration) << std::flush;
+    if (!std::cout) throw OutputError("cannot write to stdout");
+  } else {
+    // Atomic: a temporary file beside the output, then a rename.
+    SaveCalibration(calibration, FLAGS_output, FLAGS_force);
+  }
+  return kExitOk;
+}
+
+}  // namespace
+
 int main(int argc, char** argv) {
-  gflags::SetUsageMessage("refine-calibration --session DIR [--output FILE]");
-  gflags::ParseCommandLineFlags(&argc, &argv, true);
-  using namespace touchcal;
-  if (FLAGS_session.empty() || argc > 1) {
-    std::cerr << "usage: refine-calibration --session DIR [--method M] [--output FILE]\n";
-    return kExitUsage;
-  }
-  try {
-    const Session session = LoadSession(FLAGS_session);
-    if (!FLAGS_output.empty()) {
-      if (!FLAGS_allow_output_in_session) CheckOutputOutsideSession(FLAGS_output, session.dir);
-      if (std::filesystem::exists(FLAGS_output) && !FLAGS_force)
-        throw OutputError(FLAGS_output + ": exists; pass --force to overwrite it");
-    }
-    PipelineOptions options;
-    options.method = FLAGS_method;
-    options.refine.loss = FLAGS_loss;
-    options.refine.loss_scale_sigmas = FLAGS_loss_scale;
-    options.refine.outlier_threshold_sigmas = FLAGS_outlier_threshold;
-    options.refine.use_depth = FLAGS_use_depth;
-    options.refine.compute_covariance = FLAGS_covariance;
-    const Calibration calibration = CalibrateSession(session, options);
-    if (!FLAGS_quiet) std::cerr << FormatSummary(calibration);
-    if (FLAGS_output.empty()) {
-      std::cout << CalibrationToYaml(calibration);
-    } else {
-      SaveCalibration(calibration, FLAGS_output, FLAGS_force);
-    }
-    return kExitOk;
-  } catch (const InputError& e) {
-    std::cerr << "error: " << e.what() << "\n";
-    return kExitInvalidInput;
-  } catch (const CalibrationError& e) {
-    std::cerr << "calibration failed: " << e.what() << "\n";
-    return kExitCalibrationFailed;
-  } catch (const OutputError& e) {
-    std::cerr << "error: " << e.what() << "\n";
-    return kExitUsage;
-  } catch (const std::exception& e) {
-    std::cerr << "internal error: " << e.what() << "\n";
-    return kExitFailure;
-  }
+  return touchcal::RunToolMain("refine-calibration",
+                               [&] { return Run(argc, argv); });
 }

@@ -7,7 +7,8 @@
 // DIR/ground_truth.yaml. With --fast nothing is rendered: DIR gets
 // observations.yaml (the observation-level mode) and ground_truth.yaml.
 // Scenarios and overrides: docs/simulator.md. Exit codes: docs/tools.md
-// (0 ok, 2 usage or refused output, 3 invalid scenario, 1 internal error).
+// (0 ok, 2 usage or refused output, 3 invalid scenario, 1 internal error),
+// via RunToolMain.
 #include <gflags/gflags.h>
 
 #include <filesystem>
@@ -18,6 +19,7 @@
 #include "touchcal/errors.h"
 #include "touchcal/file_util.h"
 #include "touchcal/simulator.h"
+#include "touchcal/tool_main.h"
 
 DEFINE_string(scenario, "",
               "built-in scenario (paper-fixed-camera, ecm-mounted, hard, "
@@ -53,11 +55,6 @@ DEFINE_int32(supersample, 0, "anti-aliasing factor");
 namespace {
 
 using namespace touchcal;
-
-// A bad command-line value (exit code kExitUsage).
-struct UsageError : std::runtime_error {
-  using std::runtime_error::runtime_error;
-};
 
 bool Given(const char* flag) {
   return !gflags::GetCommandLineFlagInfoOrDie(flag).is_default;
@@ -129,65 +126,69 @@ void ApplyFlags(Scenario* s) {
   ValidateScenario(*s, "command line");
 }
 
-}  // namespace
+// An output folder that is not empty needs --force; checked before the
+// (slow) simulation so that a refused run costs nothing.
+void CheckOutputFolder(const std::filesystem::path& out) {
+  std::error_code ec;
+  if (std::filesystem::exists(out, ec) &&
+      !std::filesystem::is_directory(out, ec)) {
+    throw OutputError("'" + out.string() +
+                      "': exists and is not a folder; --output names the "
+                      "folder to write the session into");
+  }
+  if (std::filesystem::is_directory(out, ec) &&
+      !std::filesystem::is_empty(out, ec) && !FLAGS_force) {
+    throw OutputError("output folder '" + out.string() +
+                      "' is not empty; it was left untouched. Choose another "
+                      "folder or use --force");
+  }
+}
 
-int main(int argc, char** argv) {
-  gflags::SetUsageMessage(
+int Run(int argc, char** argv) {
+  ParseToolFlags(
       "simulate-session --scenario NAME|FILE --seed N --output DIR [--force] "
-      "[--fast]");
-  gflags::ParseCommandLineFlags(&argc, &argv, true);
+      "[--fast]",
+      &argc, &argv);
   if (FLAGS_list) {
     for (const std::string& n : BuiltinScenarioNames()) std::cout << n << "\n";
     return kExitOk;
   }
-  if (FLAGS_scenario.empty() || FLAGS_output.empty() || argc > 1) {
-    std::cerr << "usage: simulate-session --scenario NAME|FILE --seed N "
-                 "--output DIR [--force] [--fast]\n";
-    return kExitUsage;
+  if (FLAGS_scenario.empty()) {
+    throw UsageError("--scenario is required: a built-in name (--list) or a "
+                     "scenario YAML file");
   }
-  try {
-    Scenario scenario = ResolveScenario(FLAGS_scenario);
-    ApplyFlags(&scenario);
-    std::mt19937 rng(static_cast<std::mt19937::result_type>(FLAGS_seed));
-    const std::filesystem::path out = FLAGS_output;
-    if (FLAGS_fast) {
-      std::error_code ec;
-      if (std::filesystem::is_directory(out, ec) &&
-          !std::filesystem::is_empty(out, ec) && !FLAGS_force) {
-        throw OutputError("output folder " + out.string() +
-                          " is not empty; choose another folder or use "
-                          "--force");
-      }
-      SimTruth truth;
-      const Observations obs = SimulateObservations(scenario, rng, &truth);
-      WriteFileAtomic(out / "observations.yaml", ObservationsToYaml(obs), true);
-      WriteFileAtomic(out / "ground_truth.yaml", CalibrationToYaml(truth.truth),
-                      true);
-      std::cerr << "simulate-session: " << scenario.name << " (seed "
-                << FLAGS_seed << ", fast): " << obs.views.size() << " views, "
-                << obs.arms.size() << " arms -> " << out.string() << "\n";
-      return kExitOk;
-    }
-    const SimulatedSession sim = SimulateSession(scenario, rng);
-    WriteSimulatedSession(sim, out, FLAGS_force);
+  if (FLAGS_output.empty()) {
+    throw UsageError("--output is required: the folder to write into");
+  }
+  const std::filesystem::path out = FLAGS_output;
+  CheckOutputFolder(out);
+  Scenario scenario = ResolveScenario(FLAGS_scenario);
+  ApplyFlags(&scenario);
+  std::mt19937 rng(static_cast<std::mt19937::result_type>(FLAGS_seed));
+  if (FLAGS_fast) {
+    SimTruth truth;
+    const Observations obs = SimulateObservations(scenario, rng, &truth);
+    WriteFileAtomic(out / "observations.yaml", ObservationsToYaml(obs), true);
+    WriteFileAtomic(out / "ground_truth.yaml", CalibrationToYaml(truth.truth),
+                    true);
     std::cerr << "simulate-session: " << scenario.name << " (seed "
-              << FLAGS_seed << "): " << sim.session.views.size() << " views, "
-              << sim.session.arms.size() << " arms -> " << out.string() << "\n";
+              << FLAGS_seed << ", fast): " << obs.views.size() << " views, "
+              << obs.arms.size() << " arms -> " << out.string() << "\n";
     return kExitOk;
-  } catch (const UsageError& e) {
-    std::cerr << "usage error: " << e.what() << "\n";
-    return kExitUsage;
-  } catch (const InputError& e) {
-    std::cerr << "error: " << e.what() << "\n";
-    return kExitInvalidInput;
-  } catch (const CalibrationError& e) {
-    std::cerr << "simulation failed: " << e.what() << "\n";
-    return kExitCalibrationFailed;
-  } catch (const OutputError& e) {
-    std::cerr << "error: " << e.what() << "\n";
-    return kExitUsage;
-  } catch (const std::exception& e) {
-    std::cerr << "internal error: " << e.what() << "\n";
-    return kExitFailure;
   }
+  const SimulatedSession sim = SimulateSession(scenario, rng);
+  // Images first, session.yaml last: a folder with a session.yaml is
+  // complete (WriteSimulatedSession).
+  WriteSimulatedSession(sim, out, FLAGS_force);
+  std::cerr << "simulate-session: " << scenario.name << " (seed " << FLAGS_seed
+            << "): " << sim.session.views.size() << " views, "
+            << sim.session.arms.size() << " arms -> " << out.string() << "\n";
+  return kExitOk;
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  return touchcal::RunToolMain("simulate-session",
+                               [&] { return Run(argc, argv); });
 }

@@ -82,6 +82,12 @@ struct Observations {
   int NumViewsWithMarker() const;
 };
 
+// The target points of a view with their board positions: the marker's 4
+// corners (ids 0-3) or ViewObservations::target_points. Empty when the
+// target was not found.
+std::vector<TargetPoint> ImagePoints(const Board& board,
+                                     const ViewObservations& view);
+
 // Reduce touches (sample means, dot ids -> indices).
 std::vector<ArmObservations> ObserveArms(const Session& session);
 

@@ -30,7 +30,26 @@ struct RefineOptions {
   // independent readings: a view's depth information is capped at that of
   // this many independent points (sigmas scaled by sqrt(n / cap)); 0 = no cap.
   int depth_effective_points = 500;
+  // Error of the recorded tip poses of the arm that carries the camera or
+  // the board (kinematics, timing), 1-sigma per axis in the arm's base
+  // frame: a 6-dof error per view, estimated with this prior. 0 = exact.
+  double arm_pose_sigma_t = 1.0e-3;  // m
+  double arm_pose_sigma_r = 2.0e-3;  // rad
+  // Estimate the arm-pose sigmas and the scale of the pixel sigma from the
+  // residuals (variance-component estimation: re-solve with sigma_g^2 *=
+  // chi2_g / redundancy_g until they settle) when at least
+  // min_views_for_noise_estimation views carry arm poses.
+  bool estimate_noise = true;
+  int min_views_for_noise_estimation = 4;
+  // Multiplies camera.corner_sigma_px (set by the estimation).
+  double pixel_sigma_scale = 1.0;
   bool compute_covariance = true;
+  // When the residuals are clearly larger than the noise model says (overall
+  // chi^2/dof above its 99.9 % quantile for the problem's redundancy), the
+  // sigmas were too optimistic: scale every covariance by chi^2/dof (the a
+  // posteriori variance factor) and say so in the warnings. Not applied with
+  // max_iterations = 0 (a problem evaluated at its seed is not at the minimum).
+  bool scale_covariance_by_variance_factor = true;
   int max_iterations = 100;
   int num_threads = 1;
 };

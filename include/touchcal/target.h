@@ -25,6 +25,22 @@ struct TargetDetectionOptions {
   // Chessboard corners: cv::cornerSubPix window half-size in pixels (0 =
   // from the square size in the image).
   int subpix_window = 0;
+  // Chessboard detector tried first: "classic" (cv::findChessboardCorners +
+  // cv::cornerSubPix) or "sb" (cv::findChessboardCornersSB with
+  // CALIB_CB_ACCURACY); the other one is the fallback.
+  std::string chessboard_detector = "classic";
+  // Marker corner refinement before ChArUco interpolation: "none" or
+  // "subpix" (the ChArUco corners are refined by cv::cornerSubPix anyway).
+  std::string charuco_marker_refinement = "none";
+  // ArUco grid marker corners: "edge-lines" (cv::cornerSubPix with a window
+  // of 0.6 marker cell, then RefineCornersByEdgeLines per marker, which
+  // removes the inward bias of sub-pixel corners on blurred markers),
+  // "subpix" (only the first step) or "none" (OpenCV's contour corners).
+  std::string grid_marker_refinement = "edge-lines";
+  // A warning is added when the points fit the best board -> image
+  // homography (undistorted pixels) worse than this RMS: a sign of a wrong
+  // layout (nx and ny swapped, wrong first_id, ...).
+  double max_layout_rms_px = 3.0;
 };
 
 struct TargetDetection {

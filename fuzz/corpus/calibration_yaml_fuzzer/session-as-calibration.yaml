@@ -1,0 +1,1 @@
+format: touchcal-session/1

@@ -1,0 +1,2 @@
+base: nothing
+num_views: -1

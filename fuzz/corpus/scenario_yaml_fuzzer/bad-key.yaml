@@ -1,0 +1,2 @@
+base: paper-fixed-camera
+num_veiws: 3

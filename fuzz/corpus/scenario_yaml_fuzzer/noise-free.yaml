@@ -1,0 +1,2 @@
+base: noise-free-fixed
+camera: ~

@@ -1,0 +1,2 @@
+format: touchcal-calibration/1
+transforms: []

@@ -1,0 +1,139 @@
+// Exports of a calibration for the people who use it (docs/exports.md):
+// a dVRK console base-frame block (JSON), a ROS static transform launch
+// snippet (ROS 1 or ROS 2 launch XML) and a URDF fixed joint. Each writer
+// has a parser for the round trip.
+//
+// Every export carries one transform T_parent_child: it maps coordinates in
+// the child frame into the parent frame, p_parent = T_parent_child p_child,
+// i.e. it is the child's pose in the parent. Lengths are metres, angles
+// radians, in every format.
+//
+// The camera-frame flip (dVRK only): touchcal's camera frame is OpenCV's
+// optical frame (x right, y down, z forward). The dVRK follows Intuitive
+// Surgical's convention for the camera (x left, y up, z forward, away from
+// the viewer), as jhu-dvrk/dvrk_camera_registration's to_dvrk matrix does.
+// The two differ by a rotation of pi about z:
+//     p_dvrkcam = R_flip p_camera,   R_flip = diag(-1, -1, 1).
+// A dVRK export whose parent is "camera" writes R_flip T_camera_child; one
+// whose child is "camera" writes T_parent_camera R_flip. Chains that only
+// pass through the camera are not flipped. ROS and URDF keep the optical
+// frame (REP 103's *_optical_frame) and are never flipped.
+#pragma once
+
+#include <Eigen/Core>
+#include <string>
+
+#include "touchcal/calibration.h"
+#include "touchcal/geometry.h"
+
+namespace touchcal {
+
+// A transform with its frame names, as written in an export.
+struct NamedTransform {
+  std::string parent;
+  std::string child;
+  Rigid3 T_parent_child;
+};
+
+// T_parent_child from a calibration: the stored transform, its inverse, or a
+// chain of them (breadth-first through the transforms list). InputError
+// naming file_for_errors when a frame is unknown or no chain joins them.
+Rigid3 ResolveTransform(const Calibration& calibration,
+                        const std::string& parent, const std::string& child,
+                        const std::string& file_for_errors = "calibration");
+
+// R_flip = diag(-1, -1, 1) as a transform: T_dvrkcam_camera (= its inverse).
+Rigid3 DvrkCameraFlip();
+// Applies the flip on the camera side(s) of T_parent_child (see above). The
+// flip is its own inverse, so the same call undoes it.
+Rigid3 ApplyDvrkCameraFlip(const Rigid3& T_parent_child, bool parent_is_camera,
+                           bool child_is_camera);
+
+// ----- dVRK console JSON
+// ------------------------------------------------------
+
+// Key spelling: "console" writes "base-frame" / "reference-frame" (console
+// JSON files of dVRK 1.6 and later, and dvrk_camera_registration's output);
+// "system" writes "base_frame" / "reference_frame" (the newer console and
+// system.json schemas of sawIntuitiveResearchKit). Parsing accepts both.
+enum class DvrkKeys { kConsole, kSystem };
+
+struct DvrkBaseFrame {
+  std::string reference_frame;  // the frame the arm's base is given in
+  Eigen::Matrix4d transform = Eigen::Matrix4d::Identity();  // T_ref_base
+};
+
+// {"base-frame": {"reference-frame": "...", "transform": [[4x4 row-major]]}}
+// with metres; numbers written so that they read back exactly.
+std::string DvrkBaseFrameToJson(const DvrkBaseFrame& frame,
+                                DvrkKeys keys = DvrkKeys::kConsole);
+// Parses a whole JSON object holding the block, or the bare
+// "base-frame": {...} member as copy-pasted into a console file; // and /* */
+// comments (allowed by the dVRK's JSON reader) are skipped. The rotation
+// must be orthonormal within 1e-6 and the last row [0, 0, 0, 1].
+DvrkBaseFrame DvrkBaseFrameFromJson(
+    const std::string& text, const std::string& file_for_errors = "dvrk.json");
+
+// ----- ROS static transform publisher ----------------------------------------
+
+enum class RosVersion { kRos1, kRos2 };
+
+// ROS 1: <node pkg="tf2_ros" type="static_transform_publisher" name=".."
+//   args="x y z qx qy qz qw parent child"/> in a <launch> element.
+// ROS 2 (launch XML): <node pkg="tf2_ros" exec="static_transform_publisher"
+//   name=".." args="--x .. --y .. --z .. --qx .. --qy .. --qz .. --qw ..
+//   --frame-id parent --child-frame-id child"/>.
+// Both publish T_parent_child: the child's pose in the parent.
+std::string RosStaticTransformLaunch(const NamedTransform& transform,
+                                     RosVersion version,
+                                     const std::string& node_name = "");
+// Parses the first static_transform_publisher node of a launch file (ROS 1
+// positional args with a quaternion or yaw pitch roll, and an optional
+// period; ROS 2 named or positional args).
+NamedTransform ParseRosStaticTransformLaunch(
+    const std::string& text,
+    const std::string& file_for_errors = "static_transform.launch");
+
+// ----- URDF
+// -------------------------------------------------------------------
+
+// <joint name=".." type="fixed"><parent link=".."/><child link=".."/>
+//   <origin xyz="x y z" rpy="roll pitch yaw"/></joint>: the child link's
+// frame in the parent link's, rpy fixed-axis (R = Rz(yaw) Ry(pitch) Rx(roll)).
+std::string UrdfFixedJoint(const NamedTransform& transform,
+                           const std::string& joint_name = "");
+// Parses the first <joint> of a URDF snippet (or a whole URDF).
+NamedTransform ParseUrdfFixedJoint(const std::string& text,
+                                   const std::string& file_for_errors = "urdf");
+
+// Fixed-axis roll-pitch-yaw: R = Rz(yaw) Ry(pitch) Rx(roll); rpy = [roll,
+// pitch, yaw], pitch in [-pi/2, pi/2]. RotationToRpy stays exact near the
+// gimbal lock (|pitch| = pi/2), where only roll - yaw (or roll + yaw) is
+// determined and yaw is chosen from the first column.
+Eigen::Vector3d RotationToRpy(const Eigen::Matrix3d& R);
+Eigen::Matrix3d RpyToRotation(const Eigen::Vector3d& rpy);
+
+// ----- the export-calibration tool
+// --------------------------------------------
+
+struct ExportOptions {
+  std::string format;  // "dvrk-json", "ros-launch", "ros2-launch", "urdf"
+  // Frames of the calibration; both empty: its only transform.
+  std::string parent;
+  std::string child;
+  // Names written in the output (default: the frame names). For dvrk-json,
+  // parent_name is the reference-frame.
+  std::string parent_name;
+  std::string child_name;
+  DvrkKeys dvrk_keys = DvrkKeys::kConsole;
+  std::string node_name;  // ROS node / URDF joint name; default
+                          // "<parent>_to_<child>"
+};
+
+// The text of the export (InputError for a bad calibration or frame names,
+// naming file_for_errors).
+std::string ExportCalibration(
+    const Calibration& calibration, const ExportOptions& options,
+    const std::string& file_for_errors = "calibration");
+
+}  // namespace touchcal

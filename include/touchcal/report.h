@@ -1,0 +1,139 @@
+// uncertainty-report: one self-contained HTML page (inline CSS and SVG, no
+// script, no external reference) answering "how good is my calibration?",
+// and a PNG overlay of the calibration's reprojections on a colour image
+// (the paper's Fig. 3). See docs/reports.md.
+#pragma once
+
+#include <opencv2/core.hpp>
+#include <optional>
+#include <string>
+#include <vector>
+
+#include "touchcal/calibration.h"
+#include "touchcal/geometry.h"
+#include "touchcal/observations.h"
+#include "touchcal/refine.h"
+#include "touchcal/session.h"
+
+namespace touchcal {
+
+// The weakest directions of one transform. The covariance is re-centred at
+// centre_in_parent (the workspace centre, e.g. the board origin, in the
+// parent frame): a perturbation [dt, r] moves the parent-frame point x of
+// the transform's image by u + r x (x - centre), with
+//     u = dt + r x (centre - t_hat)
+// (the motion at the centre), and the rotation part is scaled by lever_arm
+// (r rad moves a point at lever_arm by lever_arm * r). The eigenvectors of
+// that covariance, largest first, are the directions of the smallest
+// information in point-motion units, so a far-away tool origin does not
+// turn its rotation uncertainty into a "translation" direction.
+struct WeakDirection {
+  std::string transform;  // "board<-PSM1"
+  std::string name;       // e.g. "rotation about the board normal (z)"
+  double sigma = 0;       // m of point motion, 1-sigma
+  double information = 0; // 1 / sigma^2, 1/m^2
+  Vector6d direction = Vector6d::Zero();  // unit, [u, r * lever_arm]
+  double rotation_share = 0;  // |r part|^2 of the unit direction
+};
+std::vector<WeakDirection> WeakDirections(
+    const TransformEstimate& t,
+    const Eigen::Vector3d& centre_in_parent = Eigen::Vector3d::Zero(),
+    double lever_arm = 0.050);
+
+// T_frame_board for a frame of the calibration: "board", a board-parented
+// tool, "camera" (an arm-mounted camera: its first view with a pose), or
+// "<arm>_tip" of an arm-mounted camera. Empty when not determined.
+std::optional<Rigid3> FrameFromBoard(const Observations& obs,
+                                     const Calibration& calibration,
+                                     const std::string& frame);
+
+// Predicted point-transfer 1-sigma of T_parent_child over the workspace
+// (metrics.h PredictedTransferRms): the RMS error of a workspace point
+// mapped from the child's frame into the parent's. The child's board pose
+// comes from the calibration; an arm-mounted camera uses the first view.
+// NaN without covariance.
+double WorkspaceSigma(const Observations& obs, const Calibration& calibration,
+                      const TransformEstimate& t);
+
+// What to record next. Each candidate is a hypothetical observation at the
+// current estimate (zero residual): a touch of dot k by arm a (measured
+// where the calibration predicts it), the top point, or one more view (a
+// fixed camera: a repeat of a recorded view; an arm-mounted camera: a view
+// tilted by 15 degrees about the board x or y axis). The covariance with
+// the candidate is the refinement's at the calibration (AdviceModel), and
+// candidates are ranked by the largest WorkspaceSigma() over the transforms
+// afterwards.
+//
+// AdviceModel: the RefineOptions used. A fixed camera and board: Refine
+// with max_iterations = 0 (the calibration is the optimum; nothing to
+// re-solve). A camera or board on an arm: the refinement also estimates a
+// per-view error of the recorded tip poses, which the file does not store,
+// so they are re-solved from the calibration (a candidate whose solve does
+// not converge is dropped); its estimated noise (arm-pose
+// and pixel sigmas, read back from the calibration's warning "noise
+// estimated from the residuals ...") is fixed. *note says what was used.
+RefineOptions AdviceModel(const Observations& obs,
+                          const Calibration& calibration,
+                          const RefineOptions& base, std::string* note);
+
+struct AdviceItem {
+  std::string what;           // e.g. "touch dot 3 again with ECM"
+  std::string largest_before; // transform with the largest sigma now
+  double before = 0;          // its sigma now, m
+  std::string largest_after;  // transform with the largest sigma after
+  double after = 0;           // the largest sigma after, m
+  double target_after = 0;    // largest_before's sigma after, m
+  // Every transform's sigma before and after (m), by "parent<-child"; the
+  // "before" values are the same model's at the calibration (they match
+  // the file's covariance up to the depth nuisance, which Refine restarts
+  // from zero).
+  std::vector<std::pair<std::string, double>> sigma_before;
+  std::vector<std::pair<std::string, double>> sigma_after;
+};
+struct AdviceOptions {
+  RefineOptions refine;  // the model's base (see AdviceModel)
+  int count = 0;         // how many to return, best first; 0 = all
+  bool touches = true;
+  bool views = true;
+};
+std::vector<AdviceItem> AdviseObservations(const Observations& obs,
+                                           const Calibration& calibration,
+                                           const AdviceOptions& options = {});
+
+// Overlay of a view's colour image (BGR, the image's size): detections
+// (marker corners / target points, dot centres) as green circles, their
+// reprojections with the calibration as red crosses, and every arm's
+// touches mapped board <- arm <- touch and projected, one colour per arm,
+// with their offset from the dot magnified 10x. Throws InputError when the
+// image cannot be read and CalibrationError when the calibration gives no
+// camera pose for the view.
+cv::Mat RenderOverlay(const Session& session, const Observations& obs,
+                      const Calibration& calibration, size_t view_index);
+
+struct ReportOptions {
+  std::string title;              // default: from the session name
+  std::string calibration_label;  // e.g. the calibration file name
+  AdviceOptions advice;
+  bool include_advice = true;
+  double outlier_threshold_sigmas = 4.0;
+  // Overlay embedded in the page (data: URI) and returned; -1: first view
+  // with the target found; no overlay when the session has no camera.
+  int overlay_view = -1;
+};
+
+struct UncertaintyReport {
+  std::string html;
+  cv::Mat overlay;  // empty without camera
+  std::vector<std::string> verdicts;
+  std::vector<WeakDirection> weak_directions;
+  std::vector<AdviceItem> advice;
+  std::vector<std::string> sections;  // ids of the sections written
+  std::string advice_model;           // AdviceModel's note
+};
+
+UncertaintyReport BuildUncertaintyReport(const Session& session,
+                                         const Observations& obs,
+                                         const Calibration& calibration,
+                                         const ReportOptions& options = {});
+
+}  // namespace touchcal

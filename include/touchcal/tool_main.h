@@ -1,0 +1,78 @@
+// The shared frame of every command-line tool: flag parsing that reports bad
+// usage instead of exiting, the mapping of the library's typed errors to the
+// documented exit codes (docs/tools.md), and the output checks that keep a
+// tool from overwriting files or writing into a recording.
+//
+//   int main(int argc, char** argv) {
+//     return touchcal::RunToolMain("my-tool", [&] {
+//       touchcal::ParseToolFlags("my-tool --in FILE", &argc, &argv);
+//       ...                      // throw InputError, OutputError, ...
+//       return touchcal::kExitOk;
+//     });
+//   }
+//
+// Exit codes: InputError 3, CalibrationError 4, OutputError and UsageError 2,
+// anything else 1 (an internal error). The message goes to stderr as
+// "my-tool: error: <what>".
+#pragma once
+
+#include <filesystem>
+#include <functional>
+#include <stdexcept>
+#include <string>
+#include <vector>
+
+#include "touchcal/errors.h"
+#include "touchcal/session.h"
+
+namespace touchcal {
+
+// A bad command line: unknown flag, bad flag value, missing argument
+// (exit code kExitUsage).
+class UsageError : public std::runtime_error {
+ public:
+  using std::runtime_error::runtime_error;
+};
+
+// The exit code of an exception thrown by a tool's body (see above).
+int ExitCodeFor(const std::exception& error);
+
+// The one-line message printed for error: "<tool>: error: <what>", with the
+// kind of failure spelled out for calibration failures and internal errors.
+std::string ToolErrorMessage(const std::string& tool,
+                             const std::exception& error);
+
+// Runs body and returns its exit code; an exception thrown by body is
+// printed to stderr (ToolErrorMessage) and mapped to its exit code
+// (ExitCodeFor). Never lets an exception escape.
+int RunToolMain(const std::string& tool, const std::function<int()>& body);
+
+// gflags parsing without gflags' own exit(1) on a bad command line: unknown
+// flags, bad values (--seed=abc) and missing values are a UsageError that
+// names the flag; positional arguments left over are a UsageError too.
+// usage is the one-line synopsis shown by --help and in the error.
+// --help and --version keep gflags' behaviour.
+void ParseToolFlags(const std::string& usage, int* argc, char*** argv);
+
+// Checks an output path before any work is done, so that a refused output
+// costs nothing and leaves everything as it was. Throws OutputError when
+// - output is empty or a folder,
+// - output exists and force is false ("use --force"),
+// - output lies inside session_dir and allow_in_session is false
+//   ("use --allow_output_in_session"),
+// - output is one of inputs (e.g. SessionInputFiles()): even with --force
+//   and --allow_output_in_session a tool never replaces what it reads.
+// session_dir may be empty (the tool reads no session).
+void CheckToolOutput(const std::filesystem::path& output,
+                     const std::filesystem::path& session_dir, bool force,
+                     bool allow_in_session,
+                     const std::vector<std::filesystem::path>& inputs = {});
+
+// Every file a session reads: its session.yaml and each view's images.
+std::vector<std::filesystem::path> SessionInputFiles(const Session& session);
+
+// The folder of a session given as a folder or as its session.yaml (the
+// same rule as LoadSession), without reading anything.
+std::filesystem::path SessionFolderOf(const std::filesystem::path& session);
+
+}  // namespace touchcal

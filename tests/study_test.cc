@@ -1,0 +1,246 @@
+// The accuracy study engine: exact recovery without noise, consistent
+// summaries, a finite positive bound, refined no worse than the paper's
+// closed form, determinism, sweeps and formatting. Fixed seeds throughout.
+#include "touchcal/study.h"
+
+#include <gtest/gtest.h>
+
+#include <algorithm>
+#include <cmath>
+#include <sstream>
+
+#include "touchcal/errors.h"
+
+namespace touchcal {
+namespace {
+
+double RmsOf(const std::vector<double>& v) {
+  double s = 0;
+  int n = 0;
+  for (double x : v)
+    if (std::isfinite(x)) s += x * x, ++n;
+  return std::sqrt(s / n);
+}
+
+TEST(Study, MetricsOfTheBuiltinScenarios) {
+  const auto fixed = StudyMetrics(BuiltinScenario("paper-fixed-camera"));
+  ASSERT_EQ(fixed.size(), 3u);
+  EXPECT_EQ(fixed[0].name, "PSM1<->PSM2 transfer");
+  EXPECT_EQ(fixed[1].name, "camera<->PSM1 transfer");
+  EXPECT_EQ(fixed[2].name, "camera<->PSM2 transfer");
+  const auto ecm = StudyMetrics(BuiltinScenario("ecm-mounted"));
+  ASSERT_EQ(ecm.size(), 5u);
+  EXPECT_EQ(ecm[3].name, "hand-eye translation");
+  EXPECT_EQ(ecm[4].unit, "deg");
+  EXPECT_FALSE(ecm[1].has_crlb);  // per-view camera chain: no joint covariance
+}
+
+void ExpectNoiseFreeExact(const std::string& scenario_name, size_t methods) {
+  StudyOptions options;
+  options.seeds = 3;
+  const StudyResult r = RunStudy(BuiltinScenario(scenario_name), options);
+  EXPECT_EQ(r.methods.size(), methods);
+  EXPECT_EQ(r.refined_not_converged, 0);
+  for (const MethodMetricResult& row : r.rows) {
+    EXPECT_EQ(row.failures, 0) << row.method << " " << row.metric;
+    // Touches are rounded to 1 nm in the simulation: errors of ~1e-6 mm.
+    EXPECT_LT(row.rms, 1e-4) << row.method << " " << row.metric;
+    if (std::isfinite(row.crlb)) {
+      // Declared sigmas are unchanged, so the bound is not zero.
+      EXPECT_GT(row.crlb, 0.05) << row.metric;
+      EXPECT_DOUBLE_EQ(row.efficiency, row.crlb / row.rms);
+    }
+  }
+}
+
+TEST(Study, NoiseFreeFixedCameraEveryMethodExact) {
+  ExpectNoiseFreeExact("noise-free-fixed", 3);  // closed-form, kabsch, refined
+}
+
+TEST(Study, NoiseFreeArmMountedCameraEveryMethodExact) {
+  ExpectNoiseFreeExact("noise-free-ecm", 10);  // + 7 OpenCV hand-eye methods
+}
+
+TEST(Study, PaperSetupSummariesConsistentAndBoundPositive) {
+  StudyOptions options;
+  options.seeds = 40;
+  options.first_seed = 100;
+  const StudyResult r =
+      RunStudy(BuiltinScenario("paper-fixed-camera"), options);
+  ASSERT_EQ(r.rows.size(), 3u * 3u);
+  EXPECT_EQ(r.crlb_unavailable, 0);
+  for (const StudyMetric& m : r.metrics) {
+    const auto& crlb = r.crlb_per_seed.at(m.name);
+    ASSERT_EQ(crlb.size(), 40u);
+    for (double c : crlb) {
+      EXPECT_TRUE(std::isfinite(c)) << m.name;
+      EXPECT_GT(c, 0.0) << m.name;
+      EXPECT_LT(c, 5.0) << m.name << " mm: sub-mm touches give a sub-mm bound";
+    }
+    const MethodMetricResult* refined = r.Find("refined", m.name);
+    const MethodMetricResult* closed = r.Find("closed-form", m.name);
+    ASSERT_NE(refined, nullptr);
+    ASSERT_NE(closed, nullptr);
+    EXPECT_DOUBLE_EQ(refined->ratio_to_refined, 1.0);
+    for (const std::string& method : r.methods) {
+      const MethodMetricResult* row = r.Find(method, m.name);
+      ASSERT_NE(row, nullptr);
+      EXPECT_EQ(row->trials, 40);
+      EXPECT_NEAR(row->rms, RmsOf(r.errors.at(method).at(m.name)), 1e-12);
+      EXPECT_NEAR(row->crlb, RmsOf(crlb), 1e-12);
+      EXPECT_DOUBLE_EQ(row->efficiency, row->crlb / row->rms);
+      EXPECT_DOUBLE_EQ(row->ratio_to_refined, row->rms / refined->rms);
+    }
+    // The claim of the refinement: no worse than the paper's closed form on
+    // the same 40 sessions (issue 6 measures ~12% better over 200 seeds).
+    EXPECT_LE(refined->rms, closed->rms) << m.name;
+    // And near the bound: 40 seeds know an RMS to ~11% (1/sqrt(2*40)).
+    EXPECT_GT(refined->efficiency, 0.75) << m.name;
+    EXPECT_LT(refined->efficiency, 1.33) << m.name;
+  }
+}
+
+// Largest relative difference between the per-seed errors of two studies,
+// seed i of `a` against seed i + offset of `b`. Not bit-exact: the
+// refinement's noise estimation goes through ceres::Covariance, whose block
+// order follows heap addresses, so the last bits of a refined result depend
+// on what ran before in the process.
+double MaxRelativeDifference(const StudyResult& a, const StudyResult& b,
+                             size_t offset) {
+  double worst = 0;
+  for (const auto& [method, metrics] : a.errors)
+    for (const auto& [metric, errors] : metrics)
+      for (size_t i = 0; i < errors.size(); ++i) {
+        const double x = errors[i],
+                     y = b.errors.at(method).at(metric).at(i + offset);
+        if (std::isnan(x) || std::isnan(y)) {
+          if (std::isnan(x) != std::isnan(y)) worst = 1;
+          continue;
+        }
+        worst = std::max(worst, std::abs(x - y) / std::max(std::abs(y), 1e-12));
+      }
+  return worst;
+}
+
+TEST(Study, SameSeedsSameNumbersWhateverTheThreads) {
+  StudyOptions options;
+  options.seeds = 6;
+  options.methods = {"closed-form", "opencv-park"};
+  const Scenario s = BuiltinScenario("ecm-mounted");
+  const StudyResult a = RunStudy(s, options);
+  options.threads = 2;
+  int calls = 0;
+  options.progress = [&](int done, int total) {
+    ++calls;
+    EXPECT_LE(done, total);
+  };
+  const StudyResult b = RunStudy(s, options);
+  EXPECT_EQ(calls, 6);
+  ASSERT_EQ(a.methods, b.methods);
+  EXPECT_EQ(a.methods.back(), "refined");  // always run: the reference
+  EXPECT_LT(MaxRelativeDifference(a, b, 0), 1e-9);
+  // Seed i is the same session in a study that starts elsewhere.
+  options.first_seed = 4;
+  options.seeds = 3;
+  const StudyResult c = RunStudy(s, options);
+  EXPECT_LT(MaxRelativeDifference(c, a, 3), 1e-9);
+}
+
+TEST(Study, ArmMountedRefinedHandEyeBeatsOpenCv) {
+  // The same 20 sessions for every method; issue 6 measures refined at
+  // ~0.6x OpenCV Park's RMS over 200 seeds, so 20 seeds (RMS known to ~16%)
+  // leave a margin.
+  StudyOptions options;
+  options.seeds = 20;
+  options.first_seed = 500;
+  options.methods = {"opencv-park", "opencv-tsai"};
+  const StudyResult r = RunStudy(BuiltinScenario("ecm-mounted"), options);
+  for (const std::string m : {"hand-eye translation", "hand-eye rotation"}) {
+    const double refined = r.Find("refined", m)->rms;
+    EXPECT_LT(refined, r.Find("opencv-park", m)->rms) << m;
+    EXPECT_LT(refined, r.Find("opencv-tsai", m)->rms) << m;
+    EXPECT_GT(r.Find("refined", m)->efficiency, 0.7) << m;
+  }
+}
+
+TEST(Study, InapplicableAndUnknownMethods) {
+  StudyOptions options;
+  options.seeds = 1;
+  options.methods = {"opencv", "kabsch"};
+  const StudyResult r =
+      RunStudy(BuiltinScenario("paper-fixed-camera"), options);
+  EXPECT_EQ(r.methods, (std::vector<std::string>{"kabsch", "refined"}));
+  EXPECT_EQ(r.skipped_methods.size(), 7u);
+  options.methods = {"bundle-adjustment"};
+  EXPECT_THROW(RunStudy(BuiltinScenario("paper-fixed-camera"), options),
+               InputError);
+  options.methods = {};
+  options.seeds = 0;
+  EXPECT_THROW(RunStudy(BuiltinScenario("paper-fixed-camera"), options),
+               InputError);
+}
+
+TEST(Study, SweepsChangeTheScenario) {
+  const Scenario base = BuiltinScenario("paper-fixed-camera");
+  const auto noise = MakeSweep(base, "touch-noise");
+  ASSERT_EQ(noise.size(), 5u);
+  EXPECT_EQ(noise[0].label, "0.3 mm");
+  for (const SimArm& arm : noise[4].scenario.arms) {
+    EXPECT_DOUBLE_EQ(arm.touch_noise, 2.0e-3);
+    EXPECT_DOUBLE_EQ(arm.touch_sigma, 2.0e-3);
+  }
+  const auto dots = MakeSweep(base, "dots", {3, 16});
+  ASSERT_EQ(dots.size(), 2u);
+  EXPECT_EQ(dots[0].scenario.board.dots.size(), 3u);
+  ASSERT_EQ(dots[1].scenario.board.dots.size(), 16u);
+  EXPECT_NEAR(dots[1].scenario.board.dots[4].xyz.y(), 0.050, 1e-12);  // 90 deg
+  const auto views =
+      MakeSweep(BuiltinScenario("ecm-mounted"), "views", {2, 20});
+  EXPECT_EQ(views[1].scenario.num_views, 20);
+  const auto outlier = MakeSweep(base, "outlier", {0, 12});
+  EXPECT_EQ(outlier[0].scenario.arms[0].outliers, 0);
+  EXPECT_EQ(outlier[1].scenario.arms[0].outliers, 1);
+  EXPECT_DOUBLE_EQ(outlier[1].scenario.arms[0].outlier_size, 12e-3);
+  EXPECT_EQ(MakeSweep(base, "none").size(), 1u);
+  EXPECT_THROW(MakeSweep(base, "lighting"), InputError);
+  EXPECT_THROW(MakeSweep(base, "dots", {2}), InputError);
+  EXPECT_THROW(MakeSweep(base, "views", {2.5}), InputError);
+
+  // Less touch noise gives a smaller error and bound (a paired sweep).
+  StudyOptions options;
+  options.seeds = 20;
+  options.methods = {"refined"};
+  const StudyResult lo = RunStudy(noise[0].scenario, options);
+  const StudyResult hi = RunStudy(noise[4].scenario, options);
+  const std::string m = "PSM1<->PSM2 transfer";
+  EXPECT_LT(lo.Find("refined", m)->rms, hi.Find("refined", m)->rms);
+  EXPECT_LT(lo.Find("refined", m)->crlb, hi.Find("refined", m)->crlb);
+}
+
+TEST(Study, Formats) {
+  StudyOptions options;
+  options.seeds = 2;
+  std::vector<StudyResult> results;
+  results.push_back(RunStudy(BuiltinScenario("paper-fixed-camera"), options));
+  for (const SweepPoint& p :
+       MakeSweep(BuiltinScenario("paper-fixed-camera"), "outlier", {0, 8})) {
+    StudyResult r = RunStudy(p.scenario, options);
+    r.sweep = "outlier";
+    r.sweep_value = p.label;
+    results.push_back(r);
+  }
+  const std::string csv = FormatStudy(results, "csv");
+  std::istringstream is(csv);
+  int lines = 0;
+  for (std::string line; std::getline(is, line);) ++lines;
+  EXPECT_EQ(lines, 1 + 3 * 9);  // header + (3 methods x 3 metrics) per result
+  const std::string md = FormatStudy(results, "markdown");
+  EXPECT_NE(md.find("| metric | method | RMS | CRLB |"), std::string::npos);
+  EXPECT_NE(md.find("| outlier |"), std::string::npos);  // the pivoted sweep
+  EXPECT_NE(md.find("| 8 mm |"), std::string::npos);
+  EXPECT_FALSE(FormatStudy(results, "table").empty());
+  EXPECT_THROW(FormatStudy(results, "html"), InputError);
+}
+
+}  // namespace
+}  // namespace touchcal

@@ -1,0 +1,144 @@
+// compare-calibrations: runs (or loads) calibration methods on one session
+// and prints, for each, the errors against a ground truth, the residuals,
+// leave-one-dot-out cross-validation and the paper's three checks, every
+// number next to the value its covariance predicts (docs/reports.md).
+//
+//   compare-calibrations --session DIR [--truth ground_truth.yaml]
+//       [--methods closed-form,kabsch,opencv-park,refined]
+//       [--calibrations a.yaml,b.yaml] [--format table|csv|json|markdown]
+//       [--output FILE [--force]] [--allow_output_in_session]
+//       [--cross_validation=false] [--draws 1000]
+//
+// The table goes to stdout (or --output, checked before any work and
+// written atomically); notes go to stderr. Exit codes: docs/tools.md (0 ok,
+// 2 usage or refused output, 3 invalid input, 4 no method could calibrate
+// the session, 1 internal error), via RunToolMain.
+#include <gflags/gflags.h>
+
+#include <algorithm>
+#include <filesystem>
+#include <iostream>
+#include <sstream>
+#include <string>
+#include <vector>
+
+#include "touchcal/calibration.h"
+#include "touchcal/compare.h"
+#include "touchcal/errors.h"
+#include "touchcal/file_util.h"
+#include "touchcal/observations.h"
+#include "touchcal/session.h"
+#include "touchcal/tool_main.h"
+
+DEFINE_string(session, "", "session folder (containing session.yaml)");
+DEFINE_string(truth, "", "ground-truth calibration file (optional)");
+DEFINE_string(methods, "",
+              "comma-separated methods to run (default: closed-form, kabsch, "
+              "opencv-park when it applies, refined); methods that do not "
+              "apply to the session are skipped with a note");
+DEFINE_string(calibrations, "",
+              "comma-separated calibration files to compare as well");
+DEFINE_string(format, "table", "table, csv, json or markdown");
+DEFINE_string(output, "", "file to write (default: stdout)");
+DEFINE_bool(force, false, "overwrite an existing output file");
+DEFINE_bool(allow_output_in_session, false,
+            "allow writing the output inside the session folder");
+DEFINE_bool(cross_validation, true,
+            "leave-one-dot-out cross-validation (recalibrates once per dot)");
+DEFINE_int32(draws, 1000,
+             "draws of the covariance for the predicted max / std numbers");
+
+namespace {
+
+using namespace touchcal;
+namespace fs = std::filesystem;
+
+const char kUsage[] =
+    "compare-calibrations --session DIR [--truth FILE] [--methods a,b] "
+    "[--calibrations a.yaml,b.yaml] [--format table|csv|json|markdown] "
+    "[--output FILE [--force]] [--allow_output_in_session] "
+    "[--cross_validation=false] [--draws N]";
+
+std::vector<std::string> SplitList(const std::string& s) {
+  std::vector<std::string> out;
+  std::stringstream ss(s);
+  std::string item;
+  while (std::getline(ss, item, ','))
+    if (!item.empty()) out.push_back(item);
+  return out;
+}
+
+int Run(int argc, char** argv) {
+  ParseToolFlags(kUsage, &argc, &argv);
+  if (FLAGS_session.empty()) {
+    throw UsageError("--session is required: the session folder (or its "
+                     "session.yaml)");
+  }
+  if (FLAGS_format != "table" && FLAGS_format != "csv" &&
+      FLAGS_format != "json" && FLAGS_format != "markdown") {
+    throw UsageError("--format: '" + FLAGS_format +
+                     "' is not a format; expected table, csv, json or "
+                     "markdown");
+  }
+  if (FLAGS_output.empty() && FLAGS_force) {
+    throw UsageError("--force without --output: nothing to overwrite");
+  }
+  if (FLAGS_draws < 10) {
+    throw UsageError("--draws: expected at least 10");
+  }
+  const std::vector<std::string> methods = SplitList(FLAGS_methods);
+  const auto known = KnownMethods();
+  for (const auto& m : methods) {
+    if (std::find(known.begin(), known.end(), m) == known.end()) {
+      std::string list;
+      for (const auto& k : known) list += (list.empty() ? "" : ", ") + k;
+      throw UsageError("--methods: '" + m +
+                       "' is not a method; expected one of " + list);
+    }
+  }
+  const std::vector<std::string> files = SplitList(FLAGS_calibrations);
+
+  // Refuse the output before reading anything, then again with every input
+  // known (the session's files, the truth and the calibration files).
+  if (!FLAGS_output.empty()) {
+    CheckToolOutput(FLAGS_output, SessionFolderOf(FLAGS_session), FLAGS_force,
+                    FLAGS_allow_output_in_session);
+  }
+  const Session session = LoadSession(FLAGS_session);
+  if (!FLAGS_output.empty()) {
+    std::vector<fs::path> inputs = SessionInputFiles(session);
+    if (!FLAGS_truth.empty()) inputs.push_back(FLAGS_truth);
+    for (const auto& f : files) inputs.push_back(f);
+    CheckToolOutput(FLAGS_output, session.dir, FLAGS_force,
+                    FLAGS_allow_output_in_session, inputs);
+  }
+
+  CompareOptions options;
+  options.methods = methods;
+  for (const auto& file : files)
+    options.calibrations.push_back(
+        {fs::path(file).filename().string(), LoadCalibration(file)});
+  if (!FLAGS_truth.empty()) options.truth = LoadCalibration(FLAGS_truth);
+  options.cross_validation = FLAGS_cross_validation;
+  options.draws = FLAGS_draws;
+  const Observations obs = Observe(session, options.pipeline.observe);
+  CompareResult result = CompareCalibrations(obs, options);
+  result.session_name = session.name.empty() ? FLAGS_session : session.name;
+  for (const auto& n : result.notes) std::cerr << "note: " << n << "\n";
+  const std::string text = FormatCompare(result, FLAGS_format);
+  if (FLAGS_output.empty()) {
+    std::cout << text << std::flush;
+    if (!std::cout) throw OutputError("cannot write to stdout");
+  } else {
+    WriteFileAtomic(FLAGS_output, text, FLAGS_force);
+    std::cerr << "wrote " << FLAGS_output << "\n";
+  }
+  return kExitOk;
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  return touchcal::RunToolMain("compare-calibrations",
+                               [&] { return Run(argc, argv); });
+}

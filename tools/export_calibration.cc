@@ -1,0 +1,105 @@
+// export-calibration: one transform of a calibration file as a dVRK console
+// base-frame block, a ROS static transform launch file or a URDF joint
+// (docs/exports.md).
+//
+//   export-calibration --calibration FILE --format dvrk-json|ros-launch|
+//                      ros2-launch|urdf [--output FILE [--force]]
+//                      [--parent FRAME --child FRAME]
+//                      [--parent_name NAME] [--child_name NAME]
+//                      [--dvrk_keys console|system] [--node_name NAME]
+//
+// Without --output the export goes to stdout. Exit codes: docs/tools.md
+// (0 ok, 2 usage or refused output, 3 invalid input, 1 internal error), via
+// RunToolMain.
+#include <gflags/gflags.h>
+
+#include <iostream>
+
+#include "touchcal/calibration.h"
+#include "touchcal/errors.h"
+#include "touchcal/exports.h"
+#include "touchcal/file_util.h"
+#include "touchcal/tool_main.h"
+
+DEFINE_string(calibration, "", "a touchcal-calibration/1 file");
+DEFINE_string(format, "",
+              "dvrk-json, ros-launch (ROS 1), ros2-launch (ROS 2 launch XML) "
+              "or urdf");
+DEFINE_string(output, "", "file to write (default: stdout)");
+DEFINE_bool(force, false, "overwrite an existing output file");
+DEFINE_string(parent, "",
+              "parent frame of the exported T_parent_child (default: the "
+              "calibration's only transform)");
+DEFINE_string(child, "", "child frame of the exported T_parent_child");
+DEFINE_string(parent_name, "",
+              "name written for the parent frame (dvrk-json: the "
+              "reference-frame); default: the frame's name");
+DEFINE_string(child_name, "", "name written for the child frame");
+DEFINE_string(dvrk_keys, "console",
+              "dvrk-json key spelling: console (base-frame, reference-frame) "
+              "or system (base_frame, reference_frame)");
+DEFINE_string(node_name, "",
+              "ROS node / URDF joint name (default <parent>_to_<child>)");
+
+namespace {
+
+using namespace touchcal;
+
+int Run(int argc, char** argv) {
+  ParseToolFlags(
+      "export-calibration --calibration FILE --format "
+      "dvrk-json|ros-launch|ros2-launch|urdf [--output FILE [--force]] "
+      "[--parent P --child C]",
+      &argc, &argv);
+  if (FLAGS_calibration.empty() || FLAGS_format.empty()) {
+    throw UsageError(
+        "--calibration and --format are required: export-calibration "
+        "--calibration FILE --format dvrk-json|ros-launch|ros2-launch|urdf");
+  }
+  if (FLAGS_format != "dvrk-json" && FLAGS_format != "ros-launch" &&
+      FLAGS_format != "ros2-launch" && FLAGS_format != "urdf") {
+    throw UsageError("--format: '" + FLAGS_format +
+                     "' is not an export; expected dvrk-json, ros-launch, "
+                     "ros2-launch or urdf");
+  }
+  if (FLAGS_dvrk_keys != "console" && FLAGS_dvrk_keys != "system") {
+    throw UsageError("--dvrk_keys: '" + FLAGS_dvrk_keys +
+                     "': expected console or system");
+  }
+  if (FLAGS_parent.empty() != FLAGS_child.empty()) {
+    throw UsageError("give both --parent and --child, or neither");
+  }
+  if (FLAGS_output.empty() && FLAGS_force) {
+    throw UsageError("--force without --output: nothing to overwrite");
+  }
+  // Refuse a bad output before reading anything; never replace the input.
+  if (!FLAGS_output.empty()) {
+    CheckToolOutput(FLAGS_output, {}, FLAGS_force, false, {FLAGS_calibration});
+  }
+  ExportOptions options;
+  options.format = FLAGS_format;
+  options.parent = FLAGS_parent;
+  options.child = FLAGS_child;
+  options.parent_name = FLAGS_parent_name;
+  options.child_name = FLAGS_child_name;
+  options.dvrk_keys =
+      FLAGS_dvrk_keys == "system" ? DvrkKeys::kSystem : DvrkKeys::kConsole;
+  options.node_name = FLAGS_node_name;
+  const Calibration calibration = LoadCalibration(FLAGS_calibration);
+  const std::string text =
+      ExportCalibration(calibration, options, FLAGS_calibration);
+  if (FLAGS_output.empty()) {
+    std::cout << text << std::flush;
+    if (!std::cout) throw OutputError("cannot write to stdout");
+  } else {
+    WriteFileAtomic(FLAGS_output, text, FLAGS_force);
+  }
+  return kExitOk;
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  return touchcal::RunToolMain("export-calibration",
+                               [&] { return Run(argc, argv); });
+}

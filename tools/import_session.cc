@@ -1,0 +1,159 @@
+// import-session: a hand-eye recording of another tool -> a touchcal
+// session folder (docs/importers.md).
+//
+//   import-session --format visp|industrial-calibration|csv --input DIR
+//                  --mount camera-on-arm|target-on-arm --output SESSION_DIR
+//                  [--arm NAME] [--force] [--name NAME] [--target SPEC|FILE]
+//                  [--intrinsics FILE] [--tag_id ID]
+//                  [--poses FILE.csv] [--images DIR] [--match auto|name|order]
+//
+// Exit codes: docs/tools.md (0 ok, 2 usage or refused output, 3 invalid
+// input, 1 internal error), via RunToolMain.
+#include <gflags/gflags.h>
+
+#include <filesystem>
+#include <iostream>
+#include <sstream>
+
+#include "touchcal/errors.h"
+#include "touchcal/importers.h"
+#include "touchcal/session.h"
+#include "touchcal/tool_main.h"
+
+DEFINE_string(format, "",
+              "layout of the input: visp, industrial-calibration, csv");
+DEFINE_string(input, "",
+              "the recording's folder (industrial-calibration: "
+              "the folder of cal_data.yaml, or the file)");
+DEFINE_string(mount, "",
+              "camera-on-arm (camera on the robot's tip, fixed target) or "
+              "target-on-arm (target on the tip, fixed camera); "
+              "industrial-calibration: default from static_camera");
+DEFINE_string(output, "", "the session folder to create");
+DEFINE_string(arm, "arm", "name of the robot in the session");
+DEFINE_bool(force, false, "replace an existing session folder");
+DEFINE_string(name, "", "session name (default: the input folder's name)");
+DEFINE_string(target, "",
+              "target spec (chessboard:9x6:0.0236, charuco:5x7:0.036:0.018:"
+              "DICT_6X6_250, aruco-grid:4x3:0.0256:0.0066:DICT_4X4_250, "
+              "marker:DICT_APRILTAG_36h11:auto:0.048) or a target YAML file; "
+              "overrides the layout's own description");
+DEFINE_string(intrinsics, "",
+              "visp: the camera XML file; csv: a YAML file {width, height, "
+              "fx, fy, cx, cy, distortion} (default DIR/intrinsics.yaml)");
+DEFINE_int32(tag_id, -1,
+             "marker id when the layout names a tag family but no id "
+             "(default: the one id the images show)");
+DEFINE_string(poses, "", "csv: the pose table (default DIR/poses.csv)");
+DEFINE_string(images, "",
+              "csv: the image folder (default DIR/images, else DIR)");
+DEFINE_string(match, "auto",
+              "csv: pair rows with images by the t in their names (name), "
+              "in sorted order (order), or name if every row matches one "
+              "image and order if none does (auto)");
+DEFINE_bool(quiet, false, "no summary on stderr");
+
+namespace {
+
+using namespace touchcal;
+
+int Run(int argc, char** argv) {
+  ParseToolFlags(
+      "import-session --format visp|industrial-calibration|csv --input DIR "
+      "--mount camera-on-arm|target-on-arm --output SESSION_DIR [--arm NAME] "
+      "[--force]",
+      &argc, &argv);
+  if (FLAGS_format.empty() || FLAGS_input.empty() || FLAGS_output.empty()) {
+    throw UsageError(
+        "--format, --input and --output are required: import-session "
+        "--format visp|industrial-calibration|csv --input DIR --mount "
+        "camera-on-arm|target-on-arm --output SESSION_DIR");
+  }
+  if (FLAGS_format != "visp" && FLAGS_format != "industrial-calibration" &&
+      FLAGS_format != "csv") {
+    throw UsageError("--format: '" + FLAGS_format +
+                     "' is not a layout; expected visp, "
+                     "industrial-calibration or csv");
+  }
+  if (!FLAGS_mount.empty() && FLAGS_mount != "camera-on-arm" &&
+      FLAGS_mount != "target-on-arm") {
+    throw UsageError("--mount: '" + FLAGS_mount +
+                     "' is not a mount; expected camera-on-arm or "
+                     "target-on-arm");
+  }
+  if (FLAGS_mount.empty() && FLAGS_format != "industrial-calibration") {
+    throw UsageError("--mount is required for --format " + FLAGS_format +
+                     ": camera-on-arm (eye-in-hand) or target-on-arm "
+                     "(eye-to-hand)");
+  }
+  if (FLAGS_match != "auto" && FLAGS_match != "name" &&
+      FLAGS_match != "order") {
+    throw UsageError("--match: '" + FLAGS_match +
+                     "' is not a rule; expected auto, name or order");
+  }
+  if (FLAGS_tag_id < -1) {
+    throw UsageError("--tag_id: expected a marker id (0 or more)");
+  }
+  ImportOptions options;
+  options.format = FLAGS_format;
+  options.input = FLAGS_input;
+  options.mount = FLAGS_mount;
+  options.arm = FLAGS_arm;
+  options.name = FLAGS_name;
+  options.target = FLAGS_target;
+  options.intrinsics = FLAGS_intrinsics;
+  if (FLAGS_tag_id >= 0) options.tag_id = FLAGS_tag_id;
+  options.poses = FLAGS_poses;
+  options.images = FLAGS_images;
+  options.match = FLAGS_match;
+  // The output is a folder. When nothing is there yet, or a file is, the
+  // shared output check applies as for every tool (empty path, an existing
+  // file without --force, the input itself); an existing folder is left to
+  // ImportSession, which replaces only a touchcal session folder and only
+  // with --force. ImportSession also refuses an output inside the input
+  // (or containing it), all before it reads anything.
+  std::error_code ec;
+  if (!std::filesystem::is_directory(FLAGS_output, ec)) {
+    CheckToolOutput(FLAGS_output, /*session_dir=*/{}, FLAGS_force,
+                    /*allow_in_session=*/false, {FLAGS_input});
+  }
+  std::vector<std::string> notes;
+  const Session session =
+      ImportSession(options, FLAGS_output, FLAGS_force, &notes);
+  if (!FLAGS_quiet) {
+    const Camera& c = *session.camera;
+    std::cerr << "imported " << session.views.size() << " views into "
+              << FLAGS_output << "\n"
+              << "  camera " << c.color.width << "x" << c.color.height
+              << ", fx " << c.color.fx << ", fy " << c.color.fy << ", cx "
+              << c.color.cx << ", cy " << c.color.cy << "; camera mount "
+              << c.mount << ", board mount " << session.board.mount << "\n";
+    const Target& t = session.board.target;
+    auto mm = [](double m) {
+      std::ostringstream s;
+      s << m * 1000 << " mm";
+      return s.str();
+    };
+    if (t.IsMarker()) {
+      std::cerr << "  target: marker " << session.board.marker.dictionary
+                << " id " << session.board.marker.id << ", "
+                << mm(session.board.marker.size) << "\n";
+    } else {
+      std::cerr << "  target: " << t.type << " " << t.nx << "x" << t.ny;
+      if (t.square > 0) std::cerr << ", square " << mm(t.square);
+      if (t.marker > 0) std::cerr << ", marker " << mm(t.marker);
+      if (t.separation > 0) std::cerr << ", gap " << mm(t.separation);
+      if (!t.dictionary.empty()) std::cerr << ", " << t.dictionary;
+      std::cerr << "\n";
+    }
+    for (const std::string& n : notes) std::cerr << "  " << n << "\n";
+  }
+  return kExitOk;
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  return touchcal::RunToolMain("import-session",
+                               [&] { return Run(argc, argv); });
+}
