@@ -167,6 +167,8 @@ BENCHMARK(BM_LargeEcm)->Unit(benchmark::kMillisecond)->Iterations(2);
 // Console output as usual, plus the slopes at the end.
 class SlopeReporter : public benchmark::ConsoleReporter {
  public:
+  // No colour codes: the output is kept in files and grepped.
+  SlopeReporter() : ConsoleReporter(OO_Tabular) {}
   void ReportRuns(const std::vector<Run>& runs) override {
     ConsoleReporter::ReportRuns(runs);
     for (const Run& run : runs) {
@@ -197,13 +199,19 @@ class SlopeReporter : public benchmark::ConsoleReporter {
                  "slope", "slope cpu", "first (ms)", "last (ms)");
     for (const auto& [family, by_n] : samples_) {
       if (by_n.size() < 2) {
-        for (const auto& [n, s] : by_n)
+        for (const auto& [n, s] : by_n) {
+          // The target is wall time on one core; on a shared machine the
+          // CPU time is the honest figure, so both are judged.
+          char target[128] = "";
+          if (family.rfind("BM_Large", 0) == 0)
+            std::snprintf(target, sizeof target,
+                          "(target < 10 s: wall %s; cpu %.1f ms, %s)",
+                          s.real < 10.0 ? "met" : "NOT met", s.cpu * 1e3,
+                          s.cpu < 10.0 ? "met" : "NOT met");
           std::fprintf(out, "%-22s %6s %10s %10s %12.1f %12s  %s\n",
                        family.c_str(), "1", "-", "-", s.real * 1e3, "-",
-                       family.rfind("BM_Large", 0) == 0
-                           ? (s.real < 10.0 ? "(target < 10 s: met)"
-                                            : "(target < 10 s: NOT met)")
-                           : "");
+                       target);
+        }
         continue;
       }
       std::fprintf(out, "%-22s %6zu %10.2f %10.2f %12.1f %12.1f\n",

@@ -92,7 +92,8 @@ TEST(Study, PaperSetupSummariesConsistentAndBoundPositive) {
       EXPECT_DOUBLE_EQ(row->ratio_to_refined, row->rms / refined->rms);
     }
     // The claim of the refinement: no worse than the paper's closed form on
-    // the same 40 sessions (issue 6 measures ~12% better over 200 seeds).
+    // the same 40 sessions (11-14% better over 200 seeds,
+    // docs/performance.md).
     EXPECT_LE(refined->rms, closed->rms) << m.name;
     // And near the bound: 40 seeds know an RMS to ~11% (1/sqrt(2*40)).
     EXPECT_GT(refined->efficiency, 0.75) << m.name;
@@ -147,9 +148,9 @@ TEST(Study, SameSeedsSameNumbersWhateverTheThreads) {
 }
 
 TEST(Study, ArmMountedRefinedHandEyeBeatsOpenCv) {
-  // The same 20 sessions for every method; issue 6 measures refined at
-  // ~0.6x OpenCV Park's RMS over 200 seeds, so 20 seeds (RMS known to ~16%)
-  // leave a margin.
+  // The same 20 sessions for every method; over 200 seeds refined is at
+  // 0.62x OpenCV Park's RMS in translation and 0.78x in rotation
+  // (docs/performance.md), so 20 seeds (RMS known to ~16%) leave a margin.
   StudyOptions options;
   options.seeds = 20;
   options.first_seed = 500;

@@ -22,15 +22,19 @@ struct Marker {
 };
 
 // The visual target, when it is not the single marker of the paper's board.
-// Board frames follow OpenCV's own definition of each target's points, with
-// z out of the target towards the camera (docs/session-format.md):
+// Board frames have z out of the printed side, towards the camera
+// (docs/targets.md has each one drawn out):
 // - chessboard: inner_corners = [nx, ny] (corners per row, rows), square side;
 //   corner k = (c = k % nx, r = k / nx) at (c * square, -r * square, 0),
 //   i.e. origin at OpenCV's first corner, x along its first row.
 // - charuco: squares = [nx, ny], square and marker side, dictionary, first
-//   marker id (OpenCV 4.6 cv::aruco::CharucoBoard with those arguments).
+//   marker id (the layout of cv::aruco::CharucoBoard with those arguments).
 // - aruco-grid: markers = [nx, ny], marker side, separation, dictionary,
-//   first marker id (cv::aruco::GridBoard).
+//   first marker id (the layout of cv::aruco::GridBoard).
+//   Both in OpenCV's classic board frame (before 4.6, and MoveIt's):
+//   origin at the bottom-left corner of the board, x along its bottom edge,
+//   y up the printed side; OpenCV 4.6 itself puts the origin top-left with
+//   y down and z into the board, which touchcal converts.
 struct Target {
   std::string type =
       "marker";  // "marker", "chessboard", "charuco", "aruco-grid"
