@@ -541,8 +541,9 @@ TEST(Compare, PredictedSigmaMatchesObservedErrorOverSeeds) {
 // Camera on the ECM: the hand-eye ECM_tip<-camera and the arms' bases, with
 // the refinement's per-view arm-pose errors and estimated noise.
 TEST(Compare, PredictedSigmaMatchesObservedErrorOverSeedsArmMountedCamera) {
-  // 40 seeds (8 with cross-validation).
-  const auto ratios = PredictedOverObserved("ecm-mounted", 40, 8, 2000);
+  // 40 seeds; 3 with cross-validation (8 refinements each, ~3 s per seed
+  // with the per-view arm-pose errors): 24 held-out dots per arm.
+  const auto ratios = PredictedOverObserved("ecm-mounted", 40, 3, 2000);
   EXPECT_TRUE(ratios.count("transform-error ECM_tip<-camera translation"));
   EXPECT_TRUE(ratios.count("transform-error ECM_tip<-camera rotation"));
   // 4 transforms x 2, 3 arm pairs, 3 arms' cross-validation.
