@@ -50,15 +50,25 @@ struct DepthPlaneCost {
                  const std::vector<double>& sigmas, const MountLink& link)
       : link_(link) {
     // R of a QR of the stacked rows A (N x 13): |A psi| = |R psi| without
-    // squaring the condition number as M = A^T A would.
-    Eigen::Matrix<double, Eigen::Dynamic, 13> A(points_in_camera.size(), 13);
-    for (size_t i = 0; i < points_in_camera.size(); ++i)
-      A.row(i) = Row(points_in_camera[i], sigmas[i]).transpose();
+    // squaring the condition number as M = A^T A would. Built over blocks
+    // of rows, QR([R; A_k]) -> R, so that memory stays small whatever N
+    // (a 300k-point view would otherwise need a 31 MB matrix and its copy).
+    constexpr size_t kBlock = 2048;
     factor_.setZero();
-    if (A.rows() > 0) {
-      Eigen::HouseholderQR<Eigen::Matrix<double, Eigen::Dynamic, 13>> qr(A);
-      const int n = std::min<int>(13, A.rows());
-      factor_.topRows(n) = qr.matrixQR().topRows(n).template triangularView<Eigen::Upper>();
+    Eigen::Matrix<double, Eigen::Dynamic, 13> stack(13 + kBlock, 13);
+    size_t have = 0;  // rows of factor_ in use
+    for (size_t begin = 0; begin < points_in_camera.size(); begin += kBlock) {
+      const size_t end = std::min(points_in_camera.size(), begin + kBlock);
+      const size_t rows = have + (end - begin);
+      stack.topRows(have) = factor_.topRows(have);
+      for (size_t i = begin; i < end; ++i)
+        stack.row(have + i - begin) = Row(points_in_camera[i], sigmas[i]).transpose();
+      Eigen::HouseholderQR<Eigen::Matrix<double, Eigen::Dynamic, 13>> qr(
+          stack.topRows(rows));
+      have = std::min<size_t>(13, rows);
+      factor_.setZero();
+      factor_.topRows(have) =
+          qr.matrixQR().topRows(have).template triangularView<Eigen::Upper>();
     }
   }
 

@@ -320,7 +320,12 @@ void CalibrationProblem::AddCamera() {
 
 ceres::Solver::Summary CalibrationProblem::Solve() {
   ceres::Solver::Options so;
-  so.linear_solver_type = ceres::DENSE_QR;
+  // Dense QR is exact and fastest for the usual few views; with many views
+  // (each with its own arm-pose error and depth nuisance blocks) its cost
+  // grows with views^3, and the Schur complement, which eliminates the
+  // per-view blocks first, keeps it near linear (docs/performance.md).
+  so.linear_solver_type =
+      NumTangentParameters() > 150 ? ceres::DENSE_SCHUR : ceres::DENSE_QR;
   so.max_num_iterations = options_.max_iterations;
   so.num_threads = options_.num_threads;
   so.function_tolerance = 1e-12;
@@ -363,24 +368,33 @@ CalibrationProblem::VarianceComponents() {
   std::vector<double> residuals;
   ceres::CRSMatrix crs;
   problem_.Evaluate(eo, nullptr, &residuals, nullptr, &crs);
-  Eigen::MatrixXd J = Eigen::MatrixXd::Zero(crs.num_rows, crs.num_cols);
+  // Leverages h_i = J_i N^+ J_i^T with N = J^T J (pseudo-inverse through
+  // the eigen-decomposition, so a weak direction does not blow up). Rows of
+  // J are sparse (a residual sees a few blocks): N and each h_i are summed
+  // over a row's non-zeros, so the cost grows with the number of residuals
+  // and not with residuals x parameters^2.
+  const int n = crs.num_cols;
+  Eigen::MatrixXd N = Eigen::MatrixXd::Zero(n, n);
   for (int r = 0; r < crs.num_rows; ++r)
-    for (int k = crs.rows[r]; k < crs.rows[r + 1]; ++k) J(r, crs.cols[k]) = crs.values[k];
-  // Leverages h_i = J_i N^-1 J_i^T with N = J^T J (pseudo-inverse through
-  // the eigen-decomposition, so a weak direction does not blow up).
-  const Eigen::MatrixXd N = J.transpose() * J;
+    for (int a = crs.rows[r]; a < crs.rows[r + 1]; ++a)
+      for (int b = crs.rows[r]; b < crs.rows[r + 1]; ++b)
+        N(crs.cols[a], crs.cols[b]) += crs.values[a] * crs.values[b];
   Eigen::SelfAdjointEigenSolver<Eigen::MatrixXd> eig(N);
   const Eigen::VectorXd ev = eig.eigenvalues();
   const double floor = std::max(ev.maxCoeff(), 0.0) * 1e-14;
   Eigen::VectorXd inv = Eigen::VectorXd::Zero(ev.size());
   for (int k = 0; k < ev.size(); ++k)
     if (ev[k] > floor) inv[k] = 1.0 / ev[k];
-  const Eigen::MatrixXd JV = J * eig.eigenvectors();
+  const Eigen::MatrixXd N_plus =
+      eig.eigenvectors() * inv.asDiagonal() * eig.eigenvectors().transpose();
   std::map<std::string, VarianceComponent> out;
   for (int r = 0; r < crs.num_rows && r < static_cast<int>(row_group.size()); ++r) {
     if (row_group[r].empty()) continue;
     VarianceComponent& c = out[row_group[r]];
-    const double h = (JV.row(r).array().square() * inv.transpose().array()).sum();
+    double h = 0;
+    for (int a = crs.rows[r]; a < crs.rows[r + 1]; ++a)
+      for (int b = crs.rows[r]; b < crs.rows[r + 1]; ++b)
+        h += crs.values[a] * crs.values[b] * N_plus(crs.cols[a], crs.cols[b]);
     c.chi2 += residuals[r] * residuals[r];
     c.redundancy += 1.0 - h;
     ++c.count;

@@ -239,7 +239,8 @@ TEST(DepthPlaneCost, EqualsPointResidualsAndGradient) {
   const Rigid3 T_camera_board = kT_board_camera.inverse();
   std::vector<Eigen::Vector3d> points;
   std::vector<double> sigmas;
-  for (int i = 0; i < 500; ++i) {
+  // 5000 points: more than one block of the incremental QR (2048 rows).
+  for (int i = 0; i < 5000; ++i) {
     Eigen::Vector3d p = T_camera_board * Eigen::Vector3d(u(rng), u(rng), 0);
     p *= (p.z() + noise(rng)) / p.z();  // depth noise along the ray
     points.push_back(p);
