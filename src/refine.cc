@@ -5,6 +5,8 @@
 #include <Eigen/Eigenvalues>
 #include <algorithm>
 #include <chrono>
+#include <map>
+#include <memory>
 #include <cmath>
 #include <sstream>
 
@@ -438,15 +440,27 @@ bool CalibrationProblem::ComputeCovariance(Calibration* result, std::string* mes
   if (poses.empty()) return true;
 
   ceres::Covariance::Options co;
-  co.algorithm_type = ceres::DENSE_SVD;
   co.null_space_rank = 0;
   co.min_reciprocal_condition_number = 1e-14;
   co.apply_loss_function = true;
-  ceres::Covariance covariance(co);
   std::vector<std::pair<const double*, const double*>> pairs;
   for (size_t i = 0; i < poses.size(); ++i)
     for (size_t j = i; j < poses.size(); ++j) pairs.push_back({poses[i].block, poses[j].block});
-  const bool ok = covariance.Compute(pairs, &problem_);
+  // Dense SVD (pseudo-inverse with a condition threshold) is cubic in the
+  // number of parameters; with many views a sparse QR is tried first, and
+  // the SVD, which also names a weak direction, decides when it fails.
+  std::unique_ptr<ceres::Covariance> covariance;
+  bool ok = false;
+  if (NumTangentParameters() > 150) {
+    co.algorithm_type = ceres::SPARSE_QR;
+    covariance = std::make_unique<ceres::Covariance>(co);
+    ok = covariance->Compute(pairs, &problem_);
+  }
+  if (!ok) {
+    co.algorithm_type = ceres::DENSE_SVD;
+    covariance = std::make_unique<ceres::Covariance>(co);
+    ok = covariance->Compute(pairs, &problem_);
+  }
   if (!ok) {
     // Name the weak direction from the information matrix of the poses.
     ceres::Problem::EvaluateOptions eo;
@@ -477,7 +491,7 @@ bool CalibrationProblem::ComputeCovariance(Calibration* result, std::string* mes
   for (size_t i = 0; i < poses.size(); ++i)
     for (size_t j = i; j < poses.size(); ++j) {
       Eigen::Matrix<double, 6, 6, Eigen::RowMajor> C;
-      covariance.GetCovarianceBlockInTangentSpace(poses[i].block, poses[j].block, C.data());
+      covariance->GetCovarianceBlockInTangentSpace(poses[i].block, poses[j].block, C.data());
       cov[i * poses.size() + j] = C;
       cov[j * poses.size() + i] = C.transpose();
     }

@@ -10,6 +10,7 @@
 #include <map>
 #include <random>
 
+#include <Eigen/Eigenvalues>
 #include <opencv2/calib3d.hpp>
 
 #include "touchcal/closed_form.h"
@@ -188,6 +189,33 @@ TEST_P(ArmChainTest, NoiseFreeRecoveryByEverySeedAndRefined) {
     EXPECT_LT(TranslationError(e->T_parent_child, t.T_parent_child), 1e-8);
     EXPECT_LT(RotationError(e->T_parent_child, t.T_parent_child), 1e-8);
     ASSERT_TRUE(e->covariance.has_value());
+  }
+}
+
+// Many views: the solver and the covariance switch to their sparse paths
+// (Schur complement, sparse QR) above 150 parameters; the result must be as
+// exact, and 40 views must be more certain than 8.
+TEST_P(ArmChainTest, ManyViewsTakeTheSparsePathAndStayExact) {
+  const World w = MakeWorld(GetParam());
+  std::mt19937 rng(9);
+  PipelineOptions options;
+  const Calibration few = CalibrateObservations(MakeObservations(w, 8, 0.0, rng), options);
+  const Calibration many = CalibrateObservations(MakeObservations(w, 40, 0.0, rng), options);
+  ASSERT_EQ(many.status, "converged");
+  for (const auto& t : Truth(w)) {
+    const TransformEstimate* e = many.Find(t.parent, t.child);
+    const TransformEstimate* f = few.Find(t.parent, t.child);
+    ASSERT_NE(e, nullptr);
+    ASSERT_NE(f, nullptr);
+    EXPECT_LT(TranslationError(e->T_parent_child, t.T_parent_child), 1e-8);
+    EXPECT_LT(RotationError(e->T_parent_child, t.T_parent_child), 1e-8);
+    ASSERT_TRUE(e->covariance.has_value());
+    ASSERT_TRUE(f->covariance.has_value());
+    Eigen::SelfAdjointEigenSolver<Matrix6d> eig(*e->covariance);
+    EXPECT_GT(eig.eigenvalues().minCoeff(), 0);
+    const double many_var = e->covariance->topLeftCorner(3, 3).trace();
+    const double few_var = f->covariance->topLeftCorner(3, 3).trace();
+    EXPECT_LT(many_var, few_var);
   }
 }
 
