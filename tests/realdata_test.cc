@@ -166,6 +166,39 @@ TEST(RealData, IndustrialCalibrationCharucoTargetOnArm) {
               sum_mm / n, sum_deg / n, n, std::sqrt(chain_sq / chain_n));
   EXPECT_LT(sum_mm / n, 6.0);
   EXPECT_LT(sum_deg / n, 1.5);
+  // industrial_calibration's own figure, sqrt(final cost / residuals) with
+  // cost = sum r^2 / 2 over the pixel residuals through the recorded poses,
+  // is the per-coordinate RMS / sqrt(2). touchcal's refined chain does not
+  // minimise it (it models the arm-pose errors the residuals show);
+  // refined with the recorded poses taken as exact, as industrial_calibration
+  // does, it must meet their 1.5 px.
+  std::printf("their cost metric at touchcal's refined chain: %.2f px\n",
+              std::sqrt(chain_sq / chain_n) / std::sqrt(2.0));
+  PipelineOptions exact_poses;
+  exact_poses.refine.arm_pose_sigma_t = 0;
+  exact_poses.refine.arm_pose_sigma_r = 0;
+  const Calibration exact = CalibrateObservations(obs, exact_poses);
+  ASSERT_EQ(exact.status, "converged");
+  double exact_sq = 0, exact_mm = 0, exact_deg = 0;
+  int exact_n = 0;
+  for (const auto& v : obs.views) {
+    if (!v.marker_found) continue;
+    const Rigid3 chain = PredictedCameraBoard(exact, "arm", *v.T_arm_tip, true);
+    exact_mm += 1e3 * TranslationError(chain, v.T_camera_board_pnp) / n;
+    exact_deg += kRadToDeg * RotationError(chain, v.T_camera_board_pnp) / n;
+    for (const auto& p : v.target_points) {
+      const auto px = ProjectPoints({chain * p.p_board}, session.camera->color)[0];
+      exact_sq += (px - p.px).squaredNorm();
+      exact_n += 2;
+    }
+  }
+  const double their_metric = std::sqrt(exact_sq / exact_n) / std::sqrt(2.0);
+  std::printf("recorded poses exact: chain vs PnP %.2f mm, %.3f deg; per-coordinate "
+              "RMS %.2f px; their cost metric %.2f px\n",
+              exact_mm, exact_deg, std::sqrt(exact_sq / exact_n), their_metric);
+  EXPECT_LT(their_metric, 1.5);
+  EXPECT_LT(exact_mm, 6.0);
+  EXPECT_LT(exact_deg, 1.5);
 }
 
 }  // namespace

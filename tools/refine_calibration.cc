@@ -42,6 +42,15 @@ DEFINE_double(loss_scale, 3.0, "robust loss scale, in sigmas");
 DEFINE_double(outlier_threshold, 4.0, "flag residuals above this many sigmas");
 DEFINE_bool(use_depth, true, "use the depth points in the refinement");
 DEFINE_bool(covariance, true, "compute the covariance");
+DEFINE_double(arm_pose_sigma_mm, 1.0,
+              "camera or board on an arm: prior 1-sigma of each recorded tip "
+              "pose's translation error, mm per axis (0 = poses exact)");
+DEFINE_double(arm_pose_sigma_deg, 2.0e-3 * 180 / M_PI,
+              "camera or board on an arm: prior 1-sigma of each recorded tip "
+              "pose's rotation error, deg per axis (0 = poses exact)");
+DEFINE_bool(estimate_noise, true,
+            "camera or board on an arm: estimate the arm-pose and pixel "
+            "sigmas from the residuals (variance components)");
 DEFINE_bool(quiet, false, "no summary on stderr");
 
 namespace {
@@ -117,6 +126,11 @@ int Run(int argc, char** argv) {
   options.refine.outlier_threshold_sigmas = FLAGS_outlier_threshold;
   options.refine.use_depth = FLAGS_use_depth;
   options.refine.compute_covariance = FLAGS_covariance;
+  if (!(FLAGS_arm_pose_sigma_mm >= 0) || !(FLAGS_arm_pose_sigma_deg >= 0))
+    throw UsageError("--arm_pose_sigma_mm and --arm_pose_sigma_deg must be >= 0");
+  options.refine.arm_pose_sigma_t = FLAGS_arm_pose_sigma_mm * 1e-3;
+  options.refine.arm_pose_sigma_r = FLAGS_arm_pose_sigma_deg * M_PI / 180;
+  options.refine.estimate_noise = FLAGS_estimate_noise;
   const Calibration calibration = CalibrateSession(session, options);
   if (!FLAGS_quiet) std::cerr << FormatSummary(calibration);
   if (FLAGS_output.empty()) {
