@@ -39,9 +39,17 @@ find_package(OpenCV 4 REQUIRED COMPONENTS core imgproc imgcodecs calib3d aruco)
 find_package(PCL 1.12 REQUIRED COMPONENTS common sample_consensus)
 find_package(yaml-cpp REQUIRED)
 find_package(gflags REQUIRED)
+find_package(PNG REQUIRED)  # src/png_io.cc: session images without imgcodecs
 
 # ---- library ---------------------------------------------------------------
 file(GLOB TOUCHCAL_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/src/*.cc)
+# The importers (src/import*.cc) read JPEG, BMP, ... through OpenCV's
+# imgcodecs, which on Debian loads ~140 shared libraries (GDAL, ...) at every
+# start; they live in touchcal_import so that the other tools start fast.
+file(GLOB TOUCHCAL_IMPORT_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/src/import*.cc)
+list(REMOVE_ITEM TOUCHCAL_SOURCES ${TOUCHCAL_IMPORT_SOURCES})
+# OpenCV modules of libtouchcal: no imgcodecs (PNG goes through libpng).
+set(TOUCHCAL_OPENCV_LIBS opencv_core opencv_imgproc opencv_calib3d opencv_aruco)
 add_library(touchcal ${TOUCHCAL_SOURCES})
 add_library(touchcal::touchcal ALIAS touchcal)
 target_include_directories(touchcal
@@ -51,12 +59,20 @@ target_include_directories(touchcal
   PRIVATE
     ${CMAKE_CURRENT_SOURCE_DIR})  # problems/*.h
 target_link_libraries(touchcal
-  PUBLIC Eigen3::Eigen ${OpenCV_LIBS}
-  PRIVATE Ceres::ceres yaml-cpp gflags ${PCL_LIBRARIES})  # gflags: src/tool_main.cc
+  PUBLIC Eigen3::Eigen ${TOUCHCAL_OPENCV_LIBS}
+  PRIVATE Ceres::ceres yaml-cpp gflags PNG::PNG ${PCL_LIBRARIES})  # gflags: src/tool_main.cc
 # PCL stays private: only src/plane_fit.cc includes it.
 target_include_directories(touchcal SYSTEM PRIVATE ${PCL_INCLUDE_DIRS})
 target_compile_definitions(touchcal PRIVATE ${PCL_DEFINITIONS})
 target_compile_options(touchcal PRIVATE -Wall -Wextra)
+
+add_library(touchcal_import ${TOUCHCAL_IMPORT_SOURCES})
+add_library(touchcal::touchcal_import ALIAS touchcal_import)
+target_include_directories(touchcal_import PRIVATE ${CMAKE_CURRENT_SOURCE_DIR})  # yaml_io.h
+target_link_libraries(touchcal_import
+  PUBLIC touchcal
+  PRIVATE opencv_imgcodecs yaml-cpp)
+target_compile_options(touchcal_import PRIVATE -Wall -Wextra)
 
 # ---- tools -----------------------------------------------------------------
 file(GLOB TOUCHCAL_TOOLS CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/tools/*.cc)
@@ -65,6 +81,11 @@ foreach(tool_src ${TOUCHCAL_TOOLS})
   string(REPLACE "_" "-" tool_name ${tool})
   add_executable(${tool_name} ${tool_src})
   target_link_libraries(${tool_name} PRIVATE touchcal::touchcal gflags)
+  if(tool_name STREQUAL "import-session")
+    target_link_libraries(${tool_name} PRIVATE touchcal::touchcal_import)
+  elseif(tool_name STREQUAL "png-stats")
+    target_link_libraries(${tool_name} PRIVATE opencv_imgcodecs)
+  endif()
   set_target_properties(${tool_name} PROPERTIES RUNTIME_OUTPUT_DIRECTORY ${CMAKE_BINARY_DIR}/bin)
   install(TARGETS ${tool_name} RUNTIME DESTINATION bin)
 endforeach()
@@ -82,7 +103,7 @@ if(TOUCHCAL_FUZZ)
   endforeach()
 endif()
 
-install(TARGETS touchcal EXPORT touchcalTargets
+install(TARGETS touchcal touchcal_import EXPORT touchcalTargets
   ARCHIVE DESTINATION lib LIBRARY DESTINATION lib)
 install(DIRECTORY include/touchcal DESTINATION include)
 install(EXPORT touchcalTargets NAMESPACE touchcal:: DESTINATION lib/cmake/touchcal)
@@ -95,7 +116,8 @@ if(TOUCHCAL_BUILD_TESTS)
   # touchcal_add_test(<name> <source>): one GoogleTest executable per file.
   function(touchcal_add_test name src)
     add_executable(${name} ${src})
-    target_link_libraries(${name} PRIVATE touchcal::touchcal Ceres::ceres yaml-cpp GTest::gmock GTest::gtest GTest::gtest_main)
+    # Tests read and write images freely (cv::imread/imwrite).
+    target_link_libraries(${name} PRIVATE touchcal::touchcal touchcal::touchcal_import opencv_imgcodecs Ceres::ceres yaml-cpp GTest::gmock GTest::gtest GTest::gtest_main)
     target_include_directories(${name} PRIVATE ${CMAKE_CURRENT_SOURCE_DIR})
     target_compile_definitions(${name} PRIVATE
       TOUCHCAL_SOURCE_DIR="${CMAKE_CURRENT_SOURCE_DIR}"

@@ -1,12 +1,12 @@
 // The reprojection overlay of uncertainty-report (the paper's Fig. 3):
 // what the camera detected and where the calibration puts it.
-#include <opencv2/imgcodecs.hpp>
 #include <opencv2/imgproc.hpp>
 
 #include "touchcal/compare.h"
 #include "touchcal/errors.h"
 #include "touchcal/file_util.h"
 #include "touchcal/marker_detection.h"
+#include "touchcal/png_io.h"
 #include "touchcal/report.h"
 
 namespace touchcal {
@@ -14,6 +14,25 @@ namespace touchcal {
 namespace {
 
 constexpr double kMagnify = 10.0;  // touch offsets drawn 10x
+
+// A decoded PNG as cv::IMREAD_COLOR gives it: 8-bit BGR, alpha dropped,
+// grey replicated, 16-bit samples cut to their high byte.
+cv::Mat ToBgr8(const cv::Mat& decoded) {
+  cv::Mat img = decoded;
+  if (img.depth() == CV_16U) {
+    cv::Mat high(img.size(), CV_MAKETYPE(CV_8U, img.channels()));
+    for (int r = 0; r < img.rows; ++r) {
+      const uint16_t* src = img.ptr<uint16_t>(r);
+      uchar* dst = high.ptr<uchar>(r);
+      for (int k = 0; k < img.cols * img.channels(); ++k)
+        dst[k] = static_cast<uchar>(src[k] >> 8);
+    }
+    img = high;
+  }
+  if (img.channels() == 1) cv::cvtColor(img, img, cv::COLOR_GRAY2BGR);
+  if (img.channels() == 4) cv::cvtColor(img, img, cv::COLOR_BGRA2BGR);
+  return img;
+}
 
 cv::Scalar ArmColour(size_t k) {
   // BGR: azure, magenta, orange, yellow, violet.
@@ -55,11 +74,14 @@ cv::Mat RenderOverlay(const Session& session, const Observations& obs,
   const std::string field = "views[" + std::to_string(view_index) + "].color";
   const auto path = ResolveInsideSession(
       session.dir, session.views[view_index].color, yaml, field);
-  cv::Mat img = cv::imread(path.string(), cv::IMREAD_COLOR);
-  if (img.empty())
+  cv::Mat img;
+  try {
+    img = ToBgr8(ReadPngFile(path));
+  } catch (const InputError& e) {
     throw InputError(yaml, field,
                      "cannot read colour image '" + path.string() +
-                         "'; expected an 8-bit PNG or JPEG");
+                         "'; expected a PNG (" + e.what() + ")");
+  }
   const ViewObservations& view = obs.views[view_index];
   const auto pose = ViewCameraPose(obs, cal, view);
   if (!pose)

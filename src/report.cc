@@ -8,7 +8,6 @@
 #include <cmath>
 #include <cstdio>
 #include <map>
-#include <opencv2/imgcodecs.hpp>
 #include <set>
 #include <sstream>
 
@@ -17,6 +16,7 @@
 #include "touchcal/errors.h"
 #include "touchcal/marker_detection.h"
 #include "touchcal/metrics.h"
+#include "touchcal/png_io.h"
 
 namespace touchcal {
 
@@ -977,8 +977,7 @@ UncertaintyReport BuildUncertaintyReport(const Session& session,
         }
     if (v >= 0) {
       rep.overlay = RenderOverlay(session, obs, cal, static_cast<size_t>(v));
-      std::vector<uchar> png;
-      cv::imencode(".png", rep.overlay, png);
+      const std::vector<uchar> png = EncodePng(rep.overlay);
       h << "<p><img alt=\"overlay of view " << v << "\" width=\""
         << rep.overlay.cols << "\" height=\"" << rep.overlay.rows
         << "\" src=\"data:image/png;base64," << Base64(png) << "\"></p>\n"

@@ -16,13 +16,13 @@
 #include <limits>
 #include <map>
 #include <opencv2/aruco.hpp>
-#include <opencv2/imgcodecs.hpp>
 #include <opencv2/imgproc.hpp>
 #include <set>
 #include <sstream>
 
 #include "touchcal/errors.h"
 #include "touchcal/file_util.h"
+#include "touchcal/png_io.h"
 #include "yaml_io.h"
 
 namespace touchcal {
@@ -911,16 +911,18 @@ cv::Mat ReadImage(const Session& session, const std::string& rel,
   }
   cv::Mat image;
   try {
-    const cv::Mat raw(1, static_cast<int>(bytes.size()), CV_8U, bytes.data());
-    image = cv::imdecode(raw, cv::IMREAD_UNCHANGED);
-  } catch (const cv::Exception& e) {
-    image.release();
-  }
-  if (image.empty()) {
+    image = DecodePng(bytes, rel);
+  } catch (const InputError& e) {
+    // DecodePng's message ends with libpng's reason in parentheses.
+    const std::string why = e.what();
+    const size_t at = why.find("(libpng: ");
     throw InputError(file, field,
                      "image file '" + rel +
-                         "' cannot be decoded (a damaged or truncated PNG); "
-                         "re-export the image");
+                         "' cannot be decoded (a damaged or truncated PNG" +
+                         (at == std::string::npos
+                              ? std::string(")")
+                              : "; " + why.substr(at + 1)) +
+                         "; re-export the image");
   }
   if (image.cols != k.width || image.rows != k.height) {
     throw InputError(file, field, SizeMismatch(rel, image.cols, image.rows, k));

@@ -16,7 +16,6 @@
 #include <cmath>
 #include <cstdio>
 #include <opencv2/calib3d.hpp>
-#include <opencv2/imgcodecs.hpp>
 #include <sstream>
 
 #include "src/sim_internal.h"
@@ -25,6 +24,7 @@
 #include "touchcal/errors.h"
 #include "touchcal/file_util.h"
 #include "touchcal/plane_fit.h"
+#include "touchcal/png_io.h"
 
 namespace touchcal {
 namespace {
@@ -333,19 +333,11 @@ void WriteSimulatedSession(const SimulatedSession& sim, const fs::path& dir,
     }
   }
   // PNG: maximum compression (the bundled datasets are committed).
-  const std::vector<int> png = {cv::IMWRITE_PNG_COMPRESSION, 9};
+  constexpr int kPngLevel = 9;
   for (size_t i = 0; i < sim.color.size(); ++i) {
     const View& v = sim.session.views[i];
-    std::vector<uchar> bytes;
-    if (!cv::imencode(".png", sim.color[i], bytes, png))
-      throw OutputError("cannot encode " + v.color);
-    WriteFileAtomic(dir / v.color, std::string(bytes.begin(), bytes.end()),
-                    true);
-    bytes.clear();
-    if (!cv::imencode(".png", sim.depth[i], bytes, png))
-      throw OutputError("cannot encode " + v.depth);
-    WriteFileAtomic(dir / v.depth, std::string(bytes.begin(), bytes.end()),
-                    true);
+    WritePngFile(dir / v.color, sim.color[i], true, kPngLevel);
+    WritePngFile(dir / v.depth, sim.depth[i], true, kPngLevel);
   }
   WriteFileAtomic(dir / "ground_truth.yaml", CalibrationToYaml(sim.truth.truth),
                   true);

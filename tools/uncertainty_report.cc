@@ -15,7 +15,6 @@
 
 #include <filesystem>
 #include <iostream>
-#include <opencv2/imgcodecs.hpp>
 #include <string>
 #include <vector>
 
@@ -23,6 +22,7 @@
 #include "touchcal/errors.h"
 #include "touchcal/file_util.h"
 #include "touchcal/observations.h"
+#include "touchcal/png_io.h"
 #include "touchcal/report.h"
 #include "touchcal/session.h"
 #include "touchcal/tool_main.h"
@@ -97,10 +97,7 @@ int Run(int argc, char** argv) {
   // The overlay first: the page embeds it, and a page without its PNG
   // beside it would be the half-written state.
   if (!report.overlay.empty()) {
-    std::vector<uchar> png;
-    if (!cv::imencode(".png", report.overlay, png))
-      throw OutputError(overlay.string() + ": PNG encoding failed");
-    WriteFileAtomic(overlay, std::string(png.begin(), png.end()), FLAGS_force);
+    WritePngFile(overlay, report.overlay, FLAGS_force);
   }
   WriteFileAtomic(output, report.html, FLAGS_force);
   if (!report.overlay.empty())
