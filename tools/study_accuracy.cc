@@ -155,12 +155,12 @@ int Run(int argc, char** argv) {
         "outlier");
   if (!FLAGS_values.empty() && FLAGS_sweep == "none")
     throw UsageError("--values needs a --sweep");
-  if (FLAGS_output.empty() && FLAGS_raw.empty() && FLAGS_force)
+  if (FLAGS_output.empty() && FLAGS_raw.empty() && FLAGS_csv.empty() && FLAGS_force)
     throw UsageError(
-        "--force without --output or --raw: nothing to "
+        "--force without --output, --csv or --raw: nothing to "
         "overwrite");
   // Refused outputs cost nothing: checked before the run.
-  for (const std::string& out : {FLAGS_output, FLAGS_raw})
+  for (const std::string& out : {FLAGS_output, FLAGS_raw, FLAGS_csv})
     if (!out.empty()) CheckToolOutput(out, {}, FLAGS_force, false);
   const std::vector<std::string> scenarios = SplitList(FLAGS_scenario);
   if (scenarios.empty())
