@@ -306,6 +306,10 @@ SimulatedSession SimulateSession(const Scenario& scenario, std::mt19937& rng) {
   return sim;
 }
 
+// The files of WriteSimulatedSession, session.yaml last.
+static void WriteSimulatedSessionFiles(const SimulatedSession& sim, const fs::path& dir,
+                                       bool overwrite);
+
 void WriteSimulatedSession(const SimulatedSession& sim, const fs::path& dir,
                            bool overwrite) {
   std::error_code ec;
@@ -315,12 +319,29 @@ void WriteSimulatedSession(const SimulatedSession& sim, const fs::path& dir,
     throw OutputError("output folder " + dir.string() +
                       " is not empty; choose another folder or use --force");
   }
+  // A folder is a session once it has a session.yaml, written last. While
+  // this writes, the folder holds none (an old one is removed first), so a
+  // failure never leaves a half-new session that loads; a folder this call
+  // created is removed again on failure.
+  const bool existed = fs::exists(dir, ec);
+  try {
+    WriteSimulatedSessionFiles(sim, dir, overwrite);
+  } catch (...) {
+    if (!existed) fs::remove_all(dir, ec);
+    throw;
+  }
+}
+
+static void WriteSimulatedSessionFiles(const SimulatedSession& sim, const fs::path& dir,
+                                       bool overwrite) {
+  std::error_code ec;
   fs::create_directories(dir / "color", ec);
   if (!ec) fs::create_directories(dir / "depth", ec);
   if (ec) {
     throw OutputError("cannot create " + dir.string() + ": " + ec.message());
   }
   if (overwrite) {
+    fs::remove(dir / "session.yaml", ec);
     // Stale views of an earlier, longer session would confuse readers; only
     // files this tool writes (NNN.png) are removed.
     for (const char* sub : {"color", "depth"}) {

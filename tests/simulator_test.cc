@@ -375,6 +375,34 @@ TEST(Simulator, SameSeedGivesByteIdenticalFiles) {
   }
 }
 
+// A write that fails part-way never leaves a session that loads: over an
+// old session its session.yaml is gone (it is written last), and a folder
+// the call created is removed.
+TEST(Simulator, FailedWriteLeavesNoHalfSession) {
+  Scenario sc = BuiltinScenario("hard");
+  sc.num_views = 2;
+  std::mt19937 rng(5);
+  const SimulatedSession sim = SimulateSession(sc, rng);
+  TempDir d;
+  const fs::path dir = d.path() / "s";
+  WriteSimulatedSession(sim, dir, false);
+  ASSERT_NO_THROW(LoadSession(dir));
+  // View 1's colour image cannot be replaced: a non-empty folder has its name.
+  fs::remove(dir / "color" / "001.png");
+  fs::create_directories(dir / "color" / "001.png" / "blocker");
+  EXPECT_ANY_THROW(WriteSimulatedSession(sim, dir, true));
+  EXPECT_FALSE(fs::exists(dir / "session.yaml"));
+  EXPECT_THROW(LoadSession(dir), InputError);
+
+  // A new folder that fails after view 0 was written (view 1's image is
+  // not encodable): the folder is removed again.
+  SimulatedSession broken = sim;
+  broken.color[1] = cv::Mat();
+  const fs::path fresh = d.path() / "fresh";
+  EXPECT_ANY_THROW(WriteSimulatedSession(broken, fresh, false));
+  EXPECT_FALSE(fs::exists(fresh));
+}
+
 TEST(Simulator, WrittenSessionLoadsAndValidates) {
   Scenario sc = BuiltinScenario("ecm-mounted");
   sc.num_views = 2;
