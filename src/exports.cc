@@ -2,6 +2,7 @@
 // (docs/exports.md). Numbers are written with the fewest digits that read
 // back to the same double, so a round trip is exact up to the quaternion /
 // matrix / rpy conversions.
+#include "src/text_util.h"
 #include "touchcal/exports.h"
 
 #include <yaml-cpp/yaml.h>
@@ -23,23 +24,10 @@ namespace touchcal {
 
 namespace {
 
+using text::Trim;
+using text::ParseDouble;
+
 using yaml_io::FormatDouble;
-
-std::string Trim(const std::string& s) {
-  size_t b = 0, e = s.size();
-  while (b < e && std::isspace(static_cast<unsigned char>(s[b]))) ++b;
-  while (e > b && std::isspace(static_cast<unsigned char>(s[e - 1]))) --e;
-  return s.substr(b, e - b);
-}
-
-bool ParseDouble(const std::string& text, double* value) {
-  const std::string s = Trim(text);
-  if (s.empty()) return false;
-  const char* begin = s.data() + (s[0] == '+' ? 1 : 0);
-  const char* end = s.data() + s.size();
-  const auto r = std::from_chars(begin, end, *value);
-  return r.ec == std::errc() && r.ptr == end && std::isfinite(*value);
-}
 
 std::vector<std::string> Tokens(const std::string& s) {
   std::vector<std::string> out;

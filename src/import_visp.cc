@@ -11,6 +11,7 @@
 #include <regex>
 #include <system_error>
 
+#include "src/text_util.h"
 #include "touchcal/errors.h"
 #include "touchcal/importers.h"
 #include "yaml_io.h"
@@ -23,30 +24,11 @@ using yaml_io::Reader;
 
 namespace {
 
+using text::Trim;
+using text::Lower;
+using text::ParseDouble;
+
 constexpr double kTwoPi = 6.283185307179586;
-
-std::string Trim(const std::string& s) {
-  size_t b = 0, e = s.size();
-  while (b < e && std::isspace(static_cast<unsigned char>(s[b]))) ++b;
-  while (e > b && std::isspace(static_cast<unsigned char>(s[e - 1]))) --e;
-  return s.substr(b, e - b);
-}
-
-std::string Lower(std::string s) {
-  std::transform(s.begin(), s.end(), s.begin(), [](unsigned char c) {
-    return static_cast<char>(std::tolower(c));
-  });
-  return s;
-}
-
-bool ParseDouble(const std::string& text, double* value) {
-  const std::string s = Trim(text);
-  if (s.empty()) return false;
-  const char* begin = s.data() + (s[0] == '+' ? 1 : 0);
-  const char* end = s.data() + s.size();
-  const auto r = std::from_chars(begin, end, *value);
-  return r.ec == std::errc() && r.ptr == end && std::isfinite(*value);
-}
 
 std::vector<std::string> NonEmptyLines(const std::string& text) {
   std::vector<std::string> lines;

@@ -1,6 +1,7 @@
 // The parts of the importers shared by every layout: dispatch, target specs,
 // intrinsics files, image checks, the AprilTag id, and the atomic write of
 // the session folder (docs/importers.md).
+#include "src/text_util.h"
 #include "touchcal/importers.h"
 
 #include <unistd.h>
@@ -30,19 +31,15 @@ using yaml_io::Reader;
 
 namespace {
 
+using text::Trim;
+using text::ParseDouble;
+
 constexpr char kImportedSession[] = "<imported session>";
 
 std::string Num(double v) {
   char buf[64];
   std::snprintf(buf, sizeof(buf), "%.6g", v);
   return buf;
-}
-
-std::string Trim(const std::string& s) {
-  size_t b = 0, e = s.size();
-  while (b < e && std::isspace(static_cast<unsigned char>(s[b]))) ++b;
-  while (e > b && std::isspace(static_cast<unsigned char>(s[e - 1]))) --e;
-  return s.substr(b, e - b);
 }
 
 std::vector<std::string> Split(const std::string& s, char sep) {
@@ -58,15 +55,6 @@ std::vector<std::string> Split(const std::string& s, char sep) {
   }
   parts.push_back(cur);
   return parts;
-}
-
-bool ParseDouble(const std::string& text, double* value) {
-  const std::string s = Trim(text);
-  if (s.empty()) return false;
-  const char* begin = s.data() + (s[0] == '+' ? 1 : 0);
-  const char* end = s.data() + s.size();
-  const auto r = std::from_chars(begin, end, *value);
-  return r.ec == std::errc() && r.ptr == end && std::isfinite(*value);
 }
 
 bool ParseInt(const std::string& text, int* value) {
