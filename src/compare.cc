@@ -287,10 +287,21 @@ ResidualSet EvaluateResiduals(const Observations& obs, const Calibration& cal,
 // ---- Predicted statistics ----------------------------------------------------
 
 std::vector<Vector6d> CovarianceDraws(const Matrix6d& C, int n, uint32_t seed) {
-  Eigen::SelfAdjointEigenSolver<Matrix6d> eig(0.5 * (C + C.transpose()));
-  Matrix6d L = eig.eigenvectors();
-  for (int k = 0; k < 6; ++k)
-    L.col(k) *= std::sqrt(std::max(0.0, eig.eigenvalues()[k]));
+  // The Cholesky factor depends continuously on C, so that two runs whose
+  // covariances differ in the last bits draw the same sample (eigenvectors
+  // of nearly equal eigenvalues would rotate freely and change it); a
+  // covariance that is only semi-definite falls back to the eigenvectors.
+  const Matrix6d sym = 0.5 * (C + C.transpose());
+  Matrix6d L;
+  Eigen::LLT<Matrix6d> llt(sym);
+  if (llt.info() == Eigen::Success) {
+    L = llt.matrixL();
+  } else {
+    Eigen::SelfAdjointEigenSolver<Matrix6d> eig(sym);
+    L = eig.eigenvectors();
+    for (int k = 0; k < 6; ++k)
+      L.col(k) *= std::sqrt(std::max(0.0, eig.eigenvalues()[k]));
+  }
   std::mt19937 rng(seed);
   std::normal_distribution<double> normal(0.0, 1.0);
   std::vector<Vector6d> draws(std::max(0, n));
