@@ -18,6 +18,8 @@
 // solve, residual statistics); Build = Refine with no iteration and no
 // covariance (build + statistics); Covariance = Refine at the solution with
 // no iteration and the covariance (build + statistics + covariance).
+// Counters: views, points, the final solve's iterations and the
+// noise-estimation rounds (0 when the noise is not estimated).
 // At the end the log-log slope of time against n of every family is printed
 // (least squares over the sizes; 1 = linear): the refinement must grow no
 // worse than linearly.
@@ -25,6 +27,7 @@
 
 #include <cmath>
 #include <cstdio>
+#include <cstdlib>
 #include <map>
 #include <memory>
 #include <random>
@@ -74,6 +77,17 @@ enum class Stage {
   kSolveAndCovariance
 };
 
+// The number of variance-component rounds Refine reports in its first
+// warning ("noise estimated from the residuals (N rounds): ..."), 0 if none.
+int NoiseRounds(const Calibration& r) {
+  for (const std::string& w : r.warnings) {
+    if (w.rfind("noise estimat", 0) != 0) continue;
+    const size_t open = w.find('(');
+    if (open != std::string::npos) return std::atoi(w.c_str() + open + 1);
+  }
+  return 0;
+}
+
 void RunStage(benchmark::State& state, const Case& c, Stage stage) {
   RefineOptions options;
   const Calibration* seed = &c.closed_form;
@@ -98,10 +112,12 @@ void RunStage(benchmark::State& state, const Case& c, Stage stage) {
       break;
   }
   int iterations = 0;
+  int rounds = 0;  // noise-estimation rounds (0: not estimated)
   bool ok = true;
   for (auto _ : state) {
     const Calibration r = Refine(c.obs, *seed, options);
     iterations = r.solver_iterations;
+    rounds = NoiseRounds(r);
     const bool solves = stage == Stage::kSolve || stage == Stage::kSolveOnce ||
                         stage == Stage::kSolveAndCovariance;
     ok = ok && (!solves || r.status == "converged");
@@ -115,6 +131,7 @@ void RunStage(benchmark::State& state, const Case& c, Stage stage) {
   state.counters["views"] = static_cast<double>(c.obs.views.size());
   state.counters["points"] = static_cast<double>(points);
   state.counters["iterations"] = iterations;
+  state.counters["rounds"] = rounds;
 }
 
 void BM_SolvePoints(benchmark::State& s) {
