@@ -91,8 +91,14 @@ std::vector<Rigid3> DrawMountedViews(const Scenario& sc,
           shrink * sc.view_spread_deg * kDeg * (0.5 + 0.7 * u01(rng));
       const double distance = sc.camera_distance * (0.9 + 0.2 * u01(rng));
       const double roll = (u01(rng) - 0.5) * 120.0 * kDeg;
-      const Eigen::Vector3d target(0.02 * (u01(rng) - 0.5),
-                                   0.02 * (u01(rng) - 0.5), 0.0);
+      // Two statements: the order of evaluation of a call's arguments is
+      // unspecified (g++ and clang differ), and the same seed must draw the
+      // same session with every compiler.
+      // (y is drawn first: the order g++ used, which made the bundled
+      // datasets.)
+      const double target_y = 0.02 * (u01(rng) - 0.5);
+      const double target_x = 0.02 * (u01(rng) - 0.5);
+      const Eigen::Vector3d target(target_x, target_y, 0.0);
       const Eigen::Vector3d eye =
           target +
           distance * Eigen::Vector3d(std::sin(tilt) * std::cos(azimuth),
