@@ -37,7 +37,8 @@ std::string Pair(const std::string& a, const std::string& b) {
 
 }  // namespace
 
-// ---- Residuals ---------------------------------------------------------------
+// ---- Residuals
+// ---------------------------------------------------------------
 
 std::optional<Rigid3> ViewCameraPose(const Observations& obs,
                                      const Calibration& cal,
@@ -77,8 +78,7 @@ Eigen::Vector3d DotCorrection(const Calibration& cal, const Board& board,
                               int dot_index) {
   if (dot_index < 0) return Eigen::Vector3d::Zero();
   auto it = cal.dot_corrections.find(board.dots[dot_index].id);
-  return it == cal.dot_corrections.end() ? Eigen::Vector3d::Zero()
-                                         : it->second;
+  return it == cal.dot_corrections.end() ? Eigen::Vector3d::Zero() : it->second;
 }
 
 // Depth of one view (see DepthResiduals). With rho = row 3 of
@@ -117,7 +117,8 @@ DepthResiduals ViewDepth(const Camera& camera, const ViewObservations& view,
     d.sigma[i] = std::sqrt(sz * sz + q2) * proj;
     r0[i] = rho.dot(p) + tau;
     raw2 += r0[i] * r0[i];
-    b[i] = (rho.dot(p) / p.z()) * Eigen::Vector3d(1, p.x() / p.z(), p.y() / p.z());
+    b[i] =
+        (rho.dot(p) / p.z()) * Eigen::Vector3d(1, p.x() / p.z(), p.y() / p.z());
     const double w2 = std::pow(d.sigma[i] * inflation, 2);
     A += b[i] * b[i].transpose() / w2;
     rhs += b[i] * r0[i] / w2;
@@ -203,8 +204,8 @@ ResidualSet EvaluateResiduals(const Observations& obs, const Calibration& cal,
       const auto px = ProjectPoints(p, camera.color);
       for (size_t c = 0; c < points.size(); ++c) {
         if (p[c].z() <= 0) continue;
-        PixelResidual r{view.view_index, "corner", points[c].id, points[c].px,
-                        px[c], camera.corner_sigma_px};
+        PixelResidual r{view.view_index, "corner", points[c].id,
+                        points[c].px,    px[c],    camera.corner_sigma_px};
         set.pixels.push_back(r);
         add("corner", "px", 2, r.Error().squaredNorm(),
             r.Error().squaredNorm() / std::pow(r.sigma_px, 2));
@@ -217,9 +218,11 @@ ResidualSet EvaluateResiduals(const Observations& obs, const Calibration& cal,
         const auto qx = ProjectPoints(q, camera.color);
         for (size_t k = 0; k < q.size(); ++k) {
           if (q[k].z() <= 0) continue;
-          PixelResidual r{view.view_index, "dot",
+          PixelResidual r{view.view_index,
+                          "dot",
                           obs.board.dots[view.dots_px[k].first].id,
-                          view.dots_px[k].second, qx[k],
+                          view.dots_px[k].second,
+                          qx[k],
                           camera.corner_sigma_px};
           set.pixels.push_back(r);
           add("dot", "px", 2, r.Error().squaredNorm(),
@@ -276,7 +279,8 @@ ResidualSet EvaluateResiduals(const Observations& obs, const Calibration& cal,
   const int dof = std::max(1, n_total - num_params);
   for (auto& [name, g] : groups) {
     g.rms = g.count > 0 ? std::sqrt(g.rms / g.count) : 0;
-    const double share = static_cast<double>(dof) * g.count / std::max(1, n_total);
+    const double share =
+        static_cast<double>(dof) * g.count / std::max(1, n_total);
     g.variance_factor = share > 0 ? g.chi2 / share : 0;
     set.groups.push_back(g);
   }
@@ -284,7 +288,8 @@ ResidualSet EvaluateResiduals(const Observations& obs, const Calibration& cal,
   return set;
 }
 
-// ---- Predicted statistics ----------------------------------------------------
+// ---- Predicted statistics
+// ----------------------------------------------------
 
 std::vector<Vector6d> CovarianceDraws(const Matrix6d& C, int n, uint32_t seed) {
   // The Cholesky factor depends continuously on C, so that two runs whose
@@ -350,7 +355,8 @@ std::vector<std::string> BoardTools(const Calibration& cal) {
   return tools;
 }
 
-// ---- Methods -------------------------------------------------------------------
+// ---- Methods
+// -------------------------------------------------------------------
 
 std::vector<std::string> KnownMethods() {
   std::vector<std::string> m = {"closed-form", "kabsch"};
@@ -378,19 +384,23 @@ std::vector<std::string> DefaultCompareMethods(const Observations& obs) {
 std::vector<std::pair<std::string, std::string>> CompareSections() {
   return {
       {"transform-error", "Transform error against the ground truth"},
-      {"transfer", "Point transfer between tools against the ground truth "
-                   "(workspace: within 50 mm of the board centre, 0-50 mm "
-                   "above)"},
+      {"transfer",
+       "Point transfer between tools against the ground truth "
+       "(workspace: within 50 mm of the board centre, 0-50 mm "
+       "above)"},
       {"residual", "Residuals on the session (predicted: the noise model)"},
       {"cross-validation",
        "Leave-one-dot-out: each dot dropped from every arm, recalibrated, "
        "where the arm touched it predicted (3D distance)"},
-      {"same-point", "Check 1: both arms sent to the same points 50 mm above "
-                     "the board, distance between them"},
-      {"grasp", "Check 2: workspace points seen by the camera mapped into "
-                "each arm, distance from the point"},
-      {"circles", "Check 3: both arms trace the same circle in the board's "
-                  "x-z plane, distance between them"},
+      {"same-point",
+       "Check 1: both arms sent to the same points 50 mm above "
+       "the board, distance between them"},
+      {"grasp",
+       "Check 2: workspace points seen by the camera mapped into "
+       "each arm, distance from the point"},
+      {"circles",
+       "Check 3: both arms trace the same circle in the board's "
+       "x-z plane, distance between them"},
   };
 }
 
@@ -405,7 +415,8 @@ const CompareRow* CompareResult::Find(const std::string& section,
   return nullptr;
 }
 
-// ---- The comparison ------------------------------------------------------------
+// ---- The comparison
+// ------------------------------------------------------------
 
 namespace {
 
@@ -534,7 +545,8 @@ void Residuals(Context& ctx, const std::string& source,
   ro.depth_nuisance = ctx.options.pipeline.refine.depth_nuisance;
   ro.depth_offset_prior = ctx.options.pipeline.refine.depth_offset_prior;
   ro.depth_tilt_prior = ctx.options.pipeline.refine.depth_tilt_prior;
-  ro.depth_effective_points = ctx.options.pipeline.refine.depth_effective_points;
+  ro.depth_effective_points =
+      ctx.options.pipeline.refine.depth_effective_points;
   const ResidualSet set = EvaluateResiduals(ctx.obs, cal, ro);
   // Touches per arm: RMS per component, as the refinement reports them;
   // expected sigma * sqrt((n - 6) / n) for n components and a 6-dof pose.
@@ -667,16 +679,16 @@ void CrossValidation(Context& ctx, const std::string& source,
             std::sqrt(a.s2 / a.n) * kMm,
             a.np == a.n ? std::sqrt(a.p2 / a.np) * kMm : kNaN,
             std::to_string(a.n) + " dots");
-    ctx.Row("cross-validation", source, arm.name, "worst", "mm",
-            a.worst * kMm, a.worst_pred * kMm,
-            "dot " + std::to_string(a.worst_dot));
+    ctx.Row("cross-validation", source, arm.name, "worst", "mm", a.worst * kMm,
+            a.worst_pred * kMm, "dot " + std::to_string(a.worst_dot));
   }
 }
 
 // The points of check 1: the workspace grid's horizontal layer at height h.
 std::vector<Eigen::Vector3d> Layer(const CompareOptions& o, double h) {
   std::vector<Eigen::Vector3d> p;
-  for (const auto& x : WorkspacePoints(o.workspace_radius, 0.0, o.workspace_step))
+  for (const auto& x :
+       WorkspacePoints(o.workspace_radius, 0.0, o.workspace_step))
     p.push_back(Eigen::Vector3d(x.x(), x.y(), h));
   return p;
 }
@@ -694,8 +706,8 @@ std::vector<Eigen::Vector3d> Circle(double r, double h) {
 // p_b = T_b_board x, a to p_a = T_a_board x = T_ab p_b (estimates). Where
 // they end up differs by |T_ab p_b - T_ab_true p_b| (rigid motion by the
 // true T_board_a does not change a distance).
-void PairChecks(Context& ctx, const std::string& source,
-                const Calibration& cal, const Calibration* truth) {
+void PairChecks(Context& ctx, const std::string& source, const Calibration& cal,
+                const Calibration* truth) {
   std::vector<std::string> arms;
   for (const auto& t : OrderedTools(cal))
     if (!IsCameraName(t)) arms.push_back(t);
@@ -729,7 +741,8 @@ void PairChecks(Context& ctx, const std::string& source,
       auto row = [&](const std::string& section, const std::string& item,
                      const std::string& quantity,
                      const std::vector<Eigen::Vector3d>& pb, Stat stat) {
-        const double value = T_ab_true ? stat(T_ab, *T_ab_true, pb) * kMm : kNaN;
+        const double value =
+            T_ab_true ? stat(T_ab, *T_ab_true, pb) * kMm : kNaN;
         const double pred =
             C ? PredictedStatistic(
                     T_ab, *C,
@@ -757,8 +770,8 @@ void PairChecks(Context& ctx, const std::string& source,
 // Check 2. The camera sees workspace point x at p_c = T_camera_board_true x;
 // arm a is sent to p_a = T_a_camera_est p_c and ends up
 // T_board_a_true p_a; the error is |T_a_camera_est p_c - T_a_camera_true p_c|.
-void GraspCheck(Context& ctx, const std::string& source,
-                const Calibration& cal, const Calibration* truth) {
+void GraspCheck(Context& ctx, const std::string& source, const Calibration& cal,
+                const Calibration* truth) {
   const Observations& obs = ctx.obs;
   if (!obs.camera || obs.board.mount != "fixed") return;
   std::vector<std::string> arms;
@@ -775,9 +788,9 @@ void GraspCheck(Context& ctx, const std::string& source,
       const Rigid3 T_c_board = RelativeTransform(cal, "camera", "board");
       double rms = kNaN, mx = kNaN, prms = kNaN, pmax = kNaN;
       if (truth_ok && truth->Find("board", a)) {
-        const TransferError e =
-            PointTransferError(T_ac, RelativeTransform(*truth, a, "camera"),
-                               RelativeTransform(*truth, "camera", "board"), ws);
+        const TransferError e = PointTransferError(
+            T_ac, RelativeTransform(*truth, a, "camera"),
+            RelativeTransform(*truth, "camera", "board"), ws);
         rms = e.rms * kMm;
         mx = e.max * kMm;
       }
@@ -807,19 +820,22 @@ void GraspCheck(Context& ctx, const std::string& source,
     if (!cal.Find("board", a)) continue;
     double s2 = 0, mx = 0, p2 = 0;
     size_t n = 0;
-    bool have_truth = truth != nullptr, have_pred = a == mount && eye->covariance;
+    bool have_truth = truth != nullptr,
+         have_pred = a == mount && eye->covariance;
     for (const auto& view : obs.views) {
       const auto pose = ViewCameraPose(obs, cal, view);
       if (!pose || !view.marker_found) continue;
       std::optional<Rigid3> pose_true;
-      if (truth && truth->Find("board", a)) pose_true = ViewCameraPose(obs, *truth, view);
+      if (truth && truth->Find("board", a))
+        pose_true = ViewCameraPose(obs, *truth, view);
       if (!pose_true) have_truth = false;
       const Rigid3 T_a_board = RelativeTransform(cal, a, "board");
       for (const auto& x : ws) {
         if (pose_true) {
           const Eigen::Vector3d p_c = pose_true->inverse() * x;
           const Eigen::Vector3d actual =
-              truth->Find("board", a)->T_parent_child * (T_a_board * (*pose * p_c));
+              truth->Find("board", a)->T_parent_child *
+              (T_a_board * (*pose * p_c));
           const double d = (actual - x).norm();
           s2 += d * d;
           mx = std::max(mx, d);
@@ -828,8 +844,8 @@ void GraspCheck(Context& ctx, const std::string& source,
       }
       if (have_pred) {
         const Rigid3 T_camera_board = pose->inverse();
-        const double r = PredictedTransferRms(eye->T_parent_child, *eye->covariance,
-                                              T_camera_board, ws);
+        const double r = PredictedTransferRms(
+            eye->T_parent_child, *eye->covariance, T_camera_board, ws);
         p2 += r * r * ws.size();
       }
     }
@@ -842,7 +858,8 @@ void GraspCheck(Context& ctx, const std::string& source,
     if (a != mount && eye->covariance)
       ctx.Note("grasp check with the camera on " + mount +
                ": no predicted sigma for the other arms (the file has no "
-               "cross-covariance between " + mount + "'s base and its hand-eye)");
+               "cross-covariance between " +
+               mount + "'s base and its hand-eye)");
   }
 }
 
@@ -852,8 +869,8 @@ CompareResult CompareCalibrations(const Observations& obs,
                                   const CompareOptions& options) {
   CompareResult result;
   Context ctx{obs, options,
-              WorkspacePoints(options.workspace_radius, options.workspace_height,
-                              options.workspace_step),
+              WorkspacePoints(options.workspace_radius,
+                              options.workspace_height, options.workspace_step),
               &result};
   const auto known = KnownMethods();
   const auto applicable = ApplicableMethods(obs);
@@ -869,9 +886,11 @@ CompareResult CompareCalibrations(const Observations& obs,
       throw InputError("(command line)", "methods",
                        "unknown method '" + m + "'; expected one of: " + list);
     }
-    if (std::find(applicable.begin(), applicable.end(), m) == applicable.end()) {
-      ctx.Note(m + ": skipped, it does not apply to this session (the OpenCV "
-                   "hand-eye methods need a camera or a board on an arm)");
+    if (std::find(applicable.begin(), applicable.end(), m) ==
+        applicable.end()) {
+      ctx.Note(m +
+               ": skipped, it does not apply to this session (the OpenCV "
+               "hand-eye methods need a camera or a board on an arm)");
       continue;
     }
     if (std::find(result.sources.begin(), result.sources.end(), m) !=
@@ -901,9 +920,9 @@ CompareResult CompareCalibrations(const Observations& obs,
       method_of[name] = cal.method;
   }
   if (result.sources.empty())
-    throw CalibrationError("no method could calibrate this session" +
-                           (result.notes.empty() ? std::string()
-                                                 : ": " + result.notes.back()));
+    throw CalibrationError(
+        "no method could calibrate this session" +
+        (result.notes.empty() ? std::string() : ": " + result.notes.back()));
 
   const Calibration* truth = options.truth ? &*options.truth : nullptr;
   result.has_truth = truth != nullptr;
@@ -936,13 +955,15 @@ CompareResult CompareCalibrations(const Observations& obs,
     bool any_cov = false;
     for (const auto& t : cal.transforms) any_cov |= t.covariance.has_value();
     if (!any_cov && !truth)
-      ctx.Note(source + ": no covariance and no ground truth, so the paper's "
-                        "checks have no numbers for it");
+      ctx.Note(source +
+               ": no covariance and no ground truth, so the paper's "
+               "checks have no numbers for it");
   }
   return result;
 }
 
-// ---- Output formats ------------------------------------------------------------
+// ---- Output formats
+// ------------------------------------------------------------
 
 namespace {
 
@@ -1129,9 +1150,9 @@ std::string FormatCompare(const CompareResult& r, const std::string& format) {
     os << (r.notes.empty() ? "" : "\n  ") << "]\n}\n";
     return os.str();
   }
-  throw InputError("(command line)", "format",
-                   "unknown format '" + format +
-                       "'; expected table, csv, json or markdown");
+  throw InputError(
+      "(command line)", "format",
+      "unknown format '" + format + "'; expected table, csv, json or markdown");
 }
 
 }  // namespace touchcal

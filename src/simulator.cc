@@ -313,8 +313,8 @@ SimulatedSession SimulateSession(const Scenario& scenario, std::mt19937& rng) {
 }
 
 // The files of WriteSimulatedSession, session.yaml last.
-static void WriteSimulatedSessionFiles(const SimulatedSession& sim, const fs::path& dir,
-                                       bool overwrite);
+static void WriteSimulatedSessionFiles(const SimulatedSession& sim,
+                                       const fs::path& dir, bool overwrite);
 
 void WriteSimulatedSession(const SimulatedSession& sim, const fs::path& dir,
                            bool overwrite) {
@@ -338,8 +338,8 @@ void WriteSimulatedSession(const SimulatedSession& sim, const fs::path& dir,
   }
 }
 
-static void WriteSimulatedSessionFiles(const SimulatedSession& sim, const fs::path& dir,
-                                       bool overwrite) {
+static void WriteSimulatedSessionFiles(const SimulatedSession& sim,
+                                       const fs::path& dir, bool overwrite) {
   std::error_code ec;
   fs::create_directories(dir / "color", ec);
   if (!ec) fs::create_directories(dir / "depth", ec);
