@@ -1,6 +1,6 @@
 cmake_minimum_required(VERSION 3.16)
 # C is enabled because PCL pulls in VTK, which needs MPI::MPI_C on Debian 12.
-project(touchcal VERSION 0.1.0 LANGUAGES C CXX)
+project(touchcal VERSION 0.2.0 LANGUAGES C CXX)
 
 set(CMAKE_CXX_STANDARD 17)
 set(CMAKE_CXX_STANDARD_REQUIRED ON)
@@ -42,12 +42,18 @@ find_package(gflags REQUIRED)
 find_package(PNG REQUIRED)  # src/png_io.cc: session images without imgcodecs
 
 # ---- library ---------------------------------------------------------------
-file(GLOB TOUCHCAL_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/src/*.cc)
-# The importers (src/import*.cc) read JPEG, BMP, ... through OpenCV's
+# The library by layer (src/core, io, frontend, solve, analysis, export,
+# sim) plus the joint problem beside its cost terms (problems/*.cc).
+file(GLOB_RECURSE TOUCHCAL_SOURCES CONFIGURE_DEPENDS
+     ${CMAKE_CURRENT_SOURCE_DIR}/src/*.cc ${CMAKE_CURRENT_SOURCE_DIR}/problems/*.cc)
+# The importers (src/import/) read JPEG, BMP, ... through OpenCV's
 # imgcodecs, which on Debian loads ~140 shared libraries (GDAL, ...) at every
 # start; they live in touchcal_import so that the other tools start fast.
-file(GLOB TOUCHCAL_IMPORT_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/src/import*.cc)
-list(REMOVE_ITEM TOUCHCAL_SOURCES ${TOUCHCAL_IMPORT_SOURCES})
+file(GLOB_RECURSE TOUCHCAL_IMPORT_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/src/import/*.cc)
+# The command-line plumbing (flags, exit codes, output checks) is not part of
+# the library: touchcal_tool, linked by tools/ and the tests.
+file(GLOB_RECURSE TOUCHCAL_TOOL_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/src/tool/*.cc)
+list(REMOVE_ITEM TOUCHCAL_SOURCES ${TOUCHCAL_IMPORT_SOURCES} ${TOUCHCAL_TOOL_SOURCES})
 # OpenCV modules of libtouchcal: no imgcodecs (PNG goes through libpng).
 set(TOUCHCAL_OPENCV_LIBS opencv_core opencv_imgproc opencv_calib3d opencv_aruco)
 add_library(touchcal ${TOUCHCAL_SOURCES})
@@ -60,11 +66,22 @@ target_include_directories(touchcal
     ${CMAKE_CURRENT_SOURCE_DIR})  # problems/*.h
 target_link_libraries(touchcal
   PUBLIC Eigen3::Eigen ${TOUCHCAL_OPENCV_LIBS}
-  PRIVATE Ceres::ceres yaml-cpp gflags PNG::PNG ${PCL_LIBRARIES})  # gflags: src/tool_main.cc
-# PCL stays private: only src/plane_fit.cc includes it.
+  PRIVATE Ceres::ceres yaml-cpp PNG::PNG ${PCL_LIBRARIES})
+# PCL stays private: only src/frontend/plane_fit.cc includes it.
 target_include_directories(touchcal SYSTEM PRIVATE ${PCL_INCLUDE_DIRS})
 target_compile_definitions(touchcal PRIVATE ${PCL_DEFINITIONS})
 target_compile_options(touchcal PRIVATE -Wall -Wextra)
+# The version and commit that files and --version state (src/core/version.cc;
+# only that file sees them, so a new commit recompiles one file).
+execute_process(COMMAND git rev-parse --short HEAD
+                WORKING_DIRECTORY ${CMAKE_CURRENT_SOURCE_DIR}
+                OUTPUT_VARIABLE TOUCHCAL_GIT_COMMIT OUTPUT_STRIP_TRAILING_WHITESPACE
+                ERROR_QUIET RESULT_VARIABLE TOUCHCAL_GIT_RESULT)
+if(NOT TOUCHCAL_GIT_RESULT EQUAL 0 OR TOUCHCAL_GIT_COMMIT STREQUAL "")
+  set(TOUCHCAL_GIT_COMMIT "unknown")
+endif()
+set_source_files_properties(${CMAKE_CURRENT_SOURCE_DIR}/src/core/version.cc PROPERTIES
+  COMPILE_DEFINITIONS "TOUCHCAL_VERSION=\"${PROJECT_VERSION}\";TOUCHCAL_GIT_COMMIT=\"${TOUCHCAL_GIT_COMMIT}\"")
 
 add_library(touchcal_import ${TOUCHCAL_IMPORT_SOURCES})
 add_library(touchcal::touchcal_import ALIAS touchcal_import)
@@ -74,13 +91,19 @@ target_link_libraries(touchcal_import
   PRIVATE opencv_imgcodecs yaml-cpp)
 target_compile_options(touchcal_import PRIVATE -Wall -Wextra)
 
+add_library(touchcal_tool ${TOUCHCAL_TOOL_SOURCES})
+add_library(touchcal::touchcal_tool ALIAS touchcal_tool)
+target_include_directories(touchcal_tool PRIVATE ${CMAKE_CURRENT_SOURCE_DIR})
+target_link_libraries(touchcal_tool PUBLIC touchcal PRIVATE gflags)
+target_compile_options(touchcal_tool PRIVATE -Wall -Wextra)
+
 # ---- tools -----------------------------------------------------------------
 file(GLOB TOUCHCAL_TOOLS CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/tools/*.cc)
 foreach(tool_src ${TOUCHCAL_TOOLS})
   get_filename_component(tool ${tool_src} NAME_WE)
   string(REPLACE "_" "-" tool_name ${tool})
   add_executable(${tool_name} ${tool_src})
-  target_link_libraries(${tool_name} PRIVATE touchcal::touchcal gflags)
+  target_link_libraries(${tool_name} PRIVATE touchcal::touchcal touchcal::touchcal_tool gflags)
   if(tool_name STREQUAL "import-session")
     target_link_libraries(${tool_name} PRIVATE touchcal::touchcal_import)
   elseif(tool_name STREQUAL "png-stats")
@@ -103,7 +126,7 @@ if(TOUCHCAL_FUZZ)
   endforeach()
 endif()
 
-install(TARGETS touchcal touchcal_import EXPORT touchcalTargets
+install(TARGETS touchcal touchcal_import touchcal_tool EXPORT touchcalTargets
   ARCHIVE DESTINATION lib LIBRARY DESTINATION lib)
 install(DIRECTORY include/touchcal DESTINATION include)
 install(EXPORT touchcalTargets NAMESPACE touchcal:: DESTINATION lib/cmake/touchcal)
@@ -117,7 +140,7 @@ if(TOUCHCAL_BUILD_TESTS)
   function(touchcal_add_test name src)
     add_executable(${name} ${src})
     # Tests read and write images freely (cv::imread/imwrite).
-    target_link_libraries(${name} PRIVATE touchcal::touchcal touchcal::touchcal_import opencv_imgcodecs Ceres::ceres yaml-cpp GTest::gmock GTest::gtest GTest::gtest_main)
+    target_link_libraries(${name} PRIVATE touchcal::touchcal touchcal::touchcal_import touchcal::touchcal_tool opencv_imgcodecs Ceres::ceres yaml-cpp GTest::gmock GTest::gtest GTest::gtest_main)
     target_include_directories(${name} PRIVATE ${CMAKE_CURRENT_SOURCE_DIR})
     target_compile_definitions(${name} PRIVATE
       TOUCHCAL_SOURCE_DIR="${CMAKE_CURRENT_SOURCE_DIR}"

@@ -15,6 +15,8 @@
 #include "touchcal/calibration.h"
 #include "touchcal/observations.h"
 #include "touchcal/refine.h"
+#include "touchcal/residuals.h"
+#include "touchcal/rig.h"
 
 namespace touchcal {
 
@@ -22,13 +24,20 @@ using PoseBlock = std::array<double, 7>;
 
 // One group of residual blocks with how to name and read them.
 struct ResidualEntry {
-  std::string group;  // "touch", "corner", "dot", "depth", "prior"
+  ResidualKind kind = ResidualKind::kTouch;
   std::string what;   // e.g. "PSM1 dot 3", "view 2 corner 1"
   ceres::ResidualBlockId id = nullptr;
   int size = 0;
   double sigma = 1;   // to convert whitened residuals back to units
   double unit_scale = 1;  // m -> mm (1000) or px (1)
   bool robust = false;
+  // What the residual is of (for the per-element ResidualSet).
+  int view = -1;             // camera terms
+  int index = 0;             // target point id or dot id
+  Eigen::Vector2d detected = Eigen::Vector2d::Zero();  // pixel terms
+  const ArmObservations* arm = nullptr;                // touches
+  int touch_index = -1;
+  double* arm_block = nullptr;  // touches: the arm's T_board_<arm> block
 };
 
 struct DepthViewData {
@@ -50,7 +59,15 @@ class CalibrationProblem {
   // Fills covariances into result; false (with a message) if rank-deficient.
   bool ComputeCovariance(Calibration* result, std::string* message);
   Calibration Result() const;
-  void ResidualStatistics(Calibration* result) const;
+  // Every residual at the current parameters, per element and per group
+  // (the one residual model, include/touchcal/residuals.h).
+  ResidualSet Residuals() const;
+  // Holds the shared blocks (transforms, dot corrections) constant, so that
+  // Solve() fits only the per-view blocks (arm-pose errors, depth nuisance).
+  void HoldSharedBlocksConstant();
+  // Tangent parameters of the full problem (as built, before any block was
+  // held constant): the redundancy of the statistics.
+  int NumModelParameters() const { return model_parameters_; }
 
   int NumTangentParameters() const;
   int NumResiduals() const;
@@ -67,11 +84,11 @@ class CalibrationProblem {
   };
   std::map<std::string, VarianceComponent> VarianceComponents();
   int NumArmPoseErrors() const { return static_cast<int>(arm_pose_errors_.size()); }
+  const Rig& rig() const { return rig_; }
 
  private:
   void AddTouches();
   void AddCamera();
-  std::string MountName() const;  // "" for a fixed camera
   MountLink MountLinkOf(const ViewObservations& view) const;
   // The view's arm-pose error block (free with a prior) or the zero block.
   double* ArmPoseError(const ViewObservations& view);
@@ -81,14 +98,17 @@ class CalibrationProblem {
   const Observations& obs_;
   const Calibration& seed_;
   RefineOptions options_;
+  Rig rig_;
+  int model_parameters_ = 0;
   ceres::Problem problem_;
 
   std::map<std::string, PoseBlock> arm_poses_;  // T_board_<arm>
-  PoseBlock camera_pose_{};  // T_board_camera or T_<arm>_tip_camera
+  // The chain's Last block (rig.h): T_board_camera, T_<arm>_tip_camera or
+  // T_<arm>_camera.
+  PoseBlock camera_pose_{};
   PoseBlock identity_pose_{0, 0, 0, 0, 0, 0, 1};
-  // Board carried by an arm (eye-to-hand): the chain's first block is
-  // T_board_<arm>_tip, and camera_pose_ is T_<arm>_camera.
-  bool target_on_arm_ = false;
+  // Board carried by an arm (eye-to-hand): the chain's First block,
+  // T_board_<arm>_tip.
   PoseBlock board_tip_pose_{0, 0, 0, 0, 0, 0, 1};
   bool has_camera_ = false;
   std::vector<std::array<double, 3>> dot_corrections_;

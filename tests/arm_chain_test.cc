@@ -181,7 +181,7 @@ TEST_P(ArmChainTest, NoiseFreeRecoveryByEverySeedAndRefined) {
   }
   PipelineOptions options;
   const Calibration refined = CalibrateObservations(obs, options);
-  EXPECT_EQ(refined.status, "converged");
+  EXPECT_EQ(refined.status, SolveStatus::kConverged);
   EXPECT_EQ(refined.reference, GetParam() ? "robot" : "board");
   for (const auto& t : Truth(w)) {
     const TransformEstimate* e = refined.Find(t.parent, t.child);
@@ -201,7 +201,7 @@ TEST_P(ArmChainTest, ManyViewsTakeTheSparsePathAndStayExact) {
   PipelineOptions options;
   const Calibration few = CalibrateObservations(MakeObservations(w, 8, 0.0, rng), options);
   const Calibration many = CalibrateObservations(MakeObservations(w, 40, 0.0, rng), options);
-  ASSERT_EQ(many.status, "converged");
+  ASSERT_EQ(many.status, SolveStatus::kConverged);
   for (const auto& t : Truth(w)) {
     const TransformEstimate* e = many.Find(t.parent, t.child);
     const TransformEstimate* f = few.Find(t.parent, t.child);
@@ -236,7 +236,7 @@ TEST_P(ArmChainTest, HonestCovarianceAndBetterThanOpenCv) {
     const Observations obs = MakeObservations(w, kViews, 0.3, rng, 0.5e-3, 0.05 * M_PI / 180);
     PipelineOptions options;
     const Calibration refined = CalibrateObservations(obs, options);
-    ASSERT_EQ(refined.status, "converged");
+    ASSERT_EQ(refined.status, SolveStatus::kConverged);
     for (const auto& t : Truth(w)) {
       const TransformEstimate* e = refined.Find(t.parent, t.child);
       ASSERT_NE(e, nullptr);

@@ -80,7 +80,8 @@ Calibration MakeCalibration(std::mt19937& rng, bool with_covariance) {
 }
 
 void AddExtras(Calibration* c) {
-  c->status = "closed-form (solve did not converge)";
+  c->status = SolveStatus::kSeedFallback;
+  c->status_detail = "solve did not converge";
   c->variance_factor = 1.0234567890123457;
   c->residuals = {{"touch", "mm", 48, 0.81234, 45.1, 0.97},
                   {"corner", "px", 64, 0.31, 70.2, std::nan("")}};

@@ -279,8 +279,8 @@ TEST_P(CompareDatasets, PaperChecksMatchTheirDefinitions) {
   const auto ws = WorkspacePoints();
   double g2 = 0;
   for (const auto& view : run.obs.views) {
-    const auto pose = ViewCameraPose(run.obs, cal, view);
-    const auto pose_true = ViewCameraPose(run.obs, run.truth, view);
+    const auto pose = Rig::Of(run.obs).CameraPose(cal, view);
+    const auto pose_true = Rig::Of(run.obs).CameraPose(run.truth, view);
     if (!pose || !pose_true || !view.marker_found) continue;
     for (const auto& x : ws) {
       const Eigen::Vector3d p_c = pose_true->inverse() * x;

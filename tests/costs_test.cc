@@ -8,10 +8,8 @@
 #include <memory>
 #include <random>
 
-#include "problems/depth_nuisance_prior_cost.h"
-#include "problems/arm_pose_prior_cost.h"
+#include "problems/diagonal_prior_cost.h"
 #include "problems/depth_plane_cost.h"
-#include "problems/dot_tolerance_cost.h"
 #include "problems/pose_manifold.h"
 #include "problems/reprojection_cost.h"
 #include "problems/touch_cost.h"
@@ -292,7 +290,7 @@ TEST(DepthPlaneCost, EqualsPointResidualsAndGradient) {
 
 TEST(PriorCosts, HandValues) {
   std::unique_ptr<ceres::CostFunction> dot(
-      DotToleranceCost::Create(1e-4, 5e-5));
+      DiagonalPriorCost<3>::Create({1e-4, 1e-4, 5e-5}));
   std::array<double, 3> c{1e-4, -2e-4, 1e-4};
   const double* p[] = {c.data()};
   double r[3];
@@ -301,7 +299,7 @@ TEST(PriorCosts, HandValues) {
   EXPECT_NEAR(r[1], -2.0, 1e-12);
   EXPECT_NEAR(r[2], 2.0, 1e-12);
   std::unique_ptr<ceres::CostFunction> nu(
-      DepthNuisancePriorCost::Create(1e-3, 2e-3));
+      DiagonalPriorCost<3>::Create({1e-3, 2e-3, 2e-3}));
   std::array<double, 3> n{1e-3, 2e-3, -4e-3};
   const double* q[] = {n.data()};
   ASSERT_TRUE(nu->Evaluate(q, r, nullptr));
@@ -309,7 +307,7 @@ TEST(PriorCosts, HandValues) {
   EXPECT_NEAR(r[1], 1.0, 1e-12);
   EXPECT_NEAR(r[2], -2.0, 1e-12);
   ExpectGradientsMatch(dot.get(), {nullptr}, {c.data()});
-  std::unique_ptr<ceres::CostFunction> arm_pose(ArmPosePriorCost::Create(1e-3, 2e-3));
+  std::unique_ptr<ceres::CostFunction> arm_pose(DiagonalPriorCost<6>::Create({1e-3, 1e-3, 1e-3, 2e-3, 2e-3, 2e-3}));
   std::array<double, 6> e{1e-3, -3e-3, 0, 2e-3, 0, -1e-3};
   const double* a[] = {e.data()};
   double r6[6];

@@ -62,7 +62,7 @@ TEST(BundledDatasets, EveryMethodAgainstTruth) {
     std::map<std::string, Row> rows;
     for (const auto& method : methods) {
       PipelineOptions options;
-      options.method = method;
+      options.method = ParseMethod(method);
       const Calibration est = CalibrateObservations(obs, options);
       rows[method] = Evaluate(est, truth, name);
     }

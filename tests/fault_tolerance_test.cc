@@ -157,7 +157,7 @@ TEST_F(DamagedDataset, MisTouchIsDownWeightedAndReported) {
 
   const Calibration robust = Calibrate();
   PipelineOptions plain_options;
-  plain_options.refine.loss = "none";
+  plain_options.refine.loss = Loss::kNone;
   const Calibration plain = Calibrate(plain_options);
 
   bool reported = false;
@@ -194,7 +194,7 @@ TEST_F(DamagedDataset, ViewWithMarkerNotFoundIsSkipped) {
   WriteColor(1, image);
   const Calibration cal = Calibrate();
   EXPECT_TRUE(HasWarning(cal, "view 1", "not found")) << AllWarnings(cal);
-  EXPECT_EQ(cal.status, "converged");
+  EXPECT_EQ(cal.status, SolveStatus::kConverged);
   // 3 mm: the undamaged dataset's camera error is ~1 mm and its 1-sigma
   // about 3.8 mm along the poorly observed direction (docs/accuracy.md).
   EXPECT_LT(CameraError(cal), 3e-3);
@@ -215,7 +215,7 @@ TEST_F(DamagedDataset, ViewWithPartlyOccludedMarkerIsSkipped) {
   WriteColor(3, image);
   const Calibration cal = Calibrate();
   EXPECT_TRUE(HasWarning(cal, "view 3", "not found")) << AllWarnings(cal);
-  EXPECT_EQ(cal.status, "converged");
+  EXPECT_EQ(cal.status, SolveStatus::kConverged);
   EXPECT_LT(CameraError(cal), 3e-3);  // as above
 }
 
@@ -228,7 +228,7 @@ TEST_F(DamagedDataset, BlurredViewIsSkipped) {
   WriteColor(5, image);
   const Calibration cal = Calibrate();
   EXPECT_TRUE(HasWarning(cal, "view 5", "not found")) << AllWarnings(cal);
-  EXPECT_EQ(cal.status, "converged");
+  EXPECT_EQ(cal.status, SolveStatus::kConverged);
   EXPECT_LT(CameraError(cal), 3e-3);  // as above
 }
 
@@ -270,7 +270,7 @@ TEST_F(DamagedDataset, DepthHolesOverHalfTheBoardAreTolerated) {
     ASSERT_TRUE(cv::imwrite(DepthPath(i).string(), depth));
   }
   const Calibration holed = Calibrate();
-  EXPECT_EQ(holed.status, "converged");
+  EXPECT_EQ(holed.status, SolveStatus::kConverged);
   auto depth_count = [](const Calibration& cal) {
     for (const ResidualGroup& g : cal.residuals) {
       if (g.name == "depth") return g.count;
@@ -306,9 +306,10 @@ TEST(NonConvergence, PipelineKeepsClosedFormLabelled) {
   options.refine.max_iterations = 1;  // stops before convergence
   const Calibration cal = CalibrateObservations(obs, options);
   const Calibration seed = SolveSeedMethod(obs, "closed-form");
-  EXPECT_NE(cal.status.find("closed-form"), std::string::npos) << cal.status;
-  EXPECT_NE(cal.status.find("did not converge"), std::string::npos)
-      << cal.status;
+  EXPECT_EQ(cal.status, SolveStatus::kSeedFallback);
+  EXPECT_EQ(cal.method, "closed-form");
+  EXPECT_NE(cal.status_detail.find("did not converge"), std::string::npos)
+      << cal.status_detail;
   EXPECT_TRUE(HasWarning(cal, "did not converge", "closed-form"))
       << AllWarnings(cal);
   ASSERT_EQ(cal.transforms.size(), seed.transforms.size());
@@ -320,6 +321,7 @@ TEST(NonConvergence, PipelineKeepsClosedFormLabelled) {
   }
   // The label survives the file.
   EXPECT_EQ(CalibrationFromYaml(CalibrationToYaml(cal)).status, cal.status);
+  EXPECT_EQ(CalibrationFromYaml(CalibrationToYaml(cal)).status_detail, cal.status_detail);
 }
 
 TEST(NonConvergence, PerturbedSeedWithOneIteration) {
@@ -338,8 +340,9 @@ TEST(NonConvergence, PerturbedSeedWithOneIteration) {
   RefineOptions options;
   options.max_iterations = 1;
   const Calibration cal = Refine(obs, seed, options);
-  EXPECT_NE(cal.status.find("did not converge"), std::string::npos)
-      << cal.status;
+  EXPECT_EQ(cal.status, SolveStatus::kSeedFallback);
+  EXPECT_NE(cal.status_detail.find("did not converge"), std::string::npos)
+      << cal.status_detail;
   for (const TransformEstimate& e : seed.transforms) {
     const TransformEstimate* got = cal.Find(e.parent, e.child);
     ASSERT_NE(got, nullptr);
@@ -347,7 +350,7 @@ TEST(NonConvergence, PerturbedSeedWithOneIteration) {
   }
   // With the default iterations the same seed converges.
   const Calibration converged = Refine(obs, seed, RefineOptions{});
-  EXPECT_EQ(converged.status, "converged");
+  EXPECT_EQ(converged.status, SolveStatus::kConverged);
 }
 
 }  // namespace

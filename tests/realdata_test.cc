@@ -73,7 +73,7 @@ TEST(RealData, VispEyeInHandMatchesVispsResult) {
   EXPECT_EQ(obs.NumViewsWithMarker(), 8);
   const Calibration result = CalibrateObservations(obs);
   std::printf("%s\n", FormatSummary(result).c_str());
-  ASSERT_EQ(result.status, "converged");
+  ASSERT_EQ(result.status, SolveStatus::kConverged);
 
   const TransformEstimate* X = result.Find("arm_tip", "camera");
   ASSERT_NE(X, nullptr);
@@ -127,7 +127,7 @@ TEST(RealData, IndustrialCalibrationCharucoTargetOnArm) {
   EXPECT_GE(obs.NumViewsWithMarker(), 14);
   const Calibration result = CalibrateObservations(obs);
   std::printf("%s\n", FormatSummary(result).c_str());
-  ASSERT_EQ(result.status, "converged");
+  ASSERT_EQ(result.status, SolveStatus::kConverged);
   ASSERT_NE(result.Find("arm", "camera"), nullptr);
   ASSERT_NE(result.Find("arm_tip", "board"), nullptr);
   EXPECT_TRUE(result.Find("arm", "camera")->covariance.has_value());
@@ -178,7 +178,7 @@ TEST(RealData, IndustrialCalibrationCharucoTargetOnArm) {
   exact_poses.refine.arm_pose_sigma_t = 0;
   exact_poses.refine.arm_pose_sigma_r = 0;
   const Calibration exact = CalibrateObservations(obs, exact_poses);
-  ASSERT_EQ(exact.status, "converged");
+  ASSERT_EQ(exact.status, SolveStatus::kConverged);
   double exact_sq = 0, exact_mm = 0, exact_deg = 0;
   int exact_n = 0;
   for (const auto& v : obs.views) {

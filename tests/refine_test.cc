@@ -37,9 +37,9 @@ void ExpectRecovered(const std::string& scenario_name) {
       SimulateObservations(BuiltinScenario(scenario_name), rng, &truth);
   const Calibration seed = PerturbedSeed(truth.truth, rng, 0.005, 0.02);
   RefineOptions options;
-  options.loss = "none";
+  options.loss = Loss::kNone;
   const Calibration result = Refine(obs, seed, options);
-  ASSERT_EQ(result.status, "converged");
+  ASSERT_EQ(result.status, SolveStatus::kConverged);
   ASSERT_EQ(result.transforms.size(), truth.truth.transforms.size());
   for (const auto& t : truth.truth.transforms) {
     const TransformEstimate* est = result.Find(t.parent, t.child);
@@ -104,7 +104,7 @@ MonteCarlo RunMonteCarlo(const Scenario& scenario, const RefineOptions& options,
     const Calibration refined = Refine(obs, closed, options);
     RefineOptions at_truth = options;
     at_truth.max_iterations = 0;
-    at_truth.loss = "none";
+    at_truth.loss = Loss::kNone;
     const Calibration crlb = Refine(obs, truth.truth, at_truth);
 
     const Rigid3 T12 = RelativeTransform(truth.truth, "PSM1", "PSM2");

@@ -11,7 +11,7 @@
 #include <random>
 #include <tuple>
 
-#include "src/sim_internal.h"
+#include "src/sim/sim_internal.h"
 #include "touchcal/simulator.h"
 
 namespace touchcal {

@@ -195,7 +195,7 @@ TEST_P(ReportDatasets, OverlayHasTheImageSizeAndShowsTheReprojections) {
   EXPECT_GT(cv::countNonZero(diff > 30), 250 * 60);
   // A marker corner's reprojection is a red cross: 4 px below its centre
   // the pixel is red.
-  const Rigid3 T_camera_board = ViewCameraPose(run.obs, run.cal, run.obs.views[0])->inverse();
+  const Rigid3 T_camera_board = Rig::Of(run.obs).CameraPose(run.cal, run.obs.views[0])->inverse();
   const auto corners = MarkerCornersInBoard(run.obs.board.marker.size);
   const Eigen::Vector2d u =
       ProjectPoints({T_camera_board * corners[2]}, run.obs.camera->color)[0];

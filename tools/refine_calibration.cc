@@ -19,6 +19,8 @@
 #include <string>
 #include <vector>
 
+#include "touchcal/methods.h"
+#include "touchcal/rig.h"
 #include "touchcal/calibration.h"
 #include "touchcal/closed_form.h"
 #include "touchcal/errors.h"
@@ -60,19 +62,12 @@ using namespace touchcal;
 // Command-line values the library would only reject after the (slow)
 // observation step, or with a less helpful message.
 void CheckFlagValues(const Session& session) {
-  std::vector<std::string> methods = {"refined", "closed-form", "kabsch"};
-  const bool carried = !session.CarrierArm().empty();
-  for (const std::string& m : HandEyeMethodNames()) {
-    methods.push_back("opencv-" + m);
-  }
-  if (std::find(methods.begin(), methods.end(), FLAGS_method) ==
-      methods.end()) {
-    std::string list;
-    for (const auto& m : methods) list += (list.empty() ? "" : ", ") + m;
-    throw UsageError("--method: '" + FLAGS_method +
-                     "' is not a method; expected one of " + list);
-  }
-  if (FLAGS_method.rfind("opencv-", 0) == 0 && !carried) {
+  const bool carried = Rig::Of(session).HasArmLink();
+  const auto method = FindMethod(FLAGS_method);
+  if (!method)
+    throw UsageError("--method: '" + FLAGS_method + "' is not a method; expected one of " +
+                     MethodNameList());
+  if (IsHandEye(*method) && !carried) {
     throw UsageError("--method " + FLAGS_method +
                      ": the OpenCV hand-eye methods need a camera or a board "
                      "carried by an arm, and this session's camera and board "
@@ -120,8 +115,8 @@ int Run(int argc, char** argv) {
   }
   CheckFlagValues(session);
   PipelineOptions options;
-  options.method = FLAGS_method;
-  options.refine.loss = FLAGS_loss;
+  options.method = ParseMethod(FLAGS_method, "--method");
+  options.refine.loss = ParseLoss(FLAGS_loss, "--loss");
   options.refine.loss_scale_sigmas = FLAGS_loss_scale;
   options.refine.outlier_threshold_sigmas = FLAGS_outlier_threshold;
   options.refine.use_depth = FLAGS_use_depth;

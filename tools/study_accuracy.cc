@@ -183,7 +183,7 @@ int Run(int argc, char** argv) {
   options.first_seed = static_cast<unsigned>(FLAGS_first_seed);
   options.methods = SplitList(FLAGS_methods);
   options.threads = FLAGS_threads;
-  options.refine.loss = FLAGS_loss;
+  options.refine.loss = ParseLoss(FLAGS_loss, "--loss");
 
   // Resolve everything first, so that a bad scenario fails before the run.
   std::vector<std::vector<SweepPoint>> plans;

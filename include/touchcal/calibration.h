@@ -35,6 +35,48 @@ struct OutlierReport {
   double normalized_residual = 0;  // in sigmas
 };
 
+// How a result came about (written as `status:` with its name).
+enum class SolveStatus {
+  kNone,             // not stated (e.g. a hand-written file)
+  kConverged,        // the joint refinement converged
+  kEvaluatedAtSeed,  // the joint problem evaluated at its seed (0 iterations)
+  kSeedFallback,     // the refinement failed; the result is its seed
+  kDirect,           // a non-iterative method (closed form, Kabsch, OpenCV)
+  kSimulated,        // ground truth of a simulated session
+};
+// "", "converged", "evaluated-at-seed", "seed-fallback", "direct",
+// "simulated".
+const char* SolveStatusName(SolveStatus status);
+// The status of a name above; also reads the free-text statuses of earlier
+// files ("closed-form (refinement did not converge ...)", ...).
+SolveStatus ParseSolveStatus(const std::string& text);
+
+// The noise model under which a result's residuals and covariance hold:
+// declared in the session, or estimated from the residuals by
+// variance-component estimation (docs/refinement.md). The evaluator of
+// residuals (include/touchcal/residuals.h) reads it back from the file.
+struct NoiseModel {
+  bool estimated = false;  // false: the session's declared values
+  bool settled = true;     // the estimation converged
+  int rounds = 0;          // re-solves of the estimation
+  // Estimates (or declared values): 1-sigma per coordinate of a corner or
+  // dot centre (px); per axis of a recorded tip pose's error (m, rad), 0
+  // when the session has no arm-carried camera or board.
+  double corner_sigma_px = 0;
+  double arm_pose_sigma_t = 0;
+  double arm_pose_sigma_r = 0;
+  double depth_sigma_scale = 1;  // multiplies the depth noise model (not estimated)
+  // Redundancy of each estimated group (0 when not estimated).
+  double redundancy_pixel = 0;
+  double redundancy_arm_pose_t = 0;
+  double redundancy_arm_pose_r = 0;
+  // The sigmas of the final solve: the estimates times the Student-t
+  // factor sqrt(r / (r - 2)) (equal to the estimates when declared).
+  double model_corner_sigma_px = 0;
+  double model_arm_pose_sigma_t = 0;
+  double model_arm_pose_sigma_r = 0;
+};
+
 struct Calibration {
   std::string format = "touchcal-calibration/1";
   std::string method;
@@ -42,7 +84,17 @@ struct Calibration {
   std::vector<TransformEstimate> transforms;
 
   // Optional extras (results only).
-  std::string status;  // e.g. "converged", "closed-form (solve did not converge)"
+  SolveStatus status = SolveStatus::kNone;
+  std::string status_detail;  // e.g. why a refinement fell back to its seed
+  // touchcal version and commit that wrote the result ("0.2.0 (abc1234)").
+  std::string touchcal_version;
+  // SessionFingerprint() of the session the result was computed from;
+  // compare-calibrations and uncertainty-report refuse another session's.
+  std::string session_fingerprint;
+  std::optional<NoiseModel> noise;
+  // Solved error of each view's recorded tip pose (camera or board on an
+  // arm), [dt, r] in the arm's base frame, by view index (rig.h).
+  std::map<size_t, Vector6d> arm_pose_errors;
   std::vector<ResidualGroup> residuals;
   std::vector<OutlierReport> outliers;
   std::vector<std::string> warnings;

@@ -7,6 +7,7 @@
 #include <vector>
 
 #include "touchcal/calibration.h"
+#include "touchcal/methods.h"
 #include "touchcal/observations.h"
 
 namespace touchcal {
@@ -65,5 +66,6 @@ std::vector<std::string> AvailableSeedMethods(const Observations& obs);
 // arm with at least 3 touched dots, and T_board_camera (fixed camera) or
 // T_<arm>_tip_camera (arm-mounted camera).
 Calibration SolveSeedMethod(const Observations& obs, const std::string& method);
+Calibration SolveSeedMethod(const Observations& obs, Method method);
 
 }  // namespace touchcal

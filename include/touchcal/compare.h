@@ -19,81 +19,10 @@
 #include "touchcal/calibration.h"
 #include "touchcal/observations.h"
 #include "touchcal/pipeline.h"
+#include "touchcal/residuals.h"
+#include "touchcal/rig.h"
 
 namespace touchcal {
-
-// ---- Residuals of a calibration on observations --------------------------
-
-// T_board_camera of one view: board <- camera (fixed camera), or
-// board <- mount * recorded tip pose * mount_tip <- camera (arm-mounted).
-// Empty when the calibration lacks a transform of the chain or the view has
-// no tip pose.
-std::optional<Rigid3> ViewCameraPose(const Observations& obs,
-                                     const Calibration& calibration,
-                                     const ViewObservations& view);
-
-// One touch: predicted - measured, as in the refinement's touch term
-// (problems/touch_cost.h): T_board_arm^-1 (d + c) - p_in_arm.
-struct TouchResidual {
-  std::string arm;
-  int touch_index = 0;  // into ArmObservations::touches
-  int dot_index = -1;   // -1: the top point
-  int dot_id = -1;      // -1: the top point
-  Eigen::Vector3d error_in_arm = Eigen::Vector3d::Zero();    // m
-  Eigen::Vector3d error_in_board = Eigen::Vector3d::Zero();  // m, rotated
-  double sigma = 1e-3;  // the arm's touch_sigma, m per axis
-  double Whitened() const { return error_in_arm.norm() / sigma; }
-};
-
-// A marker corner or dot centre: reprojection with the calibration minus
-// detection (pixels, raw distorted image).
-struct PixelResidual {
-  size_t view = 0;
-  std::string kind;  // "corner" or "dot"
-  int index = 0;     // corner 0-3 or dot id
-  Eigen::Vector2d detected = Eigen::Vector2d::Zero();
-  Eigen::Vector2d predicted = Eigen::Vector2d::Zero();
-  double sigma_px = 0.3;
-  Eigen::Vector2d Error() const { return predicted - detected; }
-};
-
-// Depth points of one view against the board plane, after the per-view
-// offset/tilt nuisance (problems/depth_plane_cost.h) is fitted at the
-// calibration's poses with the refinement's prior, so that a refined
-// calibration's numbers match its file.
-struct DepthResiduals {
-  size_t view = 0;
-  std::vector<Eigen::Vector2d> pixel;  // where each point is in the image
-  std::vector<double> residual;        // m, signed distance to the plane
-  std::vector<double> sigma;           // m, noise model (before the cap)
-  Eigen::Vector3d nuisance = Eigen::Vector3d::Zero();  // [o, a, b], m
-  double raw_rms = 0;  // m, without the nuisance
-};
-
-struct ResidualSet {
-  std::vector<TouchResidual> touches;
-  std::vector<PixelResidual> pixels;
-  std::vector<DepthResiduals> depth;
-  // Statistics per group in the refinement's convention (calibration.h):
-  // "touch", "corner", "dot", "depth", and with dot corrections "board",
-  // with a fitted nuisance "depth-nuisance".
-  std::vector<ResidualGroup> groups;
-  double variance_factor = 0;  // overall chi2 / dof
-  const ResidualGroup* Group(const std::string& name) const;
-};
-
-struct ResidualOptions {
-  // As RefineOptions: the depth nuisance prior and the correlation cap
-  // (they only matter for the nuisance fit and the chi2 bookkeeping).
-  bool depth_nuisance = true;
-  double depth_offset_prior = 0.3e-3;
-  double depth_tilt_prior = 0.7e-3;
-  int depth_effective_points = 500;
-};
-
-ResidualSet EvaluateResiduals(const Observations& obs,
-                              const Calibration& calibration,
-                              const ResidualOptions& options = {});
 
 // ---- Predicted statistics ------------------------------------------------
 

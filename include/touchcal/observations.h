@@ -88,6 +88,14 @@ struct Observations {
 std::vector<TargetPoint> ImagePoints(const Board& board,
                                      const ViewObservations& view);
 
+// The depth noise model of board points seen by the camera at
+// T_board_camera: the stereo sigma_z (DepthModel::SigmaZ) with the depth
+// quantisation step, projected on the board normal (at least 0.2 of it at
+// grazing angles): the 1-sigma of each point's distance to the board plane.
+// The one formula of the joint problem and its residuals.
+std::vector<double> DepthPointSigmas(const Camera& camera, const Rigid3& T_board_camera,
+                                     const std::vector<Eigen::Vector3d>& points_in_camera);
+
 // Reduce touches (sample means, dot ids -> indices).
 std::vector<ArmObservations> ObserveArms(const Session& session);
 

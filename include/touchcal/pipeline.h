@@ -7,17 +7,21 @@
 #include <string>
 
 #include "touchcal/calibration.h"
+#include "touchcal/methods.h"
 #include "touchcal/observations.h"
 #include "touchcal/refine.h"
 
 namespace touchcal {
 
 struct PipelineOptions {
-  std::string method = "refined";  // or any seed method
+  Method method = Method::kRefined;  // or any seed method (methods.h)
   ObserveOptions observe;
   RefineOptions refine;
 };
 
+// The whole flow; the result states the session's fingerprint, the
+// touchcal version, and (for every method) its residuals under the one
+// residual model (residuals.h).
 Calibration CalibrateSession(const Session& session,
                              const PipelineOptions& options = {});
 Calibration CalibrateObservations(const Observations& obs,

@@ -5,12 +5,13 @@
 #include <string>
 
 #include "touchcal/calibration.h"
+#include "touchcal/methods.h"
 #include "touchcal/observations.h"
 
 namespace touchcal {
 
 struct RefineOptions {
-  std::string loss = "huber";  // "huber", "cauchy", "none"
+  Loss loss = Loss::kHuber;
   double loss_scale_sigmas = 3.0;
   double outlier_threshold_sigmas = 4.0;
   bool use_depth = true;

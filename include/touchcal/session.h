@@ -179,6 +179,14 @@ void ValidateSession(const Session& session);
 // ("DICT_4X4_50", ..., "DICT_APRILTAG_36h11"), or -1 if unknown.
 int ArucoDictionaryId(const std::string& name);
 
+// A fingerprint of everything the observations are made from: the
+// session's content (board, arms and touches, camera, views and their arm
+// poses; not its name or folder) and the bytes of every image it names.
+// "fnv1a64:<16 hex digits>". Written into every calibration, so that a
+// calibration is never judged against another session's data. Throws
+// InputError naming an image that cannot be read.
+std::string SessionFingerprint(const Session& session);
+
 // Loads and validates every image of the session (size, bit depth).
 void ValidateSessionImages(const Session& session);
 

@@ -1,0 +1,485 @@
+// The joint problem (problems/calibration_problem.h): parameter blocks from
+// the seed, one residual block per observation through the rig's camera
+// chain (include/touchcal/rig.h), and the residuals of the current
+// parameters (the one residual model, include/touchcal/residuals.h). The
+// cost terms are one per header under problems/.
+#include "problems/calibration_problem.h"
+
+#include <algorithm>
+#include <cmath>
+#include <map>
+
+#include "problems/depth_plane_cost.h"
+#include "problems/diagonal_prior_cost.h"
+#include "problems/pose_manifold.h"
+#include "problems/reprojection_cost.h"
+#include "problems/touch_cost.h"
+#include "touchcal/errors.h"
+#include "touchcal/marker_detection.h"
+
+namespace touchcal {
+
+namespace {
+
+constexpr double kMetresToMm = 1000.0;
+
+PinholeModel ModelOf(const Camera& camera) {
+  const auto& c = camera.color;
+  return PinholeModel{c.fx,           c.fy,           c.cx,
+                      c.cy,           c.distortion[0], c.distortion[1],
+                      c.distortion[2], c.distortion[3], c.distortion[4]};
+}
+
+ceres::LossFunction* MakeLoss(const RefineOptions& options) {
+  // Whitened residuals: the scale is in sigmas. Ceres' losses act on the
+  // squared norm of a residual block, so a is the block's norm threshold.
+  const double a = options.loss_scale_sigmas;
+  switch (options.loss) {
+    case Loss::kNone:
+      return nullptr;
+    case Loss::kHuber:
+      return new ceres::HuberLoss(a);
+    case Loss::kCauchy:
+      return new ceres::CauchyLoss(a);
+    case Loss::kSoftL1:
+      return new ceres::SoftLOneLoss(a);
+  }
+  return nullptr;
+}
+
+}  // namespace
+
+CalibrationProblem::CalibrationProblem(const Observations& obs,
+                                       const Calibration& seed,
+                                       const RefineOptions& options)
+    : obs_(obs), seed_(seed), options_(options), rig_(Rig::Of(obs)) {}
+
+MountLink CalibrationProblem::MountLinkOf(const ViewObservations& view) const {
+  if (!rig_.HasArmLink()) return MountLink{};
+  if (!view.T_arm_tip)
+    throw InputError("session.yaml", "views[" + std::to_string(view.view_index) + "].arm_pose",
+                     "a camera or board on an arm needs the tip pose of every view");
+  // Board on the arm: T_board_camera = T_board_tip * T_tip_arm(i) * T_arm_camera.
+  return MountLink{*view.T_arm_tip, rig_.mount == Mount::kTargetOnArm};
+}
+
+double* CalibrationProblem::ArmPoseError(const ViewObservations& view) {
+  if (!rig_.HasArmLink() || !view.T_arm_tip ||
+      !(options_.arm_pose_sigma_t > 0 && options_.arm_pose_sigma_r > 0))
+    return zero_delta_.data();
+  auto it = arm_pose_errors_.find(view.view_index);
+  if (it != arm_pose_errors_.end()) return it->second.data();
+  auto& delta = arm_pose_errors_[view.view_index];
+  delta = {0, 0, 0, 0, 0, 0};
+  auto seeded = seed_.arm_pose_errors.find(view.view_index);
+  if (seeded != seed_.arm_pose_errors.end())
+    for (int k = 0; k < 6; ++k) delta[k] = seeded->second[k];
+  ResidualEntry e;
+  e.kind = ResidualKind::kArmPose;
+  e.what = "view " + std::to_string(view.view_index) + " arm pose error";
+  e.size = 6;
+  e.view = static_cast<int>(view.view_index);
+  e.id = problem_.AddResidualBlock(
+      DiagonalPriorCost<6>::Create({options_.arm_pose_sigma_t, options_.arm_pose_sigma_t,
+                                    options_.arm_pose_sigma_t, options_.arm_pose_sigma_r,
+                                    options_.arm_pose_sigma_r, options_.arm_pose_sigma_r}),
+      MakeLoss(options_), delta.data());
+  e.robust = options_.loss != Loss::kNone;
+  entries_.push_back(e);
+  return delta.data();
+}
+
+const double* CalibrationProblem::CameraMountBlock() const {
+  return const_cast<CalibrationProblem*>(this)->CameraMountBlock();
+}
+
+double* CalibrationProblem::CameraMountBlock() {
+  switch (rig_.mount) {
+    case Mount::kTargetOnArm:
+      return board_tip_pose_.data();
+    case Mount::kCameraOnArm: {
+      auto it = arm_poses_.find(rig_.carrier);
+      if (it == arm_poses_.end())
+        throw CalibrationError("the camera rides on arm '" + rig_.carrier +
+                               "', but that arm has no calibrated base (it needs at least 3 "
+                               "touched dots)");
+      return it->second.data();
+    }
+    default:
+      return identity_pose_.data();
+  }
+}
+
+void CalibrationProblem::Build() {
+  // Arm bases from the seed.
+  for (const auto& arm : obs_.arms) {
+    const auto* est = seed_.Find("board", arm.name);
+    if (!est) continue;
+    PoseBlock& block = arm_poses_[arm.name];
+    PoseToBlock(est->T_parent_child, block.data());
+  }
+  // Dot corrections, seeded from the seed's when present.
+  dot_corrections_.assign(obs_.board.dots.size(), {0, 0, 0});
+  for (size_t i = 0; i < obs_.board.dots.size(); ++i) {
+    auto it = seed_.dot_corrections.find(obs_.board.dots[i].id);
+    if (it != seed_.dot_corrections.end())
+      for (int k = 0; k < 3; ++k) dot_corrections_[i][k] = it->second[k];
+  }
+
+  AddTouches();
+  AddCamera();
+
+  // One manifold instance serves every pose block; the problem owns it.
+  auto* pose_manifold = new PoseManifold();
+  bool used = false;
+  auto set_manifold = [&](double* block) {
+    if (!problem_.HasParameterBlock(block)) return;
+    problem_.SetManifold(block, pose_manifold);
+    used = true;
+  };
+  for (auto& [name, block] : arm_poses_) set_manifold(block.data());
+  if (has_camera_) set_manifold(camera_pose_.data());
+  if (rig_.mount == Mount::kTargetOnArm) set_manifold(board_tip_pose_.data());
+  set_manifold(identity_pose_.data());
+  if (!used) delete pose_manifold;
+  for (double* constant : {identity_pose_.data(), zero_correction_.data(), zero_delta_.data()})
+    if (problem_.HasParameterBlock(constant)) problem_.SetParameterBlockConstant(constant);
+
+  // Board tolerance priors (and the gauge).
+  for (size_t i = 0; i < dot_corrections_.size(); ++i) {
+    double* c = dot_corrections_[i].data();
+    if (!problem_.HasParameterBlock(c)) continue;
+    if (!options_.estimate_dot_corrections) {
+      problem_.SetParameterBlockConstant(c);
+      continue;
+    }
+    ResidualEntry e;
+    e.kind = ResidualKind::kBoard;
+    e.what = "dot " + std::to_string(obs_.board.dots[i].id) + " tolerance";
+    e.size = 3;
+    e.index = obs_.board.dots[i].id;
+    const Tolerance& tol = obs_.board.tolerance;
+    e.id = problem_.AddResidualBlock(
+        DiagonalPriorCost<3>::Create({tol.in_plane, tol.in_plane, tol.flatness}), nullptr, c);
+    entries_.push_back(e);
+  }
+  model_parameters_ = NumTangentParameters();
+}
+
+void CalibrationProblem::HoldSharedBlocksConstant() {
+  auto hold = [&](double* block) {
+    if (problem_.HasParameterBlock(block)) problem_.SetParameterBlockConstant(block);
+  };
+  for (auto& [name, block] : arm_poses_) hold(block.data());
+  hold(camera_pose_.data());
+  hold(board_tip_pose_.data());
+  for (auto& c : dot_corrections_) hold(c.data());
+}
+
+void CalibrationProblem::AddTouches() {
+  for (const auto& arm : obs_.arms) {
+    auto it = arm_poses_.find(arm.name);
+    if (it == arm_poses_.end()) continue;
+    for (size_t k = 0; k < arm.touches.size(); ++k) {
+      const TouchObservation& touch = arm.touches[k];
+      Eigen::Vector3d nominal;
+      double* correction = zero_correction_.data();
+      std::string what = arm.name;
+      if (touch.is_top) {
+        if (!obs_.board.top || !obs_.board.top->xyz) continue;  // orients only
+        nominal = *obs_.board.top->xyz;
+        what += " top";
+      } else {
+        nominal = obs_.board.dots[touch.dot_index].xyz;
+        correction = dot_corrections_[touch.dot_index].data();
+        what += " dot " + std::to_string(obs_.board.dots[touch.dot_index].id);
+      }
+      ResidualEntry e;
+      e.kind = ResidualKind::kTouch;
+      e.what = what;
+      e.size = 3;
+      e.sigma = arm.touch_sigma;
+      e.unit_scale = kMetresToMm;
+      e.robust = options_.loss != Loss::kNone;
+      e.arm = &arm;
+      e.touch_index = static_cast<int>(k);
+      e.index = touch.is_top ? -1 : obs_.board.dots[touch.dot_index].id;
+      e.arm_block = it->second.data();
+      e.id = problem_.AddResidualBlock(
+          TouchCost::Create(touch.p_in_arm, nominal, arm.touch_sigma), MakeLoss(options_),
+          it->second.data(), correction);
+      entries_.push_back(e);
+    }
+  }
+}
+
+void CalibrationProblem::AddCamera() {
+  if (!obs_.camera || !rig_.HasCamera()) return;
+  const Camera& camera = *obs_.camera;
+  const FramePair last = rig_.CameraFrames();
+  const TransformEstimate* est = seed_.Find(last.parent, last.child);
+  if (!est) return;
+  if (obs_.NumViewsWithMarker() == 0) return;
+  if (rig_.mount == Mount::kTargetOnArm) {
+    const auto first = rig_.First(seed_);
+    if (!first) return;
+    PoseToBlock(*first, board_tip_pose_.data());
+  }
+  PoseToBlock(est->T_parent_child, camera_pose_.data());
+  has_camera_ = true;
+  double* mount_block = CameraMountBlock();
+  const PinholeModel model = ModelOf(camera);
+  const bool marker = obs_.board.target.IsMarker();
+  const bool robust = options_.loss != Loss::kNone;
+
+  for (const auto& view : obs_.views) {
+    if (!view.marker_found) continue;
+    if (rig_.HasArmLink() && !view.T_arm_tip) continue;
+    const MountLink link = MountLinkOf(view);
+    double* delta = ArmPoseError(view);
+    const double pixel_sigma = camera.corner_sigma_px * options_.pixel_sigma_scale;
+    const std::string vname = "view " + std::to_string(view.view_index);
+    auto add_pixel = [&](ResidualKind kind, const std::string& what, int index,
+                         const Eigen::Vector2d& u, const Eigen::Vector3d& p_board,
+                         double* correction) {
+      ResidualEntry e;
+      e.kind = kind;
+      e.what = what;
+      e.size = 2;
+      e.sigma = pixel_sigma;
+      e.robust = robust;
+      e.view = static_cast<int>(view.view_index);
+      e.index = index;
+      e.detected = u;
+      e.id = problem_.AddResidualBlock(
+          ReprojectionCost::Create(u, p_board, model, link, pixel_sigma), MakeLoss(options_),
+          mount_block, camera_pose_.data(), correction, delta);
+      entries_.push_back(e);
+    };
+    if (options_.use_corners)
+      for (const TargetPoint& point : ImagePoints(obs_.board, view))
+        add_pixel(ResidualKind::kCorner,
+                  vname + (marker ? " corner " : " point ") + std::to_string(point.id), point.id,
+                  point.px, point.p_board, zero_correction_.data());
+    if (options_.use_dot_centres)
+      for (const auto& [dot_index, u] : view.dots_px)
+        add_pixel(ResidualKind::kDot, vname + " dot " + std::to_string(obs_.board.dots[dot_index].id),
+                  obs_.board.dots[dot_index].id, u, obs_.board.dots[dot_index].xyz,
+                  dot_corrections_[dot_index].data());
+    if (options_.use_depth && view.depth_points.size() >= 3) {
+      // Whitening weights at the seed: the normal of the board in the camera.
+      Eigen::Quaterniond q_mt;
+      Eigen::Vector3d t_mt;
+      link.Evaluate(delta, &q_mt, &t_mt);
+      const Rigid3 T_board_camera =
+          BlockToPose(mount_block) * Rigid3(q_mt, t_mt) * BlockToPose(camera_pose_.data());
+      DepthViewData data;
+      data.view = view.view_index;
+      data.link = link;
+      data.delta = delta;
+      data.points = view.depth_points;
+      data.sigmas = DepthPointSigmas(camera, T_board_camera, view.depth_points);
+      if (options_.depth_effective_points > 0 &&
+          data.points.size() > static_cast<size_t>(options_.depth_effective_points)) {
+        const double inflate =
+            std::sqrt(static_cast<double>(data.points.size()) / options_.depth_effective_points);
+        for (double& s : data.sigmas) s *= inflate;
+        data.inflation = inflate;
+      }
+      auto& nu = depth_nuisance_[view.view_index];
+      nu = {0, 0, 0};
+      ResidualEntry e;
+      e.kind = ResidualKind::kDepth;
+      e.what = vname + " depth";
+      e.size = 13;
+      e.unit_scale = kMetresToMm;
+      e.view = static_cast<int>(view.view_index);
+      e.id = problem_.AddResidualBlock(
+          DepthPlaneCost::Create(data.points, data.sigmas, link), nullptr, mount_block,
+          camera_pose_.data(), nu.data(), delta);
+      entries_.push_back(e);
+      if (options_.depth_nuisance) {
+        ResidualEntry p;
+        p.kind = ResidualKind::kDepthNuisance;
+        p.what = vname + " depth offset/tilt prior";
+        p.size = 3;
+        p.view = static_cast<int>(view.view_index);
+        p.id = problem_.AddResidualBlock(
+            DiagonalPriorCost<3>::Create({options_.depth_offset_prior, options_.depth_tilt_prior,
+                                          options_.depth_tilt_prior}),
+            nullptr, nu.data());
+        entries_.push_back(p);
+      } else {
+        problem_.SetParameterBlockConstant(nu.data());
+      }
+      depth_views_.push_back(std::move(data));
+    }
+  }
+}
+
+ceres::Solver::Summary CalibrationProblem::Solve() {
+  ceres::Solver::Options so;
+  // Dense QR is exact and fastest for the usual few views; with many views
+  // (each with its own arm-pose error and depth nuisance blocks) its cost
+  // grows with views^3, and the Schur complement, which eliminates the
+  // per-view blocks first, keeps it near linear (docs/performance.md).
+  so.linear_solver_type =
+      NumTangentParameters() > 150 ? ceres::DENSE_SCHUR : ceres::DENSE_QR;
+  so.max_num_iterations = options_.max_iterations;
+  so.num_threads = options_.num_threads;
+  so.function_tolerance = 1e-12;
+  so.gradient_tolerance = 1e-14;
+  so.parameter_tolerance = 1e-14;
+  so.logging_type = ceres::SILENT;
+  ceres::Solver::Summary summary;
+  if (options_.max_iterations > 0 && NumTangentParameters() > 0)
+    ceres::Solve(so, &problem_, &summary);
+  return summary;
+}
+
+int CalibrationProblem::NumTangentParameters() const {
+  std::vector<double*> blocks;
+  problem_.GetParameterBlocks(&blocks);
+  int n = 0;
+  for (double* b : blocks)
+    if (!problem_.IsParameterBlockConstant(b)) n += problem_.ParameterBlockTangentSize(b);
+  return n;
+}
+int CalibrationProblem::NumResiduals() const { return problem_.NumResiduals(); }
+
+Calibration CalibrationProblem::Result() const {
+  Calibration result;
+  result.method = "refined";
+  result.reference = rig_.Reference();
+  for (const auto& [name, block] : arm_poses_) {
+    if (!problem_.HasParameterBlock(const_cast<double*>(block.data()))) continue;
+    result.transforms.push_back({"board", name, BlockToPose(block.data()), std::nullopt});
+  }
+  if (has_camera_) {
+    const FramePair last = rig_.CameraFrames();
+    result.transforms.push_back(
+        {last.parent, last.child, BlockToPose(camera_pose_.data()), std::nullopt});
+    if (rig_.mount == Mount::kTargetOnArm)  // the file holds First's inverse
+      result.transforms.push_back({rig_.CarrierTip(), "board",
+                                   BlockToPose(board_tip_pose_.data()).inverse(), std::nullopt});
+  }
+  if (options_.estimate_dot_corrections)
+    for (size_t i = 0; i < dot_corrections_.size(); ++i)
+      if (problem_.HasParameterBlock(const_cast<double*>(dot_corrections_[i].data())))
+        result.dot_corrections[obs_.board.dots[i].id] =
+            Eigen::Vector3d(dot_corrections_[i][0], dot_corrections_[i][1],
+                            dot_corrections_[i][2]);
+  for (const auto& [view, d] : arm_pose_errors_) {
+    Vector6d delta;
+    for (int k = 0; k < 6; ++k) delta[k] = d[k];
+    result.arm_pose_errors[view] = delta;
+  }
+  return result;
+}
+
+ResidualSet CalibrationProblem::Residuals() const {
+  // Whitened residuals per block, without the robust loss. Depth is counted
+  // per point (the problem holds 13 compressed residuals per view) and its
+  // chi2 is taken against the noise model's sigmas, before the correlation
+  // cap, so that its variance factor reads as usual.
+  ResidualSet set;
+  std::map<ResidualKind, ResidualGroup> groups;
+  int n_total = 0;
+  for (const auto& e : entries_) n_total += e.kind == ResidualKind::kDepth ? 0 : e.size;
+  for (const auto& d : depth_views_) n_total += static_cast<int>(d.points.size());
+  const int dof_total = std::max(1, n_total - model_parameters_);
+  double chi2_total = 0;
+  auto group = [&](ResidualKind kind, const char* unit) -> ResidualGroup& {
+    ResidualGroup& g = groups[kind];
+    g.name = ResidualKindName(kind);
+    g.unit = unit;
+    return g;
+  };
+  for (const auto& e : entries_) {
+    if (e.kind == ResidualKind::kDepth) continue;  // per-point statistics below
+    const ceres::CostFunction* cost = problem_.GetCostFunctionForResidualBlock(e.id);
+    std::vector<double*> blocks;
+    problem_.GetParameterBlocksForResidualBlock(e.id, &blocks);
+    std::vector<double> r(cost->num_residuals(), 0.0);
+    // A point behind the camera has no residual: counted as a large one.
+    if (!cost->Evaluate(blocks.data(), r.data(), nullptr))
+      for (double& v : r) v = 1e3;
+    double s2 = 0;
+    for (double v : r) s2 += v * v;
+    chi2_total += s2;
+    const bool pixel = e.kind == ResidualKind::kCorner || e.kind == ResidualKind::kDot;
+    const bool in_sigmas = e.kind == ResidualKind::kBoard ||
+                           e.kind == ResidualKind::kDepthNuisance ||
+                           e.kind == ResidualKind::kArmPose;
+    ResidualGroup& g =
+        group(e.kind, e.kind == ResidualKind::kTouch ? "mm" : pixel ? "px" : "sigma");
+    g.chi2 += s2;
+    g.count += e.size;
+    // Groups of priors report their RMS in sigmas.
+    g.rms += in_sigmas ? s2 : s2 * e.sigma * e.sigma * e.unit_scale * e.unit_scale;
+    const double norm = std::sqrt(s2);
+    if ((e.kind == ResidualKind::kTouch || pixel) && norm > options_.outlier_threshold_sigmas)
+      set.outliers.push_back({ResidualKindName(e.kind), e.what, norm});
+    if (e.kind == ResidualKind::kTouch) {
+      TouchResidual t;
+      t.arm = e.arm->name;
+      t.touch_index = e.touch_index;
+      const TouchObservation& obs_touch = e.arm->touches[e.touch_index];
+      t.dot_index = obs_touch.is_top ? -1 : obs_touch.dot_index;
+      t.dot_id = e.index;
+      t.sigma = e.sigma;
+      t.error_in_arm = Eigen::Vector3d(r[0], r[1], r[2]) * e.sigma;
+      t.error_in_board = BlockToPose(e.arm_block).rotation() * t.error_in_arm;
+      set.touches.push_back(t);
+    } else if (pixel) {
+      PixelResidual p;
+      p.view = static_cast<size_t>(e.view);
+      p.kind = ResidualKindName(e.kind);
+      p.index = e.index;
+      p.detected = e.detected;
+      p.predicted = e.detected + Eigen::Vector2d(r[0], r[1]) * e.sigma;
+      p.sigma_px = e.sigma;
+      set.pixels.push_back(p);
+    }
+  }
+  // Depth: point-to-plane distances after the view's nuisance.
+  const double* mount = CameraMountBlock();
+  for (const auto& d : depth_views_) {
+    const double* nu = depth_nuisance_.at(d.view).data();
+    const auto r = DepthPlaneCost::PointResiduals(d.points, d.sigmas, mount, d.link, d.delta,
+                                                  camera_pose_.data(), nu);
+    const double zero[3] = {0, 0, 0};
+    const auto r_raw = DepthPlaneCost::PointResiduals(d.points, d.sigmas, mount, d.link,
+                                                      d.delta, camera_pose_.data(), zero);
+    DepthResiduals out;
+    out.view = d.view;
+    out.nuisance = Eigen::Vector3d(nu[0], nu[1], nu[2]);
+    out.pixel = ProjectPoints(d.points, obs_.camera->color);
+    ResidualGroup& g = group(ResidualKind::kDepth, "mm");
+    double raw2 = 0;
+    for (size_t i = 0; i < r.size(); ++i) {
+      const double metres = r[i] * d.sigmas[i];
+      out.residual.push_back(metres);
+      out.sigma.push_back(d.sigmas[i] / d.inflation);
+      raw2 += std::pow(r_raw[i] * d.sigmas[i], 2);
+      g.rms += metres * metres * kMetresToMm * kMetresToMm;
+      const double whitened = r[i] * d.inflation;
+      g.chi2 += whitened * whitened;
+      chi2_total += whitened * whitened;
+      ++g.count;
+    }
+    out.raw_rms = r.empty() ? 0 : std::sqrt(raw2 / r.size());
+    set.depth.push_back(std::move(out));
+  }
+  for (auto& [kind, g] : groups) {
+    if (g.count > 0) g.rms = std::sqrt(g.rms / g.count);
+    // The group's share of the redundancy, in proportion to its residuals.
+    const double share = static_cast<double>(dof_total) * g.count / std::max(1, n_total);
+    g.variance_factor = share > 0 ? g.chi2 / share : 0;
+    set.groups.push_back(g);
+  }
+  set.variance_factor = n_total > 0 ? chi2_total / dof_total : 0;
+  return set;
+}
+
+}  // namespace touchcal

@@ -1,0 +1,137 @@
+// Covariance extraction of the joint problem: the tangent-space covariance
+// of every pose block (the file's convention, geometry.h), converted to the
+// transforms as the file writes them, and the relative transforms between
+// board-parented tools with their cross-covariances.
+#include <Eigen/Eigenvalues>
+#include <memory>
+#include <sstream>
+
+#include "problems/calibration_problem.h"
+
+namespace touchcal {
+
+namespace {
+
+// Names a tangent direction of a pose block for rank messages.
+std::string DirectionName(const std::string& parent, const std::string& child, int k) {
+  static const char* kAxes[] = {"x", "y", "z"};
+  std::string frame = parent == "board" ? "the board" : parent;
+  if (k < 3) return "translation of " + child + " along " + frame + " " + kAxes[k];
+  if (parent == "board" && k == 5) return "rotation of " + child + " about the board normal";
+  return "rotation of " + child + " about " + frame + " " + kAxes[k - 3];
+}
+
+}  // namespace
+
+bool CalibrationProblem::ComputeCovariance(Calibration* result, std::string* message) {
+  // Pose blocks in output order.
+  struct Named {
+    std::string parent, child;
+    double* block;
+  };
+  std::vector<Named> poses;
+  for (auto& [name, block] : arm_poses_)
+    if (problem_.HasParameterBlock(block.data())) poses.push_back({"board", name, block.data()});
+  if (has_camera_) {
+    const FramePair last = rig_.CameraFrames();
+    poses.push_back({last.parent, last.child, camera_pose_.data()});
+  }
+  // The block is T_board_<arm>_tip; its covariance is converted to that of
+  // T_<arm>_tip_board below.
+  if (rig_.mount == Mount::kTargetOnArm && has_camera_)
+    poses.push_back({"board", rig_.CarrierTip(), board_tip_pose_.data()});
+  if (poses.empty()) return true;
+
+  ceres::Covariance::Options co;
+  co.null_space_rank = 0;
+  co.min_reciprocal_condition_number = 1e-14;
+  co.apply_loss_function = true;
+  std::vector<std::pair<const double*, const double*>> pairs;
+  for (size_t i = 0; i < poses.size(); ++i)
+    for (size_t j = i; j < poses.size(); ++j) pairs.push_back({poses[i].block, poses[j].block});
+  // Dense SVD (pseudo-inverse with a condition threshold) is cubic in the
+  // number of parameters; with many views a sparse QR is tried first, and
+  // the SVD, which also names a weak direction, decides when it fails.
+  std::unique_ptr<ceres::Covariance> covariance;
+  bool ok = false;
+  if (NumTangentParameters() > 150) {
+    co.algorithm_type = ceres::SPARSE_QR;
+    covariance = std::make_unique<ceres::Covariance>(co);
+    ok = covariance->Compute(pairs, &problem_);
+  }
+  if (!ok) {
+    co.algorithm_type = ceres::DENSE_SVD;
+    covariance = std::make_unique<ceres::Covariance>(co);
+    ok = covariance->Compute(pairs, &problem_);
+  }
+  if (!ok) {
+    // Name the weak direction from the information matrix of the poses.
+    ceres::Problem::EvaluateOptions eo;
+    for (const auto& p : poses) eo.parameter_blocks.push_back(p.block);
+    for (auto& [i, nu] : depth_nuisance_)
+      if (problem_.HasParameterBlock(nu.data()) && !problem_.IsParameterBlockConstant(nu.data()))
+        eo.parameter_blocks.push_back(nu.data());
+    for (auto& c : dot_corrections_)
+      if (problem_.HasParameterBlock(c.data()) && !problem_.IsParameterBlockConstant(c.data()))
+        eo.parameter_blocks.push_back(c.data());
+    ceres::CRSMatrix crs;
+    problem_.Evaluate(eo, nullptr, nullptr, nullptr, &crs);
+    Eigen::MatrixXd J = Eigen::MatrixXd::Zero(crs.num_rows, crs.num_cols);
+    for (int r = 0; r < crs.num_rows; ++r)
+      for (int k = crs.rows[r]; k < crs.rows[r + 1]; ++k) J(r, crs.cols[k]) = crs.values[k];
+    Eigen::SelfAdjointEigenSolver<Eigen::MatrixXd> eig(J.transpose() * J);
+    const Eigen::VectorXd v = eig.eigenvectors().col(0);
+    int best = 0;
+    v.head(6 * poses.size()).cwiseAbs().maxCoeff(&best);
+    std::ostringstream os;
+    os << "covariance is rank-deficient: the data do not determine the "
+       << DirectionName(poses[best / 6].parent, poses[best / 6].child, best % 6)
+       << " (smallest eigenvalue of the information " << eig.eigenvalues()[0] << ")";
+    *message = os.str();
+    return false;
+  }
+  std::vector<Matrix6d> cov(poses.size() * poses.size());
+  for (size_t i = 0; i < poses.size(); ++i)
+    for (size_t j = i; j < poses.size(); ++j) {
+      Eigen::Matrix<double, 6, 6, Eigen::RowMajor> C;
+      covariance->GetCovarianceBlockInTangentSpace(poses[i].block, poses[j].block, C.data());
+      cov[i * poses.size() + j] = C;
+      cov[j * poses.size() + i] = C.transpose();
+    }
+  for (size_t i = 0; i < poses.size(); ++i) {
+    for (auto& t : result->transforms) {
+      if (t.parent == poses[i].parent && t.child == poses[i].child)
+        t.covariance = cov[i * poses.size() + i];
+      if (t.parent == poses[i].child && t.child == poses[i].parent)  // inverted block
+        t.covariance =
+            InverseCovariance(BlockToPose(poses[i].block), cov[i * poses.size() + i]);
+    }
+  }
+  if (rig_.mount == Mount::kTargetOnArm) return true;  // no board-parented tools to relate
+  // Relative transforms between every pair of board-parented tools:
+  // T_a_b = T_board_a^-1 * T_board_b, with the cross-covariances.
+  result->relative_transforms.clear();
+  for (size_t i = 0; i < poses.size(); ++i)
+    for (size_t j = 0; j < poses.size(); ++j) {
+      if (i == j || poses[i].parent != "board" || poses[j].parent != "board") continue;
+      const Rigid3 T_board_a = BlockToPose(poses[i].block);
+      const Rigid3 T_board_b = BlockToPose(poses[j].block);
+      const Rigid3 T_a_board = T_board_a.inverse();
+      Matrix6d J_inv_part, J_b;
+      ComposeJacobians(T_a_board, T_board_b, &J_inv_part, &J_b);
+      const Matrix6d J_a = J_inv_part * InverseJacobian(T_board_a);
+      const Matrix6d C = J_a * cov[i * poses.size() + i] * J_a.transpose() +
+                         J_b * cov[j * poses.size() + j] * J_b.transpose() +
+                         J_a * cov[i * poses.size() + j] * J_b.transpose() +
+                         J_b * cov[j * poses.size() + i] * J_a.transpose();
+      TransformEstimate rel;
+      rel.parent = poses[i].child;
+      rel.child = poses[j].child;
+      rel.T_parent_child = T_a_board * T_board_b;
+      rel.covariance = C;
+      result->relative_transforms.push_back(rel);
+    }
+  return true;
+}
+
+}  // namespace touchcal

@@ -1,0 +1,758 @@
+// dVRK JSON, ROS launch and URDF exports and their parsers
+// (docs/exports.md). Numbers are written with the fewest digits that read
+// back to the same double, so a round trip is exact up to the quaternion /
+// matrix / rpy conversions.
+#include "src/core/text_util.h"
+#include "touchcal/exports.h"
+
+#include <yaml-cpp/yaml.h>
+
+#include <Eigen/SVD>
+#include <cctype>
+#include <charconv>
+#include <cmath>
+#include <deque>
+#include <map>
+#include <set>
+#include <sstream>
+#include <vector>
+
+#include "touchcal/errors.h"
+#include "src/io/yaml_io.h"
+
+namespace touchcal {
+
+namespace {
+
+using text::Trim;
+using text::ParseDouble;
+
+using yaml_io::FormatDouble;
+
+std::vector<std::string> Tokens(const std::string& s) {
+  std::vector<std::string> out;
+  std::istringstream in(s);
+  std::string t;
+  while (in >> t) out.push_back(t);
+  return out;
+}
+
+// ----- names
+// -------------------------------------------------------------------
+
+void CheckFrameName(const std::string& name, const std::string& what,
+                    const std::string& file) {
+  if (name.empty()) {
+    throw InputError(file, what, "is empty; frames need a name");
+  }
+  for (const char c : name) {
+    if (std::isspace(static_cast<unsigned char>(c)) || c == '"' || c == '<' ||
+        c == '>' || c == '&' || c == '\'' || c == '\\') {
+      throw InputError(file, what,
+                       "'" + name +
+                           "' contains a space, quote, backslash or XML "
+                           "character; ROS and URDF frame names cannot: "
+                           "rename it (e.g. --parent_name)");
+    }
+  }
+}
+
+// A ROS node / URDF joint name: letters, digits and underscores.
+std::string SafeName(const std::string& s) {
+  std::string out;
+  for (const char c : s) {
+    out += std::isalnum(static_cast<unsigned char>(c)) ? c : '_';
+  }
+  if (out.empty() || std::isdigit(static_cast<unsigned char>(out[0]))) {
+    out = "t_" + out;
+  }
+  return out;
+}
+
+std::string JsonString(const std::string& s) {
+  std::string out = "\"";
+  for (const char c : s) {
+    switch (c) {
+      case '"':
+        out += "\\\"";
+        break;
+      case '\\':
+        out += "\\\\";
+        break;
+      case '\n':
+        out += "\\n";
+        break;
+      case '\t':
+        out += "\\t";
+        break;
+      default:
+        if (static_cast<unsigned char>(c) < 0x20) {
+          char buf[8];
+          std::snprintf(buf, sizeof(buf), "\\u%04x", c);
+          out += buf;
+        } else {
+          out += c;
+        }
+    }
+  }
+  return out + "\"";
+}
+
+// ----- minimal XML: elements and attributes
+// ------------------------------------
+
+std::string StripXmlComments(const std::string& text) {
+  std::string out;
+  size_t pos = 0;
+  while (true) {
+    const size_t open = text.find("<!--", pos);
+    if (open == std::string::npos) return out + text.substr(pos);
+    out += text.substr(pos, open - pos);
+    const size_t close = text.find("-->", open + 4);
+    if (close == std::string::npos) return out;
+    pos = close + 3;
+  }
+}
+
+std::string XmlUnescape(const std::string& s) {
+  std::string out;
+  for (size_t i = 0; i < s.size(); ++i) {
+    if (s[i] == '&') {
+      const size_t semi = s.find(';', i);
+      if (semi != std::string::npos) {
+        const std::string ent = s.substr(i + 1, semi - i - 1);
+        const std::map<std::string, char> kEntities = {{"amp", '&'},
+                                                       {"lt", '<'},
+                                                       {"gt", '>'},
+                                                       {"quot", '"'},
+                                                       {"apos", '\''}};
+        const auto it = kEntities.find(ent);
+        if (it != kEntities.end()) {
+          out += it->second;
+          i = semi;
+          continue;
+        }
+      }
+    }
+    out += s[i];
+  }
+  return out;
+}
+
+struct XmlTag {
+  std::string name;
+  std::map<std::string, std::string> attributes;
+  size_t begin = 0, end = 0;  // [begin, end) of "<...>" in the text
+  bool self_closing = false;
+};
+
+// The start tags named name in text[from, to), in order.
+std::vector<XmlTag> FindTags(const std::string& text, const std::string& name,
+                             size_t from = 0, size_t to = std::string::npos) {
+  std::vector<XmlTag> tags;
+  if (to > text.size()) to = text.size();
+  size_t pos = from;
+  while (true) {
+    const size_t open = text.find("<" + name, pos);
+    if (open == std::string::npos || open >= to) break;
+    const size_t after = open + 1 + name.size();
+    if (after >= text.size() ||
+        !(std::isspace(static_cast<unsigned char>(text[after])) ||
+          text[after] == '>' || text[after] == '/')) {
+      pos = open + 1;
+      continue;
+    }
+    XmlTag tag;
+    tag.name = name;
+    tag.begin = open;
+    size_t i = after;
+    while (i < text.size()) {
+      while (i < text.size() &&
+             std::isspace(static_cast<unsigned char>(text[i])))
+        ++i;
+      if (i >= text.size()) break;
+      if (text[i] == '>') {
+        ++i;
+        break;
+      }
+      if (text[i] == '/' && i + 1 < text.size() && text[i + 1] == '>') {
+        tag.self_closing = true;
+        i += 2;
+        break;
+      }
+      size_t k = i;
+      while (k < text.size() && text[k] != '=' && text[k] != '>' &&
+             !std::isspace(static_cast<unsigned char>(text[k])))
+        ++k;
+      const std::string key = text.substr(i, k - i);
+      while (k < text.size() &&
+             std::isspace(static_cast<unsigned char>(text[k])))
+        ++k;
+      if (k < text.size() && text[k] == '=') {
+        ++k;
+        while (k < text.size() &&
+               std::isspace(static_cast<unsigned char>(text[k])))
+          ++k;
+        if (k < text.size() && (text[k] == '"' || text[k] == '\'')) {
+          const char q = text[k];
+          const size_t close = text.find(q, k + 1);
+          if (close == std::string::npos) break;
+          tag.attributes[key] = XmlUnescape(text.substr(k + 1, close - k - 1));
+          i = close + 1;
+          continue;
+        }
+      }
+      i = k + 1;  // a malformed attribute: skip it
+    }
+    tag.end = i;
+    tags.push_back(tag);
+    pos = i;
+  }
+  return tags;
+}
+
+std::string XmlAttribute(const std::string& s) {
+  std::string out;
+  for (const char c : s) {
+    switch (c) {
+      case '&':
+        out += "&amp;";
+        break;
+      case '<':
+        out += "&lt;";
+        break;
+      case '>':
+        out += "&gt;";
+        break;
+      case '"':
+        out += "&quot;";
+        break;
+      default:
+        out += c;
+    }
+  }
+  return out;
+}
+
+Rigid3 FromXyzQuaternion(const double v[7], const std::string& file,
+                         const std::string& field) {
+  Eigen::Quaterniond q(v[6], v[3], v[4], v[5]);
+  if (std::abs(q.norm() - 1.0) > 1e-3) {
+    throw InputError(file, field,
+                     "the quaternion (qx, qy, qz, qw) has norm " +
+                         std::to_string(q.norm()) +
+                         ", not 1; the order is x y z qx qy qz qw");
+  }
+  q.normalize();
+  return Rigid3(q, Eigen::Vector3d(v[0], v[1], v[2]));
+}
+
+std::string JoinNumbers(const Eigen::Vector3d& v) {
+  return FormatDouble(v.x()) + " " + FormatDouble(v.y()) + " " +
+         FormatDouble(v.z());
+}
+
+// Strips // and /* */ comments outside strings (jsoncpp accepts them).
+std::string StripJsonComments(const std::string& text) {
+  std::string out;
+  bool in_string = false;
+  for (size_t i = 0; i < text.size(); ++i) {
+    const char c = text[i];
+    if (in_string) {
+      out += c;
+      if (c == '\\' && i + 1 < text.size()) {
+        out += text[++i];
+      } else if (c == '"') {
+        in_string = false;
+      }
+      continue;
+    }
+    if (c == '"') {
+      in_string = true;
+      out += c;
+    } else if (c == '/' && i + 1 < text.size() && text[i + 1] == '/') {
+      while (i < text.size() && text[i] != '\n') ++i;
+      out += '\n';
+    } else if (c == '/' && i + 1 < text.size() && text[i + 1] == '*') {
+      const size_t close = text.find("*/", i + 2);
+      for (size_t k = i; k < (close == std::string::npos ? text.size() : close);
+           ++k) {
+        if (text[k] == '\n') out += '\n';  // keep line numbers
+      }
+      i = close == std::string::npos ? text.size() : close + 1;
+    } else {
+      out += c;
+    }
+  }
+  return out;
+}
+
+}  // namespace
+
+// ----- transforms
+// ------------------------------------------------------------------
+
+Rigid3 ResolveTransform(const Calibration& calibration,
+                        const std::string& parent, const std::string& child,
+                        const std::string& file) {
+  struct Edge {
+    std::string to;
+    Rigid3 T_from_to;
+  };
+  std::map<std::string, std::vector<Edge>> graph;
+  for (const TransformEstimate& e : calibration.transforms) {
+    graph[e.parent].push_back({e.child, e.T_parent_child});
+    graph[e.child].push_back({e.parent, e.T_parent_child.inverse()});
+  }
+  std::string frames;
+  for (const auto& [name, edges] : graph) {
+    frames += (frames.empty() ? "" : ", ") + name;
+  }
+  for (const std::string* f : {&parent, &child}) {
+    if (!graph.count(*f)) {
+      throw InputError(file, "transforms",
+                       "has no frame '" + *f + "'; its frames are " +
+                           (frames.empty() ? std::string("none") : frames));
+    }
+  }
+  if (parent == child) {
+    throw InputError(file, "transforms",
+                     "parent and child are both '" + parent +
+                         "'; choose two different frames");
+  }
+  // Breadth-first: the shortest chain, T_parent_x accumulated on the way.
+  std::map<std::string, Rigid3> reached;
+  reached[parent] = Rigid3::Identity();
+  std::deque<std::string> queue = {parent};
+  while (!queue.empty()) {
+    const std::string at = queue.front();
+    queue.pop_front();
+    if (at == child) return reached.at(at);
+    for (const Edge& e : graph.at(at)) {
+      if (reached.count(e.to)) continue;
+      reached[e.to] = reached.at(at) * e.T_from_to;
+      queue.push_back(e.to);
+    }
+  }
+  throw InputError(file, "transforms",
+                   "no chain of transforms joins '" + parent + "' and '" +
+                       child + "' (frames: " + frames + ")");
+}
+
+Rigid3 DvrkCameraFlip() {
+  return Rigid3(Eigen::Quaterniond(0.0, 0.0, 0.0, 1.0),
+                Eigen::Vector3d::Zero());
+}
+
+Rigid3 ApplyDvrkCameraFlip(const Rigid3& T, bool parent_is_camera,
+                           bool child_is_camera) {
+  Rigid3 out = T;
+  if (parent_is_camera) out = DvrkCameraFlip() * out;
+  if (child_is_camera) out = out * DvrkCameraFlip();
+  return out;
+}
+
+// ----- rpy
+// ---------------------------------------------------------------------------
+//
+// R = Rz(y) Ry(p) Rx(r) =
+//   [cy cp, cy sp sr - sy cr, cy sp cr + sy sr]
+//   [sy cp, sy sp sr + cy cr, sy sp cr - cy sr]
+//   [  -sp,            cp sr,            cp cr]
+// yaw from the first column (undefined only when cp = 0, where any yaw
+// works); then M = Rz(-yaw) R = Ry(p) Rx(r) = [cp, sp sr, sp cr; 0, cr, -sr;
+// -sp, cp sr, cp cr], from which pitch (first column) and roll (second row)
+// are read with entries of size 1, so the result reproduces R to rounding
+// error even at the gimbal lock.
+
+Eigen::Vector3d RotationToRpy(const Eigen::Matrix3d& R) {
+  const double yaw = std::atan2(R(1, 0), R(0, 0));
+  const Eigen::Matrix3d M =
+      Eigen::AngleAxisd(-yaw, Eigen::Vector3d::UnitZ()).toRotationMatrix() * R;
+  const double pitch = std::atan2(-M(2, 0), M(0, 0));
+  const double roll = std::atan2(-M(1, 2), M(1, 1));
+  return Eigen::Vector3d(roll, pitch, yaw);
+}
+
+Eigen::Matrix3d RpyToRotation(const Eigen::Vector3d& rpy) {
+  return (Eigen::AngleAxisd(rpy.z(), Eigen::Vector3d::UnitZ()) *
+          Eigen::AngleAxisd(rpy.y(), Eigen::Vector3d::UnitY()) *
+          Eigen::AngleAxisd(rpy.x(), Eigen::Vector3d::UnitX()))
+      .toRotationMatrix();
+}
+
+// ----- dVRK
+// --------------------------------------------------------------------------
+
+std::string DvrkBaseFrameToJson(const DvrkBaseFrame& frame, DvrkKeys keys) {
+  const bool console = keys == DvrkKeys::kConsole;
+  std::ostringstream out;
+  out << "{\n  \"" << (console ? "base-frame" : "base_frame") << "\": {\n"
+      << "    \"" << (console ? "reference-frame" : "reference_frame")
+      << "\": " << JsonString(frame.reference_frame) << ",\n"
+      << "    \"transform\": [";
+  for (int r = 0; r < 4; ++r) {
+    out << (r ? ",\n                  [" : "[");
+    for (int c = 0; c < 4; ++c) {
+      out << (c ? ", " : "") << FormatDouble(frame.transform(r, c));
+    }
+    out << "]";
+  }
+  out << "]\n  }\n}\n";
+  return out.str();
+}
+
+DvrkBaseFrame DvrkBaseFrameFromJson(const std::string& text,
+                                    const std::string& file) {
+  std::string body = Trim(StripJsonComments(text));
+  // A bare "base-frame": {...} member, as pasted into a console file.
+  if (!body.empty() && body[0] != '{') body = "{" + body + "}";
+  const yaml_io::Reader r(file);
+  YAML::Node root;
+  try {
+    root = r.Parse(body);
+  } catch (const InputError& e) {
+    throw InputError(file, "", std::string("is not valid JSON: ") + e.what());
+  }
+  if (!root.IsMap()) {
+    r.Fail(root, "",
+           "expected a JSON object with a \"base-frame\" member "
+           "{\"reference-frame\": ..., \"transform\": [[...4x4...]]}");
+  }
+  const char* block_key =
+      yaml_io::Reader::Has(root, "base-frame")
+          ? "base-frame"
+          : (yaml_io::Reader::Has(root, "base_frame") ? "base_frame" : nullptr);
+  if (!block_key) {
+    r.Fail(root, "base-frame",
+           "missing; expected {\"base-frame\": {\"reference-frame\": "
+           "\"camera\", \"transform\": [[...], [...], [...], [...]]}}");
+  }
+  const YAML::Node block = root[block_key];
+  r.ExpectMap(block, block_key);
+  const std::string path(block_key);
+  if (!yaml_io::Reader::Has(block, "transform")) {
+    if (yaml_io::Reader::Has(block, "component")) {
+      r.Fail(block, path,
+             "is a moving base frame (component/interface), not a fixed "
+             "transform; there is nothing to read");
+    }
+    r.Fail(block, path + ".transform", "missing; expected a 4x4 matrix");
+  }
+  DvrkBaseFrame out;
+  const bool console = path == "base-frame";
+  const char* ref_key =
+      yaml_io::Reader::Has(block, "reference-frame")
+          ? "reference-frame"
+          : (yaml_io::Reader::Has(block, "reference_frame") || !console
+                 ? "reference_frame"
+                 : "reference-frame");
+  out.reference_frame = r.String(
+      r.Required(block, path, ref_key, "the name of the reference frame"),
+      path + "." + ref_key);
+  const YAML::Node m = block["transform"];
+  const std::string mpath = path + ".transform";
+  if (!m.IsSequence() || m.size() != 4) {
+    r.Fail(m, mpath, "expected a 4x4 matrix: 4 rows of 4 numbers");
+  }
+  for (int i = 0; i < 4; ++i) {
+    const std::vector<double> row =
+        r.Doubles(m[i], yaml_io::Index(mpath, i), 4);
+    for (int j = 0; j < 4; ++j) out.transform(i, j) = row[j];
+  }
+  const Eigen::Matrix3d R = out.transform.topLeftCorner<3, 3>();
+  const double ortho =
+      (R.transpose() * R - Eigen::Matrix3d::Identity()).cwiseAbs().maxCoeff();
+  if (ortho > 1e-6 || R.determinant() < 0) {
+    r.Fail(m, mpath,
+           "its upper-left 3x3 block is not a rotation (|R^T R - I| = " +
+               std::to_string(ortho) +
+               ", det = " + std::to_string(R.determinant()) +
+               "); the matrix must be a rigid transform");
+  }
+  const Eigen::RowVector4d last = out.transform.row(3);
+  if ((last - Eigen::RowVector4d(0, 0, 0, 1)).cwiseAbs().maxCoeff() > 1e-9) {
+    r.Fail(m[3], yaml_io::Index(mpath, 3), "the last row must be [0, 0, 0, 1]");
+  }
+  if (out.transform.topRightCorner<3, 1>().norm() > 10.0) {
+    r.Fail(m, mpath,
+           "the translation is longer than 10 m; looks like millimetres: the "
+           "dVRK uses metres");
+  }
+  return out;
+}
+
+// ----- ROS
+// ---------------------------------------------------------------------------
+
+std::string RosStaticTransformLaunch(const NamedTransform& t,
+                                     RosVersion version,
+                                     const std::string& node_name) {
+  CheckFrameName(t.parent, "parent", "export");
+  CheckFrameName(t.child, "child", "export");
+  const std::string name =
+      SafeName(node_name.empty() ? t.parent + "_to_" + t.child : node_name);
+  const Eigen::Vector3d& p = t.T_parent_child.t;
+  const Eigen::Quaterniond& q = t.T_parent_child.q;
+  std::ostringstream out;
+  out << "<launch>\n"
+      << "  <!-- touchcal: T_" << t.parent << "_" << t.child << ", the pose of "
+      << t.child << " in " << t.parent << " (p_" << t.parent << " = T p_"
+      << t.child << "); metres, quaternion x y z w. -->\n";
+  if (version == RosVersion::kRos1) {
+    out << "  <node pkg=\"tf2_ros\" type=\"static_transform_publisher\" "
+           "name=\""
+        << name << "\"\n        args=\"" << JoinNumbers(p) << " "
+        << FormatDouble(q.x()) << " " << FormatDouble(q.y()) << " "
+        << FormatDouble(q.z()) << " " << FormatDouble(q.w()) << " "
+        << XmlAttribute(t.parent) << " " << XmlAttribute(t.child) << "\"/>\n";
+  } else {
+    out << "  <node pkg=\"tf2_ros\" exec=\"static_transform_publisher\" "
+           "name=\""
+        << name << "\"\n        args=\"--x " << FormatDouble(p.x()) << " --y "
+        << FormatDouble(p.y()) << " --z " << FormatDouble(p.z()) << " --qx "
+        << FormatDouble(q.x()) << " --qy " << FormatDouble(q.y()) << " --qz "
+        << FormatDouble(q.z()) << " --qw " << FormatDouble(q.w())
+        << " --frame-id " << XmlAttribute(t.parent) << " --child-frame-id "
+        << XmlAttribute(t.child) << "\"/>\n";
+  }
+  out << "</launch>\n";
+  return out.str();
+}
+
+NamedTransform ParseRosStaticTransformLaunch(const std::string& text,
+                                             const std::string& file) {
+  const std::string xml = StripXmlComments(text);
+  const XmlTag* node = nullptr;
+  const std::vector<XmlTag> nodes = FindTags(xml, "node");
+  for (const XmlTag& n : nodes) {
+    const auto type = n.attributes.find("type");
+    const auto exec = n.attributes.find("exec");
+    if ((type != n.attributes.end() &&
+         type->second == "static_transform_publisher") ||
+        (exec != n.attributes.end() &&
+         exec->second == "static_transform_publisher")) {
+      node = &n;
+      break;
+    }
+  }
+  if (!node) {
+    throw InputError(file, "node",
+                     "no <node ... type=\"static_transform_publisher\"> (ROS "
+                     "1) or exec=\"static_transform_publisher\" (ROS 2)");
+  }
+  const auto args_it = node->attributes.find("args");
+  if (args_it == node->attributes.end()) {
+    throw InputError(file, "node.args",
+                     "missing; expected args=\"x y z qx qy qz qw parent "
+                     "child\"");
+  }
+  const std::vector<std::string> a = Tokens(args_it->second);
+  const std::string field = "node.args";
+  auto number = [&](const std::string& s, const std::string& what) {
+    double v = 0;
+    if (!ParseDouble(s, &v)) {
+      throw InputError(file, field,
+                       what + " '" + s +
+                           "' is not a number; expected x y z "
+                           "qx qy qz qw parent child");
+    }
+    return v;
+  };
+  NamedTransform out;
+  const bool named = !a.empty() && a[0].rfind("--", 0) == 0;
+  if (named) {
+    // ROS 2: --x .. --qw .. or --roll --pitch --yaw, --frame-id,
+    // --child-frame-id; missing numbers default to 0 (identity rotation).
+    std::map<std::string, std::string> kv;
+    for (size_t i = 0; i < a.size(); ++i) {
+      if (a[i].rfind("--", 0) != 0 || i + 1 >= a.size()) {
+        throw InputError(file, field,
+                         "'" + a[i] + "' is not a --name value pair");
+      }
+      kv[a[i].substr(2)] = a[i + 1];
+      ++i;
+    }
+    auto get = [&](const char* key, double def) {
+      const auto it = kv.find(key);
+      return it == kv.end() ? def : number(it->second, std::string("--") + key);
+    };
+    const bool has_quat =
+        kv.count("qx") || kv.count("qy") || kv.count("qz") || kv.count("qw");
+    const bool has_rpy =
+        kv.count("roll") || kv.count("pitch") || kv.count("yaw");
+    if (has_quat && has_rpy) {
+      throw InputError(file, field,
+                       "gives both a quaternion and roll/pitch/yaw; give one");
+    }
+    if (!kv.count("frame-id") || !kv.count("child-frame-id")) {
+      throw InputError(file, field,
+                       "needs --frame-id PARENT and --child-frame-id CHILD");
+    }
+    out.parent = kv.at("frame-id");
+    out.child = kv.at("child-frame-id");
+    const Eigen::Vector3d p(get("x", 0), get("y", 0), get("z", 0));
+    if (has_rpy) {
+      out.T_parent_child = Rigid3(
+          RpyToRotation({get("roll", 0), get("pitch", 0), get("yaw", 0)}), p);
+    } else {
+      const double v[7] = {p.x(),        p.y(),        p.z(),
+                           get("qx", 0), get("qy", 0), get("qz", 0),
+                           get("qw", 1)};
+      out.T_parent_child = FromXyzQuaternion(v, file, field);
+    }
+    return out;
+  }
+  // Positional: x y z qx qy qz qw parent child [period] or
+  // x y z yaw pitch roll parent child [period].
+  size_t n = a.size();
+  double dummy = 0;
+  const bool trailing_period = n >= 1 && ParseDouble(a[n - 1], &dummy);
+  if (trailing_period) --n;
+  if (n != 9 && n != 8) {
+    throw InputError(file, field,
+                     "has " + std::to_string(a.size()) +
+                         " values; expected x y z qx qy qz qw parent child "
+                         "(or x y z yaw pitch roll parent child)");
+  }
+  out.parent = a[n - 2];
+  out.child = a[n - 1];
+  const Eigen::Vector3d p(number(a[0], "x"), number(a[1], "y"),
+                          number(a[2], "z"));
+  if (n == 9) {
+    const double v[7] = {p.x(),
+                         p.y(),
+                         p.z(),
+                         number(a[3], "qx"),
+                         number(a[4], "qy"),
+                         number(a[5], "qz"),
+                         number(a[6], "qw")};
+    out.T_parent_child = FromXyzQuaternion(v, file, field);
+  } else {
+    const double yaw = number(a[3], "yaw"), pitch = number(a[4], "pitch"),
+                 roll = number(a[5], "roll");
+    out.T_parent_child = Rigid3(RpyToRotation({roll, pitch, yaw}), p);
+  }
+  return out;
+}
+
+// ----- URDF
+// --------------------------------------------------------------------------
+
+std::string UrdfFixedJoint(const NamedTransform& t,
+                           const std::string& joint_name) {
+  CheckFrameName(t.parent, "parent", "export");
+  CheckFrameName(t.child, "child", "export");
+  const std::string name =
+      SafeName(joint_name.empty() ? t.parent + "_to_" + t.child : joint_name);
+  const Eigen::Vector3d rpy = RotationToRpy(t.T_parent_child.rotation());
+  std::ostringstream out;
+  out << "<!-- touchcal: T_" << t.parent << "_" << t.child << ", the frame of "
+      << t.child << " in " << t.parent
+      << "; metres, rpy in radians, fixed axes: R = Rz(yaw) Ry(pitch) "
+         "Rx(roll). -->\n"
+      << "<joint name=\"" << name << "\" type=\"fixed\">\n"
+      << "  <parent link=\"" << XmlAttribute(t.parent) << "\"/>\n"
+      << "  <child link=\"" << XmlAttribute(t.child) << "\"/>\n"
+      << "  <origin xyz=\"" << JoinNumbers(t.T_parent_child.t) << "\" rpy=\""
+      << JoinNumbers(rpy) << "\"/>\n"
+      << "</joint>\n";
+  return out.str();
+}
+
+NamedTransform ParseUrdfFixedJoint(const std::string& text,
+                                   const std::string& file) {
+  const std::string xml = StripXmlComments(text);
+  const std::vector<XmlTag> joints = FindTags(xml, "joint");
+  if (joints.empty()) {
+    throw InputError(file, "joint", "no <joint> element");
+  }
+  const XmlTag& joint = joints[0];
+  const size_t close =
+      joint.self_closing ? joint.end : xml.find("</joint>", joint.end);
+  const size_t end = close == std::string::npos ? xml.size() : close;
+  auto link = [&](const char* tag) {
+    const std::vector<XmlTag> t = FindTags(xml, tag, joint.end, end);
+    if (t.empty() || !t[0].attributes.count("link")) {
+      throw InputError(
+          file, std::string("joint.") + tag,
+          std::string("missing; expected <") + tag + " link=\"NAME\"/>");
+    }
+    return t[0].attributes.at("link");
+  };
+  NamedTransform out;
+  out.parent = link("parent");
+  out.child = link("child");
+  const std::vector<XmlTag> origins = FindTags(xml, "origin", joint.end, end);
+  Eigen::Vector3d xyz = Eigen::Vector3d::Zero(), rpy = Eigen::Vector3d::Zero();
+  if (!origins.empty()) {
+    auto triple = [&](const char* key, Eigen::Vector3d* v) {
+      const auto it = origins[0].attributes.find(key);
+      if (it == origins[0].attributes.end()) return;  // URDF default: 0 0 0
+      const std::vector<std::string> n = Tokens(it->second);
+      if (n.size() != 3 || !ParseDouble(n[0], &v->x()) ||
+          !ParseDouble(n[1], &v->y()) || !ParseDouble(n[2], &v->z())) {
+        throw InputError(file, std::string("joint.origin.") + key,
+                         "'" + it->second + "': expected three numbers");
+      }
+    };
+    triple("xyz", &xyz);
+    triple("rpy", &rpy);
+  }
+  out.T_parent_child = Rigid3(RpyToRotation(rpy), xyz);
+  return out;
+}
+
+// ----- the tool
+// ---------------------------------------------------------------------
+
+std::string ExportCalibration(const Calibration& calibration,
+                              const ExportOptions& options,
+                              const std::string& file) {
+  std::string parent = options.parent, child = options.child;
+  if (parent.empty() != child.empty()) {
+    throw InputError("--parent/--child", "",
+                     "give both frames (or neither, for a calibration with a "
+                     "single transform)");
+  }
+  if (parent.empty()) {
+    if (calibration.transforms.size() != 1) {
+      std::string pairs;
+      for (const TransformEstimate& e : calibration.transforms) {
+        pairs += (pairs.empty() ? "" : ", ") + e.parent + " -> " + e.child;
+      }
+      throw InputError(file, "transforms",
+                       "has " + std::to_string(calibration.transforms.size()) +
+                           " transforms (" + pairs +
+                           "); choose one with --parent and --child");
+    }
+    parent = calibration.transforms[0].parent;
+    child = calibration.transforms[0].child;
+  }
+  const Rigid3 T = ResolveTransform(calibration, parent, child, file);
+  NamedTransform named;
+  named.parent = options.parent_name.empty() ? parent : options.parent_name;
+  named.child = options.child_name.empty() ? child : options.child_name;
+  named.T_parent_child = T;
+  const std::string node = options.node_name;
+  if (options.format == "dvrk-json") {
+    DvrkBaseFrame frame;
+    frame.reference_frame = named.parent;
+    frame.transform =
+        ApplyDvrkCameraFlip(T, parent == "camera", child == "camera").matrix();
+    return DvrkBaseFrameToJson(frame, options.dvrk_keys);
+  }
+  if (options.format == "ros-launch") {
+    return RosStaticTransformLaunch(named, RosVersion::kRos1, node);
+  }
+  if (options.format == "ros2-launch") {
+    return RosStaticTransformLaunch(named, RosVersion::kRos2, node);
+  }
+  if (options.format == "urdf") return UrdfFixedJoint(named, node);
+  throw InputError("--format", "",
+                   "'" + options.format +
+                       "' is not an export format; expected dvrk-json, "
+                       "ros-launch, ros2-launch or urdf");
+}
+
+}  // namespace touchcal

@@ -1,0 +1,1217 @@
+// Reading, validating and writing touchcal-session/1 (docs/session-format.md).
+//
+// The parser checks everything it can without images: types, required
+// fields, finiteness, plausible units (metres, not millimetres), references
+// between parts (dot ids, arm names, the camera mount) and that every image
+// path stays inside the session folder and exists. Every error is an
+// InputError naming the file, the field path (arms[1].touches[3].dot) and the
+// line, and says what was expected.
+#include "touchcal/session.h"
+
+#include <algorithm>
+#include <cmath>
+#include <cstdint>
+#include <cstdio>
+#include <fstream>
+#include <limits>
+#include <map>
+#include <opencv2/aruco.hpp>
+#include <opencv2/imgproc.hpp>
+#include <set>
+#include <sstream>
+
+#include "touchcal/errors.h"
+#include "touchcal/file_util.h"
+#include "touchcal/png_io.h"
+#include "src/io/yaml_io.h"
+
+namespace touchcal {
+
+namespace fs = std::filesystem;
+using yaml_io::Index;
+using yaml_io::Join;
+using yaml_io::Reader;
+
+namespace {
+
+constexpr char kSessionFormat[] = "touchcal-session/1";
+constexpr char kInMemoryFile[] = "<in-memory session>";
+
+// Anything farther than this from its frame's origin is not on a surgical
+// robot's workspace: it is almost certainly a length in millimetres.
+constexpr double kMaxDistance = 10.0;  // m
+
+struct DictionaryName {
+  const char* name;
+  int id;
+};
+
+const std::vector<DictionaryName>& Dictionaries() {
+  static const std::vector<DictionaryName> kNames = {
+      {"DICT_4X4_50", cv::aruco::DICT_4X4_50},
+      {"DICT_4X4_100", cv::aruco::DICT_4X4_100},
+      {"DICT_4X4_250", cv::aruco::DICT_4X4_250},
+      {"DICT_4X4_1000", cv::aruco::DICT_4X4_1000},
+      {"DICT_5X5_50", cv::aruco::DICT_5X5_50},
+      {"DICT_5X5_100", cv::aruco::DICT_5X5_100},
+      {"DICT_5X5_250", cv::aruco::DICT_5X5_250},
+      {"DICT_5X5_1000", cv::aruco::DICT_5X5_1000},
+      {"DICT_6X6_50", cv::aruco::DICT_6X6_50},
+      {"DICT_6X6_100", cv::aruco::DICT_6X6_100},
+      {"DICT_6X6_250", cv::aruco::DICT_6X6_250},
+      {"DICT_6X6_1000", cv::aruco::DICT_6X6_1000},
+      {"DICT_7X7_50", cv::aruco::DICT_7X7_50},
+      {"DICT_7X7_100", cv::aruco::DICT_7X7_100},
+      {"DICT_7X7_250", cv::aruco::DICT_7X7_250},
+      {"DICT_7X7_1000", cv::aruco::DICT_7X7_1000},
+      {"DICT_ARUCO_ORIGINAL", cv::aruco::DICT_ARUCO_ORIGINAL},
+      {"DICT_APRILTAG_16h5", cv::aruco::DICT_APRILTAG_16h5},
+      {"DICT_APRILTAG_25h9", cv::aruco::DICT_APRILTAG_25h9},
+      {"DICT_APRILTAG_36h10", cv::aruco::DICT_APRILTAG_36h10},
+      {"DICT_APRILTAG_36h11", cv::aruco::DICT_APRILTAG_36h11},
+  };
+  return kNames;
+}
+
+std::string Num(double v) {
+  char buf[64];
+  std::snprintf(buf, sizeof(buf), "%.6g", v);
+  return buf;
+}
+
+std::string JoinIds(const std::vector<int>& ids) {
+  std::string s;
+  for (size_t i = 0; i < ids.size(); ++i) {
+    if (i) s += ", ";
+    if (i == 12) return s + "...";
+    s += std::to_string(ids[i]);
+  }
+  return s;
+}
+
+std::string SessionFile(const Session& session) {
+  return session.dir.empty() ? std::string(kInMemoryFile)
+                             : (session.dir / "session.yaml").string();
+}
+
+// ---------------------------------------------------------------------------
+// Parser.
+
+class SessionParser {
+ public:
+  SessionParser(std::string file, fs::path dir, bool check_files)
+      : r_(std::move(file)), dir_(std::move(dir)), check_files_(check_files) {}
+
+  Session Parse(const std::string& text) {
+    const YAML::Node root = r_.Parse(text);
+    if (!root.IsDefined() || root.IsNull()) {
+      r_.Fail(root, "",
+              "the file is empty; expected a touchcal session starting with "
+              "'format: touchcal-session/1'");
+    }
+    r_.ExpectMap(root, "");
+    Session s;
+    s.dir = dir_;
+    s.format = ParseFormat(root);
+    if (Reader::Has(root, "name")) s.name = r_.String(root["name"], "name");
+    s.board = ParseBoard(r_.Required(
+        root, "", "board", "a map with marker, dots and optional top"));
+    CheckNotBothMoving(root, s.board);
+    ParseArms(root, &s);
+    CheckBoardMount(root, s);
+    if (Reader::Has(root, "camera")) s.camera = ParseCamera(root["camera"], s);
+    ParseViews(root, &s);
+    return s;
+  }
+
+ private:
+  std::string ParseFormat(const YAML::Node& root) {
+    if (!Reader::Has(root, "format")) {
+      r_.Fail(root, "format",
+              "missing required field; a session file starts with "
+              "'format: touchcal-session/1'");
+    }
+    const std::string format = r_.String(root["format"], "format");
+    if (format == kSessionFormat) return format;
+    std::string why;
+    if (format.rfind("touchcal-calibration/", 0) == 0) {
+      why =
+          "this is a calibration file, not a session; pass the session "
+          "folder or its session.yaml";
+    } else if (format.rfind("touchcal-session/", 0) == 0) {
+      why = "this version is not supported; this touchcal reads " +
+            std::string(kSessionFormat);
+    } else {
+      why = "expected 'touchcal-session/1'";
+    }
+    r_.Fail(root["format"], "format", "'" + format + "': " + why);
+  }
+
+  double Positive(const YAML::Node& node, const std::string& field,
+                  const std::string& unit_hint) {
+    const double v = r_.Double(node, field);
+    if (!(v > 0)) {
+      r_.Fail(node, field,
+              "is " + Num(v) + "; must be > 0 (" + unit_hint + ")");
+    }
+    return v;
+  }
+
+  // A positive length that must be below max_m; larger values are reported
+  // as millimetres.
+  double Length(const YAML::Node& node, const std::string& field, double max_m,
+                const std::string& hint) {
+    const double v = Positive(node, field, hint);
+    if (v > max_m) {
+      r_.Fail(node, field,
+              "is " + Num(v) + " m, larger than " + Num(max_m) +
+                  " m; looks like millimetres; the format uses metres "
+                  "(divide by 1000)");
+    }
+    return v;
+  }
+
+  Eigen::Vector3d Point(const YAML::Node& node, const std::string& field,
+                        const std::string& origin) {
+    const Eigen::Vector3d p = r_.Vector3(node, field);
+    if (p.norm() > kMaxDistance) {
+      r_.Fail(node, field,
+              "is " + Num(p.norm()) + " m from " + origin +
+                  "; looks like millimetres; the format uses metres (divide "
+                  "by 1000)");
+    }
+    return p;
+  }
+
+  Marker ParseMarker(const YAML::Node& node) {
+    const std::string path = "board.marker";
+    r_.ExpectMap(node, path);
+    Marker m;
+    const YAML::Node dict =
+        r_.Required(node, path, "dictionary",
+                    "an OpenCV dictionary name, e.g. DICT_4X4_50");
+    m.dictionary = r_.String(dict, Join(path, "dictionary"));
+    const int dict_id = ArucoDictionaryId(m.dictionary);
+    if (dict_id < 0) {
+      std::string names;
+      for (const auto& d : Dictionaries()) {
+        names += names.empty() ? "" : ", ";
+        names += d.name;
+      }
+      r_.Fail(dict, Join(path, "dictionary"),
+              "'" + m.dictionary +
+                  "' is not an OpenCV predefined dictionary; expected one "
+                  "of " +
+                  names);
+    }
+    const YAML::Node id =
+        r_.Required(node, path, "id", "the marker's id in its dictionary");
+    m.id = r_.Int(id, Join(path, "id"));
+    const int size =
+        cv::aruco::getPredefinedDictionary(dict_id)->bytesList.rows;
+    if (m.id < 0 || m.id >= size) {
+      r_.Fail(id, Join(path, "id"),
+              "is " + std::to_string(m.id) + "; " + m.dictionary +
+                  " has ids 0 to " + std::to_string(size - 1));
+    }
+    m.size = Length(r_.Required(node, path, "size",
+                                "the side of the black square in metres, "
+                                "e.g. 0.030"),
+                    Join(path, "size"), 1.0,
+                    "side of the black square in metres, e.g. 0.030");
+    return m;
+  }
+
+  // A dictionary name from the list of OpenCV's predefined ones.
+  std::string Dictionary(const YAML::Node& node, const std::string& field) {
+    const std::string name = r_.String(node, field);
+    if (ArucoDictionaryId(name) < 0) {
+      std::string names;
+      for (const auto& d : Dictionaries()) {
+        names += names.empty() ? "" : ", ";
+        names += d.name;
+      }
+      r_.Fail(node, field,
+              "'" + name +
+                  "' is not an OpenCV predefined dictionary; expected one "
+                  "of " +
+                  names);
+    }
+    return name;
+  }
+
+  // [nx, ny]: two positive integers.
+  void Counts(const YAML::Node& node, const std::string& field, int min,
+              const std::string& what, int* nx, int* ny) {
+    if (!node.IsSequence() || node.size() != 2) {
+      r_.Fail(node, field, "expected two integers [nx, ny]: " + what);
+    }
+    *nx = r_.Int(node[0], Index(field, 0));
+    *ny = r_.Int(node[1], Index(field, 1));
+    if (*nx < min || *ny < min || *nx > 1000 || *ny > 1000) {
+      r_.Fail(node, field,
+              "is [" + std::to_string(*nx) + ", " + std::to_string(*ny) +
+                  "]; each must be " + std::to_string(min) + " to 1000 (" +
+                  what + ")");
+    }
+  }
+
+  Target ParseTarget(const YAML::Node& node) {
+    const std::string path = "board.target";
+    r_.ExpectMap(node, path);
+    Target t;
+    const YAML::Node type = r_.Required(
+        node, path, "type", "one of chessboard, charuco, aruco-grid");
+    t.type = r_.String(type, Join(path, "type"));
+    const std::string length_hint = "a length in metres, e.g. 0.025";
+    auto length = [&](const char* key, const std::string& what) {
+      return Length(r_.Required(node, path, key, what + " in metres"),
+                    Join(path, key), 1.0, length_hint);
+    };
+    auto dictionary = [&]() {
+      t.dictionary = Dictionary(
+          r_.Required(node, path, "dictionary",
+                      "the markers' OpenCV dictionary, e.g. DICT_6X6_250"),
+          Join(path, "dictionary"));
+      if (Reader::Has(node, "first_id")) {
+        t.first_id = r_.Int(node["first_id"], Join(path, "first_id"));
+        if (t.first_id < 0) {
+          r_.Fail(node["first_id"], Join(path, "first_id"),
+                  "is negative; marker ids start at 0");
+        }
+      }
+    };
+    if (t.type == "chessboard") {
+      Counts(r_.Required(node, path, "inner_corners",
+                         "[corners per row, rows] of inner corners, e.g. "
+                         "[9, 6]"),
+             Join(path, "inner_corners"), 2,
+             "inner corners per row and per column", &t.nx, &t.ny);
+      t.square = length("square", "the side of one square");
+    } else if (t.type == "charuco") {
+      Counts(r_.Required(node, path, "squares",
+                         "[squares along x, squares along y], e.g. [5, 7]"),
+             Join(path, "squares"), 2, "squares along x and y", &t.nx, &t.ny);
+      t.square = length("square", "the side of one square");
+      t.marker = length("marker", "the side of one marker");
+      if (!(t.marker < t.square)) {
+        r_.Fail(node["marker"], Join(path, "marker"),
+                "is " + Num(t.marker) + " m, not smaller than the square (" +
+                    Num(t.square) +
+                    " m); a ChArUco marker sits inside its "
+                    "white square");
+      }
+      dictionary();
+    } else if (t.type == "aruco-grid") {
+      Counts(r_.Required(node, path, "markers",
+                         "[markers along x, markers along y], e.g. [4, 3]"),
+             Join(path, "markers"), 1, "markers along x and y", &t.nx, &t.ny);
+      t.marker = length("marker", "the side of one marker");
+      t.separation = length("separation", "the gap between markers");
+      dictionary();
+    } else {
+      r_.Fail(type, Join(path, "type"),
+              "'" + t.type +
+                  "' is not a target type; expected chessboard, charuco or "
+                  "aruco-grid (a single ArUco or AprilTag marker is "
+                  "board.marker instead)");
+    }
+    if (!t.dictionary.empty()) {
+      const int size =
+          cv::aruco::getPredefinedDictionary(ArucoDictionaryId(t.dictionary))
+              ->bytesList.rows;
+      const int needed = t.type == "charuco" ? (t.nx * t.ny) / 2 : t.nx * t.ny;
+      if (t.first_id + needed > size) {
+        r_.Fail(node, path,
+                "needs marker ids " + std::to_string(t.first_id) + " to " +
+                    std::to_string(t.first_id + needed - 1) + " but " +
+                    t.dictionary + " has ids 0 to " + std::to_string(size - 1) +
+                    "; use a larger dictionary or a smaller first_id");
+      }
+    }
+    return t;
+  }
+
+  Board ParseBoard(const YAML::Node& node) {
+    r_.ExpectMap(node, "board");
+    Board b;
+    const bool has_marker = Reader::Has(node, "marker");
+    const bool has_target = Reader::Has(node, "target");
+    if (has_marker && has_target) {
+      r_.Fail(node["target"], "board.target",
+              "the board has both marker and target; give exactly one: "
+              "marker for the single ArUco/AprilTag marker, target for a "
+              "chessboard, ChArUco or ArUco grid");
+    }
+    if (has_target) {
+      b.target = ParseTarget(node["target"]);
+    } else {
+      b.marker = ParseMarker(r_.Required(
+          node, "board", "marker",
+          "{dictionary: DICT_4X4_50, id: 0, size: 0.030} (or target: for a "
+          "chessboard, ChArUco or ArUco grid)"));
+    }
+    if (Reader::Has(node, "mount")) {
+      b.mount = r_.String(node["mount"], "board.mount");
+      // The arm is checked once the arms are known (CheckMounts).
+    }
+    const YAML::Node dots = Reader::Optional(node, "dots");
+    if (dots.IsDefined() && !dots.IsNull()) {
+      r_.ExpectSequence(dots, "board.dots");
+    }
+    std::map<int, size_t> seen;
+    const size_t num_dots = dots.IsSequence() ? dots.size() : 0;
+    for (size_t i = 0; i < num_dots; ++i) {
+      const std::string path = Index("board.dots", i);
+      const YAML::Node d = dots[i];
+      r_.ExpectMap(d, path);
+      Dot dot;
+      const YAML::Node id = r_.Required(d, path, "id", "an integer dot id");
+      dot.id = r_.Int(id, Join(path, "id"));
+      dot.xyz = Point(r_.Required(d, path, "xyz",
+                                  "the dot centre [x, y, z] in the board "
+                                  "frame, metres"),
+                      Join(path, "xyz"), "the board centre");
+      const auto [it, inserted] = seen.emplace(dot.id, i);
+      if (!inserted) {
+        r_.Fail(id, Join(path, "id"),
+                "dot id " + std::to_string(dot.id) + " is also used by " +
+                    Index("board.dots", it->second) +
+                    "; every dot needs its own id");
+      }
+      b.dots.push_back(dot);
+    }
+    if (Reader::Has(node, "top")) {
+      const YAML::Node top = node["top"];
+      r_.ExpectMap(top, "board.top");
+      TopPoint t;
+      if (Reader::Has(top, "xyz")) {
+        const YAML::Node xyz = top["xyz"];
+        t.xyz = Point(xyz, "board.top.xyz", "the board centre");
+        if (!(t.xyz->z() > 0)) {
+          r_.Fail(xyz, "board.top.xyz",
+                  "has z = " + Num(t.xyz->z()) +
+                      "; the top point is above the board, on the +z side "
+                      "(towards the arms and the camera)");
+        }
+      }
+      b.top = t;
+    }
+    if (Reader::Has(node, "tolerance")) {
+      const YAML::Node tol = node["tolerance"];
+      r_.ExpectMap(tol, "board.tolerance");
+      const std::string hint = "a 1-sigma manufacturing error in metres";
+      if (Reader::Has(tol, "in_plane")) {
+        b.tolerance.in_plane =
+            Length(tol["in_plane"], "board.tolerance.in_plane", 0.01, hint);
+      }
+      if (Reader::Has(tol, "flatness")) {
+        b.tolerance.flatness =
+            Length(tol["flatness"], "board.tolerance.flatness", 0.01, hint);
+      }
+    }
+    return b;
+  }
+
+  Touch ParseTouch(const YAML::Node& node, const std::string& path,
+                   const Board& board) {
+    r_.ExpectMap(node, path);
+    Touch t;
+    const YAML::Node dot =
+        r_.Required(node, path, "dot", "the id of the touched dot, or 'top'");
+    if (dot.IsScalar() && dot.Scalar() == "top") {
+      t.is_top = true;
+      if (!board.top) {
+        r_.Fail(dot, Join(path, "dot"),
+                "touches the top point but the board has none; add "
+                "'top: {}' (or top: {xyz: [...]}) to board");
+      }
+    } else {
+      if (!dot.IsScalar()) {
+        r_.Fail(dot, Join(path, "dot"),
+                "expected a dot id (an integer from board.dots) or 'top'");
+      }
+      t.dot = r_.Int(dot, Join(path, "dot"));
+      if (board.DotIndex(t.dot) < 0) {
+        std::vector<int> ids;
+        for (const Dot& d : board.dots) ids.push_back(d.id);
+        r_.Fail(dot, Join(path, "dot"),
+                "dot id " + std::to_string(t.dot) + " is not on the board (" +
+                    (ids.empty() ? std::string("board.dots is empty")
+                                 : "board.dots has ids " + JoinIds(ids)) +
+                    "); fix the id or add the dot");
+      }
+    }
+    const bool has_xyz = Reader::Has(node, "xyz");
+    const bool has_samples = Reader::Has(node, "samples");
+    if (has_xyz == has_samples) {
+      r_.Fail(node, path,
+              std::string(has_xyz ? "has both xyz and samples"
+                                  : "has neither xyz nor samples") +
+                  "; give exactly one: xyz: [x, y, z] for one reading or "
+                  "samples: [[x, y, z], ...] for several readings of one "
+                  "contact");
+    }
+    const std::string origin = "the arm's base frame origin";
+    if (has_xyz) {
+      t.samples.push_back(Point(node["xyz"], Join(path, "xyz"), origin));
+    } else {
+      const YAML::Node samples = node["samples"];
+      const std::string spath = Join(path, "samples");
+      r_.ExpectSequence(samples, spath);
+      if (samples.size() == 0) {
+        r_.Fail(samples, spath,
+                "is empty; give at least one reading [x, y, z]");
+      }
+      for (size_t k = 0; k < samples.size(); ++k) {
+        t.samples.push_back(Point(samples[k], Index(spath, k), origin));
+      }
+    }
+    return t;
+  }
+
+  void ParseArms(const YAML::Node& root, Session* s) {
+    const YAML::Node arms = r_.Required(
+        root, "", "arms",
+        "a list of arms, each {name: PSM1, touches: [...]} (may be [] when "
+        "only the camera is calibrated)");
+    r_.ExpectSequence(arms, "arms");
+    // The arm that carries the camera may have no touches (hand-eye alone
+    // places it); find it before checking touches.
+    std::string carrier = s->board.mount != "fixed" ? s->board.mount : "";
+    if (Reader::Has(root, "camera") && root["camera"].IsMap() &&
+        Reader::Has(root["camera"], "mount") &&
+        root["camera"]["mount"].IsScalar() &&
+        root["camera"]["mount"].Scalar() != "fixed") {
+      carrier = root["camera"]["mount"].Scalar();
+    }
+    std::map<std::string, size_t> names;
+    for (size_t i = 0; i < arms.size(); ++i) {
+      const std::string path = Index("arms", i);
+      const YAML::Node a = arms[i];
+      r_.ExpectMap(a, path);
+      Arm arm;
+      const YAML::Node name =
+          r_.Required(a, path, "name", "the arm's name, e.g. PSM1");
+      arm.name = r_.String(name, Join(path, "name"));
+      if (arm.name.empty()) {
+        r_.Fail(name, Join(path, "name"), "is empty; name the arm, e.g. PSM1");
+      }
+      if (arm.name == "board" || arm.name == "camera" || arm.name == "fixed") {
+        r_.Fail(name, Join(path, "name"),
+                "'" + arm.name +
+                    "' is reserved (board and camera are frames, fixed is a "
+                    "camera mount); rename the arm");
+      }
+      const auto [it, inserted] = names.emplace(arm.name, i);
+      if (!inserted) {
+        r_.Fail(name, Join(path, "name"),
+                "arm '" + arm.name + "' is also " + Index("arms", it->second) +
+                    "; every arm needs its own name (merge their touches)");
+      }
+      if (Reader::Has(a, "touch_sigma")) {
+        arm.touch_sigma =
+            Length(a["touch_sigma"], Join(path, "touch_sigma"), 0.1,
+                   "the 1-sigma per axis of one touch in metres, e.g. 1.0e-3");
+      }
+      const bool carries_camera = arm.name == carrier;
+      const std::string tpath = Join(path, "touches");
+      if (!Reader::Has(a, "touches") && !carries_camera) {
+        r_.Fail(a, tpath,
+                "missing required field; expected a list of touches "
+                "{dot: N, xyz: [x, y, z]}");
+      }
+      const YAML::Node touches = Reader::Optional(a, "touches");
+      if (touches.IsDefined() && !touches.IsNull()) {
+        r_.ExpectSequence(touches, tpath);
+        std::set<int> distinct;
+        for (size_t k = 0; k < touches.size(); ++k) {
+          arm.touches.push_back(
+              ParseTouch(touches[k], Index(tpath, k), s->board));
+          if (!arm.touches.back().is_top)
+            distinct.insert(arm.touches.back().dot);
+        }
+        if (distinct.size() < 3 && !(carries_camera && touches.size() == 0)) {
+          r_.Fail(touches, tpath,
+                  "arm " + arm.name + " touches " +
+                      std::to_string(distinct.size()) +
+                      " distinct dot(s); needs at least 3 distinct, "
+                      "non-collinear dots to fix its pose: touch more dots");
+        }
+      }
+      s->arms.push_back(arm);
+    }
+  }
+
+  std::string ArmNames(const Session& s) {
+    std::string names;
+    for (const Arm& a : s.arms) names += (names.empty() ? "" : ", ") + a.name;
+    return names.empty() ? "none" : names;
+  }
+
+  void CheckNotBothMoving(const YAML::Node& root, const Board& board) {
+    if (board.mount == "fixed" || !Reader::Has(root, "camera") ||
+        !root["camera"].IsMap() || !Reader::Has(root["camera"], "mount")) {
+      return;
+    }
+    const YAML::Node mount = root["camera"]["mount"];
+    const std::string name = r_.String(mount, "camera.mount");
+    if (name == "fixed") return;
+    r_.Fail(mount, "camera.mount",
+            "is '" + name + "' but the board is carried by " + board.mount +
+                "; touchcal calibrates a camera on an arm looking at a "
+                "fixed board, or a fixed camera looking at a board on an "
+                "arm, not both moving: set one mount to fixed");
+  }
+
+  void CheckBoardMount(const YAML::Node& root, const Session& s) {
+    if (s.board.mount == "fixed") return;
+    const YAML::Node mount = root["board"]["mount"];
+    const Arm* arm = s.FindArm(s.board.mount);
+    if (!arm) {
+      r_.Fail(mount, "board.mount",
+              "'" + s.board.mount +
+                  "' is neither 'fixed' nor the name of an arm (arms: " +
+                  ArmNames(s) +
+                  "); use fixed or the name of the arm whose tip carries the "
+                  "board");
+    }
+    for (const Arm& a : s.arms) {
+      if (!a.touches.empty()) {
+        r_.Fail(mount, "board.mount",
+                "the board is carried by " + s.board.mount +
+                    " (it moves between views), but arm " + a.name +
+                    " has touches; touches need a fixed board: record them "
+                    "in a separate session with board.mount: fixed");
+      }
+    }
+    if (!Reader::Has(root, "camera")) {
+      r_.Fail(mount, "board.mount",
+              "the board is carried by an arm but the session has no "
+              "camera; a moving board is calibrated through camera views");
+    }
+  }
+
+  Camera ParseCamera(const YAML::Node& node, const Session& s) {
+    r_.ExpectMap(node, "camera");
+    Camera c;
+    if (Reader::Has(node, "name"))
+      c.name = r_.String(node["name"], "camera.name");
+    if (Reader::Has(node, "mount")) {
+      const YAML::Node mount = node["mount"];
+      c.mount = r_.String(mount, "camera.mount");
+      if (c.mount != "fixed" && !s.FindArm(c.mount)) {
+        std::string names;
+        for (const Arm& a : s.arms)
+          names += (names.empty() ? "" : ", ") + a.name;
+        r_.Fail(mount, "camera.mount",
+                "'" + c.mount +
+                    "' is neither 'fixed' nor the name of an arm (arms: " +
+                    (names.empty() ? "none" : names) +
+                    "); use fixed or the name of the arm that carries the "
+                    "camera");
+      }
+    }
+    const YAML::Node color = r_.Required(
+        node, "camera", "color",
+        "the colour intrinsics {width, height, fx, fy, cx, cy, distortion}");
+    const std::string cp = "camera.color";
+    r_.ExpectMap(color, cp);
+    ColorIntrinsics& k = c.color;
+    auto pixels = [&](const char* key) {
+      const YAML::Node n =
+          r_.Required(color, cp, key, "a positive integer (pixels)");
+      const int v = r_.Int(n, Join(cp, key));
+      if (v <= 0 || v > 100000) {
+        r_.Fail(n, Join(cp, key),
+                "is " + std::to_string(v) +
+                    "; expected the image size in pixels (1 to 100000)");
+      }
+      return v;
+    };
+    k.width = pixels("width");
+    k.height = pixels("height");
+    auto focal = [&](const char* key) {
+      return Positive(r_.Required(color, cp, key, "the focal length in pixels"),
+                      Join(cp, key), "focal length in pixels");
+    };
+    k.fx = focal("fx");
+    k.fy = focal("fy");
+    auto centre = [&](const char* key, int size) {
+      const YAML::Node n =
+          r_.Required(color, cp, key, "the principal point in pixels");
+      const double v = r_.Double(n, Join(cp, key));
+      if (!(v > 0 && v < size)) {
+        r_.Fail(n, Join(cp, key),
+                "is " + Num(v) + "; the principal point must lie inside the " +
+                    "image (0 to " + std::to_string(size) + " pixels)");
+      }
+      return v;
+    };
+    k.cx = centre("cx", k.width);
+    k.cy = centre("cy", k.height);
+    if (Reader::Has(color, "distortion")) {
+      const YAML::Node d = color["distortion"];
+      const std::string dp = Join(cp, "distortion");
+      if (!d.IsSequence() || (d.size() != 4 && d.size() != 5)) {
+        r_.Fail(d, dp,
+                "expected 5 numbers [k1, k2, p1, p2, k3] (OpenCV order; 4 "
+                "numbers mean k3 = 0)");
+      }
+      for (size_t i = 0; i < 5; ++i) {
+        k.distortion[i] = i < d.size() ? r_.Double(d[i], Index(dp, i)) : 0.0;
+      }
+    }
+    if (Reader::Has(node, "depth")) {
+      const YAML::Node depth = node["depth"];
+      const std::string dp = "camera.depth";
+      r_.ExpectMap(depth, dp);
+      DepthModel& m = c.depth;
+      if (Reader::Has(depth, "scale")) {
+        m.scale = Length(depth["scale"], Join(dp, "scale"), 0.1,
+                         "metres per depth unit, e.g. 0.001");
+      }
+      if (Reader::Has(depth, "aligned_to_color")) {
+        const YAML::Node a = depth["aligned_to_color"];
+        m.aligned_to_color = r_.Bool(a, Join(dp, "aligned_to_color"));
+        if (!m.aligned_to_color) {
+          r_.Fail(a, Join(dp, "aligned_to_color"),
+                  "is false; touchcal needs depth images aligned to the "
+                  "colour image (one depth pixel per colour pixel). Record "
+                  "with alignment on (RealSense: rs2::align to the colour "
+                  "stream) and set aligned_to_color: true");
+        }
+      }
+      if (Reader::Has(depth, "subpixel")) {
+        m.subpixel = Positive(depth["subpixel"], Join(dp, "subpixel"),
+                              "stereo matching error in pixels, e.g. 0.08");
+      }
+      if (Reader::Has(depth, "baseline")) {
+        m.baseline = Length(depth["baseline"], Join(dp, "baseline"), 1.0,
+                            "stereo baseline in metres, e.g. 0.050");
+      }
+    }
+    if (Reader::Has(node, "corner_sigma_px")) {
+      c.corner_sigma_px =
+          Positive(node["corner_sigma_px"], "camera.corner_sigma_px",
+                   "1-sigma of a marker corner in pixels, e.g. 0.3");
+    }
+    return c;
+  }
+
+  std::string ImagePath(const YAML::Node& node, const std::string& field) {
+    const std::string rel = r_.String(node, field);
+    const fs::path full =
+        ResolveInsideSession(dir_, rel, r_.file(), field);  // InputError
+    if (check_files_) {
+      std::error_code ec;
+      if (!fs::is_regular_file(full, ec)) {
+        r_.Fail(node, field,
+                "image file '" + rel + "' not found in the session folder " +
+                    (dir_.empty() ? std::string(".") : dir_.string()) +
+                    "; fix the path (relative to session.yaml) or add the "
+                    "image");
+      }
+    }
+    return rel;
+  }
+
+  void ParseViews(const YAML::Node& root, Session* s) {
+    const bool has_views = Reader::Has(root, "views");
+    const YAML::Node views = Reader::Optional(root, "views");
+    if (has_views) r_.ExpectSequence(views, "views");
+    const size_t n = has_views ? views.size() : 0;
+    if (!s->camera) {
+      if (n > 0) {
+        r_.Fail(views, "views",
+                "the session has views but no camera; add a camera section "
+                "with its colour intrinsics, or remove the views");
+      }
+      if (s->arms.empty()) {
+        r_.Fail(root, "arms",
+                "is empty and there is no camera: nothing to calibrate; add "
+                "arms with touches or a camera with views");
+      }
+      return;
+    }
+    if (n == 0) {
+      r_.Fail(has_views ? views : root, "views",
+              "the session has a camera but no views; add views "
+              "[{color: color/000.png, depth: depth/000.png}, ...] or remove "
+              "the camera section");
+    }
+    const Camera& cam = *s->camera;
+    for (size_t i = 0; i < n; ++i) {
+      const std::string path = Index("views", i);
+      const YAML::Node v = views[i];
+      r_.ExpectMap(v, path);
+      View view;
+      view.color =
+          ImagePath(r_.Required(v, path, "color",
+                                "the colour image path, e.g. color/000.png"),
+                    Join(path, "color"));
+      if (Reader::Has(v, "depth")) {
+        view.depth = ImagePath(v["depth"], Join(path, "depth"));
+      }
+      const bool has_pose = Reader::Has(v, "arm_pose");
+      const std::string carrier = s->CarrierArm();
+      if (carrier.empty() && has_pose) {
+        r_.Fail(v["arm_pose"], Join(path, "arm_pose"),
+                "the camera and the board are fixed (camera.mount and "
+                "board.mount: fixed) but this view has an arm pose; set "
+                "camera.mount (or board.mount) to the arm that carries the "
+                "camera (or the board), or remove arm_pose");
+      }
+      if (!carrier.empty() && !has_pose) {
+        r_.Fail(
+            v, Join(path, "arm_pose"),
+            "missing; the " + std::string(cam.IsFixed() ? "board" : "camera") +
+                " is carried by " + carrier +
+                ", so every view needs that arm's tip pose T_" + carrier + "_" +
+                carrier + "_tip as arm_pose: {xyz: [...], quat_xyzw: [...]}");
+      }
+      if (has_pose) {
+        const std::string pp = Join(path, "arm_pose");
+        view.arm_pose = r_.Pose(v["arm_pose"], pp);
+        if (view.arm_pose->t.norm() > kMaxDistance) {
+          r_.Fail(v["arm_pose"]["xyz"], Join(pp, "xyz"),
+                  "is " + Num(view.arm_pose->t.norm()) +
+                      " m from the arm's base; looks like millimetres; the "
+                      "format uses metres (divide by 1000)");
+        }
+      }
+      s->views.push_back(view);
+    }
+  }
+
+  Reader r_;
+  fs::path dir_;
+  bool check_files_;
+};
+
+// ---------------------------------------------------------------------------
+// Images.
+
+const View& CheckedView(const Session& session, size_t view_index) {
+  const std::string file = SessionFile(session);
+  if (!session.camera) {
+    throw InputError(file, "camera",
+                     "the session has no camera, so it has no images");
+  }
+  if (view_index >= session.views.size()) {
+    throw InputError(file, Index("views", view_index),
+                     "no such view; the session has " +
+                         std::to_string(session.views.size()) + " view(s)");
+  }
+  return session.views[view_index];
+}
+
+// The header of a PNG file: size, bit depth per channel and colour type
+// (0 grey, 2 RGB, 3 palette, 4 grey + alpha, 6 RGBA). False when bytes are
+// not a PNG.
+struct PngHeader {
+  uint32_t width = 0, height = 0;
+  int bit_depth = 0, colour_type = 0;
+};
+
+bool ParsePngHeader(const std::string& bytes, PngHeader* h) {
+  static const unsigned char kSignature[8] = {0x89, 'P',  'N',  'G',
+                                              '\r', '\n', 0x1a, '\n'};
+  // Signature, then the IHDR chunk: length (13), "IHDR", width, height,
+  // bit depth, colour type, ... (all integers big-endian).
+  if (bytes.size() < 8 + 8 + 13) return false;
+  const auto* b = reinterpret_cast<const unsigned char*>(bytes.data());
+  if (!std::equal(kSignature, kSignature + 8, b)) return false;
+  if (std::string(bytes.data() + 12, 4) != "IHDR") return false;
+  auto be32 = [&](size_t at) {
+    return (uint32_t{b[at]} << 24) | (uint32_t{b[at + 1]} << 16) |
+           (uint32_t{b[at + 2]} << 8) | uint32_t{b[at + 3]};
+  };
+  h->width = be32(16);
+  h->height = be32(20);
+  h->bit_depth = b[24];
+  h->colour_type = b[25];
+  return true;
+}
+
+std::string SizeMismatch(const std::string& rel, uint64_t w, uint64_t h,
+                         const ColorIntrinsics& k) {
+  return "image '" + rel + "' is " + std::to_string(w) + "x" +
+         std::to_string(h) + " pixels but camera.color says " +
+         std::to_string(k.width) + "x" + std::to_string(k.height) +
+         "; fix the intrinsics or record at that size (depth must be "
+         "aligned to colour: one depth pixel per colour pixel)";
+}
+
+// Reads a PNG of the session's image size. The header is checked before
+// decoding, so a wrong size is reported precisely and a damaged header
+// claiming a huge image never makes the decoder allocate it.
+cv::Mat ReadImage(const Session& session, const std::string& rel,
+                  const std::string& field) {
+  const std::string file = SessionFile(session);
+  const fs::path full = ResolveInsideSession(session.dir, rel, file, field);
+  std::error_code ec;
+  if (!fs::is_regular_file(full, ec)) {
+    throw InputError(file, field,
+                     "image file '" + rel +
+                         "' not found in the session folder; fix the path "
+                         "(relative to session.yaml) or add the image");
+  }
+  const ColorIntrinsics& k = session.camera->color;
+  // A PNG is at most a few bytes per pixel plus headers; far larger files
+  // are not images of this camera.
+  const uintmax_t size = fs::file_size(full, ec);
+  const uintmax_t max_size = std::min<uintmax_t>(
+      uintmax_t{16} * static_cast<uintmax_t>(k.width) * k.height + (1u << 20),
+      uintmax_t{1} << 30);
+  if (ec || size > max_size) {
+    throw InputError(file, field,
+                     "image file '" + rel + "' is " +
+                         (ec ? std::string("unreadable")
+                             : std::to_string(size) + " bytes") +
+                         ", far more than a PNG of " + std::to_string(k.width) +
+                         "x" + std::to_string(k.height) +
+                         " pixels can be; check the path");
+  }
+  std::string bytes;
+  {
+    std::ifstream in(full, std::ios::binary);
+    std::ostringstream buffer;
+    buffer << in.rdbuf();
+    if (!in) {
+      throw InputError(file, field,
+                       "image file '" + rel +
+                           "' cannot be read; check its permissions");
+    }
+    bytes = buffer.str();
+  }
+  PngHeader header;
+  if (!ParsePngHeader(bytes, &header)) {
+    throw InputError(file, field,
+                     "image file '" + rel +
+                         "' cannot be decoded: it is not a PNG file; "
+                         "session images are PNG "
+                         "(docs/session-format.md): convert it, e.g. with "
+                         "cv::imwrite(\"x.png\", image)");
+  }
+  if (header.width != static_cast<uint32_t>(k.width) ||
+      header.height != static_cast<uint32_t>(k.height)) {
+    throw InputError(file, field,
+                     SizeMismatch(rel, header.width, header.height, k));
+  }
+  // 2^28 pixels (16k x 16k) is far beyond any RGB-D camera; decoding more
+  // would need gigabytes.
+  if (static_cast<uint64_t>(k.width) * static_cast<uint64_t>(k.height) >
+      (uint64_t{1} << 28)) {
+    throw InputError(file, "camera.color",
+                     "is " + std::to_string(k.width) + "x" +
+                         std::to_string(k.height) +
+                         " pixels, too large to load; check width and "
+                         "height");
+  }
+  cv::Mat image;
+  try {
+    image = DecodePng(bytes, rel);
+  } catch (const InputError& e) {
+    // DecodePng's message ends with libpng's reason in parentheses.
+    const std::string why = e.what();
+    const size_t at = why.find("(libpng: ");
+    throw InputError(file, field,
+                     "image file '" + rel +
+                         "' cannot be decoded (a damaged or truncated PNG" +
+                         (at == std::string::npos
+                              ? std::string(")")
+                              : "; " + why.substr(at + 1)) +
+                         "; re-export the image");
+  }
+  if (image.cols != k.width || image.rows != k.height) {
+    throw InputError(file, field, SizeMismatch(rel, image.cols, image.rows, k));
+  }
+  return image;
+}
+
+std::string BitDepth(const cv::Mat& image) {
+  switch (image.depth()) {
+    case CV_8U:
+    case CV_8S:
+      return "8-bit";
+    case CV_16U:
+    case CV_16S:
+      return "16-bit";
+    default:
+      return "floating-point or 32-bit";
+  }
+}
+
+}  // namespace
+
+// ---------------------------------------------------------------------------
+// Small members.
+
+int ArucoDictionaryId(const std::string& name) {
+  for (const auto& d : Dictionaries()) {
+    if (name == d.name) return d.id;
+  }
+  return -1;
+}
+
+int Board::DotIndex(int id) const {
+  for (size_t i = 0; i < dots.size(); ++i) {
+    if (dots[i].id == id) return static_cast<int>(i);
+  }
+  return -1;
+}
+
+Eigen::Vector3d Touch::Mean() const {
+  if (samples.empty()) {
+    return Eigen::Vector3d::Constant(std::numeric_limits<double>::quiet_NaN());
+  }
+  Eigen::Vector3d sum = Eigen::Vector3d::Zero();
+  for (const Eigen::Vector3d& s : samples) sum += s;
+  return sum / static_cast<double>(samples.size());
+}
+
+cv::Mat ColorIntrinsics::CameraMatrix() const {
+  cv::Mat K = cv::Mat::eye(3, 3, CV_64F);
+  K.at<double>(0, 0) = fx;
+  K.at<double>(1, 1) = fy;
+  K.at<double>(0, 2) = cx;
+  K.at<double>(1, 2) = cy;
+  return K;
+}
+
+cv::Mat ColorIntrinsics::DistortionCoeffs() const {
+  cv::Mat d(1, 5, CV_64F);
+  for (int i = 0; i < 5; ++i) d.at<double>(0, i) = distortion[i];
+  return d;
+}
+
+bool ColorIntrinsics::HasDistortion() const {
+  for (const double d : distortion) {
+    if (d != 0.0) return true;
+  }
+  return false;
+}
+
+std::string Session::CarrierArm() const {
+  if (camera && !camera->IsFixed()) return camera->mount;
+  if (board.mount != "fixed") return board.mount;
+  return "";
+}
+
+const Arm* Session::FindArm(const std::string& arm_name) const {
+  for (const Arm& a : arms) {
+    if (a.name == arm_name) return &a;
+  }
+  return nullptr;
+}
+
+// ---------------------------------------------------------------------------
+// Load, validate, save.
+
+Session LoadSession(const fs::path& path) {
+  std::error_code ec;
+  fs::path file = path;
+  if (fs::is_directory(path, ec)) {
+    file = path / "session.yaml";
+    if (!fs::exists(file, ec)) {
+      throw InputError(file.string(), "",
+                       "the folder has no session.yaml; pass a session "
+                       "folder (the one that holds session.yaml)");
+    }
+  }
+  const std::string text = yaml_io::ReadTextFile(
+      file,
+      "pass a session folder that contains session.yaml, or the "
+      "session.yaml file itself");
+  fs::path dir = file.parent_path();
+  if (dir.empty()) dir = ".";
+  return SessionFromYaml(text, dir, /*check_files=*/true, file.string());
+}
+
+Session SessionFromYaml(const std::string& yaml, const fs::path& dir,
+                        bool check_files, const std::string& file_for_errors) {
+  SessionParser parser(file_for_errors, dir, check_files);
+  try {
+    return parser.Parse(yaml);
+  } catch (const YAML::Exception& e) {
+    // The parser checks node kinds before use; this is a last guard so that
+    // no yaml-cpp exception escapes as anything but an InputError.
+    throw InputError(file_for_errors, "",
+                     std::string("unexpected YAML structure: ") + e.what());
+  }
+}
+
+void ValidateSession(const Session& session) {
+  SessionFromYaml(SessionToYaml(session), session.dir, /*check_files=*/false,
+                  SessionFile(session));
+}
+
+std::string SessionToYaml(const Session& s) {
+  using yaml_io::FormatDouble;
+  using yaml_io::FormatQuaternion;
+  using yaml_io::FormatString;
+  using yaml_io::FormatVector3;
+  std::ostringstream out;
+  out << "format: " << FormatString(s.format) << "\n";
+  out << "name: " << FormatString(s.name) << "\n";
+  const Board& b = s.board;
+  out << "board:\n";
+  const Target& t = b.target;
+  if (t.IsMarker()) {
+    out << "  marker: {dictionary: " << FormatString(b.marker.dictionary)
+        << ", id: " << b.marker.id << ", size: " << FormatDouble(b.marker.size)
+        << "}\n";
+  } else {
+    out << "  target: {type: " << FormatString(t.type);
+    const std::string counts =
+        "[" + std::to_string(t.nx) + ", " + std::to_string(t.ny) + "]";
+    if (t.type == "chessboard") {
+      out << ", inner_corners: " << counts
+          << ", square: " << FormatDouble(t.square);
+    } else if (t.type == "charuco") {
+      out << ", squares: " << counts << ", square: " << FormatDouble(t.square)
+          << ", marker: " << FormatDouble(t.marker);
+    } else {
+      out << ", markers: " << counts << ", marker: " << FormatDouble(t.marker)
+          << ", separation: " << FormatDouble(t.separation);
+    }
+    if (!t.dictionary.empty()) {
+      out << ",\n           dictionary: " << FormatString(t.dictionary)
+          << ", first_id: " << t.first_id;
+    }
+    out << "}\n";
+  }
+  if (b.mount != "fixed") out << "  mount: " << FormatString(b.mount) << "\n";
+  out << "  dots:" << (b.dots.empty() ? " []" : "") << "\n";
+  for (const Dot& d : b.dots) {
+    out << "    - {id: " << d.id << ", xyz: " << FormatVector3(d.xyz) << "}\n";
+  }
+  if (b.top) {
+    if (b.top->xyz) {
+      out << "  top: {xyz: " << FormatVector3(*b.top->xyz) << "}\n";
+    } else {
+      out << "  top: {}\n";
+    }
+  }
+  out << "  tolerance: {in_plane: " << FormatDouble(b.tolerance.in_plane)
+      << ", flatness: " << FormatDouble(b.tolerance.flatness) << "}\n";
+  out << "arms:" << (s.arms.empty() ? " []" : "") << "\n";
+  for (const Arm& a : s.arms) {
+    out << "  - name: " << FormatString(a.name) << "\n";
+    out << "    touch_sigma: " << FormatDouble(a.touch_sigma) << "\n";
+    out << "    touches:" << (a.touches.empty() ? " []" : "") << "\n";
+    for (const Touch& t : a.touches) {
+      out << "      - {dot: "
+          << (t.is_top ? std::string("top") : std::to_string(t.dot));
+      if (t.samples.size() == 1) {
+        out << ", xyz: " << FormatVector3(t.samples[0]);
+      } else {
+        out << ", samples: [";
+        for (size_t k = 0; k < t.samples.size(); ++k) {
+          out << (k ? ", " : "") << FormatVector3(t.samples[k]);
+        }
+        out << "]";
+      }
+      out << "}\n";
+    }
+  }
+  if (s.camera) {
+    const Camera& c = *s.camera;
+    const ColorIntrinsics& k = c.color;
+    out << "camera:\n";
+    out << "  name: " << FormatString(c.name) << "\n";
+    out << "  mount: " << FormatString(c.mount) << "\n";
+    out << "  color: {width: " << k.width << ", height: " << k.height
+        << ", fx: " << FormatDouble(k.fx) << ", fy: " << FormatDouble(k.fy)
+        << ", cx: " << FormatDouble(k.cx) << ", cy: " << FormatDouble(k.cy)
+        << ",\n          distortion: [";
+    for (size_t i = 0; i < 5; ++i) {
+      out << (i ? ", " : "") << FormatDouble(k.distortion[i]);
+    }
+    out << "]}\n";
+    const DepthModel& d = c.depth;
+    out << "  depth: {scale: " << FormatDouble(d.scale)
+        << ", aligned_to_color: " << (d.aligned_to_color ? "true" : "false")
+        << ",\n          subpixel: " << FormatDouble(d.subpixel)
+        << ", baseline: " << FormatDouble(d.baseline) << "}\n";
+    out << "  corner_sigma_px: " << FormatDouble(c.corner_sigma_px) << "\n";
+  }
+  if (s.camera || !s.views.empty()) {
+    out << "views:" << (s.views.empty() ? " []" : "") << "\n";
+    for (const View& v : s.views) {
+      out << "  - {color: " << FormatString(v.color);
+      if (!v.depth.empty()) out << ", depth: " << FormatString(v.depth);
+      if (v.arm_pose) {
+        out << ",\n     arm_pose: {xyz: " << FormatVector3(v.arm_pose->t)
+            << ", quat_xyzw: " << FormatQuaternion(v.arm_pose->q) << "}";
+      }
+      out << "}\n";
+    }
+  }
+  return out.str();
+}
+
+void SaveSession(const Session& session, const fs::path& dir, bool overwrite) {
+  WriteFileAtomic(dir / "session.yaml", SessionToYaml(session), overwrite);
+}
+
+void ValidateSessionImages(const Session& session) {
+  if (!session.camera) return;
+  for (size_t i = 0; i < session.views.size(); ++i) {
+    LoadColorImage(session, i);
+    if (!session.views[i].depth.empty()) LoadDepthImage(session, i);
+  }
+}
+
+cv::Mat LoadColorImage(const Session& session, size_t view_index) {
+  const View& view = CheckedView(session, view_index);
+  const std::string field = Index("views", view_index) + ".color";
+  const cv::Mat image = ReadImage(session, view.color, field);
+  if (image.depth() != CV_8U) {
+    throw InputError(SessionFile(session), field,
+                     "image '" + view.color + "' is " + BitDepth(image) +
+                         "; colour images must be 8-bit grey or BGR PNGs");
+  }
+  if (image.channels() == 1) return image;
+  if (image.channels() == 3) {
+    cv::Mat grey;
+    cv::cvtColor(image, grey, cv::COLOR_BGR2GRAY);
+    return grey;
+  }
+  throw InputError(SessionFile(session), field,
+                   "image '" + view.color + "' has " +
+                       std::to_string(image.channels()) +
+                       " channels; colour images must be 8-bit grey (1 "
+                       "channel) or BGR (3 channels), without alpha");
+}
+
+cv::Mat LoadDepthImage(const Session& session, size_t view_index) {
+  const View& view = CheckedView(session, view_index);
+  const std::string field = Index("views", view_index) + ".depth";
+  const std::string file = SessionFile(session);
+  if (view.depth.empty()) {
+    throw InputError(file, field,
+                     "this view has no depth image; add depth: "
+                     "depth/NNN.png to the view");
+  }
+  if (!session.camera->depth.aligned_to_color) {
+    throw InputError(file, "camera.depth.aligned_to_color",
+                     "is false; touchcal needs depth images aligned to the "
+                     "colour image; record with alignment on and set "
+                     "aligned_to_color: true");
+  }
+  const cv::Mat image = ReadImage(session, view.depth, field);
+  if (image.type() != CV_16UC1) {
+    throw InputError(
+        file, field,
+        "image '" + view.depth + "' is " + BitDepth(image) + " with " +
+            std::to_string(image.channels()) +
+            " channel(s); depth images must be 16-bit single-channel PNGs "
+            "in depth units (camera.depth.scale metres each, 0 = no "
+            "reading)");
+  }
+  return image;
+}
+
+}  // namespace touchcal

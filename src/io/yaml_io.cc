@@ -1,0 +1,353 @@
+#include "src/io/yaml_io.h"
+
+#include <cctype>
+#include <charconv>
+#include <cmath>
+#include <cstdio>
+#include <fstream>
+#include <limits>
+#include <set>
+#include <sstream>
+
+#include "touchcal/errors.h"
+
+namespace touchcal::yaml_io {
+
+namespace {
+
+std::string Describe(const YAML::Node& node) {
+  if (!node.IsDefined() || node.IsNull()) return "nothing";
+  if (node.IsMap()) return "a map";
+  if (node.IsSequence()) return "a list";
+  std::string s = node.Scalar();
+  if (s.size() > 40) s = s.substr(0, 40) + "...";
+  return "'" + s + "'";
+}
+
+bool ParseDoubleText(std::string s, double* value) {
+  // YAML's special floats first; from_chars does not know them.
+  static const char* const kNan[] = {".nan", ".NaN", ".NAN"};
+  static const char* const kInf[] = {".inf", ".Inf", ".INF"};
+  bool negative = false;
+  std::string body = s;
+  if (!body.empty() && (body[0] == '+' || body[0] == '-')) {
+    negative = body[0] == '-';
+    body = body.substr(1);
+  }
+  for (const char* n : kNan) {
+    if (body == n) {
+      *value = std::numeric_limits<double>::quiet_NaN();
+      return true;
+    }
+  }
+  for (const char* i : kInf) {
+    if (body == i) {
+      *value = negative ? -std::numeric_limits<double>::infinity()
+                        : std::numeric_limits<double>::infinity();
+      return true;
+    }
+  }
+  if (!s.empty() && s[0] == '+') s = s.substr(1);
+  if (s.empty()) return false;
+  const char* begin = s.data();
+  const char* end = s.data() + s.size();
+  const auto result = std::from_chars(begin, end, *value);
+  // from_chars reports ERANGE for values outside double's range; treat them
+  // as non-finite so that the caller's finiteness check names them.
+  if (result.ec == std::errc::result_out_of_range && result.ptr == end) {
+    *value = std::numeric_limits<double>::infinity();
+    return true;
+  }
+  return result.ec == std::errc() && result.ptr == end;
+}
+
+}  // namespace
+
+std::string ReadTextFile(const std::filesystem::path& file,
+                         const std::string& how_to_fix) {
+  std::error_code ec;
+  if (!std::filesystem::exists(file, ec)) {
+    throw InputError(file.string(), "", "file not found; " + how_to_fix);
+  }
+  if (!std::filesystem::is_regular_file(file, ec)) {
+    throw InputError(file.string(), "", "is not a regular file; " + how_to_fix);
+  }
+  std::ifstream in(file, std::ios::binary);
+  if (!in) {
+    throw InputError(file.string(), "",
+                     "cannot be opened for reading; check its permissions");
+  }
+  std::ostringstream text;
+  text << in.rdbuf();
+  if (in.bad()) {
+    throw InputError(file.string(), "", "cannot be read (I/O error)");
+  }
+  return text.str();
+}
+
+std::string Join(const std::string& path, const std::string& key) {
+  return path.empty() ? key : path + "." + key;
+}
+
+std::string Index(const std::string& path, size_t i) {
+  return path + "[" + std::to_string(i) + "]";
+}
+
+YAML::Node Reader::Parse(const std::string& text) const {
+  try {
+    return YAML::Load(text);
+  } catch (const YAML::ParserException& e) {
+    const std::string where =
+        e.mark.is_null() ? ""
+                         : " at line " + std::to_string(e.mark.line + 1) +
+                               ", column " + std::to_string(e.mark.column + 1);
+    throw InputError(file_, "",
+                     "malformed YAML" + where + ": " + e.msg +
+                         "; fix the syntax (check indentation, brackets and "
+                         "quotes)");
+  } catch (const YAML::Exception& e) {
+    throw InputError(
+        file_, "",
+        std::string("malformed YAML: ") + e.what() + "; fix the syntax");
+  }
+}
+
+void Reader::Fail(const YAML::Node& node, const std::string& field,
+                  const std::string& message) const {
+  std::string line;
+  try {
+    if (node.IsDefined() && !node.Mark().is_null()) {
+      line = " (line " + std::to_string(node.Mark().line + 1) + ")";
+    }
+  } catch (const YAML::Exception&) {
+    // An invalid node has no position; the field path still names it.
+  }
+  throw InputError(file_, field, message + line);
+}
+
+void Reader::ExpectMap(const YAML::Node& node, const std::string& field) const {
+  if (!node.IsMap()) {
+    Fail(node, field,
+         "expected a map of 'key: value' entries, found " + Describe(node));
+  }
+  std::set<std::string> keys;
+  for (const auto& kv : node) {
+    if (!kv.first.IsScalar()) {
+      Fail(kv.first, field,
+           "keys must be plain names, found " + Describe(kv.first));
+    }
+    if (!keys.insert(kv.first.Scalar()).second) {
+      Fail(kv.first, Join(field, kv.first.Scalar()),
+           "appears twice; keep only one '" + kv.first.Scalar() + ":' entry");
+    }
+  }
+}
+
+void Reader::ExpectSequence(const YAML::Node& node,
+                            const std::string& field) const {
+  if (!node.IsSequence()) {
+    Fail(node, field, "expected a list, found " + Describe(node));
+  }
+}
+
+bool Reader::Has(const YAML::Node& map, const std::string& key) {
+  if (!map.IsMap()) return false;
+  const YAML::Node child = map[key];
+  return child.IsDefined() && !child.IsNull();
+}
+
+YAML::Node Reader::Optional(const YAML::Node& map, const std::string& key) {
+  if (!Has(map, key)) return YAML::Node();
+  return map[key];
+}
+
+YAML::Node Reader::Required(const YAML::Node& map, const std::string& path,
+                            const std::string& key,
+                            const std::string& expected) const {
+  if (!Has(map, key)) {
+    Fail(map, Join(path, key), "missing required field; expected " + expected);
+  }
+  return map[key];
+}
+
+double Reader::DoubleOrNan(const YAML::Node& node,
+                           const std::string& field) const {
+  double value = 0;
+  if (!node.IsScalar() || !ParseDoubleText(node.Scalar(), &value)) {
+    Fail(node, field, "expected a number, found " + Describe(node));
+  }
+  return value;
+}
+
+double Reader::Double(const YAML::Node& node, const std::string& field) const {
+  const double value = DoubleOrNan(node, field);
+  if (!std::isfinite(value)) {
+    Fail(node, field,
+         "is " + Describe(node) +
+             "; every number must be finite (no NaN or infinity): replace it "
+             "with the measured value");
+  }
+  return value;
+}
+
+int Reader::Int(const YAML::Node& node, const std::string& field) const {
+  if (!node.IsScalar()) {
+    Fail(node, field, "expected an integer, found " + Describe(node));
+  }
+  std::string s = node.Scalar();
+  if (!s.empty() && s[0] == '+') s = s.substr(1);
+  long long value = 0;
+  const auto result = std::from_chars(s.data(), s.data() + s.size(), value);
+  if (s.empty() || result.ec != std::errc() ||
+      result.ptr != s.data() + s.size() ||
+      value < std::numeric_limits<int>::min() ||
+      value > std::numeric_limits<int>::max()) {
+    Fail(node, field, "expected an integer, found " + Describe(node));
+  }
+  return static_cast<int>(value);
+}
+
+bool Reader::Bool(const YAML::Node& node, const std::string& field) const {
+  bool value = false;
+  if (!node.IsScalar() || !YAML::convert<bool>::decode(node, value)) {
+    Fail(node, field, "expected true or false, found " + Describe(node));
+  }
+  return value;
+}
+
+std::string Reader::String(const YAML::Node& node,
+                           const std::string& field) const {
+  if (!node.IsScalar()) {
+    Fail(node, field, "expected a text value, found " + Describe(node));
+  }
+  return node.Scalar();
+}
+
+std::vector<double> Reader::Doubles(const YAML::Node& node,
+                                    const std::string& field, size_t n) const {
+  if (!node.IsSequence() || node.size() != n) {
+    Fail(node, field,
+         "expected a list of " + std::to_string(n) + " numbers, found " +
+             (node.IsSequence()
+                  ? "a list of " + std::to_string(node.size()) + " entries"
+                  : Describe(node)));
+  }
+  std::vector<double> values(n);
+  for (size_t i = 0; i < n; ++i) values[i] = Double(node[i], Index(field, i));
+  return values;
+}
+
+Eigen::Vector3d Reader::Vector3(const YAML::Node& node,
+                                const std::string& field) const {
+  const std::vector<double> v = Doubles(node, field, 3);
+  return Eigen::Vector3d(v[0], v[1], v[2]);
+}
+
+Rigid3 Reader::Pose(const YAML::Node& map, const std::string& path) const {
+  ExpectMap(map, path);
+  const Eigen::Vector3d t =
+      Vector3(Required(map, path, "xyz", "a translation [x, y, z] in metres"),
+              Join(path, "xyz"));
+  const std::string qfield = Join(path, "quat_xyzw");
+  const YAML::Node qnode =
+      Required(map, path, "quat_xyzw", "a unit quaternion [x, y, z, w]");
+  const std::vector<double> c = Doubles(qnode, qfield, 4);
+  Eigen::Quaterniond q(c[3], c[0], c[1], c[2]);
+  const double norm = q.norm();
+  if (std::abs(norm - 1.0) > 1e-3) {
+    char buf[64];
+    std::snprintf(buf, sizeof(buf), "%.6g", norm);
+    Fail(qnode, qfield,
+         std::string("quaternion has norm ") + buf +
+             "; expected a unit quaternion in the order [x, y, z, w] (norm "
+             "within 1e-3 of 1): check the order and the values");
+  }
+  // Normalise only real deviations: renormalising a unit quaternion can
+  // change its last bit, which would break exact round trips.
+  if (std::abs(norm - 1.0) > 1e-12) q.coeffs() /= norm;
+  if (q.w() < 0) q.coeffs() = -q.coeffs();
+  Rigid3 pose;
+  pose.q = q;
+  pose.t = t;
+  return pose;
+}
+
+std::string FormatDouble(double value) {
+  if (std::isnan(value)) return ".nan";
+  if (std::isinf(value)) return value > 0 ? ".inf" : "-.inf";
+  char buf[64];
+  const auto result = std::to_chars(buf, buf + sizeof(buf), value);
+  std::string s(buf, result.ptr);
+  const size_t e = s.find('e');
+  if (s.find('.') == std::string::npos) {
+    // "1e-04" and "640" are floats to yaml-cpp but not to every YAML 1.1
+    // reader; "1.0e-04" and "640.0" are floats everywhere.
+    if (e == std::string::npos) {
+      s += ".0";
+    } else {
+      s.insert(e, ".0");
+    }
+  }
+  return s;
+}
+
+std::string FormatString(const std::string& value) {
+  bool plain =
+      !value.empty() &&
+      (std::isalpha(static_cast<unsigned char>(value[0])) || value[0] == '_');
+  for (const char c : value) {
+    const unsigned char u = static_cast<unsigned char>(c);
+    if (!(std::isalnum(u) || c == '_' || c == '-' || c == '.' || c == '/')) {
+      plain = false;
+    }
+  }
+  if (plain) {
+    std::string lower;
+    for (const char c : value) {
+      lower += static_cast<char>(std::tolower(static_cast<unsigned char>(c)));
+    }
+    static const std::set<std::string> kReserved = {
+        "true", "false", "yes", "no", "on", "off", "y", "n", "null"};
+    if (kReserved.count(lower)) plain = false;
+  }
+  if (plain) return value;
+  std::string out = "\"";
+  for (const char c : value) {
+    const unsigned char u = static_cast<unsigned char>(c);
+    switch (c) {
+      case '"':
+        out += "\\\"";
+        break;
+      case '\\':
+        out += "\\\\";
+        break;
+      case '\n':
+        out += "\\n";
+        break;
+      case '\t':
+        out += "\\t";
+        break;
+      default:
+        if (u < 0x20 || u == 0x7f) {
+          char buf[8];
+          std::snprintf(buf, sizeof(buf), "\\x%02x", u);
+          out += buf;
+        } else {
+          out += c;
+        }
+    }
+  }
+  return out + "\"";
+}
+
+std::string FormatVector3(const Eigen::Vector3d& v) {
+  return "[" + FormatDouble(v.x()) + ", " + FormatDouble(v.y()) + ", " +
+         FormatDouble(v.z()) + "]";
+}
+
+std::string FormatQuaternion(const Eigen::Quaterniond& q) {
+  return "[" + FormatDouble(q.x()) + ", " + FormatDouble(q.y()) + ", " +
+         FormatDouble(q.z()) + ", " + FormatDouble(q.w()) + "]";
+}
+
+}  // namespace touchcal::yaml_io

@@ -1,0 +1,632 @@
+// Built-in simulator scenarios and scenario files ("base: <builtin>" plus
+// overrides, docs/simulator.md).
+#include <algorithm>
+#include <cmath>
+#include <fstream>
+#include <set>
+#include <sstream>
+
+#include "src/sim/sim_internal.h"
+#include "src/io/yaml_io.h"
+#include "touchcal/errors.h"
+#include "touchcal/simulator.h"
+
+namespace touchcal {
+namespace {
+
+constexpr double kDeg = M_PI / 180.0;
+
+Rigid3 Pose(double x, double y, double z, double rx, double ry, double rz) {
+  return Rigid3::FromRotationVector(Eigen::Vector3d(rx, ry, rz),
+                                    Eigen::Vector3d(x, y, z));
+}
+
+SimArm MakeArm(const std::string& name, const Rigid3& T_board_arm,
+               double touch_noise) {
+  SimArm arm;
+  arm.name = name;
+  arm.T_board_arm = T_board_arm;
+  arm.touch_sigma = touch_noise;
+  arm.touch_noise = touch_noise;
+  return arm;
+}
+
+// The seed paper's bench: 8 dots on a 50 mm circle around a 30 mm
+// DICT_4X4_50 marker, PSM1 and PSM2 on either side, the ECM behind, a D435
+// about 30 cm above the board tilted by about 15 degrees.
+Scenario PaperFixedCamera() {
+  Scenario s;
+  s.name = "paper-fixed-camera";
+  s.board = sim::CircleBoard(8, 0.050, 0.030);
+  s.board.tolerance.in_plane = 1.0e-4;
+  s.board.tolerance.flatness = 5.0e-5;
+  s.camera.name = "d435";
+  s.camera.mount = "fixed";
+  s.camera.color = ColorIntrinsics{};  // 640x480, f 615, c (320, 240)
+  s.camera.depth.scale = 0.001;
+  s.camera.depth.subpixel = 0.08;
+  s.camera.depth.baseline = 0.050;
+  s.camera.corner_sigma_px = 0.3;
+  s.has_camera = true;
+  // Arm bases 0.2-0.3 m from the board, none aligned with it.
+  s.arms.push_back(
+      MakeArm("PSM1", Pose(0.17, -0.11, 0.13, 0.35, -0.42, 2.05), 0.5e-3));
+  s.arms.push_back(
+      MakeArm("PSM2", Pose(-0.16, -0.12, 0.15, -0.48, 0.21, -1.88), 0.5e-3));
+  s.arms.push_back(
+      MakeArm("ECM", Pose(0.02, 0.21, 0.24, 1.72, 0.31, 0.18), 1.0e-3));
+  s.T_board_camera =
+      sim::LookAtBoard(Eigen::Vector3d(0.03, -0.075, 0.29),
+                       Eigen::Vector3d(0.004, 0.003, 0.0), 6.0 * kDeg);
+  s.num_views = 3;
+  s.camera_distance = 0.30;
+  return s;
+}
+
+// The camera rides on the ECM: 8 views from different ECM tip poses; the ECM
+// also touches the dots.
+Scenario EcmMounted() {
+  Scenario s = PaperFixedCamera();
+  s.name = "ecm-mounted";
+  s.camera.mount = "ECM";
+  // Hand-eye: the camera a few mm off the tip, rotated about the shaft.
+  s.T_tip_camera = Pose(0.004, -0.006, 0.012, 0.04, -0.03, 1.15);
+  s.num_views = 8;
+  s.camera_distance = 0.28;
+  s.view_spread_deg = 20.0;
+  s.arm_pose_noise_t = 1.0e-4;
+  s.arm_pose_noise_r = 5.0e-4;
+  return s;
+}
+
+Scenario Hard() {
+  Scenario s = PaperFixedCamera();
+  s.name = "hard";
+  s.arms[0].outliers = 1;
+  s.arms[0].outlier_size = 8.0e-3;
+  for (SimArm& arm : s.arms) {
+    arm.samples_per_touch = 3;
+    arm.sample_jitter = 2.0e-4;
+  }
+  s.camera.color.distortion = {0.10, -0.20, 1.0e-3, -8.0e-4, 0.0};
+  s.camera.depth.scale = 1.0e-4;
+  s.depth_hole_fraction = 0.06;
+  s.blur_sigma_px = 1.0;
+  s.image_noise = 3.0;
+  return s;
+}
+
+void MakeNoiseFree(Scenario* s) {
+  for (SimArm& arm : s->arms) {
+    arm.touch_noise = 0;
+    arm.scale_error = 0;
+    arm.sample_jitter = 0;
+    arm.outliers = 0;
+  }
+  s->board_in_plane_error = 0;
+  s->board_flatness_error = 0;
+  s->image_noise = 0;
+  s->corner_noise_px = 0;
+  s->dot_noise_px = 0;
+  s->depth_noise_factor = 0;
+  s->correlated_depth = false;
+  s->depth_hole_fraction = 0;
+  s->depth_edge_holes = false;
+  s->arm_pose_noise_t = 0;
+  s->arm_pose_noise_r = 0;
+  s->fast_quantize_depth = false;
+}
+
+}  // namespace
+
+std::vector<std::string> BuiltinScenarioNames() {
+  return {"paper-fixed-camera", "ecm-mounted", "hard", "noise-free-fixed",
+          "noise-free-ecm"};
+}
+
+namespace {
+std::string BuiltinNameList() {
+  std::string names;
+  for (const std::string& n : BuiltinScenarioNames())
+    names += (names.empty() ? "" : ", ") + n;
+  return names;
+}
+}  // namespace
+
+Scenario BuiltinScenario(const std::string& name) {
+  if (name == "paper-fixed-camera") return PaperFixedCamera();
+  if (name == "ecm-mounted") return EcmMounted();
+  if (name == "hard") return Hard();
+  if (name == "noise-free-fixed") {
+    Scenario s = PaperFixedCamera();
+    s.name = name;
+    MakeNoiseFree(&s);
+    return s;
+  }
+  if (name == "noise-free-ecm") {
+    Scenario s = EcmMounted();
+    s.name = name;
+    MakeNoiseFree(&s);
+    return s;
+  }
+  throw InputError(name, "scenario",
+                   "not a built-in scenario (" + BuiltinNameList() +
+                       ") and not an existing scenario YAML file");
+}
+
+// ---- scenario files -------------------------------------------------------
+
+namespace {
+
+using yaml_io::Join;
+using yaml_io::Reader;
+
+// Every key of map must be one of allowed (typos must not be ignored).
+void CheckKeys(const Reader& rd, const YAML::Node& map, const std::string& path,
+               const std::vector<std::string>& allowed) {
+  rd.ExpectMap(map, path.empty() ? "(top level)" : path);
+  for (const auto& kv : map) {
+    const std::string key = kv.first.Scalar();
+    if (std::find(allowed.begin(), allowed.end(), key) != allowed.end())
+      continue;
+    std::string list;
+    for (const std::string& a : allowed) list += (list.empty() ? "" : ", ") + a;
+    rd.Fail(kv.first, Join(path, key),
+            "unknown key '" + key + "'; expected one of: " + list);
+  }
+}
+
+void ReadDouble(const Reader& rd, const YAML::Node& map,
+                const std::string& path, const std::string& key, double* out) {
+  if (Reader::Has(map, key)) *out = rd.Double(map[key], Join(path, key));
+}
+void ReadInt(const Reader& rd, const YAML::Node& map, const std::string& path,
+             const std::string& key, int* out) {
+  if (Reader::Has(map, key)) *out = rd.Int(map[key], Join(path, key));
+}
+void ReadBool(const Reader& rd, const YAML::Node& map, const std::string& path,
+              const std::string& key, bool* out) {
+  if (Reader::Has(map, key)) *out = rd.Bool(map[key], Join(path, key));
+}
+void ReadString(const Reader& rd, const YAML::Node& map,
+                const std::string& path, const std::string& key,
+                std::string* out) {
+  if (Reader::Has(map, key)) *out = rd.String(map[key], Join(path, key));
+}
+
+// {xyz, quat_xyzw} or {look_at: {eye, target, roll_deg}}.
+Rigid3 ReadCameraPose(const Reader& rd, const YAML::Node& node,
+                      const std::string& path) {
+  rd.ExpectMap(node, path);
+  if (Reader::Has(node, "look_at")) {
+    CheckKeys(rd, node, path, {"look_at"});
+    const std::string p = Join(path, "look_at");
+    const YAML::Node la = node["look_at"];
+    CheckKeys(rd, la, p, {"eye", "target", "roll_deg"});
+    const Eigen::Vector3d eye =
+        rd.Vector3(rd.Required(la, p, "eye", "[x, y, z] in the board frame"),
+                   Join(p, "eye"));
+    Eigen::Vector3d target = Eigen::Vector3d::Zero();
+    if (Reader::Has(la, "target"))
+      target = rd.Vector3(la["target"], Join(p, "target"));
+    double roll_deg = 0;
+    ReadDouble(rd, la, p, "roll_deg", &roll_deg);
+    if ((target - eye).norm() < 1e-6)
+      rd.Fail(la, p, "eye and target must differ");
+    return sim::LookAtBoard(eye, target, roll_deg * kDeg);
+  }
+  CheckKeys(rd, node, path, {"xyz", "quat_xyzw"});
+  return rd.Pose(node, path);
+}
+
+const std::vector<std::string> kArmKeys = {
+    "name",        "T_board_arm",       "touch_sigma",   "touch_noise",
+    "scale_error", "samples_per_touch", "sample_jitter", "touched_dots",
+    "touch_top",   "outliers",          "outlier_size"};
+
+void ReadArmFields(const Reader& rd, const YAML::Node& node,
+                   const std::string& path, SimArm* arm) {
+  if (Reader::Has(node, "T_board_arm")) {
+    CheckKeys(rd, node["T_board_arm"], Join(path, "T_board_arm"),
+              {"xyz", "quat_xyzw"});
+    arm->T_board_arm = rd.Pose(node["T_board_arm"], Join(path, "T_board_arm"));
+  }
+  ReadDouble(rd, node, path, "touch_sigma", &arm->touch_sigma);
+  ReadDouble(rd, node, path, "touch_noise", &arm->touch_noise);
+  ReadDouble(rd, node, path, "scale_error", &arm->scale_error);
+  ReadInt(rd, node, path, "samples_per_touch", &arm->samples_per_touch);
+  ReadDouble(rd, node, path, "sample_jitter", &arm->sample_jitter);
+  ReadBool(rd, node, path, "touch_top", &arm->touch_top);
+  ReadInt(rd, node, path, "outliers", &arm->outliers);
+  ReadDouble(rd, node, path, "outlier_size", &arm->outlier_size);
+  if (Reader::Has(node, "touched_dots")) {
+    const std::string p = Join(path, "touched_dots");
+    rd.ExpectSequence(node["touched_dots"], p);
+    arm->touched_dots.clear();
+    for (size_t i = 0; i < node["touched_dots"].size(); ++i)
+      arm->touched_dots.push_back(
+          rd.Int(node["touched_dots"][i], yaml_io::Index(p, i)));
+  }
+}
+
+void ReadBoard(const Reader& rd, const YAML::Node& node, Board* board) {
+  const std::string path = "board";
+  CheckKeys(rd, node, path,
+            {"marker", "dots", "dot_circle", "top", "tolerance"});
+  if (Reader::Has(node, "marker")) {
+    const std::string p = "board.marker";
+    CheckKeys(rd, node["marker"], p, {"dictionary", "id", "size"});
+    ReadString(rd, node["marker"], p, "dictionary", &board->marker.dictionary);
+    ReadInt(rd, node["marker"], p, "id", &board->marker.id);
+    ReadDouble(rd, node["marker"], p, "size", &board->marker.size);
+  }
+  if (Reader::Has(node, "dots") && Reader::Has(node, "dot_circle")) {
+    rd.Fail(node, path, "give either dots or dot_circle, not both");
+  }
+  if (Reader::Has(node, "dot_circle")) {
+    const std::string p = "board.dot_circle";
+    CheckKeys(rd, node["dot_circle"], p, {"count", "radius"});
+    int count = 8;
+    double radius = 0.05;
+    ReadInt(rd, node["dot_circle"], p, "count", &count);
+    ReadDouble(rd, node["dot_circle"], p, "radius", &radius);
+    if (count < 3 || radius <= 0)
+      rd.Fail(node["dot_circle"], p, "expected count >= 3 and radius > 0 (m)");
+    board->dots = sim::CircleBoard(count, radius, board->marker.size).dots;
+  }
+  if (Reader::Has(node, "dots")) {
+    const std::string p = "board.dots";
+    rd.ExpectSequence(node["dots"], p);
+    board->dots.clear();
+    for (size_t i = 0; i < node["dots"].size(); ++i) {
+      const std::string pi = yaml_io::Index(p, i);
+      const YAML::Node d = node["dots"][i];
+      CheckKeys(rd, d, pi, {"id", "xyz"});
+      Dot dot;
+      dot.id =
+          rd.Int(rd.Required(d, pi, "id", "an integer dot id"), Join(pi, "id"));
+      dot.xyz = rd.Vector3(rd.Required(d, pi, "xyz", "[x, y, z] in metres"),
+                           Join(pi, "xyz"));
+      board->dots.push_back(dot);
+    }
+  }
+  if (node["top"].IsDefined()) {
+    if (node["top"].IsNull()) {
+      board->top.reset();
+    } else {
+      CheckKeys(rd, node["top"], "board.top", {"xyz"});
+      TopPoint top;
+      if (Reader::Has(node["top"], "xyz"))
+        top.xyz = rd.Vector3(node["top"]["xyz"], "board.top.xyz");
+      board->top = top;
+    }
+  }
+  if (Reader::Has(node, "tolerance")) {
+    const std::string p = "board.tolerance";
+    CheckKeys(rd, node["tolerance"], p, {"in_plane", "flatness"});
+    ReadDouble(rd, node["tolerance"], p, "in_plane",
+               &board->tolerance.in_plane);
+    ReadDouble(rd, node["tolerance"], p, "flatness",
+               &board->tolerance.flatness);
+  }
+}
+
+void ReadCamera(const Reader& rd, const YAML::Node& node, Scenario* s) {
+  const std::string path = "camera";
+  if (node.IsNull()) {
+    s->has_camera = false;
+    return;
+  }
+  CheckKeys(rd, node, path,
+            {"name", "mount", "color", "depth", "corner_sigma_px", "pose",
+             "tip_pose"});
+  s->has_camera = true;
+  Camera& cam = s->camera;
+  ReadString(rd, node, path, "name", &cam.name);
+  ReadString(rd, node, path, "mount", &cam.mount);
+  ReadDouble(rd, node, path, "corner_sigma_px", &cam.corner_sigma_px);
+  if (Reader::Has(node, "color")) {
+    const std::string p = "camera.color";
+    const YAML::Node c = node["color"];
+    CheckKeys(rd, c, p,
+              {"width", "height", "fx", "fy", "cx", "cy", "distortion"});
+    ReadInt(rd, c, p, "width", &cam.color.width);
+    ReadInt(rd, c, p, "height", &cam.color.height);
+    ReadDouble(rd, c, p, "fx", &cam.color.fx);
+    ReadDouble(rd, c, p, "fy", &cam.color.fy);
+    ReadDouble(rd, c, p, "cx", &cam.color.cx);
+    ReadDouble(rd, c, p, "cy", &cam.color.cy);
+    if (Reader::Has(c, "distortion")) {
+      const std::vector<double> k =
+          rd.Doubles(c["distortion"], Join(p, "distortion"), 5);
+      std::copy(k.begin(), k.end(), cam.color.distortion.begin());
+    }
+  }
+  if (Reader::Has(node, "depth")) {
+    const std::string p = "camera.depth";
+    const YAML::Node d = node["depth"];
+    CheckKeys(rd, d, p, {"scale", "subpixel", "baseline"});
+    ReadDouble(rd, d, p, "scale", &cam.depth.scale);
+    ReadDouble(rd, d, p, "subpixel", &cam.depth.subpixel);
+    ReadDouble(rd, d, p, "baseline", &cam.depth.baseline);
+  }
+  if (Reader::Has(node, "pose"))
+    s->T_board_camera = ReadCameraPose(rd, node["pose"], "camera.pose");
+  if (Reader::Has(node, "tip_pose")) {
+    CheckKeys(rd, node["tip_pose"], "camera.tip_pose", {"xyz", "quat_xyzw"});
+    s->T_tip_camera = rd.Pose(node["tip_pose"], "camera.tip_pose");
+  }
+}
+
+}  // namespace
+
+Scenario LoadScenario(const std::filesystem::path& file) {
+  const std::string source = file.string();
+  std::ifstream in(file);
+  if (!in) {
+    throw InputError(source, "",
+                     "cannot read the scenario file; give a built-in name (" +
+                         BuiltinNameList() + ") or an existing YAML file");
+  }
+  std::stringstream text;
+  text << in.rdbuf();
+  const Reader rd(source);
+  const YAML::Node root = rd.Parse(text.str());
+  CheckKeys(rd, root, "",
+            {"base",
+             "name",
+             "num_views",
+             "camera_distance",
+             "view_spread_deg",
+             "board_in_plane_error",
+             "board_flatness_error",
+             "blur_sigma_px",
+             "image_noise",
+             "corner_noise_px",
+             "supersample",
+             "depth_hole_fraction",
+             "depth_border_px",
+             "depth_error",
+             "correlated_depth",
+             "fast_depth_points",
+             "board_half_size",
+             "dot_diameter",
+             "printed_circle_radius",
+             "printed_line_width",
+             "table_offset",
+             "depth_noise_factor",
+             "depth_edge_holes",
+             "arm_pose_noise_t",
+             "arm_pose_noise_r",
+             "fast_quantize_depth",
+             "fast_depth_radius",
+             "fast_depth_margin",
+             "fast_dot_centres",
+             "dot_noise_px",
+             "board",
+             "camera",
+             "all_arms",
+             "remove_arms",
+             "arms"});
+
+  std::string base = "paper-fixed-camera";
+  ReadString(rd, root, "", "base", &base);
+  const auto builtins = BuiltinScenarioNames();
+  if (std::find(builtins.begin(), builtins.end(), base) == builtins.end()) {
+    rd.Fail(root["base"], "base",
+            "unknown base scenario '" + base + "'; expected one of " +
+                BuiltinNameList());
+  }
+  Scenario s = BuiltinScenario(base);
+  s.name = file.stem().string();
+  ReadString(rd, root, "", "name", &s.name);
+
+  ReadInt(rd, root, "", "num_views", &s.num_views);
+  ReadDouble(rd, root, "", "camera_distance", &s.camera_distance);
+  ReadDouble(rd, root, "", "view_spread_deg", &s.view_spread_deg);
+  ReadDouble(rd, root, "", "board_in_plane_error", &s.board_in_plane_error);
+  ReadDouble(rd, root, "", "board_flatness_error", &s.board_flatness_error);
+  ReadDouble(rd, root, "", "blur_sigma_px", &s.blur_sigma_px);
+  ReadDouble(rd, root, "", "image_noise", &s.image_noise);
+  ReadDouble(rd, root, "", "corner_noise_px", &s.corner_noise_px);
+  ReadInt(rd, root, "", "supersample", &s.supersample);
+  ReadDouble(rd, root, "", "depth_hole_fraction", &s.depth_hole_fraction);
+  ReadInt(rd, root, "", "depth_border_px", &s.depth_border_px);
+  ReadBool(rd, root, "", "correlated_depth", &s.correlated_depth);
+  ReadInt(rd, root, "", "fast_depth_points", &s.fast_depth_points);
+  ReadDouble(rd, root, "", "board_half_size", &s.board_half_size);
+  ReadDouble(rd, root, "", "dot_diameter", &s.dot_diameter);
+  ReadDouble(rd, root, "", "printed_circle_radius", &s.printed_circle_radius);
+  ReadDouble(rd, root, "", "printed_line_width", &s.printed_line_width);
+  ReadDouble(rd, root, "", "table_offset", &s.table_offset);
+  ReadDouble(rd, root, "", "depth_noise_factor", &s.depth_noise_factor);
+  ReadBool(rd, root, "", "depth_edge_holes", &s.depth_edge_holes);
+  ReadDouble(rd, root, "", "arm_pose_noise_t", &s.arm_pose_noise_t);
+  ReadDouble(rd, root, "", "arm_pose_noise_r", &s.arm_pose_noise_r);
+  ReadBool(rd, root, "", "fast_quantize_depth", &s.fast_quantize_depth);
+  ReadDouble(rd, root, "", "fast_depth_radius", &s.fast_depth_radius);
+  ReadDouble(rd, root, "", "fast_depth_margin", &s.fast_depth_margin);
+  ReadBool(rd, root, "", "fast_dot_centres", &s.fast_dot_centres);
+  ReadDouble(rd, root, "", "dot_noise_px", &s.dot_noise_px);
+  if (Reader::Has(root, "depth_error")) {
+    const std::string p = "depth_error";
+    const YAML::Node d = root["depth_error"];
+    CheckKeys(rd, d, p,
+              {"offset_sigma", "tilt_sigma", "wave_amplitude", "wave_length"});
+    ReadDouble(rd, d, p, "offset_sigma", &s.depth_error.offset_sigma);
+    ReadDouble(rd, d, p, "tilt_sigma", &s.depth_error.tilt_sigma);
+    ReadDouble(rd, d, p, "wave_amplitude", &s.depth_error.wave_amplitude);
+    ReadDouble(rd, d, p, "wave_length", &s.depth_error.wave_length);
+  }
+  if (Reader::Has(root, "board")) ReadBoard(rd, root["board"], &s.board);
+  if (root["camera"].IsDefined()) ReadCamera(rd, root["camera"], &s);
+
+  if (Reader::Has(root, "all_arms")) {
+    std::vector<std::string> keys(kArmKeys.begin() + 2, kArmKeys.end());
+    CheckKeys(rd, root["all_arms"], "all_arms", keys);
+    for (SimArm& arm : s.arms)
+      ReadArmFields(rd, root["all_arms"], "all_arms", &arm);
+  }
+  if (Reader::Has(root, "remove_arms")) {
+    rd.ExpectSequence(root["remove_arms"], "remove_arms");
+    for (size_t i = 0; i < root["remove_arms"].size(); ++i) {
+      const std::string field = yaml_io::Index("remove_arms", i);
+      const std::string name = rd.String(root["remove_arms"][i], field);
+      const auto it =
+          std::find_if(s.arms.begin(), s.arms.end(),
+                       [&](const SimArm& a) { return a.name == name; });
+      if (it == s.arms.end())
+        rd.Fail(root["remove_arms"][i], field,
+                "no arm named '" + name + "' in the base scenario");
+      s.arms.erase(it);
+    }
+  }
+  if (Reader::Has(root, "arms")) {
+    rd.ExpectSequence(root["arms"], "arms");
+    for (size_t i = 0; i < root["arms"].size(); ++i) {
+      const std::string p = yaml_io::Index("arms", i);
+      const YAML::Node a = root["arms"][i];
+      CheckKeys(rd, a, p, kArmKeys);
+      const std::string name = rd.String(
+          rd.Required(a, p, "name", "the arm's name"), Join(p, "name"));
+      auto it = std::find_if(s.arms.begin(), s.arms.end(),
+                             [&](const SimArm& x) { return x.name == name; });
+      if (it == s.arms.end()) {
+        // A new arm needs its base pose; everything else has defaults.
+        rd.Required(a, p, "T_board_arm",
+                    "{xyz, quat_xyzw} for an arm that is not in the base");
+        SimArm arm;
+        arm.name = name;
+        s.arms.push_back(arm);
+        it = s.arms.end() - 1;
+      }
+      ReadArmFields(rd, a, p, &*it);
+    }
+  }
+  ValidateScenario(s, source);
+  return s;
+}
+
+Scenario ResolveScenario(const std::string& name_or_file) {
+  const auto names = BuiltinScenarioNames();
+  if (std::find(names.begin(), names.end(), name_or_file) != names.end())
+    return BuiltinScenario(name_or_file);
+  if (std::filesystem::exists(name_or_file)) return LoadScenario(name_or_file);
+  return BuiltinScenario(name_or_file);  // throws, listing the names
+}
+
+void ValidateScenario(const Scenario& s, const std::string& source) {
+  auto fail = [&](const std::string& field, const std::string& msg) {
+    throw InputError(source, field, msg);
+  };
+  auto non_negative = [&](double v, const std::string& field) {
+    if (!(v >= 0) || !std::isfinite(v))
+      fail(field, "expected a finite value >= 0");
+  };
+  auto positive = [&](double v, const std::string& field) {
+    if (!(v > 0) || !std::isfinite(v)) fail(field, "expected a value > 0");
+  };
+  const Board& b = s.board;
+  positive(b.marker.size, "board.marker.size");
+  sim::MarkerCells(b.marker, source);  // dictionary and id
+  if (b.dots.size() < 3) fail("board.dots", "expected at least 3 dots");
+  std::set<int> ids;
+  double max_radius = 0;
+  for (const Dot& d : b.dots) {
+    if (!ids.insert(d.id).second)
+      fail("board.dots", "dot id " + std::to_string(d.id) + " is repeated");
+    if (!d.xyz.allFinite())
+      fail("board.dots", "dot coordinates must be finite");
+    max_radius = std::max(max_radius, d.xyz.head<2>().cwiseAbs().maxCoeff());
+  }
+  if (s.board_half_size <= std::max(max_radius, 0.5 * b.marker.size))
+    fail("board_half_size",
+         "the board square must contain the marker and every dot");
+  non_negative(b.tolerance.in_plane, "board.tolerance.in_plane");
+  non_negative(b.tolerance.flatness, "board.tolerance.flatness");
+  non_negative(s.board_in_plane_error, "board_in_plane_error");
+  non_negative(s.board_flatness_error, "board_flatness_error");
+  positive(s.dot_diameter, "dot_diameter");
+  non_negative(s.printed_circle_radius, "printed_circle_radius");
+  positive(s.printed_line_width, "printed_line_width");
+  non_negative(s.table_offset, "table_offset");
+
+  std::set<std::string> names;
+  for (size_t i = 0; i < s.arms.size(); ++i) {
+    const SimArm& a = s.arms[i];
+    const std::string p = "arms[" + std::to_string(i) + "]";
+    if (a.name.empty()) fail(p + ".name", "an arm needs a name");
+    if (!names.insert(a.name).second)
+      fail(p + ".name", "arm name '" + a.name + "' is repeated");
+    positive(a.touch_sigma, p + ".touch_sigma");
+    non_negative(a.touch_noise, p + ".touch_noise");
+    non_negative(a.sample_jitter, p + ".sample_jitter");
+    non_negative(a.outlier_size, p + ".outlier_size");
+    if (!std::isfinite(a.scale_error) || std::abs(a.scale_error) >= 0.5)
+      fail(p + ".scale_error", "expected a relative error |e| < 0.5");
+    if (a.samples_per_touch < 1 || a.samples_per_touch > 100)
+      fail(p + ".samples_per_touch", "expected 1..100");
+    size_t touched = b.dots.size();
+    if (!a.touched_dots.empty()) {
+      touched = a.touched_dots.size();
+      std::set<int> seen;
+      for (int id : a.touched_dots) {
+        if (!ids.count(id))
+          fail(p + ".touched_dots",
+               "dot id " + std::to_string(id) + " is not on the board");
+        if (!seen.insert(id).second)
+          fail(p + ".touched_dots",
+               "dot id " + std::to_string(id) + " is listed twice");
+      }
+    }
+    if (a.outliers < 0 || static_cast<size_t>(a.outliers) > touched)
+      fail(p + ".outliers", "expected 0.." + std::to_string(touched) +
+                                " (the number of touched dots)");
+  }
+  if (!s.has_camera) return;
+  const ColorIntrinsics& K = s.camera.color;
+  if (K.width < 16 || K.height < 16 || K.width > 8192 || K.height > 8192)
+    fail("camera.color", "expected an image size of 16..8192 pixels");
+  positive(K.fx, "camera.color.fx");
+  positive(K.fy, "camera.color.fy");
+  for (double k : K.distortion)
+    if (!std::isfinite(k)) fail("camera.color.distortion", "must be finite");
+  positive(s.camera.depth.scale, "camera.depth.scale");
+  positive(s.camera.depth.subpixel, "camera.depth.subpixel");
+  positive(s.camera.depth.baseline, "camera.depth.baseline");
+  positive(s.camera.corner_sigma_px, "camera.corner_sigma_px");
+  if (!s.camera.IsFixed() && !names.count(s.camera.mount))
+    fail("camera.mount",
+         "'" + s.camera.mount + "' is neither 'fixed' nor the name of an arm");
+  if (s.num_views < 1 || s.num_views > 200)
+    fail("num_views", "expected 1..200 views");
+  if (s.supersample < 1 || s.supersample > 16)
+    fail("supersample", "expected 1..16");
+  positive(s.camera_distance, "camera_distance");
+  non_negative(s.view_spread_deg, "view_spread_deg");
+  non_negative(s.blur_sigma_px, "blur_sigma_px");
+  non_negative(s.image_noise, "image_noise");
+  non_negative(s.corner_noise_px, "corner_noise_px");
+  non_negative(s.dot_noise_px, "dot_noise_px");
+  if (!(s.depth_hole_fraction >= 0 && s.depth_hole_fraction <= 0.5))
+    fail("depth_hole_fraction", "expected 0..0.5");
+  if (s.depth_border_px < 0 || s.depth_border_px >= K.width)
+    fail("depth_border_px", "expected 0..image width");
+  non_negative(s.depth_noise_factor, "depth_noise_factor");
+  non_negative(s.depth_error.offset_sigma, "depth_error.offset_sigma");
+  non_negative(s.depth_error.tilt_sigma, "depth_error.tilt_sigma");
+  non_negative(s.depth_error.wave_amplitude, "depth_error.wave_amplitude");
+  positive(s.depth_error.wave_length, "depth_error.wave_length");
+  non_negative(s.arm_pose_noise_t, "arm_pose_noise_t");
+  non_negative(s.arm_pose_noise_r, "arm_pose_noise_r");
+  if (s.fast_depth_points < 3 || s.fast_depth_points > 10000000)
+    fail("fast_depth_points", "expected 3..1e7");
+  positive(s.fast_depth_radius, "fast_depth_radius");
+  non_negative(s.fast_depth_margin, "fast_depth_margin");
+  if (s.fast_depth_radius <=
+      0.5 * std::sqrt(2.0) * b.marker.size + s.fast_depth_margin)
+    fail("fast_depth_radius",
+         "must reach beyond the marker's corners plus fast_depth_margin");
+}
+
+}  // namespace touchcal

@@ -1,0 +1,534 @@
+// Simulated sessions: the truth draws shared by both modes, the full
+// rendering mode and the fast observation-level mode.
+//
+// Order of the random draws (one std::mt19937, never reseeded), identical in
+// both modes so that one seed gives one truth:
+//   1. board manufacturing error of every dot,
+//   2. camera poses of the views (arm-mounted camera) and the recorded tip
+//      poses' kinematic noise,
+//   3. touches, arm by arm (outlier choice, contact error, sample jitter),
+//   4. the correlated depth field of every view,
+// then the mode's own draws (image and depth noise, or corner and depth-point
+// noise), view by view.
+#include "touchcal/simulator.h"
+
+#include <algorithm>
+#include <cmath>
+#include <cstdio>
+#include <opencv2/calib3d.hpp>
+#include <sstream>
+
+#include "src/sim/sim_internal.h"
+#include "src/io/yaml_io.h"
+#include "touchcal/board_alignment.h"
+#include "touchcal/errors.h"
+#include "touchcal/file_util.h"
+#include "touchcal/plane_fit.h"
+#include "touchcal/png_io.h"
+
+namespace touchcal {
+namespace {
+
+namespace fs = std::filesystem;
+
+constexpr double kDeg = M_PI / 180.0;
+
+Eigen::Vector3d Gaussian3(std::mt19937& rng, double sigma) {
+  std::normal_distribution<double> n01(0.0, 1.0);
+  const double x = n01(rng), y = n01(rng), z = n01(rng);
+  return sigma * Eigen::Vector3d(x, y, z);
+}
+
+// Rounds to 1 nm: readable files, far below any noise of the model.
+Eigen::Vector3d RoundNm(const Eigen::Vector3d& p) {
+  return (p * 1e9).array().round() / 1e9;
+}
+
+std::array<Eigen::Vector3d, 4> MarkerCorners(double s) {
+  return {Eigen::Vector3d(-s / 2, s / 2, 0), Eigen::Vector3d(s / 2, s / 2, 0),
+          Eigen::Vector3d(s / 2, -s / 2, 0),
+          Eigen::Vector3d(-s / 2, -s / 2, 0)};
+}
+
+// True when every marker corner and dot projects inside the image with a
+// margin (the view is usable).
+bool BoardVisible(const Scenario& sc, const Rigid3& T_camera_board,
+                  const std::vector<Eigen::Vector3d>& dots) {
+  const ColorIntrinsics& K = sc.camera.color;
+  std::vector<Eigen::Vector3d> pts(dots.begin(), dots.end());
+  for (const Eigen::Vector3d& c : MarkerCorners(sc.board.marker.size))
+    pts.push_back(c);
+  const double margin = 15.0;
+  for (const Eigen::Vector3d& p : pts) {
+    const Eigen::Vector3d pc = T_camera_board * p;
+    if (pc.z() <= 0.05) return false;
+    const Eigen::Vector2d px = sim::ProjectToPixel(K, pc);
+    if (px.x() < std::max<double>(margin, sc.depth_border_px + margin) ||
+        px.y() < margin || px.x() > K.width - 1 - margin ||
+        px.y() > K.height - 1 - margin)
+      return false;
+  }
+  return true;
+}
+
+// Camera poses T_board_camera of an arm-mounted camera: views spread in
+// azimuth around the board, tilted by about view_spread_deg, rolled, at
+// about camera_distance, aimed near the centre.
+std::vector<Rigid3> DrawMountedViews(const Scenario& sc,
+                                     const std::vector<Eigen::Vector3d>& dots,
+                                     std::mt19937& rng) {
+  std::uniform_real_distribution<double> u01(0.0, 1.0);
+  std::vector<Rigid3> views;
+  for (int i = 0; i < sc.num_views; ++i) {
+    Rigid3 T_board_camera;
+    bool ok = false;
+    for (int attempt = 0; attempt < 200 && !ok; ++attempt) {
+      // Shrink the spread if the board keeps leaving the image.
+      const double shrink = attempt < 100 ? 1.0 : 0.5;
+      const double azimuth =
+          2 * M_PI * (i + 0.5 * (u01(rng) - 0.5)) / sc.num_views;
+      const double tilt =
+          shrink * sc.view_spread_deg * kDeg * (0.5 + 0.7 * u01(rng));
+      const double distance = sc.camera_distance * (0.9 + 0.2 * u01(rng));
+      const double roll = (u01(rng) - 0.5) * 120.0 * kDeg;
+      // Two statements: the order of evaluation of a call's arguments is
+      // unspecified (g++ and clang differ), and the same seed must draw the
+      // same session with every compiler.
+      // (y is drawn first: the order g++ used, which made the bundled
+      // datasets.)
+      const double target_y = 0.02 * (u01(rng) - 0.5);
+      const double target_x = 0.02 * (u01(rng) - 0.5);
+      const Eigen::Vector3d target(target_x, target_y, 0.0);
+      const Eigen::Vector3d eye =
+          target +
+          distance * Eigen::Vector3d(std::sin(tilt) * std::cos(azimuth),
+                                     std::sin(tilt) * std::sin(azimuth),
+                                     std::cos(tilt));
+      T_board_camera = sim::LookAtBoard(eye, target, roll);
+      ok = BoardVisible(sc, T_board_camera.inverse(), dots);
+    }
+    if (!ok) {
+      throw InputError(sc.name, "camera_distance",
+                       "cannot place view " + std::to_string(i) +
+                           " so that the board is inside the image; increase "
+                           "camera_distance or reduce view_spread_deg");
+    }
+    views.push_back(T_board_camera);
+  }
+  return views;
+}
+
+std::vector<Touch> DrawTouches(const Scenario& sc, const SimArm& arm,
+                               const std::vector<Eigen::Vector3d>& true_dots,
+                               std::mt19937& rng, SimTruth* truth) {
+  const Board& board = sc.board;
+  std::vector<int> ids = arm.touched_dots;
+  if (ids.empty())
+    for (const Dot& d : board.dots) ids.push_back(d.id);
+  // Which contacts are mis-touches: a partial Fisher-Yates draw.
+  std::vector<size_t> order(ids.size());
+  for (size_t i = 0; i < order.size(); ++i) order[i] = i;
+  for (int k = 0; k < arm.outliers; ++k) {
+    std::uniform_int_distribution<size_t> pick(k, order.size() - 1);
+    std::swap(order[k], order[pick(rng)]);
+  }
+  std::vector<bool> is_outlier(ids.size(), false);
+  for (int k = 0; k < arm.outliers; ++k) is_outlier[order[k]] = true;
+
+  const Rigid3 T_arm_board = arm.T_board_arm.inverse();
+  std::uniform_real_distribution<double> angle(0.0, 2 * M_PI);
+  auto contact = [&](const Eigen::Vector3d& p_board) {
+    // One contact error, then the jitter of each reading, then the arm's
+    // systematic scale error on what it reports.
+    const Eigen::Vector3d p_arm =
+        T_arm_board * p_board + Gaussian3(rng, arm.touch_noise);
+    std::vector<Eigen::Vector3d> samples;
+    for (int s = 0; s < arm.samples_per_touch; ++s) {
+      const Eigen::Vector3d jitter = arm.samples_per_touch > 1
+                                         ? Gaussian3(rng, arm.sample_jitter)
+                                         : Eigen::Vector3d::Zero();
+      samples.push_back(RoundNm((p_arm + jitter) * (1.0 + arm.scale_error)));
+    }
+    return samples;
+  };
+
+  std::vector<Touch> touches;
+  for (size_t i = 0; i < ids.size(); ++i) {
+    Eigen::Vector3d p_board = true_dots[board.DotIndex(ids[i])];
+    if (is_outlier[i]) {
+      const double a = angle(rng);
+      const Eigen::Vector3d disp =
+          arm.outlier_size * Eigen::Vector3d(std::cos(a), std::sin(a), 0.0);
+      p_board += disp;
+      truth->outliers.push_back({arm.name, ids[i], disp});
+    }
+    Touch t;
+    t.dot = ids[i];
+    t.samples = contact(p_board);
+    touches.push_back(t);
+  }
+  if (arm.touch_top && board.top && board.top->xyz) {
+    Touch t;
+    t.is_top = true;
+    t.samples = contact(*board.top->xyz);
+    touches.push_back(t);
+  }
+  return touches;
+}
+
+std::string ViewFile(const std::string& folder, size_t i) {
+  char name[32];
+  std::snprintf(name, sizeof(name), "%s/%03zu.png", folder.c_str(), i);
+  return name;
+}
+
+// Everything that both modes share.
+struct Drawn {
+  Session session;
+  SimTruth truth;
+};
+
+Drawn DrawTruth(const Scenario& sc, std::mt19937& rng) {
+  ValidateScenario(sc, sc.name);
+  Drawn out;
+  SimTruth& truth = out.truth;
+  Session& session = out.session;
+  session.name = sc.name;
+  session.board = sc.board;
+
+  // 1. Board manufacturing error.
+  std::normal_distribution<double> n01(0.0, 1.0);
+  for (const Dot& d : sc.board.dots) {
+    const double ex = n01(rng), ey = n01(rng), ez = n01(rng);
+    truth.true_dots.push_back(d.xyz +
+                              Eigen::Vector3d(sc.board_in_plane_error * ex,
+                                              sc.board_in_plane_error * ey,
+                                              sc.board_flatness_error * ez));
+  }
+
+  // 2. Camera poses.
+  const SimArm* mount_arm = nullptr;
+  if (sc.has_camera && !sc.camera.IsFixed()) {
+    for (const SimArm& a : sc.arms)
+      if (a.name == sc.camera.mount) mount_arm = &a;
+  }
+  if (sc.has_camera) {
+    std::vector<Rigid3> T_board_cameras;
+    if (mount_arm) {
+      T_board_cameras = DrawMountedViews(sc, truth.true_dots, rng);
+    } else {
+      T_board_cameras.assign(sc.num_views, sc.T_board_camera);
+      if (!BoardVisible(sc, sc.T_board_camera.inverse(), truth.true_dots)) {
+        throw InputError(sc.name, "camera.pose",
+                         "the fixed camera does not see the whole board "
+                         "(marker and dots)");
+      }
+    }
+    session.camera = sc.camera;
+    for (size_t i = 0; i < T_board_cameras.size(); ++i) {
+      truth.T_camera_board.push_back(T_board_cameras[i].inverse());
+      View v;
+      v.color = ViewFile("color", i);
+      v.depth = ViewFile("depth", i);
+      if (mount_arm) {
+        // T_arm_tip = T_board_arm^-1 T_board_camera T_tip_camera^-1.
+        const Rigid3 T_arm_tip = mount_arm->T_board_arm.inverse() *
+                                 T_board_cameras[i] * sc.T_tip_camera.inverse();
+        truth.T_arm_tip.push_back(T_arm_tip);
+        Vector6d noise;
+        noise.head<3>() = Gaussian3(rng, sc.arm_pose_noise_t);
+        noise.tail<3>() = Gaussian3(rng, sc.arm_pose_noise_r);
+        Rigid3 recorded = Perturb(T_arm_tip, noise);
+        recorded.t = RoundNm(recorded.t);
+        v.arm_pose = recorded;
+      }
+      session.views.push_back(v);
+    }
+  }
+
+  // 3. Touches.
+  for (const SimArm& a : sc.arms) {
+    Arm arm;
+    arm.name = a.name;
+    arm.touch_sigma = a.touch_sigma;
+    arm.touches = DrawTouches(sc, a, truth.true_dots, rng, &truth);
+    session.arms.push_back(arm);
+  }
+
+  // 4. Correlated depth field per view.
+  for (size_t i = 0; i < session.views.size(); ++i)
+    truth.depth_fields.push_back(
+        sim::DrawDepthField(sc.depth_error, sc.correlated_depth, rng));
+
+  Calibration& cal = truth.truth;
+  cal.method = "truth";
+  cal.status = SolveStatus::kSimulated;
+  cal.status_detail = "scenario " + sc.name;
+  for (const SimArm& a : sc.arms) {
+    TransformEstimate e;
+    e.parent = "board";
+    e.child = a.name;
+    e.T_parent_child = a.T_board_arm;
+    cal.Set(e);
+  }
+  if (sc.has_camera) {
+    TransformEstimate e;
+    e.child = "camera";
+    if (mount_arm) {
+      e.parent = sc.camera.mount + "_tip";
+      e.T_parent_child = sc.T_tip_camera;
+    } else {
+      e.parent = "board";
+      e.T_parent_child = sc.T_board_camera;
+    }
+    cal.Set(e);
+  }
+  for (size_t i = 0; i < sc.board.dots.size(); ++i)
+    cal.dot_corrections[sc.board.dots[i].id] =
+        truth.true_dots[i] - sc.board.dots[i].xyz;
+  return out;
+}
+
+}  // namespace
+
+SimulatedSession SimulateSession(const Scenario& scenario, std::mt19937& rng) {
+  Drawn drawn = DrawTruth(scenario, rng);
+  SimulatedSession sim;
+  sim.session = std::move(drawn.session);
+  sim.truth = std::move(drawn.truth);
+  if (!scenario.has_camera) return sim;
+  const cv::Mat cells = sim::MarkerCells(scenario.board.marker, scenario.name);
+  const cv::Mat sample_grid =
+      sim::NormalizedSampleGrid(scenario.camera.color, scenario.supersample);
+  const cv::Mat pixel_grid =
+      sim::NormalizedSampleGrid(scenario.camera.color, 1);
+  for (size_t i = 0; i < sim.session.views.size(); ++i) {
+    sim.color.push_back(sim::RenderColor(scenario, cells, sim.truth.true_dots,
+                                         sim.truth.T_camera_board[i],
+                                         sample_grid, rng));
+    sim.depth.push_back(sim::RenderDepth(scenario, sim.truth.T_camera_board[i],
+                                         sim.truth.depth_fields[i], pixel_grid,
+                                         rng));
+  }
+  return sim;
+}
+
+// The files of WriteSimulatedSession, session.yaml last.
+static void WriteSimulatedSessionFiles(const SimulatedSession& sim,
+                                       const fs::path& dir, bool overwrite);
+
+void WriteSimulatedSession(const SimulatedSession& sim, const fs::path& dir,
+                           bool overwrite) {
+  std::error_code ec;
+  if (fs::exists(dir, ec) && !fs::is_directory(dir, ec))
+    throw OutputError("output " + dir.string() + " exists and is not a folder");
+  if (fs::is_directory(dir, ec) && !fs::is_empty(dir, ec) && !overwrite) {
+    throw OutputError("output folder " + dir.string() +
+                      " is not empty; choose another folder or use --force");
+  }
+  // A folder is a session once it has a session.yaml, written last. While
+  // this writes, the folder holds none (an old one is removed first), so a
+  // failure never leaves a half-new session that loads; a folder this call
+  // created is removed again on failure.
+  const bool existed = fs::exists(dir, ec);
+  try {
+    WriteSimulatedSessionFiles(sim, dir, overwrite);
+  } catch (...) {
+    if (!existed) fs::remove_all(dir, ec);
+    throw;
+  }
+}
+
+static void WriteSimulatedSessionFiles(const SimulatedSession& sim,
+                                       const fs::path& dir, bool overwrite) {
+  std::error_code ec;
+  fs::create_directories(dir / "color", ec);
+  if (!ec) fs::create_directories(dir / "depth", ec);
+  if (ec) {
+    throw OutputError("cannot create " + dir.string() + ": " + ec.message());
+  }
+  if (overwrite) {
+    fs::remove(dir / "session.yaml", ec);
+    // Stale views of an earlier, longer session would confuse readers; only
+    // files this tool writes (NNN.png) are removed.
+    for (const char* sub : {"color", "depth"}) {
+      for (const auto& entry : fs::directory_iterator(dir / sub)) {
+        const std::string name = entry.path().filename().string();
+        if (name.size() == 7 && name.substr(3) == ".png" &&
+            std::all_of(name.begin(), name.begin() + 3, ::isdigit))
+          fs::remove(entry.path(), ec);
+      }
+    }
+  }
+  // PNG: maximum compression (the bundled datasets are committed).
+  constexpr int kPngLevel = 9;
+  for (size_t i = 0; i < sim.color.size(); ++i) {
+    const View& v = sim.session.views[i];
+    WritePngFile(dir / v.color, sim.color[i], true, kPngLevel);
+    WritePngFile(dir / v.depth, sim.depth[i], true, kPngLevel);
+  }
+  WriteFileAtomic(dir / "ground_truth.yaml", CalibrationToYaml(sim.truth.truth),
+                  true);
+  // session.yaml last: a folder with a session.yaml is complete.
+  SaveSession(sim.session, dir, true);
+}
+
+Observations SimulateObservations(const Scenario& scenario, std::mt19937& rng,
+                                  SimTruth* truth_out) {
+  Drawn drawn = DrawTruth(scenario, rng);
+  const Session& session = drawn.session;
+  const SimTruth& truth = drawn.truth;
+  Observations obs;
+  obs.board = session.board;
+  obs.camera = session.camera;
+  obs.arms = ObserveArms(session);
+
+  if (scenario.has_camera) {
+    const ColorIntrinsics& K = scenario.camera.color;
+    const DepthModel& dm = scenario.camera.depth;
+    const cv::Mat camera_matrix = K.CameraMatrix();
+    const cv::Mat dist = K.DistortionCoeffs();
+    const double s = scenario.board.marker.size;
+    const auto corners = MarkerCorners(s);
+    std::vector<cv::Point3d> object;
+    for (const Eigen::Vector3d& c : corners)
+      object.emplace_back(c.x(), c.y(), c.z());
+    std::normal_distribution<double> n01(0.0, 1.0);
+    std::uniform_real_distribution<double> u11(-1.0, 1.0);
+
+    for (size_t i = 0; i < session.views.size(); ++i) {
+      const Rigid3& T_camera_board = truth.T_camera_board[i];
+      ViewObservations v;
+      v.view_index = i;
+      v.T_arm_tip = session.views[i].arm_pose;
+
+      // Corners: true projection (with distortion) plus detector noise.
+      bool inside = true;
+      std::vector<cv::Point2d> image;
+      for (size_t k = 0; k < 4; ++k) {
+        const Eigen::Vector2d px =
+            sim::ProjectToPixel(K, T_camera_board * corners[k]);
+        const double nx = n01(rng), ny = n01(rng);
+        v.corners_px[k] =
+            px + scenario.corner_noise_px * Eigen::Vector2d(nx, ny);
+        image.emplace_back(v.corners_px[k].x(), v.corners_px[k].y());
+        inside = inside && px.x() >= 0 && px.y() >= 0 &&
+                 px.x() <= K.width - 1 && px.y() <= K.height - 1;
+      }
+      v.marker_found = inside;
+      cv::Mat rvec, tvec;
+      if (!cv::solvePnP(object, image, camera_matrix, dist, rvec, tvec, false,
+                        cv::SOLVEPNP_IPPE_SQUARE)) {
+        throw CalibrationError("simulator: solvePnP failed on view " +
+                               std::to_string(i));
+      }
+      v.T_camera_board_pnp = Rigid3::FromRotationVector(
+          Eigen::Vector3d(rvec.at<double>(0), rvec.at<double>(1),
+                          rvec.at<double>(2)),
+          Eigen::Vector3d(tvec.at<double>(0), tvec.at<double>(1),
+                          tvec.at<double>(2)));
+
+      if (scenario.fast_dot_centres) {
+        for (size_t d = 0; d < truth.true_dots.size(); ++d) {
+          const Eigen::Vector2d px =
+              sim::ProjectToPixel(K, T_camera_board * truth.true_dots[d]);
+          const double nx = n01(rng), ny = n01(rng);
+          v.dots_px.emplace_back(
+              static_cast<int>(d),
+              px + scenario.dot_noise_px * Eigen::Vector2d(nx, ny));
+        }
+      }
+
+      // Depth points: uniform on the board region the front end keeps, each
+      // measured along its pixel ray.
+      const double R = scenario.fast_depth_radius;
+      const double keep_out = 0.5 * s + scenario.fast_depth_margin;
+      const SimDepthField& field = truth.depth_fields[i];
+      const int wanted = scenario.fast_depth_points;
+      for (long attempt = 0; static_cast<int>(v.depth_points.size()) < wanted &&
+                             attempt < 50L * wanted;
+           ++attempt) {
+        const double x = R * u11(rng), y = R * u11(rng);
+        const double gaussian = n01(rng);
+        if (x * x + y * y > R * R) continue;
+        if (std::abs(x) <= keep_out && std::abs(y) <= keep_out) continue;
+        const Eigen::Vector3d p = T_camera_board * Eigen::Vector3d(x, y, 0);
+        if (p.z() <= 0) continue;
+        const Eigen::Vector2d px = sim::ProjectToPixel(K, p);
+        if (px.x() < scenario.depth_border_px || px.y() < 0 ||
+            px.x() > K.width - 1 || px.y() > K.height - 1)
+          continue;
+        const double z = p.z();
+        double measured =
+            z + scenario.depth_noise_factor * dm.SigmaZ(z, K.fx) * gaussian +
+            field.Evaluate(K, px.x(), px.y(), p);
+        if (scenario.fast_quantize_depth)
+          measured = std::round(measured / dm.scale) * dm.scale;
+        v.depth_points.push_back(p * (measured / z));
+      }
+      if (v.depth_points.size() >= 3) {
+        Plane plane = FitPlaneLeastSquares(v.depth_points);
+        OrientPlaneTowards(Eigen::Vector3d::Zero(), &plane);
+        v.plane_in_camera = plane;
+        v.T_camera_board_aligned =
+            AlignPoseToPlane(v.T_camera_board_pnp, plane);
+      } else {
+        v.warnings.push_back("too few depth points on the board");
+        v.T_camera_board_aligned = v.T_camera_board_pnp;
+      }
+      obs.views.push_back(v);
+    }
+  }
+  if (truth_out) *truth_out = truth;
+  return obs;
+}
+
+std::string ObservationsToYaml(const Observations& obs) {
+  using yaml_io::FormatDouble;
+  using yaml_io::FormatQuaternion;
+  using yaml_io::FormatString;
+  using yaml_io::FormatVector3;
+  auto pose = [](const Rigid3& T) {
+    return "{xyz: " + FormatVector3(T.t) +
+           ", quat_xyzw: " + FormatQuaternion(T.q) + "}";
+  };
+  std::ostringstream out;
+  out << "format: touchcal-observations/1  # simulate-session --fast dump\n";
+  out << "arms:\n";
+  for (const ArmObservations& a : obs.arms) {
+    out << "  - name: " << FormatString(a.name) << "\n";
+    out << "    touch_sigma: " << FormatDouble(a.touch_sigma) << "\n";
+    out << "    touches:\n";
+    for (const TouchObservation& t : a.touches) {
+      out << "      - {dot: "
+          << (t.is_top ? std::string("top")
+                       : std::to_string(obs.board.dots[t.dot_index].id))
+          << ", p_in_arm: " << FormatVector3(t.p_in_arm)
+          << ", num_samples: " << t.num_samples << "}\n";
+    }
+  }
+  out << "views:" << (obs.views.empty() ? " []" : "") << "\n";
+  for (const ViewObservations& v : obs.views) {
+    out << "  - view: " << v.view_index << "\n";
+    out << "    marker_found: " << (v.marker_found ? "true" : "false") << "\n";
+    out << "    corners_px: [";
+    for (size_t k = 0; k < 4; ++k) {
+      out << (k ? ", " : "") << "[" << FormatDouble(v.corners_px[k].x()) << ", "
+          << FormatDouble(v.corners_px[k].y()) << "]";
+    }
+    out << "]\n";
+    out << "    T_camera_board_pnp: " << pose(v.T_camera_board_pnp) << "\n";
+    if (v.plane_in_camera) {
+      out << "    plane_in_camera: {normal: "
+          << FormatVector3(v.plane_in_camera->normal)
+          << ", d: " << FormatDouble(v.plane_in_camera->d) << "}\n";
+    }
+    out << "    T_camera_board_aligned: " << pose(v.T_camera_board_aligned)
+        << "\n";
+    if (v.T_arm_tip) out << "    T_arm_tip: " << pose(*v.T_arm_tip) << "\n";
+    out << "    depth_points: " << v.depth_points.size() << "\n";
+  }
+  return out.str();
+}
+
+}  // namespace touchcal

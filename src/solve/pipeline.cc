@@ -1,0 +1,53 @@
+#include "touchcal/pipeline.h"
+
+#include "touchcal/closed_form.h"
+#include "touchcal/input_checks.h"
+#include "touchcal/residuals.h"
+#include "touchcal/version.h"
+
+namespace touchcal {
+
+namespace {
+
+// The input checks' warnings go before the solver's.
+void AddWarnings(const std::vector<std::string>& warnings, Calibration* cal) {
+  std::vector<std::string> all = warnings;
+  for (std::string& w : cal->warnings) all.push_back(std::move(w));
+  cal->warnings = std::move(all);
+}
+
+}  // namespace
+
+Calibration CalibrateObservations(const Observations& obs,
+                                  const PipelineOptions& options) {
+  // Degenerate data fail here with a message that says what to record,
+  // rather than inside a solver.
+  const std::vector<std::string> warnings =
+      CheckObservations(obs, MethodName(options.method));
+  Calibration result;
+  if (options.method != Method::kRefined) {
+    result = SolveSeedMethod(obs, options.method);
+    // The same residuals as a refined result's: the one model at this
+    // method's transforms, under the declared noise.
+    const ResidualSet set = EvaluateResiduals(obs, result, options.refine);
+    result.residuals = set.groups;
+    result.outliers = set.outliers;
+    result.variance_factor = set.variance_factor;
+  } else {
+    const Calibration seed = SolveSeedMethod(obs, Method::kClosedForm);
+    result = Refine(obs, seed, options.refine);
+  }
+  AddWarnings(warnings, &result);
+  result.touchcal_version = VersionString();
+  return result;
+}
+
+Calibration CalibrateSession(const Session& session,
+                             const PipelineOptions& options) {
+  const Observations obs = Observe(session, options.observe);
+  Calibration result = CalibrateObservations(obs, options);
+  result.session_fingerprint = SessionFingerprint(session);
+  return result;
+}
+
+}  // namespace touchcal

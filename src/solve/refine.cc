@@ -1,0 +1,258 @@
+// The joint refinement (include/touchcal/refine.h): build the problem from
+// the seed, solve, extract the covariance; with an arm-carried camera or
+// board, variance-component estimation of the noise first.
+#include "touchcal/refine.h"
+
+#include <algorithm>
+#include <chrono>
+#include <cmath>
+#include <map>
+#include <sstream>
+
+#include "problems/calibration_problem.h"
+#include "touchcal/errors.h"
+#include "touchcal/rig.h"
+
+namespace touchcal {
+
+namespace {
+
+// chi^2/dof of a consistent model is ~ N(1, 2/dof) for large dof; above
+// 1 + 3.1 sqrt(2/dof) (the 99.9 % one-sided quantile) the noise model is
+// rejected and the covariance takes the observed scatter.
+void ScaleCovarianceIfInconsistent(const CalibrationProblem& problem,
+                                   const RefineOptions& options, Calibration* result) {
+  // Only at the least-squares minimum is chi^2/dof an estimate of the noise
+  // scale (evaluated at a seed, e.g. the truth for a Cramer-Rao bound, it is
+  // not).
+  if (!options.scale_covariance_by_variance_factor || options.max_iterations == 0) return;
+  const int dof = problem.NumResiduals() - problem.NumTangentParameters();
+  if (dof <= 0 || !(result->variance_factor > 0)) return;
+  const double limit = 1.0 + 3.1 * std::sqrt(2.0 / dof);
+  if (result->variance_factor <= limit) return;
+  const double f = result->variance_factor;
+  for (auto& t : result->transforms)
+    if (t.covariance) *t.covariance *= f;
+  for (auto& t : result->relative_transforms)
+    if (t.covariance) *t.covariance *= f;
+  std::ostringstream os;
+  os.precision(3);
+  os << "residuals are " << std::sqrt(f)
+     << " times larger than the noise model (chi^2/dof " << f
+     << "); covariances scaled by chi^2/dof. Check touch_sigma and corner_sigma_px, "
+        "or the robot's kinematic accuracy";
+  result->warnings.push_back(os.str());
+}
+
+// The noise model a solve ran under (declared, or estimated by the caller).
+NoiseModel DeclaredNoise(const Observations& obs, const RefineOptions& options) {
+  NoiseModel m;
+  if (obs.camera) m.corner_sigma_px = obs.camera->corner_sigma_px * options.pixel_sigma_scale;
+  if (Rig::Of(obs).HasArmLink()) {
+    m.arm_pose_sigma_t = options.arm_pose_sigma_t;
+    m.arm_pose_sigma_r = options.arm_pose_sigma_r;
+  }
+  m.model_corner_sigma_px = m.corner_sigma_px;
+  m.model_arm_pose_sigma_t = m.arm_pose_sigma_t;
+  m.model_arm_pose_sigma_r = m.arm_pose_sigma_r;
+  return m;
+}
+
+void StoreResiduals(const ResidualSet& set, Calibration* result) {
+  result->residuals = set.groups;
+  result->outliers = set.outliers;
+  result->variance_factor = set.variance_factor;
+}
+
+}  // namespace
+
+Calibration RefineOnce(const Observations& obs, const Calibration& seed,
+                       const RefineOptions& options) {
+  const auto start = std::chrono::steady_clock::now();
+  CalibrationProblem problem(obs, seed, options);
+  problem.Build();
+  const ceres::Solver::Summary summary = problem.Solve();
+  const bool solved = options.max_iterations == 0 || summary.IsSolutionUsable();
+  if (!solved || summary.termination_type == ceres::NO_CONVERGENCE) {
+    Calibration fallback = seed;
+    fallback.status = SolveStatus::kSeedFallback;
+    fallback.status_detail = "refinement did not converge: " + summary.message;
+    fallback.warnings.push_back("refinement did not converge; the result is the " +
+                                seed.method + " seed");
+    return fallback;
+  }
+  Calibration result = problem.Result();
+  result.status = options.max_iterations == 0 ? SolveStatus::kEvaluatedAtSeed
+                                              : SolveStatus::kConverged;
+  result.noise = DeclaredNoise(obs, options);
+  StoreResiduals(problem.Residuals(), &result);
+  if (options.compute_covariance) {
+    std::string message;
+    if (!problem.ComputeCovariance(&result, &message)) result.warnings.push_back(message);
+    ScaleCovarianceIfInconsistent(problem, options, &result);
+  }
+  for (const auto& w : obs.warnings) result.warnings.push_back(w);
+  result.solver_iterations = static_cast<int>(summary.iterations.size());
+  result.solver_seconds =
+      std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+  return result;
+}
+
+namespace {
+
+int NumViewsWithArmPose(const Observations& obs) {
+  int n = 0;
+  for (const auto& v : obs.views) n += v.marker_found && v.T_arm_tip ? 1 : 0;
+  return n;
+}
+
+std::string Fixed(double v, int digits) {
+  std::ostringstream os;
+  os.setf(std::ios::fixed);
+  os.precision(digits);
+  os << v;
+  return os.str();
+}
+
+// Kinematic errors of a surgical or industrial arm's recorded tip pose are
+// millimetres and tenths of a degree; an estimate far above that means the
+// chain itself is wrong, not noisy.
+constexpr double kPlausibleArmPoseSigmaT = 0.020;             // m
+constexpr double kPlausibleArmPoseSigmaR = 5.0 * M_PI / 180;  // rad
+
+// Warnings for a result that converged but cannot be right: the estimated
+// arm-pose noise or the hand-eye 1-sigma far above any plausible value.
+void WarnImplausibleChain(const Observations& obs, const NoiseModel& noise,
+                          Calibration* result) {
+  const Rig rig = Rig::Of(obs);
+  if (!rig.HasArmLink()) return;
+  const std::string likely =
+      std::string("likely causes: the wrong mount (this session is ") + MountName(rig.mount) +
+      "; try --mount " + (rig.mount == Mount::kCameraOnArm ? "target-on-arm" : "camera-on-arm") +
+      " when importing), the wrong board frame, or tip poses in the wrong units (mm "
+      "instead of m) or inverted (base<-tip vs tip<-base)";
+  if (noise.arm_pose_sigma_t > kPlausibleArmPoseSigmaT ||
+      noise.arm_pose_sigma_r > kPlausibleArmPoseSigmaR) {
+    result->warnings.insert(
+        result->warnings.begin(),
+        "implausible chain: the recorded tip poses of " + rig.carrier + " would need errors of " +
+            Fixed(noise.arm_pose_sigma_t * 1e3, 1) + " mm and " +
+            Fixed(noise.arm_pose_sigma_r * 180 / M_PI, 2) +
+            " deg per axis (1-sigma) to fit the images, far above any arm's kinematic error "
+            "(a few mm, a fraction of a degree); " + likely);
+    return;
+  }
+  // The hand-eye itself: a 1-sigma larger than a tenth of the camera's
+  // distance from what it is mounted on says the data do not fix it.
+  const FramePair frames = rig.CameraFrames();
+  const TransformEstimate* eye = result->Find(frames.parent, frames.child);
+  if (!eye || !eye->covariance) return;
+  const Matrix6d& C = *eye->covariance;
+  const double sigma_t = std::sqrt(C(0, 0) + C(1, 1) + C(2, 2));
+  const double sigma_r = std::sqrt(C(3, 3) + C(4, 4) + C(5, 5));
+  const double scale = std::max(eye->T_parent_child.t.norm(), 0.05);
+  if (sigma_t > 0.1 * scale || sigma_r > 10.0 * M_PI / 180)
+    result->warnings.insert(result->warnings.begin(),
+                            "implausible chain: " + frames.parent + "<-" + frames.child +
+                                " has a 1-sigma of " + Fixed(sigma_t * 1e3, 1) + " mm and " +
+                                Fixed(sigma_r * 180 / M_PI, 2) + " deg, against a distance of " +
+                                Fixed(scale * 1e3, 0) + " mm; " + likely);
+}
+
+}  // namespace
+
+// With a camera or board on an arm, the recorded tip poses carry an error of
+// unknown size, and the pixel sigma of a real target is rarely known: both
+// are estimated by variance-component estimation (Helmert / Foerstner):
+// solve, then for each group g scale sigma_g^2 by chi2_g / r_g (r_g its
+// redundancy), and repeat until every factor is within 5 % of 1.
+Calibration Refine(const Observations& obs, const Calibration& seed,
+                   const RefineOptions& options) {
+  const Rig rig = Rig::Of(obs);
+  if (!options.estimate_noise || options.max_iterations == 0 || !rig.HasArmLink() ||
+      !(options.arm_pose_sigma_t > 0 && options.arm_pose_sigma_r > 0) ||
+      NumViewsWithArmPose(obs) < options.min_views_for_noise_estimation) {
+    Calibration result = RefineOnce(obs, seed, options);
+    if (result.noise) WarnImplausibleChain(obs, *result.noise, &result);
+    return result;
+  }
+
+  const auto start = std::chrono::steady_clock::now();
+  RefineOptions o = options;
+  o.compute_covariance = false;
+  Calibration current = seed;
+  bool settled = false;
+  int rounds = 0;
+  std::map<std::string, double> redundancy;  // group -> r_g of the last round
+  constexpr int kMaxRounds = 10;
+  for (; rounds < kMaxRounds && !settled; ++rounds) {
+    CalibrationProblem problem(obs, current, o);
+    problem.Build();
+    const ceres::Solver::Summary summary = problem.Solve();
+    if (!summary.IsSolutionUsable()) break;
+    const auto vc = problem.VarianceComponents();
+    settled = true;
+    auto update = [&](const std::string& group, double* sigma, double min_sigma) {
+      auto it = vc.find(group);
+      if (it == vc.end() || it->second.redundancy < 2) return;  // not estimable
+      redundancy[group] = it->second.redundancy;
+      const double f = std::clamp(it->second.chi2 / it->second.redundancy, 1e-4, 1e4);
+      *sigma = std::max(*sigma * std::sqrt(f), min_sigma);
+      if (std::abs(f - 1) > 0.05) settled = false;
+    };
+    update("pixel", &o.pixel_sigma_scale, 1e-3);
+    update("arm-pose-t", &o.arm_pose_sigma_t, 1e-7);
+    update("arm-pose-r", &o.arm_pose_sigma_r, 1e-7);
+    Calibration next = problem.Result();
+    next.method = seed.method;
+    current = next;
+  }
+  // An estimated sigma^2 scatters like sigma^2 chi2(r) / r: a covariance
+  // built on it is too small on average by E[r / chi2(r)] = r / (r - 2)
+  // (the Student-t correction), which matters for the arm poses of a few
+  // views. Each estimated group's variance takes that factor, so that the
+  // covariance is honest over repeated recordings (tests/arm_chain_test.cc).
+  o.compute_covariance = options.compute_covariance;
+  auto inflate = [&](const std::string& group, double* sigma) {
+    auto it = redundancy.find(group);
+    if (it == redundancy.end()) return;
+    *sigma *= std::sqrt(it->second / std::max(it->second - 2.0, 1.0));
+  };
+  const RefineOptions estimated = o;
+  inflate("pixel", &o.pixel_sigma_scale);
+  inflate("arm-pose-t", &o.arm_pose_sigma_t);
+  inflate("arm-pose-r", &o.arm_pose_sigma_r);
+  Calibration result = RefineOnce(obs, current, o);
+  if (result.status == SolveStatus::kSeedFallback) return RefineOnce(obs, seed, options);
+  // The noise model in the file: the estimates, and the sigmas the final
+  // solve (and so the residuals and the covariance) used.
+  NoiseModel noise = DeclaredNoise(obs, estimated);
+  noise.estimated = true;
+  noise.settled = settled;
+  noise.rounds = rounds;
+  noise.redundancy_pixel = redundancy["pixel"];
+  noise.redundancy_arm_pose_t = redundancy["arm-pose-t"];
+  noise.redundancy_arm_pose_r = redundancy["arm-pose-r"];
+  const NoiseModel used = DeclaredNoise(obs, o);
+  noise.model_corner_sigma_px = used.corner_sigma_px;
+  noise.model_arm_pose_sigma_t = used.arm_pose_sigma_t;
+  noise.model_arm_pose_sigma_r = used.arm_pose_sigma_r;
+  result.noise = noise;
+  result.warnings.insert(
+      result.warnings.begin(),
+      std::string(settled ? "noise estimated from the residuals"
+                          : "noise estimation did not settle") +
+          " (" + std::to_string(rounds) + " rounds): corner/dot 1-sigma " +
+          Fixed(noise.corner_sigma_px, 3) + " px, arm pose 1-sigma " +
+          Fixed(noise.arm_pose_sigma_t * 1e3, 3) + " mm, " +
+          Fixed(noise.arm_pose_sigma_r * 180 / M_PI, 4) + " deg per axis" +
+          " (redundancy " + Fixed(noise.redundancy_arm_pose_t, 1) + " and " +
+          Fixed(noise.redundancy_arm_pose_r, 1) +
+          "; covariances include the uncertainty of these estimates)");
+  WarnImplausibleChain(obs, noise, &result);
+  result.solver_seconds =
+      std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+  return result;
+}
+
+}  // namespace touchcal

@@ -1,0 +1,67 @@
+// The one residual model (include/touchcal/residuals.h): the joint
+// problem's own cost terms at a calibration's transforms.
+#include "touchcal/residuals.h"
+
+#include "problems/calibration_problem.h"
+
+namespace touchcal {
+
+const char* ResidualKindName(ResidualKind kind) {
+  switch (kind) {
+    case ResidualKind::kTouch:
+      return "touch";
+    case ResidualKind::kCorner:
+      return "corner";
+    case ResidualKind::kDot:
+      return "dot";
+    case ResidualKind::kDepth:
+      return "depth";
+    case ResidualKind::kDepthNuisance:
+      return "depth-nuisance";
+    case ResidualKind::kBoard:
+      return "board";
+    case ResidualKind::kArmPose:
+      return "arm-pose";
+  }
+  return "?";
+}
+
+const ResidualGroup* ResidualSet::Group(const std::string& name) const {
+  for (const auto& g : groups)
+    if (g.name == name) return &g;
+  return nullptr;
+}
+
+RefineOptions ResidualModel(const Observations& obs, const Calibration& calibration,
+                            const RefineOptions& base) {
+  RefineOptions o = base;
+  if (!calibration.noise) return o;
+  const NoiseModel& m = *calibration.noise;
+  if (obs.camera && obs.camera->corner_sigma_px > 0 && m.model_corner_sigma_px > 0)
+    o.pixel_sigma_scale = m.model_corner_sigma_px / obs.camera->corner_sigma_px;
+  if (m.model_arm_pose_sigma_t > 0 && m.model_arm_pose_sigma_r > 0) {
+    o.arm_pose_sigma_t = m.model_arm_pose_sigma_t;
+    o.arm_pose_sigma_r = m.model_arm_pose_sigma_r;
+  }
+  return o;
+}
+
+ResidualSet EvaluateResiduals(const Observations& obs, const Calibration& calibration,
+                              const RefineOptions& options) {
+  RefineOptions o = options;
+  if (o.max_iterations <= 0) o.max_iterations = 100;
+  CalibrationProblem problem(obs, calibration, o);
+  problem.Build();
+  // The per-view blocks at the calibration's transforms: for a refined
+  // result the refinement's own values (the joint minimum is a minimum over
+  // them too), for any other method the best they can be.
+  problem.HoldSharedBlocksConstant();
+  problem.Solve();
+  return problem.Residuals();
+}
+
+ResidualSet EvaluateResiduals(const Observations& obs, const Calibration& calibration) {
+  return EvaluateResiduals(obs, calibration, ResidualModel(obs, calibration));
+}
+
+}  // namespace touchcal
