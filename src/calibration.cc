@@ -12,6 +12,7 @@
 
 #include "touchcal/errors.h"
 #include "touchcal/file_util.h"
+#include "touchcal/observations.h"
 #include "yaml_io.h"
 
 namespace touchcal {
@@ -236,6 +237,65 @@ Calibration ParseCalibration(const Reader& r, const std::string& text) {
       }
     }
   }
+  if (Reader::Has(root, "excluded_touches")) {
+    const YAML::Node list = root["excluded_touches"];
+    r.ExpectSequence(list, "excluded_touches");
+    for (size_t i = 0; i < list.size(); ++i) {
+      const std::string field = Index("excluded_touches", i);
+      const std::string item = r.String(list[i], field);
+      std::vector<TouchSelector> sel;
+      try {
+        sel = ParseTouchSelectors(item, r.file());
+      } catch (const InputError&) {
+        sel.clear();
+      }
+      if (sel.size() != 1) {
+        r.Fail(list[i], field,
+               "'" + item +
+                   "' is not a touch; expected ARM:DOT_ID (e.g. PSM1:3) or "
+                   "ARM:top, one per entry");
+      }
+      cal.excluded_touches.push_back(sel[0].ToString());
+    }
+  }
+  if (Reader::Has(root, "views")) {
+    const YAML::Node list = root["views"];
+    r.ExpectSequence(list, "views");
+    for (size_t i = 0; i < list.size(); ++i) {
+      const std::string path = Index("views", i);
+      const YAML::Node n = list[i];
+      r.ExpectMap(n, path);
+      ViewTruth v;
+      const YAML::Node index =
+          r.Required(n, path, "view", "the view's index in the session");
+      v.view = r.Int(index, Join(path, "view"));
+      if (v.view < 0) {
+        r.Fail(index, Join(path, "view"),
+               "is negative; expected the view's index in the session (0 "
+               "for the first view)");
+      }
+      if (!cal.views.empty() && v.view <= cal.views.back().view) {
+        r.Fail(index, Join(path, "view"),
+               "is " + std::to_string(v.view) + " after view " +
+                   std::to_string(cal.views.back().view) +
+                   "; expected one entry per view, in increasing order");
+      }
+      const std::string pose_field = Join(path, "T_board_camera");
+      v.T_board_camera = r.Pose(
+          r.Required(n, path, "T_board_camera",
+                     "the camera pose {xyz, quat_xyzw} in the board frame"),
+          pose_field);
+      if (v.T_board_camera.t.norm() > kMaxDistance) {
+        r.Fail(n["T_board_camera"]["xyz"], Join(pose_field, "xyz"),
+               "is " + Num(v.T_board_camera.t.norm()) +
+                   " m long; looks like millimetres; the format uses metres "
+                   "(divide by 1000)");
+      }
+      if (Reader::Has(n, "T_arm_tip"))
+        v.T_arm_tip = r.Pose(n["T_arm_tip"], Join(path, "T_arm_tip"));
+      cal.views.push_back(v);
+    }
+  }
   return cal;
 }
 
@@ -345,6 +405,25 @@ std::string CalibrationToYaml(const Calibration& cal) {
     out << "dot_corrections:\n";
     for (const auto& [id, xyz] : cal.dot_corrections) {
       out << "  - {id: " << id << ", xyz: " << FormatVector3(xyz) << "}\n";
+    }
+  }
+  if (!cal.excluded_touches.empty()) {
+    out << "excluded_touches: [";
+    for (size_t i = 0; i < cal.excluded_touches.size(); ++i)
+      out << (i ? ", " : "") << FormatString(cal.excluded_touches[i]);
+    out << "]\n";
+  }
+  if (!cal.views.empty()) {
+    auto pose = [](const Rigid3& T) {
+      return "{xyz: " + FormatVector3(T.t) +
+             ", quat_xyzw: " + FormatQuaternion(T.q) + "}";
+    };
+    out << "views:\n";
+    for (const ViewTruth& v : cal.views) {
+      out << "  - {view: " << v.view
+          << ",\n     T_board_camera: " << pose(v.T_board_camera);
+      if (v.T_arm_tip) out << ",\n     T_arm_tip: " << pose(*v.T_arm_tip);
+      out << "}\n";
     }
   }
   return out.str();

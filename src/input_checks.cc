@@ -93,9 +93,10 @@ void CheckFinite(const Observations& obs) {
       throw CalibrationError(label +
                              ": the arm pose is not finite; re-record it");
     }
-    if (!v.marker_found) continue;
-    for (const Eigen::Vector2d& c : v.corners_px) {
-      if (!c.allFinite()) {
+    // The points of whichever target the board has (corners_px belongs to
+    // the single marker only).
+    for (const TargetPoint& p : ImagePoints(obs.board, v)) {
+      if (!p.px.allFinite()) {
         throw CalibrationError(label + ": a detected corner is not finite");
       }
     }

@@ -2,7 +2,10 @@
 // queries on Observations. The camera front end, Observe(), is in observe.cc.
 #include "touchcal/observations.h"
 
+#include <algorithm>
+#include <cctype>
 #include <cmath>
+#include <set>
 
 #include "touchcal/errors.h"
 #include "touchcal/marker_detection.h"
@@ -10,6 +13,48 @@
 namespace touchcal {
 
 namespace {
+
+std::string Trim(const std::string& s) {
+  size_t b = 0, e = s.size();
+  while (b < e && std::isspace(static_cast<unsigned char>(s[b]))) ++b;
+  while (e > b && std::isspace(static_cast<unsigned char>(s[e - 1]))) --e;
+  return s.substr(b, e - b);
+}
+
+TouchSelector ParseTouchSelector(const std::string& item,
+                                 const std::string& source) {
+  const char expected[] =
+      "expected ARM:DOT_ID (a dot id of the board, e.g. PSM1:3) or ARM:top";
+  const size_t colon = item.rfind(':');
+  if (colon == std::string::npos) {
+    throw InputError(source, item, std::string("no ':'; ") + expected);
+  }
+  TouchSelector sel;
+  sel.arm = Trim(item.substr(0, colon));
+  const std::string what = Trim(item.substr(colon + 1));
+  if (sel.arm.empty())
+    throw InputError(source, item, std::string("no arm name; ") + expected);
+  if (what == "top") {
+    sel.is_top = true;
+    return sel;
+  }
+  if (what.empty() || what.size() > 9 ||
+      !std::all_of(what.begin(), what.end(),
+                   [](unsigned char c) { return std::isdigit(c) != 0; })) {
+    throw InputError(source, item,
+                     "'" + what + "' is not a dot id; " + expected);
+  }
+  sel.dot_id = std::stoi(what);
+  return sel;
+}
+
+bool Matches(const TouchSelector& sel, const Board& board,
+             const TouchObservation& t) {
+  if (sel.is_top) return t.is_top;
+  return !t.is_top && t.dot_index >= 0 &&
+         t.dot_index < static_cast<int>(board.dots.size()) &&
+         board.dots[t.dot_index].id == sel.dot_id;
+}
 
 std::string SessionFileName(const Session& session) {
   return session.dir.empty() ? std::string("<in-memory session>")
@@ -73,6 +118,85 @@ std::vector<TargetPoint> ImagePoints(const Board& board,
   std::vector<TargetPoint> points(4);
   for (int k = 0; k < 4; ++k) points[k] = {k, corners[k], view.corners_px[k]};
   return points;
+}
+
+std::string TouchSelector::ToString() const {
+  return arm + ":" + (is_top ? std::string("top") : std::to_string(dot_id));
+}
+
+std::vector<TouchSelector> ParseTouchSelectors(const std::string& text,
+                                               const std::string& source) {
+  std::vector<TouchSelector> out;
+  size_t start = 0;
+  while (start <= text.size()) {
+    size_t end = text.find(',', start);
+    if (end == std::string::npos) end = text.size();
+    const std::string item = Trim(text.substr(start, end - start));
+    if (!item.empty()) out.push_back(ParseTouchSelector(item, source));
+    start = end + 1;
+  }
+  if (out.empty()) {
+    throw InputError(source, "",
+                     "no touch named; expected ARM:DOT_ID or ARM:top, "
+                     "comma-separated");
+  }
+  return out;
+}
+
+void ExcludeTouches(Observations* obs,
+                    const std::vector<TouchSelector>& selectors,
+                    const std::string& source) {
+  // Check every selector first: a failure leaves obs unchanged.
+  for (const TouchSelector& sel : selectors) {
+    const ArmObservations* arm = obs->FindArm(sel.arm);
+    if (!arm) {
+      std::string names;
+      for (const ArmObservations& a : obs->arms)
+        names += (names.empty() ? "" : ", ") + a.name;
+      throw InputError(source, sel.ToString(),
+                       "the session has no arm '" + sel.arm + "'" +
+                           (names.empty() ? std::string("; it has no arms")
+                                          : "; its arms are " + names));
+    }
+    const bool any = std::any_of(
+        arm->touches.begin(), arm->touches.end(),
+        [&](const TouchObservation& t) { return Matches(sel, obs->board, t); });
+    if (!any) {
+      std::set<int> ids;
+      bool top = false;
+      for (const TouchObservation& t : arm->touches) {
+        if (t.is_top) {
+          top = true;
+        } else if (t.dot_index >= 0 &&
+                   t.dot_index < static_cast<int>(obs->board.dots.size())) {
+          ids.insert(obs->board.dots[t.dot_index].id);
+        }
+      }
+      std::string touched;
+      for (const int id : ids)
+        touched += (touched.empty() ? "" : ", ") + std::to_string(id);
+      if (top) touched += touched.empty() ? "top" : ", top";
+      throw InputError(source, sel.ToString(),
+                       "matches no touch; " + sel.arm + " touched " +
+                           (touched.empty() ? std::string("nothing")
+                                            : "dot ids " + touched));
+    }
+  }
+  for (const TouchSelector& sel : selectors) {
+    for (ArmObservations& arm : obs->arms) {
+      if (arm.name != sel.arm) continue;
+      auto& t = arm.touches;
+      t.erase(std::remove_if(t.begin(), t.end(),
+                             [&](const TouchObservation& x) {
+                               return Matches(sel, obs->board, x);
+                             }),
+              t.end());
+    }
+    const std::string name = sel.ToString();
+    if (std::find(obs->excluded_touches.begin(), obs->excluded_touches.end(),
+                  name) == obs->excluded_touches.end())
+      obs->excluded_touches.push_back(name);
+  }
 }
 
 const ArmObservations* Observations::FindArm(const std::string& name) const {

@@ -30,6 +30,7 @@ Calibration CalibrateObservations(const Observations& obs,
     result = Refine(obs, seed, options.refine);
   }
   AddWarnings(warnings, &result);
+  result.excluded_touches = obs.excluded_touches;
   return result;
 }
 

@@ -285,6 +285,19 @@ Drawn DrawTruth(const Scenario& sc, std::mt19937& rng) {
   for (size_t i = 0; i < sc.board.dots.size(); ++i)
     cal.dot_corrections[sc.board.dots[i].id] =
         truth.true_dots[i] - sc.board.dots[i].xyz;
+  // The true pose of every view (the recorded tip poses carry
+  // arm_pose_noise), quaternions with w >= 0 as the reader returns them.
+  auto canonical = [](Rigid3 T) {
+    if (T.q.w() < 0) T.q.coeffs() = -T.q.coeffs();
+    return T;
+  };
+  for (size_t i = 0; i < truth.T_camera_board.size(); ++i) {
+    ViewTruth v;
+    v.view = static_cast<int>(i);
+    v.T_board_camera = canonical(truth.T_camera_board[i].inverse());
+    if (i < truth.T_arm_tip.size()) v.T_arm_tip = canonical(truth.T_arm_tip[i]);
+    cal.views.push_back(v);
+  }
   return out;
 }
 

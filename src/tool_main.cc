@@ -89,6 +89,42 @@ int RunToolMain(const std::string& tool, const std::function<int()>& body) {
   }
 }
 
+std::vector<std::string> TakeRepeatedFlag(const std::string& name, int* argc,
+                                          char*** argv) {
+  std::vector<std::string> values;
+  char** args = *argv;
+  int kept = 1;
+  int i = 1;
+  for (; i < *argc; ++i) {
+    const std::string arg = args[i];
+    if (arg == "--") break;
+    std::string rest;
+    if (arg.rfind("--" + name, 0) == 0) {
+      rest = arg.substr(2 + name.size());
+    } else if (arg.rfind("-" + name, 0) == 0) {
+      rest = arg.substr(1 + name.size());
+    } else {
+      args[kept++] = args[i];
+      continue;
+    }
+    if (!rest.empty() && rest[0] != '=') {  // another flag, e.g. --exclude_x
+      args[kept++] = args[i];
+      continue;
+    }
+    if (!rest.empty()) {
+      values.push_back(rest.substr(1));
+    } else if (i + 1 < *argc) {
+      values.push_back(args[++i]);
+    } else {
+      throw UsageError("--" + name + ": missing value");
+    }
+  }
+  for (; i < *argc; ++i) args[kept++] = args[i];
+  args[kept] = nullptr;  // as argv[argc]
+  *argc = kept;
+  return values;
+}
+
 void ParseToolFlags(const std::string& usage, int* argc, char*** argv) {
   gflags::SetUsageMessage(usage);
   // Validate what gflags would otherwise reject with exit(1): every flag

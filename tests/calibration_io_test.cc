@@ -89,6 +89,18 @@ void AddExtras(Calibration* c) {
                  "quotes \" and backslash \\ and: colon # hash\nnew line"};
   c->dot_corrections = {{0, Eigen::Vector3d(1e-5, -2e-5, 3e-6)},
                         {7, Eigen::Vector3d(0, 1.0 / 3.0 * 1e-4, 0)}};
+  c->excluded_touches = {"PSM1:3", "PSM2:top"};
+}
+
+// Per-view truth as a simulated ground truth has it (tip pose optional).
+void AddViews(std::mt19937& rng, Calibration* c) {
+  for (int i = 0; i < 3; ++i) {
+    ViewTruth v;
+    v.view = 2 * i;  // gaps allowed, increasing
+    v.T_board_camera = RandomPose(rng);
+    if (i != 1) v.T_arm_tip = RandomPose(rng);
+    c->views.push_back(v);
+  }
 }
 
 void ExpectCalibrationsEqual(const Calibration& a, const Calibration& b) {
@@ -133,6 +145,21 @@ void ExpectCalibrationsEqual(const Calibration& a, const Calibration& b) {
   }
   EXPECT_EQ(a.warnings, b.warnings);
   EXPECT_EQ(a.dot_corrections, b.dot_corrections);
+  EXPECT_EQ(a.excluded_touches, b.excluded_touches);
+  ASSERT_EQ(a.views.size(), b.views.size());
+  for (size_t i = 0; i < a.views.size(); ++i) {
+    EXPECT_EQ(a.views[i].view, b.views[i].view);
+    EXPECT_EQ(a.views[i].T_board_camera.t, b.views[i].T_board_camera.t);
+    EXPECT_EQ(a.views[i].T_board_camera.q.coeffs(),
+              b.views[i].T_board_camera.q.coeffs());
+    ASSERT_EQ(a.views[i].T_arm_tip.has_value(),
+              b.views[i].T_arm_tip.has_value());
+    if (a.views[i].T_arm_tip) {
+      EXPECT_EQ(a.views[i].T_arm_tip->t, b.views[i].T_arm_tip->t);
+      EXPECT_EQ(a.views[i].T_arm_tip->q.coeffs(),
+                b.views[i].T_arm_tip->q.coeffs());
+    }
+  }
 }
 
 TEST(CalibrationRoundTrip, WithoutCovariance) {
@@ -159,6 +186,33 @@ TEST(CalibrationRoundTrip, WithCovarianceAndExtras) {
   EXPECT_EQ(CalibrationToYaml(loaded), CalibrationToYaml(c));
   SaveCalibration(loaded, file);
   ExpectCalibrationsEqual(c, LoadCalibration(file));
+}
+
+TEST(CalibrationRoundTrip, ExcludedTouchesAndPerViewTruth) {
+  std::mt19937 rng(7);
+  Calibration c = MakeCalibration(rng, false);
+  c.excluded_touches = {"PSM1:3", "ECM:top", "PSM2:12"};
+  AddViews(rng, &c);
+  TempDir dir;
+  const fs::path file = dir.path() / "truth.yaml";
+  SaveCalibration(c, file);
+  const std::string text = ReadText(file);
+  const Calibration loaded = LoadCalibration(file);
+  ExpectCalibrationsEqual(c, loaded);
+  EXPECT_EQ(CalibrationToYaml(loaded), text);
+  // Another YAML reader sees the documented structure.
+  const YAML::Node root = YAML::Load(text);
+  ASSERT_TRUE(root["excluded_touches"].IsSequence());
+  EXPECT_EQ(root["excluded_touches"][0].as<std::string>(), "PSM1:3");
+  ASSERT_EQ(root["views"].size(), 3u);
+  EXPECT_EQ(root["views"][1]["view"].as<int>(), 2);
+  EXPECT_FALSE(root["views"][1]["T_arm_tip"].IsDefined());
+  EXPECT_EQ(root["views"][2]["T_arm_tip"]["xyz"][0].as<double>(),
+            c.views[2].T_arm_tip->t.x());
+  // Without them, neither key is written.
+  const std::string plain = CalibrationToYaml(MakeCalibration(rng, false));
+  EXPECT_EQ(plain.find("excluded_touches"), std::string::npos);
+  EXPECT_EQ(plain.find("views"), std::string::npos);
 }
 
 TEST(CalibrationRoundTrip, CovarianceIs36FiniteSymmetricNumbersRowMajor) {
@@ -347,6 +401,46 @@ INSTANTIATE_TEST_SUITE_P(
                            "  - {parent: PSM1, child: PSM1, xyz: [0, 0, 0], "
                            "quat_xyzw: [0, 0, 0, 1]}\n",
                        {"transforms[0]", "both 'PSM1'"}},
+        BadCalibration{"ExcludedTouchNotASelector",
+                       One("xyz: [0, 0, 0], quat_xyzw: [0, 0, 0, 1]") +
+                           "excluded_touches: [\"PSM1:3\", PSM1]\n",
+                       {"excluded_touches[1]", "'PSM1'", "ARM:DOT_ID"}},
+        BadCalibration{"ExcludedTouchesNotAList",
+                       One("xyz: [0, 0, 0], quat_xyzw: [0, 0, 0, 1]") +
+                           "excluded_touches: \"PSM1:3\"\n",
+                       {"excluded_touches", "expected a list"}},
+        BadCalibration{"ViewWithoutPose",
+                       One("xyz: [0, 0, 0], quat_xyzw: [0, 0, 0, 1]") +
+                           "views:\n  - {view: 0}\n",
+                       {"views[0].T_board_camera", "missing"}},
+        BadCalibration{"ViewsOutOfOrder",
+                       One("xyz: [0, 0, 0], quat_xyzw: [0, 0, 0, 1]") +
+                           "views:\n"
+                           "  - {view: 1, T_board_camera: {xyz: [0, 0, 0.3], "
+                           "quat_xyzw: [1, 0, 0, 0]}}\n"
+                           "  - {view: 1, T_board_camera: {xyz: [0, 0, 0.3], "
+                           "quat_xyzw: [1, 0, 0, 0]}}\n",
+                       {"views[1].view", "increasing"}},
+        BadCalibration{"ViewNegative",
+                       One("xyz: [0, 0, 0], quat_xyzw: [0, 0, 0, 1]") +
+                           "views:\n"
+                           "  - {view: -1, T_board_camera: {xyz: [0, 0, 0.3], "
+                           "quat_xyzw: [1, 0, 0, 0]}}\n",
+                       {"views[0].view", "negative"}},
+        BadCalibration{"ViewTipPoseBadQuaternion",
+                       One("xyz: [0, 0, 0], quat_xyzw: [0, 0, 0, 1]") +
+                           "views:\n"
+                           "  - {view: 0, T_board_camera: {xyz: [0, 0, 0.3], "
+                           "quat_xyzw: [1, 0, 0, 0]},\n"
+                           "     T_arm_tip: {xyz: [0, 0, 0], quat_xyzw: [1, 1, "
+                           "0, 0]}}\n",
+                       {"views[0].T_arm_tip.quat_xyzw", "unit"}},
+        BadCalibration{"ViewPoseInMillimetres",
+                       One("xyz: [0, 0, 0], quat_xyzw: [0, 0, 0, 1]") +
+                           "views:\n"
+                           "  - {view: 0, T_board_camera: {xyz: [0, 0, 300], "
+                           "quat_xyzw: [1, 0, 0, 0]}}\n",
+                       {"views[0].T_board_camera.xyz", "millimetres"}},
         BadCalibration{"TransformsNotAList",
                        "format: touchcal-calibration/1\ntransforms: 3\n",
                        {"transforms", "expected a list"}}),

@@ -5,11 +5,18 @@
 
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <cmath>
+#include <cstdio>
 #include <random>
+#include <string>
+#include <vector>
 
 #include "touchcal/closed_form.h"
+#include "touchcal/errors.h"
 #include "touchcal/metrics.h"
+#include "touchcal/observations.h"
+#include "touchcal/pipeline.h"
 #include "touchcal/simulator.h"
 
 namespace touchcal {
@@ -249,6 +256,188 @@ TEST(RefineMonteCarlo, OneMisTouchIsDownWeightedAndFlagged) {
   EXPECT_LE(dirty_rms, 1.2 * clean_rms);
   EXPECT_GE(flagged,
             trials * 95 / 100);  // a 8 sigma touch is flagged nearly always
+}
+
+// ---- Excluding touches (--exclude) -----------------------------------------
+
+TEST(TouchSelectors, ParseOneListAndTop) {
+  const auto one = ParseTouchSelectors("PSM1:3");
+  ASSERT_EQ(one.size(), 1u);
+  EXPECT_EQ(one[0].arm, "PSM1");
+  EXPECT_FALSE(one[0].is_top);
+  EXPECT_EQ(one[0].dot_id, 3);
+  EXPECT_EQ(one[0].ToString(), "PSM1:3");
+  const auto list = ParseTouchSelectors(" PSM1:3 , PSM2:top,ECM:12,");
+  ASSERT_EQ(list.size(), 3u);
+  EXPECT_EQ(list[1].arm, "PSM2");
+  EXPECT_TRUE(list[1].is_top);
+  EXPECT_EQ(list[1].ToString(), "PSM2:top");
+  EXPECT_EQ(list[2].dot_id, 12);
+}
+
+TEST(TouchSelectors, MalformedSelectorsNameTheItem) {
+  for (const std::string bad :
+       {"PSM1", ":3", "PSM1:", "PSM1:x", "PSM1:-1", "PSM1:3.5", "PSM1:TOP"}) {
+    try {
+      ParseTouchSelectors("PSM2:1," + bad, "--exclude");
+      ADD_FAILURE() << bad << ": no error";
+    } catch (const InputError& e) {
+      EXPECT_EQ(e.file(), "--exclude") << bad;
+      EXPECT_EQ(e.field(), bad) << e.what();
+      EXPECT_NE(std::string(e.what()).find("ARM:DOT_ID"), std::string::npos)
+          << e.what();
+    }
+  }
+  EXPECT_THROW(ParseTouchSelectors(""), InputError);
+  EXPECT_THROW(ParseTouchSelectors(" , "), InputError);
+}
+
+// A session with one injected 8 mm mis-touch of PSM1: the refinement flags
+// it; excluding it (by the dot the simulator displaced) removes the
+// outlier, lowers the touch residuals and changes the estimate, and the
+// result records the exclusion.
+TEST(ExcludeTouches, LeavingOutTheMisTouchRemovesTheOutlier) {
+  Scenario sc = BuiltinScenario("paper-fixed-camera");
+  sc.arms[0].outliers = 1;
+  sc.arms[0].outlier_size = 8e-3;
+  ASSERT_EQ(sc.arms[0].name, "PSM1");
+  std::mt19937 rng(31);
+  SimTruth truth;
+  const Observations obs = SimulateObservations(sc, rng, &truth);
+  ASSERT_EQ(truth.outliers.size(), 1u);
+  const std::string bad = "PSM1:" + std::to_string(truth.outliers[0].dot);
+  const std::string bad_what =
+      "PSM1 dot " + std::to_string(truth.outliers[0].dot);
+
+  const Calibration with = CalibrateObservations(obs);
+  Observations cleaned = obs;
+  ExcludeTouches(&cleaned, ParseTouchSelectors(bad));
+  EXPECT_EQ(cleaned.excluded_touches, std::vector<std::string>{bad});
+  EXPECT_EQ(cleaned.FindArm("PSM1")->touches.size() + 1,
+            obs.FindArm("PSM1")->touches.size());
+  EXPECT_EQ(cleaned.FindArm("PSM2")->touches.size(),
+            obs.FindArm("PSM2")->touches.size());
+  const Calibration without = CalibrateObservations(cleaned);
+  EXPECT_TRUE(with.excluded_touches.empty());
+  EXPECT_EQ(without.excluded_touches, std::vector<std::string>{bad});
+
+  auto flagged = [&](const Calibration& c) {
+    for (const OutlierReport& o : c.outliers)
+      if (o.group == "touch" && o.what == bad_what) return true;
+    return false;
+  };
+  auto touch_rms = [](const Calibration& c) {
+    for (const ResidualGroup& g : c.residuals)
+      if (g.name == "touch") return g.rms;
+    return -1.0;
+  };
+  std::printf("mis-touch %s: touch RMS %.3f -> %.3f mm\n", bad.c_str(),
+              touch_rms(with), touch_rms(without));
+  EXPECT_NE(without.Find("board", "PSM1")->T_parent_child.t,
+            with.Find("board", "PSM1")->T_parent_child.t);
+  EXPECT_TRUE(flagged(with));
+  EXPECT_FALSE(flagged(without));
+  EXPECT_TRUE(without.outliers.empty() ||
+              std::none_of(without.outliers.begin(), without.outliers.end(),
+                           [](const OutlierReport& o) {
+                             return o.group == "touch" &&
+                                    o.what.rfind("PSM1", 0) == 0;
+                           }));
+  EXPECT_LT(touch_rms(without), 0.7 * touch_rms(with));
+}
+
+// Without the robust loss a mis-touch pulls PSM1 away; leaving it out brings
+// it back (RMS over 20 sessions; with the default Huber loss it is
+// down-weighted already, see RefineMonteCarlo.OneMisTouchIsDownWeighted...).
+TEST(ExcludeTouches, LeavingOutTheMisTouchUndoesItsBias) {
+  Scenario sc = BuiltinScenario("paper-fixed-camera");
+  sc.arms[0].outliers = 1;
+  sc.arms[0].outlier_size = 8e-3;
+  PipelineOptions plain;
+  plain.refine.loss = "none";
+  const int trials = 20;
+  double ms_with = 0, ms_without = 0;
+  std::mt19937 rng(32);
+  for (int i = 0; i < trials; ++i) {
+    SimTruth truth;
+    const Observations obs = SimulateObservations(sc, rng, &truth);
+    ASSERT_EQ(truth.outliers.size(), 1u);
+    Observations cleaned = obs;
+    ExcludeTouches(&cleaned, {{"PSM1", false, truth.outliers[0].dot}});
+    const Rigid3& T_true = truth.truth.Find("board", "PSM1")->T_parent_child;
+    // Over the workspace (metrics.h): the translation of board -> PSM1 is the
+    // arm base, far from the board.
+    auto error = [&](const Observations& o) {
+      const Calibration c = CalibrateObservations(o, plain);
+      return PointTransferError(c.Find("board", "PSM1")->T_parent_child, T_true,
+                                T_true.inverse(), WorkspacePoints())
+          .rms;
+    };
+    ms_with += std::pow(error(obs), 2) / trials;
+    ms_without += std::pow(error(cleaned), 2) / trials;
+  }
+  std::printf(
+      "board->PSM1 workspace RMS without robust loss: with the mis-touch "
+      "%.3f mm, excluded %.3f mm\n",
+      std::sqrt(ms_with) * 1e3, std::sqrt(ms_without) * 1e3);
+  EXPECT_LT(std::sqrt(ms_without), 0.7 * std::sqrt(ms_with));
+}
+
+TEST(ExcludeTouches, TopAndEveryTouchOfADot) {
+  Scenario sc = BuiltinScenario("noise-free-fixed");
+  sc.arms[0].touch_top = true;
+  std::mt19937 rng(3);
+  SimTruth truth;
+  Observations obs = SimulateObservations(sc, rng, &truth);
+  ArmObservations& psm1 = obs.arms[0];
+  ASSERT_EQ(psm1.name, "PSM1");
+  // A second touch of the first dot: both go.
+  ASSERT_FALSE(psm1.touches.empty());
+  psm1.touches.push_back(psm1.touches[0]);
+  const int dot = obs.board.dots[psm1.touches[0].dot_index].id;
+  const size_t before = psm1.touches.size();
+  ASSERT_TRUE(std::any_of(psm1.touches.begin(), psm1.touches.end(),
+                          [](const TouchObservation& t) { return t.is_top; }));
+  ExcludeTouches(
+      &obs, ParseTouchSelectors("PSM1:" + std::to_string(dot) + ",PSM1:top"));
+  EXPECT_EQ(obs.arms[0].touches.size(), before - 3);
+  for (const TouchObservation& t : obs.arms[0].touches) {
+    EXPECT_FALSE(t.is_top);
+    EXPECT_NE(obs.board.dots[t.dot_index].id, dot);
+  }
+  EXPECT_EQ(
+      obs.excluded_touches,
+      (std::vector<std::string>{"PSM1:" + std::to_string(dot), "PSM1:top"}));
+}
+
+TEST(ExcludeTouches, SelectorMatchingNothingIsAnErrorAndChangesNothing) {
+  Scenario sc = BuiltinScenario("noise-free-fixed");
+  sc.arms[0].touch_top = false;
+  std::mt19937 rng(4);
+  SimTruth truth;
+  const Observations obs = SimulateObservations(sc, rng, &truth);
+  const int dot = obs.board.dots[obs.arms[0].touches[0].dot_index].id;
+  const std::string good = obs.arms[0].name + ":" + std::to_string(dot);
+  struct Case {
+    std::string selector, expected;
+  };
+  for (const Case& c :
+       std::vector<Case>{{"PSM9:" + std::to_string(dot), "no arm 'PSM9'"},
+                         {obs.arms[0].name + ":999", "matches no touch"},
+                         {obs.arms[0].name + ":top", "matches no touch"}}) {
+    Observations o = obs;
+    try {
+      ExcludeTouches(&o, ParseTouchSelectors(good + "," + c.selector));
+      ADD_FAILURE() << c.selector << ": no error";
+    } catch (const InputError& e) {
+      EXPECT_EQ(e.field(), c.selector);
+      EXPECT_NE(std::string(e.what()).find(c.expected), std::string::npos)
+          << e.what();
+    }
+    // The valid selector before it was not applied either.
+    EXPECT_EQ(o.arms[0].touches.size(), obs.arms[0].touches.size());
+    EXPECT_TRUE(o.excluded_touches.empty());
+  }
 }
 
 }  // namespace

@@ -6,6 +6,8 @@
 #include <gtest/gtest.h>
 #include <sys/wait.h>
 
+#include <algorithm>
+#include <cstdio>
 #include <cstdlib>
 #include <filesystem>
 #include <fstream>
@@ -13,7 +15,10 @@
 #include <sstream>
 
 #include "touchcal/board_alignment.h"
+#include "touchcal/calibration.h"
 #include "touchcal/errors.h"
+#include "touchcal/marker_detection.h"
+#include "touchcal/observations.h"
 #include "touchcal/session.h"
 
 namespace touchcal {
@@ -427,6 +432,79 @@ TEST(Simulator, WrittenSessionLoadsAndValidates) {
       WriteSimulatedSession(SimulateSession(sc, rng2), dir.path(), false),
       OutputError);
   EXPECT_EQ(before, ReadFile(dir.path() / "session.yaml"));
+}
+
+// ground_truth.yaml holds the true pose of every view: the board projected
+// through it lands on the marker corners detected in the rendered images,
+// the true tip pose closes the chain board -> ECM -> tip -> camera, and the
+// recorded tip pose differs from it by the simulated kinematic noise.
+TEST(Simulator, GroundTruthHasThePerViewTruePoses) {
+  Scenario sc = BuiltinScenario("ecm-mounted");
+  sc.num_views = 4;
+  ASSERT_GT(sc.arm_pose_noise_t, 0);
+  TempDir dir;
+  std::mt19937 rng(17);
+  const SimulatedSession sim = SimulateSession(sc, rng);
+  WriteSimulatedSession(sim, dir.path(), false);
+
+  const fs::path gt_file = dir.path() / "ground_truth.yaml";
+  const std::string text = ReadFile(gt_file);
+  const Calibration gt = LoadCalibration(gt_file);
+  // Exact round trip of the file, views included.
+  EXPECT_EQ(CalibrationToYaml(gt), text);
+  ASSERT_EQ(gt.views.size(), 4u);
+
+  const Session session = LoadSession(dir.path());
+  const Observations obs = Observe(session);
+  ASSERT_EQ(obs.views.size(), 4u);
+  const TransformEstimate* board_ecm = gt.Find("board", "ECM");
+  const TransformEstimate* tip_camera = gt.Find("ECM_tip", "camera");
+  ASSERT_NE(board_ecm, nullptr);
+  ASSERT_NE(tip_camera, nullptr);
+  const auto corners = MarkerCornersInBoard(session.board.marker.size);
+  double worst_px = 0;
+  for (size_t i = 0; i < gt.views.size(); ++i) {
+    const ViewTruth& v = gt.views[i];
+    EXPECT_EQ(v.view, static_cast<int>(i));
+    ASSERT_TRUE(obs.views[i].marker_found) << "view " << i;
+    const Rigid3 T_camera_board = v.T_board_camera.inverse();
+    std::vector<Eigen::Vector3d> p;
+    for (const auto& c : corners) p.push_back(T_camera_board * c);
+    const auto px = ProjectPoints(p, session.camera->color);
+    for (int k = 0; k < 4; ++k) {
+      const double e = (px[k] - obs.views[i].corners_px[k]).norm();
+      EXPECT_LT(e, 0.5) << "view " << i << " corner " << k;
+      worst_px = std::max(worst_px, e);
+    }
+    // The chain closes with the true tip pose ...
+    ASSERT_TRUE(v.T_arm_tip.has_value()) << "view " << i;
+    const Rigid3 chain =
+        board_ecm->T_parent_child * *v.T_arm_tip * tip_camera->T_parent_child;
+    EXPECT_LT(TranslationError(chain, v.T_board_camera), 1e-9);
+    EXPECT_LT(RotationError(chain, v.T_board_camera), 1e-9);
+    // ... and the recorded one is that pose with the kinematic noise.
+    ASSERT_TRUE(session.views[i].arm_pose.has_value());
+    EXPECT_GT(TranslationError(*session.views[i].arm_pose, *v.T_arm_tip), 1e-7);
+    EXPECT_LT(TranslationError(*session.views[i].arm_pose, *v.T_arm_tip),
+              10 * sc.arm_pose_noise_t);
+  }
+  std::printf("true pose vs detected corners: worst %.3f px\n", worst_px);
+}
+
+// A fixed camera's views all have the camera's pose and no tip pose.
+TEST(Simulator, FixedCameraGroundTruthViews) {
+  Scenario sc = BuiltinScenario("paper-fixed-camera");
+  std::mt19937 rng(5);
+  SimTruth truth;
+  SimulateObservations(sc, rng, &truth);
+  ASSERT_EQ(truth.truth.views.size(), static_cast<size_t>(sc.num_views));
+  for (const ViewTruth& v : truth.truth.views) {
+    EXPECT_FALSE(v.T_arm_tip.has_value());
+    EXPECT_LT(TranslationError(v.T_board_camera, sc.T_board_camera), 1e-12);
+  }
+  const Calibration back = CalibrationFromYaml(CalibrationToYaml(truth.truth));
+  ASSERT_EQ(back.views.size(), truth.truth.views.size());
+  EXPECT_EQ(CalibrationToYaml(back), CalibrationToYaml(truth.truth));
 }
 
 // ---- scenarios --------------------------------------------------------------

@@ -3,6 +3,7 @@
 #include <gtest/gtest.h>
 #include <yaml-cpp/yaml.h>
 
+#include <cmath>
 #include <cstdio>
 #include <filesystem>
 #include <opencv2/aruco.hpp>
@@ -12,8 +13,11 @@
 #include <opencv2/imgproc.hpp>
 #include <random>
 
+#include "tests/test_util.h"
 #include "touchcal/errors.h"
+#include "touchcal/input_checks.h"
 #include "touchcal/marker_detection.h"
+#include "touchcal/observations.h"
 
 namespace touchcal {
 namespace {
@@ -443,6 +447,65 @@ TEST(TargetSynthetic, ChessboardBothDetectorsAreSubPixel) {
     EXPECT_LT(a.rms_px, 0.3);
     EXPECT_LT(a.max_t_mm, 3.0);
     EXPECT_LT(a.max_r_deg, 0.5);
+  }
+}
+
+// Observe() on a chessboard session: the view's points are in
+// target_points, corners_px (the single marker's) stays unset (NaN), every
+// reader goes through ImagePoints, and the input checks accept the view
+// (they used to read corners_px, uninitialised for these targets, and
+// refused the session: "a detected corner is not finite").
+TEST(TargetObserve, ChessboardViewLeavesMarkerCornersUnset) {
+  const Bitmap bm = ChessboardBitmap(9, 6, 0.025);
+  Session session;
+  session.board = ChessboardBoard(9, 6, 0.025);
+  Camera camera;
+  camera.color = TestCamera();
+  session.camera = camera;
+  TempDir dir;
+  session.dir = dir.path();
+  std::filesystem::create_directories(dir.path() / "color");
+  std::mt19937 rng(21);
+  for (int i = 0; i < 2; ++i) {
+    const Rigid3 T =
+        BoardPose(bm.centre_in_board, Eigen::Vector3d(0.01 * i, 0, 0.5),
+                  (10 + 10 * i) * kDeg, -8 * kDeg, 5 * kDeg);
+    View v;
+    v.color = "color/00" + std::to_string(i) + ".png";
+    ASSERT_TRUE(cv::imwrite((dir.path() / v.color).string(),
+                            Render(bm, T, camera.color, rng)));
+    session.views.push_back(v);
+  }
+  const Observations obs = Observe(session);
+  ASSERT_EQ(obs.views.size(), 2u);
+  for (const ViewObservations& v : obs.views) {
+    ASSERT_TRUE(v.marker_found) << "view " << v.view_index;
+    EXPECT_EQ(v.target_points.size(), 54u);
+    for (const Eigen::Vector2d& c : v.corners_px)
+      EXPECT_TRUE(c.array().isNaN().all()) << "view " << v.view_index;
+    const std::vector<TargetPoint> points = ImagePoints(obs.board, v);
+    ASSERT_EQ(points.size(), v.target_points.size());
+    for (const TargetPoint& p : points) EXPECT_TRUE(p.px.allFinite());
+  }
+  // No arms: the checks stop at "nothing to calibrate" at the latest, never
+  // at the corners.
+  try {
+    CheckObservations(obs, "closed-form");
+  } catch (const CalibrationError& e) {
+    EXPECT_EQ(std::string(e.what()).find("not finite"), std::string::npos)
+        << e.what();
+  }
+  // A non-finite chessboard point is still caught.
+  Observations bad = obs;
+  bad.views[1].target_points[7].px.x() = std::nan("");
+  try {
+    CheckObservations(bad, "closed-form");
+    ADD_FAILURE() << "no error";
+  } catch (const CalibrationError& e) {
+    EXPECT_NE(std::string(e.what()).find("view 1: a detected corner is not "
+                                         "finite"),
+              std::string::npos)
+        << e.what();
   }
 }
 

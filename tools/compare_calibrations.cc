@@ -8,6 +8,7 @@
 //       [--calibrations a.yaml,b.yaml] [--format table|csv|json|markdown]
 //       [--output FILE [--force]] [--allow_output_in_session]
 //       [--cross_validation=false] [--draws 1000]
+//       [--exclude ARM:DOT_ID|ARM:top[,...]]...
 //
 // The table goes to stdout (or --output, checked before any work and
 // written atomically); notes go to stderr. Exit codes: docs/tools.md (0 ok,
@@ -47,6 +48,10 @@ DEFINE_bool(cross_validation, true,
             "leave-one-dot-out cross-validation (recalibrates once per dot)");
 DEFINE_int32(draws, 1000,
              "draws of the covariance for the predicted max / std numbers");
+DEFINE_string(exclude, "",
+              "touches to leave out, ARM:DOT_ID (a dot id of the board) or "
+              "ARM:top; comma-separated, and the flag may be repeated (e.g. "
+              "--exclude PSM1:3 --exclude PSM2:top)");
 
 namespace {
 
@@ -57,7 +62,8 @@ const char kUsage[] =
     "compare-calibrations --session DIR [--truth FILE] [--methods a,b] "
     "[--calibrations a.yaml,b.yaml] [--format table|csv|json|markdown] "
     "[--output FILE [--force]] [--allow_output_in_session] "
-    "[--cross_validation=false] [--draws N]";
+    "[--cross_validation=false] [--draws N] "
+    "[--exclude ARM:DOT_ID|ARM:top[,...]]";
 
 std::vector<std::string> SplitList(const std::string& s) {
   std::vector<std::string> out;
@@ -68,7 +74,24 @@ std::vector<std::string> SplitList(const std::string& s) {
   return out;
 }
 
+// The --exclude values (the flag may be repeated), parsed before any work.
+std::vector<TouchSelector> ExcludeSelectors(
+    const std::vector<std::string>& values) {
+  std::vector<TouchSelector> selectors;
+  for (const std::string& v : values) {
+    try {
+      for (const TouchSelector& s : ParseTouchSelectors(v, "--exclude"))
+        selectors.push_back(s);
+    } catch (const InputError& e) {
+      throw UsageError(e.what());
+    }
+  }
+  return selectors;
+}
+
 int Run(int argc, char** argv) {
+  const std::vector<TouchSelector> exclude =
+      ExcludeSelectors(TakeRepeatedFlag("exclude", &argc, &argv));
   ParseToolFlags(kUsage, &argc, &argv);
   if (FLAGS_session.empty()) {
     throw UsageError("--session is required: the session folder (or its "
@@ -121,7 +144,14 @@ int Run(int argc, char** argv) {
   if (!FLAGS_truth.empty()) options.truth = LoadCalibration(FLAGS_truth);
   options.cross_validation = FLAGS_cross_validation;
   options.draws = FLAGS_draws;
-  const Observations obs = Observe(session, options.pipeline.observe);
+  Observations obs = Observe(session, options.pipeline.observe);
+  if (!exclude.empty()) {
+    ExcludeTouches(&obs, exclude);
+    std::string list;
+    for (const auto& e : obs.excluded_touches)
+      list += (list.empty() ? "" : ", ") + e;
+    std::cerr << "note: touches left out: " << list << "\n";
+  }
   CompareResult result = CompareCalibrations(obs, options);
   result.session_name = session.name.empty() ? FLAGS_session : session.name;
   for (const auto& n : result.notes) std::cerr << "note: " << n << "\n";

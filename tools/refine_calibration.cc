@@ -3,6 +3,7 @@
 //   refine-calibration --session DIR [--method refined|closed-form|kabsch|opencv-<name>]
 //                      [--output FILE [--force]] [--allow_output_in_session]
 //                      [--loss huber|cauchy|soft-l1|none]
+//                      [--exclude ARM:DOT_ID|ARM:top[,...]]...
 //
 // Without --output the calibration file goes to stdout; the summary always
 // goes to stderr. The output is checked before any work (an existing file
@@ -23,6 +24,7 @@
 #include "touchcal/closed_form.h"
 #include "touchcal/errors.h"
 #include "touchcal/file_util.h"
+#include "touchcal/observations.h"
 #include "touchcal/pipeline.h"
 #include "touchcal/session.h"
 #include "touchcal/summary.h"
@@ -52,6 +54,10 @@ DEFINE_bool(estimate_noise, true,
             "camera or board on an arm: estimate the arm-pose and pixel "
             "sigmas from the residuals (variance components)");
 DEFINE_bool(quiet, false, "no summary on stderr");
+DEFINE_string(exclude, "",
+              "touches to leave out, ARM:DOT_ID (a dot id of the board) or "
+              "ARM:top; comma-separated, and the flag may be repeated (e.g. "
+              "--exclude PSM1:3 --exclude PSM2:top)");
 
 namespace {
 
@@ -94,10 +100,27 @@ void CheckFlagValues(const Session& session) {
   }
 }
 
+// The --exclude values (the flag may be repeated), parsed before any work.
+std::vector<TouchSelector> ExcludeSelectors(
+    const std::vector<std::string>& values) {
+  std::vector<TouchSelector> selectors;
+  for (const std::string& v : values) {
+    try {
+      for (const TouchSelector& s : ParseTouchSelectors(v, "--exclude"))
+        selectors.push_back(s);
+    } catch (const InputError& e) {
+      throw UsageError(e.what());
+    }
+  }
+  return selectors;
+}
+
 int Run(int argc, char** argv) {
+  const std::vector<TouchSelector> exclude =
+      ExcludeSelectors(TakeRepeatedFlag("exclude", &argc, &argv));
   ParseToolFlags(
       "refine-calibration --session DIR [--method M] [--output FILE "
-      "[--force]] [--allow_output_in_session]",
+      "[--force]] [--allow_output_in_session] [--exclude ARM:DOT_ID|ARM:top]",
       &argc, &argv);
   if (FLAGS_session.empty()) {
     throw UsageError("--session is required: the session folder (or its "
@@ -131,7 +154,9 @@ int Run(int argc, char** argv) {
   options.refine.arm_pose_sigma_t = FLAGS_arm_pose_sigma_mm * 1e-3;
   options.refine.arm_pose_sigma_r = FLAGS_arm_pose_sigma_deg * M_PI / 180;
   options.refine.estimate_noise = FLAGS_estimate_noise;
-  const Calibration calibration = CalibrateSession(session, options);
+  Observations obs = Observe(session, options.observe);
+  if (!exclude.empty()) ExcludeTouches(&obs, exclude);
+  const Calibration calibration = CalibrateObservations(obs, options);
   if (!FLAGS_quiet) std::cerr << FormatSummary(calibration);
   if (FLAGS_output.empty()) {
     std::cout << CalibrationToYaml(calibration) << std::flush;

@@ -35,6 +35,16 @@ struct OutlierReport {
   double normalized_residual = 0;  // in sigmas
 };
 
+// The true pose of one view of a simulated session (ground_truth.yaml,
+// under views).
+struct ViewTruth {
+  int view = 0;  // index into the session's views
+  Rigid3 T_board_camera;
+  // Arm-mounted camera: the carrying arm's true tip pose T_<arm>_<arm>_tip
+  // (the session's views[].arm_pose is this pose with the recorded noise).
+  std::optional<Rigid3> T_arm_tip;
+};
+
 struct Calibration {
   std::string format = "touchcal-calibration/1";
   std::string method;
@@ -53,6 +63,12 @@ struct Calibration {
   std::vector<TransformEstimate> relative_transforms;
   int solver_iterations = 0;
   double solver_seconds = 0;  // build + solve + covariance, wall
+  // Touches left out of the calibration (ExcludeTouches, --exclude), as
+  // selectors "ARM:DOT_ID" or "ARM:top"; written as excluded_touches.
+  std::vector<std::string> excluded_touches;
+  // Ground truth of a simulated session: the true pose of every view,
+  // ordered by view; written as views.
+  std::vector<ViewTruth> views;
 
   const TransformEstimate* Find(const std::string& parent,
                                 const std::string& child) const;

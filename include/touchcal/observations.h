@@ -5,6 +5,7 @@
 
 #include <Eigen/Core>
 #include <array>
+#include <limits>
 #include <optional>
 #include <string>
 #include <vector>
@@ -47,11 +48,22 @@ struct TargetPoint {
 };
 
 struct ViewObservations {
+  // The value of corners_px before (or without) a marker detection.
+  static std::array<Eigen::Vector2d, 4> UnsetCorners() {
+    const Eigen::Vector2d nan =
+        Eigen::Vector2d::Constant(std::numeric_limits<double>::quiet_NaN());
+    return {nan, nan, nan, nan};
+  }
+
   size_t view_index = 0;
   // The target was found (for the single marker: the marker and its id).
   bool marker_found = false;
-  // Marker corners in pixels, OpenCV ArUco order (see docs/session-format.md).
-  std::array<Eigen::Vector2d, 4> corners_px;
+  // Single-marker target only: the marker corners in pixels, OpenCV ArUco
+  // order (see docs/session-format.md). NaN until the marker is found, and
+  // always NaN for the other targets (chessboard, ChArUco, ArUco grid),
+  // whose points are in target_points: read the points of any target
+  // through ImagePoints(board, view).
+  std::array<Eigen::Vector2d, 4> corners_px = UnsetCorners();
   // Reference dot centres found in the colour image: (dot index, pixel).
   std::vector<std::pair<int, Eigen::Vector2d>> dots_px;
   // Targets other than the single marker: the detected points (the marker's
@@ -77,6 +89,9 @@ struct Observations {
   std::optional<Camera> camera;
   std::vector<ViewObservations> views;
   std::vector<std::string> warnings;
+  // Touches left out by ExcludeTouches, as selectors ("PSM1:3", "PSM1:top");
+  // a calibration of these observations records them.
+  std::vector<std::string> excluded_touches;
 
   const ArmObservations* FindArm(const std::string& name) const;
   int NumViewsWithMarker() const;
@@ -87,6 +102,31 @@ struct Observations {
 // target was not found.
 std::vector<TargetPoint> ImagePoints(const Board& board,
                                      const ViewObservations& view);
+
+// One touch named on a command line: "ARM:DOT_ID" (a dot id of the board,
+// as in session.yaml) or "ARM:top".
+struct TouchSelector {
+  std::string arm;
+  bool is_top = false;
+  int dot_id = -1;  // when !is_top
+  // "PSM1:3" or "PSM1:top".
+  std::string ToString() const;
+};
+
+// Parses one selector or a comma-separated list ("PSM1:3,PSM2:top"); spaces
+// around items are ignored. Throws InputError(source, the item, ...) for a
+// malformed item or an empty list.
+std::vector<TouchSelector> ParseTouchSelectors(
+    const std::string& text, const std::string& source = "--exclude");
+
+// Removes every touch matched by a selector (all touches of that dot by
+// that arm) and appends the selectors to obs->excluded_touches. Throws
+// InputError(source, selector, ...) naming the selector when it matches no
+// touch (unknown arm, or a dot / top point the arm did not touch); obs is
+// then left unchanged.
+void ExcludeTouches(Observations* obs,
+                    const std::vector<TouchSelector>& selectors,
+                    const std::string& source = "--exclude");
 
 // Reduce touches (sample means, dot ids -> indices).
 std::vector<ArmObservations> ObserveArms(const Session& session);

@@ -54,6 +54,14 @@ int RunToolMain(const std::string& tool, const std::function<int()>& body);
 // --help and --version keep gflags' behaviour.
 void ParseToolFlags(const std::string& usage, int* argc, char*** argv);
 
+// A flag that may be given several times (gflags keeps only the last):
+// removes every --name VALUE, --name=VALUE, -name VALUE and -name=VALUE
+// from argv (up to a "--") and returns the values in order. Call before
+// ParseToolFlags; DEFINE the flag too so that --help lists it. A missing
+// value is a UsageError.
+std::vector<std::string> TakeRepeatedFlag(const std::string& name, int* argc,
+                                          char*** argv);
+
 // Checks an output path before any work is done, so that a refused output
 // costs nothing and leaves everything as it was. Throws OutputError when
 // - output is empty or a folder,
