@@ -39,6 +39,7 @@ Calibration CalibrateObservations(const Observations& obs,
   }
   AddWarnings(warnings, &result);
   result.touchcal_version = VersionString();
+  result.excluded_touches = obs.excluded_touches;
   return result;
 }
 
