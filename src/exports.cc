@@ -1,8 +1,8 @@
-// dVRK JSON, ROS launch and URDF exports and their parsers
+// dVRK JSON (console base frame, Fixed SUJ), ROS launch and URDF exports
+// and their parsers
 // (docs/exports.md). Numbers are written with the fewest digits that read
 // back to the same double, so a round trip is exact up to the quaternion /
 // matrix / rpy conversions.
-#include "src/text_util.h"
 #include "touchcal/exports.h"
 
 #include <yaml-cpp/yaml.h>
@@ -17,6 +17,7 @@
 #include <sstream>
 #include <vector>
 
+#include "src/text_util.h"
 #include "touchcal/errors.h"
 #include "yaml_io.h"
 
@@ -24,8 +25,8 @@ namespace touchcal {
 
 namespace {
 
-using text::Trim;
 using text::ParseDouble;
+using text::Trim;
 
 using yaml_io::FormatDouble;
 
@@ -384,6 +385,66 @@ Eigen::Matrix3d RpyToRotation(const Eigen::Vector3d& rpy) {
 // ----- dVRK
 // --------------------------------------------------------------------------
 
+namespace {
+
+const char* const kSujArms[] = {"ECM", "PSM1", "PSM2", "PSM3"};
+
+bool IsSujArm(const std::string& name) {
+  for (const char* a : kSujArms) {
+    if (name == a) return true;
+  }
+  return false;
+}
+
+std::string MatrixRows(const Eigen::Matrix4d& m, const std::string& indent) {
+  std::ostringstream out;
+  out << "[";
+  for (int r = 0; r < 4; ++r) {
+    out << (r ? ",\n" + indent + " [" : "[");
+    for (int c = 0; c < 4; ++c) {
+      out << (c ? ", " : "") << FormatDouble(m(r, c));
+    }
+    out << "]";
+  }
+  out << "]";
+  return out.str();
+}
+
+// A rigid 4x4 from a JSON matrix node (the checks of the dVRK base frame).
+Eigen::Matrix4d RigidMatrix(const yaml_io::Reader& r, const YAML::Node& m,
+                            const std::string& path) {
+  if (!m.IsSequence() || m.size() != 4) {
+    r.Fail(m, path, "expected a 4x4 matrix: 4 rows of 4 numbers");
+  }
+  Eigen::Matrix4d out;
+  for (int i = 0; i < 4; ++i) {
+    const std::vector<double> row = r.Doubles(m[i], yaml_io::Index(path, i), 4);
+    for (int j = 0; j < 4; ++j) out(i, j) = row[j];
+  }
+  const Eigen::Matrix3d R = out.topLeftCorner<3, 3>();
+  const double ortho =
+      (R.transpose() * R - Eigen::Matrix3d::Identity()).cwiseAbs().maxCoeff();
+  if (ortho > 1e-6 || R.determinant() < 0) {
+    r.Fail(m, path,
+           "its upper-left 3x3 block is not a rotation (|R^T R - I| = " +
+               std::to_string(ortho) +
+               ", det = " + std::to_string(R.determinant()) +
+               "); the matrix must be a rigid transform");
+  }
+  const Eigen::RowVector4d last = out.row(3);
+  if ((last - Eigen::RowVector4d(0, 0, 0, 1)).cwiseAbs().maxCoeff() > 1e-9) {
+    r.Fail(m[3], yaml_io::Index(path, 3), "the last row must be [0, 0, 0, 1]");
+  }
+  if (out.topRightCorner<3, 1>().norm() > 10.0) {
+    r.Fail(m, path,
+           "the translation is longer than 10 m; looks like millimetres: the "
+           "dVRK uses metres");
+  }
+  return out;
+}
+
+}  // namespace
+
 std::string DvrkBaseFrameToJson(const DvrkBaseFrame& frame, DvrkKeys keys) {
   const bool console = keys == DvrkKeys::kConsole;
   std::ostringstream out;
@@ -450,34 +511,81 @@ DvrkBaseFrame DvrkBaseFrameFromJson(const std::string& text,
   out.reference_frame = r.String(
       r.Required(block, path, ref_key, "the name of the reference frame"),
       path + "." + ref_key);
-  const YAML::Node m = block["transform"];
-  const std::string mpath = path + ".transform";
-  if (!m.IsSequence() || m.size() != 4) {
-    r.Fail(m, mpath, "expected a 4x4 matrix: 4 rows of 4 numbers");
+  out.transform = RigidMatrix(r, block["transform"], path + ".transform");
+  return out;
+}
+
+// ----- dVRK Fixed SUJ
+// ------------------------------------------------------------------
+
+std::string SujFixedToJson(const std::vector<SujFixedArm>& arms) {
+  std::set<std::string> seen;
+  for (const SujFixedArm& a : arms) {
+    if (!IsSujArm(a.name)) {
+      throw InputError("export", "arms",
+                       "'" + a.name +
+                           "' is not a Fixed SUJ arm; expected ECM, PSM1, "
+                           "PSM2 or PSM3");
+    }
+    if (!seen.insert(a.name).second) {
+      throw InputError("export", "arms", "'" + a.name + "' appears twice");
+    }
   }
-  for (int i = 0; i < 4; ++i) {
-    const std::vector<double> row =
-        r.Doubles(m[i], yaml_io::Index(mpath, i), 4);
-    for (int j = 0; j < 4; ++j) out.transform(i, j) = row[j];
+  std::ostringstream out;
+  out << "{\n  \"arms\": [";
+  for (size_t i = 0; i < arms.size(); ++i) {
+    out << (i ? ",\n" : "\n")
+        << "    {\n      \"name\": " << JsonString(arms[i].name)
+        << ",\n      \"measured_cp\": "
+        << MatrixRows(arms[i].measured_cp, "                     ")
+        << "\n    }";
   }
-  const Eigen::Matrix3d R = out.transform.topLeftCorner<3, 3>();
-  const double ortho =
-      (R.transpose() * R - Eigen::Matrix3d::Identity()).cwiseAbs().maxCoeff();
-  if (ortho > 1e-6 || R.determinant() < 0) {
-    r.Fail(m, mpath,
-           "its upper-left 3x3 block is not a rotation (|R^T R - I| = " +
-               std::to_string(ortho) +
-               ", det = " + std::to_string(R.determinant()) +
-               "); the matrix must be a rigid transform");
+  out << "\n  ]\n}\n";
+  return out.str();
+}
+
+std::vector<SujFixedArm> SujFixedFromJson(const std::string& text,
+                                          const std::string& file) {
+  const yaml_io::Reader r(file);
+  YAML::Node root;
+  try {
+    root = r.Parse(Trim(StripJsonComments(text)));
+  } catch (const InputError& e) {
+    throw InputError(file, "", std::string("is not valid JSON: ") + e.what());
   }
-  const Eigen::RowVector4d last = out.transform.row(3);
-  if ((last - Eigen::RowVector4d(0, 0, 0, 1)).cwiseAbs().maxCoeff() > 1e-9) {
-    r.Fail(m[3], yaml_io::Index(mpath, 3), "the last row must be [0, 0, 0, 1]");
+  if (!root.IsMap() || !yaml_io::Reader::Has(root, "arms")) {
+    r.Fail(root, "arms",
+           "missing; expected {\"arms\": [{\"name\": \"ECM\", "
+           "\"measured_cp\": [[...4x4...]]}, ...]}");
   }
-  if (out.transform.topRightCorner<3, 1>().norm() > 10.0) {
-    r.Fail(m, mpath,
-           "the translation is longer than 10 m; looks like millimetres: the "
-           "dVRK uses metres");
+  const YAML::Node arms = root["arms"];
+  if (!arms.IsSequence() || arms.size() != 4) {
+    r.Fail(arms, "arms",
+           "expected a list of the 4 arms ECM, PSM1, PSM2, PSM3 (the Fixed "
+           "SUJ refuses any other count)");
+  }
+  std::vector<SujFixedArm> out;
+  std::set<std::string> seen;
+  for (size_t i = 0; i < arms.size(); ++i) {
+    const std::string path = yaml_io::Index("arms", i);
+    r.ExpectMap(arms[i], path);
+    SujFixedArm arm;
+    arm.name = r.String(r.Required(arms[i], path, "name", "the arm's name"),
+                        path + ".name");
+    if (!IsSujArm(arm.name)) {
+      r.Fail(arms[i]["name"], path + ".name",
+             "'" + arm.name + "': expected ECM, PSM1, PSM2 or PSM3");
+    }
+    if (!seen.insert(arm.name).second) {
+      r.Fail(arms[i]["name"], path + ".name",
+             "'" + arm.name + "' appears twice");
+    }
+    arm.measured_cp =
+        RigidMatrix(r,
+                    r.Required(arms[i], path, "measured_cp",
+                               "the arm base's 4x4 pose in the cart frame"),
+                    path + ".measured_cp");
+    out.push_back(arm);
   }
   return out;
 }
@@ -660,6 +768,65 @@ std::string UrdfFixedJoint(const NamedTransform& t,
   return out.str();
 }
 
+std::string UrdfRobot(const NamedTransform& t, const std::string& joint_name,
+                      const std::string& robot_name) {
+  CheckFrameName(t.parent, "parent", "export");
+  CheckFrameName(t.child, "child", "export");
+  if (t.parent == t.child) {
+    throw InputError("export", "child",
+                     "'" + t.child +
+                         "' is also the parent's name; a URDF needs two "
+                         "different links (rename one, e.g. --child_name)");
+  }
+  const std::string name =
+      SafeName(robot_name.empty() ? "touchcal_" + t.parent + "_to_" + t.child
+                                  : robot_name);
+  std::ostringstream out;
+  out << "<?xml version=\"1.0\"?>\n"
+      << "<robot name=\"" << name << "\">\n"
+      << "  <link name=\"" << XmlAttribute(t.parent) << "\"/>\n"
+      << "  <link name=\"" << XmlAttribute(t.child) << "\"/>\n";
+  std::istringstream joint(UrdfFixedJoint(t, joint_name));
+  for (std::string line; std::getline(joint, line);)
+    out << "  " << line << "\n";
+  out << "</robot>\n";
+  return out.str();
+}
+
+std::string UrdfXacroMacro(const NamedTransform& t,
+                           const std::string& macro_name) {
+  CheckFrameName(t.parent, "parent", "export");
+  CheckFrameName(t.child, "child", "export");
+  const std::string name =
+      SafeName(macro_name.empty() ? "touchcal_" + t.parent + "_to_" + t.child
+                                  : macro_name);
+  const Eigen::Vector3d rpy = RotationToRpy(t.T_parent_child.rotation());
+  std::ostringstream out;
+  out << "<?xml version=\"1.0\"?>\n"
+      << "<!-- touchcal: T_" << t.parent << "_" << t.child
+      << " as a xacro macro. Include this file and call\n"
+      << "       <xacro:" << name << "/> (the joint " << t.parent << " -> "
+      << t.child << ") or\n"
+      << "       <xacro:" << name
+      << " parent=\"LINK\" child=\"LINK\"/> for other link names.\n"
+      << "     The links are the including robot's. Metres, rpy in radians, "
+         "fixed axes:\n"
+      << "     R = Rz(yaw) Ry(pitch) Rx(roll). -->\n"
+      << "<robot xmlns:xacro=\"http://www.ros.org/wiki/xacro\">\n"
+      << "  <xacro:macro name=\"" << name
+      << "\" params=\"parent:=" << XmlAttribute(t.parent)
+      << " child:=" << XmlAttribute(t.child) << "\">\n"
+      << "    <joint name=\"${parent}_to_${child}\" type=\"fixed\">\n"
+      << "      <parent link=\"${parent}\"/>\n"
+      << "      <child link=\"${child}\"/>\n"
+      << "      <origin xyz=\"" << JoinNumbers(t.T_parent_child.t)
+      << "\" rpy=\"" << JoinNumbers(rpy) << "\"/>\n"
+      << "    </joint>\n"
+      << "  </xacro:macro>\n"
+      << "</robot>\n";
+  return out.str();
+}
+
 NamedTransform ParseUrdfFixedJoint(const std::string& text,
                                    const std::string& file) {
   const std::string xml = StripXmlComments(text);
@@ -706,9 +873,88 @@ NamedTransform ParseUrdfFixedJoint(const std::string& text,
 // ----- the tool
 // ---------------------------------------------------------------------
 
+namespace {
+
+bool HasFrame(const Calibration& calibration, const std::string& frame) {
+  for (const TransformEstimate& e : calibration.transforms) {
+    if (e.parent == frame || e.child == frame) return true;
+  }
+  return false;
+}
+
+// The four Fixed SUJ entries for options (see ExportCalibration), and the
+// names of those written as identity placeholders.
+std::vector<SujFixedArm> SujFixedArms(const Calibration& calibration,
+                                      const ExportOptions& options,
+                                      const std::string& file,
+                                      std::vector<std::string>* placeholders) {
+  std::string reference = options.parent;
+  if (reference.empty()) {
+    reference = HasFrame(calibration, "ECM") ? "ECM" : "camera";
+  }
+  if (reference != "ECM" && reference != "camera") {
+    throw InputError("--parent", "",
+                     "'" + reference +
+                         "': a Fixed SUJ is referenced to the ECM (the "
+                         "camera on an ECM) or to the camera (a fixed "
+                         "camera): expected ECM or camera");
+  }
+  // Calibration frame -> SUJ arm name.
+  std::map<std::string, std::string> exported;
+  if (!options.child.empty()) {
+    const std::string name =
+        options.child_name.empty() ? options.child : options.child_name;
+    if (name != "PSM1" && name != "PSM2" && name != "PSM3") {
+      throw InputError("--child", "",
+                       "'" + name +
+                           "' is not a Fixed SUJ PSM; expected PSM1, PSM2 or "
+                           "PSM3 (name the frame with --child_name)");
+    }
+    exported[name] = options.child;
+  } else {
+    for (const char* psm : {"PSM1", "PSM2", "PSM3"}) {
+      if (HasFrame(calibration, psm)) exported[psm] = psm;
+    }
+    if (exported.empty()) {
+      throw InputError(file, "transforms",
+                       "has no PSM1, PSM2 or PSM3 frame; choose one with "
+                       "--child FRAME --child_name PSMx");
+    }
+  }
+  std::vector<SujFixedArm> arms;
+  for (const char* name : kSujArms) {
+    SujFixedArm arm;
+    arm.name = name;
+    const auto it = exported.find(name);
+    if (it != exported.end()) {
+      // The same 4x4 as dvrk-json --parent <reference> --child <frame>.
+      const Rigid3 T =
+          ResolveTransform(calibration, reference, it->second, file);
+      arm.measured_cp =
+          ApplyDvrkCameraFlip(T, reference == "camera", false).matrix();
+    } else if (placeholders && arm.name != "ECM") {
+      placeholders->push_back(arm.name);
+    }
+    arms.push_back(arm);
+  }
+  return arms;
+}
+
+}  // namespace
+
+std::vector<std::string> SujFixedPlaceholders(const Calibration& calibration,
+                                              const ExportOptions& options) {
+  std::vector<std::string> out;
+  SujFixedArms(calibration, options, "calibration", &out);
+  return out;
+}
+
 std::string ExportCalibration(const Calibration& calibration,
                               const ExportOptions& options,
                               const std::string& file) {
+  if (options.format == "suj-fixed") {
+    return SujFixedToJson(SujFixedArms(calibration, options, file, nullptr));
+  }
   std::string parent = options.parent, child = options.child;
   if (parent.empty() != child.empty()) {
     throw InputError("--parent/--child", "",
@@ -748,11 +994,17 @@ std::string ExportCalibration(const Calibration& calibration,
   if (options.format == "ros2-launch") {
     return RosStaticTransformLaunch(named, RosVersion::kRos2, node);
   }
-  if (options.format == "urdf") return UrdfFixedJoint(named, node);
+  if (options.format == "urdf") {
+    return UrdfRobot(named, node, options.robot_name);
+  }
+  if (options.format == "urdf-xacro") {
+    return UrdfXacroMacro(named, options.robot_name);
+  }
   throw InputError("--format", "",
                    "'" + options.format +
                        "' is not an export format; expected dvrk-json, "
-                       "ros-launch, ros2-launch or urdf");
+                       "ros-launch, ros2-launch, urdf, urdf-xacro or "
+                       "suj-fixed");
 }
 
 }  // namespace touchcal

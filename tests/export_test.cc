@@ -570,5 +570,334 @@ TEST(ExportToolTest, ExitCodesAndOutput) {
             3);
 }
 
+// ----- complete URDF, check_urdf
+// ----------------------------------------------
+
+// The path of check_urdf (liburdfdom-tools), or "" when it is not installed.
+std::string CheckUrdfPath() {
+  for (const char* p : {"/usr/bin/check_urdf", "/usr/local/bin/check_urdf"}) {
+    if (fs::exists(p)) return p;
+  }
+  return "";
+}
+
+// Runs command, returns its exit status and puts stdout+stderr in *output.
+int RunCapture(const std::string& command, std::string* output) {
+  TempDir dir;
+  const fs::path log = dir.path() / "log.txt";
+  const int status =
+      std::system((command + " >" + log.string() + " 2>&1").c_str());
+  *output = ReadAll(log);
+  return WIFEXITED(status) ? WEXITSTATUS(status) : -1;
+}
+
+// The three numbers of attribute key="a b c" of the first tag named tag.
+Eigen::Vector3d AttributeTriple(const std::string& xml, const std::string& tag,
+                                const std::string& key) {
+  const size_t at = xml.find("<" + tag);
+  EXPECT_NE(at, std::string::npos) << xml;
+  const size_t a = xml.find(key + "=\"", at);
+  EXPECT_NE(a, std::string::npos) << xml;
+  const size_t begin = a + key.size() + 2;
+  std::istringstream in(xml.substr(begin, xml.find('"', begin) - begin));
+  Eigen::Vector3d v;
+  in >> v.x() >> v.y() >> v.z();
+  EXPECT_TRUE(static_cast<bool>(in)) << xml;
+  return v;
+}
+
+// R = Rz(yaw) Ry(pitch) Rx(roll), written out here (not the library's).
+Eigen::Matrix3d FixedAxisRpy(const Eigen::Vector3d& rpy) {
+  const double cr = std::cos(rpy.x()), sr = std::sin(rpy.x());
+  const double cp = std::cos(rpy.y()), sp = std::sin(rpy.y());
+  const double cy = std::cos(rpy.z()), sy = std::sin(rpy.z());
+  Eigen::Matrix3d Rx, Ry, Rzm;
+  Rx << 1, 0, 0, 0, cr, -sr, 0, sr, cr;
+  Ry << cp, 0, sp, 0, 1, 0, -sp, 0, cp;
+  Rzm << cy, -sy, 0, sy, cy, 0, 0, 0, 1;
+  return Rzm * Ry * Rx;
+}
+
+TEST(UrdfTest, RobotIsCompleteAndTheOriginRoundTrips) {
+  std::mt19937 rng(37);
+  for (int i = 0; i < 10; ++i) {
+    const Rigid3 T = RandomPose(rng);
+    const std::string urdf = UrdfRobot({"world", "PSM1_base", T});
+    EXPECT_EQ(urdf.rfind("<?xml version=\"1.0\"?>\n", 0), 0u) << urdf;
+    EXPECT_NE(urdf.find("<robot name=\"touchcal_world_to_PSM1_base\">"),
+              std::string::npos)
+        << urdf;
+    EXPECT_NE(urdf.find("<link name=\"world\"/>"), std::string::npos);
+    EXPECT_NE(urdf.find("<link name=\"PSM1_base\"/>"), std::string::npos);
+    EXPECT_NE(urdf.find("</robot>"), std::string::npos);
+    // The written numbers, read back as text, reproduce the transform.
+    const Eigen::Vector3d xyz = AttributeTriple(urdf, "origin", "xyz");
+    const Eigen::Vector3d rpy = AttributeTriple(urdf, "origin", "rpy");
+    EXPECT_LT((xyz - T.t).cwiseAbs().maxCoeff(), kRoundTrip) << urdf;
+    EXPECT_LT((FixedAxisRpy(rpy) - T.rotation()).cwiseAbs().maxCoeff(),
+              kRoundTrip)
+        << urdf;
+    const NamedTransform back = ParseUrdfFixedJoint(urdf);
+    EXPECT_LT(MaxDiff(back.T_parent_child.matrix(), T.matrix()), kRoundTrip);
+  }
+  EXPECT_NE(UrdfRobot({"a", "b", Rigid3()}, "j", "my robot")
+                .find("<robot name=\"my_robot\">"),
+            std::string::npos);
+  EXPECT_THROW(UrdfRobot({"a", "a", Rigid3()}), InputError);
+}
+
+TEST(UrdfTest, CheckUrdfAcceptsTheExport) {
+  const std::string check_urdf = CheckUrdfPath();
+  if (check_urdf.empty()) {
+    GTEST_SKIP() << "check_urdf is not installed (Debian: liburdfdom-tools, "
+                    "scripts/install-deps)";
+  }
+  const std::string tool = TOUCHCAL_BINARY_DIR "/bin/export-calibration";
+  if (!fs::exists(tool)) GTEST_SKIP() << tool << " not built";
+  TempDir dir;
+  std::mt19937 rng(41);
+  Calibration cal;
+  const Rigid3 T_board_camera = RandomPose(rng);
+  const Rigid3 T_board_PSM1 = RandomPose(rng);
+  cal.transforms.push_back(Estimate("board", "camera", T_board_camera));
+  cal.transforms.push_back(Estimate("board", "PSM1", T_board_PSM1));
+  const fs::path cal_file = dir.path() / "cal.yaml";
+  SaveCalibration(cal, cal_file);
+  const fs::path urdf = dir.path() / "psm1.urdf";
+  ASSERT_EQ(RunTool(tool + " --calibration " + cal_file.string() +
+                    " --format urdf --parent camera --child PSM1 "
+                    "--child_name PSM1_base --output " +
+                    urdf.string()),
+            0);
+  std::string out;
+  EXPECT_EQ(RunCapture(check_urdf + " " + urdf.string(), &out), 0) << out;
+  EXPECT_NE(out.find("robot name is: touchcal_camera_to_PSM1_base"),
+            std::string::npos)
+      << out;
+  EXPECT_NE(out.find("root Link: camera has 1 child(ren)"), std::string::npos)
+      << out;
+  EXPECT_NE(out.find("child(1):  PSM1_base"), std::string::npos) << out;
+  // The origin check_urdf would load is T_camera_PSM1.
+  const std::string text = ReadAll(urdf);
+  const Rigid3 T = T_board_camera.inverse() * T_board_PSM1;
+  EXPECT_LT(
+      (AttributeTriple(text, "origin", "xyz") - T.t).cwiseAbs().maxCoeff(),
+      kRoundTrip);
+  EXPECT_LT(
+      (FixedAxisRpy(AttributeTriple(text, "origin", "rpy")) - T.rotation())
+          .cwiseAbs()
+          .maxCoeff(),
+      kRoundTrip);
+  // The fragment alone (the old export) is what check_urdf rejects.
+  const fs::path fragment = dir.path() / "fragment.urdf";
+  std::ofstream(fragment) << UrdfFixedJoint({"camera", "PSM1_base", T});
+  EXPECT_NE(RunCapture(check_urdf + " " + fragment.string(), &out), 0) << out;
+
+  // urdf-xacro: the macro, expanded by hand with its defaults and with
+  // other link names, is the same joint and a valid robot around it.
+  const fs::path xacro = dir.path() / "psm1.urdf.xacro";
+  ASSERT_EQ(RunTool(tool + " --calibration " + cal_file.string() +
+                    " --format urdf-xacro --parent camera --child PSM1 "
+                    "--output " +
+                    xacro.string()),
+            0);
+  const std::string macro = ReadAll(xacro);
+  EXPECT_NE(macro.find("<xacro:macro name=\"touchcal_camera_to_PSM1\" "
+                       "params=\"parent:=camera child:=PSM1\">"),
+            std::string::npos)
+      << macro;
+  const size_t j0 = macro.find("<joint"), j1 = macro.find("</joint>");
+  ASSERT_TRUE(j0 != std::string::npos && j1 != std::string::npos) << macro;
+  std::string joint = macro.substr(j0, j1 + 8 - j0);
+  for (const auto& [from, to] :
+       {std::pair<std::string, std::string>{"${parent}", "world"},
+        {"${child}", "cam"}}) {
+    for (size_t at; (at = joint.find(from)) != std::string::npos;) {
+      joint.replace(at, from.size(), to);
+    }
+  }
+  const NamedTransform expanded = ParseUrdfFixedJoint(joint);
+  EXPECT_EQ(expanded.parent, "world");
+  EXPECT_EQ(expanded.child, "cam");
+  EXPECT_LT(MaxDiff(expanded.T_parent_child.matrix(), T.matrix()), kRoundTrip);
+  const fs::path wrapped = dir.path() / "expanded.urdf";
+  std::ofstream(wrapped) << "<robot name=\"r\"><link name=\"world\"/><link "
+                            "name=\"cam\"/>"
+                         << joint << "</robot>\n";
+  EXPECT_EQ(RunCapture(check_urdf + " " + wrapped.string(), &out), 0) << out;
+}
+
+// ----- suj-fixed
+// -----------------------------------------------------------
+
+const SujFixedArm* FindArm(const std::vector<SujFixedArm>& arms,
+                           const std::string& name) {
+  for (const SujFixedArm& a : arms) {
+    if (a.name == name) return &a;
+  }
+  return nullptr;
+}
+
+TEST(SujFixedTest, EcmHeldCameraMatchesDvrkJsonOfTheEcm) {
+  // An ecm-mounted calibration: board -> PSM1, PSM2, ECM and the hand-eye.
+  std::mt19937 rng(43);
+  Calibration cal;
+  for (const char* f : {"PSM1", "PSM2", "ECM"}) {
+    cal.transforms.push_back(Estimate("board", f, RandomPose(rng)));
+  }
+  cal.transforms.push_back(Estimate("ECM_tip", "camera", RandomPose(rng)));
+  ExportOptions options;
+  options.format = "suj-fixed";
+  const std::string text = ExportCalibration(cal, options);
+  const std::vector<SujFixedArm> arms = SujFixedFromJson(text);
+  ASSERT_EQ(arms.size(), 4u) << text;
+  const char* order[] = {"ECM", "PSM1", "PSM2", "PSM3"};
+  for (int i = 0; i < 4; ++i) EXPECT_EQ(arms[i].name, order[i]);
+  EXPECT_EQ(MaxDiff(arms[0].measured_cp, Eigen::Matrix4d::Identity()), 0.0);
+  EXPECT_EQ(MaxDiff(arms[3].measured_cp, Eigen::Matrix4d::Identity()), 0.0);
+  for (const std::string psm : {"PSM1", "PSM2"}) {
+    // By hand: T_ECM_PSM = T_board_ECM^-1 T_board_PSM, no flip (neither
+    // end is the camera) ...
+    const Eigen::Matrix4d expected =
+        (cal.Find("board", "ECM")->T_parent_child.inverse() *
+         cal.Find("board", psm)->T_parent_child)
+            .matrix();
+    EXPECT_LT(MaxDiff(FindArm(arms, psm)->measured_cp, expected), kRoundTrip)
+        << psm;
+    // ... and the same 4x4 as the dvrk-json export --parent ECM.
+    ExportOptions dvrk;
+    dvrk.format = "dvrk-json";
+    dvrk.parent = "ECM";
+    dvrk.child = psm;
+    EXPECT_EQ(
+        MaxDiff(FindArm(arms, psm)->measured_cp,
+                DvrkBaseFrameFromJson(ExportCalibration(cal, dvrk)).transform),
+        0.0)
+        << psm;
+  }
+  EXPECT_EQ(SujFixedPlaceholders(cal, options),
+            std::vector<std::string>{"PSM3"});
+  // One arm under another name.
+  options.child = "PSM2";
+  options.child_name = "PSM3";
+  const std::vector<SujFixedArm> one =
+      SujFixedFromJson(ExportCalibration(cal, options));
+  EXPECT_EQ(MaxDiff(FindArm(one, "PSM3")->measured_cp,
+                    FindArm(arms, "PSM2")->measured_cp),
+            0.0);
+  EXPECT_EQ(
+      MaxDiff(FindArm(one, "PSM2")->measured_cp, Eigen::Matrix4d::Identity()),
+      0.0);
+  EXPECT_EQ(SujFixedPlaceholders(cal, options),
+            (std::vector<std::string>{"PSM1", "PSM2"}));
+  options.child_name = "arm";  // not a SUJ arm
+  EXPECT_THROW(ExportCalibration(cal, options), InputError);
+  options.child_name = "";
+  options.child = "";
+  options.parent = "board";  // not a SUJ reference
+  EXPECT_THROW(ExportCalibration(cal, options), InputError);
+}
+
+TEST(SujFixedTest, FixedCameraIsFlippedLikeDvrkJson) {
+  std::mt19937 rng(47);
+  Calibration cal;
+  cal.transforms.push_back(Estimate("board", "camera", RandomPose(rng)));
+  cal.transforms.push_back(Estimate("board", "PSM1", RandomPose(rng)));
+  ExportOptions options;
+  options.format = "suj-fixed";  // no ECM: referenced to the camera
+  const std::vector<SujFixedArm> arms =
+      SujFixedFromJson(ExportCalibration(cal, options));
+  const Rigid3 T_camera_PSM1 =
+      cal.Find("board", "camera")->T_parent_child.inverse() *
+      cal.Find("board", "PSM1")->T_parent_child;
+  // By hand: the dVRK camera frame is Rz(pi) of OpenCV's: rows 0 and 1 of
+  // T_camera_PSM1 change sign.
+  Eigen::Matrix4d expected = T_camera_PSM1.matrix();
+  expected.row(0) *= -1;
+  expected.row(1) *= -1;
+  EXPECT_LT(MaxDiff(FindArm(arms, "PSM1")->measured_cp, expected), kRoundTrip);
+  ExportOptions dvrk;
+  dvrk.format = "dvrk-json";
+  dvrk.parent = "camera";
+  dvrk.child = "PSM1";
+  EXPECT_EQ(
+      MaxDiff(FindArm(arms, "PSM1")->measured_cp,
+              DvrkBaseFrameFromJson(ExportCalibration(cal, dvrk)).transform),
+      0.0);
+  // A calibration without PSMs has nothing to export.
+  Calibration none;
+  none.transforms.push_back(Estimate("board", "camera", Rigid3()));
+  EXPECT_THROW(ExportCalibration(none, options), InputError);
+}
+
+TEST(SujFixedTest, ParserErrors) {
+  const std::string id =
+      "[[1, 0, 0, 0], [0, 1, 0, 0], [0, 0, 1, 0], [0, 0, 0, 1]]";
+  auto arm = [&](const std::string& name, const std::string& m) {
+    return "{\"name\": \"" + name + "\", \"measured_cp\": " + m + "}";
+  };
+  const std::string good = "/* suj */ {\"arms\": [" + arm("ECM", id) + ", " +
+                           arm("PSM1", id) + ", // PSM1\n" + arm("PSM2", id) +
+                           ", " + arm("PSM3", id) + "]}";
+  EXPECT_EQ(SujFixedFromJson(good).size(), 4u);
+  auto message = [](const std::string& text) {
+    try {
+      SujFixedFromJson(text, "suj-fixed.json");
+    } catch (const InputError& e) {
+      return std::string(e.what());
+    }
+    return std::string("no error");
+  };
+  EXPECT_NE(message("{\"arms\": [" + arm("ECM", id) + "]}").find("arms"),
+            std::string::npos);
+  EXPECT_NE(message("{\"arms\": [" + arm("ECM", id) + ", " + arm("PSM1", id) +
+                    ", " + arm("PSM1", id) + ", " + arm("PSM3", id) + "]}")
+                .find("twice"),
+            std::string::npos);
+  EXPECT_NE(message("{\"arms\": [" + arm("ECM", id) + ", " + arm("PSM1", id) +
+                    ", " + arm("PSM4", id) + ", " + arm("PSM3", id) + "]}")
+                .find("arms[2].name"),
+            std::string::npos);
+  const std::string mm =
+      "[[1, 0, 0, 100], [0, 1, 0, 0], [0, 0, 1, 0], [0, 0, 0, 1]]";
+  EXPECT_NE(message("{\"arms\": [" + arm("ECM", id) + ", " + arm("PSM1", mm) +
+                    ", " + arm("PSM2", id) + ", " + arm("PSM3", id) + "]}")
+                .find("arms[1].measured_cp"),
+            std::string::npos);
+  EXPECT_NE(message("{\"base-frame\": {}}").find("arms"), std::string::npos);
+}
+
+TEST(SujFixedTest, Tool) {
+  const std::string tool = TOUCHCAL_BINARY_DIR "/bin/export-calibration";
+  if (!fs::exists(tool)) GTEST_SKIP() << tool << " not built";
+  // The bundled ecm-mounted ground truth, through the binary.
+  const fs::path truth =
+      fs::path(TOUCHCAL_SOURCE_DIR) / "datasets/ecm-mounted/ground_truth.yaml";
+  const Calibration cal = LoadCalibration(truth);
+  TempDir dir;
+  const fs::path out = dir.path() / "suj-fixed.json";
+  std::string log;
+  ASSERT_EQ(RunCapture(tool + " --calibration " + truth.string() +
+                           " --format suj-fixed --output " + out.string(),
+                       &log),
+            0)
+      << log;
+  EXPECT_NE(log.find("PSM3 is not exported"), std::string::npos) << log;
+  const std::vector<SujFixedArm> arms = SujFixedFromJson(ReadAll(out));
+  const Eigen::Matrix4d expected =
+      ResolveTransform(cal, "ECM", "PSM1").matrix();
+  EXPECT_LT(MaxDiff(FindArm(arms, "PSM1")->measured_cp, expected), kRoundTrip);
+  EXPECT_EQ(RunTool(tool + " --calibration " + truth.string() +
+                    " --format suj-fixed --parent board"),
+            3);
+  // The camera rides on the ECM: no fixed chain joins it to the PSMs.
+  EXPECT_EQ(RunTool(tool + " --calibration " + truth.string() +
+                    " --format suj-fixed --parent camera --child PSM2"),
+            3);
+  EXPECT_EQ(RunTool(tool + " --calibration " + truth.string() +
+                    " --format suj-fixed --child PSM2"),
+            0);
+}
+
 }  // namespace
 }  // namespace touchcal

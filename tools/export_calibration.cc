@@ -1,12 +1,15 @@
 // export-calibration: one transform of a calibration file as a dVRK console
-// base-frame block, a ROS static transform launch file or a URDF joint
+// base-frame block, a dVRK Fixed SUJ file, a ROS static transform launch
+// file, a URDF robot with one fixed joint or a xacro macro
 // (docs/exports.md).
 //
-//   export-calibration --calibration FILE --format dvrk-json|ros-launch|
-//                      ros2-launch|urdf [--output FILE [--force]]
+//   export-calibration --calibration FILE --format dvrk-json|suj-fixed|
+//                      ros-launch|ros2-launch|urdf|urdf-xacro
+//                      [--output FILE [--force]]
 //                      [--parent FRAME --child FRAME]
 //                      [--parent_name NAME] [--child_name NAME]
 //                      [--dvrk_keys console|system] [--node_name NAME]
+//                      [--robot_name NAME]
 //
 // Without --output the export goes to stdout. Exit codes: docs/tools.md
 // (0 ok, 2 usage or refused output, 3 invalid input, 1 internal error), via
@@ -23,8 +26,8 @@
 
 DEFINE_string(calibration, "", "a touchcal-calibration/1 file");
 DEFINE_string(format, "",
-              "dvrk-json, ros-launch (ROS 1), ros2-launch (ROS 2 launch XML) "
-              "or urdf");
+              "dvrk-json, suj-fixed (dVRK Fixed SUJ), ros-launch (ROS 1), "
+              "ros2-launch (ROS 2 launch XML), urdf or urdf-xacro");
 DEFINE_string(output, "", "file to write (default: stdout)");
 DEFINE_bool(force, false, "overwrite an existing output file");
 DEFINE_string(parent, "",
@@ -40,6 +43,9 @@ DEFINE_string(dvrk_keys, "console",
               "or system (base_frame, reference_frame)");
 DEFINE_string(node_name, "",
               "ROS node / URDF joint name (default <parent>_to_<child>)");
+DEFINE_string(robot_name, "",
+              "urdf: the <robot> name; urdf-xacro: the macro name (default "
+              "touchcal_<parent>_to_<child>)");
 
 namespace {
 
@@ -48,25 +54,29 @@ using namespace touchcal;
 int Run(int argc, char** argv) {
   ParseToolFlags(
       "export-calibration --calibration FILE --format "
-      "dvrk-json|ros-launch|ros2-launch|urdf [--output FILE [--force]] "
-      "[--parent P --child C]",
+      "dvrk-json|suj-fixed|ros-launch|ros2-launch|urdf|urdf-xacro "
+      "[--output FILE [--force]] [--parent P --child C]",
       &argc, &argv);
   if (FLAGS_calibration.empty() || FLAGS_format.empty()) {
     throw UsageError(
         "--calibration and --format are required: export-calibration "
-        "--calibration FILE --format dvrk-json|ros-launch|ros2-launch|urdf");
+        "--calibration FILE --format "
+        "dvrk-json|suj-fixed|ros-launch|ros2-launch|urdf|urdf-xacro");
   }
-  if (FLAGS_format != "dvrk-json" && FLAGS_format != "ros-launch" &&
-      FLAGS_format != "ros2-launch" && FLAGS_format != "urdf") {
+  const bool suj = FLAGS_format == "suj-fixed";
+  if (FLAGS_format != "dvrk-json" && !suj && FLAGS_format != "ros-launch" &&
+      FLAGS_format != "ros2-launch" && FLAGS_format != "urdf" &&
+      FLAGS_format != "urdf-xacro") {
     throw UsageError("--format: '" + FLAGS_format +
-                     "' is not an export; expected dvrk-json, ros-launch, "
-                     "ros2-launch or urdf");
+                     "' is not an export; expected dvrk-json, suj-fixed, "
+                     "ros-launch, ros2-launch, urdf or urdf-xacro");
   }
   if (FLAGS_dvrk_keys != "console" && FLAGS_dvrk_keys != "system") {
     throw UsageError("--dvrk_keys: '" + FLAGS_dvrk_keys +
                      "': expected console or system");
   }
-  if (FLAGS_parent.empty() != FLAGS_child.empty()) {
+  // suj-fixed: --parent (ECM or camera) and --child are each optional.
+  if (!suj && FLAGS_parent.empty() != FLAGS_child.empty()) {
     throw UsageError("give both --parent and --child, or neither");
   }
   if (FLAGS_output.empty() && FLAGS_force) {
@@ -85,9 +95,17 @@ int Run(int argc, char** argv) {
   options.dvrk_keys =
       FLAGS_dvrk_keys == "system" ? DvrkKeys::kSystem : DvrkKeys::kConsole;
   options.node_name = FLAGS_node_name;
+  options.robot_name = FLAGS_robot_name;
   const Calibration calibration = LoadCalibration(FLAGS_calibration);
   const std::string text =
       ExportCalibration(calibration, options, FLAGS_calibration);
+  if (suj) {
+    for (const std::string& arm : SujFixedPlaceholders(calibration, options)) {
+      std::cerr << "export-calibration: note: " << arm
+                << " is not exported; its measured_cp is the identity (the "
+                   "Fixed SUJ needs all four arms)\n";
+    }
+  }
   if (FLAGS_output.empty()) {
     std::cout << text << std::flush;
     if (!std::cout) throw OutputError("cannot write to stdout");

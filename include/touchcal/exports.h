@@ -22,6 +22,7 @@
 
 #include <Eigen/Core>
 #include <string>
+#include <vector>
 
 #include "touchcal/calibration.h"
 #include "touchcal/geometry.h"
@@ -102,9 +103,51 @@ NamedTransform ParseRosStaticTransformLaunch(
 // frame in the parent link's, rpy fixed-axis (R = Rz(yaw) Ry(pitch) Rx(roll)).
 std::string UrdfFixedJoint(const NamedTransform& transform,
                            const std::string& joint_name = "");
+// A complete URDF (what `check_urdf` accepts): an XML declaration and
+// <robot name="robot_name"> holding <link name="parent"/>, <link
+// name="child"/> and the UrdfFixedJoint above. The parent link is the tree's
+// root. Default robot name: "touchcal_<parent>_to_<child>" (non-alphanumerics
+// as '_'). InputError when parent and child have the same name.
+std::string UrdfRobot(const NamedTransform& transform,
+                      const std::string& joint_name = "",
+                      const std::string& robot_name = "");
+// A xacro file defining the macro
+//   <xacro:macro name="MACRO" params="parent:=P child:=C">
+// that expands to the same fixed joint between ${parent} and ${child} (the
+// links themselves are the including robot's); MACRO defaults to
+// "touchcal_<parent>_to_<child>". Use: <xacro:include filename=".."/>
+// <xacro:MACRO/> or <xacro:MACRO parent="world" child="PSM1_base"/>.
+std::string UrdfXacroMacro(const NamedTransform& transform,
+                           const std::string& macro_name = "");
 // Parses the first <joint> of a URDF snippet (or a whole URDF).
 NamedTransform ParseUrdfFixedJoint(const std::string& text,
                                    const std::string& file_for_errors = "urdf");
+
+// ----- dVRK Fixed SUJ (suj-fixed.json)
+// ----------------------------------------
+//
+// The kinematic file of sawIntuitiveResearchKit's SUJ_Fixed
+// (mtsIntuitiveResearchKitSUJFixed::Configure): {"arms": [{"name": "ECM",
+// "measured_cp": [[4x4]]}, {"name": "PSM1", ...}, ...]}, exactly the four
+// arms ECM, PSM1, PSM2, PSM3. Each "measured_cp" is T_cart_<arm>base, the
+// arm's base in the SUJ's cart frame, metres. The console makes each PSM's
+// base frame T_ECMtip_cart T_cart_PSMbase (T_ECMtip_cart from the ECM entry
+// and the ECM's kinematics), so with the ECM entry the identity (cart =
+// ECM base), a PSM's entry is T_ECM_PSM: what jhu-dvrk/dvrk_camera_
+// registration writes (as {"name": .., "measured_cp": ..}) when an ECM
+// holds the camera.
+struct SujFixedArm {
+  std::string name;  // ECM, PSM1, ...
+  Eigen::Matrix4d measured_cp = Eigen::Matrix4d::Identity();
+};
+std::string SujFixedToJson(const std::vector<SujFixedArm>& arms);
+// Parses a suj-fixed.json file (// and /* */ comments skipped): the "arms"
+// array, each with a "name" and a rigid 4x4 "measured_cp". InputError
+// naming the file and the field otherwise (unknown or repeated names, not
+// four arms, a matrix that is not a rigid transform).
+std::vector<SujFixedArm> SujFixedFromJson(
+    const std::string& text,
+    const std::string& file_for_errors = "suj-fixed.json");
 
 // Fixed-axis roll-pitch-yaw: R = Rz(yaw) Ry(pitch) Rx(roll); rpy = [roll,
 // pitch, yaw], pitch in [-pi/2, pi/2]. RotationToRpy stays exact near the
@@ -117,7 +160,9 @@ Eigen::Matrix3d RpyToRotation(const Eigen::Vector3d& rpy);
 // --------------------------------------------
 
 struct ExportOptions {
-  std::string format;  // "dvrk-json", "ros-launch", "ros2-launch", "urdf"
+  // "dvrk-json", "ros-launch", "ros2-launch", "urdf", "urdf-xacro",
+  // "suj-fixed" (see ExportCalibration)
+  std::string format;
   // Frames of the calibration; both empty: its only transform.
   std::string parent;
   std::string child;
@@ -126,14 +171,30 @@ struct ExportOptions {
   std::string parent_name;
   std::string child_name;
   DvrkKeys dvrk_keys = DvrkKeys::kConsole;
-  std::string node_name;  // ROS node / URDF joint name; default
-                          // "<parent>_to_<child>"
+  std::string node_name;   // ROS node / URDF joint name; default
+                           // "<parent>_to_<child>"
+  std::string robot_name;  // urdf: <robot name>; urdf-xacro: the macro name
 };
 
 // The text of the export (InputError for a bad calibration or frame names,
 // naming file_for_errors).
+//
+// suj-fixed: parent is the SUJ reference, "ECM" or "camera" (default: ECM
+// when the calibration has that frame, else camera). Each PSM1..PSM3 entry
+// is T_parent_PSMi, with the dVRK camera flip when parent is "camera"
+// (exactly the 4x4 of dvrk-json --parent camera --child PSMi; with an ECM
+// the 4x4 of dvrk-json --parent ECM --child PSMi, unflipped). The ECM
+// entry is the identity. child (with child_name one of PSM1..PSM3) exports
+// one arm; without it, every PSM1..PSM3 frame of the calibration. Arms
+// not exported are written as the identity (the file needs all four): see
+// SujFixedPlaceholders.
 std::string ExportCalibration(
     const Calibration& calibration, const ExportOptions& options,
     const std::string& file_for_errors = "calibration");
+
+// The SUJ arms that ExportCalibration(suj-fixed) writes as identity
+// placeholders for these options (for the tool's notes).
+std::vector<std::string> SujFixedPlaceholders(const Calibration& calibration,
+                                              const ExportOptions& options);
 
 }  // namespace touchcal
