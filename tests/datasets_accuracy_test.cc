@@ -1,5 +1,7 @@
-// Every method on every bundled dataset, against its ground truth: the
-// table recorded in docs/accuracy.md comes from this test's output.
+// Every method on every bundled dataset, against its ground truth. It
+// prints the numbers of docs/accuracy.md's dataset tables, which
+// scripts/update-accuracy-docs writes from compare-calibrations (the same
+// computation; tests/accuracy_docs_test.cc keeps the doc current).
 #include <gtest/gtest.h>
 
 #include <cstdio>
