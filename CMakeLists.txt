@@ -41,6 +41,28 @@ find_package(yaml-cpp REQUIRED)
 find_package(gflags REQUIRED)
 find_package(PNG REQUIRED)  # src/png_io.cc: session images without imgcodecs
 
+# ---- version ---------------------------------------------------------------
+# The project version above and the git commit at configure time (rerun
+# cmake to refresh it), for touchcal::VersionString() and the tools'
+# --version; "unknown" outside a git checkout.
+set(TOUCHCAL_GIT_COMMIT "unknown")
+find_package(Git QUIET)
+if(GIT_FOUND)
+  execute_process(
+    COMMAND ${GIT_EXECUTABLE} rev-parse --short HEAD
+    WORKING_DIRECTORY ${CMAKE_CURRENT_SOURCE_DIR}
+    OUTPUT_VARIABLE TOUCHCAL_GIT_OUTPUT
+    OUTPUT_STRIP_TRAILING_WHITESPACE
+    RESULT_VARIABLE TOUCHCAL_GIT_RESULT
+    ERROR_QUIET)
+  if(TOUCHCAL_GIT_RESULT EQUAL 0 AND TOUCHCAL_GIT_OUTPUT)
+    set(TOUCHCAL_GIT_COMMIT "${TOUCHCAL_GIT_OUTPUT}")
+  endif()
+endif()
+configure_file(${CMAKE_CURRENT_SOURCE_DIR}/cmake/version_config.h.in
+               ${CMAKE_CURRENT_BINARY_DIR}/generated/touchcal_version_config.h
+               @ONLY)
+
 # ---- library ---------------------------------------------------------------
 file(GLOB TOUCHCAL_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/src/*.cc)
 # The importers (src/import*.cc) read JPEG, BMP, ... through OpenCV's
@@ -57,7 +79,8 @@ target_include_directories(touchcal
     $<BUILD_INTERFACE:${CMAKE_CURRENT_SOURCE_DIR}/include>
     $<INSTALL_INTERFACE:include>
   PRIVATE
-    ${CMAKE_CURRENT_SOURCE_DIR})  # problems/*.h
+    ${CMAKE_CURRENT_SOURCE_DIR}  # problems/*.h
+    ${CMAKE_CURRENT_BINARY_DIR}/generated)  # touchcal_version_config.h
 target_link_libraries(touchcal
   PUBLIC Eigen3::Eigen ${TOUCHCAL_OPENCV_LIBS}
   PRIVATE Ceres::ceres yaml-cpp gflags PNG::PNG ${PCL_LIBRARIES})  # gflags: src/tool_main.cc

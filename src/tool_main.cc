@@ -2,11 +2,15 @@
 
 #include <gflags/gflags.h>
 
+#include <algorithm>
+#include <cstdlib>
 #include <iostream>
 #include <set>
+#include <sstream>
 #include <system_error>
 
 #include "touchcal/file_util.h"
+#include "touchcal/version.h"
 
 namespace touchcal {
 
@@ -40,7 +44,76 @@ fs::path Canonical(const fs::path& p) {
   return c.lexically_normal();
 }
 
+// The tool's name: the first word of its usage line.
+std::string ToolNameOf(const std::string& usage) {
+  return usage.substr(0, usage.find(' '));
+}
+
+// A flag defined in the tool's own source, tools/<name with _>.cc, rather
+// than in gflags, glog or a library.
+bool IsOwnFlag(const gflags::CommandLineFlagInfo& info,
+               const std::string& tool) {
+  std::string source = tool;
+  std::replace(source.begin(), source.end(), '-', '_');
+  source += ".cc";
+  const fs::path file = info.filename;
+  return file.filename() == source;
+}
+
+std::string FlagHelpLines(const gflags::CommandLineFlagInfo& info) {
+  std::string def = info.default_value;
+  if (info.type == "string") def = "\"" + def + "\"";
+  std::string text = "  --" + info.name + " (" + info.type + ", default " +
+                     def + ")\n";
+  if (!info.description.empty()) text += "      " + info.description + "\n";
+  return text;
+}
+
 }  // namespace
+
+bool PrintToolHelpOrVersion(const std::string& usage, int argc, char** argv,
+                            std::ostream& out) {
+  const std::string tool = ToolNameOf(usage);
+  bool help = false, full = false, version = false;
+  for (int i = 1; i < argc; ++i) {
+    const std::string arg = argv[i];
+    if (arg == "--") break;
+    std::string name = arg;
+    name.erase(0, name.find_first_not_of('-'));
+    name = name.substr(0, name.find('='));
+    if (arg[0] != '-' || name.empty()) continue;
+    if (name == "help" || name == "helpshort" || name == "h") help = true;
+    if (name == "helpfull") full = true;
+    if (name == "version") version = true;
+  }
+  if (!help && !full && !version) return false;
+  if (version && !help && !full) {
+    out << tool << " " << VersionString() << "\n";
+    return true;
+  }
+  std::vector<gflags::CommandLineFlagInfo> flags;
+  gflags::GetAllFlags(&flags);
+  std::string own, other;
+  int num_other = 0;
+  for (const auto& info : flags) {
+    if (IsOwnFlag(info, tool)) {
+      own += FlagHelpLines(info);
+    } else {
+      other += FlagHelpLines(info);
+      ++num_other;
+    }
+  }
+  out << "Usage: " << usage << "\n\n";
+  out << "Flags of " << tool << " (docs/tools.md):\n" << own << "\n";
+  if (full) {
+    out << "Flags of gflags, glog and the libraries:\n" << other;
+  } else {
+    out << "Also --help, --version, and " << num_other
+        << " flags of gflags, glog and the libraries (--helpfull lists "
+           "them).\n";
+  }
+  return true;
+}
 
 int ExitCodeFor(const std::exception& error) {
   if (dynamic_cast<const InputError*>(&error)) return kExitInvalidInput;
@@ -91,6 +164,10 @@ int RunToolMain(const std::string& tool, const std::function<int()>& body) {
 
 void ParseToolFlags(const std::string& usage, int* argc, char*** argv) {
   gflags::SetUsageMessage(usage);
+  if (PrintToolHelpOrVersion(usage, *argc, *argv, std::cout)) {
+    std::cout.flush();
+    std::exit(std::cout ? kExitOk : kExitFailure);
+  }
   // Validate what gflags would otherwise reject with exit(1): every flag
   // must exist and its value must parse. SetCommandLineOption parses the
   // value exactly as gflags will, and reports failure instead of exiting.

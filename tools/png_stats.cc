@@ -17,6 +17,8 @@
 #include <opencv2/imgcodecs.hpp>
 #include <unordered_map>
 
+#include "touchcal/tool_main.h"
+
 DEFINE_int32(min_colours, 16, "fewest distinct colours of a non-blank image");
 DEFINE_double(min_foreground, 0.01,
               "smallest fraction of non-background pixels of a non-blank image");
@@ -24,7 +26,11 @@ DEFINE_string(crop, "", "x,y,w,h: also write this part of the image");
 DEFINE_string(crop_output, "", "file for --crop");
 
 int main(int argc, char** argv) {
-  gflags::SetUsageMessage("png-stats FILE [--crop x,y,w,h --crop_output F]");
+  const char kUsage[] =
+      "png-stats FILE [--min_colours N] [--min_foreground F] [--crop x,y,w,h "
+      "--crop_output F]";
+  gflags::SetUsageMessage(kUsage);
+  if (touchcal::PrintToolHelpOrVersion(kUsage, argc, argv, std::cout)) return 0;
   gflags::ParseCommandLineFlags(&argc, &argv, true);
   if (argc != 2) {
     std::cerr << "usage: png-stats FILE [--min_colours N] [--min_foreground F]\n";

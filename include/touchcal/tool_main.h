@@ -18,6 +18,7 @@
 
 #include <filesystem>
 #include <functional>
+#include <ostream>
 #include <stdexcept>
 #include <string>
 #include <vector>
@@ -50,9 +51,19 @@ int RunToolMain(const std::string& tool, const std::function<int()>& body);
 // gflags parsing without gflags' own exit(1) on a bad command line: unknown
 // flags, bad values (--seed=abc) and missing values are a UsageError that
 // names the flag; positional arguments left over are a UsageError too.
-// usage is the one-line synopsis shown by --help and in the error.
-// --help and --version keep gflags' behaviour.
+// usage is the one-line synopsis shown by --help and in the error; its
+// first word is the tool's name. --help, -h, --helpshort, --helpfull and
+// --version print (PrintToolHelpOrVersion) to stdout and exit 0.
 void ParseToolFlags(const std::string& usage, int* argc, char*** argv);
+
+// When argv holds --help, -h or --helpshort: prints the usage line and the
+// tool's own flags (those defined in tools/<tool>.cc; tool = first word of
+// usage), each with its type, default and one-line doc, and one line about
+// the flags of gflags and glog; --helpfull lists those too. --version
+// prints "<tool> <version> (<git commit>)" (VersionString()). Returns true
+// when it printed something (the caller then exits 0), false otherwise.
+bool PrintToolHelpOrVersion(const std::string& usage, int argc, char** argv,
+                            std::ostream& out);
 
 // Checks an output path before any work is done, so that a refused output
 // costs nothing and leaves everything as it was. Throws OutputError when
