@@ -510,6 +510,15 @@ Calibration SolveSeedMethod(const Observations& obs,
       X = r.T_tip_camera;
       T_board_mount = r.T_board_arm;
       cal.Set({"board", mount, T_board_mount, std::nullopt});
+      // The carrying arm's touches were left out of the closed form above
+      // (its board pose is the hand-eye's), not out of the residuals: every
+      // arm with touches and a board transform reports them.
+      for (const auto& arm : obs.arms) {
+        if (arm.name == mount && !arm.touches.empty()) {
+          cal.residuals.push_back(
+              TouchResiduals(obs.board, arm, T_board_mount));
+        }
+      }
       if (hand_eye) {
         cal.status = method + ": T_" + mount + "_tip_camera and T_board_" +
                      mount + " by OpenCV (" + he +

@@ -1,24 +1,48 @@
 #include "touchcal/summary.h"
 
+#include <algorithm>
 #include <cmath>
 #include <cstdio>
 #include <sstream>
 
+#include "touchcal/exports.h"  // RotationToRpy
 #include "touchcal/metrics.h"
 
 namespace touchcal {
 
 namespace {
 
-std::string Line(const TransformEstimate& t, const Calibration& cal) {
+// Widths of the parent and child columns: the longest names shown.
+struct Columns {
+  int parent = 0;
+  int child = 0;
+};
+
+Columns ColumnsOf(const Calibration& cal) {
+  Columns c;
+  for (const auto* list : {&cal.transforms, &cal.relative_transforms}) {
+    for (const auto& t : *list) {
+      c.parent = std::max(c.parent, static_cast<int>(t.parent.size()));
+      c.child = std::max(c.child, static_cast<int>(t.child.size()));
+    }
+  }
+  return c;
+}
+
+std::string Line(const TransformEstimate& t, const Calibration& cal,
+                 const Columns& columns) {
   constexpr double kDeg = 180.0 / M_PI;
   char buf[512];
-  const Eigen::Vector3d r = t.T_parent_child.rotation_vector();
+  const Eigen::Vector3d r = t.T_parent_child.rotation_vector() * kDeg;
+  const Eigen::Vector3d rpy =
+      RotationToRpy(t.T_parent_child.rotation()) * kDeg;
   std::snprintf(buf, sizeof(buf),
-                "  %-8s <- %-8s t = [%8.2f %8.2f %8.2f] mm  r = [%7.3f %7.3f %7.3f] deg",
-                t.parent.c_str(), t.child.c_str(), t.T_parent_child.t.x() * 1e3,
-                t.T_parent_child.t.y() * 1e3, t.T_parent_child.t.z() * 1e3, r.x() * kDeg,
-                r.y() * kDeg, r.z() * kDeg);
+                "  %-*s <- %-*s t = [%8.2f %8.2f %8.2f] mm  rotvec = [%7.3f "
+                "%7.3f %7.3f] deg  rpy = [%8.3f %8.3f %8.3f] deg",
+                columns.parent, t.parent.c_str(), columns.child,
+                t.child.c_str(), t.T_parent_child.t.x() * 1e3,
+                t.T_parent_child.t.y() * 1e3, t.T_parent_child.t.z() * 1e3,
+                r.x(), r.y(), r.z(), rpy.x(), rpy.y(), rpy.z());
   std::string s = buf;
   if (t.covariance) {
     const Matrix6d& C = *t.covariance;
@@ -46,24 +70,46 @@ std::string Line(const TransformEstimate& t, const Calibration& cal) {
 std::string FormatSummary(const Calibration& cal) {
   std::ostringstream os;
   os << "method: " << cal.method;
-  if (!cal.status.empty()) os << " (" << cal.status << ")";
+  // The status repeats the method, or starts with it ("opencv-park: ...").
+  std::string status = cal.status;
+  if (status.rfind(cal.method + ": ", 0) == 0) {
+    status = status.substr(cal.method.size() + 2);
+  }
+  if (!status.empty() && status != cal.method) os << " (" << status << ")";
   os << "\n";
-  os << "transforms (T_parent_child; 1-sigma over translation norm and rotation angle):\n";
-  for (const auto& t : cal.transforms) os << Line(t, cal) << "\n";
+  os << "transforms (T_parent_child; 1-sigma over translation norm and "
+        "rotation angle):\n"
+        "  (t: translation, mm; rotvec: rotation vector = axis * angle, deg; "
+        "rpy: fixed-axis roll, pitch, yaw, R = Rz(yaw) Ry(pitch) Rx(roll), "
+        "deg)\n";
+  const Columns columns = ColumnsOf(cal);
+  for (const auto& t : cal.transforms) os << Line(t, cal, columns) << "\n";
   if (!cal.relative_transforms.empty()) {
     os << "relative transforms:\n";
-    for (const auto& t : cal.relative_transforms) os << Line(t, cal) << "\n";
+    for (const auto& t : cal.relative_transforms) {
+      os << Line(t, cal, columns) << "\n";
+    }
   }
   if (!cal.residuals.empty()) {
     os << "residuals:\n";
-    char buf[256];
+    int name_width = 15;
     for (const auto& g : cal.residuals) {
-      std::snprintf(buf, sizeof(buf), "  %-15s n = %-7d rms = %.4f %s  chi2/dof = %.2f\n",
-                    g.name.c_str(), g.count, g.rms, g.unit.c_str(), g.variance_factor);
+      name_width = std::max(name_width, static_cast<int>(g.name.size()));
+    }
+    char buf[512];
+    for (const auto& g : cal.residuals) {
+      std::snprintf(buf, sizeof(buf),
+                    "  %-*s n = %-7d rms = %.4f %s  chi2/dof = %.2f\n",
+                    name_width, g.name.c_str(), g.count, g.rms, g.unit.c_str(),
+                    g.variance_factor);
       os << buf;
     }
-    std::snprintf(buf, sizeof(buf), "  overall chi2/dof = %.3f\n", cal.variance_factor);
-    os << buf;
+    // Only the refinement computes the overall chi^2/dof (0: not computed).
+    if (std::isfinite(cal.variance_factor) && cal.variance_factor > 0) {
+      std::snprintf(buf, sizeof(buf), "  overall chi2/dof = %.3f\n",
+                    cal.variance_factor);
+      os << buf;
+    }
   }
   if (!cal.outliers.empty()) {
     os << "outliers (normalised residual > threshold):\n";
