@@ -33,9 +33,17 @@ std::string Line(const TransformEstimate& t, const Calibration& cal,
                  const Columns& columns) {
   constexpr double kDeg = 180.0 / M_PI;
   char buf[512];
-  const Eigen::Vector3d r = t.T_parent_child.rotation_vector() * kDeg;
+  // Angles that print as zero print without a sign ("0.000", not "-0.000").
+  const auto unsigned_zero = [](Eigen::Vector3d v) {
+    for (int i = 0; i < 3; ++i) {
+      if (std::abs(v[i]) < 5e-4) v[i] = 0;
+    }
+    return v;
+  };
+  const Eigen::Vector3d r =
+      unsigned_zero(t.T_parent_child.rotation_vector() * kDeg);
   const Eigen::Vector3d rpy =
-      RotationToRpy(t.T_parent_child.rotation()) * kDeg;
+      unsigned_zero(RotationToRpy(t.T_parent_child.rotation()) * kDeg);
   std::snprintf(buf, sizeof(buf),
                 "  %-*s <- %-*s t = [%8.2f %8.2f %8.2f] mm  rotvec = [%7.3f "
                 "%7.3f %7.3f] deg  rpy = [%8.3f %8.3f %8.3f] deg",
@@ -48,15 +56,17 @@ std::string Line(const TransformEstimate& t, const Calibration& cal,
     const Matrix6d& C = *t.covariance;
     const double st = std::sqrt(C(0, 0) + C(1, 1) + C(2, 2));
     const double sr = std::sqrt(C(3, 3) + C(4, 4) + C(5, 5));
-    std::snprintf(buf, sizeof(buf), "  1-sigma %.3f mm, %.4f deg", st * 1e3, sr * kDeg);
+    std::snprintf(buf, sizeof(buf), "  1-sigma %.3f mm, %.4f deg", st * 1e3,
+                  sr * kDeg);
     s += buf;
     if (t.parent != "board" && cal.reference == "board") {
       // Point transfer over the paper's workspace, for tool pairs.
       try {
         const Rigid3 T_child_board = RelativeTransform(cal, t.child, "board");
-        const double rms = PredictedTransferRms(t.T_parent_child, C, T_child_board,
-                                                WorkspacePoints());
-        std::snprintf(buf, sizeof(buf), "  (workspace point transfer %.3f mm RMS)", rms * 1e3);
+        const double rms = PredictedTransferRms(
+            t.T_parent_child, C, T_child_board, WorkspacePoints());
+        std::snprintf(buf, sizeof(buf),
+                      "  (workspace point transfer %.3f mm RMS)", rms * 1e3);
         s += buf;
       } catch (...) {
       }
@@ -114,13 +124,14 @@ std::string FormatSummary(const Calibration& cal) {
   if (!cal.outliers.empty()) {
     os << "outliers (normalised residual > threshold):\n";
     for (const auto& o : cal.outliers)
-      os << "  " << o.group << ": " << o.what << " (" << o.normalized_residual << " sigma)\n";
+      os << "  " << o.group << ": " << o.what << " (" << o.normalized_residual
+         << " sigma)\n";
   }
   for (const auto& w : cal.warnings) os << "warning: " << w << "\n";
   if (cal.solver_seconds > 0) {
     char buf[128];
-    std::snprintf(buf, sizeof(buf), "solver: %d iterations, %.3f s\n", cal.solver_iterations,
-                  cal.solver_seconds);
+    std::snprintf(buf, sizeof(buf), "solver: %d iterations, %.3f s\n",
+                  cal.solver_iterations, cal.solver_seconds);
     os << buf;
   }
   return os.str();
