@@ -132,6 +132,22 @@ fs::path ResolveInsideSession(const fs::path& session_dir,
   return full;
 }
 
+void CheckOutputFolderExists(const fs::path& output) {
+  const fs::path parent =
+      output.has_parent_path() ? output.parent_path() : fs::path(".");
+  std::error_code ec;
+  if (fs::is_directory(parent, ec)) return;
+  if (fs::exists(parent, ec)) {
+    throw OutputError(Quoted(output) + ": " + Quoted(parent) +
+                      " is not a folder; choose an output in an existing "
+                      "folder");
+  }
+  throw OutputError(Quoted(output) + ": the folder " + Quoted(parent) +
+                    " does not exist; touchcal does not create it (a "
+                    "mistyped path would silently become a new tree). "
+                    "Create it first, or choose an existing folder.");
+}
+
 void WriteFileAtomic(const fs::path& path, const std::string& content,
                      bool overwrite) {
   if (path.empty()) throw OutputError("output path is empty");
@@ -149,11 +165,7 @@ void WriteFileAtomic(const fs::path& path, const std::string& content,
   }
   const fs::path parent =
       path.has_parent_path() ? path.parent_path() : fs::path(".");
-  fs::create_directories(parent, ec);
-  if (ec) {
-    throw OutputError(Quoted(parent) +
-                      ": cannot create the output folder: " + ec.message());
-  }
+  CheckOutputFolderExists(path);
 
   // Temporary file beside the target, so that rename() stays on one file
   // system and is atomic. O_EXCL: never reuse someone else's file.

@@ -590,12 +590,7 @@ Session WriteImportedSession(const ImportedRecording& recording,
     }
   }
   const fs::path parent = out.has_parent_path() ? out.parent_path() : ".";
-  fs::create_directories(parent, ec);
-  if (ec) {
-    throw OutputError(
-        "'" + parent.string() +
-        "': cannot create the output's parent folder: " + ec.message());
-  }
+  CheckOutputFolderExists(out);  // the session folder itself is created
   static std::atomic<unsigned> counter{0};
   const std::string stem = "." + out.filename().string() + ".import-";
   auto unique = [&](const std::string& kind) {

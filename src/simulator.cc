@@ -321,6 +321,8 @@ void WriteSimulatedSession(const SimulatedSession& sim, const fs::path& dir,
   std::error_code ec;
   if (fs::exists(dir, ec) && !fs::is_directory(dir, ec))
     throw OutputError("output " + dir.string() + " exists and is not a folder");
+  // The session folder is created, its parent is not.
+  CheckOutputFolderExists(dir.filename().empty() ? dir.parent_path() : dir);
   if (fs::is_directory(dir, ec) && !fs::is_empty(dir, ec) && !overwrite) {
     throw OutputError("output folder " + dir.string() +
                       " is not empty; choose another folder or use --force");

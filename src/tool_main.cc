@@ -262,6 +262,7 @@ void CheckToolOutput(const fs::path& output, const fs::path& session_dir,
     throw OutputError(quoted +
                       ": is a folder; expected the name of the file to write");
   }
+  CheckOutputFolderExists(output);
   const fs::path target = Canonical(output);
   for (const fs::path& input : inputs) {
     if (Canonical(input) == target) {

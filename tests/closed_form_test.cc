@@ -415,6 +415,8 @@ TEST(SeedMethodsSimulatorTest, RenderedSessionEndToEnd) {
     const std::filesystem::path dir =
         std::filesystem::path(TOUCHCAL_BINARY_DIR) / "test_sessions" /
         (std::string("closed_form_") + name);
+    // WriteSimulatedSession creates the session folder, not its parent.
+    std::filesystem::create_directories(dir.parent_path());
     WriteSimulatedSession(sim, dir, /*overwrite=*/true);
     const Session session = LoadSession(dir);
     const Observations obs = Observe(session);

@@ -38,13 +38,35 @@ std::vector<std::string> Names(const fs::path& dir) {
   return names;
 }
 
-TEST(WriteFileAtomic, WritesCreatesFoldersAndLeavesNoTemporary) {
+TEST(WriteFileAtomic, WritesAndLeavesNoTemporary) {
   TempDir dir;
+  fs::create_directories(dir.path() / "a" / "b");
   const fs::path file = dir.path() / "a" / "b" / "out.yaml";
   const std::string content = std::string("x: 1\n") + std::string(100000, 'z');
   WriteFileAtomic(file, content, /*overwrite=*/false);
   EXPECT_EQ(ReadText(file), content);
   EXPECT_EQ(Names(file.parent_path()), std::vector<std::string>{"out.yaml"});
+}
+
+// A missing folder is refused, naming it, and nothing is created: a
+// mistyped --output must not silently become a new tree of folders.
+TEST(WriteFileAtomic, RefusesAMissingFolder) {
+  TempDir dir;
+  const fs::path file = dir.path() / "a" / "b" / "out.yaml";
+  try {
+    WriteFileAtomic(file, "x", /*overwrite=*/true);
+    ADD_FAILURE() << "no error";
+  } catch (const OutputError& e) {
+    const std::string what = e.what();
+    EXPECT_NE(what.find("'" + (dir.path() / "a" / "b").string() + "'"),
+              std::string::npos)
+        << what;
+    EXPECT_NE(what.find("does not exist"), std::string::npos) << what;
+  }
+  EXPECT_TRUE(Names(dir.path()).empty());
+  EXPECT_THROW(CheckOutputFolderExists(file), OutputError);
+  EXPECT_NO_THROW(CheckOutputFolderExists(dir.path() / "new-session"));
+  EXPECT_NO_THROW(CheckOutputFolderExists("bare-name.yaml"));
 }
 
 TEST(WriteFileAtomic, OverwriteReplaces) {

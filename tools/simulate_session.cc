@@ -136,6 +136,9 @@ void CheckOutputFolder(const std::filesystem::path& out) {
                       "': exists and is not a folder; --output names the "
                       "folder to write the session into");
   }
+  // The session folder may be new, its parent may not (a mistyped path is
+  // refused, not created).
+  CheckOutputFolderExists(out.filename().empty() ? out.parent_path() : out);
   if (std::filesystem::is_directory(out, ec) &&
       !std::filesystem::is_empty(out, ec) && !FLAGS_force) {
     throw OutputError("output folder '" + out.string() +
@@ -168,6 +171,12 @@ int Run(int argc, char** argv) {
   if (FLAGS_fast) {
     SimTruth truth;
     const Observations obs = SimulateObservations(scenario, rng, &truth);
+    std::error_code ec;
+    std::filesystem::create_directory(out, ec);  // its parent exists
+    if (ec) {
+      throw OutputError("'" + out.string() +
+                        "': cannot create the folder: " + ec.message());
+    }
     WriteFileAtomic(out / "observations.yaml", ObservationsToYaml(obs), true);
     WriteFileAtomic(out / "ground_truth.yaml", CalibrationToYaml(truth.truth),
                     true);

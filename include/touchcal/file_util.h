@@ -13,11 +13,20 @@
 namespace touchcal {
 
 // Writes content to path atomically (temporary file in the same folder, then
-// rename). Creates missing parent folders. Without overwrite, an existing
+// rename). The folder must exist: a missing one is an OutputError naming it
+// (CheckOutputFolderExists), never created. Without overwrite, an existing
 // path is an OutputError that names it and tells to use --force. Any I/O
 // failure is an OutputError; the temporary file is removed.
 void WriteFileAtomic(const std::filesystem::path& path,
                      const std::string& content, bool overwrite);
+
+// OutputError when the folder that output would be written into (its parent;
+// "." for a bare name) does not exist or is not a folder, naming that
+// folder. For a file output this is the file's folder; for a folder output
+// (a session folder) it is the folder's parent: touchcal creates at most the
+// last component of an output path, so a mistyped path is refused instead of
+// silently creating a tree of folders.
+void CheckOutputFolderExists(const std::filesystem::path& output);
 
 // The path of a file named inside a session (relative to session_dir).
 // Rejects, with an InputError naming file_for_errors and field: empty paths,
