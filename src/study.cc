@@ -6,6 +6,7 @@
 #include <chrono>
 #include <cmath>
 #include <cstdio>
+#include <cstdlib>
 #include <exception>
 #include <mutex>
 #include <optional>
@@ -709,12 +710,14 @@ std::string FormatSweep(const std::vector<const StudyResult*>& points,
 
 std::string FormatCsv(const std::vector<StudyResult>& results) {
   std::ostringstream os;
-  os << "scenario,sweep,value,seeds,first_seed,metric,unit,method,trials,"
-        "failures,rms,crlb,efficiency,ratio_to_refined,mean_seconds\n";
+  os << "scenario,sweep,value,value_unit,seeds,first_seed,metric,unit,method,"
+        "trials,failures,rms,crlb,efficiency,ratio_to_refined,mean_seconds\n";
   for (const StudyResult& r : results)
     for (const MethodMetricResult& row : r.rows) {
       auto it = r.mean_seconds.find(row.method);
-      os << r.scenario << "," << r.sweep << ",\"" << r.sweep_value << "\","
+      const auto [value, value_unit] = SplitSweepValue(r.sweep_value);
+      os << r.scenario << "," << r.sweep << "," << Full(value) << ","
+         << value_unit << ","
          << r.seeds << "," << r.first_seed << ",\"" << row.metric << "\","
          << row.unit << "," << row.method << "," << row.trials << ","
          << row.failures << "," << Full(row.rms) << "," << Full(row.crlb) << ","
@@ -725,6 +728,18 @@ std::string FormatCsv(const std::vector<StudyResult>& results) {
 }
 
 }  // namespace
+
+std::pair<double, std::string> SplitSweepValue(const std::string& label) {
+  const double nan = std::numeric_limits<double>::quiet_NaN();
+  if (label.empty()) return {nan, ""};
+  const char* begin = label.c_str();
+  char* end = nullptr;
+  const double v = std::strtod(begin, &end);
+  if (end == begin) return {nan, label};
+  std::string unit = end;
+  unit.erase(0, unit.find_first_not_of(' '));
+  return {v, unit};
+}
 
 std::string FormatStudy(const std::vector<StudyResult>& results,
                         const std::string& format) {

@@ -218,6 +218,23 @@ TEST(Study, SweepsChangeTheScenario) {
   EXPECT_LT(lo.Find("refined", m)->crlb, hi.Find("refined", m)->crlb);
 }
 
+TEST(Study, SplitSweepValue) {
+  EXPECT_EQ(SplitSweepValue("0.25 mm"), std::make_pair(0.25, std::string("mm")));
+  EXPECT_EQ(SplitSweepValue("12 dots"), std::make_pair(12.0, std::string("dots")));
+  EXPECT_TRUE(std::isnan(SplitSweepValue("").first));
+  EXPECT_EQ(SplitSweepValue("").second, "");
+  EXPECT_TRUE(std::isnan(SplitSweepValue("big").first));
+  EXPECT_EQ(SplitSweepValue("big").second, "big");
+  // Every sweep's labels split into the value it was made from.
+  for (const std::string sweep : {"touch-noise", "dots", "views", "outlier"}) {
+    for (const SweepPoint& p :
+         MakeSweep(BuiltinScenario("paper-fixed-camera"), sweep)) {
+      EXPECT_DOUBLE_EQ(SplitSweepValue(p.label).first, p.value) << p.label;
+      EXPECT_FALSE(SplitSweepValue(p.label).second.empty()) << p.label;
+    }
+  }
+}
+
 TEST(Study, Formats) {
   StudyOptions options;
   options.seeds = 2;
@@ -235,6 +252,13 @@ TEST(Study, Formats) {
   int lines = 0;
   for (std::string line; std::getline(is, line);) ++lines;
   EXPECT_EQ(lines, 1 + 3 * 9);  // header + (3 methods x 3 metrics) per result
+  // The sweep value is a number, its unit a column of its own.
+  EXPECT_EQ(csv.rfind("scenario,sweep,value,value_unit,seeds,", 0), 0u) << csv;
+  EXPECT_NE(csv.find(",outlier,8,mm,2,"), std::string::npos) << csv;
+  EXPECT_NE(csv.find(",outlier,0,mm,2,"), std::string::npos) << csv;
+  EXPECT_NE(csv.find("paper-fixed-camera,none,,,2,"), std::string::npos)
+      << csv;
+  EXPECT_EQ(csv.find("mm\","), std::string::npos) << csv;
   const std::string md = FormatStudy(results, "markdown");
   EXPECT_NE(md.find("| metric | method | RMS | CRLB |"), std::string::npos);
   EXPECT_NE(md.find("| outlier |"), std::string::npos);  // the pivoted sweep

@@ -117,7 +117,8 @@ class Progress {
 
 std::string RawCsv(const std::vector<StudyResult>& results) {
   std::ostringstream os;
-  os << "scenario,sweep,value,seed,metric,unit,method,error,crlb\n";
+  os << "scenario,sweep,value,value_unit,seed,metric,unit,method,error,"
+        "crlb\n";
   char buf[64];
   auto num = [&](double v) -> std::string {
     if (!std::isfinite(v)) return "";
@@ -129,8 +130,10 @@ std::string RawCsv(const std::vector<StudyResult>& results) {
       const auto& crlb = r.crlb_per_seed.at(m.name);
       for (const std::string& method : r.methods) {
         const auto& e = r.errors.at(method).at(m.name);
+        const auto [value, value_unit] = SplitSweepValue(r.sweep_value);
         for (size_t i = 0; i < e.size(); ++i)
-          os << r.scenario << "," << r.sweep << ",\"" << r.sweep_value << "\","
+          os << r.scenario << "," << r.sweep << "," << num(value) << ","
+             << value_unit << ","
              << r.first_seed + i << ",\"" << m.name << "\"," << m.unit << ","
              << method << "," << num(e[i]) << "," << num(crlb[i]) << "\n";
       }

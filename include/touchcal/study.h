@@ -22,6 +22,7 @@
 #include <limits>
 #include <map>
 #include <string>
+#include <utility>
 #include <vector>
 
 #include "touchcal/refine.h"
@@ -128,9 +129,16 @@ std::vector<SweepPoint> MakeSweep(const Scenario& base,
                                   const std::string& sweep,
                                   const std::vector<double>& values = {});
 
+// A sweep point's label split into its number and unit, for the CSV
+// columns value and value_unit: "0.5 mm" -> {0.5, "mm"}, "12 dots" ->
+// {12, "dots"}; "" (no sweep) -> {NaN, ""}. A label that does not start with
+// a number gives {NaN, label}.
+std::pair<double, std::string> SplitSweepValue(const std::string& label);
+
 // Tables of results: format "table" (aligned text), "markdown" or "csv".
 // One sweep's points are pivoted (a row per value) in table and markdown;
-// csv always has one row per (scenario, value, metric, method).
+// csv always has one row per (scenario, value, metric, method), the sweep
+// value as a number (value) and its unit (value_unit: mm, dots, views).
 std::string FormatStudy(const std::vector<StudyResult>& results,
                         const std::string& format);
 
