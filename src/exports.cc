@@ -40,21 +40,27 @@ std::vector<std::string> Tokens(const std::string& s) {
 // ----- names
 // -------------------------------------------------------------------
 
-void CheckFrameName(const std::string& name, const std::string& what,
-                    const std::string& file) {
-  if (name.empty()) {
-    throw InputError(file, what, "is empty; frames need a name");
-  }
+}  // namespace
+
+std::string FrameNameProblem(const std::string& name) {
+  if (name.empty()) return "is empty; frames need a name";
   for (const char c : name) {
     if (std::isspace(static_cast<unsigned char>(c)) || c == '"' || c == '<' ||
         c == '>' || c == '&' || c == '\'' || c == '\\') {
-      throw InputError(file, what,
-                       "'" + name +
-                           "' contains a space, quote, backslash or XML "
-                           "character; ROS and URDF frame names cannot: "
-                           "rename it (e.g. --parent_name)");
+      return "'" + name +
+             "' contains a space, quote, backslash or XML character; ROS and "
+             "URDF frame names cannot: rename it (e.g. --parent_name)";
     }
   }
+  return "";
+}
+
+namespace {
+
+void CheckFrameName(const std::string& name, const std::string& what,
+                    const std::string& file) {
+  const std::string problem = FrameNameProblem(name);
+  if (!problem.empty()) throw InputError(file, what, problem);
 }
 
 // A ROS node / URDF joint name: letters, digits and underscores.

@@ -4,7 +4,7 @@
 // number next to the value its covariance predicts (docs/reports.md).
 //
 //   compare-calibrations --session DIR [--truth ground_truth.yaml]
-//       [--methods closed-form,kabsch,opencv-park,refined]
+//       [--methods closed-form,kabsch,opencv-park,refined|none]
 //       [--calibrations a.yaml,b.yaml] [--format table|csv|json|markdown]
 //       [--output FILE [--force]] [--allow_output_in_session]
 //       [--cross_validation=false] [--draws 1000]
@@ -34,10 +34,12 @@ DEFINE_string(session, "", "session folder (containing session.yaml)");
 DEFINE_string(truth, "", "ground-truth calibration file (optional)");
 DEFINE_string(methods, "",
               "comma-separated methods to run (default: closed-form, kabsch, "
-              "opencv-park when it applies, refined); methods that do not "
-              "apply to the session are skipped with a note");
+              "opencv-park when it applies, refined; none: only the "
+              "--calibrations files); methods that do not apply to the "
+              "session are skipped with a note");
 DEFINE_string(calibrations, "",
-              "comma-separated calibration files to compare as well");
+              "comma-separated calibration files to compare as well (in "
+              "addition to --methods)");
 DEFINE_string(format, "table", "table, csv, json or markdown");
 DEFINE_string(output, "", "file to write (default: stdout)");
 DEFINE_bool(force, false, "overwrite an existing output file");
@@ -54,7 +56,7 @@ using namespace touchcal;
 namespace fs = std::filesystem;
 
 const char kUsage[] =
-    "compare-calibrations --session DIR [--truth FILE] [--methods a,b] "
+    "compare-calibrations --session DIR [--truth FILE] [--methods a,b|none] "
     "[--calibrations a.yaml,b.yaml] [--format table|csv|json|markdown] "
     "[--output FILE [--force]] [--allow_output_in_session] "
     "[--cross_validation=false] [--draws N]";
@@ -86,9 +88,15 @@ int Run(int argc, char** argv) {
   if (FLAGS_draws < 10) {
     throw UsageError("--draws: expected at least 10");
   }
-  const std::vector<std::string> methods = SplitList(FLAGS_methods);
+  // --methods none: no method, only the --calibrations files.
+  const bool no_methods = FLAGS_methods == "none";
+  const std::vector<std::string> methods =
+      no_methods ? std::vector<std::string>{} : SplitList(FLAGS_methods);
   const auto known = KnownMethods();
   for (const auto& m : methods) {
+    if (m == "none") {
+      throw UsageError("--methods: 'none' cannot be combined with methods");
+    }
     if (std::find(known.begin(), known.end(), m) == known.end()) {
       std::string list;
       for (const auto& k : known) list += (list.empty() ? "" : ", ") + k;
@@ -97,6 +105,10 @@ int Run(int argc, char** argv) {
     }
   }
   const std::vector<std::string> files = SplitList(FLAGS_calibrations);
+  if (no_methods && files.empty()) {
+    throw UsageError("--methods none leaves nothing to compare: give "
+                     "--calibrations FILES");
+  }
 
   // Refuse the output before reading anything, then again with every input
   // known (the session's files, the truth and the calibration files).
@@ -114,7 +126,6 @@ int Run(int argc, char** argv) {
   }
 
   CompareOptions options;
-  options.methods = methods;
   for (const auto& file : files)
     options.calibrations.push_back(
         {fs::path(file).filename().string(), LoadCalibration(file)});
@@ -122,6 +133,10 @@ int Run(int argc, char** argv) {
   options.cross_validation = FLAGS_cross_validation;
   options.draws = FLAGS_draws;
   const Observations obs = Observe(session, options.pipeline.observe);
+  // The --calibrations files are compared as well as the methods: without
+  // --methods, the default ones (CompareCalibrations itself would run none
+  // next to files).
+  options.methods = FLAGS_methods.empty() ? DefaultCompareMethods(obs) : methods;
   CompareResult result = CompareCalibrations(obs, options);
   result.session_name = session.name.empty() ? FLAGS_session : session.name;
   for (const auto& n : result.notes) std::cerr << "note: " << n << "\n";

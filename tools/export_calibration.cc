@@ -14,6 +14,7 @@
 #include <gflags/gflags.h>
 
 #include <iostream>
+#include <utility>
 
 #include "touchcal/calibration.h"
 #include "touchcal/errors.h"
@@ -68,6 +69,17 @@ int Run(int argc, char** argv) {
   }
   if (FLAGS_parent.empty() != FLAGS_child.empty()) {
     throw UsageError("give both --parent and --child, or neither");
+  }
+  // A bad name is a bad option value (usage, exit 2), found before reading.
+  for (const auto& [flag, value] :
+       {std::pair<const char*, const std::string&>{"parent_name",
+                                                   FLAGS_parent_name},
+        {"child_name", FLAGS_child_name}}) {
+    if (value.empty()) continue;  // default: the frame's own name
+    const std::string problem = FrameNameProblem(value);
+    if (!problem.empty()) {
+      throw UsageError(std::string("--") + flag + ": " + problem);
+    }
   }
   if (FLAGS_output.empty() && FLAGS_force) {
     throw UsageError("--force without --output: nothing to overwrite");

@@ -91,6 +91,16 @@ int Run(int argc, char** argv) {
     throw UsageError("--match: '" + FLAGS_match +
                      "' is not a rule; expected auto, name or order");
   }
+  // Bad names are bad option values (usage, exit 2), as ImportSession
+  // and the session format would refuse them.
+  if (FLAGS_arm.empty()) {
+    throw UsageError("--arm: is empty; name the robot, e.g. --arm PSM1");
+  }
+  if (FLAGS_arm == "board" || FLAGS_arm == "camera" || FLAGS_arm == "fixed") {
+    throw UsageError("--arm: '" + FLAGS_arm +
+                     "' is reserved (a frame or the camera mount); name the "
+                     "robot, e.g. --arm PSM1");
+  }
   if (FLAGS_tag_id < -1) {
     throw UsageError("--tag_id: expected a marker id (0 or more)");
   }

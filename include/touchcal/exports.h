@@ -130,6 +130,12 @@ struct ExportOptions {
                           // "<parent>_to_<child>"
 };
 
+// Why name cannot be a frame name in an export (empty, a space, a quote, a
+// backslash or an XML character), or "" when it can. ExportCalibration
+// refuses such names; export-calibration checks --parent_name and
+// --child_name with it before reading anything (a usage error).
+std::string FrameNameProblem(const std::string& name);
+
 // The text of the export (InputError for a bad calibration or frame names,
 // naming file_for_errors).
 std::string ExportCalibration(
