@@ -950,7 +950,9 @@ TEST(ImportToolTest, ExitCodes) {
   fs::remove(in.path() / "franka_pose_rPe_2.yaml");
   EXPECT_EQ(RunTool(base + " --mount camera-on-arm --force"), 3);
   EXPECT_EQ(Snapshot(out_parent.path()).size(), before.size());
-  EXPECT_EQ(RunTool(base + " --mount camera-on-arm --force --arm board"), 3);
+  // A reserved or empty --arm is a bad option value: usage, exit 2.
+  EXPECT_EQ(RunTool(base + " --mount camera-on-arm --force --arm board"), 2);
+  EXPECT_EQ(RunTool(base + " --mount camera-on-arm --force --arm="), 2);
 }
 
 }  // namespace
