@@ -629,4 +629,92 @@ void ValidateScenario(const Scenario& s, const std::string& source) {
          "must reach beyond the marker's corners plus fast_depth_margin");
 }
 
+std::vector<std::string> ScenarioWarnings(const Scenario& s,
+                                          const std::string& source) {
+  std::vector<std::string> out;
+  auto number = [](double v) {
+    std::ostringstream os;
+    os << v;
+    return os.str();
+  };
+  // Metres: above `most` (or below `least`) suggests millimetres.
+  auto metres = [&](double v, const std::string& field, double least,
+                    double most, const std::string& what) {
+    if (!std::isfinite(v)) return;
+    if (v > most) {
+      out.push_back(source + ": " + field + ": " + number(v) + " m is " +
+                    "implausible for " + what + " (more than " +
+                    number(most * 1e3) +
+                    " mm); scenario lengths are in metres: was it meant in "
+                    "mm (" + number(v) + " mm = " + number(v * 1e-3) +
+                    " m)?");
+    } else if (v > 0 && v < least) {
+      out.push_back(source + ": " + field + ": " + number(v) + " m is " +
+                    "implausible for " + what + " (less than " +
+                    number(least) + " m); scenario lengths are in metres");
+    }
+  };
+  auto pixels = [&](double v, const std::string& field, double most) {
+    if (std::isfinite(v) && v > most) {
+      out.push_back(source + ": " + field + ": " + number(v) + " px is " +
+                    "implausible (more than " + number(most) +
+                    " px); it is in pixels: was it meant as a fraction of a "
+                    "pixel?");
+    }
+  };
+  auto radians = [&](double v, const std::string& field, double most) {
+    if (std::isfinite(v) && v > most) {
+      out.push_back(source + ": " + field + ": " + number(v) + " rad (" +
+                    number(v / kDeg) + " deg) is implausible (more than " +
+                    number(most / kDeg) +
+                    " deg); it is in radians: was it meant in degrees (" +
+                    number(v) + " deg = " + number(v * kDeg) + " rad)?");
+    }
+  };
+  for (size_t i = 0; i < s.arms.size(); ++i) {
+    const SimArm& a = s.arms[i];
+    const std::string p = "arms[" + std::to_string(i) + "].";
+    const std::string arm = " (arm " + a.name + ")";
+    metres(a.touch_noise, p + "touch_noise" + arm, 0, 0.010, "touch noise");
+    metres(a.touch_sigma, p + "touch_sigma" + arm, 0, 0.010, "a touch sigma");
+    metres(a.sample_jitter, p + "sample_jitter" + arm, 0, 0.010,
+           "the jitter of repeated readings");
+    if (a.outliers > 0) {
+      metres(a.outlier_size, p + "outlier_size" + arm, 0, 0.200,
+             "a mis-touch");
+    }
+    metres(a.T_board_arm.t.norm(), p + "T_board_arm.xyz" + arm, 0.05, 5.0,
+           "an arm base's distance from the board");
+  }
+  const Board& b = s.board;
+  metres(b.marker.size, "board.marker.size", 0.005, 0.5, "a marker");
+  metres(s.dot_diameter, "dot_diameter", 0, 0.050, "a dot");
+  metres(s.board_half_size, "board_half_size", 0.01, 1.0, "a board");
+  metres(s.board_in_plane_error, "board_in_plane_error", 0, 0.005,
+         "a printing error");
+  metres(s.board_flatness_error, "board_flatness_error", 0, 0.005,
+         "a flatness error");
+  if (!s.has_camera) return out;
+  metres(s.camera_distance, "camera_distance", 0.05, 5.0,
+         "the camera's distance from the board");
+  pixels(s.camera.corner_sigma_px, "camera.corner_sigma_px", 5);
+  pixels(s.corner_noise_px, "corner_noise_px", 5);
+  pixels(s.dot_noise_px, "dot_noise_px", 5);
+  pixels(s.blur_sigma_px, "blur_sigma_px", 10);
+  pixels(s.camera.depth.subpixel, "camera.depth.subpixel", 1);
+  metres(s.camera.depth.scale, "camera.depth.scale", 0, 0.01,
+         "a depth unit");
+  metres(s.camera.depth.baseline, "camera.depth.baseline", 0.005, 1.0,
+         "a stereo baseline");
+  metres(s.arm_pose_noise_t, "arm_pose_noise_t", 0, 0.010,
+         "an arm pose's translation noise");
+  radians(s.arm_pose_noise_r, "arm_pose_noise_r", 5 * kDeg);
+  if (std::isfinite(s.view_spread_deg) && s.view_spread_deg > 90) {
+    out.push_back(source + ": view_spread_deg: " + number(s.view_spread_deg) +
+                  " deg is implausible (more than 90 deg); it is in "
+                  "degrees: was it meant in radians?");
+  }
+  return out;
+}
+
 }  // namespace touchcal

@@ -592,3 +592,59 @@ TEST(SimulateSessionTool, WritesRefusesAndReportsErrors) {
 
 }  // namespace
 }  // namespace touchcal
+
+namespace touchcal {
+namespace {
+
+// The warning about field (empty when there is none).
+std::string WarningAbout(const std::vector<std::string>& warnings,
+                         const std::string& field) {
+  for (const auto& w : warnings) {
+    if (w.find(field) != std::string::npos) return w;
+  }
+  return "";
+}
+
+TEST(ScenarioWarnings, BuiltinsArePlausible) {
+  for (const std::string& name : BuiltinScenarioNames()) {
+    EXPECT_TRUE(ScenarioWarnings(BuiltinScenario(name), name).empty())
+        << name << ": " << ScenarioWarnings(BuiltinScenario(name), name)[0];
+  }
+}
+
+TEST(ScenarioWarnings, NameTheFieldAndTheLikelyUnitMistake) {
+  Scenario s = BuiltinScenario("ecm-mounted");
+  s.arms[1].touch_noise = 1.0;  // 1 mm written as metres
+  s.corner_noise_px = 8;
+  s.camera.depth.subpixel = 2;
+  s.camera_distance = 300;  // mm
+  s.arm_pose_noise_r = 0.5;  // degrees written as radians
+  const auto warnings = ScenarioWarnings(s, "my.yaml");
+  EXPECT_EQ(warnings.size(), 5u);
+  const std::string touch = WarningAbout(warnings, "arms[1].touch_noise");
+  EXPECT_NE(touch.find("my.yaml"), std::string::npos) << touch;
+  EXPECT_NE(touch.find(s.arms[1].name), std::string::npos) << touch;
+  EXPECT_NE(touch.find("metres"), std::string::npos) << touch;
+  EXPECT_NE(touch.find("mm"), std::string::npos) << touch;
+  EXPECT_NE(WarningAbout(warnings, "corner_noise_px").find("px"),
+            std::string::npos);
+  EXPECT_NE(WarningAbout(warnings, "camera.depth.subpixel"), "");
+  EXPECT_NE(WarningAbout(warnings, "camera_distance").find("0.3 m"),
+            std::string::npos)
+      << WarningAbout(warnings, "camera_distance");
+  EXPECT_NE(WarningAbout(warnings, "arm_pose_noise_r").find("degrees"),
+            std::string::npos);
+  // The same values at their plausible limits: no warning.
+  s = BuiltinScenario("ecm-mounted");
+  s.arms[1].touch_noise = 0.010;
+  s.corner_noise_px = 5;
+  s.camera.depth.subpixel = 1;
+  s.camera_distance = 0.05;
+  EXPECT_TRUE(ScenarioWarnings(s, "my.yaml").empty());
+  s.camera_distance = 0.04;  // 4 cm: too close
+  EXPECT_NE(WarningAbout(ScenarioWarnings(s, "my.yaml"), "camera_distance"),
+            "");
+}
+
+}  // namespace
+}  // namespace touchcal

@@ -167,6 +167,11 @@ int Run(int argc, char** argv) {
   CheckOutputFolder(out);
   Scenario scenario = ResolveScenario(FLAGS_scenario);
   ApplyFlags(&scenario);
+  // Valid but implausible values: most likely a unit mistake.
+  for (const std::string& w :
+       ScenarioWarnings(scenario, FLAGS_scenario)) {
+    std::cerr << "simulate-session: warning: " << w << "\n";
+  }
   std::mt19937 rng(static_cast<std::mt19937::result_type>(FLAGS_seed));
   if (FLAGS_fast) {
     SimTruth truth;

@@ -192,7 +192,12 @@ int Run(int argc, char** argv) {
   std::vector<std::vector<SweepPoint>> plans;
   int total_seeds = 0;
   for (const std::string& name : scenarios) {
-    plans.push_back(MakeSweep(ResolveScenario(name), FLAGS_sweep, values));
+    const Scenario base = ResolveScenario(name);
+    // Valid but implausible values: most likely a unit mistake.
+    for (const std::string& w : ScenarioWarnings(base, name)) {
+      std::cerr << "study-accuracy: warning: " << w << "\n";
+    }
+    plans.push_back(MakeSweep(base, FLAGS_sweep, values));
     total_seeds += static_cast<int>(plans.back().size()) * FLAGS_seeds;
   }
   const int total_points = total_seeds / FLAGS_seeds;

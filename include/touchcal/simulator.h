@@ -126,6 +126,16 @@ struct Scenario {
 // scenario is inconsistent (unknown mount arm, no views, negative sigmas...).
 void ValidateScenario(const Scenario& scenario, const std::string& source);
 
+// Values that are valid but implausible for a dVRK bench, most likely a
+// unit mistake (scenario lengths are metres, angles radians unless the key
+// says _deg, image noise pixels): touch noise above 10 mm, pixel noise above
+// 5 px, depth subpixel above 1 px, camera and arm-base distances outside
+// 0.05..5 m, ... One message per field, "<source>: <field>: <why>; <likely
+// mistake>", for the tools to print as warnings; empty when all is
+// plausible.
+std::vector<std::string> ScenarioWarnings(const Scenario& scenario,
+                                          const std::string& source);
+
 // Named scenarios: "paper-fixed-camera", "ecm-mounted", "hard",
 // "noise-free-fixed", "noise-free-ecm".
 std::vector<std::string> BuiltinScenarioNames();
