@@ -262,7 +262,6 @@ void CheckToolOutput(const fs::path& output, const fs::path& session_dir,
     throw OutputError(quoted +
                       ": is a folder; expected the name of the file to write");
   }
-  CheckOutputFolderExists(output);
   const fs::path target = Canonical(output);
   for (const fs::path& input : inputs) {
     if (Canonical(input) == target) {
@@ -279,6 +278,8 @@ void CheckToolOutput(const fs::path& output, const fs::path& session_dir,
                       "an output path outside it, or pass "
                       "--allow_output_in_session.");
   }
+  // Touchcal creates no output folder: a mistyped path is refused.
+  CheckOutputFolderExists(output);
   if (fs::exists(fs::symlink_status(output, ec)) && !force) {
     throw OutputError(quoted +
                       ": already exists; it was left untouched. Use --force "

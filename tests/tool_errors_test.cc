@@ -546,17 +546,23 @@ TEST_F(ToolErrorsTest, OutputInsideSessionNeedsFlag) {
                       {output_.string(), "inside the session folder",
                        "--allow_output_in_session"});
   EXPECT_FALSE(fs::exists(session_ / "results"));
+  // Allowed in the session, but the missing folder is still refused ...
+  RunResult r = RunTool("refine-calibration",
+                        RefineArgs({"--allow_output_in_session"}), scratch_);
+  EXPECT_EQ(r.code, kExitUsage) << r.err;
+  EXPECT_NE(r.err.find("does not exist"), std::string::npos) << r.err;
+  EXPECT_FALSE(fs::exists(session_ / "results"));
+  // ... touchcal creates no output folder.
+  fs::create_directory(session_ / "results");
 
   auto before = HashTree(session_);
-  const RunResult r = RunTool(
-      "refine-calibration", RefineArgs({"--allow_output_in_session"}),
-      scratch_);
+  r = RunTool("refine-calibration", RefineArgs({"--allow_output_in_session"}),
+              scratch_);
   ASSERT_EQ(r.code, kExitOk) << r.err;
   EXPECT_NO_THROW(LoadCalibration(output_));
   // Only the new file appeared.
   auto after = HashTree(session_);
   EXPECT_EQ(after.erase("results/calibration.yaml"), 1u);
-  EXPECT_EQ(after.erase("results"), 1u);
   EXPECT_EQ(after, before);
 }
 
