@@ -409,6 +409,10 @@ TEST(ReportTool, WritesHtmlAndOverlayAtomicallyAndRefusesOverwrites) {
                            " --calibration " + (dir.path() / "cal.yaml").string() +
                            " --advice=false";
   const fs::path html = dir.path() / "out" / "report.html";
+  // The output folder must exist: touchcal creates none.
+  EXPECT_EQ(Shell(base + " --output " + html.string()), 2);
+  EXPECT_FALSE(fs::exists(dir.path() / "out"));
+  fs::create_directory(dir.path() / "out");
   EXPECT_EQ(Shell(base + " --output " + html.string()), 0);
   ASSERT_TRUE(fs::exists(html));
   ASSERT_TRUE(fs::exists(dir.path() / "out" / "report.png"));  // default name
