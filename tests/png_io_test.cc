@@ -389,6 +389,9 @@ TEST(PngIoTest, Files) {
   TempDir dir;
   const auto path = dir.path() / "sub" / "a.png";
   const cv::Mat img = RandomImage(12, 10, CV_16UC3, 77);
+  // The folder must exist (WriteFileAtomic creates none).
+  EXPECT_THROW(WritePngFile(path, img, false), OutputError);
+  std::filesystem::create_directory(dir.path() / "sub");
   WritePngFile(path, img, false);
   EXPECT_TRUE(SameImage(ReadPngFile(path), img));
   EXPECT_TRUE(SameImage(cv::imread(path.string(), cv::IMREAD_UNCHANGED), img));
