@@ -142,7 +142,9 @@ std::vector<std::pair<std::string, std::string>> CompareSections();
 
 struct CompareOptions {
   // Methods to run: "refined", "closed-form", "kabsch", "opencv-<name>".
-  // Empty: DefaultCompareMethods(). A method that does not apply to the
+  // Empty: DefaultCompareMethods() when calibrations is empty too, else no
+  // method (compare-calibrations passes the defaults explicitly next to
+  // --calibrations files). A method that does not apply to the
   // session (opencv-* with a fixed camera) is skipped with a note.
   std::vector<std::string> methods;
   // Calibrations loaded from files: (label, calibration).
