@@ -646,12 +646,12 @@ std::vector<std::string> ScenarioWarnings(const Scenario& s,
                     "implausible for " + what + " (more than " +
                     number(most * 1e3) +
                     " mm); scenario lengths are in metres: was it meant in "
-                    "mm (" + number(v) + " mm = " + number(v * 1e-3) +
-                    " m)?");
+                    "mm (" +
+                    number(v) + " mm = " + number(v * 1e-3) + " m)?");
     } else if (v > 0 && v < least) {
       out.push_back(source + ": " + field + ": " + number(v) + " m is " +
-                    "implausible for " + what + " (less than " +
-                    number(least) + " m); scenario lengths are in metres");
+                    "implausible for " + what + " (less than " + number(least) +
+                    " m); scenario lengths are in metres");
     }
   };
   auto pixels = [&](double v, const std::string& field, double most) {
@@ -680,8 +680,7 @@ std::vector<std::string> ScenarioWarnings(const Scenario& s,
     metres(a.sample_jitter, p + "sample_jitter" + arm, 0, 0.010,
            "the jitter of repeated readings");
     if (a.outliers > 0) {
-      metres(a.outlier_size, p + "outlier_size" + arm, 0, 0.200,
-             "a mis-touch");
+      metres(a.outlier_size, p + "outlier_size" + arm, 0, 0.200, "a mis-touch");
     }
     metres(a.T_board_arm.t.norm(), p + "T_board_arm.xyz" + arm, 0.05, 5.0,
            "an arm base's distance from the board");
@@ -702,8 +701,7 @@ std::vector<std::string> ScenarioWarnings(const Scenario& s,
   pixels(s.dot_noise_px, "dot_noise_px", 5);
   pixels(s.blur_sigma_px, "blur_sigma_px", 10);
   pixels(s.camera.depth.subpixel, "camera.depth.subpixel", 1);
-  metres(s.camera.depth.scale, "camera.depth.scale", 0, 0.01,
-         "a depth unit");
+  metres(s.camera.depth.scale, "camera.depth.scale", 0, 0.01, "a depth unit");
   metres(s.camera.depth.baseline, "camera.depth.baseline", 0.005, 1.0,
          "a stereo baseline");
   metres(s.arm_pose_noise_t, "arm_pose_noise_t", 0, 0.010,

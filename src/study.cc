@@ -717,11 +717,11 @@ std::string FormatCsv(const std::vector<StudyResult>& results) {
       auto it = r.mean_seconds.find(row.method);
       const auto [value, value_unit] = SplitSweepValue(r.sweep_value);
       os << r.scenario << "," << r.sweep << "," << Full(value) << ","
-         << value_unit << ","
-         << r.seeds << "," << r.first_seed << ",\"" << row.metric << "\","
-         << row.unit << "," << row.method << "," << row.trials << ","
-         << row.failures << "," << Full(row.rms) << "," << Full(row.crlb) << ","
-         << Full(row.efficiency) << "," << Full(row.ratio_to_refined) << ","
+         << value_unit << "," << r.seeds << "," << r.first_seed << ",\""
+         << row.metric << "\"," << row.unit << "," << row.method << ","
+         << row.trials << "," << row.failures << "," << Full(row.rms) << ","
+         << Full(row.crlb) << "," << Full(row.efficiency) << ","
+         << Full(row.ratio_to_refined) << ","
          << (it != r.mean_seconds.end() ? Full(it->second) : "") << "\n";
     }
   return os.str();

@@ -63,8 +63,8 @@ bool IsOwnFlag(const gflags::CommandLineFlagInfo& info,
 std::string FlagHelpLines(const gflags::CommandLineFlagInfo& info) {
   std::string def = info.default_value;
   if (info.type == "string") def = "\"" + def + "\"";
-  std::string text = "  --" + info.name + " (" + info.type + ", default " +
-                     def + ")\n";
+  std::string text =
+      "  --" + info.name + " (" + info.type + ", default " + def + ")\n";
   if (!info.description.empty()) text += "      " + info.description + "\n";
   return text;
 }

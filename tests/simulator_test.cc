@@ -617,7 +617,7 @@ TEST(ScenarioWarnings, NameTheFieldAndTheLikelyUnitMistake) {
   s.arms[1].touch_noise = 1.0;  // 1 mm written as metres
   s.corner_noise_px = 8;
   s.camera.depth.subpixel = 2;
-  s.camera_distance = 300;  // mm
+  s.camera_distance = 300;   // mm
   s.arm_pose_noise_r = 0.5;  // degrees written as radians
   const auto warnings = ScenarioWarnings(s, "my.yaml");
   EXPECT_EQ(warnings.size(), 5u);

@@ -219,8 +219,10 @@ TEST(Study, SweepsChangeTheScenario) {
 }
 
 TEST(Study, SplitSweepValue) {
-  EXPECT_EQ(SplitSweepValue("0.25 mm"), std::make_pair(0.25, std::string("mm")));
-  EXPECT_EQ(SplitSweepValue("12 dots"), std::make_pair(12.0, std::string("dots")));
+  EXPECT_EQ(SplitSweepValue("0.25 mm"),
+            std::make_pair(0.25, std::string("mm")));
+  EXPECT_EQ(SplitSweepValue("12 dots"),
+            std::make_pair(12.0, std::string("dots")));
   EXPECT_TRUE(std::isnan(SplitSweepValue("").first));
   EXPECT_EQ(SplitSweepValue("").second, "");
   EXPECT_TRUE(std::isnan(SplitSweepValue("big").first));
@@ -256,8 +258,7 @@ TEST(Study, Formats) {
   EXPECT_EQ(csv.rfind("scenario,sweep,value,value_unit,seeds,", 0), 0u) << csv;
   EXPECT_NE(csv.find(",outlier,8,mm,2,"), std::string::npos) << csv;
   EXPECT_NE(csv.find(",outlier,0,mm,2,"), std::string::npos) << csv;
-  EXPECT_NE(csv.find("paper-fixed-camera,none,,,2,"), std::string::npos)
-      << csv;
+  EXPECT_NE(csv.find("paper-fixed-camera,none,,,2,"), std::string::npos) << csv;
   EXPECT_EQ(csv.find("mm\","), std::string::npos) << csv;
   const std::string md = FormatStudy(results, "markdown");
   EXPECT_NE(md.find("| metric | method | RMS | CRLB |"), std::string::npos);

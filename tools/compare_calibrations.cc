@@ -106,8 +106,9 @@ int Run(int argc, char** argv) {
   }
   const std::vector<std::string> files = SplitList(FLAGS_calibrations);
   if (no_methods && files.empty()) {
-    throw UsageError("--methods none leaves nothing to compare: give "
-                     "--calibrations FILES");
+    throw UsageError(
+        "--methods none leaves nothing to compare: give "
+        "--calibrations FILES");
   }
 
   // Refuse the output before reading anything, then again with every input
@@ -136,7 +137,8 @@ int Run(int argc, char** argv) {
   // The --calibrations files are compared as well as the methods: without
   // --methods, the default ones (CompareCalibrations itself would run none
   // next to files).
-  options.methods = FLAGS_methods.empty() ? DefaultCompareMethods(obs) : methods;
+  options.methods =
+      FLAGS_methods.empty() ? DefaultCompareMethods(obs) : methods;
   CompareResult result = CompareCalibrations(obs, options);
   result.session_name = session.name.empty() ? FLAGS_session : session.name;
   for (const auto& n : result.notes) std::cerr << "note: " << n << "\n";

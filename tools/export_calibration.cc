@@ -71,10 +71,9 @@ int Run(int argc, char** argv) {
     throw UsageError("give both --parent and --child, or neither");
   }
   // A bad name is a bad option value (usage, exit 2), found before reading.
-  for (const auto& [flag, value] :
-       {std::pair<const char*, const std::string&>{"parent_name",
-                                                   FLAGS_parent_name},
-        {"child_name", FLAGS_child_name}}) {
+  for (const auto& [flag, value] : {std::pair<const char*, const std::string&>{
+                                        "parent_name", FLAGS_parent_name},
+                                    {"child_name", FLAGS_child_name}}) {
     if (value.empty()) continue;  // default: the frame's own name
     const std::string problem = FrameNameProblem(value);
     if (!problem.empty()) {

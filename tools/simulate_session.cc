@@ -168,8 +168,7 @@ int Run(int argc, char** argv) {
   Scenario scenario = ResolveScenario(FLAGS_scenario);
   ApplyFlags(&scenario);
   // Valid but implausible values: most likely a unit mistake.
-  for (const std::string& w :
-       ScenarioWarnings(scenario, FLAGS_scenario)) {
+  for (const std::string& w : ScenarioWarnings(scenario, FLAGS_scenario)) {
     std::cerr << "simulate-session: warning: " << w << "\n";
   }
   std::mt19937 rng(static_cast<std::mt19937::result_type>(FLAGS_seed));

@@ -133,9 +133,9 @@ std::string RawCsv(const std::vector<StudyResult>& results) {
         const auto [value, value_unit] = SplitSweepValue(r.sweep_value);
         for (size_t i = 0; i < e.size(); ++i)
           os << r.scenario << "," << r.sweep << "," << num(value) << ","
-             << value_unit << ","
-             << r.first_seed + i << ",\"" << m.name << "\"," << m.unit << ","
-             << method << "," << num(e[i]) << "," << num(crlb[i]) << "\n";
+             << value_unit << "," << r.first_seed + i << ",\"" << m.name
+             << "\"," << m.unit << "," << method << "," << num(e[i]) << ","
+             << num(crlb[i]) << "\n";
       }
     }
   return os.str();
