@@ -313,6 +313,27 @@ TEST_F(ToolCliTest, BadNamesAreUsageErrors) {
   }
 }
 
+TEST_F(ToolCliTest, SimulateSessionOutlierArmIsChecked) {
+  const std::vector<std::string> base = {
+      "--scenario", "paper-fixed-camera", "--seed", "1", "--fast",
+      "--output",   (Scratch() / "sim").string()};
+  auto with = [&](std::vector<std::string> extra) {
+    std::vector<std::string> args = base;
+    args.insert(args.end(), extra.begin(), extra.end());
+    return Tool("simulate-session", args);
+  };
+  RunResult r = with({"--outlier_arm", "NOPE", "--outliers", "1"});
+  EXPECT_EQ(r.code, 2) << r.err;
+  EXPECT_NE(r.err.find("'NOPE'"), std::string::npos) << r.err;
+  EXPECT_NE(r.err.find("PSM1"), std::string::npos) << r.err;
+  // Alone it would be silently ignored.
+  r = with({"--outlier_arm", "PSM2"});
+  EXPECT_EQ(r.code, 2) << r.err;
+  EXPECT_FALSE(fs::exists(Scratch() / "sim"));
+  r = with({"--outlier_arm", "PSM2", "--outliers", "1"});
+  EXPECT_EQ(r.code, 0) << r.err;
+}
+
 // The sources (column names) of a compare-calibrations CSV.
 std::set<std::string> CompareSources(const std::string& csv) {
   std::set<std::string> sources;

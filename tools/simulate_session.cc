@@ -75,6 +75,10 @@ void ApplyFlags(Scenario* s) {
     for (SimArm& a : s->arms) a.touch_sigma = FLAGS_touch_sigma;
   if (Given("samples_per_touch"))
     for (SimArm& a : s->arms) a.samples_per_touch = FLAGS_samples_per_touch;
+  if (Given("outlier_arm") && !Given("outliers") && !Given("outlier_size")) {
+    usage("--outlier_arm names the arm of --outliers / --outlier_size; give "
+          "one of them too");
+  }
   if (Given("outliers") || Given("outlier_size")) {
     if (s->arms.empty()) usage("--outliers: the scenario has no arms");
     SimArm* arm = &s->arms.front();
@@ -82,7 +86,12 @@ void ApplyFlags(Scenario* s) {
       arm = nullptr;
       for (SimArm& a : s->arms)
         if (a.name == FLAGS_outlier_arm) arm = &a;
-      if (!arm) usage("--outlier_arm: no arm named " + FLAGS_outlier_arm);
+      if (!arm) {
+        std::string names;
+        for (const SimArm& a : s->arms) names += " " + a.name;
+        usage("--outlier_arm: no arm named '" + FLAGS_outlier_arm +
+              "'; the scenario's arms:" + names);
+      }
     }
     if (Given("outliers")) arm->outliers = FLAGS_outliers;
     if (Given("outlier_size")) arm->outlier_size = FLAGS_outlier_size;
