@@ -315,7 +315,7 @@ TEST_F(ToolCliTest, BadNamesAreUsageErrors) {
 
 TEST_F(ToolCliTest, SimulateSessionOutlierArmIsChecked) {
   const std::vector<std::string> base = {
-      "--scenario", "paper-fixed-camera", "--seed", "1", "--fast",
+      "--scenario", "paper-fixed-camera",        "--seed", "1", "--fast",
       "--output",   (Scratch() / "sim").string()};
   auto with = [&](std::vector<std::string> extra) {
     std::vector<std::string> args = base;

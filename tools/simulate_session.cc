@@ -76,8 +76,9 @@ void ApplyFlags(Scenario* s) {
   if (Given("samples_per_touch"))
     for (SimArm& a : s->arms) a.samples_per_touch = FLAGS_samples_per_touch;
   if (Given("outlier_arm") && !Given("outliers") && !Given("outlier_size")) {
-    usage("--outlier_arm names the arm of --outliers / --outlier_size; give "
-          "one of them too");
+    usage(
+        "--outlier_arm names the arm of --outliers / --outlier_size; give "
+        "one of them too");
   }
   if (Given("outliers") || Given("outlier_size")) {
     if (s->arms.empty()) usage("--outliers: the scenario has no arms");
