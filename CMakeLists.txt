@@ -41,6 +41,28 @@ find_package(yaml-cpp REQUIRED)
 find_package(gflags REQUIRED)
 find_package(PNG REQUIRED)  # src/png_io.cc: session images without imgcodecs
 
+# ---- version ---------------------------------------------------------------
+# The project version above and the git commit at configure time (rerun
+# cmake to refresh it), for touchcal::VersionString() and the tools'
+# --version; "unknown" outside a git checkout.
+set(TOUCHCAL_GIT_COMMIT "unknown")
+find_package(Git QUIET)
+if(GIT_FOUND)
+  execute_process(
+    COMMAND ${GIT_EXECUTABLE} rev-parse --short HEAD
+    WORKING_DIRECTORY ${CMAKE_CURRENT_SOURCE_DIR}
+    OUTPUT_VARIABLE TOUCHCAL_GIT_OUTPUT
+    OUTPUT_STRIP_TRAILING_WHITESPACE
+    RESULT_VARIABLE TOUCHCAL_GIT_RESULT
+    ERROR_QUIET)
+  if(TOUCHCAL_GIT_RESULT EQUAL 0 AND TOUCHCAL_GIT_OUTPUT)
+    set(TOUCHCAL_GIT_COMMIT "${TOUCHCAL_GIT_OUTPUT}")
+  endif()
+endif()
+configure_file(${CMAKE_CURRENT_SOURCE_DIR}/cmake/version_config.h.in
+               ${CMAKE_CURRENT_BINARY_DIR}/generated/touchcal_version_config.h
+               @ONLY)
+
 # ---- library ---------------------------------------------------------------
 # The library by layer (src/core, io, frontend, solve, analysis, export,
 # sim) plus the joint problem beside its cost terms (problems/*.cc).
@@ -63,7 +85,8 @@ target_include_directories(touchcal
     $<BUILD_INTERFACE:${CMAKE_CURRENT_SOURCE_DIR}/include>
     $<INSTALL_INTERFACE:include>
   PRIVATE
-    ${CMAKE_CURRENT_SOURCE_DIR})  # problems/*.h
+    ${CMAKE_CURRENT_SOURCE_DIR}  # problems/*.h
+    ${CMAKE_CURRENT_BINARY_DIR}/generated)  # touchcal_version_config.h
 target_link_libraries(touchcal
   PUBLIC Eigen3::Eigen ${TOUCHCAL_OPENCV_LIBS}
   PRIVATE Ceres::ceres yaml-cpp PNG::PNG ${PCL_LIBRARIES})
@@ -71,17 +94,6 @@ target_link_libraries(touchcal
 target_include_directories(touchcal SYSTEM PRIVATE ${PCL_INCLUDE_DIRS})
 target_compile_definitions(touchcal PRIVATE ${PCL_DEFINITIONS})
 target_compile_options(touchcal PRIVATE -Wall -Wextra)
-# The version and commit that files and --version state (src/core/version.cc;
-# only that file sees them, so a new commit recompiles one file).
-execute_process(COMMAND git rev-parse --short HEAD
-                WORKING_DIRECTORY ${CMAKE_CURRENT_SOURCE_DIR}
-                OUTPUT_VARIABLE TOUCHCAL_GIT_COMMIT OUTPUT_STRIP_TRAILING_WHITESPACE
-                ERROR_QUIET RESULT_VARIABLE TOUCHCAL_GIT_RESULT)
-if(NOT TOUCHCAL_GIT_RESULT EQUAL 0 OR TOUCHCAL_GIT_COMMIT STREQUAL "")
-  set(TOUCHCAL_GIT_COMMIT "unknown")
-endif()
-set_source_files_properties(${CMAKE_CURRENT_SOURCE_DIR}/src/core/version.cc PROPERTIES
-  COMPILE_DEFINITIONS "TOUCHCAL_VERSION=\"${PROJECT_VERSION}\";TOUCHCAL_GIT_COMMIT=\"${TOUCHCAL_GIT_COMMIT}\"")
 
 add_library(touchcal_import ${TOUCHCAL_IMPORT_SOURCES})
 add_library(touchcal::touchcal_import ALIAS touchcal_import)

@@ -75,6 +75,11 @@ void ApplyFlags(Scenario* s) {
     for (SimArm& a : s->arms) a.touch_sigma = FLAGS_touch_sigma;
   if (Given("samples_per_touch"))
     for (SimArm& a : s->arms) a.samples_per_touch = FLAGS_samples_per_touch;
+  if (Given("outlier_arm") && !Given("outliers") && !Given("outlier_size")) {
+    usage(
+        "--outlier_arm names the arm of --outliers / --outlier_size; give "
+        "one of them too");
+  }
   if (Given("outliers") || Given("outlier_size")) {
     if (s->arms.empty()) usage("--outliers: the scenario has no arms");
     SimArm* arm = &s->arms.front();
@@ -82,7 +87,12 @@ void ApplyFlags(Scenario* s) {
       arm = nullptr;
       for (SimArm& a : s->arms)
         if (a.name == FLAGS_outlier_arm) arm = &a;
-      if (!arm) usage("--outlier_arm: no arm named " + FLAGS_outlier_arm);
+      if (!arm) {
+        std::string names;
+        for (const SimArm& a : s->arms) names += " " + a.name;
+        usage("--outlier_arm: no arm named '" + FLAGS_outlier_arm +
+              "'; the scenario's arms:" + names);
+      }
     }
     if (Given("outliers")) arm->outliers = FLAGS_outliers;
     if (Given("outlier_size")) arm->outlier_size = FLAGS_outlier_size;
@@ -136,6 +146,9 @@ void CheckOutputFolder(const std::filesystem::path& out) {
                       "': exists and is not a folder; --output names the "
                       "folder to write the session into");
   }
+  // The session folder may be new, its parent may not (a mistyped path is
+  // refused, not created).
+  CheckOutputFolderExists(out.filename().empty() ? out.parent_path() : out);
   if (std::filesystem::is_directory(out, ec) &&
       !std::filesystem::is_empty(out, ec) && !FLAGS_force) {
     throw OutputError("output folder '" + out.string() +
@@ -164,10 +177,20 @@ int Run(int argc, char** argv) {
   CheckOutputFolder(out);
   Scenario scenario = ResolveScenario(FLAGS_scenario);
   ApplyFlags(&scenario);
+  // Valid but implausible values: most likely a unit mistake.
+  for (const std::string& w : ScenarioWarnings(scenario, FLAGS_scenario)) {
+    std::cerr << "simulate-session: warning: " << w << "\n";
+  }
   std::mt19937 rng(static_cast<std::mt19937::result_type>(FLAGS_seed));
   if (FLAGS_fast) {
     SimTruth truth;
     const Observations obs = SimulateObservations(scenario, rng, &truth);
+    std::error_code ec;
+    std::filesystem::create_directory(out, ec);  // its parent exists
+    if (ec) {
+      throw OutputError("'" + out.string() +
+                        "': cannot create the folder: " + ec.message());
+    }
     WriteFileAtomic(out / "observations.yaml", ObservationsToYaml(obs), true);
     WriteFileAtomic(out / "ground_truth.yaml", CalibrationToYaml(truth.truth),
                     true);

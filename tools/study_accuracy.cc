@@ -117,7 +117,8 @@ class Progress {
 
 std::string RawCsv(const std::vector<StudyResult>& results) {
   std::ostringstream os;
-  os << "scenario,sweep,value,seed,metric,unit,method,error,crlb\n";
+  os << "scenario,sweep,value,value_unit,seed,metric,unit,method,error,"
+        "crlb\n";
   char buf[64];
   auto num = [&](double v) -> std::string {
     if (!std::isfinite(v)) return "";
@@ -129,10 +130,12 @@ std::string RawCsv(const std::vector<StudyResult>& results) {
       const auto& crlb = r.crlb_per_seed.at(m.name);
       for (const std::string& method : r.methods) {
         const auto& e = r.errors.at(method).at(m.name);
+        const auto [value, value_unit] = SplitSweepValue(r.sweep_value);
         for (size_t i = 0; i < e.size(); ++i)
-          os << r.scenario << "," << r.sweep << ",\"" << r.sweep_value << "\","
-             << r.first_seed + i << ",\"" << m.name << "\"," << m.unit << ","
-             << method << "," << num(e[i]) << "," << num(crlb[i]) << "\n";
+          os << r.scenario << "," << r.sweep << "," << num(value) << ","
+             << value_unit << "," << r.first_seed + i << ",\"" << m.name
+             << "\"," << m.unit << "," << method << "," << num(e[i]) << ","
+             << num(crlb[i]) << "\n";
       }
     }
   return os.str();
@@ -189,7 +192,12 @@ int Run(int argc, char** argv) {
   std::vector<std::vector<SweepPoint>> plans;
   int total_seeds = 0;
   for (const std::string& name : scenarios) {
-    plans.push_back(MakeSweep(ResolveScenario(name), FLAGS_sweep, values));
+    const Scenario base = ResolveScenario(name);
+    // Valid but implausible values: most likely a unit mistake.
+    for (const std::string& w : ScenarioWarnings(base, name)) {
+      std::cerr << "study-accuracy: warning: " << w << "\n";
+    }
+    plans.push_back(MakeSweep(base, FLAGS_sweep, values));
     total_seeds += static_cast<int>(plans.back().size()) * FLAGS_seeds;
   }
   const int total_points = total_seeds / FLAGS_seeds;

@@ -1,16 +1,13 @@
 #include "touchcal/version.h"
 
-#ifndef TOUCHCAL_VERSION
-#define TOUCHCAL_VERSION "unknown"
-#endif
-#ifndef TOUCHCAL_GIT_COMMIT
-#define TOUCHCAL_GIT_COMMIT "unknown"
-#endif
+#include "touchcal_version_config.h"  // generated: cmake/version_config.h.in
 
 namespace touchcal {
 
-std::string ProjectVersion() { return TOUCHCAL_VERSION; }
+std::string Version() { return TOUCHCAL_VERSION; }
+
 std::string GitCommit() { return TOUCHCAL_GIT_COMMIT; }
-std::string VersionString() { return ProjectVersion() + " (" + GitCommit() + ")"; }
+
+std::string VersionString() { return Version() + " (" + GitCommit() + ")"; }
 
 }  // namespace touchcal
