@@ -1,6 +1,7 @@
 // uncertainty-report (include/touchcal/report.h): the analysis (weak
-// directions, advice, bounds, verdicts) and the HTML page. The SVG plots
-// are in report_svg.cc, the PNG overlay in overlay.cc.
+// directions, advice, bounds, verdicts). The HTML page is written in
+// report_html.cc, its SVG plots in report_svg.cc, the PNG overlay in
+// overlay.cc.
 #include "touchcal/report.h"
 
 #include <Eigen/Eigenvalues>
@@ -11,12 +12,12 @@
 #include <set>
 #include <sstream>
 
+#include "src/report_html.h"
 #include "src/report_internal.h"
 #include "touchcal/compare.h"
 #include "touchcal/errors.h"
 #include "touchcal/marker_detection.h"
 #include "touchcal/metrics.h"
-#include "touchcal/png_io.h"
 
 namespace touchcal {
 
@@ -61,6 +62,34 @@ double Quantile(std::vector<double> v, double q) {
   return v[k];
 }
 
+Bounds PartBounds(const Matrix6d& C, bool rotation, uint32_t seed) {
+  Bounds b;
+  const int o = rotation ? 3 : 0;
+  b.rms = std::sqrt(C.block<3, 3>(o, o).trace());
+  std::vector<double> n;
+  for (const auto& d : CovarianceDraws(C, kDraws, seed))
+    n.push_back(d.segment<3>(o).norm());
+  b.q95 = Quantile(n, 0.95);
+  return b;
+}
+
+Bounds TransferBounds(const Rigid3& T_ab, const Matrix6d& C,
+                      const Rigid3& T_b_board,
+                      const std::vector<Eigen::Vector3d>& ws, uint32_t seed) {
+  Bounds b;
+  b.rms = PredictedTransferRms(T_ab, C, T_b_board, ws);
+  std::vector<Eigen::Vector3d> pb;
+  for (const auto& x : ws) pb.push_back(T_b_board * x);
+  std::vector<double> e;
+  e.reserve(pb.size() * 500);
+  for (const auto& d : CovarianceDraws(C, 500, seed)) {
+    const Rigid3 T = Perturb(T_ab, d);
+    for (const auto& p : pb) e.push_back((T * p - T_ab * p).norm());
+  }
+  b.q95 = Quantile(e, 0.95);
+  return b;
+}
+
 }  // namespace report_internal
 
 using namespace report_internal;
@@ -69,7 +98,6 @@ namespace {
 
 constexpr double kMm = 1e3;
 constexpr double kDeg = 180.0 / M_PI;
-constexpr int kDraws = 2000;  // draws for the 95% bounds
 
 // Names a direction of a transform's parent frame in words.
 std::string AxisName(Eigen::Vector3d v, const std::string& parent) {
@@ -93,50 +121,6 @@ std::string AxisName(Eigen::Vector3d v, const std::string& parent) {
   }
   if (std::abs(v[k]) > 0.9) return "the " + parent + " " + kXyz[k] + " axis";
   return "the " + parent + " direction " + vec;
-}
-
-struct Bounds {
-  double rms = std::nan("");
-  double q95 = std::nan("");
-};
-
-// sqrt(E|d|^2) and the 95% quantile of |d| for d = translation or rotation
-// part of delta ~ N(0, C).
-Bounds PartBounds(const Matrix6d& C, bool rotation, uint32_t seed) {
-  Bounds b;
-  const int o = rotation ? 3 : 0;
-  b.rms = std::sqrt(C.block<3, 3>(o, o).trace());
-  std::vector<double> n;
-  for (const auto& d : CovarianceDraws(C, kDraws, seed))
-    n.push_back(d.segment<3>(o).norm());
-  b.q95 = Quantile(n, 0.95);
-  return b;
-}
-
-// Point-transfer RMS over the workspace and the 95% quantile of the
-// per-point error, pooled over points and draws.
-Bounds TransferBounds(const Rigid3& T_ab, const Matrix6d& C,
-                      const Rigid3& T_b_board,
-                      const std::vector<Eigen::Vector3d>& ws, uint32_t seed) {
-  Bounds b;
-  b.rms = PredictedTransferRms(T_ab, C, T_b_board, ws);
-  std::vector<Eigen::Vector3d> pb;
-  for (const auto& x : ws) pb.push_back(T_b_board * x);
-  std::vector<double> e;
-  e.reserve(pb.size() * 500);
-  for (const auto& d : CovarianceDraws(C, 500, seed)) {
-    const Rigid3 T = Perturb(T_ab, d);
-    for (const auto& p : pb) e.push_back((T * p - T_ab * p).norm());
-  }
-  b.q95 = Quantile(e, 0.95);
-  return b;
-}
-
-std::string Pct(double before, double after) {
-  if (!(before > 0)) return "";
-  char buf[32];
-  std::snprintf(buf, sizeof(buf), "%+.0f%%", 100.0 * (after - before) / before);
-  return buf;
 }
 
 }  // namespace
@@ -436,38 +420,9 @@ std::vector<AdviceItem> AdviseObservations(const Observations& obs,
   return items;
 }
 
-// ---- The page ----------------------------------------------------------------
+// ---- Verdicts ---------------------------------------------------------------
 
 namespace {
-
-std::string Base64(const std::vector<uchar>& data) {
-  static const char* kTable =
-      "ABCDEFGHIJKLMNOPQRSTUVWXYZabcdefghijklmnopqrstuvwxyz0123456789+/";
-  std::string out;
-  out.reserve((data.size() + 2) / 3 * 4);
-  for (size_t i = 0; i < data.size(); i += 3) {
-    uint32_t v = data[i] << 16;
-    if (i + 1 < data.size()) v |= data[i + 1] << 8;
-    if (i + 2 < data.size()) v |= data[i + 2];
-    out += kTable[(v >> 18) & 63];
-    out += kTable[(v >> 12) & 63];
-    out += i + 1 < data.size() ? kTable[(v >> 6) & 63] : '=';
-    out += i + 2 < data.size() ? kTable[v & 63] : '=';
-  }
-  return out;
-}
-
-const char kCss[] = R"(
-body{font-family:"DejaVu Sans",Arial,sans-serif;margin:24px;color:#222;max-width:1240px;font-size:14px}
-h1{font-size:22px;margin-bottom:4px}h2{font-size:18px;margin-top:28px;border-bottom:1px solid #ccc}
-h3{font-size:15px;margin:14px 0 4px 0}
-table{border-collapse:collapse;margin:8px 0}td,th{border:1px solid #ccc;padding:3px 7px;text-align:right}
-th{background:#f0f0f0}td.l,th.l{text-align:left}
-.verdict{background:#f4f8ff;border-left:4px solid #3a6fd8;padding:8px 14px}
-.verdict li{margin:3px 0}.warn{color:#a33}.ok{color:#276a27}
-.plots{display:flex;flex-wrap:wrap;gap:14px}.plot{border:1px solid #ddd;padding:6px;background:#fff}
-.cap{font-size:12px;color:#555;max-width:820px}td{white-space:nowrap}.small{font-size:12px;color:#555}
-)";
 
 std::string GroupVerdict(const ResidualGroup& g, const std::string& sigma_text) {
   char buf[512];
@@ -501,14 +456,16 @@ UncertaintyReport BuildUncertaintyReport(const Session& session,
                                          const Calibration& cal,
                                          const ReportOptions& options) {
   UncertaintyReport rep;
+  ReportAnalysis analysis;
   const auto ws = WorkspacePoints();
   ResidualOptions ro;
   ro.depth_nuisance = options.advice.refine.depth_nuisance;
   ro.depth_offset_prior = options.advice.refine.depth_offset_prior;
   ro.depth_tilt_prior = options.advice.refine.depth_tilt_prior;
   ro.depth_effective_points = options.advice.refine.depth_effective_points;
-  const ResidualSet res = EvaluateResiduals(obs, cal, ro);
-  bool any_cov = false;
+  analysis.res = EvaluateResiduals(obs, cal, ro);
+  const ResidualSet& res = analysis.res;
+  bool& any_cov = analysis.any_cov;
   for (const auto& t : cal.transforms) any_cov |= t.covariance.has_value();
   // The board origin in a frame: the centre of the weak-direction analysis.
   auto centre_in = [&](const std::string& frame) {
@@ -517,13 +474,7 @@ UncertaintyReport BuildUncertaintyReport(const Session& session,
   };
 
   // Tool pairs with a covariance (unordered, arms sorted, camera last).
-  struct PairInfo {
-    std::string a, b;
-    Rigid3 T_ab, T_b_board;
-    Matrix6d C;
-    Bounds transfer;
-  };
-  std::vector<PairInfo> pairs;
+  std::vector<ToolPair>& pairs = analysis.pairs;
   if (cal.reference == "board") {
     std::vector<std::string> tools = BoardTools(cal);
     std::stable_sort(tools.begin(), tools.end(), [](const auto& x, const auto& y) {
@@ -535,13 +486,17 @@ UncertaintyReport BuildUncertaintyReport(const Session& session,
       for (size_t j = i + 1; j < tools.size(); ++j) {
         const auto C = CovarianceOf(cal, tools[i], tools[j]);
         if (!C) continue;
-        PairInfo p{tools[i], tools[j], RelativeTransform(cal, tools[i], tools[j]),
-                   RelativeTransform(cal, tools[j], "board"), *C, {}};
+        ToolPair p{tools[i],
+                   tools[j],
+                   RelativeTransform(cal, tools[i], tools[j]),
+                   RelativeTransform(cal, tools[j], "board"),
+                   *C,
+                   {}};
         p.transfer = TransferBounds(p.T_ab, p.C, p.T_b_board, ws, seed++);
         pairs.push_back(p);
       }
     std::stable_sort(pairs.begin(), pairs.end(),
-                     [](const PairInfo& x, const PairInfo& y) {
+                     [](const ToolPair& x, const ToolPair& y) {
                        return (x.b == "camera") < (y.b == "camera");
                      });
   }
@@ -618,12 +573,7 @@ UncertaintyReport BuildUncertaintyReport(const Session& session,
     verdicts.push_back(GroupVerdict(g, sigma_text));
   }
   // Outliers (recomputed; the file's list is shown as well).
-  struct Outlier {
-    std::string group, what;
-    double sigmas, size;
-    std::string unit;
-  };
-  std::vector<Outlier> outliers;
+  std::vector<Outlier>& outliers = analysis.outliers;
   for (const auto& t : res.touches)
     if (t.Whitened() > options.outlier_threshold_sigmas)
       outliers.push_back({"touch",
@@ -661,312 +611,16 @@ UncertaintyReport BuildUncertaintyReport(const Session& session,
     rep.advice = AdviseObservations(obs, cal, options.advice);
   }
 
-  // ---- HTML.
-  std::ostringstream h;
-  const std::string title =
-      options.title.empty()
-          ? "touchcal uncertainty report: " + (session.name.empty() ? std::string("session") : session.name)
-          : options.title;
-  h << "<!DOCTYPE html>\n<html lang=\"en\">\n<head>\n<meta charset=\"utf-8\">\n"
-    << "<title>" << Esc(title) << "</title>\n<style>" << kCss << "</style>\n"
-    << "</head>\n<body>\n<h1>" << Esc(title) << "</h1>\n";
-  h << "<p class=\"small\">Calibration: " << Esc(options.calibration_label)
-    << " &middot; method <b>" << Esc(cal.method) << "</b>"
-    << (cal.status.empty() ? "" : " (" + Esc(cal.status) + ")")
-    << " &middot; " << obs.arms.size() << " arms, " << obs.views.size()
-    << " views" << (obs.camera ? ", camera " + Esc(obs.camera->mount == "fixed" ? std::string("fixed") : "on " + obs.camera->mount) : "")
-    << ". Units: mm and degrees; files are in metres. 1-sigma values are RMS "
-       "errors predicted by the covariance; 95% bounds from "
-    << kDraws << " draws of it.</p>\n";
-  auto section = [&](const std::string& id, const std::string& heading) {
-    rep.sections.push_back(id);
-    h << "<h2 id=\"" << id << "\">" << Esc(heading) << "</h2>\n";
-  };
-
-  section("verdict", "Verdict");
-  h << "<div class=\"verdict\"><ul>\n";
-  for (const auto& v : verdicts) h << "<li>" << Esc(v) << "</li>\n";
-  h << "</ul></div>\n";
-
-  // Transforms.
-  section("transforms", "Transforms (T_parent_child) with 1-sigma and 95% bounds");
-  h << "<table><tr><th class=\"l\">transform</th><th>t x, y, z (mm)</th>"
-       "<th>rotation (deg)</th><th>1&sigma; |t| (mm)</th><th>95% |t| (mm)</th>"
-       "<th>1&sigma; x, y, z (mm)</th><th>1&sigma; angle (deg)</th>"
-       "<th>95% angle (deg)</th><th>1&sigma; about x, y, z (deg)</th>"
-       "<th>workspace point 1&sigma; (mm)</th></tr>\n";
-  uint32_t seed = 100;
-  for (const auto& t : cal.transforms) {
-    const Eigen::Vector3d r = t.T_parent_child.rotation_vector();
-    h << "<tr><td class=\"l\">" << Esc(Arrow(t.parent, t.child)) << "</td><td>"
-      << Fix(t.T_parent_child.t.x() * kMm, 2) << ", "
-      << Fix(t.T_parent_child.t.y() * kMm, 2) << ", "
-      << Fix(t.T_parent_child.t.z() * kMm, 2) << "</td><td>"
-      << Fix(r.norm() * kDeg, 2) << "</td>";
-    if (t.covariance) {
-      const Matrix6d& C = *t.covariance;
-      const Bounds bt = PartBounds(C, false, seed++);
-      const Bounds br = PartBounds(C, true, seed++);
-      h << "<td>" << Fix(bt.rms * kMm, 3) << "</td><td>" << Fix(bt.q95 * kMm, 3)
-        << "</td><td>" << Fix(std::sqrt(C(0, 0)) * kMm, 3) << ", "
-        << Fix(std::sqrt(C(1, 1)) * kMm, 3) << ", "
-        << Fix(std::sqrt(C(2, 2)) * kMm, 3) << "</td><td>"
-        << Fix(br.rms * kDeg, 4) << "</td><td>" << Fix(br.q95 * kDeg, 4)
-        << "</td><td>" << Fix(std::sqrt(C(3, 3)) * kDeg, 4) << ", "
-        << Fix(std::sqrt(C(4, 4)) * kDeg, 4) << ", "
-        << Fix(std::sqrt(C(5, 5)) * kDeg, 4) << "</td><td>"
-        << Fix(WorkspaceSigma(obs, cal, t) * kMm, 3) << "</td>";
-    } else {
-      h << "<td colspan=\"7\" class=\"l\">no covariance</td>";
-    }
-    h << "</tr>\n";
-  }
-  h << "</table>\n<p class=\"cap\">1&sigma; |t| = sqrt(trace of the translation "
-       "covariance), the RMS length of the translation error; 1&sigma; angle "
-       "likewise for the rotation (covariance convention of geometry.h: "
-       "parent frame, left perturbation). Workspace point 1&sigma;: RMS error "
-       "of a point within 50 mm of the board centre, 0-50 mm above it, mapped "
-       "from the child's frame into the parent's.</p>\n";
-
-  section("relative", "Relative transforms between tools");
-  if (pairs.empty()) {
-    h << "<p>No relative transform with a covariance in this calibration.</p>\n";
-  } else {
-    h << "<table><tr><th class=\"l\">pair</th><th>1&sigma; |t| (mm)</th>"
-         "<th>95% |t| (mm)</th><th>1&sigma; angle (deg)</th><th>95% angle "
-         "(deg)</th><th>point transfer 1&sigma; (mm)</th><th>95% point "
-         "(mm)</th></tr>\n";
-    for (const auto& p : pairs) {
-      const Bounds bt = PartBounds(p.C, false, seed++);
-      const Bounds br = PartBounds(p.C, true, seed++);
-      h << "<tr><td class=\"l\">" << Esc(Arrow(p.a, p.b)) << "</td><td>"
-        << Fix(bt.rms * kMm, 3) << "</td><td>" << Fix(bt.q95 * kMm, 3)
-        << "</td><td>" << Fix(br.rms * kDeg, 4) << "</td><td>"
-        << Fix(br.q95 * kDeg, 4) << "</td><td>" << Fix(p.transfer.rms * kMm, 3)
-        << "</td><td>" << Fix(p.transfer.q95 * kMm, 3) << "</td></tr>\n";
-    }
-    h << "</table>\n<p class=\"cap\">Point transfer: a workspace point "
-         "expressed in the second tool's frame and mapped into the first's; "
-         "the 95% column is the 95% quantile of the per-point error over the "
-         "workspace and 500 draws of the relative covariance (which includes "
-         "the cross-covariances of the joint solve).</p>\n";
-  }
-
-  section("residuals", "Residuals and chi\u00b2/dof per group");
-  h << "<table><tr><th class=\"l\">group</th><th>n (scalars)</th><th>RMS</th>"
-       "<th class=\"l\">unit</th><th>chi\u00b2</th><th>chi\u00b2/dof</th>"
-       "<th>chi\u00b2/dof in the file</th></tr>\n";
-  for (const auto& g : res.groups) {
-    std::string file_vf = "";
-    for (const auto& fg : cal.residuals)
-      if (fg.name == g.name) file_vf = Fix(fg.variance_factor, 3);
-    h << "<tr><td class=\"l\">" << Esc(g.name) << "</td><td>" << g.count
-      << "</td><td>" << Fix(g.rms, 4) << "</td><td class=\"l\">" << Esc(g.unit)
-      << "</td><td>" << Fix(g.chi2, 1) << "</td><td>" << Fix(g.variance_factor, 3)
-      << "</td><td>" << file_vf << "</td></tr>\n";
-  }
-  // Groups only the refinement has (e.g. its per-view arm-pose errors).
-  for (const auto& fg : cal.residuals) {
-    if (res.Group(fg.name)) continue;
-    h << "<tr><td class=\"l\">" << Esc(fg.name) << " (file only)</td><td>"
-      << fg.count << "</td><td>" << Fix(fg.rms, 4) << "</td><td class=\"l\">"
-      << Esc(fg.unit) << "</td><td>" << Fix(fg.chi2, 1) << "</td><td></td><td>"
-      << Fix(fg.variance_factor, 3) << "</td></tr>\n";
-  }
-  h << "<tr><td class=\"l\">all</td><td></td><td></td><td></td><td></td><td>"
-    << Fix(res.variance_factor, 3) << "</td><td>"
-    << (cal.variance_factor > 0 ? Fix(cal.variance_factor, 3) : "") << "</td></tr>\n";
-  h << "</table>\n<p class=\"cap\">Recomputed from the session and the "
-       "calibration: touches per component in the arm frame, corners and dots "
-       "in pixels, depth as point-to-plane distance after the per-view "
-       "offset/tilt fit; board and depth-nuisance are the priors, in sigmas. "
-       "chi\u00b2/dof near 1 means the declared noise fits; the "
-       "dof are shared in proportion to each group's count.</p>\n";
-
-  section("outliers", "Outliers");
-  if (outliers.empty() && cal.outliers.empty()) {
-    h << "<p class=\"ok\">None above " << Fix(options.outlier_threshold_sigmas, 0)
-      << " sigma.</p>\n";
-  } else {
-    h << "<table><tr><th class=\"l\">group</th><th class=\"l\">what</th>"
-         "<th>normalised (sigma)</th><th>size</th></tr>\n";
-    for (const auto& o : outliers)
-      h << "<tr><td class=\"l\">" << Esc(o.group) << "</td><td class=\"l\">"
-        << Esc(o.what) << "</td><td>" << Fix(o.sigmas, 1) << "</td><td>"
-        << Fix(o.size, 3) << " " << o.unit << "</td></tr>\n";
-    h << "</table>\n";
-    if (!cal.outliers.empty()) {
-      h << "<p class=\"small\">Listed in the calibration file: ";
-      for (size_t k = 0; k < cal.outliers.size(); ++k)
-        h << (k ? "; " : "") << Esc(cal.outliers[k].group + " " + cal.outliers[k].what)
-          << " (" << Fix(cal.outliers[k].normalized_residual, 1) << " sigma)";
-      h << ".</p>\n";
-    }
-  }
-
-  section("weak", "Weak directions");
-  if (!any_cov) {
-    h << "<p>Needs a covariance.</p>\n";
-  } else {
-    h << "<table><tr><th class=\"l\">transform</th><th class=\"l\">weakest "
-         "direction</th><th>1&sigma; (mm)</th><th class=\"l\">second "
-         "weakest</th><th>1&sigma; (mm)</th></tr>\n";
+  // Weak directions: the two weakest of each transform.
+  if (any_cov)
     for (const auto& t : cal.transforms) {
       const auto w = WeakDirections(t, centre_in(t.parent));
       if (w.size() < 6) continue;
       rep.weak_directions.push_back(w[0]);
       rep.weak_directions.push_back(w[1]);
-      h << "<tr><td class=\"l\">" << Esc(Arrow(t.parent, t.child))
-        << "</td><td class=\"l\">" << Esc(w[0].name) << "</td><td>"
-        << Fix(w[0].sigma * kMm, 3) << "</td><td class=\"l\">" << Esc(w[1].name)
-        << "</td><td>" << Fix(w[1].sigma * kMm, 3) << "</td></tr>\n";
     }
-    h << "</table>\n<p class=\"cap\">Eigenvectors of each transform's "
-         "covariance expressed as motion of the workspace: translation of the "
-         "board centre and rotation about it, the rotation scaled by a 50 mm "
-         "lever arm so that both are mm of point motion. The largest "
-         "eigenvalues are the smallest eigenvalues of the information. "
-         "Directions are named in the parent's frame.</p>\n";
-  }
-
-  section("advice", "What to record next");
-  if (!options.include_advice) {
-    h << "<p>Not computed (--advice=false).</p>\n";
-  } else if (rep.advice.empty()) {
-    h << "<p>Needs a covariance of the refinement at this calibration.</p>\n";
-  } else {
-    const auto& a0 = rep.advice[0];
-    h << "<p>Largest workspace point 1&sigma; now: <b>" << Esc(Display(a0.largest_before))
-      << "</b> " << Fix(a0.before * kMm, 3) << " mm. Best candidates:</p>\n"
-      << "<table><tr><th>#</th><th class=\"l\">record</th><th>"
-      << Esc(Display(a0.largest_before))
-      << " after (mm)</th><th>change</th><th class=\"l\">largest after</th>"
-         "<th>(mm)</th></tr>\n";
-    const size_t shown = std::min<size_t>(5, rep.advice.size());
-    for (size_t k = 0; k < shown; ++k) {
-      const auto& a = rep.advice[k];
-      h << "<tr><td>" << k + 1 << "</td><td class=\"l\">" << Esc(a.what)
-        << "</td><td>" << Fix(a.target_after * kMm, 3) << "</td><td>"
-        << Pct(a.before, a.target_after) << "</td><td class=\"l\">"
-        << Esc(Display(a.largest_after)) << "</td><td>" << Fix(a.after * kMm, 3)
-        << "</td></tr>\n";
-    }
-    h << "</table>\n";
-    // The best candidate for every transform (the largest is above).
-    h << "<h3>Best single addition per transform</h3>\n<table><tr><th "
-         "class=\"l\">transform</th><th>1&sigma; now (mm)</th><th "
-         "class=\"l\">record</th><th>after (mm)</th><th>change</th></tr>\n";
-    for (const auto& t : cal.transforms) {
-      const std::string name = t.parent + "<-" + t.child;
-      double now = std::nan("");
-      for (const auto& [n, v] : rep.advice[0].sigma_before)
-        if (n == name) now = v;
-      const AdviceItem* best = nullptr;
-      double best_after = INFINITY;
-      for (const auto& a : rep.advice)
-        for (const auto& [n, v] : a.sigma_after)
-          if (n == name && v < best_after) {
-            best_after = v;
-            best = &a;
-          }
-      if (!best || !std::isfinite(now)) continue;
-      h << "<tr><td class=\"l\">" << Esc(Arrow(t.parent, t.child)) << "</td><td>"
-        << Fix(now * kMm, 3) << "</td><td class=\"l\">" << Esc(best->what)
-        << "</td><td>" << Fix(best_after * kMm, 3) << "</td><td>"
-        << Pct(now, best_after) << "</td></tr>\n";
-    }
-    h << "</table>\n<p class=\"cap\">Each candidate (" << rep.advice.size()
-      << " evaluated: a touch of every dot and the top point by every "
-         "calibrated arm, and one more view) is added to the observations as "
-         "if measured exactly where the calibration predicts it (zero "
-         "residual), and the covariance is recomputed with the refinement's "
-         "model at this calibration ("
-      << Esc(rep.advice_model) << "). Ranked by the "
-         "largest workspace point 1&sigma; over all transforms after adding "
-         "it. A repeat touch counts as an independent contact (new kinematic "
-         "error); a repeated view of a fixed camera only averages pixel and "
-         "depth noise.</p>\n";
-  }
-
-  // Plots.
-  section("heatmap", "Point-transfer uncertainty over the board workspace");
-  h << "<div class=\"plots\">\n";
-  int heatmaps = 0;
-  for (const auto& p : pairs) {
-    h << SvgTransferHeatMap(obs.board, p.a + " \u2194 " + p.b, p.T_ab, p.C,
-                            p.T_b_board);
-    ++heatmaps;
-  }
-  if (obs.camera && !obs.camera->IsFixed()) {
-    const auto* eye = cal.Find(obs.camera->mount + "_tip", "camera");
-    const auto T_camera_board = FrameFromBoard(obs, cal, "camera");
-    if (eye && eye->covariance && T_camera_board) {
-      h << SvgTransferHeatMap(obs.board,
-                              Arrow(eye->parent, eye->child) + " (first view)",
-                              eye->T_parent_child, *eye->covariance,
-                              *T_camera_board);
-      ++heatmaps;
-    }
-  }
-  h << "</div>\n";
-  if (heatmaps == 0) h << "<p>Needs a covariance.</p>\n";
-  h << "<p class=\"cap\">Predicted 1&sigma; (RMS, mm) of a point at each "
-       "board position, 0 mm and 50 mm above the board, mapped between the "
-       "two frames. Circle: the 50 mm workspace; dots: the reference dots.</p>\n";
-
-  section("histograms", "Residual histograms against the expected normal");
-  h << "<div class=\"plots\">\n";
-  {
-    std::vector<double> touch, corner, dot, depth;
-    for (const auto& t : res.touches)
-      for (int k = 0; k < 3; ++k) touch.push_back(t.error_in_arm[k] / t.sigma);
-    for (const auto& p : res.pixels)
-      for (int k = 0; k < 2; ++k)
-        (p.kind == "dot" ? dot : corner).push_back(p.Error()[k] / p.sigma_px);
-    for (const auto& d : res.depth)
-      for (size_t i = 0; i < d.residual.size(); ++i)
-        depth.push_back(d.residual[i] / d.sigma[i]);
-    if (!touch.empty()) h << SvgHistogram("touch (per axis)", touch);
-    if (!corner.empty()) h << SvgHistogram("corner / target point (x and y)", corner);
-    if (!dot.empty()) h << SvgHistogram("dot centre (x and y)", dot);
-    if (!depth.empty()) h << SvgHistogram("depth (per point)", depth);
-  }
-  h << "</div>\n<p class=\"cap\">Residuals divided by their declared sigma; "
-       "the curve is the standard normal scaled to the count. Narrower than "
-       "the curve: the declared noise is pessimistic; wider or with tails: "
-       "optimistic or outliers.</p>\n";
-
-  section("touch-vectors", "Touch residuals per dot and arm");
-  h << "<div class=\"plots\">\n";
-  {
-    double max_xy = 0;
-    for (const auto& t : res.touches)
-      max_xy = std::max(max_xy, t.error_in_board.head<2>().norm());
-    for (const auto& arm : obs.arms) {
-      std::vector<TouchResidual> mine;
-      for (const auto& t : res.touches)
-        if (t.arm == arm.name) mine.push_back(t);
-      if (!mine.empty()) h << SvgTouchVectors(obs.board, cal, arm.name, mine, max_xy);
-    }
-  }
-  h << "</div>\n<p class=\"cap\">Board frame, seen from above. Arrow: the "
-       "in-plane part of (where the calibration maps the touch) - (the "
-       "dot), magnified as stated; the number: its height part in mm. "
-       "Triangle: the top point.</p>\n";
-
-  section("depth-maps", "Depth residuals per view");
-  h << "<div class=\"plots\">\n";
-  if (obs.camera)
-    for (const auto& d : res.depth) h << SvgDepthMap(*obs.camera, d);
-  h << "</div>\n";
-  if (res.depth.empty()) h << "<p>No depth points.</p>\n";
-  h << "<p class=\"cap\">Signed point-to-plane distance (mm) of the depth "
-       "points, averaged over 10 px cells, in image coordinates, after the "
-       "per-view offset and tilt fit (its values are in each caption). A "
-       "pattern means depth errors the model does not capture.</p>\n";
 
   // Overlay.
-  section("overlay", "Reprojection overlay");
   if (obs.camera && !session.dir.empty()) {
     int v = options.overlay_view;
     if (v < 0)
@@ -977,34 +631,11 @@ UncertaintyReport BuildUncertaintyReport(const Session& session,
         }
     if (v >= 0) {
       rep.overlay = RenderOverlay(session, obs, cal, static_cast<size_t>(v));
-      const std::vector<uchar> png = EncodePng(rep.overlay);
-      h << "<p><img alt=\"overlay of view " << v << "\" width=\""
-        << rep.overlay.cols << "\" height=\"" << rep.overlay.rows
-        << "\" src=\"data:image/png;base64," << Base64(png) << "\"></p>\n"
-        << "<p class=\"cap\">View " << v << ". Green circles: detections; red "
-           "crosses: the same points reprojected with the calibration; "
-           "coloured squares: every arm's touches mapped board &larr; arm "
-           "&larr; touch and projected, with their offset from the dot "
-           "magnified 10x.</p>\n";
-    } else {
-      h << "<p>No view with the target found and a camera pose.</p>\n";
+      analysis.overlay_view = v;
     }
-  } else {
-    h << "<p>No camera images.</p>\n";
   }
 
-  section("notes", "How to read this report");
-  h << "<ul class=\"small\">"
-       "<li>1&sigma; is the RMS error the covariance predicts (not a "
-       "per-axis value unless stated); the 95% bounds are quantiles of the "
-       "error length under the same Gaussian.</li>"
-       "<li>The covariance is only as good as the declared noise: check "
-       "chi\u00b2/dof per group and the histograms first.</li>"
-       "<li>compare-calibrations reproduces the paper's checks and the "
-       "leave-one-dot-out cross-validation, observed against predicted.</li>"
-       "</ul>\n";
-  h << "</body>\n</html>\n";
-  rep.html = h.str();
+  WriteReportHtml(session, obs, cal, options, analysis, &rep);
   return rep;
 }
 

@@ -1,4 +1,5 @@
-// Shared between src/report.cc and src/report_svg.cc (internal).
+// Shared between src/report.cc, src/report_html.cc and src/report_svg.cc
+// (internal).
 #pragma once
 
 #include <string>
