@@ -65,6 +65,21 @@ target_link_libraries(touchcal
 target_include_directories(touchcal SYSTEM PRIVATE ${PCL_INCLUDE_DIRS})
 target_compile_definitions(touchcal PRIVATE ${PCL_DEFINITIONS})
 target_compile_options(touchcal PRIVATE -Wall -Wextra)
+# include/touchcal/version.h: the project version and the commit at
+# configure time (re-run cmake to refresh it).
+find_package(Git QUIET)
+set(TOUCHCAL_GIT_COMMIT "unknown")
+if(GIT_FOUND)
+  execute_process(COMMAND ${GIT_EXECUTABLE} rev-parse --short HEAD
+    WORKING_DIRECTORY ${CMAKE_CURRENT_SOURCE_DIR}
+    OUTPUT_VARIABLE _touchcal_commit OUTPUT_STRIP_TRAILING_WHITESPACE
+    RESULT_VARIABLE _touchcal_git_result ERROR_QUIET)
+  if(_touchcal_git_result EQUAL 0 AND _touchcal_commit)
+    set(TOUCHCAL_GIT_COMMIT "${_touchcal_commit}")
+  endif()
+endif()
+set_source_files_properties(${CMAKE_CURRENT_SOURCE_DIR}/src/version.cc PROPERTIES
+  COMPILE_DEFINITIONS "TOUCHCAL_VERSION=\"${PROJECT_VERSION}\";TOUCHCAL_GIT_COMMIT=\"${TOUCHCAL_GIT_COMMIT}\"")
 
 add_library(touchcal_import ${TOUCHCAL_IMPORT_SOURCES})
 add_library(touchcal::touchcal_import ALIAS touchcal_import)

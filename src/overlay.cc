@@ -135,7 +135,7 @@ cv::Mat RenderOverlay(const Session& session, const Observations& obs,
     const auto* est = cal.Find("board", arm.name);
     if (!est) continue;
     const cv::Scalar colour = ArmColour(a);
-    legend_arms.push_back({arm.name, colour});
+    bool drawn = false;  // the legend lists only arms with a touch drawn
     for (const auto& t : arm.touches) {
       Eigen::Vector3d ref;
       if (t.is_top) {
@@ -150,10 +150,13 @@ cv::Mat RenderOverlay(const Session& session, const Observations& obs,
       const Eigen::Vector2d u_mag = project(ref + kMagnify * (x - ref));
       if (Inside(img, u_ref) && Inside(img, u_mag))
         cv::line(img, P(u_ref), P(u_mag), colour, 1, cv::LINE_AA);
-      if (Inside(img, u))
+      if (Inside(img, u)) {
         cv::rectangle(img, P(u) - cv::Point2d(2, 2), P(u) + cv::Point2d(2, 2),
                       colour, cv::FILLED, cv::LINE_AA);
+        drawn = true;
+      }
     }
+    if (drawn) legend_arms.push_back({arm.name, colour});
   }
 
   // Legend: symbol, then text.
@@ -162,8 +165,18 @@ cv::Mat RenderOverlay(const Session& session, const Observations& obs,
     std::string text;
     cv::Scalar colour;
   };
-  std::vector<Entry> lines = {{0, "detected (target points, dots)", green},
-                              {1, "reprojected with the calibration", red}};
+  // Only what is drawn: the detected kinds of this view.
+  const bool target_seen = !ImagePoints(obs.board, view).empty();
+  const bool dots_seen = !view.dots_px.empty();
+  std::vector<Entry> lines;
+  if (target_seen || dots_seen)
+    lines.push_back({0,
+                     std::string("detected (") +
+                         (target_seen ? "target points" : "") +
+                         (target_seen && dots_seen ? ", " : "") +
+                         (dots_seen ? "dots" : "") + ")",
+                     green});
+  lines.push_back({1, "reprojected with the calibration", red});
   for (const auto& [name, c] : legend_arms)
     lines.push_back({2, name + " touches (line: offset x10)", c});
   const int h = 15 * static_cast<int>(lines.size()) + 8;

@@ -420,7 +420,108 @@ std::vector<AdviceItem> AdviseObservations(const Observations& obs,
   return items;
 }
 
-// ---- Verdicts ---------------------------------------------------------------
+// ---- Depth pattern ---------------------------------------------------------
+
+DepthPatternTest TestDepthPattern(const DepthResiduals& d, double radius_px,
+                                  double z_limit) {
+  DepthPatternTest t;
+  t.view = d.view;
+  t.radius_px = radius_px;
+  t.z_limit = z_limit;
+  std::vector<Eigen::Vector2d> px;
+  std::vector<double> z;
+  for (size_t i = 0; i < d.residual.size() && i < d.pixel.size(); ++i) {
+    const double s = i < d.sigma.size() ? d.sigma[i] : 0;
+    if (!d.pixel[i].allFinite() || !std::isfinite(d.residual[i]) || !(s > 0))
+      continue;
+    px.push_back(d.pixel[i]);
+    z.push_back(d.residual[i] / s);
+  }
+  const size_t n = z.size();
+  t.points = n;
+  if (n < 10 || !(radius_px > 0)) {
+    t.finding = "not tested (" + std::to_string(n) + " points)";
+    return t;
+  }
+  double m = 0;
+  for (double v : z) m += v;
+  m /= n;
+  double m2 = 0;
+  for (double& v : z) {
+    v -= m;
+    m2 += v * v;
+  }
+  // Neighbours through a grid of radius-sized cells.
+  std::map<std::pair<long, long>, std::vector<size_t>> grid;
+  auto cell = [&](const Eigen::Vector2d& p) {
+    return std::make_pair(static_cast<long>(std::floor(p.x() / radius_px)),
+                          static_cast<long>(std::floor(p.y() / radius_px)));
+  };
+  for (size_t i = 0; i < n; ++i) grid[cell(px[i])].push_back(i);
+  const double r2 = radius_px * radius_px;
+  std::vector<double> degree(n, 0);
+  double pairs = 0, cross = 0;
+  for (size_t i = 0; i < n; ++i) {
+    const auto c = cell(px[i]);
+    for (long dy = -1; dy <= 1; ++dy)
+      for (long dx = -1; dx <= 1; ++dx) {
+        auto it = grid.find({c.first + dx, c.second + dy});
+        if (it == grid.end()) continue;
+        for (size_t j : it->second) {
+          if (j <= i || (px[i] - px[j]).squaredNorm() > r2) continue;
+          pairs += 1;
+          degree[i] += 1;
+          degree[j] += 1;
+          cross += z[i] * z[j];
+        }
+      }
+  }
+  t.neighbour_pairs = pairs;
+  if (pairs == 0 || !(m2 > 0)) {
+    t.finding =
+        "not tested (no two points within " + Fix(radius_px, 1) + " px)";
+    return t;
+  }
+  const double N = static_cast<double>(n);
+  const double W = 2 * pairs;  // w_ij = w_ji = 1 per pair
+  t.morans_i = N / W * (2 * cross) / m2;
+  t.expected = -1.0 / (N - 1);
+  const double S1 = 2 * W;  // 1/2 sum_ij (w_ij + w_ji)^2 = 1/2 sum_ij 4 w_ij
+  double S2 = 0;
+  for (double k : degree) S2 += 4 * k * k;
+  const double var = (N * N * S1 - N * S2 + 3 * W * W) / ((N * N - 1) * W * W) -
+                     t.expected * t.expected;
+  t.z = var > 0 ? (t.morans_i - t.expected) / std::sqrt(var) : std::nan("");
+  t.tested = std::isfinite(t.z);
+  t.pass = t.tested && std::abs(t.z) <= z_limit;
+  char buf[320];
+  if (!t.tested) {
+    t.finding = "not tested (no variance)";
+  } else if (t.pass) {
+    std::snprintf(buf, sizeof(buf),
+                  "no spatial structure (Moran's I = %.3f, z = %.1f; %zu "
+                  "points, neighbours within %.1f px)",
+                  t.morans_i, t.z, n, radius_px);
+    t.finding = buf;
+  } else if (t.z > 0) {
+    std::snprintf(buf, sizeof(buf),
+                  "spatially correlated (Moran's I = %.2f, z = %.0f; %zu "
+                  "points, neighbours within %.1f px): waves or quantisation "
+                  "the noise model does not include",
+                  t.morans_i, t.z, n, radius_px);
+    t.finding = buf;
+  } else {
+    std::snprintf(buf, sizeof(buf),
+                  "anti-correlated between neighbours (Moran's I = %.2f, z = "
+                  "%.0f; %zu points, neighbours within %.1f px): a pattern "
+                  "the noise model does not include",
+                  t.morans_i, t.z, n, radius_px);
+    t.finding = buf;
+  }
+  return t;
+}
+
+// ---- Verdicts --------------------------------------------------------------
 
 namespace {
 
@@ -447,6 +548,56 @@ std::string GroupVerdict(const ResidualGroup& g, const std::string& sigma_text) 
   std::string s = buf;
   s[0] = static_cast<char>(std::toupper(s[0]));
   return s;
+}
+
+// The depth group: its size (chi2/dof) and its spatial structure. "Match the
+// declared noise" only when both hold in every tested view.
+std::string DepthVerdict(const ResidualGroup& g,
+                         const std::vector<DepthPatternTest>& tests) {
+  std::vector<const DepthPatternTest*> tested, failed;
+  for (const auto& t : tests) {
+    if (!t.tested) continue;
+    tested.push_back(&t);
+    if (!t.pass) failed.push_back(&t);
+  }
+  const double f = g.variance_factor;
+  const bool size_ok = f >= 0.5 && f <= 2.0;
+  if (tested.empty())
+    return GroupVerdict(g, "") + " (spatial structure not tested)";
+  char buf[640];
+  if (failed.empty()) {
+    double zmax = 0;
+    for (const auto* t : tested) zmax = std::max(zmax, std::abs(t->z));
+    std::snprintf(buf, sizeof(buf),
+                  "no spatial structure in %zu view%s (Moran's I of the "
+                  "whitened residuals, |z| <= %.1f, largest %.1f)",
+                  tested.size(), tested.size() > 1 ? "s" : "",
+                  tested[0]->z_limit, zmax);
+    if (size_ok)
+      return "Depth residuals match the declared noise (chi\u00b2/dof " +
+             Fix(f, 2) + "; " + buf + ").";
+    return GroupVerdict(g, "") + " Depth residuals show " + buf + ".";
+  }
+  const DepthPatternTest* worst = failed[0];
+  for (const auto* t : failed)
+    if (std::abs(t->z) > std::abs(worst->z)) worst = t;
+  // The finding without its leading words: "(Moran's I = ...): ...".
+  std::string detail = worst->finding;
+  const size_t open = detail.find('(');
+  if (open != std::string::npos) detail = detail.substr(open);
+  std::snprintf(
+      buf, sizeof(buf),
+      "Depth residuals are %s in %zu of %zu views, most in view %zu %s.",
+      worst->z > 0 ? "spatially correlated"
+                   : "anti-correlated between neighbours",
+      failed.size(), tested.size(), worst->view, detail.c_str());
+  std::string out = buf;
+  if (size_ok)
+    return out + " Their size fits the declared noise (chi\u00b2/dof " +
+           Fix(f, 2) +
+           "), but not their independence: the depth covariance is optimistic.";
+  return out + " Their size: chi\u00b2/dof " + Fix(f, 2) +
+         (f < 0.5 ? " (smaller than declared)." : " (larger than declared).");
 }
 
 }  // namespace
@@ -523,6 +674,14 @@ UncertaintyReport BuildUncertaintyReport(const Session& session,
                     p.a.c_str(), p.b.c_str(), p.transfer.rms * kMm,
                     p.transfer.q95 * kMm);
     verdicts.push_back(buf);
+    ToleranceVerdict tv;
+    tv.pair = p.a + "<->" + p.b;
+    tv.what = p.b == "camera" ? "camera to arm" : "point transfer";
+    tv.rms_m = p.transfer.rms;
+    tv.bound_m = p.transfer.q95;
+    tv.tolerance_m = options.tolerance_m;
+    tv.pass = std::isfinite(tv.bound_m) && tv.bound_m <= tv.tolerance_m;
+    rep.tolerance.push_back(tv);
   }
   // A camera on an arm: the hand-eye, for points seen in the first view.
   if (obs.camera && !obs.camera->IsFixed()) {
@@ -538,6 +697,14 @@ UncertaintyReport BuildUncertaintyReport(const Session& session,
                     "centre, 0-50 mm above it (hand-eye only, first view).",
                     obs.camera->mount.c_str(), b.rms * kMm, b.q95 * kMm);
       verdicts.push_back(buf);
+      ToleranceVerdict tv;
+      tv.pair = obs.camera->mount + "_tip<->camera";
+      tv.what = "hand-eye (first view)";
+      tv.rms_m = b.rms;
+      tv.bound_m = b.q95;
+      tv.tolerance_m = options.tolerance_m;
+      tv.pass = std::isfinite(tv.bound_m) && tv.bound_m <= tv.tolerance_m;
+      rep.tolerance.push_back(tv);
     }
   }
   {
@@ -565,12 +732,18 @@ UncertaintyReport BuildUncertaintyReport(const Session& session,
       verdicts.push_back(buf);
     }
   }
+  for (const auto& d : res.depth)
+    rep.depth_patterns.push_back(TestDepthPattern(
+        d, options.depth_pattern_radius_px, options.depth_pattern_z_limit));
   for (const auto& g : res.groups) {
     if (g.name == "board" || g.name == "depth-nuisance" || g.count == 0) continue;
     std::string sigma_text;
     if (g.name == "corner" || g.name == "dot")
       sigma_text = obs.camera ? " of " + Fix(obs.camera->corner_sigma_px, 2) + " px" : "";
-    verdicts.push_back(GroupVerdict(g, sigma_text));
+    if (g.name == "depth")
+      verdicts.push_back(DepthVerdict(g, rep.depth_patterns));
+    else
+      verdicts.push_back(GroupVerdict(g, sigma_text));
   }
   // Outliers (recomputed; the file's list is shown as well).
   std::vector<Outlier>& outliers = analysis.outliers;

@@ -5,11 +5,15 @@
 #include <algorithm>
 #include <cmath>
 #include <cstdio>
+#include <ctime>
+#include <filesystem>
+#include <map>
 #include <sstream>
 
 #include "src/report_internal.h"
 #include "touchcal/metrics.h"
 #include "touchcal/png_io.h"
+#include "touchcal/version.h"
 
 namespace touchcal {
 namespace report_internal {
@@ -45,8 +49,19 @@ th{background:#f0f0f0}td.l,th.l{text-align:left}
 .verdict{background:#f4f8ff;border-left:4px solid #3a6fd8;padding:8px 14px}
 .verdict li{margin:3px 0}.warn{color:#a33}.ok{color:#276a27}
 .plots{display:flex;flex-wrap:wrap;gap:14px}.plot{border:1px solid #ddd;padding:6px;background:#fff}
-.cap{font-size:12px;color:#555;max-width:820px}td{white-space:nowrap}.small{font-size:12px;color:#555}
+.passfail{border:2px solid;padding:4px 14px;margin:8px 0}.passfail.pass{border-color:#276a27;background:#f0f8f0}
+.passfail.fail{border-color:#a33;background:#fbf0f0}.decision{font-size:17px}tr.pass td:last-child{color:#276a27}tr.fail td:last-child{color:#a33}
+td.wrap{white-space:normal;max-width:560px}.cap{font-size:12px;color:#555;max-width:820px}td{white-space:nowrap}.small{font-size:12px;color:#555}
 )";
+
+std::string UtcNow() {
+  const std::time_t now = std::time(nullptr);
+  std::tm tm{};
+  gmtime_r(&now, &tm);
+  char buf[32];
+  std::strftime(buf, sizeof(buf), "%Y-%m-%dT%H:%M:%SZ", &tm);
+  return buf;
+}
 
 std::string Pct(double before, double after) {
   if (!(before > 0)) return "";
@@ -85,10 +100,76 @@ void WriteReportHtml(const Session& session, const Observations& obs,
     << ". Units: mm and degrees; files are in metres. 1-sigma values are RMS "
        "errors predicted by the covariance; 95% bounds from "
     << kDraws << " draws of it.</p>\n";
+  h << "<p class=\"small meta\">Date <b>"
+    << Esc(options.date.empty() ? UtcNow() : options.date)
+    << "</b> &middot; touchcal <b>" << Esc(VersionString())
+    << "</b> &middot; session <b>"
+    << Esc(session.dir.empty() ? std::string("(none)")
+                               : std::filesystem::absolute(session.dir)
+                                     .lexically_normal()
+                                     .string())
+    << "</b>";
+  if (!options.session_fingerprint.empty())
+    h << " &middot; session fingerprint <b>" << Esc(options.session_fingerprint)
+      << "</b>";
+  h << " &middot; method <b>" << Esc(cal.method) << "</b></p>\n";
   auto section = [&](const std::string& id, const std::string& heading) {
     rep->sections.push_back(id);
     h << "<h2 id=\"" << id << "\">" << Esc(heading) << "</h2>\n";
   };
+
+  // The verdict box: can I use it at this tolerance?
+  section("tolerance", "Can I use it? Tolerance " +
+                           Fix(options.tolerance_m * kMm, 2) + " mm");
+  {
+    const auto& tv = rep->tolerance;
+    size_t failed = 0;
+    for (const auto& t : tv) failed += !t.pass;
+    const bool pass = !tv.empty() && failed == 0;
+    h << "<div class=\"passfail " << (pass ? "pass" : "fail")
+      << "\">\n<p class=\"decision\">";
+    if (tv.empty())
+      h << "<b>NO DECISION</b>: this calibration has no covariance for any "
+           "tool pair, so "
+           "no bound can be compared with the tolerance.";
+    else if (pass)
+      h << "<b>PASS</b>: every pair's 95% point-transfer bound is within "
+        << Fix(options.tolerance_m * kMm, 2) << " mm.";
+    else
+      h << "<b>FAIL</b>: " << failed << " of " << tv.size() << " pair"
+        << (tv.size() > 1 ? "s" : "") << " exceed" << (failed == 1 ? "s" : "")
+        << " " << Fix(options.tolerance_m * kMm, 2) << " mm.";
+    h << "</p>\n";
+    if (!tv.empty()) {
+      h << "<table><tr><th class=\"l\">pair</th><th "
+           "class=\"l\">what</th><th>RMS (mm)</th>"
+           "<th class=\"l\">decision</th></tr>\n";
+      for (const auto& t : tv) {
+        const size_t k = t.pair.find("<->");
+        const std::string shown =
+            k == std::string::npos
+                ? t.pair
+                : t.pair.substr(0, k) + " \u2194 " + t.pair.substr(k + 3);
+        h << "<tr class=\"" << (t.pass ? "pass" : "fail")
+          << "\"><td class=\"l\">" << Esc(shown) << "</td><td class=\"l\">"
+          << Esc(t.what) << "</td><td>" << Fix(t.rms_m * kMm, 2)
+          << "</td><td class=\"l\">95% bound " << Fix(t.bound_m * kMm, 2)
+          << " mm " << (t.pass ? "&le;" : "&gt;") << " "
+          << Fix(t.tolerance_m * kMm, 2) << " mm: <b>"
+          << (t.pass ? "PASS" : "FAIL") << "</b></td></tr>\n";
+      }
+      h << "</table>\n";
+    }
+    h << "<p class=\"cap\">95% bound: the 95% quantile of the error of a "
+         "workspace point (within "
+         "50 mm of the board centre, 0-50 mm above it) mapped between the "
+         "pair's frames, over the "
+         "points and 500 draws of the covariance (with the joint solve's "
+         "cross-covariances). It "
+         "trusts the declared noise: read the residual lines below before "
+         "relying on it. "
+         "--tolerance-mm sets the tolerance.</p>\n</div>\n";
+  }
 
   section("verdict", "Verdict");
   h << "<div class=\"verdict\"><ul>\n";
@@ -201,17 +282,45 @@ void WriteReportHtml(const Session& session, const Observations& obs,
   } else {
     h << "<table><tr><th class=\"l\">group</th><th class=\"l\">what</th>"
          "<th>normalised (sigma)</th><th>size</th></tr>\n";
-    for (const auto& o : outliers)
+    const size_t limit =
+        static_cast<size_t>(std::max(0, options.max_outliers_listed));
+    const size_t shown = std::min(limit, outliers.size());
+    for (size_t k = 0; k < shown; ++k) {
+      const auto& o = outliers[k];
       h << "<tr><td class=\"l\">" << Esc(o.group) << "</td><td class=\"l\">"
         << Esc(o.what) << "</td><td>" << Fix(o.sigmas, 1) << "</td><td>"
         << Fix(o.size, 3) << " " << o.unit << "</td></tr>\n";
+    }
     h << "</table>\n";
+    if (outliers.size() > shown) {
+      std::map<std::string, size_t> rest;
+      for (size_t k = shown; k < outliers.size(); ++k)
+        ++rest[outliers[k].group];
+      h << "<p class=\"small more\">The worst " << shown << " of "
+        << outliers.size() << " are listed; " << outliers.size() - shown
+        << " more (";
+      size_t i = 0;
+      for (const auto& [g, n] : rest)
+        h << (i++ ? ", " : "") << n << " " << Esc(g);
+      h << ") between " << Fix(outliers.back().sigmas, 1) << " and "
+        << Fix(outliers[shown].sigmas, 1) << " sigma.</p>\n";
+    }
     if (!cal.outliers.empty()) {
       h << "<p class=\"small\">Listed in the calibration file: ";
-      for (size_t k = 0; k < cal.outliers.size(); ++k)
-        h << (k ? "; " : "")
-          << Esc(cal.outliers[k].group + " " + cal.outliers[k].what) << " ("
-          << Fix(cal.outliers[k].normalized_residual, 1) << " sigma)";
+      std::vector<size_t> order(cal.outliers.size());
+      for (size_t k = 0; k < order.size(); ++k) order[k] = k;
+      std::stable_sort(order.begin(), order.end(), [&](size_t x, size_t y) {
+        return cal.outliers[x].normalized_residual >
+               cal.outliers[y].normalized_residual;
+      });
+      const size_t file_shown = std::min(limit, order.size());
+      for (size_t k = 0; k < file_shown; ++k) {
+        const auto& o = cal.outliers[order[k]];
+        h << (k ? "; " : "") << Esc(o.group + " " + o.what) << " ("
+          << Fix(o.normalized_residual, 1) << " sigma)";
+      }
+      if (order.size() > file_shown)
+        h << "; and " << order.size() - file_shown << " more";
       h << ".</p>\n";
     }
   }
@@ -322,8 +431,8 @@ void WriteReportHtml(const Session& session, const Observations& obs,
   if (heatmaps == 0) h << "<p>Needs a covariance.</p>\n";
   h << "<p class=\"cap\">Predicted 1&sigma; (RMS, mm) of a point at each "
        "board position, 0 mm and 50 mm above the board, mapped between the "
-       "two frames. Circle: the 50 mm workspace; dots: the reference "
-       "dots.</p>\n";
+       "two frames, on board x / y axes; both maps of a figure share one "
+       "colour scale (its bar), and the legend names what is drawn.</p>\n";
 
   section("histograms", "Residual histograms against the expected normal");
   h << "<div class=\"plots\">\n";
@@ -365,7 +474,7 @@ void WriteReportHtml(const Session& session, const Observations& obs,
   h << "</div>\n<p class=\"cap\">Board frame, seen from above. Arrow: the "
        "in-plane part of (where the calibration maps the touch) - (the "
        "dot), magnified as stated; the number: its height part in mm. "
-       "Triangle: the top point.</p>\n";
+       "The legend of each panel names what it shows.</p>\n";
 
   section("depth-maps", "Depth residuals per view");
   h << "<div class=\"plots\">\n";
@@ -373,10 +482,34 @@ void WriteReportHtml(const Session& session, const Observations& obs,
     for (const auto& d : res.depth) h << SvgDepthMap(*obs.camera, d);
   h << "</div>\n";
   if (res.depth.empty()) h << "<p>No depth points.</p>\n";
+  if (!rep->depth_patterns.empty()) {
+    h << "<h3>Spatial structure against the noise "
+         "model</h3>\n<table><tr><th>view</th>"
+         "<th>points</th><th>neighbour pairs</th><th>Moran's "
+         "I</th><th>E[I]</th><th>z</th>"
+         "<th class=\"l\">finding</th></tr>\n";
+    for (const auto& t : rep->depth_patterns)
+      h << "<tr class=\"" << (t.pass ? "pass" : "fail") << "\"><td>" << t.view
+        << "</td><td>" << t.points << "</td><td>" << Fix(t.neighbour_pairs, 0)
+        << "</td><td>" << Fix(t.morans_i, 3) << "</td><td>"
+        << Fix(t.expected, 5) << "</td><td>" << Fix(t.z, 1)
+        << "</td><td class=\"l wrap\">"
+        << (t.pass     ? "<b>pass</b>: "
+            : t.tested ? "<b>fail</b>: "
+                       : "")
+        << Esc(t.finding) << "</td></tr>\n";
+    h << "</table>\n";
+  }
   h << "<p class=\"cap\">Signed point-to-plane distance (mm) of the depth "
-       "points, averaged over 10 px cells, in image coordinates, after the "
+       "points, averaged over 5 px cells, in image coordinates, after the "
        "per-view offset and tilt fit (its values are in each caption). A "
-       "pattern means depth errors the model does not capture.</p>\n";
+       "pattern means depth errors the model does not capture. The table tests "
+       "for one: Moran's I of the residuals divided by their declared sigma, "
+       "over the pairs of points within "
+    << Fix(options.depth_pattern_radius_px, 1)
+    << " px of each other; independent residuals (the noise model) give I "
+       "near E[I] = -1/(n-1) and |z| &le; "
+    << Fix(options.depth_pattern_z_limit, 1) << ".</p>\n";
 
   // Overlay.
   section("overlay", "Reprojection overlay");

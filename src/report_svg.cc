@@ -55,6 +55,17 @@ class Svg {
                   x, y, size, anchor.c_str(), fill.c_str());
     os_ << buf << Esc(text) << "</text>";
   }
+  // Text rotated by -90 degrees about (x, y): a vertical axis title.
+  void VerticalText(double x, double y, const std::string& text,
+                    double size = 11) {
+    char buf[200];
+    std::snprintf(buf, sizeof(buf),
+                  "<text x=\"%.1f\" y=\"%.1f\" font-size=\"%.1f\" "
+                  "text-anchor=\"middle\" fill=\"#222\" "
+                  "transform=\"rotate(-90 %.1f %.1f)\">",
+                  x, y, size, x, y);
+    os_ << buf << Esc(text) << "</text>";
+  }
   void Polyline(const std::vector<std::pair<double, double>>& p,
                 const std::string& stroke, double width = 1.5) {
     os_ << "<polyline fill=\"none\" stroke=\"" << stroke
@@ -144,6 +155,43 @@ void ColourBar(Svg& svg, double x, double y, double w, bool diverging,
   svg.Text(x + w / 2, y + 22, unit, 10, "middle");
 }
 
+// A round tick step giving about `count` ticks over span.
+double NiceStep(double span, int count) {
+  const double raw = span / std::max(1, count);
+  const double p = std::pow(10.0, std::floor(std::log10(raw)));
+  for (double m : {1.0, 2.0, 2.5, 5.0, 10.0})
+    if (m * p >= raw) return m * p;
+  return 10 * p;
+}
+
+// Ticks and labels of a horizontal axis at y (values lo..hi mapped to
+// x0..x1) and of a vertical axis at x (lo..hi mapped to y0..y1, which may
+// run either way), with their titles.
+void XAxis(Svg& svg, double x0, double x1, double y, double lo, double hi,
+           double step, const std::string& title) {
+  svg.Line(x0, y, x1, y, "#444");
+  for (double v = std::ceil(lo / step - 1e-9) * step; v <= hi + 1e-9;
+       v += step) {
+    const double x = x0 + (v - lo) / (hi - lo) * (x1 - x0);
+    svg.Line(x, y, x, y + 4, "#444");
+    svg.Text(x, y + 14, Fix(std::abs(v) < 1e-9 ? 0.0 : v, step < 1 ? 1 : 0), 9,
+             "middle");
+  }
+  svg.Text((x0 + x1) / 2, y + 26, title, 10, "middle");
+}
+void YAxis(Svg& svg, double x, double y0, double y1, double lo, double hi,
+           double step, const std::string& title) {
+  svg.Line(x, y0, x, y1, "#444");
+  for (double v = std::ceil(lo / step - 1e-9) * step; v <= hi + 1e-9;
+       v += step) {
+    const double y = y0 + (v - lo) / (hi - lo) * (y1 - y0);
+    svg.Line(x - 4, y, x, y, "#444");
+    svg.Text(x - 6, y + 3, Fix(std::abs(v) < 1e-9 ? 0.0 : v, step < 1 ? 1 : 0),
+             9, "end");
+  }
+  svg.VerticalText(x - 38, (y0 + y1) / 2, title, 10);
+}
+
 }  // namespace
 
 std::string SvgTransferHeatMap(const Board& board, const std::string& title,
@@ -168,12 +216,19 @@ std::string SvgTransferHeatMap(const Board& board, const std::string& title,
         hi = std::max(hi, s);
       }
   if (!(hi > lo)) hi = lo + 1e-9;
-  Svg svg(static_cast<int>(2 * size + 3 * margin), static_cast<int>(size + 80));
+  // Two maps side by side, each with board x / y axes in mm; one colour
+  // scale (lo..hi over both maps) and its bar below.
+  const double ml = 46, gap = 16, oy = 42;
+  const double W = margin + 2 * (ml + size) + gap;
+  Svg svg(static_cast<int>(W), static_cast<int>(oy + size + 112));
   svg.shape_ = "crispEdges";
   svg.Text(margin, 16, title + ": point 1-sigma", 13);
   const double px = size / (2 * extent);
+  const double tick = 0.025;  // m
   for (int k = 0; k < 2; ++k) {
-    const double ox = margin + k * (size + margin), oy = 26;
+    const double ox = margin + ml + k * (size + ml + gap);
+    svg.Text(ox + size / 2, oy - 6,
+             Fix(heights[k] * kMm, 0) + " mm above the board", 11, "middle");
     for (int iy = 0; iy < n; ++iy)
       for (int ix = 0; ix < n; ++ix)
         svg.Rect(ox + ix * cell * px, oy + iy * cell * px, cell * px + 0.3,
@@ -193,11 +248,33 @@ std::string SvgTransferHeatMap(const Board& board, const std::string& title,
       const auto p = to_svg(d.xyz.x(), d.xyz.y());
       svg.Circle(p.first, p.second, 2.5, "#fff", "#000", 0.8);
     }
-    svg.Text(ox + size / 2, oy + size + 13,
-             Fix(heights[k] * kMm, 0) + " mm above the board", 11, "middle");
+    XAxis(svg, ox, ox + size, oy + size, -extent * kMm, extent * kMm,
+          tick * kMm, "board x (mm)");
+    // y up: +extent at the top.
+    YAxis(svg, ox, oy + size, oy, -extent * kMm, extent * kMm, tick * kMm,
+          "board y (mm)");
   }
-  ColourBar(svg, margin, size + 50, 2 * size + margin, false,
-            Fix(lo * kMm, 3), Fix(hi * kMm, 3), "mm (1-sigma)");
+  const double by = oy + size + 40;
+  ColourBar(svg, margin + ml, by, W - 2 * margin - ml, false, Fix(lo * kMm, 3),
+            Fix(hi * kMm, 3), "point 1-sigma (mm), one scale for both maps");
+  // Legend: only what is drawn.
+  double lx = margin + ml;
+  const double ly = by + 40;
+  svg.Circle(lx + 6, ly - 4, 6, "#555");
+  svg.Circle(lx + 6, ly - 4, 4.5, "none", "#fff", 1.2);
+  svg.Text(lx + 16, ly, "50 mm workspace", 10);
+  lx += 120;
+  if (!board.dots.empty()) {
+    svg.Rect(lx, ly - 10, 12, 12, "#555");
+    svg.Circle(lx + 6, ly - 4, 2.5, "#fff", "#000", 0.8);
+    svg.Text(lx + 16, ly, "reference dots", 10);
+    lx += 110;
+  }
+  if (board.target.IsMarker()) {
+    svg.Rect(lx, ly - 10, 12, 12, "#555");
+    svg.Rect(lx + 2, ly - 8, 8, 8, "none", "#fff");
+    svg.Text(lx + 16, ly, "marker", 10);
+  }
   return svg.str("plot heatmap");
 }
 
@@ -222,7 +299,8 @@ std::string SvgHistogram(const std::string& title,
   const double peak_normal = n * bin / std::sqrt(2 * M_PI);
   const double top =
       std::max(peak_normal, static_cast<double>(*std::max_element(count.begin(), count.end()))) * 1.08;
-  const double W = 320, H = 200, ml = 36, mt = 24, pw = W - ml - 10, ph = H - mt - 40;
+  const double W = 330, H = 226, ml = 50, mt = 24, pw = W - ml - 10,
+               ph = H - mt - 66;
   Svg svg(static_cast<int>(W), static_cast<int>(H));
   svg.Text(ml, 15, title, 13);
   auto X = [&](double v) { return ml + (v - lo) / (hi - lo) * pw; };
@@ -237,14 +315,10 @@ std::string SvgHistogram(const std::string& title,
     curve.push_back({X(v), Y(peak_normal * std::exp(-0.5 * v * v))});
   }
   svg.Polyline(curve, "#c0392b", 1.6);
-  svg.Line(ml, mt + ph, ml + pw, mt + ph, "#444");
-  svg.Line(ml, mt, ml, mt + ph, "#444");
-  for (int t = -4; t <= 4; t += 2) {
-    svg.Line(X(t), mt + ph, X(t), mt + ph + 4, "#444");
-    svg.Text(X(t), mt + ph + 15, std::to_string(t), 10, "middle");
-  }
-  svg.Text(ml - 4, mt + 8, std::to_string(static_cast<int>(top)), 9, "end");
-  svg.Text(ml - 4, mt + ph, "0", 9, "end");
+  XAxis(svg, ml, ml + pw, mt + ph, lo, hi, 2,
+        "residual / declared sigma (dimensionless)");
+  const double step = std::max(1.0, std::round(NiceStep(top, 4)));
+  YAxis(svg, ml, mt + ph, mt, 0, top, step, "count per 0.25-sigma bin");
   char buf[160];
   std::snprintf(buf, sizeof(buf), "n = %zu, RMS %.2f sigma%s", w.size(),
                 n > 0 ? std::sqrt(s2 / n) : 0.0,
@@ -252,7 +326,13 @@ std::string SvgHistogram(const std::string& title,
                     ? (", " + std::to_string(below + above) + " beyond 5 sigma").c_str()
                     : "");
   svg.Text(ml, H - 6, buf, 10);
-  svg.Text(ml + pw, mt + 10, "normal(0, 1)", 10, "end", "#c0392b");
+  // Legend (bars and curve are always drawn), stacked at the right where
+  // the bars are low.
+  const double lx = ml + pw - 78;
+  svg.Rect(lx, mt + 2, 10, 8, "#8fb3e0", "#5a82b8");
+  svg.Text(lx + 14, mt + 10, "residuals", 10);
+  svg.Line(lx, mt + 20, lx + 10, mt + 20, "#c0392b", 1.6);
+  svg.Text(lx + 14, mt + 24, "normal(0, 1)", 10, "start", "#c0392b");
   return svg.str("plot histogram");
 }
 
@@ -265,7 +345,8 @@ std::string SvgTouchVectors(const Board& board, const Calibration& cal,
   double magnify = 1;
   for (double m : {1.0, 2.0, 5.0, 10.0, 20.0, 50.0, 100.0, 200.0, 500.0})
     if (max_xy * m <= 0.020) magnify = m;
-  Svg svg(static_cast<int>(size + 2 * margin), static_cast<int>(size + top + 30));
+  Svg svg(static_cast<int>(size + 2 * margin),
+          static_cast<int>(size + top + 40));
   const double px = size / (2 * extent);
   auto to_svg = [&](double x, double y) {
     return std::make_pair(margin + (x + extent) * px, top + (extent - y) * px);
@@ -307,7 +388,28 @@ std::string SvgTouchVectors(const Board& board, const Calibration& cal,
              (off.z() >= 0 ? "+" : "") + Fix(off.z() * kMm, 2), 9, "start", colour);
   }
   svg.Text(margin, top + size + 16,
-           "x right, y up; numbers: height offset (mm)", 10);
+           "board x right, y up; numbers: height offset (mm)", 10);
+  // Legend: only the kinds drawn.
+  bool large = false, top_point = false;
+  for (const auto& t : touches) {
+    large |= t.Whitened() > 4;
+    top_point |= t.dot_index < 0;
+  }
+  double lx = margin;
+  const double ly = top + size + 30;
+  svg.Line(lx, ly - 4, lx + 14, ly - 4, "#1f5fbf", 1.6);
+  svg.Text(lx + 18, ly, "touch offset", 10);
+  lx += 88;
+  if (large) {
+    svg.Line(lx, ly - 4, lx + 14, ly - 4, "#c0392b", 1.6);
+    svg.Text(lx + 18, ly, "above 4 sigma", 10);
+    lx += 92;
+  }
+  if (top_point) {
+    svg.Polygon({{lx + 5, ly - 9}, {lx + 0.5, ly - 1}, {lx + 9.5, ly - 1}},
+                "#888");
+    svg.Text(lx + 14, ly, "top point", 10);
+  }
   return svg.str("plot touch");
 }
 
@@ -342,34 +444,39 @@ std::string SvgDepthMap(const Camera& camera, const DepthResiduals& d) {
   for (int k = 0; k < nx * ny; ++k)
     if (cnt[k] > 0) means.push_back(std::abs(sum[k] / cnt[k]));
   const double range = std::max(0.05e-3, Quantile(means, 0.98));
-  // Scale the region to fit 300 x 260 px.
+  // Scale the region to fit 300 x 260 px; image u / v axes in px.
   const double scale = std::min(300.0 / (nx * cell), 260.0 / (ny * cell));
-  const double W = std::max(300.0, nx * cell * scale), H = ny * cell * scale;
-  Svg svg(static_cast<int>(W + 20), static_cast<int>(H + 100));
+  const double mw = nx * cell * scale, H = ny * cell * scale;
+  const double ml = 50, oy = 24;
+  const double W = std::max(300.0, mw);
+  Svg svg(static_cast<int>(ml + W + 12), static_cast<int>(H + 145));
   svg.shape_ = "crispEdges";
-  svg.Text(10, 16, "view " + std::to_string(d.view) + ": depth residual", 13);
-  const double oy = 24;
-  svg.Rect(10, oy, nx * cell * scale, H, "#eee", "#999");
+  svg.Text(ml, 16, "view " + std::to_string(d.view) + ": depth residual", 13);
+  svg.Rect(ml, oy, mw, H, "#eee", "#999");
   for (int y = 0; y < ny; ++y)
     for (int x = 0; x < nx; ++x) {
       const int k = y * nx + x;
       if (cnt[k] == 0) continue;
-      svg.Rect(10 + x * cell * scale, oy + y * cell * scale, cell * scale + 0.3,
+      svg.Rect(ml + x * cell * scale, oy + y * cell * scale, cell * scale + 0.3,
                cell * scale + 0.3, Diverging(sum[k] / cnt[k] / range));
     }
+  const double ue = u0 + nx * cell, ve = v0 + ny * cell;
+  XAxis(svg, ml, ml + mw, oy + H, u0, ue, NiceStep(ue - u0, 4), "image u (px)");
+  YAxis(svg, ml, oy, oy + H, v0, ve, NiceStep(ve - v0, 4), "image v (px)");
   const double n = static_cast<double>(d.residual.size());
+  const double ty = oy + H + 42;
   char buf[200];
-  std::snprintf(buf, sizeof(buf), "image u %.0f-%.0f, v %.0f-%.0f px; %zu points",
-                u0, u1, v0, v1, d.residual.size());
-  svg.Text(10, oy + H + 14, buf, 10);
-  std::snprintf(buf, sizeof(buf), "RMS %.3f mm (%.3f mm before the fit)",
-                n > 0 ? std::sqrt(s2 / n) * kMm : 0.0, d.raw_rms * kMm);
-  svg.Text(10, oy + H + 27, buf, 10);
-  std::snprintf(buf, sizeof(buf), "fitted offset %.3f mm, tilt %.3f / %.3f mm",
-                d.nuisance[0] * kMm, d.nuisance[1] * kMm, d.nuisance[2] * kMm);
-  svg.Text(10, oy + H + 40, buf, 10);
-  ColourBar(svg, 10, oy + H + 50, W, true, Fix(-range * kMm, 3),
-            "+" + Fix(range * kMm, 3), "mm");
+  std::snprintf(buf, sizeof(buf), "%zu points (5 px cells); RMS %.3f mm,",
+                d.residual.size(), n > 0 ? std::sqrt(s2 / n) * kMm : 0.0);
+  svg.Text(ml, ty, buf, 10);
+  std::snprintf(buf, sizeof(buf), "%.3f mm before the fit of offset %.3f mm,",
+                d.raw_rms * kMm, d.nuisance[0] * kMm);
+  svg.Text(ml, ty + 13, buf, 10);
+  std::snprintf(buf, sizeof(buf), "tilt %.3f / %.3f mm", d.nuisance[1] * kMm,
+                d.nuisance[2] * kMm);
+  svg.Text(ml, ty + 26, buf, 10);
+  ColourBar(svg, ml, ty + 35, W, true, Fix(-range * kMm, 3),
+            "+" + Fix(range * kMm, 3), "residual, mean per cell (mm)");
   return svg.str("plot depth");
 }
 

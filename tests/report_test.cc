@@ -9,10 +9,12 @@
 #include <cmath>
 #include <cstdlib>
 #include <fstream>
+#include <functional>
 #include <map>
 #include <memory>
 #include <opencv2/imgcodecs.hpp>
 #include <opencv2/imgproc.hpp>
+#include <random>
 #include <regex>
 #include <sstream>
 
@@ -23,6 +25,8 @@
 #include "touchcal/metrics.h"
 #include "touchcal/pipeline.h"
 #include "touchcal/session.h"
+#include "touchcal/simulator.h"
+#include "touchcal/version.h"
 
 namespace touchcal {
 namespace {
@@ -474,6 +478,433 @@ TEST(ReportTool, WritesHtmlAndOverlayAtomicallyAndRefusesOverwrites) {
             2);
   EXPECT_EQ(ReadFile(color), image);
   EXPECT_FALSE(fs::exists(copy / "s.html"));
+}
+
+// ---- "Can I use it?": the verdict box, the header, the figures
+// ---------------
+
+TEST(ReportTolerance, GoodCalibrationPassesAt2mmAndFailsBelowItsBound) {
+  const ReportRun& run = Report("paper-fixed-camera");
+  const auto& tv = run.report.tolerance;
+  // Every tool pair with a covariance (three arms and the fixed camera: 6).
+  size_t pairs = 0;
+  for (const auto& r : run.cal.relative_transforms) pairs += r.parent < r.child;
+  ASSERT_EQ(tv.size(), pairs);
+  double largest = 0, smallest = INFINITY;
+  bool psm = false;
+  for (const auto& t : tv) {
+    EXPECT_DOUBLE_EQ(t.tolerance_m, 0.002) << t.pair;
+    EXPECT_GT(t.bound_m, t.rms_m) << t.pair;  // a 95% bound above the RMS
+    EXPECT_TRUE(t.pass) << t.pair << " " << t.bound_m;
+    largest = std::max(largest, t.bound_m);
+    smallest = std::min(smallest, t.bound_m);
+    psm |= t.pair == "PSM1<->PSM2";
+    // The bound is the one the verdict line quotes as "95%".
+    const std::string name = t.pair.substr(0, t.pair.find("<->"));
+    bool quoted = false;
+    for (const auto& v : run.report.verdicts)
+      quoted |= v.find("(95%: " + Fix(t.bound_m * 1e3, 2) + " mm)") !=
+                    std::string::npos &&
+                v.find(name) != std::string::npos;
+    EXPECT_TRUE(quoted) << t.pair;
+  }
+  EXPECT_TRUE(psm);
+  const std::string box = Section(run.report.html, "tolerance");
+  EXPECT_NE(box.find("<b>PASS</b>: every pair"), std::string::npos);
+  EXPECT_EQ(box.find("FAIL"), std::string::npos);
+  // The box is the first section, and states the deciding number per pair.
+  EXPECT_EQ(run.report.sections.front(), "tolerance");
+  for (const auto& t : tv)
+    EXPECT_NE(box.find("95% bound " + Fix(t.bound_m * 1e3, 2) +
+                       " mm &le; 2.00 mm: <b>PASS</b>"),
+              std::string::npos)
+        << t.pair;
+
+  // A tolerance between the smallest and the largest bound splits them; one
+  // below the smallest fails every pair.
+  ReportOptions options;
+  options.include_advice = false;
+  options.tolerance_m = 0.5 * (smallest + largest);
+  const UncertaintyReport mixed =
+      BuildUncertaintyReport(run.session, run.obs, run.cal, options);
+  ASSERT_EQ(mixed.tolerance.size(), tv.size());
+  size_t failed = 0;
+  for (size_t k = 0; k < tv.size(); ++k) {
+    EXPECT_DOUBLE_EQ(mixed.tolerance[k].bound_m,
+                     tv[k].bound_m);  // seeded draws
+    EXPECT_EQ(mixed.tolerance[k].pass, tv[k].bound_m <= options.tolerance_m);
+    failed += !mixed.tolerance[k].pass;
+  }
+  EXPECT_GT(failed, 0u);
+  EXPECT_LT(failed, tv.size());
+  const std::string mixed_box = Section(mixed.html, "tolerance");
+  EXPECT_NE(mixed_box.find("<b>FAIL</b>: " + std::to_string(failed) + " of " +
+                           std::to_string(tv.size())),
+            std::string::npos);
+  EXPECT_NE(mixed_box.find("&gt; " + Fix(options.tolerance_m * 1e3, 2) +
+                           " mm: <b>FAIL</b>"),
+            std::string::npos);
+  EXPECT_NE(mixed_box.find("&le; " + Fix(options.tolerance_m * 1e3, 2) +
+                           " mm: <b>PASS</b>"),
+            std::string::npos);
+  options.tolerance_m = 0.9 * smallest;
+  const UncertaintyReport tight =
+      BuildUncertaintyReport(run.session, run.obs, run.cal, options);
+  for (const auto& t : tight.tolerance) EXPECT_FALSE(t.pass) << t.pair;
+  EXPECT_EQ(Section(tight.html, "tolerance").find("PASS"), std::string::npos);
+}
+
+TEST(ReportTolerance, CarriedCameraHasTheHandEyeAndNoCovarianceNoDecision) {
+  const ReportRun& run = Report("ecm-mounted");
+  bool eye = false;
+  for (const auto& t : run.report.tolerance)
+    eye |= t.pair == "ECM_tip<->camera";
+  EXPECT_TRUE(eye);
+  const ReportRun& fixed = Report("paper-fixed-camera");
+  const Calibration closed = SolveSeedMethod(fixed.obs, "closed-form");
+  ReportOptions options;
+  options.include_advice = false;
+  const UncertaintyReport r =
+      BuildUncertaintyReport(fixed.session, fixed.obs, closed, options);
+  EXPECT_TRUE(r.tolerance.empty());
+  EXPECT_NE(Section(r.html, "tolerance").find("NO DECISION"),
+            std::string::npos);
+}
+
+TEST(ReportHeader, DateVersionSessionFingerprintAndMethod) {
+  const ReportRun& run = Report("paper-fixed-camera");
+  const std::string& html = run.report.html;
+  const std::string head = html.substr(0, html.find("<h2"));
+  EXPECT_NE(head.find("touchcal <b>" + VersionString() + "</b>"),
+            std::string::npos);
+  EXPECT_TRUE(std::regex_search(VersionString(),
+                                std::regex("^\\d+\\.\\d+\\.\\d+ \\(\\S+\\)$")))
+      << VersionString();
+  EXPECT_TRUE(std::regex_search(
+      head,
+      std::regex("Date <b>\\d{4}-\\d\\d-\\d\\dT\\d\\d:\\d\\d:\\d\\dZ</b>")));
+  EXPECT_NE(head.find(run.session.dir.string()), std::string::npos);
+  EXPECT_NE(head.find("method <b>" + run.cal.method + "</b>"),
+            std::string::npos);
+  EXPECT_EQ(head.find("fingerprint"), std::string::npos);  // none given
+  ReportOptions options;
+  options.include_advice = false;
+  options.session_fingerprint = "sha256:0123abcd";
+  options.date = "2026-01-02T03:04:05Z";
+  const UncertaintyReport r =
+      BuildUncertaintyReport(run.session, run.obs, run.cal, options);
+  EXPECT_NE(r.html.find("session fingerprint <b>sha256:0123abcd</b>"),
+            std::string::npos);
+  EXPECT_NE(r.html.find("Date <b>2026-01-02T03:04:05Z</b>"), std::string::npos);
+}
+
+TEST(ReportFigures, AxesColourBarsAndLegendsOfWhatIsPresent) {
+  const ReportRun& run = Report("paper-fixed-camera");
+  const std::string& html = run.report.html;
+  const size_t heatmaps = Count(html, "<svg class=\"plot heatmap\"");
+  ASSERT_GT(heatmaps, 0u);
+  // Two maps per figure, each with board axes; one colour bar per figure.
+  EXPECT_EQ(Count(html, ">board x (mm)</text>"), 2 * heatmaps);
+  EXPECT_EQ(Count(html, ">board y (mm)</text>"), 2 * heatmaps);
+  EXPECT_EQ(Count(html, ">point 1-sigma (mm), one scale for both maps</text>"),
+            heatmaps);
+  // Tick labels at -50 ... 50 mm.
+  const std::string heat = Section(html, "heatmap");
+  EXPECT_GE(Count(heat, ">-50</text>"), 4 * heatmaps);
+  const size_t histograms = Count(html, "<svg class=\"plot histogram\"");
+  EXPECT_EQ(Count(html, ">residual / declared sigma (dimensionless)</text>"),
+            histograms);
+  EXPECT_EQ(Count(html, ">count per 0.25-sigma bin</text>"), histograms);
+  const size_t depth = Count(html, "<svg class=\"plot depth\"");
+  EXPECT_EQ(Count(html, ">image u (px)</text>"), depth);
+  EXPECT_EQ(Count(html, ">image v (px)</text>"), depth);
+  EXPECT_EQ(Count(html, ">residual, mean per cell (mm)</text>"), depth);
+  // Legends: the marker square only with a marker target; the top point
+  // only in the panels of arms that touched it; "above 4 sigma" only with
+  // such a touch (none on this bench).
+  EXPECT_EQ(Count(heat, ">marker</text>"),
+            run.obs.board.target.IsMarker() ? heatmaps : 0u);
+  size_t top_arms = 0;
+  for (const auto& arm : run.obs.arms) {
+    bool top = false;
+    for (const auto& t : arm.touches) top |= t.is_top;
+    top_arms += top;
+  }
+  EXPECT_EQ(Count(Section(html, "touch-vectors"), ">top point</text>"),
+            top_arms);
+  EXPECT_EQ(Count(Section(html, "touch-vectors"), ">above 4 sigma</text>"), 0u);
+  EXPECT_GT(Count(Section(Report("hard").report.html, "touch-vectors"),
+                  ">above 4 sigma</text>"),
+            0u);
+}
+
+TEST(ReportOutliers, LongListsShowTheWorst20AndCountTheRest) {
+  const ReportRun& run = Report("paper-fixed-camera");
+  ReportOptions options;
+  options.include_advice = false;
+  options.outlier_threshold_sigmas = 0.5;  // most residuals: a long list
+  const UncertaintyReport r =
+      BuildUncertaintyReport(run.session, run.obs, run.cal, options);
+  const std::string section = Section(r.html, "outliers");
+  std::smatch m;
+  ASSERT_TRUE(std::regex_search(
+      section, m,
+      std::regex("The worst (\\d+) of (\\d+) are listed; (\\d+) more")))
+      << section.substr(0, 400);
+  EXPECT_EQ(m[1], "20");
+  const int total = std::stoi(m[2]);
+  EXPECT_GT(total, 20);
+  EXPECT_EQ(std::stoi(m[3]), total - 20);
+  EXPECT_EQ(Count(section, "<tr>") - 1, 20u);  // header row + 20
+  // The listed ones are the worst: sorted by their normalised size.
+  std::vector<double> listed;
+  const std::regex cell("</td><td>([0-9.]+)</td><td>[0-9.]+ (mm|px)</td></tr>");
+  for (auto it = std::sregex_iterator(section.begin(), section.end(), cell);
+       it != std::sregex_iterator(); ++it)
+    listed.push_back(std::stod((*it)[1]));
+  ASSERT_EQ(listed.size(), 20u);
+  EXPECT_TRUE(std::is_sorted(listed.rbegin(), listed.rend()));
+}
+
+// ---- Depth residual pattern test (TestDepthPattern)
+// ---------------------------
+
+// Depth residuals on a pixel grid: value(u, v) + N(0, sigma) noise, sigma
+// varying over the image like a stereo model.
+DepthResiduals GridResiduals(uint32_t seed,
+                             const std::function<double(double, double)>& value,
+                             double noise_scale = 1.0, int step = 1) {
+  std::mt19937 rng(seed);
+  std::normal_distribution<double> normal;
+  DepthResiduals d;
+  for (int v = 100; v < 180; v += step)
+    for (int u = 200; u < 300; u += step) {
+      const double sigma = 0.4e-3 * (1 + 0.5 * (u - 200) / 100.0);
+      d.pixel.push_back({u + 0.5, v + 0.5});
+      d.sigma.push_back(sigma);
+      d.residual.push_back(value(u, v) + noise_scale * sigma * normal(rng));
+    }
+  return d;
+}
+
+TEST(DepthPattern, WhiteGaussianResidualsPass) {
+  for (uint32_t seed : {1u, 2u, 3u, 4u, 5u, 6u}) {
+    const auto t = TestDepthPattern(
+        GridResiduals(seed, [](double, double) { return 0.0; }));
+    EXPECT_TRUE(t.tested);
+    EXPECT_TRUE(t.pass) << seed << ": " << t.finding;
+    EXPECT_EQ(t.points, 8000u);
+    EXPECT_LT(std::abs(t.morans_i), 0.03) << seed;
+    EXPECT_NE(t.finding.find("no spatial structure"), std::string::npos);
+  }
+}
+
+TEST(DepthPattern, ZIsStandardNormalUnderIndependence) {
+  // The variance formula: over many independent draws z has mean 0 and
+  // standard deviation 1 (sparser points, irregular neighbourhoods).
+  std::vector<double> z;
+  for (uint32_t seed = 100; seed < 160; ++seed) {
+    std::mt19937 rng(seed);
+    std::uniform_real_distribution<double> uni(0, 60);
+    std::normal_distribution<double> normal;
+    DepthResiduals d;
+    for (int k = 0; k < 1500; ++k) {
+      d.pixel.push_back({uni(rng), uni(rng)});
+      d.sigma.push_back(1e-3);
+      d.residual.push_back(1e-3 * normal(rng));
+    }
+    const auto t = TestDepthPattern(d);
+    ASSERT_TRUE(t.tested);
+    EXPECT_NEAR(t.expected, -1.0 / 1499, 1e-12);
+    z.push_back(t.z);
+  }
+  double mean = 0, var = 0;
+  for (double v : z) mean += v / z.size();
+  for (double v : z) var += (v - mean) * (v - mean) / (z.size() - 1);
+  EXPECT_NEAR(mean, 0, 0.4);
+  EXPECT_NEAR(std::sqrt(var), 1, 0.3);
+}
+
+TEST(DepthPattern, SinusoidalWavesFail) {
+  for (uint32_t seed : {1u, 2u, 3u}) {
+    // A 0.3 mm wave of 40 px wavelength under 0.4-0.6 mm white noise.
+    const auto t = TestDepthPattern(GridResiduals(seed, [](double u, double v) {
+      return 0.3e-3 * std::sin(2 * M_PI * (u + 0.5 * v) / 40);
+    }));
+    EXPECT_TRUE(t.tested);
+    EXPECT_FALSE(t.pass) << t.finding;
+    EXPECT_GT(t.z, 10);
+    EXPECT_NE(t.finding.find("spatially correlated (Moran's I = "),
+              std::string::npos)
+        << t.finding;
+    EXPECT_NE(t.finding.find("waves or quantisation"), std::string::npos);
+  }
+}
+
+TEST(DepthPattern, QuantisedStepsFail) {
+  // A gentle slope quantised to 1 mm steps (a depth unit), whitened by a
+  // 0.4-0.6 mm sigma: flat terraces with jumps between them, no noise.
+  const auto t = TestDepthPattern(GridResiduals(
+      7,
+      [](double u, double v) {
+        const double slope = 3e-3 * ((u - 250) / 100 + (v - 140) / 160);
+        return 1e-3 * std::round(slope / 1e-3) - slope;
+      },
+      0.0));
+  EXPECT_TRUE(t.tested);
+  EXPECT_FALSE(t.pass) << t.finding;
+  EXPECT_GT(t.z, 10);
+  EXPECT_NE(t.finding.find("spatially correlated"), std::string::npos);
+  // The same steps under the noise they would hide in still fail.
+  const auto noisy = TestDepthPattern(GridResiduals(
+      8,
+      [](double u, double v) {
+        const double slope = 3e-3 * ((u - 250) / 100 + (v - 140) / 160);
+        return 1e-3 * std::round(slope / 1e-3) - slope;
+      },
+      1.0));
+  EXPECT_FALSE(noisy.pass) << noisy.finding;
+}
+
+TEST(DepthPattern, CheckerboardIsAntiCorrelatedAndTooFewPointsAreNotTested) {
+  // Within 1 px only the 4 edge neighbours count, all of the other sign
+  // (within 2 px the diagonals and the second ring would be of the same).
+  const auto t = TestDepthPattern(
+      GridResiduals(
+          3,
+          [](double u, double v) {
+            return ((static_cast<int>(u) + static_cast<int>(v)) % 2 ? 1 : -1) *
+                   0.5e-3;
+          }),
+      1.0);
+  EXPECT_FALSE(t.pass);
+  EXPECT_LT(t.z, -10);
+  EXPECT_NE(t.finding.find("anti-correlated"), std::string::npos);
+  DepthResiduals few;
+  for (int k = 0; k < 5; ++k) {
+    few.pixel.push_back({k * 1.0, 0});
+    few.residual.push_back(1e-4);
+    few.sigma.push_back(1e-3);
+  }
+  const auto n = TestDepthPattern(few);
+  EXPECT_FALSE(n.tested);
+  EXPECT_FALSE(n.pass);
+}
+
+TEST(DepthPattern, BundledDatasetsShowTheirWavesAndQuantisation) {
+  for (const auto& name : kDatasets) {
+    const ReportRun& run = Report(name);
+    size_t depth_views = 0;
+    for (const auto& v : run.obs.views)
+      depth_views += v.depth_points.size() >= 3;
+    ASSERT_EQ(run.report.depth_patterns.size(), depth_views) << name;
+    for (const auto& t : run.report.depth_patterns) {
+      std::printf("%s view %zu: n %zu, pairs %.0f, I %.3f, z %.1f\n",
+                  name.c_str(), t.view, t.points, t.neighbour_pairs, t.morans_i,
+                  t.z);
+      EXPECT_TRUE(t.tested) << name;
+      EXPECT_FALSE(t.pass) << name << " view " << t.view << ": " << t.finding;
+    }
+    // The verdict does not claim the depth matches the noise.
+    for (const auto& v : run.report.verdicts)
+      EXPECT_EQ(v.find("Depth residuals match the declared noise"),
+                std::string::npos)
+          << v;
+    bool said = false;
+    for (const auto& v : run.report.verdicts)
+      said |= v.find("Depth residuals are spatially correlated in") == 0;
+    EXPECT_TRUE(said) << name;
+    EXPECT_NE(Section(run.report.html, "depth-maps")
+                  .find("<b>fail</b>: spatially correlated"),
+              std::string::npos);
+  }
+}
+
+TEST(DepthPattern, WhiteDepthNoiseSessionSaysItMatches) {
+  // Fast mode with the stereo noise only: no correlated field, no
+  // quantisation. The report then says the depth matches the noise. (The
+  // fast mode's depth chi2/dof is ~0.4 at the declared noise, so the noise
+  // is scaled by 1.6 to make its size fit as well.)
+  Scenario scenario = BuiltinScenario("paper-fixed-camera");
+  scenario.correlated_depth = false;
+  scenario.fast_quantize_depth = false;
+  scenario.fast_depth_points = 20000;
+  scenario.depth_noise_factor = 1.6;
+  std::mt19937 rng(11);
+  SimTruth truth;
+  const Observations obs = SimulateObservations(scenario, rng, &truth);
+  const Calibration cal = CalibrateObservations(obs);
+  ReportOptions options;
+  options.include_advice = false;
+  const UncertaintyReport r =
+      BuildUncertaintyReport(Session{}, obs, cal, options);
+  ASSERT_FALSE(r.depth_patterns.empty());
+  for (const auto& t : r.depth_patterns) EXPECT_TRUE(t.pass) << t.finding;
+  bool said = false;
+  for (const auto& v : r.verdicts)
+    said |= v.find("Depth residuals match the declared noise") == 0;
+  EXPECT_TRUE(said);
+  for (const auto& v : r.verdicts)
+    if (!said) std::printf("%s\n", v.c_str());
+  // Smaller than declared: the size is reported, the structure still
+  // tested, and "match" not said.
+  scenario.depth_noise_factor = 1.0;
+  std::mt19937 rng1(11);
+  const Observations obs1 = SimulateObservations(scenario, rng1, &truth);
+  const UncertaintyReport r1 = BuildUncertaintyReport(
+      Session{}, obs1, CalibrateObservations(obs1), options);
+  bool small = false;
+  for (const auto& v : r1.verdicts) {
+    EXPECT_EQ(v.find("Depth residuals match"), std::string::npos) << v;
+    small |=
+        v.find("Depth residuals are smaller than the declared noise") == 0 &&
+        v.find("no spatial structure in") != std::string::npos;
+  }
+  EXPECT_TRUE(small);
+  // The same session with the correlated field and quantisation does not.
+  scenario.correlated_depth = true;
+  scenario.fast_quantize_depth = true;
+  std::mt19937 rng2(11);
+  const Observations obs2 = SimulateObservations(scenario, rng2, &truth);
+  const UncertaintyReport r2 = BuildUncertaintyReport(
+      Session{}, obs2, CalibrateObservations(obs2), options);
+  size_t failed = 0;
+  for (const auto& t : r2.depth_patterns) failed += !t.pass;
+  EXPECT_GT(failed, 0u);
+}
+
+TEST(ReportTool, ToleranceFlagDecidesTheBoxAndRejectsNonPositive) {
+  if (!fs::exists(Tool("uncertainty-report")))
+    GTEST_SKIP() << "build uncertainty-report first";
+  const ReportRun& run = Report("paper-fixed-camera");
+  TempDir dir;
+  SaveCalibration(run.cal, dir.path() / "cal.yaml");
+  const std::string base =
+      Tool("uncertainty-report").string() + " --session " +
+      DatasetDir("paper-fixed-camera").string() + " --calibration " +
+      (dir.path() / "cal.yaml").string() + " --advice=false --force";
+  const fs::path html = dir.path() / "report.html";
+  const fs::path log = dir.path() / "stderr.txt";
+  // Shell() discards the output; the group keeps stderr in the log.
+  auto run_logged = [&](const std::string& flags) {
+    return Shell("{ " + base + " --output " + html.string() + " " + flags +
+                 " 2>" + log.string() + "; }");
+  };
+  ASSERT_EQ(run_logged("--tolerance-mm 0.1"), 0);
+  const std::string box = Section(ReadFile(html), "tolerance");
+  EXPECT_NE(box.find("Tolerance 0.10 mm"), std::string::npos);
+  EXPECT_NE(box.find("<b>FAIL</b>"), std::string::npos);
+  EXPECT_EQ(box.find("<b>PASS</b>"), std::string::npos);
+  EXPECT_NE(ReadFile(log).find("FAIL PSM1<->PSM2 (point transfer): 95% bound "),
+            std::string::npos);
+  ASSERT_EQ(run_logged("--session_fingerprint abc"), 0);
+  EXPECT_NE(Section(ReadFile(html), "tolerance").find("Tolerance 2.00 mm"),
+            std::string::npos);
+  EXPECT_NE(ReadFile(html).find("session fingerprint <b>abc</b>"),
+            std::string::npos);
+  EXPECT_NE(ReadFile(log).find("PASS PSM1<->PSM2"), std::string::npos);
+  EXPECT_EQ(run_logged("--tolerance-mm 0"), 2);
+  EXPECT_NE(ReadFile(log).find("--tolerance-mm"), std::string::npos);
 }
 
 }  // namespace

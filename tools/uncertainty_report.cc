@@ -5,7 +5,8 @@
 //   uncertainty-report --session DIR --calibration FILE --output report.html
 //                      [--overlay overlay.png] [--force]
 //                      [--allow_output_in_session] [--advice=false]
-//                      [--overlay_view N]
+//                      [--overlay_view N] [--tolerance-mm 2]
+//                      [--session_fingerprint TEXT]
 //
 // The overlay defaults to the report's name with .png. Both outputs are
 // checked before any work (an existing file needs --force, the session
@@ -13,6 +14,8 @@
 // written atomically. Exit codes: docs/tools.md, via RunToolMain.
 #include <gflags/gflags.h>
 
+#include <cmath>
+#include <cstdio>
 #include <filesystem>
 #include <iostream>
 #include <string>
@@ -37,6 +40,12 @@ DEFINE_bool(allow_output_in_session, false,
             "allow writing the outputs inside the session folder");
 DEFINE_bool(advice, true, "estimate which extra observations help most");
 DEFINE_int32(overlay_view, -1, "view of the overlay (-1: first usable view)");
+DEFINE_double(tolerance_mm, 2.0,
+              "the verdict box's tolerance: PASS when a pair's 95% "
+              "point-transfer bound over the workspace is within it, mm");
+DEFINE_string(session_fingerprint, "",
+              "shown in the page's header when given (e.g. a hash of the "
+              "session's files)");
 
 namespace {
 
@@ -46,7 +55,8 @@ namespace fs = std::filesystem;
 const char kUsage[] =
     "uncertainty-report --session DIR --calibration FILE --output report.html "
     "[--overlay overlay.png] [--force] [--allow_output_in_session] "
-    "[--advice=false] [--overlay_view N]";
+    "[--advice=false] [--overlay_view N] [--tolerance-mm 2] "
+    "[--session_fingerprint TEXT]";
 
 fs::path Canonical(const fs::path& p) {
   std::error_code ec;
@@ -86,12 +96,17 @@ int Run(int argc, char** argv) {
     throw UsageError("--overlay_view " + std::to_string(FLAGS_overlay_view) +
                      ": the session has " +
                      std::to_string(session.views.size()) + " views");
+  if (!(FLAGS_tolerance_mm > 0) || !std::isfinite(FLAGS_tolerance_mm))
+    throw UsageError("--tolerance-mm " + std::to_string(FLAGS_tolerance_mm) +
+                     ": must be a positive number of mm");
   const Calibration calibration = LoadCalibration(FLAGS_calibration);
   const Observations obs = Observe(session);
   ReportOptions options;
   options.calibration_label = fs::path(FLAGS_calibration).filename().string();
   options.include_advice = FLAGS_advice;
   options.overlay_view = FLAGS_overlay_view;
+  options.tolerance_m = FLAGS_tolerance_mm * 1e-3;
+  options.session_fingerprint = FLAGS_session_fingerprint;
   const UncertaintyReport report =
       BuildUncertaintyReport(session, obs, calibration, options);
   // The overlay first: the page embeds it, and a page without its PNG
@@ -105,6 +120,14 @@ int Run(int argc, char** argv) {
               << "\n";
   else
     std::cerr << "wrote " << output.string() << " (no camera: no overlay)\n";
+  for (const auto& t : report.tolerance) {
+    char line[256];
+    std::snprintf(line, sizeof(line),
+                  "  %s %s (%s): 95%% bound %.2f mm %s %.2f mm\n",
+                  t.pass ? "PASS" : "FAIL", t.pair.c_str(), t.what.c_str(),
+                  t.bound_m * 1e3, t.pass ? "<=" : ">", t.tolerance_m * 1e3);
+    std::cerr << line;
+  }
   for (const auto& v : report.verdicts) std::cerr << "  " << v << "\n";
   return kExitOk;
 }

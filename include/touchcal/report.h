@@ -4,12 +4,14 @@
 // (the paper's Fig. 3). See docs/reports.md.
 #pragma once
 
+#include <cmath>
 #include <opencv2/core.hpp>
 #include <optional>
 #include <string>
 #include <vector>
 
 #include "touchcal/calibration.h"
+#include "touchcal/compare.h"
 #include "touchcal/geometry.h"
 #include "touchcal/observations.h"
 #include "touchcal/refine.h"
@@ -110,9 +112,65 @@ std::vector<AdviceItem> AdviseObservations(const Observations& obs,
 cv::Mat RenderOverlay(const Session& session, const Observations& obs,
                       const Calibration& calibration, size_t view_index);
 
+// Spatial structure of one view's depth residuals against the noise model.
+// Moran's I of the whitened residuals z_i = residual_i / sigma_i with binary
+// weights w_ij = 1 for the pairs of points within radius_px of each other
+// in the image (i != j):
+//     I = n / W * sum_ij w_ij (z_i - m)(z_j - m) / sum_i (z_i - m)^2,
+// W = sum_ij w_ij, m the mean of z. Under independent residuals (what the
+// noise model declares) E[I] = -1 / (n - 1), and Var[I] is the normal-
+// approximation variance
+//     (n^2 S1 - n S2 + 3 W^2) / ((n^2 - 1) W^2) - E[I]^2,
+// S1 = 1/2 sum_ij (w_ij + w_ji)^2, S2 = sum_i (w_i. + w_.i)^2; z = (I - E[I])
+// / sqrt(Var[I]). Waves, a residual tilt or quantisation steps make nearby
+// residuals alike (z >> 0); |z| <= z_limit passes.
+struct DepthPatternTest {
+  size_t view = 0;
+  size_t points = 0;           // n
+  double neighbour_pairs = 0;  // W / 2
+  double radius_px = 0;
+  double morans_i = std::nan("");
+  double expected = std::nan("");  // E[I] under independence
+  double z = std::nan("");
+  double z_limit = 3;
+  bool tested = false;  // false: fewer than 10 points or no neighbour pair
+  bool pass = false;    // tested and |z| <= z_limit
+  std::string finding;  // in words, e.g. "spatially correlated (Moran's ..."
+};
+DepthPatternTest TestDepthPattern(const DepthResiduals& depth,
+                                  double radius_px = 2.0, double z_limit = 3.0);
+
+// Can I use it: the 95% bound of the point-transfer error over the workspace
+// (WorkspacePoints(), TransferBounds: the 95% quantile of the per-point
+// error over the points and 500 draws of the covariance) against a
+// tolerance, per arm pair, per camera<->arm pair (a fixed camera), and the
+// hand-eye of a camera on an arm (first view).
+struct ToleranceVerdict {
+  std::string pair;  // "PSM1<->PSM2", "PSM1<->camera", "ECM_tip<->camera"
+  // "point transfer", "camera to arm", "hand-eye (first view)"
+  std::string what;
+  double rms_m = 0;        // RMS point-transfer error, m
+  double bound_m = 0;      // 95% bound, m
+  double tolerance_m = 0;  // m
+  bool pass = false;       // bound_m <= tolerance_m
+};
+
 struct ReportOptions {
   std::string title;              // default: from the session name
   std::string calibration_label;  // e.g. the calibration file name
+  // The decision of the verdict box: the 95% point-transfer bound of every
+  // pair against this, m. Default: the seed paper's 2 mm in-plane figure.
+  double tolerance_m = 0.002;
+  // Shown in the header when non-empty (a hook for a fingerprint of the
+  // session the calibration was made from; the report computes none).
+  std::string session_fingerprint;
+  // Depth pattern test (TestDepthPattern): neighbour radius and |z| limit.
+  double depth_pattern_radius_px = 2.0;
+  double depth_pattern_z_limit = 3.0;
+  // Outlier rows listed before "... and N more".
+  int max_outliers_listed = 20;
+  // The header's date; empty: now (UTC, ISO 8601).
+  std::string date;
   AdviceOptions advice;
   bool include_advice = true;
   double outlier_threshold_sigmas = 4.0;
@@ -125,6 +183,8 @@ struct UncertaintyReport {
   std::string html;
   cv::Mat overlay;  // empty without camera
   std::vector<std::string> verdicts;
+  std::vector<ToleranceVerdict> tolerance;  // the verdict box, in its order
+  std::vector<DepthPatternTest> depth_patterns;  // per view with depth
   std::vector<WeakDirection> weak_directions;
   std::vector<AdviceItem> advice;
   std::vector<std::string> sections;  // ids of the sections written
