@@ -354,7 +354,7 @@ TEST(ExcludeTouches, LeavingOutTheMisTouchUndoesItsBias) {
   sc.arms[0].outliers = 1;
   sc.arms[0].outlier_size = 8e-3;
   PipelineOptions plain;
-  plain.refine.loss = "none";
+  plain.refine.loss = Loss::kNone;
   const int trials = 20;
   double ms_with = 0, ms_without = 0;
   std::mt19937 rng(32);

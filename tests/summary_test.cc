@@ -50,7 +50,7 @@ ResidualGroup Group(const std::string& name, double variance_factor) {
 Calibration ClosedForm() {
   Calibration cal;
   cal.method = "closed-form";
-  cal.status = "closed-form";
+  cal.status = SolveStatus::kDirect;
   cal.Set({"board", "PSM1", Rigid3::Identity(), std::nullopt});
   cal.residuals = {Group("touch PSM1", 1.25), Group("touch PSM2", 0.71)};
   return cal;
@@ -64,11 +64,13 @@ TEST(FormatSummary, StatusEqualToTheMethodIsNotRepeated) {
 TEST(FormatSummary, StatusStartingWithTheMethodDropsTheRepeat) {
   Calibration cal = ClosedForm();
   cal.method = "opencv-park";
-  cal.status = "opencv-park: T_ECM_tip_camera by OpenCV (park)";
+  cal.status = SolveStatus::kDirect;
+  cal.status_detail = "T_ECM_tip_camera by OpenCV (park)";
   EXPECT_EQ(Lines(FormatSummary(cal)).at(0),
             "method: opencv-park (T_ECM_tip_camera by OpenCV (park))");
   cal.method = "refined";
-  cal.status = "converged";
+  cal.status = SolveStatus::kConverged;
+  cal.status_detail.clear();
   EXPECT_EQ(Lines(FormatSummary(cal)).at(0), "method: refined (converged)");
 }
 
@@ -145,22 +147,27 @@ TEST(SeedResiduals, HandEyeMethodsReportTheCarryingArmsTouches) {
   const Observations obs = Observe(session);
   for (const char* method : {"opencv-park", "opencv-tsai", "closed-form"}) {
     PipelineOptions options;
-    options.method = method;
+    options.method = ParseMethod(method);
     const Calibration cal = CalibrateObservations(obs, options);
+    // The one residual model: every touch of every arm with a board pose,
+    // the carrying arm's included, in the touch group.
+    int expected = 0;
     for (const auto& arm : obs.arms) {
       if (arm.touches.empty() || !cal.Find("board", arm.name)) continue;
-      bool found = false;
-      for (const auto& g : cal.residuals) {
-        if (g.name == "touch " + arm.name) {
-          found = true;
-          EXPECT_GT(g.count, 0);
-          EXPECT_GT(g.rms, 0);
-        }
-      }
-      EXPECT_TRUE(found) << method << ": no residuals for " << arm.name;
-      EXPECT_NE(FormatSummary(cal).find("touch " + arm.name),
-                std::string::npos);
+      for (const auto& t : arm.touches)
+        expected += (t.is_top && !(obs.board.top && obs.board.top->xyz)) ? 0 : 3;
     }
+    EXPECT_GT(expected, 0);
+    bool found = false;
+    for (const auto& g : cal.residuals) {
+      if (g.name != "touch") continue;
+      found = true;
+      EXPECT_EQ(g.count, expected) << method;
+      EXPECT_GT(g.rms, 0);
+    }
+    EXPECT_TRUE(found) << method;
+    EXPECT_GT(cal.variance_factor, 0) << method;
+    EXPECT_NE(FormatSummary(cal).find("overall chi2/dof"), std::string::npos) << method;
   }
 }
 

@@ -687,7 +687,7 @@ UncertaintyReport BuildUncertaintyReport(const Session& session,
                     rig.carrier.c_str(), b.rms * kMm, b.q95 * kMm);
       verdicts.push_back(buf);
       ToleranceVerdict tv;
-      tv.pair = obs.camera->mount + "_tip<->camera";
+      tv.pair = rig.CarrierTip() + "<->camera";
       tv.what = "hand-eye (first view)";
       tv.rms_m = b.rms;
       tv.bound_m = b.q95;

@@ -12,6 +12,7 @@
 
 #include "src/analysis/report_internal.h"
 #include "touchcal/metrics.h"
+#include "touchcal/rig.h"
 #include "touchcal/png_io.h"
 #include "touchcal/version.h"
 
@@ -91,12 +92,14 @@ void WriteReportHtml(const Session& session, const Observations& obs,
     << "</head>\n<body>\n<h1>" << Esc(title) << "</h1>\n";
   h << "<p class=\"small\">Calibration: " << Esc(options.calibration_label)
     << " &middot; method <b>" << Esc(cal.method) << "</b>"
-    << (cal.status.empty() ? "" : " (" + Esc(cal.status) + ")") << " &middot; "
+    << (cal.status == SolveStatus::kNone
+            ? std::string()
+            : " (" + Esc(SolveStatusName(cal.status)) +
+                  (cal.status_detail.empty() ? "" : ": " + Esc(cal.status_detail)) + ")")
+    << " &middot; "
     << obs.arms.size() << " arms, " << obs.views.size() << " views"
-    << (obs.camera ? ", camera " + Esc(obs.camera->mount == "fixed"
-                                           ? std::string("fixed")
-                                           : "on " + obs.camera->mount)
-                   : "")
+    << ", " << MountName(Rig::Of(obs).mount)
+    << (Rig::Of(obs).HasArmLink() ? " (" + Esc(Rig::Of(obs).carrier) + ")" : std::string())
     << ". Units: mm and degrees; files are in metres. 1-sigma values are RMS "
        "errors predicted by the covariance; 95% bounds from "
     << kDraws << " draws of it.</p>\n";
@@ -417,8 +420,9 @@ void WriteReportHtml(const Session& session, const Observations& obs,
                             p.T_b_board);
     ++heatmaps;
   }
-  if (obs.camera && !obs.camera->IsFixed()) {
-    const auto* eye = cal.Find(obs.camera->mount + "_tip", "camera");
+  if (const Rig rig = Rig::Of(obs); rig.mount == Mount::kCameraOnArm) {
+    const FramePair frames = rig.CameraFrames();
+    const auto* eye = cal.Find(frames.parent, frames.child);
     const auto T_camera_board = FrameFromBoard(obs, cal, "camera");
     if (eye && eye->covariance && T_camera_board) {
       h << SvgTransferHeatMap(

@@ -80,10 +80,11 @@ std::string Line(const TransformEstimate& t, const Calibration& cal,
 std::string FormatSummary(const Calibration& cal) {
   std::ostringstream os;
   os << "method: " << cal.method;
-  if (cal.status != SolveStatus::kNone) os << " (" << SolveStatusName(cal.status);
-  if (!cal.status_detail.empty())
-    os << (cal.status != SolveStatus::kNone ? ": " : " (") << cal.status_detail;
-  if (cal.status != SolveStatus::kNone || !cal.status_detail.empty()) os << ")";
+  // A direct method's status is the method itself: only its detail is news.
+  const bool named = cal.status != SolveStatus::kNone && cal.status != SolveStatus::kDirect;
+  if (named) os << " (" << SolveStatusName(cal.status);
+  if (!cal.status_detail.empty()) os << (named ? ": " : " (") << cal.status_detail;
+  if (named || !cal.status_detail.empty()) os << ")";
   os << "\n";
   os << "transforms (T_parent_child; 1-sigma over translation norm and "
         "rotation angle):\n"
