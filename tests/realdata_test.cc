@@ -14,6 +14,8 @@
 #include "touchcal/marker_detection.h"
 #include "touchcal/observations.h"
 #include "touchcal/pipeline.h"
+#include "touchcal/report.h"
+#include "touchcal/residuals.h"
 #include "touchcal/summary.h"
 
 namespace touchcal {
@@ -199,6 +201,69 @@ TEST(RealData, IndustrialCalibrationCharucoTargetOnArm) {
   EXPECT_LT(their_metric, 1.5);
   EXPECT_LT(exact_mm, 6.0);
   EXPECT_LT(exact_deg, 1.5);
+}
+
+// The one residual model on real data: the residuals that compare and the
+// report compute from the calibration file are the refinement's own (the
+// file's noise model and per-view arm-pose errors included), so that the
+// report does not condemn a good calibration (before: corner chi2/dof
+// 226.48 and 409 "outliers" against 1.065 in the file).
+TEST(RealData, VispReportStatesTheRefinementsResiduals) {
+  REQUIRE_REALDATA("visp-eye-in-hand");
+  TempDir dir;
+  const Session session = Import("visp", "visp-eye-in-hand", "camera-on-arm", dir);
+  const Observations obs = Observe(session);
+  const Calibration refined = CalibrateSession(session);
+  ASSERT_EQ(refined.status, SolveStatus::kConverged);
+  ASSERT_TRUE(refined.noise && refined.noise->estimated);
+  // Through the file, as the tools read it.
+  const Calibration cal = CalibrationFromYaml(CalibrationToYaml(refined));
+  const ResidualSet set = EvaluateResiduals(obs, cal);
+  for (const ResidualGroup& g : refined.residuals) {
+    const ResidualGroup* mine = set.Group(g.name);
+    ASSERT_NE(mine, nullptr) << g.name;
+    EXPECT_EQ(mine->count, g.count) << g.name;
+    EXPECT_NEAR(mine->rms, g.rms, 1e-4 * std::max(1.0, g.rms)) << g.name;
+    EXPECT_NEAR(mine->variance_factor, g.variance_factor, 1e-3) << g.name;
+  }
+  const ResidualGroup* corner = set.Group("corner");
+  ASSERT_NE(corner, nullptr);
+  double file_corner = 0;
+  for (const ResidualGroup& g : refined.residuals)
+    if (g.name == "corner") file_corner = g.variance_factor;
+  std::printf("visp corner chi2/dof %.3f (file %.3f), rms %.3f px, outliers %zu\n",
+              corner->variance_factor, file_corner, corner->rms, set.outliers.size());
+  EXPECT_GT(corner->variance_factor, 0.5);
+  EXPECT_LT(corner->variance_factor, 2.0);
+  EXPECT_EQ(set.outliers.size(), refined.outliers.size());
+  EXPECT_LT(set.outliers.size(), 5u);
+  // The page says the same.
+  ReportOptions options;
+  options.include_advice = false;
+  const UncertaintyReport report = BuildUncertaintyReport(session, obs, cal, options);
+  EXPECT_EQ(report.html.find("optimistic by"), std::string::npos);
+  EXPECT_EQ(report.html.find("re-record them"), std::string::npos);
+}
+
+// A wrong --mount is not hidden behind "converged": eye-in-hand data
+// imported as target-on-arm need arm-pose errors of tens of mm to fit
+// (before: "converged, chi2/dof 1.05" with the only hint "arm pose 1-sigma
+// 79.6 mm, 19 deg").
+TEST(RealData, WrongMountIsNamedInAWarning) {
+  REQUIRE_REALDATA("visp-eye-in-hand");
+  TempDir dir;
+  const Session wrong = Import("visp", "visp-eye-in-hand", "target-on-arm", dir);
+  const Calibration result = CalibrateSession(wrong);
+  bool named = false;
+  for (const auto& w : result.warnings)
+    named |= w.find("implausible chain") != std::string::npos &&
+             w.find("wrong mount") != std::string::npos &&
+             w.find("camera-on-arm") != std::string::npos;
+  EXPECT_TRUE(named) << FormatSummary(result);
+  TempDir right_dir;
+  const Session right = Import("visp", "visp-eye-in-hand", "camera-on-arm", right_dir);
+  for (const auto& w : CalibrateSession(right).warnings)
+    EXPECT_EQ(w.find("implausible chain"), std::string::npos) << w;
 }
 
 }  // namespace

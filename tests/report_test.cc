@@ -901,14 +901,60 @@ TEST(ReportTool, ToleranceFlagDecidesTheBoxAndRejectsNonPositive) {
   EXPECT_EQ(box.find("<b>PASS</b>"), std::string::npos);
   EXPECT_NE(ReadFile(log).find("FAIL PSM1<->PSM2 (point transfer): 95% bound "),
             std::string::npos);
-  ASSERT_EQ(run_logged("--session_fingerprint abc"), 0);
+  ASSERT_EQ(run_logged(""), 0);
   EXPECT_NE(Section(ReadFile(html), "tolerance").find("Tolerance 2.00 mm"),
             std::string::npos);
-  EXPECT_NE(ReadFile(html).find("session fingerprint <b>abc</b>"),
+  const std::string fingerprint =
+      SessionFingerprint(LoadSession(DatasetDir("paper-fixed-camera")));
+  EXPECT_NE(ReadFile(html).find("session fingerprint <b>" + fingerprint + "</b>"),
             std::string::npos);
   EXPECT_NE(ReadFile(log).find("PASS PSM1<->PSM2"), std::string::npos);
   EXPECT_EQ(run_logged("--tolerance-mm 0"), 2);
   EXPECT_NE(ReadFile(log).find("--tolerance-mm"), std::string::npos);
+}
+
+// A calibration of another session is refused (exit 3, naming both), by
+// the report and by compare-calibrations, unless --force, which warns.
+TEST(ReportTool, AnotherSessionsCalibrationIsRefusedUnlessForced) {
+  if (!fs::exists(Tool("uncertainty-report")) || !fs::exists(Tool("compare-calibrations")))
+    GTEST_SKIP() << "build uncertainty-report and compare-calibrations first";
+  const ReportRun& run = Report("paper-fixed-camera");
+  TempDir dir;
+  Calibration other = run.cal;
+  other.session_fingerprint = SessionFingerprint(LoadSession(DatasetDir("ecm-mounted")));
+  const fs::path file = dir.path() / "other.yaml";
+  SaveCalibration(other, file);
+  Calibration mine = run.cal;
+  mine.session_fingerprint = SessionFingerprint(LoadSession(DatasetDir("paper-fixed-camera")));
+  const fs::path mine_file = dir.path() / "mine.yaml";
+  SaveCalibration(mine, mine_file);
+  const fs::path log = dir.path() / "stderr.txt";
+  const std::string session = DatasetDir("paper-fixed-camera").string();
+  auto report = [&](const fs::path& cal, const std::string& flags) {
+    return Shell("{ " + Tool("uncertainty-report").string() + " --session " + session +
+                 " --calibration " + cal.string() + " --advice=false --output " +
+                 (dir.path() / "r.html").string() + " " + flags + " 2>" + log.string() + "; }");
+  };
+  EXPECT_EQ(report(file, ""), 3);
+  const std::string refused = ReadFile(log);
+  EXPECT_NE(refused.find(file.string()), std::string::npos) << refused;
+  EXPECT_NE(refused.find("another session"), std::string::npos) << refused;
+  EXPECT_NE(refused.find(session), std::string::npos) << refused;
+  EXPECT_NE(refused.find(other.session_fingerprint), std::string::npos) << refused;
+  EXPECT_FALSE(fs::exists(dir.path() / "r.html"));
+  EXPECT_EQ(report(file, "--force"), 0);
+  EXPECT_NE(ReadFile(log).find("compared anyway"), std::string::npos);
+  EXPECT_EQ(report(mine_file, "--force"), 0);
+  EXPECT_EQ(ReadFile(log).find("another session"), std::string::npos);
+  auto compare = [&](const std::string& flags) {
+    return Shell("{ " + Tool("compare-calibrations").string() + " --session " + session +
+                 " --calibrations " + file.string() +
+                 " --methods none --cross_validation=false --draws 50 --format csv " + flags +
+                 " >/dev/null 2>" + log.string() + "; }");
+  };
+  EXPECT_EQ(compare(""), 3);
+  EXPECT_NE(ReadFile(log).find("another session"), std::string::npos) << ReadFile(log);
+  EXPECT_EQ(compare("--force"), 0) << ReadFile(log);
 }
 
 }  // namespace

@@ -13,6 +13,7 @@
 #include <cstdlib>
 #include <filesystem>
 #include <fstream>
+#include <iterator>
 #include <functional>
 #include <iostream>
 #include <map>
@@ -1085,6 +1086,38 @@ TEST(ObserveArms, MeansIndicesAndTop) {
 
   s.arms[1].touches[0].dot = 99;
   EXPECT_THROW(ObserveArms(s), InputError);
+}
+
+// The fingerprint of a session: what the observations are made of, not its
+// name or folder.
+TEST(SessionFingerprint, ChangesWithTheDataNotWithTheName) {
+  const fs::path src = fs::path(TOUCHCAL_SOURCE_DIR) / "datasets" / "paper-fixed-camera";
+  TempDir dir;
+  fs::copy(src, dir.path() / "s", fs::copy_options::recursive);
+  const Session a = LoadSession(dir.path() / "s");
+  const std::string fa = SessionFingerprint(a);
+  EXPECT_EQ(fa.rfind("fnv1a64:", 0), 0u) << fa;
+  EXPECT_EQ(fa.size(), 8u + 16u);
+  EXPECT_EQ(SessionFingerprint(LoadSession(src)), fa);  // the folder does not matter
+  Session renamed = a;
+  renamed.name = "another name";
+  EXPECT_EQ(SessionFingerprint(renamed), fa);
+  Session touched = a;
+  touched.arms[0].touches[0].samples[0].x() += 1e-6;
+  EXPECT_NE(SessionFingerprint(touched), fa);
+  // One byte of one image.
+  const fs::path image = dir.path() / "s" / a.views[0].color;
+  std::string bytes;
+  {
+    std::ifstream in(image, std::ios::binary);
+    bytes.assign(std::istreambuf_iterator<char>(in), {});
+  }
+  bytes[bytes.size() / 2] ^= 1;
+  {
+    std::ofstream out(image, std::ios::binary | std::ios::trunc);
+    out << bytes;
+  }
+  EXPECT_NE(SessionFingerprint(a), fa);
 }
 
 }  // namespace

@@ -23,6 +23,7 @@
 #include <string>
 #include <vector>
 
+#include "touchcal/pipeline.h"
 #include "touchcal/calibration.h"
 #include "touchcal/compare.h"
 #include "touchcal/errors.h"
@@ -43,7 +44,9 @@ DEFINE_string(calibrations, "",
               "addition to --methods)");
 DEFINE_string(format, "table", "table, csv, json or markdown");
 DEFINE_string(output, "", "file to write (default: stdout)");
-DEFINE_bool(force, false, "overwrite an existing output file");
+DEFINE_bool(force, false,
+            "overwrite an existing output file; also compare --calibrations whose "
+            "session fingerprint is not this session's (with a warning)");
 DEFINE_bool(allow_output_in_session, false,
             "allow writing the output inside the session folder");
 DEFINE_bool(cross_validation, true,
@@ -105,9 +108,8 @@ int Run(int argc, char** argv) {
                      "' is not a format; expected table, csv, json or "
                      "markdown");
   }
-  if (FLAGS_output.empty() && FLAGS_force) {
-    throw UsageError("--force without --output: nothing to overwrite");
-  }
+  // (--force without --output only lets --calibrations of another session
+  // through.)
   if (FLAGS_draws < 10) {
     throw UsageError("--draws: expected at least 10");
   }
@@ -150,9 +152,13 @@ int Run(int argc, char** argv) {
   }
 
   CompareOptions options;
-  for (const auto& file : files)
-    options.calibrations.push_back(
-        {fs::path(file).filename().string(), LoadCalibration(file)});
+  for (const auto& file : files) {
+    Calibration cal = LoadCalibration(file);
+    // Never judge a calibration against another session's data.
+    const std::string mismatch = CheckSessionFingerprint(session, cal, file, FLAGS_force);
+    if (!mismatch.empty()) std::cerr << "compare-calibrations: warning: " << mismatch << "\n";
+    options.calibrations.push_back({fs::path(file).filename().string(), std::move(cal)});
+  }
   if (!FLAGS_truth.empty()) options.truth = LoadCalibration(FLAGS_truth);
   options.cross_validation = FLAGS_cross_validation;
   options.draws = FLAGS_draws;

@@ -151,7 +151,8 @@ int Run(int argc, char** argv) {
   options.refine.estimate_noise = FLAGS_estimate_noise;
   Observations obs = Observe(session, options.observe);
   if (!exclude.empty()) ExcludeTouches(&obs, exclude);
-  const Calibration calibration = CalibrateObservations(obs, options);
+  Calibration calibration = CalibrateObservations(obs, options);
+  calibration.session_fingerprint = SessionFingerprint(session);
   if (!FLAGS_quiet) std::cerr << FormatSummary(calibration);
   if (FLAGS_output.empty()) {
     std::cout << CalibrationToYaml(calibration) << std::flush;

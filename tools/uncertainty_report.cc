@@ -6,7 +6,6 @@
 //                      [--overlay overlay.png] [--force]
 //                      [--allow_output_in_session] [--advice=false]
 //                      [--overlay_view N] [--tolerance-mm 2]
-//                      [--session_fingerprint TEXT]
 //
 // The overlay defaults to the report's name with .png. Both outputs are
 // checked before any work (an existing file needs --force, the session
@@ -21,6 +20,7 @@
 #include <string>
 #include <vector>
 
+#include "touchcal/pipeline.h"
 #include "touchcal/calibration.h"
 #include "touchcal/errors.h"
 #include "touchcal/file_util.h"
@@ -35,7 +35,9 @@ DEFINE_string(calibration, "", "calibration file (touchcal-calibration/1)");
 DEFINE_string(output, "", "HTML file to write");
 DEFINE_string(overlay, "",
               "overlay PNG to write (default: the output with .png)");
-DEFINE_bool(force, false, "overwrite existing outputs");
+DEFINE_bool(force, false,
+            "overwrite existing outputs; also report on a calibration whose session "
+            "fingerprint is not this session's (with a warning)");
 DEFINE_bool(allow_output_in_session, false,
             "allow writing the outputs inside the session folder");
 DEFINE_bool(advice, true, "estimate which extra observations help most");
@@ -43,9 +45,6 @@ DEFINE_int32(overlay_view, -1, "view of the overlay (-1: first usable view)");
 DEFINE_double(tolerance_mm, 2.0,
               "the verdict box's tolerance: PASS when a pair's 95% "
               "point-transfer bound over the workspace is within it, mm");
-DEFINE_string(session_fingerprint, "",
-              "shown in the page's header when given (e.g. a hash of the "
-              "session's files)");
 
 namespace {
 
@@ -55,8 +54,7 @@ namespace fs = std::filesystem;
 const char kUsage[] =
     "uncertainty-report --session DIR --calibration FILE --output report.html "
     "[--overlay overlay.png] [--force] [--allow_output_in_session] "
-    "[--advice=false] [--overlay_view N] [--tolerance-mm 2] "
-    "[--session_fingerprint TEXT]";
+    "[--advice=false] [--overlay_view N] [--tolerance-mm 2]";
 
 fs::path Canonical(const fs::path& p) {
   std::error_code ec;
@@ -100,13 +98,17 @@ int Run(int argc, char** argv) {
     throw UsageError("--tolerance-mm " + std::to_string(FLAGS_tolerance_mm) +
                      ": must be a positive number of mm");
   const Calibration calibration = LoadCalibration(FLAGS_calibration);
+  // Never judge a calibration against another session's data.
+  const std::string mismatch =
+      CheckSessionFingerprint(session, calibration, FLAGS_calibration, FLAGS_force);
+  if (!mismatch.empty()) std::cerr << "uncertainty-report: warning: " << mismatch << "\n";
   const Observations obs = Observe(session);
   ReportOptions options;
   options.calibration_label = fs::path(FLAGS_calibration).filename().string();
   options.include_advice = FLAGS_advice;
   options.overlay_view = FLAGS_overlay_view;
   options.tolerance_m = FLAGS_tolerance_mm * 1e-3;
-  options.session_fingerprint = FLAGS_session_fingerprint;
+  options.session_fingerprint = SessionFingerprint(session);
   const UncertaintyReport report =
       BuildUncertaintyReport(session, obs, calibration, options);
   // The overlay first: the page embeds it, and a page without its PNG

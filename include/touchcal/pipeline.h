@@ -24,6 +24,15 @@ struct PipelineOptions {
 // residual model (residuals.h).
 Calibration CalibrateSession(const Session& session,
                              const PipelineOptions& options = {});
+// Is calibration (read from calibration_file) a result of this session?
+// Compares Calibration::session_fingerprint with SessionFingerprint(session).
+// A mismatch is an InputError naming both files and both fingerprints
+// (exit 3) unless force, when it comes back as a warning; a calibration that
+// states no fingerprint (written by an older touchcal or by hand) comes back
+// as a warning too. Empty when they match.
+std::string CheckSessionFingerprint(const Session& session, const Calibration& calibration,
+                                    const std::string& calibration_file, bool force);
+
 Calibration CalibrateObservations(const Observations& obs,
                                   const PipelineOptions& options = {});
 
