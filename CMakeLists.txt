@@ -148,6 +148,18 @@ if(TOUCHCAL_BUILD_TESTS)
   enable_testing()
   find_package(GTest REQUIRED)
   include(GoogleTest)
+  # Test executables whose tests share an expensive fixture (a whole dataset
+  # calibrated once per process) run as one ctest test each, so that the
+  # fixture is computed once rather than once per test.
+  set(TOUCHCAL_WHOLE_BINARY_TESTS compare_test report_test)
+  # Label `slow`: Monte-Carlo studies, whole-dataset and tool-level runs.
+  # They run in the Release suite only; the sanitizer suite (scripts/
+  # test-sanitized) runs every other test executable (docs/robustness.md).
+  set(TOUCHCAL_SLOW_TESTS
+      arm_chain_test study_test compare_test report_test accuracy_docs_test
+      doc_commands_test tool_runs_test render_test datasets_accuracy_test
+      simulator_test target_test tool_cli_test realdata_test)
+  set(TOUCHCAL_FAST_TEST_BINARIES "")
   # touchcal_add_test(<name> <source>): one GoogleTest executable per file.
   function(touchcal_add_test name src)
     add_executable(${name} ${src})
@@ -157,13 +169,28 @@ if(TOUCHCAL_BUILD_TESTS)
     target_compile_definitions(${name} PRIVATE
       TOUCHCAL_SOURCE_DIR="${CMAKE_CURRENT_SOURCE_DIR}"
       TOUCHCAL_BINARY_DIR="${CMAKE_BINARY_DIR}")
-    gtest_discover_tests(${name} DISCOVERY_TIMEOUT 60 PROPERTIES TIMEOUT 900)
+    set(labels unit)
+    if(name IN_LIST TOUCHCAL_SLOW_TESTS)
+      set(labels slow)
+    else()
+      set(TOUCHCAL_FAST_TEST_BINARIES ${TOUCHCAL_FAST_TEST_BINARIES} ${name} PARENT_SCOPE)
+    endif()
+    if(name IN_LIST TOUCHCAL_WHOLE_BINARY_TESTS)
+      add_test(NAME ${name} COMMAND ${name})
+      set_tests_properties(${name} PROPERTIES TIMEOUT 900 LABELS "${labels}")
+    else()
+      gtest_discover_tests(${name} DISCOVERY_TIMEOUT 60
+                           PROPERTIES TIMEOUT 900 LABELS "${labels}")
+    endif()
   endfunction()
   file(GLOB TOUCHCAL_TESTS CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/tests/*_test.cc)
   foreach(test_src ${TOUCHCAL_TESTS})
     get_filename_component(test_name ${test_src} NAME_WE)
     touchcal_add_test(${test_name} ${test_src})
   endforeach()
+  # The executables the sanitizer suite runs, each as one process.
+  string(REPLACE ";" "\n" fast_list "${TOUCHCAL_FAST_TEST_BINARIES}")
+  file(WRITE ${CMAKE_BINARY_DIR}/fast_test_binaries.txt "${fast_list}\n")
 endif()
 
 if(TOUCHCAL_BUILD_BENCHMARKS)
