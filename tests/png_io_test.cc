@@ -1,4 +1,4 @@
-// PNG codec of the library (src/png_io.cc): round trips of every supported
+// PNG codec of the library (src/io/png_io.cc): round trips of every supported
 // type, agreement with cv::imdecode(IMREAD_UNCHANGED) on PNGs of every colour
 // type and bit depth (written by cv::imencode, or by libpng directly for the
 // types OpenCV does not write: grey + alpha, palette, tRNS, 1/2/4-bit,

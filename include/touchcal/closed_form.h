@@ -41,7 +41,7 @@ void Fit2DRigid(const std::vector<Eigen::Vector2d>& a,
                 const std::vector<Eigen::Vector2d>& b, Eigen::Matrix2d* R,
                 Eigen::Vector2d* t);
 
-// Hand-eye baselines (src/hand_eye.cc) for a camera carried by an arm. Per
+// Hand-eye baselines (src/solve/hand_eye.cc) for a camera carried by an arm. Per
 // view: T_arm_tip[i] = T_<arm>_<arm>_tip and T_camera_board[i]. method:
 // "tsai", "park", "horaud", "andreff", "daniilidis" (cv::calibrateHandEye,
 // AX = XB; T_board_arm then follows from the chain averaged over views) or

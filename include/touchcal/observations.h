@@ -164,7 +164,7 @@ Observations Observe(const Session& session,
                      const ObserveOptions& options = {});
 
 // ---- Building blocks of Observe (also for the simulator's fast mode and
-// tests); implemented in src/observe.cc.
+// tests); implemented in src/frontend/observe.cc.
 
 // Radius of the board region used for depth: options.board_radius, or the
 // largest dot radius + 10 mm.

@@ -1,6 +1,6 @@
 // Plane fitting: least squares, PCL RANSAC for large clouds (depth), and an
 // exhaustive RANSAC for small point sets (touches). PCL stays inside
-// src/plane_fit.cc; this header only speaks Eigen.
+// src/frontend/plane_fit.cc; this header only speaks Eigen.
 #pragma once
 
 #include <Eigen/Core>

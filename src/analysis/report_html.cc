@@ -1,4 +1,4 @@
-// uncertainty-report's HTML page (src/report_html.h): one self-contained
+// uncertainty-report's HTML page (src/analysis/report_html.h): one self-contained
 // file, inline CSS and SVG (report_svg.cc), the overlay as a data: URI.
 #include "src/analysis/report_html.h"
 

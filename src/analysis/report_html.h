@@ -1,5 +1,5 @@
-// Between the analysis of uncertainty-report (src/report.cc) and its HTML
-// page (src/report_html.cc); internal.
+// Between the analysis of uncertainty-report (src/analysis/report.cc) and its HTML
+// page (src/analysis/report_html.cc); internal.
 #pragma once
 
 #include <cmath>

@@ -1,4 +1,4 @@
-// Shared between src/report.cc, src/report_html.cc and src/report_svg.cc
+// Shared between src/analysis/report.cc, src/analysis/report_html.cc and src/analysis/report_svg.cc
 // (internal).
 #pragma once
 

@@ -1,4 +1,4 @@
-// The inline SVG plots of uncertainty-report (src/report_internal.h).
+// The inline SVG plots of uncertainty-report (src/analysis/report_internal.h).
 #include <algorithm>
 #include <cmath>
 #include <cstdio>

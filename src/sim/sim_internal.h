@@ -1,5 +1,5 @@
-// Internals of the simulator shared by src/simulator.cc, src/scenario.cc and
-// src/render.cc (not installed). Tests may include it as "src/sim_internal.h".
+// Internals of the simulator shared by src/sim/simulator.cc, src/sim/scenario.cc and
+// src/sim/render.cc (not installed). Tests may include it as "src/sim/sim_internal.h".
 #pragma once
 
 #include <Eigen/Core>
