@@ -28,12 +28,6 @@ const fs::path kBin = fs::path(TOUCHCAL_BINARY_DIR) / "bin";
 const fs::path kSource = fs::path(TOUCHCAL_SOURCE_DIR);
 const fs::path kDatasets = kSource / "datasets";
 
-std::string ReadText(const fs::path& file) {
-  std::ifstream in(file, std::ios::binary);
-  std::ostringstream s;
-  s << in.rdbuf();
-  return s.str();
-}
 
 std::vector<std::string> Lines(const std::string& text) {
   std::vector<std::string> lines;
@@ -42,45 +36,6 @@ std::vector<std::string> Lines(const std::string& text) {
   return lines;
 }
 
-struct RunResult {
-  int code = -1;
-  std::string out;
-  std::string err;
-};
-
-// Runs bin/<tool> args... (no shell), stdout and stderr to files in scratch.
-RunResult RunBinary(const std::string& tool,
-                    const std::vector<std::string>& args,
-                    const fs::path& scratch) {
-  const fs::path out_file = scratch / ".stdout.txt";
-  const fs::path err_file = scratch / ".stderr.txt";
-  std::vector<std::string> argv_s = {(kBin / tool).string()};
-  argv_s.insert(argv_s.end(), args.begin(), args.end());
-  std::vector<char*> argv;
-  for (std::string& a : argv_s) argv.push_back(a.data());
-  argv.push_back(nullptr);
-  const pid_t pid = ::fork();
-  if (pid == 0) {
-    const int out =
-        ::open(out_file.c_str(), O_WRONLY | O_CREAT | O_TRUNC, 0644);
-    const int err =
-        ::open(err_file.c_str(), O_WRONLY | O_CREAT | O_TRUNC, 0644);
-    if (out < 0 || err < 0) ::_exit(126);
-    ::dup2(out, 1);
-    ::dup2(err, 2);
-    ::execv(argv[0], argv.data());
-    ::_exit(127);
-  }
-  RunResult r;
-  int status = 0;
-  if (pid < 0 || ::waitpid(pid, &status, 0) != pid) return r;
-  r.code = WIFEXITED(status) ? WEXITSTATUS(status) : 128 + WTERMSIG(status);
-  r.out = ReadText(out_file);
-  r.err = ReadText(err_file);
-  fs::remove(out_file);
-  fs::remove(err_file);
-  return r;
-}
 
 // Every tool built in bin/.
 std::vector<std::string> Tools() {
@@ -132,7 +87,7 @@ class ToolCliTest : public ::testing::Test {
   TempDir dir_;
   const fs::path& Scratch() const { return dir_.path(); }
   RunResult Tool(const std::string& tool, const std::vector<std::string>& a) {
-    return RunBinary(tool, a, Scratch());
+    return RunTool(tool, a, Scratch());
   }
 };
 

@@ -70,15 +70,6 @@ const char kUsage[] =
     "[--cross_validation=false] [--draws N] "
     "[--exclude ARM:DOT_ID|ARM:top[,...]]";
 
-std::vector<std::string> SplitList(const std::string& s) {
-  std::vector<std::string> out;
-  std::stringstream ss(s);
-  std::string item;
-  while (std::getline(ss, item, ','))
-    if (!item.empty()) out.push_back(item);
-  return out;
-}
-
 // The --exclude values (the flag may be repeated), parsed before any work.
 std::vector<TouchSelector> ExcludeSelectors(
     const std::vector<std::string>& values) {
@@ -116,7 +107,7 @@ int Run(int argc, char** argv) {
   // --methods none: no method, only the --calibrations files.
   const bool no_methods = FLAGS_methods == "none";
   const std::vector<std::string> methods =
-      no_methods ? std::vector<std::string>{} : SplitList(FLAGS_methods);
+      no_methods ? std::vector<std::string>{} : SplitFlagList(FLAGS_methods);
   const auto known = KnownMethods();
   for (const auto& m : methods) {
     if (m == "none") {
@@ -129,7 +120,7 @@ int Run(int argc, char** argv) {
                        "' is not a method; expected one of " + list);
     }
   }
-  const std::vector<std::string> files = SplitList(FLAGS_calibrations);
+  const std::vector<std::string> files = SplitFlagList(FLAGS_calibrations);
   if (no_methods && files.empty()) {
     throw UsageError(
         "--methods none leaves nothing to compare: give "

@@ -57,18 +57,9 @@ namespace {
 using namespace touchcal;
 using Clock = std::chrono::steady_clock;
 
-std::vector<std::string> SplitList(const std::string& s) {
-  std::vector<std::string> out;
-  std::stringstream ss(s);
-  std::string item;
-  while (std::getline(ss, item, ','))
-    if (!item.empty()) out.push_back(item);
-  return out;
-}
-
 std::vector<double> ParseValues(const std::string& s) {
   std::vector<double> values;
-  for (const std::string& item : SplitList(s)) {
+  for (const std::string& item : SplitFlagList(s)) {
     size_t used = 0;
     double v = 0;
     try {
@@ -165,7 +156,7 @@ int Run(int argc, char** argv) {
   // Refused outputs cost nothing: checked before the run.
   for (const std::string& out : {FLAGS_output, FLAGS_raw, FLAGS_csv})
     if (!out.empty()) CheckToolOutput(out, {}, FLAGS_force, false);
-  const std::vector<std::string> scenarios = SplitList(FLAGS_scenario);
+  const std::vector<std::string> scenarios = SplitFlagList(FLAGS_scenario);
   if (scenarios.empty())
     throw UsageError("--scenario: expected a name or a scenario file");
   const std::vector<double> values = ParseValues(FLAGS_values);
@@ -173,7 +164,7 @@ int Run(int argc, char** argv) {
                                     "refined", "all"};
   for (const std::string& m : HandEyeMethodNames())
     known.push_back("opencv-" + m);
-  for (const std::string& m : SplitList(FLAGS_methods))
+  for (const std::string& m : SplitFlagList(FLAGS_methods))
     if (std::find(known.begin(), known.end(), m) == known.end()) {
       std::string list;
       for (const std::string& k : known) list += (list.empty() ? "" : ", ") + k;
@@ -184,7 +175,7 @@ int Run(int argc, char** argv) {
   StudyOptions options;
   options.seeds = FLAGS_seeds;
   options.first_seed = static_cast<unsigned>(FLAGS_first_seed);
-  options.methods = SplitList(FLAGS_methods);
+  options.methods = SplitFlagList(FLAGS_methods);
   options.threads = FLAGS_threads;
   options.refine.loss = ParseLoss(FLAGS_loss, "--loss");
 

@@ -72,6 +72,9 @@ std::vector<std::string> TakeRepeatedFlag(const std::string& name, int* argc,
 bool PrintToolHelpOrVersion(const std::string& usage, int argc, char** argv,
                             std::ostream& out);
 
+// The items of a comma-separated flag value ("a,b,,c" -> a, b, c).
+std::vector<std::string> SplitFlagList(const std::string& value);
+
 // Checks an output path before any work is done, so that a refused output
 // costs nothing and leaves everything as it was. Throws OutputError when
 // - output is empty or a folder,

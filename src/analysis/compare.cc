@@ -1,5 +1,6 @@
 // The comparison engine of compare-calibrations (include/touchcal/compare.h)
 // and the residual evaluation shared with uncertainty-report.
+#include "src/core/text_util.h"
 #include "touchcal/compare.h"
 
 #include <Eigen/Cholesky>
@@ -21,8 +22,8 @@ namespace touchcal {
 
 namespace {
 
-constexpr double kMm = 1e3;
-constexpr double kDeg = 180.0 / M_PI;
+constexpr double kMm = kMetresToMm;
+constexpr double kDeg = kRadToDeg;
 const double kNaN = std::numeric_limits<double>::quiet_NaN();
 
 bool IsCameraName(const std::string& name) { return name == "camera"; }

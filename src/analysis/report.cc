@@ -2,6 +2,7 @@
 // directions, advice, bounds, verdicts). The HTML page is written in
 // report_html.cc, its SVG plots in report_svg.cc, the PNG overlay in
 // overlay.cc.
+#include "src/core/text_util.h"
 #include "touchcal/report.h"
 
 #include <Eigen/Eigenvalues>
@@ -96,8 +97,8 @@ using namespace report_internal;
 
 namespace {
 
-constexpr double kMm = 1e3;
-constexpr double kDeg = 180.0 / M_PI;
+constexpr double kMm = kMetresToMm;
+constexpr double kDeg = kRadToDeg;
 
 // Names a direction of a transform's parent frame in words.
 std::string AxisName(Eigen::Vector3d v, const std::string& parent) {

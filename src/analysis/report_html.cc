@@ -1,5 +1,6 @@
 // uncertainty-report's HTML page (src/analysis/report_html.h): one self-contained
 // file, inline CSS and SVG (report_svg.cc), the overlay as a data: URI.
+#include "src/core/text_util.h"
 #include "src/analysis/report_html.h"
 
 #include <algorithm>
@@ -21,8 +22,8 @@ namespace report_internal {
 
 namespace {
 
-constexpr double kMm = 1e3;
-constexpr double kDeg = 180.0 / M_PI;
+constexpr double kMm = kMetresToMm;
+constexpr double kDeg = kRadToDeg;
 
 std::string Base64(const std::vector<uchar>& data) {
   static const char* kTable =

@@ -5,6 +5,7 @@
 #include <map>
 #include <sstream>
 
+#include "src/core/text_util.h"
 #include "src/analysis/report_internal.h"
 
 namespace touchcal {
@@ -12,7 +13,7 @@ namespace report_internal {
 
 namespace {
 
-constexpr double kMm = 1e3;
+constexpr double kMm = kMetresToMm;
 
 class Svg {
  public:

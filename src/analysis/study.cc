@@ -1,4 +1,5 @@
 // The accuracy study engine (include/touchcal/study.h).
+#include "src/core/text_util.h"
 #include "touchcal/study.h"
 
 #include "touchcal/methods.h"
@@ -23,9 +24,11 @@
 namespace touchcal {
 namespace {
 
+using text::Fixed;
+
 constexpr double kNaN = std::numeric_limits<double>::quiet_NaN();
-constexpr double kMm = 1e3;
-constexpr double kDeg = 180.0 / M_PI;
+constexpr double kMm = kMetresToMm;
+constexpr double kDeg = kRadToDeg;
 
 using Clock = std::chrono::steady_clock;
 
@@ -563,13 +566,6 @@ std::vector<SweepPoint> MakeSweep(const Scenario& base,
 // ---- Formatting -------------------------------------------------------------
 
 namespace {
-
-std::string Fixed(double v, int digits) {
-  if (!std::isfinite(v)) return "n/a";
-  char buf[64];
-  std::snprintf(buf, sizeof buf, "%.*f", digits, v);
-  return buf;
-}
 
 std::string Full(double v) {
   if (!std::isfinite(v)) return "";

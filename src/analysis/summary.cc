@@ -1,3 +1,4 @@
+#include "src/core/text_util.h"
 #include "touchcal/summary.h"
 
 #include <algorithm>
@@ -31,7 +32,7 @@ Columns ColumnsOf(const Calibration& cal) {
 
 std::string Line(const TransformEstimate& t, const Calibration& cal,
                  const Columns& columns) {
-  constexpr double kDeg = 180.0 / M_PI;
+  constexpr double kDeg = kRadToDeg;
   char buf[512];
   // Angles that print as zero print without a sign ("0.000", not "-0.000").
   const auto unsigned_zero = [](Eigen::Vector3d v) {

@@ -1,16 +1,38 @@
-// Small text helpers shared by the importers and exports (internal header,
-// not installed): whitespace trimming, lower case, strict number parsing.
+// Small text helpers shared across the library (internal header, not
+// installed): whitespace trimming, lower case, strict number parsing,
+// number formatting for messages and reports, and the unit factors of
+// reports (files are in metres and radians, reports in mm and degrees).
 #pragma once
 
 #include <algorithm>
 #include <cctype>
 #include <charconv>
 #include <cmath>
+#include <cstdio>
 #include <string>
 #include <system_error>
 
 namespace touchcal {
+
+constexpr double kMetresToMm = 1e3;
+constexpr double kRadToDeg = 180.0 / M_PI;
+constexpr double kDegToRad = M_PI / 180.0;
+
 namespace text {
+
+// A number for a message: 6 significant digits ("%.6g").
+inline std::string Num(double v) {
+  char buf[64];
+  std::snprintf(buf, sizeof(buf), "%.6g", v);
+  return buf;
+}
+
+// A number with a fixed count of decimals ("%.*f").
+inline std::string Fixed(double v, int digits) {
+  char buf[64];
+  std::snprintf(buf, sizeof(buf), "%.*f", digits, v);
+  return buf;
+}
 
 inline std::string Trim(const std::string& s) {
   size_t b = 0, e = s.size();

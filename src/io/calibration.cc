@@ -2,6 +2,7 @@
 // Results add extra keys (status, residuals, outliers, warnings,
 // variance_factor, dot_corrections); they are read back, and keys this
 // version does not know are ignored, as the format asks.
+#include "src/core/text_util.h"
 #include "touchcal/calibration.h"
 
 #include <cmath>
@@ -28,11 +29,7 @@ namespace {
 constexpr char kCalibrationFormat[] = "touchcal-calibration/1";
 constexpr double kMaxDistance = 10.0;  // m; farther is millimetres
 
-std::string Num(double v) {
-  char buf[64];
-  std::snprintf(buf, sizeof(buf), "%.6g", v);
-  return buf;
-}
+using text::Num;
 
 std::string NonEmptyString(const Reader& r, const YAML::Node& map,
                            const std::string& path, const std::string& key,

@@ -6,6 +6,7 @@
 #include <set>
 #include <sstream>
 
+#include "src/core/text_util.h"
 #include "src/sim/sim_internal.h"
 #include "src/io/yaml_io.h"
 #include "touchcal/errors.h"
@@ -14,7 +15,7 @@
 namespace touchcal {
 namespace {
 
-constexpr double kDeg = M_PI / 180.0;
+constexpr double kDeg = kDegToRad;  // degrees -> radians
 
 Rigid3 Pose(double x, double y, double z, double rx, double ry, double rz) {
   return Rigid3::FromRotationVector(Eigen::Vector3d(rx, ry, rz),

@@ -10,6 +10,7 @@
 //   4. the correlated depth field of every view,
 // then the mode's own draws (image and depth noise, or corner and depth-point
 // noise), view by view.
+#include "src/core/text_util.h"
 #include "touchcal/simulator.h"
 
 #include <algorithm>
@@ -31,7 +32,7 @@ namespace {
 
 namespace fs = std::filesystem;
 
-constexpr double kDeg = M_PI / 180.0;
+constexpr double kDeg = kDegToRad;  // degrees -> radians
 
 Eigen::Vector3d Gaussian3(std::mt19937& rng, double sigma) {
   std::normal_distribution<double> n01(0.0, 1.0);

@@ -1,6 +1,7 @@
 // The joint refinement (include/touchcal/refine.h): build the problem from
 // the seed, solve, extract the covariance; with an arm-carried camera or
 // board, variance-component estimation of the noise first.
+#include "src/core/text_util.h"
 #include "touchcal/refine.h"
 
 #include <algorithm>
@@ -16,6 +17,8 @@
 namespace touchcal {
 
 namespace {
+
+using text::Fixed;
 
 // chi^2/dof of a consistent model is ~ N(1, 2/dof) for large dof; above
 // 1 + 3.1 sqrt(2/dof) (the 99.9 % one-sided quantile) the noise model is
@@ -104,14 +107,6 @@ int NumViewsWithArmPose(const Observations& obs) {
   int n = 0;
   for (const auto& v : obs.views) n += v.marker_found && v.T_arm_tip ? 1 : 0;
   return n;
-}
-
-std::string Fixed(double v, int digits) {
-  std::ostringstream os;
-  os.setf(std::ios::fixed);
-  os.precision(digits);
-  os << v;
-  return os.str();
 }
 
 // Kinematic errors of a surgical or industrial arm's recorded tip pose are

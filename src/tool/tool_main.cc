@@ -323,4 +323,18 @@ void CheckToolOutput(const fs::path& output, const fs::path& session_dir,
   }
 }
 
+std::vector<std::string> SplitFlagList(const std::string& value) {
+  std::vector<std::string> out;
+  std::string item;
+  for (char c : value + ",") {
+    if (c != ',') {
+      item += c;
+    } else if (!item.empty()) {
+      out.push_back(item);
+      item.clear();
+    }
+  }
+  return out;
+}
+
 }  // namespace touchcal
