@@ -95,6 +95,8 @@ int Run(int argc, char** argv) {
   const std::vector<TouchSelector> exclude =
       ExcludeSelectors(TakeRepeatedFlag("exclude", &argc, &argv));
   ParseToolFlags(kUsage, &argc, &argv);
+  // "-" is stdout, as no --output.
+  if (IsStdoutOutput(FLAGS_output)) FLAGS_output.clear();
   if (FLAGS_session.empty()) {
     throw UsageError("--session is required: the session folder (or its "
                      "session.yaml)");

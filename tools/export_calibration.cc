@@ -58,6 +58,8 @@ int Run(int argc, char** argv) {
       "dvrk-json|suj-fixed|ros-launch|ros2-launch|urdf|urdf-xacro "
       "[--output FILE [--force]] [--parent P --child C]",
       &argc, &argv);
+  // "-" is stdout, as no --output.
+  if (IsStdoutOutput(FLAGS_output)) FLAGS_output.clear();
   if (FLAGS_calibration.empty() || FLAGS_format.empty()) {
     throw UsageError(
         "--calibration and --format are required: export-calibration "

@@ -117,6 +117,8 @@ int Run(int argc, char** argv) {
       "refine-calibration --session DIR [--method M] [--output FILE "
       "[--force]] [--allow_output_in_session] [--exclude ARM:DOT_ID|ARM:top]",
       &argc, &argv);
+  // "-" is stdout, as no --output.
+  if (IsStdoutOutput(FLAGS_output)) FLAGS_output.clear();
   if (FLAGS_session.empty()) {
     throw UsageError("--session is required: the session folder (or its "
                      "session.yaml)");

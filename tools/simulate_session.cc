@@ -18,6 +18,7 @@
 
 #include "touchcal/errors.h"
 #include "touchcal/file_util.h"
+#include "touchcal/output_folder.h"
 #include "touchcal/simulator.h"
 #include "touchcal/tool_main.h"
 
@@ -26,7 +27,8 @@ DEFINE_string(scenario, "",
               "noise-free-fixed, noise-free-ecm) or a scenario YAML file");
 DEFINE_uint64(seed, 1, "random seed; the same seed gives identical files");
 DEFINE_string(output, "", "output folder");
-DEFINE_bool(force, false, "write into a non-empty output folder");
+DEFINE_bool(force, false,
+            "replace an existing session folder (one that touchcal wrote)");
 DEFINE_bool(fast, false,
             "observation-level mode: no images, writes observations.yaml");
 DEFINE_bool(list, false, "list the built-in scenarios and exit");
@@ -150,10 +152,14 @@ void CheckOutputFolder(const std::filesystem::path& out) {
   // refused, not created).
   CheckOutputFolderExists(out.filename().empty() ? out.parent_path() : out);
   if (std::filesystem::is_directory(out, ec) &&
-      !std::filesystem::is_empty(out, ec) && !FLAGS_force) {
-    throw OutputError("output folder '" + out.string() +
-                      "' is not empty; it was left untouched. Choose another "
-                      "folder or use --force");
+      !std::filesystem::is_empty(out, ec)) {
+    if (!FLAGS_force) {
+      throw OutputError("output folder '" + out.string() +
+                        "' is not empty; it was left untouched. Choose "
+                        "another folder or use --force");
+    }
+    // --force replaces the whole folder: only one that touchcal wrote.
+    if (!FLAGS_fast) CheckReplaceableOutputFolder(out);
   }
 }
 

@@ -146,6 +146,8 @@ int Run(int argc, char** argv) {
       "study-accuracy --scenario NAME|FILE --seeds N --sweep none|touch-noise|"
       "dots|views|outlier --methods ... --format table|csv|markdown --output F",
       &argc, &argv);
+  // "-" is stdout, as no --output.
+  if (IsStdoutOutput(FLAGS_output)) FLAGS_output.clear();
   if (FLAGS_seeds < 1) throw UsageError("--seeds: expected at least 1");
   if (FLAGS_threads < 1) throw UsageError("--threads: expected at least 1");
   if (FLAGS_format != "table" && FLAGS_format != "markdown" &&

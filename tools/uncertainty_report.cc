@@ -11,7 +11,7 @@
 // The overlay defaults to the report's name with .png. Both outputs are
 // checked before any work (an existing file needs --force, the session
 // folder needs --allow_output_in_session, an input is never replaced) and
-// written atomically. Exit codes: docs/tools.md, via RunToolMain.
+// written atomically, as one output: both land or neither. Exit codes: docs/tools.md, via RunToolMain.
 #include <gflags/gflags.h>
 
 #include <cmath>
@@ -109,12 +109,16 @@ int Run(int argc, char** argv) {
   options.session_fingerprint = FLAGS_session_fingerprint;
   const UncertaintyReport report =
       BuildUncertaintyReport(session, obs, calibration, options);
-  // The overlay first: the page embeds it, and a page without its PNG
-  // beside it would be the half-written state.
+  // The page and its PNG are one output: both are written to temporaries
+  // first and renamed in only when both are complete, so that a full disk
+  // leaves neither (WriteFilesAtomic).
+  std::vector<std::pair<fs::path, std::string>> files;
   if (!report.overlay.empty()) {
-    WritePngFile(overlay, report.overlay, FLAGS_force);
+    const std::vector<unsigned char> png = EncodePng(report.overlay);
+    files.emplace_back(overlay, std::string(png.begin(), png.end()));
   }
-  WriteFileAtomic(output, report.html, FLAGS_force);
+  files.emplace_back(output, report.html);
+  WriteFilesAtomic(files, FLAGS_force);
   if (!report.overlay.empty())
     std::cerr << "wrote " << output.string() << " and " << overlay.string()
               << "\n";

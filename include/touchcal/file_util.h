@@ -9,6 +9,8 @@
 
 #include <filesystem>
 #include <string>
+#include <utility>
+#include <vector>
 
 namespace touchcal {
 
@@ -17,8 +19,61 @@ namespace touchcal {
 // (CheckOutputFolderExists), never created. Without overwrite, an existing
 // path is an OutputError that names it and tells to use --force. Any I/O
 // failure is an OutputError; the temporary file is removed.
+// The target must be absent or a regular file: a symbolic link, FIFO,
+// device, socket or folder is an OutputError (rename() would replace the
+// node itself, e.g. the /dev/stdout link, with a regular file).
 void WriteFileAtomic(const std::filesystem::path& path,
                      const std::string& content, bool overwrite);
+
+// Several files that form one output (e.g. a report page and its PNG): every
+// file is written to a temporary beside its target first; only when all of
+// them are complete are they renamed in. A failure while writing (a full
+// disk) leaves every target as it was; a failure while renaming puts back
+// what was already renamed (the old file, kept as a hard link, or nothing).
+// The same checks as WriteFileAtomic for each path.
+void WriteFilesAtomic(
+    const std::vector<std::pair<std::filesystem::path, std::string>>& files,
+    bool overwrite);
+
+// OutputError when path exists and is not a regular file (a symbolic link,
+// FIFO, device, socket or folder), naming what it is. Absent is fine.
+void CheckRegularFileOrAbsent(const std::filesystem::path& path);
+
+// Temporaries that a killed run leaves behind are removed by the next run
+// that writes into the same folder. touchcal's temporaries are hidden and
+// carry the writer's process id:
+//   .NAME.tmp.PID.N         a file being written (WriteFileAtomic)
+//   .NAME.KIND-tmp.PID.N    a folder being built (KIND: import, sim, ...)
+//   .NAME.KIND-old.PID.N    the old folder during a swap without
+//                           RENAME_EXCHANGE (ReplaceFolderAtomic)
+// An entry is stale when process PID no longer exists (kill(PID, 0) fails
+// with ESRCH). Stale entries are removed, except a "-old" folder whose NAME
+// is missing: that is the only copy of the old output and is renamed back to
+// NAME. Each folder is cleaned once per process; returns the number of
+// entries removed or restored. Errors are ignored (best effort).
+int CleanStaleTemporaries(const std::filesystem::path& folder);
+
+// True when name (a file name without folder) has the form of one of
+// touchcal's temporaries above (whatever the process).
+bool IsTouchcalTemporaryName(const std::string& name);
+
+// A new, empty, hidden folder beside target (".NAME.KIND-tmp.PID.N" in
+// target's parent), to build a folder output in before ReplaceFolderAtomic.
+// Cleans the parent's stale temporaries first. OutputError on failure.
+std::filesystem::path CreateTemporaryFolderBeside(
+    const std::filesystem::path& target, const std::string& kind);
+
+// Puts the complete folder tmp (from CreateTemporaryFolderBeside) at target.
+// When target does not exist: renameat2(RENAME_NOREPLACE). When it exists
+// (the caller checked that it may be replaced): renameat2(RENAME_EXCHANGE),
+// one atomic step, so that at every moment target is either the complete
+// old folder or the complete new one; the old one (now at tmp) is removed
+// afterwards. On file systems without RENAME_EXCHANGE the old folder is
+// first renamed to ".NAME.KIND-old.PID.N", which CleanStaleTemporaries puts
+// back if the run dies before the new one is in. OutputError on failure
+// (tmp is removed, target left as it was).
+void ReplaceFolderAtomic(const std::filesystem::path& tmp,
+                         const std::filesystem::path& target);
 
 // OutputError when the folder that output would be written into (its parent;
 // "." for a bare name) does not exist or is not a folder, naming that

@@ -72,6 +72,11 @@ std::vector<std::string> TakeRepeatedFlag(const std::string& name, int* argc,
 bool PrintToolHelpOrVersion(const std::string& usage, int argc, char** argv,
                             std::ostream& out);
 
+// True for the outputs that mean stdout: no --output, or "-".
+inline bool IsStdoutOutput(const std::string& output) {
+  return output.empty() || output == "-";
+}
+
 // Checks an output path before any work is done, so that a refused output
 // costs nothing and leaves everything as it was. Throws OutputError when
 // - output is empty or a folder,
@@ -80,6 +85,12 @@ bool PrintToolHelpOrVersion(const std::string& usage, int argc, char** argv,
 //   ("use --allow_output_in_session"),
 // - output is one of inputs (e.g. SessionInputFiles()): even with --force
 //   and --allow_output_in_session a tool never replaces what it reads.
+// - output exists and is not a regular file (a symbolic link, FIFO, device,
+//   socket): never replaced, even with --force,
+// - output is "-": tools that can write to stdout treat "-" (like no
+//   --output) as stdout before calling this (IsStdoutOutput).
+// It also removes stale temporaries of killed runs in the output's folder
+// (CleanStaleTemporaries).
 // session_dir may be empty (the tool reads no session).
 void CheckToolOutput(const std::filesystem::path& output,
                      const std::filesystem::path& session_dir, bool force,

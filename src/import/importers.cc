@@ -20,6 +20,7 @@
 
 #include "touchcal/errors.h"
 #include "touchcal/file_util.h"
+#include "touchcal/output_folder.h"
 #include "touchcal/target.h"
 #include "src/io/yaml_io.h"
 
@@ -576,37 +577,14 @@ Session WriteImportedSession(const ImportedRecording& recording,
       throw OutputError("'" + out.string() +
                         "': already exists; use --force to replace it");
     }
-    if (fs::is_symlink(fs::symlink_status(out, ec)) ||
-        !fs::is_directory(out, ec)) {
-      throw OutputError("'" + out.string() +
-                        "': exists and is not a folder; refusing to replace "
-                        "it, choose another output");
-    }
-    if (!fs::exists(out / "session.yaml", ec) && !fs::is_empty(out, ec)) {
-      throw OutputError("'" + out.string() +
-                        "': is a folder but not a touchcal session (no "
-                        "session.yaml); refusing to replace it even with "
-                        "--force, choose another output");
-    }
+    // Only a folder touchcal wrote, holding nothing else (D4).
+    CheckReplaceableOutputFolder(out);
   }
-  const fs::path parent = out.has_parent_path() ? out.parent_path() : ".";
   CheckOutputFolderExists(out);  // the session folder itself is created
-  static std::atomic<unsigned> counter{0};
-  const std::string stem = "." + out.filename().string() + ".import-";
-  auto unique = [&](const std::string& kind) {
-    return parent / (stem + kind + "." + std::to_string(::getpid()) + "." +
-                     std::to_string(counter++));
-  };
-  fs::path tmp;
-  for (int attempt = 0; attempt < 100; ++attempt) {
-    tmp = unique("tmp");
-    if (fs::create_directory(tmp, ec)) break;
-    if (ec) {
-      throw OutputError("'" + tmp.string() +
-                        "': cannot create a temporary folder: " + ec.message());
-    }
-  }
-  fs::path backup;
+  // Built in a hidden folder beside the output, then swapped in with one
+  // atomic rename (ReplaceFolderAtomic): at every moment the output is the
+  // old session or the complete new one.
+  fs::path tmp = CreateTemporaryFolderBeside(out, "import");
   try {
     fs::create_directories(tmp / "color");
     const Session& s = recording.session;
@@ -650,23 +628,17 @@ Session WriteImportedSession(const ImportedRecording& recording,
     SaveSession(s, tmp, /*overwrite=*/false);
     // The parser's own checks, on the folder as it will be.
     ValidateSessionImages(LoadSession(tmp));
-    if (exists) {
-      backup = unique("old");
-      fs::rename(out, backup);
-    }
-    fs::rename(tmp, out);
-    tmp.clear();
-    if (!backup.empty()) {
-      RemoveQuietly(backup);
-      backup.clear();
-    }
+    // Checked again just before the swap: the folder may have changed
+    // while the images were read.
+    if (exists) CheckReplaceableOutputFolder(out);
+    const fs::path built = tmp;
+    tmp.clear();  // ReplaceFolderAtomic removes it on failure
+    ReplaceFolderAtomic(built, out);
   } catch (const fs::filesystem_error& e) {
     if (!tmp.empty()) RemoveQuietly(tmp);
-    if (!backup.empty() && !fs::exists(out, ec)) fs::rename(backup, out, ec);
     throw OutputError("'" + out.string() + "': " + e.what());
   } catch (...) {
     if (!tmp.empty()) RemoveQuietly(tmp);
-    if (!backup.empty() && !fs::exists(out, ec)) fs::rename(backup, out, ec);
     throw;
   }
   return LoadSession(out);
@@ -689,11 +661,17 @@ Session ImportSession(const ImportOptions& options, const fs::path& output,
                       input_dir.string() +
                       "'; choose an output outside the recording");
   }
+  // A killed earlier run may have left temporaries (or, without
+  // RENAME_EXCHANGE, the old session moved aside): cleaned or put back
+  // first.
+  const fs::path out = Normalised(output);
+  CleanStaleTemporaries(out.has_parent_path() ? out.parent_path() : ".");
   // Refuse early, before the (possibly slow) reading of the images.
   if (!overwrite && fs::exists(fs::symlink_status(output, ec))) {
     throw OutputError("'" + output.string() +
                       "': already exists; use --force to replace it");
   }
+  if (overwrite) CheckReplaceableOutputFolder(out);
   const ImportedRecording recording = ReadRecording(options);
   Session session = WriteImportedSession(recording, output, overwrite);
   if (notes) *notes = recording.notes;

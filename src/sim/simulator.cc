@@ -23,6 +23,7 @@
 #include "touchcal/board_alignment.h"
 #include "touchcal/errors.h"
 #include "touchcal/file_util.h"
+#include "touchcal/output_folder.h"
 #include "touchcal/plane_fit.h"
 #include "touchcal/png_io.h"
 
@@ -326,66 +327,72 @@ SimulatedSession SimulateSession(const Scenario& scenario, std::mt19937& rng) {
   return sim;
 }
 
-// The files of WriteSimulatedSession, session.yaml last.
+// The files of WriteSimulatedSession into a new folder, session.yaml last.
 static void WriteSimulatedSessionFiles(const SimulatedSession& sim,
-                                       const fs::path& dir, bool overwrite);
+                                       const fs::path& dir);
 
 void WriteSimulatedSession(const SimulatedSession& sim, const fs::path& dir,
                            bool overwrite) {
   std::error_code ec;
-  if (fs::exists(dir, ec) && !fs::is_directory(dir, ec))
-    throw OutputError("output " + dir.string() + " exists and is not a folder");
-  // The session folder is created, its parent is not.
-  CheckOutputFolderExists(dir.filename().empty() ? dir.parent_path() : dir);
-  if (fs::is_directory(dir, ec) && !fs::is_empty(dir, ec) && !overwrite) {
-    throw OutputError("output folder " + dir.string() +
-                      " is not empty; choose another folder or use --force");
+  fs::path out = dir.lexically_normal();
+  if (!out.empty() && out.filename().empty() && out.has_parent_path()) {
+    out = out.parent_path();
   }
-  // A folder is a session once it has a session.yaml, written last. While
-  // this writes, the folder holds none (an old one is removed first), so a
-  // failure never leaves a half-new session that loads; a folder this call
-  // created is removed again on failure.
-  const bool existed = fs::exists(dir, ec);
+  if (out.empty() || out.filename() == "." || out.filename() == "..") {
+    throw OutputError("output '" + dir.string() +
+                      "': expected the path of a session folder");
+  }
+  const fs::path parent = out.has_parent_path() ? out.parent_path() : ".";
+  CleanStaleTemporaries(parent);
+  if (fs::exists(fs::symlink_status(out, ec)) &&
+      (fs::is_symlink(fs::symlink_status(out, ec)) ||
+       !fs::is_directory(out, ec)))
+    throw OutputError("output " + out.string() +
+                      " exists and is not a folder");
+  // The session folder is created, its parent is not.
+  CheckOutputFolderExists(out);
+  const bool existed = fs::exists(out, ec);
+  if (existed && !fs::is_empty(out, ec)) {
+    if (!overwrite) {
+      throw OutputError("output folder " + out.string() +
+                        " is not empty; choose another folder or use --force");
+    }
+    // --force replaces only a folder touchcal wrote (D4, D7).
+    CheckReplaceableOutputFolder(out);
+  }
+  // Written into a hidden folder beside the output, then swapped in with one
+  // atomic rename: a failure (a full disk) or a kill at any moment leaves the
+  // old folder as it was, or the complete new session.
+  const fs::path tmp = CreateTemporaryFolderBeside(out, "sim");
   try {
-    WriteSimulatedSessionFiles(sim, dir, overwrite);
+    WriteSimulatedSessionFiles(sim, tmp);
+    if (existed) CheckReplaceableOutputFolder(out);
   } catch (...) {
-    if (!existed) fs::remove_all(dir, ec);
+    fs::remove_all(tmp, ec);
     throw;
   }
+  ReplaceFolderAtomic(tmp, out);
 }
 
 static void WriteSimulatedSessionFiles(const SimulatedSession& sim,
-                                       const fs::path& dir, bool overwrite) {
+                                       const fs::path& dir) {
   std::error_code ec;
   fs::create_directories(dir / "color", ec);
   if (!ec) fs::create_directories(dir / "depth", ec);
   if (ec) {
     throw OutputError("cannot create " + dir.string() + ": " + ec.message());
   }
-  if (overwrite) {
-    fs::remove(dir / "session.yaml", ec);
-    // Stale views of an earlier, longer session would confuse readers; only
-    // files this tool writes (NNN.png) are removed.
-    for (const char* sub : {"color", "depth"}) {
-      for (const auto& entry : fs::directory_iterator(dir / sub)) {
-        const std::string name = entry.path().filename().string();
-        if (name.size() == 7 && name.substr(3) == ".png" &&
-            std::all_of(name.begin(), name.begin() + 3, ::isdigit))
-          fs::remove(entry.path(), ec);
-      }
-    }
-  }
   // PNG: maximum compression (the bundled datasets are committed).
   constexpr int kPngLevel = 9;
   for (size_t i = 0; i < sim.color.size(); ++i) {
     const View& v = sim.session.views[i];
-    WritePngFile(dir / v.color, sim.color[i], true, kPngLevel);
-    WritePngFile(dir / v.depth, sim.depth[i], true, kPngLevel);
+    WritePngFile(dir / v.color, sim.color[i], false, kPngLevel);
+    WritePngFile(dir / v.depth, sim.depth[i], false, kPngLevel);
   }
   WriteFileAtomic(dir / "ground_truth.yaml", CalibrationToYaml(sim.truth.truth),
-                  true);
+                  false);
   // session.yaml last: a folder with a session.yaml is complete.
-  SaveSession(sim.session, dir, true);
+  SaveSession(sim.session, dir, false);
 }
 
 Observations SimulateObservations(const Scenario& scenario, std::mt19937& rng,

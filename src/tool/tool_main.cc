@@ -293,6 +293,10 @@ void CheckToolOutput(const fs::path& output, const fs::path& session_dir,
                      const std::vector<fs::path>& inputs) {
   const std::string quoted = "'" + output.string() + "'";
   if (output.empty()) throw OutputError("the output path is empty");
+  if (output == "-") {
+    throw OutputError(
+        "'-' (stdout) is not an output of this tool; name a file to write");
+  }
   std::error_code ec;
   if (fs::is_directory(output, ec)) {
     throw OutputError(quoted +
@@ -316,6 +320,11 @@ void CheckToolOutput(const fs::path& output, const fs::path& session_dir,
   }
   // Touchcal creates no output folder: a mistyped path is refused.
   CheckOutputFolderExists(output);
+  // A symbolic link, FIFO or device is never replaced, even with --force.
+  CheckRegularFileOrAbsent(output);
+  // Temporaries of killed earlier runs into this folder are removed.
+  CleanStaleTemporaries(output.has_parent_path() ? output.parent_path()
+                                                 : fs::path("."));
   if (fs::exists(fs::symlink_status(output, ec)) && !force) {
     throw OutputError(quoted +
                       ": already exists; it was left untouched. Use --force "
