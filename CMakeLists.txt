@@ -164,6 +164,13 @@ if(TOUCHCAL_BUILD_TESTS)
     get_filename_component(test_name ${test_src} NAME_WE)
     touchcal_add_test(${test_name} ${test_src})
   endforeach()
+  # The short kill -9 loop over the writing tools (scripts/kill-loop,
+  # docs/robustness.md): 12 kills, about 40 s; label "slow" (ctest -LE slow
+  # leaves it out).
+  add_test(NAME kill_loop_short
+           COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/scripts/kill-loop --kills 12
+                   --bin ${CMAKE_BINARY_DIR}/bin)
+  set_tests_properties(kill_loop_short PROPERTIES LABELS slow TIMEOUT 600)
 endif()
 
 if(TOUCHCAL_BUILD_BENCHMARKS)

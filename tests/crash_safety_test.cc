@@ -35,7 +35,8 @@ namespace fs = std::filesystem;
 const fs::path kBin = fs::path(TOUCHCAL_BINARY_DIR) / "bin";
 const fs::path kSource = TOUCHCAL_SOURCE_DIR;
 const fs::path kDataset = kSource / "datasets" / "paper-fixed-camera";
-const fs::path kVisp = kSource / ".." / "shared" / "realdata" / "visp-eye-in-hand";
+const fs::path kVisp =
+    kSource / ".." / "shared" / "realdata" / "visp-eye-in-hand";
 
 std::string ReadText(const fs::path& p) {
   std::ifstream in(p, std::ios::binary);
@@ -105,8 +106,10 @@ RunResult Run(std::vector<std::string> argv_s, const fs::path& scratch) {
   argv.push_back(nullptr);
   const pid_t pid = ::fork();
   if (pid == 0) {
-    const int out = ::open(out_file.c_str(), O_WRONLY | O_CREAT | O_TRUNC, 0644);
-    const int err = ::open(err_file.c_str(), O_WRONLY | O_CREAT | O_TRUNC, 0644);
+    const int out =
+        ::open(out_file.c_str(), O_WRONLY | O_CREAT | O_TRUNC, 0644);
+    const int err =
+        ::open(err_file.c_str(), O_WRONLY | O_CREAT | O_TRUNC, 0644);
     if (out < 0 || err < 0) ::_exit(126);
     ::dup2(out, 1);
     ::dup2(err, 2);
@@ -139,8 +142,15 @@ RunResult ToolKilledAtRename(const std::string& tool,
                              const fs::path& scratch) {
   const std::string calls = "rename,renameat,renameat2";
   std::vector<std::string> argv = {
-      kStrace,       "-f", "-qq", "-o", "/dev/null", "-e", "trace=" + calls,
-      "-e",          "inject=" + calls + ":signal=SIGKILL:when=" + std::to_string(n),
+      kStrace,
+      "-f",
+      "-qq",
+      "-o",
+      "/dev/null",
+      "-e",
+      "trace=" + calls,
+      "-e",
+      "inject=" + calls + ":signal=SIGKILL:when=" + std::to_string(n),
       (kBin / tool).string()};
   argv.insert(argv.end(), args.begin(), args.end());
   return Run(argv, scratch);
@@ -191,16 +201,17 @@ class CrashSafetyTest : public ::testing::Test {
   }
   std::vector<std::string> ImportArgs(const fs::path& output,
                                       const std::string& name) {
-    return {"--format", "visp",  "--mount", "camera-on-arm", "--input",
-            kVisp.string(), "--output", output.string(), "--name", name,
-            "--quiet"};
+    return {"--format", "visp",         "--mount",  "camera-on-arm",
+            "--input",  kVisp.string(), "--output", output.string(),
+            "--name",   name,           "--quiet"};
   }
   std::vector<std::string> SimArgs(const fs::path& output, int views,
                                    int seed) {
-    return {"--scenario",    "paper-fixed-camera", "--seed",
-            std::to_string(seed), "--num_views", std::to_string(views),
-            "--supersample", "1",                  "--output",
-            output.string()};
+    return {"--scenario",    "paper-fixed-camera",
+            "--seed",        std::to_string(seed),
+            "--num_views",   std::to_string(views),
+            "--supersample", "1",
+            "--output",      output.string()};
   }
 
   TempDir tmp_;
@@ -230,7 +241,7 @@ void CheckKilledAtEveryRename(const std::string& tool,
         << new_tree.size() << ")";
     const RunResult again = Tool(tool, args, scratch);
     ASSERT_EQ(again.code, 0) << again.err;
-    EXPECT_EQ(ReadTree(output), new_tree);
+    EXPECT_TRUE(ReadTree(output) == new_tree) << "changed: " << output;
     EXPECT_EQ(Join(Temporaries(output.parent_path())), "")
         << "after the run that followed a kill at rename " << n;
   }
@@ -282,12 +293,12 @@ TEST_F(CrashSafetyTest, ForceReplacesOnlyAFolderTouchcalWrote) {
   EXPECT_EQ(r.code, 2) << r.err;
   EXPECT_NE(r.err.find("session.yaml"), std::string::npos) << r.err;
   EXPECT_NE(r.err.find("not a touchcal session"), std::string::npos) << r.err;
-  EXPECT_EQ(ReadTree(precious), precious_tree);
+  EXPECT_TRUE(ReadTree(precious) == precious_tree) << "changed: " << precious;
   std::vector<std::string> sim_args = SimArgs(precious, 1, 1);
   sim_args.push_back("--force");
   r = Tool("simulate-session", sim_args, scratch_);
   EXPECT_EQ(r.code, 2) << r.err;
-  EXPECT_EQ(ReadTree(precious), precious_tree);
+  EXPECT_TRUE(ReadTree(precious) == precious_tree) << "changed: " << precious;
 
   // A real session with something else in it: refused, naming it.
   const fs::path sess = out_ / "sess";
@@ -303,7 +314,7 @@ TEST_F(CrashSafetyTest, ForceReplacesOnlyAFolderTouchcalWrote) {
   EXPECT_NE(r.err.find("thesis/"), std::string::npos) << r.err;
   EXPECT_NE(r.err.find("color/notes.txt"), std::string::npos) << r.err;
   EXPECT_NE(r.err.find("would be lost"), std::string::npos) << r.err;
-  EXPECT_EQ(ReadTree(sess), sess_tree);
+  EXPECT_TRUE(ReadTree(sess) == sess_tree) << "changed: " << sess;
 
   // What touchcal wrote is replaced.
   fs::remove_all(sess / "thesis");
@@ -333,11 +344,10 @@ TEST_F(CrashSafetyTest, ForceNeverReplacesANonRegularTarget) {
     std::cerr << "[ NOTE ] not root: the device-node case is not tested\n";
   }
   for (const auto& [target, type] : targets) {
-    const RunResult r =
-        Tool("refine-calibration",
-             {"--session", kDataset.string(), "--output", target.string(),
-              "--force", "--quiet"},
-             scratch_);
+    const RunResult r = Tool("refine-calibration",
+                             {"--session", kDataset.string(), "--output",
+                              target.string(), "--force", "--quiet"},
+                             scratch_);
     EXPECT_EQ(r.code, 2) << target << ": " << r.err;
     EXPECT_NE(r.err.find("replaces only regular files"), std::string::npos)
         << r.err;
@@ -350,10 +360,9 @@ TEST_F(CrashSafetyTest, ForceNeverReplacesANonRegularTarget) {
   EXPECT_EQ(Join(Temporaries(out_)), "");
 
   // "-" is stdout.
-  const RunResult r = Tool("refine-calibration",
-                           {"--session", kDataset.string(), "--output", "-",
-                            "--quiet"},
-                           out_);
+  const RunResult r =
+      Tool("refine-calibration",
+           {"--session", kDataset.string(), "--output", "-", "--quiet"}, out_);
   EXPECT_EQ(r.code, 0) << r.err;
   EXPECT_NE(r.out.find("touchcal-calibration/1"), std::string::npos);
   EXPECT_FALSE(fs::exists(out_ / "-"));

@@ -380,9 +380,10 @@ TEST(Simulator, SameSeedGivesByteIdenticalFiles) {
   }
 }
 
-// A write that fails part-way never leaves a session that loads: over an
-// old session its session.yaml is gone (it is written last), and a folder
-// the call created is removed.
+// A write that fails part-way leaves the old session exactly as it was (the
+// new one is built in a temporary folder and swapped in only when
+// complete), and a folder the call would have created does not appear; no
+// temporary is left beside either.
 TEST(Simulator, FailedWriteLeavesNoHalfSession) {
   Scenario sc = BuiltinScenario("hard");
   sc.num_views = 2;
@@ -392,20 +393,39 @@ TEST(Simulator, FailedWriteLeavesNoHalfSession) {
   const fs::path dir = d.path() / "s";
   WriteSimulatedSession(sim, dir, false);
   ASSERT_NO_THROW(LoadSession(dir));
-  // View 1's colour image cannot be replaced: a non-empty folder has its name.
-  fs::remove(dir / "color" / "001.png");
-  fs::create_directories(dir / "color" / "001.png" / "blocker");
-  EXPECT_ANY_THROW(WriteSimulatedSession(sim, dir, true));
-  EXPECT_FALSE(fs::exists(dir / "session.yaml"));
-  EXPECT_THROW(LoadSession(dir), InputError);
+  const std::string old_yaml = ReadFile(dir / "session.yaml");
+  const std::string old_png = ReadFile(dir / "color" / "001.png");
+  auto entries = [&] {
+    std::vector<std::string> names;
+    for (const auto& e : fs::directory_iterator(d.path())) {
+      names.push_back(e.path().filename().string());
+    }
+    std::sort(names.begin(), names.end());
+    return names;
+  };
 
-  // A new folder that fails after view 0 was written (view 1's image is
-  // not encodable): the folder is removed again.
+  // The new session fails after view 0 was written (view 1's image is not
+  // encodable): over the old one, it is unchanged.
   SimulatedSession broken = sim;
+  broken.session.name = "broken";
   broken.color[1] = cv::Mat();
+  EXPECT_ANY_THROW(WriteSimulatedSession(broken, dir, true));
+  EXPECT_EQ(ReadFile(dir / "session.yaml"), old_yaml);
+  EXPECT_EQ(ReadFile(dir / "color" / "001.png"), old_png);
+  EXPECT_NO_THROW(ValidateSessionImages(LoadSession(dir)));
+  EXPECT_EQ(entries(), std::vector<std::string>{"s"});
+
+  // Into a new folder: the folder does not appear.
   const fs::path fresh = d.path() / "fresh";
   EXPECT_ANY_THROW(WriteSimulatedSession(broken, fresh, false));
   EXPECT_FALSE(fs::exists(fresh));
+  EXPECT_EQ(entries(), std::vector<std::string>{"s"});
+
+  // A folder holding something touchcal did not write is not replaced.
+  fs::create_directories(dir / "color" / "mine");
+  EXPECT_THROW(WriteSimulatedSession(sim, dir, true), OutputError);
+  EXPECT_TRUE(fs::is_directory(dir / "color" / "mine"));
+  EXPECT_EQ(ReadFile(dir / "session.yaml"), old_yaml);
 }
 
 TEST(Simulator, WrittenSessionLoadsAndValidates) {

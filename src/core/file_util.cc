@@ -186,8 +186,8 @@ bool ProcessAlive(long pid) {
 }
 
 bool AllDigits(const std::string& s) {
-  return !s.empty() &&
-         std::all_of(s.begin(), s.end(), [](char c) { return c >= '0' && c <= '9'; });
+  return !s.empty() && std::all_of(s.begin(), s.end(),
+                                   [](char c) { return c >= '0' && c <= '9'; });
 }
 
 // Parses ".NAME.KIND.PID.N"; KIND is "tmp" or "<word>-tmp" / "<word>-old".
@@ -334,8 +334,8 @@ int CleanStaleTemporaries(const fs::path& folder) {
   int count = 0;
   for (const auto& [path, t] : stale) {
     const fs::path original = dir / t.name;
-    const bool is_old = t.kind.size() > 4 &&
-                        t.kind.compare(t.kind.size() - 4, 4, "-old") == 0;
+    const bool is_old =
+        t.kind.size() > 4 && t.kind.compare(t.kind.size() - 4, 4, "-old") == 0;
     if (is_old && fs::is_directory(fs::symlink_status(path, ec)) &&
         !fs::exists(fs::symlink_status(original, ec))) {
       // The run died between moving the old folder away and moving the new
@@ -408,9 +408,9 @@ void WriteFilesAtomic(
     if (overwrite) {
       if (several && fs::exists(fs::symlink_status(s.path, ec))) {
         // Keep the old file (a second name for it) until all have landed.
-        const fs::path backup = ParentOf(s.path) /
-                                ("." + s.path.filename().string() + ".tmp" +
-                                 UniqueSuffix());
+        const fs::path backup =
+            ParentOf(s.path) /
+            ("." + s.path.filename().string() + ".tmp" + UniqueSuffix());
         if (::link(target, backup.c_str()) == 0) s.backup = backup;
       }
       if (::rename(s.tmp.c_str(), target) != 0) {
@@ -427,8 +427,8 @@ void WriteFilesAtomic(
       } else {
         // File systems without hard links: check, then rename.
         if (fs::exists(fs::symlink_status(s.path, ec))) {
-          undo_and_throw(s.path,
-                         "already exists; use --force to overwrite it", 0);
+          undo_and_throw(s.path, "already exists; use --force to overwrite it",
+                         0);
         }
         if (::rename(s.tmp.c_str(), target) != 0) {
           undo_and_throw(s.path, "cannot rename", errno);
@@ -475,8 +475,7 @@ void ReplaceFolderAtomic(const fs::path& tmp, const fs::path& target) {
     if (::syscall(SYS_renameat2, AT_FDCWD, tmp.c_str(), AT_FDCWD,
                   target.c_str(), RENAME_NOREPLACE) != 0) {
       if (errno == EEXIST) {
-        fail("appeared while it was being written; it was left untouched",
-             0);
+        fail("appeared while it was being written; it was left untouched", 0);
       }
       if (errno != EINVAL && errno != ENOSYS) fail("cannot rename", errno);
       if (::rename(tmp.c_str(), target.c_str()) != 0) {
@@ -486,8 +485,8 @@ void ReplaceFolderAtomic(const fs::path& tmp, const fs::path& target) {
     SyncFolder(parent);
     return;
   }
-  if (::syscall(SYS_renameat2, AT_FDCWD, tmp.c_str(), AT_FDCWD,
-                target.c_str(), RENAME_EXCHANGE) == 0) {
+  if (::syscall(SYS_renameat2, AT_FDCWD, tmp.c_str(), AT_FDCWD, target.c_str(),
+                RENAME_EXCHANGE) == 0) {
     // tmp now holds the old folder.
     SyncFolder(parent);
     fs::remove_all(tmp, ec);
@@ -502,9 +501,8 @@ void ReplaceFolderAtomic(const fs::path& tmp, const fs::path& target) {
     kind = ParseTemporaryName(kind, &t) ? t.kind : "swap-tmp";
     kind = kind.substr(0, kind.size() - 4);
   }
-  const fs::path old =
-      parent / ("." + target.filename().string() + "." + kind + "-old" +
-                UniqueSuffix());
+  const fs::path old = parent / ("." + target.filename().string() + "." + kind +
+                                 "-old" + UniqueSuffix());
   if (::rename(target.c_str(), old.c_str()) != 0) {
     fail("cannot move the old folder aside", errno);
   }

@@ -82,17 +82,20 @@ void CheckReplaceableOutputFolder(const fs::path& folder) {
   }
   std::vector<std::string> unexpected;
   size_t total = 0;
-  fs::recursive_directory_iterator it(
-      folder, fs::directory_options::none, ec),
+  fs::recursive_directory_iterator it(folder, fs::directory_options::none, ec),
       end;
   if (ec) {
-    throw OutputError(quoted + ": cannot list the folder to check what "
-                      "--force would replace: " + ec.message());
+    throw OutputError(quoted +
+                      ": cannot list the folder to check what "
+                      "--force would replace: " +
+                      ec.message());
   }
   for (; it != end; it.increment(ec)) {
     if (ec) {
-      throw OutputError(quoted + ": cannot list the folder to check what "
-                        "--force would replace: " + ec.message());
+      throw OutputError(quoted +
+                        ": cannot list the folder to check what "
+                        "--force would replace: " +
+                        ec.message());
     }
     const fs::path rel = it->path().lexically_relative(folder);
     const std::string name = Generic(rel);
@@ -122,9 +125,11 @@ void CheckReplaceableOutputFolder(const fs::path& folder) {
     list += " and " + std::to_string(total - unexpected.size()) + " more";
   }
   throw OutputError(
-      quoted + ": --force replaces only a folder that touchcal wrote (a "
+      quoted +
+      ": --force replaces only a folder that touchcal wrote (a "
       "session.yaml and the images it names), but this one also holds " +
-      list + ", which would be lost. Move them away, or choose another "
+      list +
+      ", which would be lost. Move them away, or choose another "
       "output.");
 }
 
