@@ -74,6 +74,10 @@ bool PrintToolHelpOrVersion(const std::string& usage, int argc, char** argv,
 
 // The items of a comma-separated flag value ("a,b,,c" -> a, b, c).
 std::vector<std::string> SplitFlagList(const std::string& value);
+// True for the outputs that mean stdout: no --output, or "-".
+inline bool IsStdoutOutput(const std::string& output) {
+  return output.empty() || output == "-";
+}
 
 // Checks an output path before any work is done, so that a refused output
 // costs nothing and leaves everything as it was. Throws OutputError when
@@ -83,6 +87,12 @@ std::vector<std::string> SplitFlagList(const std::string& value);
 //   ("use --allow_output_in_session"),
 // - output is one of inputs (e.g. SessionInputFiles()): even with --force
 //   and --allow_output_in_session a tool never replaces what it reads.
+// - output exists and is not a regular file (a symbolic link, FIFO, device,
+//   socket): never replaced, even with --force,
+// - output is "-": tools that can write to stdout treat "-" (like no
+//   --output) as stdout before calling this (IsStdoutOutput).
+// It also removes stale temporaries of killed runs in the output's folder
+// (CleanStaleTemporaries).
 // session_dir may be empty (the tool reads no session).
 void CheckToolOutput(const std::filesystem::path& output,
                      const std::filesystem::path& session_dir, bool force,
