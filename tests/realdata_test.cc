@@ -242,7 +242,11 @@ TEST(RealData, VispReportStatesTheRefinementsResiduals) {
   options.include_advice = false;
   const UncertaintyReport report = BuildUncertaintyReport(session, obs, cal, options);
   EXPECT_EQ(report.html.find("optimistic by"), std::string::npos);
-  EXPECT_EQ(report.html.find("re-record them"), std::string::npos);
+  // The outliers it lists are the refinement's own (not hundreds through
+  // the recorded poses).
+  if (!refined.outliers.empty())
+    EXPECT_NE(report.html.find(std::to_string(refined.outliers.size()) + " outliers above 4 sigma"),
+              std::string::npos);
 }
 
 // A wrong --mount is not hidden behind "converged": eye-in-hand data

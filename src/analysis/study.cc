@@ -3,6 +3,7 @@
 #include "touchcal/study.h"
 
 #include "touchcal/methods.h"
+#include "touchcal/rig.h"
 
 #include <algorithm>
 #include <atomic>
@@ -51,8 +52,18 @@ struct Plan {
   std::vector<std::string> skipped;
 };
 
+// The parent frame of an arm-carried camera's hand-eye (rig.h).
+std::string HandEyeParent(const std::string& carrier) {
+  Rig rig;
+  rig.mount = Mount::kCameraOnArm;
+  rig.carrier = carrier;
+  return rig.CameraFrames().parent;
+}
+
 std::string MountOf(const Scenario& s) {
-  return s.has_camera && !s.camera.IsFixed() ? s.camera.mount : "";
+  // The arm that carries the camera (rig.h), "" otherwise.
+  const Rig rig = Rig::Of(s.board, s.has_camera ? std::optional<Camera>(s.camera) : std::nullopt);
+  return rig.mount == Mount::kCameraOnArm ? rig.carrier : "";
 }
 
 std::vector<MetricPlan> PlanMetrics(const Scenario& s) {
@@ -165,10 +176,10 @@ Rigid3 TruthTransform(const TruthContext& ctx, const std::string& a,
 double MountedCameraArmMs(const Calibration& est, const TruthContext& ctx,
                           const std::string& arm) {
   const Rigid3 bm_est = RelativeTransform(est, "board", ctx.mount);
-  const Rigid3 x_est = RelativeTransform(est, ctx.mount + "_tip", "camera");
+  const Rigid3 x_est = RelativeTransform(est, HandEyeParent(ctx.mount), "camera");
   const Rigid3 ba_est = RelativeTransform(est, "board", arm);
   const Rigid3 bm = TruthTransform(ctx, "board", ctx.mount);
-  const Rigid3 x = TruthTransform(ctx, ctx.mount + "_tip", "camera");
+  const Rigid3 x = TruthTransform(ctx, HandEyeParent(ctx.mount), "camera");
   const Rigid3 ba = TruthTransform(ctx, "board", arm);
   const Rigid3 T_arm_board = ba.inverse();
   double ms = 0;
@@ -207,8 +218,8 @@ double MetricError(const MetricPlan& m, const Calibration& est,
       case MetricPlan::kHandEyeTranslation:
       case MetricPlan::kHandEyeRotation: {
         const Rigid3 x_est =
-            RelativeTransform(est, ctx.mount + "_tip", "camera");
-        const Rigid3 x = TruthTransform(ctx, ctx.mount + "_tip", "camera");
+            RelativeTransform(est, HandEyeParent(ctx.mount), "camera");
+        const Rigid3 x = TruthTransform(ctx, HandEyeParent(ctx.mount), "camera");
         return m.kind == MetricPlan::kHandEyeTranslation
                    ? kMm * TranslationError(x_est, x)
                    : kDeg * RotationError(x_est, x);
@@ -246,7 +257,7 @@ double MetricCrlb(const MetricPlan& m, const Calibration& at_truth,
     }
     case MetricPlan::kHandEyeTranslation:
     case MetricPlan::kHandEyeRotation: {
-      const TransformEstimate* x = at_truth.Find(ctx.mount + "_tip", "camera");
+      const TransformEstimate* x = at_truth.Find(HandEyeParent(ctx.mount), "camera");
       if (!x || !x->covariance) return kNaN;
       // E|dt|^2 = trace Sigma_tt; the rotation error angle is |r|, E|r|^2 =
       // trace Sigma_rr (geometry.h convention).

@@ -13,6 +13,8 @@
 #include "src/core/text_util.h"
 #include "touchcal/simulator.h"
 
+#include "touchcal/rig.h"
+
 #include <algorithm>
 #include <cmath>
 #include <cstdio>
@@ -274,15 +276,12 @@ Drawn DrawTruth(const Scenario& sc, std::mt19937& rng) {
     cal.Set(e);
   }
   if (sc.has_camera) {
+    // The camera's transform as every result names it (rig.h).
+    const FramePair frames = Rig::Of(session).CameraFrames();
     TransformEstimate e;
-    e.child = "camera";
-    if (mount_arm) {
-      e.parent = sc.camera.mount + "_tip";
-      e.T_parent_child = sc.T_tip_camera;
-    } else {
-      e.parent = "board";
-      e.T_parent_child = sc.T_board_camera;
-    }
+    e.parent = frames.parent;
+    e.child = frames.child;
+    e.T_parent_child = mount_arm ? sc.T_tip_camera : sc.T_board_camera;
     cal.Set(e);
   }
   for (size_t i = 0; i < sc.board.dots.size(); ++i)
