@@ -3,6 +3,8 @@
 // transforms as the file writes them, and the relative transforms between
 // board-parented tools with their cross-covariances.
 #include <Eigen/Eigenvalues>
+#include <algorithm>
+#include <cmath>
 #include <memory>
 #include <sstream>
 
@@ -42,6 +44,23 @@ bool CalibrationProblem::ComputeCovariance(Calibration* result, std::string* mes
     poses.push_back({"board", rig_.CarrierTip(), board_tip_pose_.data()});
   if (poses.empty()) return true;
 
+  // Ceres' dense SVD (Eigen's JacobiSVD) does not survive NaN or infinite
+  // entries (it crashed on a calibration with the camera behind the board):
+  // the residuals and the Jacobian must be finite before any covariance.
+  {
+    double cost = 0;
+    std::vector<double> residuals;
+    ceres::CRSMatrix crs;
+    problem_.Evaluate(ceres::Problem::EvaluateOptions(), &cost, &residuals, nullptr, &crs);
+    auto finite = [](double v) { return std::isfinite(v); };
+    if (!std::isfinite(cost) || !std::all_of(residuals.begin(), residuals.end(), finite) ||
+        !std::all_of(crs.values.begin(), crs.values.end(), finite)) {
+      *message =
+          "covariance not computed: the residuals or their derivatives are not finite at this "
+          "calibration (a point behind the camera, or non-finite inputs)";
+      return false;
+    }
+  }
   ceres::Covariance::Options co;
   co.null_space_rank = 0;
   co.min_reciprocal_condition_number = 1e-14;

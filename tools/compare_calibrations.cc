@@ -27,6 +27,7 @@
 #include "touchcal/compare.h"
 #include "touchcal/errors.h"
 #include "touchcal/file_util.h"
+#include "touchcal/input_checks.h"
 #include "touchcal/observations.h"
 #include "touchcal/session.h"
 #include "touchcal/tool_main.h"
@@ -157,6 +158,11 @@ int Run(int argc, char** argv) {
   options.cross_validation = FLAGS_cross_validation;
   options.draws = FLAGS_draws;
   Observations obs = Observe(session, options.pipeline.observe);
+  // A calibration that puts the camera behind the board is refused (exit 3)
+  // before anything is evaluated under it.
+  for (size_t i = 0; i < files.size(); ++i)
+    CheckCalibrationGeometry(obs, options.calibrations[i].second, files[i]);
+  if (options.truth) CheckCalibrationGeometry(obs, *options.truth, FLAGS_truth);
   // The --calibrations files are compared as well as the methods: without
   // --methods, the default ones (CompareCalibrations itself would run none
   // next to files).

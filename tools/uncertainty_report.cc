@@ -24,6 +24,7 @@
 #include "touchcal/calibration.h"
 #include "touchcal/errors.h"
 #include "touchcal/file_util.h"
+#include "touchcal/input_checks.h"
 #include "touchcal/observations.h"
 #include "touchcal/png_io.h"
 #include "touchcal/report.h"
@@ -101,6 +102,9 @@ int Run(int argc, char** argv) {
                      ": must be a positive number of mm");
   const Calibration calibration = LoadCalibration(FLAGS_calibration);
   const Observations obs = Observe(session);
+  // Refused (exit 3) before the analysis: a camera behind the board has no
+  // meaningful residuals or covariance.
+  CheckCalibrationGeometry(obs, calibration, FLAGS_calibration);
   ReportOptions options;
   options.calibration_label = fs::path(FLAGS_calibration).filename().string();
   options.include_advice = FLAGS_advice;

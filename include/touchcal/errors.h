@@ -15,7 +15,14 @@ enum ExitCode : int {
   kExitCalibrationFailed = 4,  // degenerate data, solve failed
 };
 
+// Text for one line of a message: control characters (a NUL byte, a
+// newline, a tab, ...) and DEL become C escapes (\0, \n, \t, \x7f), so that user
+// text echoed in an error can neither cut the line short nor split it.
+std::string EscapeControlCharacters(const std::string& text);
+
 // Bad input: names the file and the field, and says what was expected.
+// The message (file, field and text) is one line: EscapeControlCharacters
+// is applied to all of it; file() and field() keep the raw text.
 class InputError : public std::runtime_error {
  public:
   InputError(std::string file, std::string field, const std::string& message);

@@ -63,3 +63,24 @@ std::vector<std::string> CheckObservations(
     const InputCheckOptions& options = {});
 
 }  // namespace touchcal
+
+namespace touchcal {
+
+struct Calibration;
+
+// A calibration that puts the camera behind the board: in some view whose
+// target was detected, a detected board point (marker corner, target point
+// or reference dot) lies at or behind the camera's image plane (z <= 0 in
+// the camera frame) under T_board_camera(view) = Rig::Of(obs).CameraPose.
+// The camera saw those points, so such a calibration is geometrically
+// impossible. Returns a sentence naming the view, the point's depth and the
+// transforms of the chain; empty when every view is consistent (or no view
+// has a pose under the calibration).
+std::string CameraBehindBoard(const Observations& obs, const Calibration& calibration);
+
+// CameraBehindBoard as an InputError naming file (the calibration file) and
+// the transforms of the camera chain; exit 3 in the tools.
+void CheckCalibrationGeometry(const Observations& obs, const Calibration& calibration,
+                              const std::string& file);
+
+}  // namespace touchcal

@@ -16,6 +16,7 @@
 #include "src/analysis/report_internal.h"
 #include "touchcal/compare.h"
 #include "touchcal/errors.h"
+#include "touchcal/input_checks.h"
 #include "touchcal/marker_detection.h"
 #include "touchcal/metrics.h"
 
@@ -221,7 +222,13 @@ struct SigmaSet {
 SigmaSet EvaluateSigmas(const Observations& obs, const Calibration& cal,
                         const RefineOptions& options) {
   SigmaSet set;
-  const Calibration c = Refine(obs, cal, options);
+  // A candidate the solver cannot use (degenerate, non-finite) is no advice.
+  Calibration c;
+  try {
+    c = Refine(obs, cal, options);
+  } catch (const CalibrationError&) {
+    return set;
+  }
   // A solve that fell back to the seed carries the seed's covariance: not
   // an evaluation of these observations.
   if (options.max_iterations > 0 && c.status != SolveStatus::kConverged) return set;
@@ -597,6 +604,8 @@ UncertaintyReport BuildUncertaintyReport(const Session& session,
                                          const Observations& obs,
                                          const Calibration& cal,
                                          const ReportOptions& options) {
+  CheckCalibrationGeometry(
+      obs, cal, options.calibration_label.empty() ? "calibration" : options.calibration_label);
   UncertaintyReport rep;
   ReportAnalysis analysis;
   const auto ws = WorkspacePoints();

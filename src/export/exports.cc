@@ -7,10 +7,14 @@
 
 #include <yaml-cpp/yaml.h>
 
+#include <Eigen/Geometry>
 #include <Eigen/SVD>
+#include <algorithm>
 #include <cctype>
 #include <charconv>
 #include <cmath>
+#include <cstdint>
+#include <cstdio>
 #include <deque>
 #include <map>
 #include <set>
@@ -294,6 +298,68 @@ std::string StripJsonComments(const std::string& text) {
   return out;
 }
 
+// A cycle of transforms composes to the identity within these (the
+// rounding of a file written by touchcal is far smaller).
+constexpr double kCycleTranslationTolerance = 1e-3;             // m
+constexpr double kCycleRotationTolerance = 0.1 * M_PI / 180.0;  // rad
+
+std::string Entry(const Calibration& calibration, size_t i) {
+  const TransformEstimate& e = calibration.transforms[i];
+  return "transforms[" + std::to_string(i) + "] " + e.parent + "<-" + e.child;
+}
+
+// Each transform outside the breadth-first tree closes one cycle; its
+// composition with the tree's chain must be the identity. InputError naming
+// the cycle's transforms otherwise.
+void CheckCycles(const Calibration& calibration, const std::map<std::string, Rigid3>& reached,
+                 const std::map<std::string, std::pair<std::string, size_t>>& via,
+                 const std::set<size_t>& tree, const std::string& file) {
+  for (size_t i = 0; i < calibration.transforms.size(); ++i) {
+    if (tree.count(i)) continue;
+    const TransformEstimate& e = calibration.transforms[i];
+    if (!reached.count(e.parent) || !reached.count(e.child)) continue;
+    // T_child_child' : the tree's child frame against the one this entry gives.
+    const Rigid3 loop =
+        reached.at(e.child).inverse() * reached.at(e.parent) * e.T_parent_child;
+    const double dt = loop.t.norm();
+    const double dr = Eigen::AngleAxisd(loop.q.normalized()).angle();
+    if (dt <= kCycleTranslationTolerance && std::min(dr, 2 * M_PI - dr) <= kCycleRotationTolerance)
+      continue;
+    // The cycle: the tree paths from both ends up to their common frame.
+    auto path_up = [&](std::string f) {
+      std::vector<std::pair<std::string, size_t>> up;  // (frame, entry into it)
+      while (via.count(f)) {
+        up.push_back({f, via.at(f).second});
+        f = via.at(f).first;
+      }
+      up.push_back({f, SIZE_MAX});
+      return up;
+    };
+    auto a = path_up(e.parent);
+    auto b = path_up(e.child);
+    while (a.size() > 1 && b.size() > 1 && a[a.size() - 2].first == b[b.size() - 2].first) {
+      a.pop_back();
+      b.pop_back();
+    }
+    std::vector<std::string> names;
+    for (size_t k = 0; k + 1 < a.size(); ++k) names.push_back(Entry(calibration, a[k].second));
+    for (size_t k = 0; k + 1 < b.size(); ++k) names.push_back(Entry(calibration, b[k].second));
+    names.push_back(Entry(calibration, i));
+    std::sort(names.begin(), names.end());
+    std::string list;
+    for (const auto& n : names) list += (list.empty() ? "" : ", ") + n;
+    char numbers[160];
+    std::snprintf(numbers, sizeof(numbers), "%.3f mm and %.3f deg", dt * 1e3,
+                  std::min(dr, 2 * M_PI - dr) * 180 / M_PI);
+    throw InputError(file, "transforms",
+                     "the transforms " + list + " form a cycle that does not close: composed, " +
+                         "they are off the identity by " + numbers +
+                         " (more than 1 mm or 0.1 deg), so the chain between two frames would "
+                         "depend on the order of the entries; remove or fix the inconsistent "
+                         "transform (keep a tree: one chain between any two frames)");
+  }
+}
+
 }  // namespace
 
 // ----- transforms
@@ -305,11 +371,13 @@ Rigid3 ResolveTransform(const Calibration& calibration,
   struct Edge {
     std::string to;
     Rigid3 T_from_to;
+    size_t index;  // in calibration.transforms
   };
   std::map<std::string, std::vector<Edge>> graph;
-  for (const TransformEstimate& e : calibration.transforms) {
-    graph[e.parent].push_back({e.child, e.T_parent_child});
-    graph[e.child].push_back({e.parent, e.T_parent_child.inverse()});
+  for (size_t i = 0; i < calibration.transforms.size(); ++i) {
+    const TransformEstimate& e = calibration.transforms[i];
+    graph[e.parent].push_back({e.child, e.T_parent_child, i});
+    graph[e.child].push_back({e.parent, e.T_parent_child.inverse(), i});
   }
   std::string frames;
   for (const auto& [name, edges] : graph) {
@@ -327,20 +395,28 @@ Rigid3 ResolveTransform(const Calibration& calibration,
                      "parent and child are both '" + parent +
                          "'; choose two different frames");
   }
-  // Breadth-first: the shortest chain, T_parent_x accumulated on the way.
+  // Breadth-first over the whole component of parent: the shortest chain,
+  // T_parent_x accumulated on the way. Every transform that closes a cycle
+  // is then checked against the chain it closes: an inconsistent cycle
+  // would make the answer depend on the order of the entries.
   std::map<std::string, Rigid3> reached;
+  std::map<std::string, std::pair<std::string, size_t>> via;  // frame -> (previous, entry)
+  std::set<size_t> tree;
   reached[parent] = Rigid3::Identity();
   std::deque<std::string> queue = {parent};
   while (!queue.empty()) {
     const std::string at = queue.front();
     queue.pop_front();
-    if (at == child) return reached.at(at);
     for (const Edge& e : graph.at(at)) {
       if (reached.count(e.to)) continue;
       reached[e.to] = reached.at(at) * e.T_from_to;
+      via[e.to] = {at, e.index};
+      tree.insert(e.index);
       queue.push_back(e.to);
     }
   }
+  CheckCycles(calibration, reached, via, tree, file);
+  if (reached.count(child)) return reached.at(child);
   throw InputError(file, "transforms",
                    "no chain of transforms joins '" + parent + "' and '" +
                        child + "' (frames: " + frames + ")");

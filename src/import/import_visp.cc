@@ -269,8 +269,18 @@ ColorIntrinsics ReadVispCameraXml(const fs::path& file, int width, int height) {
     const std::string path = Index("camera", c);
     int w = 0, h = 0;
     double v = 0;
-    if (ParseDouble(XmlChild(cam, "image_width"), &v)) w = static_cast<int>(v);
-    if (ParseDouble(XmlChild(cam, "image_height"), &v)) h = static_cast<int>(v);
+    // Range-checked before the cast (1e20 would wrap to a negative int).
+    auto pixels = [&](const char* tag) {
+      if (!ParseDouble(XmlChild(cam, tag), &v)) return 0;
+      if (!(v >= 1 && v <= 100000) || v != std::floor(v)) {
+        throw InputError(name, path + "." + tag,
+                         "is " + XmlChild(cam, tag).substr(0, 40) +
+                             "; expected the image size in whole pixels (1 to 100000)");
+      }
+      return static_cast<int>(v);
+    };
+    w = pixels("image_width");
+    h = pixels("image_height");
     sizes += (sizes.empty() ? "" : ", ") + std::to_string(w) + "x" +
              std::to_string(h);
     if (width > 0 && w > 0 && (w != width || h != height)) continue;

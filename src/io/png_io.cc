@@ -22,6 +22,7 @@
 
 #include "touchcal/errors.h"
 #include "touchcal/file_util.h"
+#include "src/io/yaml_io.h"
 
 namespace touchcal {
 
@@ -288,6 +289,11 @@ std::vector<unsigned char> EncodePng(const cv::Mat& image,
 }
 
 cv::Mat ReadPngFile(const std::filesystem::path& path) {
+  // Opening a FIFO would block, a directory "opens" and reads nothing.
+  const std::string kind = yaml_io::NonRegularFileKind(path);
+  if (kind == "does not exist") throw InputError(path.string(), "", "file not found");
+  if (!kind.empty())
+    throw InputError(path.string(), "", kind + "; expected a PNG file");
   std::ifstream in(path, std::ios::binary);
   if (!in) throw InputError(path.string(), "", "cannot be opened");
   std::ostringstream buffer;

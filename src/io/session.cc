@@ -40,6 +40,32 @@ constexpr char kInMemoryFile[] = "<in-memory session>";
 // Anything farther than this from its frame's origin is not on a surgical
 // robot's workspace: it is almost certainly a length in millimetres.
 constexpr double kMaxDistance = 10.0;  // m
+// Plausible intrinsics: a focal length above this many pixels is a unit
+// mix-up, and OpenCV distortion coefficients of real lenses are a few units
+// at most (|k| > 100 maps every pixel off the image).
+constexpr double kMaxFocalPx = 1e5;
+constexpr double kMaxDistortion = 100.0;
+
+// The message for a point or translation farther than max_m: a length in
+// millimetres when within 1000 times the limit, else not a distance at all
+// (1e308, whose length overflows to infinity).
+std::string TooFar(const Eigen::Vector3d& p, const std::string& from, double max_m) {
+  auto num = [](double v) {
+    char buf[64];
+    std::snprintf(buf, sizeof(buf), "%.6g", v);
+    return std::string(buf);
+  };
+  const double longest = p.cwiseAbs().maxCoeff();
+  const double length = longest > 0 ? longest * (p / longest).norm() : 0.0;  // no overflow
+  if (std::isfinite(length) && length <= 1000 * max_m) {
+    return "is " + num(length) + " m from " + from +
+           "; looks like millimetres; the format uses metres (divide by 1000)";
+  }
+  return "is [" + num(p.x()) + ", " + num(p.y()) + ", " + num(p.z()) + "] (" +
+         (std::isfinite(length) ? num(length) + " m" : std::string("beyond 1e308 m")) +
+         " from " + from + "), not a plausible distance; the format uses metres and "
+         "everything lies within " + num(max_m) + " m";
+}
 
 struct DictionaryName {
   const char* name;
@@ -152,7 +178,10 @@ class SessionParser {
     const double v = r_.Double(node, field);
     if (!(v > 0)) {
       r_.Fail(node, field,
-              "is " + Num(v) + "; must be > 0 (" + unit_hint + ")");
+              (yaml_io::Underflowed(node, v)
+                   ? "is " + node.Scalar() + ", too small for a double (below ~1e-308, it reads as 0)"
+                   : "is " + Num(v)) +
+                  "; must be > 0 (" + unit_hint + ")");
     }
     return v;
   }
@@ -162,6 +191,11 @@ class SessionParser {
   double Length(const YAML::Node& node, const std::string& field, double max_m,
                 const std::string& hint) {
     const double v = Positive(node, field, hint);
+    if (v > 1000 * max_m) {
+      r_.Fail(node, field,
+              "is " + Num(v) + " m, not a plausible length (at most " + Num(max_m) +
+                  " m); the format uses metres");
+    }
     if (v > max_m) {
       r_.Fail(node, field,
               "is " + Num(v) + " m, larger than " + Num(max_m) +
@@ -174,12 +208,7 @@ class SessionParser {
   Eigen::Vector3d Point(const YAML::Node& node, const std::string& field,
                         const std::string& origin) {
     const Eigen::Vector3d p = r_.Vector3(node, field);
-    if (p.norm() > kMaxDistance) {
-      r_.Fail(node, field,
-              "is " + Num(p.norm()) + " m from " + origin +
-                  "; looks like millimetres; the format uses metres (divide "
-                  "by 1000)");
-    }
+    if (p.norm() > kMaxDistance) r_.Fail(node, field, TooFar(p, origin, kMaxDistance));
     return p;
   }
 
@@ -632,8 +661,15 @@ class SessionParser {
     k.width = pixels("width");
     k.height = pixels("height");
     auto focal = [&](const char* key) {
-      return Positive(r_.Required(color, cp, key, "the focal length in pixels"),
-                      Join(cp, key), "focal length in pixels");
+      const YAML::Node n = r_.Required(color, cp, key, "the focal length in pixels");
+      const double f = Positive(n, Join(cp, key), "focal length in pixels");
+      if (f > kMaxFocalPx) {
+        r_.Fail(n, Join(cp, key),
+                "is " + Num(f) + " pixels, not a plausible focal length (at most " +
+                    Num(kMaxFocalPx) + " pixels); give the focal length in pixels, not in "
+                    "millimetres or micrometres");
+      }
+      return f;
     };
     k.fx = focal("fx");
     k.fy = focal("fy");
@@ -660,6 +696,14 @@ class SessionParser {
       }
       for (size_t i = 0; i < 5; ++i) {
         k.distortion[i] = i < d.size() ? r_.Double(d[i], Index(dp, i)) : 0.0;
+        if (std::abs(k.distortion[i]) > kMaxDistortion) {
+          static const char* const kNames[] = {"k1", "k2", "p1", "p2", "k3"};
+          r_.Fail(d[i], Index(dp, i),
+                  std::string(kNames[i]) + " is " + Num(k.distortion[i]) +
+                      ", not a plausible distortion coefficient (|value| at most " +
+                      Num(kMaxDistortion) +
+                      "); expected OpenCV's [k1, k2, p1, p2, k3] of this camera");
+        }
       }
     }
     if (Reader::Has(node, "depth")) {
@@ -704,13 +748,19 @@ class SessionParser {
     const fs::path full =
         ResolveInsideSession(dir_, rel, r_.file(), field);  // InputError
     if (check_files_) {
-      std::error_code ec;
-      if (!fs::is_regular_file(full, ec)) {
+      const std::string kind = yaml_io::NonRegularFileKind(full);
+      if (kind == "does not exist") {
         r_.Fail(node, field,
                 "image file '" + rel + "' not found in the session folder " +
                     (dir_.empty() ? std::string(".") : dir_.string()) +
                     "; fix the path (relative to session.yaml) or add the "
                     "image");
+      }
+      if (!kind.empty()) {
+        r_.Fail(node, field,
+                "image '" + rel + "' " + kind +
+                    "; an image must be a regular PNG file (fix the path, relative to "
+                    "session.yaml)");
       }
     }
     return rel;
@@ -775,9 +825,7 @@ class SessionParser {
         view.arm_pose = r_.Pose(v["arm_pose"], pp);
         if (view.arm_pose->t.norm() > kMaxDistance) {
           r_.Fail(v["arm_pose"]["xyz"], Join(pp, "xyz"),
-                  "is " + Num(view.arm_pose->t.norm()) +
-                      " m from the arm's base; looks like millimetres; the "
-                      "format uses metres (divide by 1000)");
+                  TooFar(view.arm_pose->t, "the arm's base", kMaxDistance));
         }
       }
       s->views.push_back(view);
@@ -851,11 +899,18 @@ cv::Mat ReadImage(const Session& session, const std::string& rel,
   const std::string file = SessionFile(session);
   const fs::path full = ResolveInsideSession(session.dir, rel, file, field);
   std::error_code ec;
-  if (!fs::is_regular_file(full, ec)) {
+  const std::string kind = yaml_io::NonRegularFileKind(full);
+  if (kind == "does not exist") {
     throw InputError(file, field,
                      "image file '" + rel +
                          "' not found in the session folder; fix the path "
                          "(relative to session.yaml) or add the image");
+  }
+  if (!kind.empty()) {
+    throw InputError(file, field,
+                     "image '" + rel + "' " + kind +
+                         "; an image must be a regular PNG file (fix the path, relative to "
+                         "session.yaml)");
   }
   const ColorIntrinsics& k = session.camera->color;
   // A PNG is at most a few bytes per pixel plus headers; far larger files

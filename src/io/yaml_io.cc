@@ -1,9 +1,12 @@
 #include "src/io/yaml_io.h"
 
+#include <algorithm>
 #include <cctype>
 #include <charconv>
 #include <cmath>
 #include <cstdio>
+#include <cstdlib>
+#include <cstring>
 #include <fstream>
 #include <limits>
 #include <set>
@@ -52,10 +55,17 @@ bool ParseDoubleText(std::string s, double* value) {
   const char* begin = s.data();
   const char* end = s.data() + s.size();
   const auto result = std::from_chars(begin, end, *value);
-  // from_chars reports ERANGE for values outside double's range; treat them
-  // as non-finite so that the caller's finiteness check names them.
+  // from_chars reports ERANGE for values outside double's range. Too large
+  // (1e400) is treated as non-finite so that the caller's finiteness check
+  // names it; too small (1e-400) underflows to zero, as strtod reads it.
   if (result.ec == std::errc::result_out_of_range && result.ptr == end) {
-    *value = std::numeric_limits<double>::infinity();
+    const std::string digits(begin, end);
+    const double v = std::strtod(digits.c_str(), nullptr);
+    if (std::isinf(v)) {
+      *value = v;
+    } else {
+      *value = std::signbit(v) ? -0.0 : 0.0;
+    }
     return true;
   }
   return result.ec == std::errc() && result.ptr == end;
@@ -63,14 +73,43 @@ bool ParseDoubleText(std::string s, double* value) {
 
 }  // namespace
 
+std::string NonRegularFileKind(const std::filesystem::path& file) {
+  namespace fs = std::filesystem;
+  std::error_code ec;
+  const fs::file_status s = fs::status(file, ec);
+  switch (s.type()) {
+    case fs::file_type::regular:
+      return "";
+    case fs::file_type::not_found: {
+      std::error_code lec;
+      return fs::is_symlink(fs::symlink_status(file, lec))
+                 ? "is a symbolic link to a missing file"
+                 : "does not exist";
+    }
+    case fs::file_type::directory:
+      return "is a directory";
+    case fs::file_type::fifo:
+      return "is a FIFO (named pipe), not a file";
+    case fs::file_type::character:
+      return "is a character device, not a file";
+    case fs::file_type::block:
+      return "is a block device, not a file";
+    case fs::file_type::socket:
+      return "is a socket, not a file";
+    default:
+      return ec ? "cannot be examined (" + ec.message() + ")"
+                : "is not a regular file";
+  }
+}
+
 std::string ReadTextFile(const std::filesystem::path& file,
                          const std::string& how_to_fix) {
-  std::error_code ec;
-  if (!std::filesystem::exists(file, ec)) {
+  const std::string kind = NonRegularFileKind(file);
+  if (kind == "does not exist") {
     throw InputError(file.string(), "", "file not found; " + how_to_fix);
   }
-  if (!std::filesystem::is_regular_file(file, ec)) {
-    throw InputError(file.string(), "", "is not a regular file; " + how_to_fix);
+  if (!kind.empty()) {
+    throw InputError(file.string(), "", kind + "; " + how_to_fix);
   }
   std::ifstream in(file, std::ios::binary);
   if (!in) {
@@ -93,7 +132,86 @@ std::string Index(const std::string& path, size_t i) {
   return path + "[" + std::to_string(i) + "]";
 }
 
+namespace {
+
+// Deeper than this is no touchcal file; yaml-cpp recurses once per level.
+constexpr size_t kMaxNesting = 200;
+
+// The deepest nesting of text and the line where it is reached, counting
+// block levels (indentation, "- " entries) and flow brackets ([ {) outside
+// quoted scalars and comments. A scan, not a parse: it only has to bound
+// what the parser will recurse into.
+size_t NestingDepth(const std::string& text, size_t* at_line) {
+  std::vector<size_t> indents;  // block levels: their columns
+  size_t flow = 0, deepest = 0, line = 1;
+  char quote = 0;
+  size_t i = 0;
+  while (i < text.size()) {
+    const size_t end = std::min(text.find('\n', i), text.size());
+    size_t c = i;
+    if (flow == 0 && quote == 0) {
+      while (c < end && text[c] == ' ') ++c;
+      if (c < end && text[c] != '#' && text[c] != '\r') {
+        const size_t col = c - i;
+        while (!indents.empty() && indents.back() >= col) indents.pop_back();
+        indents.push_back(col);
+        // "- - - x": every entry marker opens a level.
+        while (c + 1 < end && (text[c] == '-' || text[c] == '?') && text[c + 1] == ' ') {
+          c += 2;
+          while (c < end && text[c] == ' ') ++c;
+          indents.push_back(c - i);
+        }
+      }
+    }
+    for (; c < end; ++c) {
+      const char ch = text[c];
+      if (quote) {
+        if (ch == '\\' && quote == '"') {
+          ++c;
+        } else if (ch == quote) {
+          quote = 0;
+        }
+        continue;
+      }
+      // A quote opens a quoted scalar only where one can start ("don't" is
+      // plain text).
+      if ((ch == '"' || ch == '\'') &&
+          (c == i || std::strchr(" \t[{,:-?", text[c - 1]) != nullptr)) {
+        quote = ch;
+      } else if (ch == '#' && (c == i || text[c - 1] == ' ' || text[c - 1] == '\t')) {
+        break;  // a comment
+      } else if (ch == '[' || ch == '{') {
+        ++flow;
+      } else if ((ch == ']' || ch == '}') && flow > 0) {
+        --flow;
+      }
+      if (indents.size() + flow > deepest) {
+        deepest = indents.size() + flow;
+        *at_line = line;
+      }
+    }
+    if (indents.size() + flow > deepest) {
+      deepest = indents.size() + flow;
+      *at_line = line;
+    }
+    if (deepest > kMaxNesting) return deepest;
+    i = end + 1;
+    ++line;
+  }
+  return deepest;
+}
+
+}  // namespace
+
 YAML::Node Reader::Parse(const std::string& text) const {
+  size_t line = 0;
+  if (NestingDepth(text, &line) > kMaxNesting) {
+    throw InputError(file_, "",
+                     "nested deeper than " + std::to_string(kMaxNesting) +
+                         " levels (at line " + std::to_string(line) +
+                         "); a touchcal file is a few levels deep: check for "
+                         "unclosed brackets or runaway indentation");
+  }
   try {
     return YAML::Load(text);
   } catch (const YAML::ParserException& e) {
@@ -181,13 +299,28 @@ double Reader::DoubleOrNan(const YAML::Node& node,
 
 double Reader::Double(const YAML::Node& node, const std::string& field) const {
   const double value = DoubleOrNan(node, field);
-  if (!std::isfinite(value)) {
+  if (std::isnan(value)) {
     Fail(node, field,
          "is " + Describe(node) +
-             "; every number must be finite (no NaN or infinity): replace it "
-             "with the measured value");
+             ", not a number; every number must be finite: replace it with the "
+             "measured value");
+  }
+  if (!std::isfinite(value)) {
+    const bool written_inf = node.Scalar().find_first_of("iI") != std::string::npos;
+    Fail(node, field,
+         "is " + Describe(node) +
+             (written_inf ? "; every number must be finite (no infinity)"
+                          : ", too large for a double (beyond 1.8e308)") +
+             ": replace it with the measured value");
   }
   return value;
+}
+
+bool Underflowed(const YAML::Node& node, double value) {
+  if (value != 0 || !node.IsScalar()) return false;
+  const std::string& s = node.Scalar();
+  const size_t e = s.find_first_of("eE");
+  return s.find_first_of("123456789") < e;
 }
 
 int Reader::Int(const YAML::Node& node, const std::string& field) const {

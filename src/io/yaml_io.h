@@ -14,6 +14,12 @@
 
 namespace touchcal::yaml_io {
 
+// What a path that is not a regular file is, for messages: "does not
+// exist", "is a directory", "is a FIFO (named pipe)", "is a character
+// device", "is a block device", "is a socket", "is a symbolic link to a
+// missing file"; empty for a regular file (or a link to one).
+std::string NonRegularFileKind(const std::filesystem::path& file);
+
 // The whole file; a missing, non-regular or unreadable file is an
 // InputError whose message ends with how_to_fix.
 std::string ReadTextFile(const std::filesystem::path& file,
@@ -69,6 +75,10 @@ class Reader {
  private:
   std::string file_;
 };
+
+// A number read as 0 whose text has a non-zero digit (1e-400 underflows to
+// 0): for messages that would otherwise say "is 0".
+bool Underflowed(const YAML::Node& node, double value);
 
 // Shortest text that reads back to exactly the same double, always with a
 // '.' or exponent so that every YAML reader sees a float; .nan / .inf for

@@ -589,8 +589,19 @@ void ValidateScenario(const Scenario& s, const std::string& source) {
     fail("camera.color", "expected an image size of 16..8192 pixels");
   positive(K.fx, "camera.color.fx");
   positive(K.fy, "camera.color.fy");
-  for (double k : K.distortion)
-    if (!std::isfinite(k)) fail("camera.color.distortion", "must be finite");
+  // The same plausibility bounds as a session's (src/io/session.cc).
+  if (K.fx > 1e5 || K.fy > 1e5)
+    fail(K.fx > 1e5 ? "camera.color.fx" : "camera.color.fy",
+         "not a plausible focal length (at most 1e5 pixels)");
+  if (!(K.cx > 0 && K.cx < K.width && K.cy > 0 && K.cy < K.height))
+    fail("camera.color", "the principal point (cx, cy) must lie inside the image");
+  for (size_t i = 0; i < K.distortion.size(); ++i) {
+    const double k = K.distortion[i];
+    const std::string field = "camera.color.distortion[" + std::to_string(i) + "]";
+    if (!std::isfinite(k)) fail(field, "must be finite");
+    if (std::abs(k) > 100)
+      fail(field, "not a plausible distortion coefficient (|value| at most 100)");
+  }
   positive(s.camera.depth.scale, "camera.depth.scale");
   positive(s.camera.depth.subpixel, "camera.depth.subpixel");
   positive(s.camera.depth.baseline, "camera.depth.baseline");

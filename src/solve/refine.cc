@@ -11,6 +11,7 @@
 
 #include "problems/calibration_problem.h"
 #include "touchcal/errors.h"
+#include "touchcal/input_checks.h"
 #include "touchcal/rig.h"
 
 namespace touchcal {
@@ -169,6 +170,13 @@ void WarnImplausibleChain(const Observations& obs, const NoiseModel& noise,
 Calibration Refine(const Observations& obs, const Calibration& seed,
                    const RefineOptions& options) {
   const Rig rig = Rig::Of(obs);
+  // A seed with the camera behind the board has no meaningful residuals (the
+  // projections flip) and would hand non-finite Jacobians to the solver and
+  // the covariance: refused here, whoever calls.
+  const std::string behind = CameraBehindBoard(obs, seed);
+  if (!behind.empty())
+    throw CalibrationError("the " + (seed.method.empty() ? std::string("seed") : seed.method) +
+                           " calibration " + behind);
   if (!options.estimate_noise || options.max_iterations == 0 || !rig.HasArmLink() ||
       !(options.arm_pose_sigma_t > 0 && options.arm_pose_sigma_r > 0) ||
       NumViewsWithArmPose(obs) < options.min_views_for_noise_estimation) {

@@ -150,6 +150,12 @@ std::string ToolErrorMessage(const std::string& tool,
 }
 
 int RunToolMain(const std::string& tool, const std::function<int()>& body) {
+  // Ceres logs through glog, which without InitGoogleLogging writes every
+  // WARNING and ERROR to stderr (a 57-line residual-block dump when a cost
+  // is not finite). The tools report through their own messages: glog keeps
+  // only FATAL unless --minloglevel is given explicitly (this sets the
+  // default only, so the flag still wins).
+  gflags::SetCommandLineOptionWithMode("minloglevel", "3", gflags::SET_FLAGS_DEFAULT);
   try {
     return body();
   } catch (const std::exception& e) {
