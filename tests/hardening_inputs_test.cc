@@ -461,6 +461,7 @@ TEST(ImportMessageTest, BoardErrorOfAnImportNamesTheTargetFile) {
     parts.views.push_back({image, Rigid3::FromRotationVector(Eigen::Vector3d(0.1 * i, 0.2, 0),
                                                              Eigen::Vector3d(0.3, 0, 0.2))});
   }
+  parts.intrinsics.width = parts.intrinsics.height = 0;  // from the images
   parts.intrinsics.fx = parts.intrinsics.fy = 60;
   parts.intrinsics.cx = 31.5;
   parts.intrinsics.cy = 23.5;

@@ -309,9 +309,9 @@ double Reader::Double(const YAML::Node& node, const std::string& field) const {
     const bool written_inf = node.Scalar().find_first_of("iI") != std::string::npos;
     Fail(node, field,
          "is " + Describe(node) +
-             (written_inf ? "; every number must be finite (no infinity)"
-                          : ", too large for a double (beyond 1.8e308)") +
-             ": replace it with the measured value");
+             (written_inf ? "" : ", too large for a double (beyond 1.8e308)") +
+             "; every number must be finite (no infinity): replace it with the "
+             "measured value");
   }
   return value;
 }
