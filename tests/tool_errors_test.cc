@@ -229,7 +229,7 @@ TEST_F(ToolErrorsTest, FolderWithoutSessionYaml) {
 TEST_F(ToolErrorsTest, SessionYamlIsAFolder) {
   fs::create_directories(SessionYaml());
   ExpectRefineFailure(kExitInvalidInput,
-                      {SessionYaml().string(), "not a regular file"});
+                      {SessionYaml().string(), "is a directory"});
 }
 
 TEST_F(ToolErrorsTest, UnreadableSessionYaml) {
