@@ -51,12 +51,15 @@ bool CalibrationProblem::ComputeCovariance(Calibration* result, std::string* mes
     double cost = 0;
     std::vector<double> residuals;
     ceres::CRSMatrix crs;
-    problem_.Evaluate(ceres::Problem::EvaluateOptions(), &cost, &residuals, nullptr, &crs);
+    problem_.Evaluate(ceres::Problem::EvaluateOptions(), &cost, &residuals,
+                      nullptr, &crs);
     auto finite = [](double v) { return std::isfinite(v); };
-    if (!std::isfinite(cost) || !std::all_of(residuals.begin(), residuals.end(), finite) ||
+    if (!std::isfinite(cost) ||
+        !std::all_of(residuals.begin(), residuals.end(), finite) ||
         !std::all_of(crs.values.begin(), crs.values.end(), finite)) {
       *message =
-          "covariance not computed: the residuals or their derivatives are not finite at this "
+          "covariance not computed: the residuals or their derivatives are not "
+          "finite at this "
           "calibration (a point behind the camera, or non-finite inputs)";
       return false;
     }

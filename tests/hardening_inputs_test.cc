@@ -10,9 +10,9 @@
 #include <unistd.h>
 
 #include <algorithm>
-#include <opencv2/imgcodecs.hpp>
 #include <filesystem>
 #include <fstream>
+#include <opencv2/imgcodecs.hpp>
 #include <sstream>
 #include <string>
 #include <vector>
@@ -55,7 +55,8 @@ void WriteText(const fs::path& file, const std::string& text) {
 
 // Replaces the one occurrence of from in text (asserted unique, so that a
 // changed dataset cannot make a test vacuous).
-std::string Replaced(std::string text, const std::string& from, const std::string& to) {
+std::string Replaced(std::string text, const std::string& from,
+                     const std::string& to) {
   const size_t at = text.find(from);
   EXPECT_NE(at, std::string::npos) << from;
   EXPECT_EQ(text.find(from, at + 1), std::string::npos) << from;
@@ -92,7 +93,8 @@ RunResult RunTool(const std::string& tool, const std::vector<std::string>& args,
   const pid_t pid = ::fork();
   if (pid == 0) {
     const int out = ::open("/dev/null", O_WRONLY);
-    const int err = ::open(err_file.c_str(), O_WRONLY | O_CREAT | O_TRUNC, 0644);
+    const int err =
+        ::open(err_file.c_str(), O_WRONLY | O_CREAT | O_TRUNC, 0644);
     if (out < 0 || err < 0) ::_exit(126);
     ::dup2(out, 1);
     ::dup2(err, 2);
@@ -123,9 +125,11 @@ class CameraBehindBoardTest : public ::testing::Test {
   // The bundled truth with board<-camera moved to z (the camera under the
   // board, looking away from it).
   static Calibration Behind(double z) {
-    Calibration cal = LoadCalibration(kDatasets / "paper-fixed-camera" / "ground_truth.yaml");
+    Calibration cal =
+        LoadCalibration(kDatasets / "paper-fixed-camera" / "ground_truth.yaml");
     for (auto& t : cal.transforms)
-      if (t.parent == "board" && t.child == "camera") t.T_parent_child.t.z() = z;
+      if (t.parent == "board" && t.child == "camera")
+        t.T_parent_child.t.z() = z;
     cal.views.clear();
     return cal;
   }
@@ -142,10 +146,12 @@ TEST_F(CameraBehindBoardTest, TruthIsInFrontOfTheCamera) {
 
 TEST_F(CameraBehindBoardTest, RefusedNamingFileAndTransform) {
   for (const double z : {-1.0, -0.29, -0.05}) {
-    const std::string what =
-        InputErrorOf([&] { CheckCalibrationGeometry(*obs_, Behind(z), "my/cal.yaml"); });
-    EXPECT_EQ(what.rfind("my/cal.yaml: transforms (board<-camera): ", 0), 0u) << what;
-    EXPECT_NE(what.find("behind the board in view 0"), std::string::npos) << what;
+    const std::string what = InputErrorOf(
+        [&] { CheckCalibrationGeometry(*obs_, Behind(z), "my/cal.yaml"); });
+    EXPECT_EQ(what.rfind("my/cal.yaml: transforms (board<-camera): ", 0), 0u)
+        << what;
+    EXPECT_NE(what.find("behind the board in view 0"), std::string::npos)
+        << what;
   }
 }
 
@@ -166,9 +172,11 @@ TEST_F(CameraBehindBoardTest, AdviceDoesNotCrash) {
 TEST_F(CameraBehindBoardTest, ReportBuilderRefuses) {
   ReportOptions options;
   options.calibration_label = "behind.yaml";
-  const std::string what = InputErrorOf(
-      [&] { BuildUncertaintyReport(*session_, *obs_, Behind(-0.05), options); });
-  EXPECT_EQ(what.rfind("behind.yaml: transforms (board<-camera)", 0), 0u) << what;
+  const std::string what = InputErrorOf([&] {
+    BuildUncertaintyReport(*session_, *obs_, Behind(-0.05), options);
+  });
+  EXPECT_EQ(what.rfind("behind.yaml: transforms (board<-camera)", 0), 0u)
+      << what;
 }
 
 TEST(CameraBehindBoardToolTest, UncertaintyReportExitsThreeInsteadOfCrashing) {
@@ -179,13 +187,15 @@ TEST(CameraBehindBoardToolTest, UncertaintyReportExitsThreeInsteadOfCrashing) {
                "child: camera, xyz: [0.03, -0.075, -0.29]");
   const fs::path cal = tmp.path() / "behind.yaml";
   WriteText(cal, text);
-  const RunResult r = RunTool("uncertainty-report",
-                              {"--session", (kDatasets / "paper-fixed-camera").string(),
-                               "--calibration", cal.string(), "--output",
-                               (tmp.path() / "r.html").string()},
-                              tmp.path());
+  const RunResult r =
+      RunTool("uncertainty-report",
+              {"--session", (kDatasets / "paper-fixed-camera").string(),
+               "--calibration", cal.string(), "--output",
+               (tmp.path() / "r.html").string()},
+              tmp.path());
   EXPECT_EQ(r.code, 3) << r.err;
-  EXPECT_NE(r.err.find(cal.string() + ": transforms (board<-camera)"), std::string::npos)
+  EXPECT_NE(r.err.find(cal.string() + ": transforms (board<-camera)"),
+            std::string::npos)
       << r.err;
   EXPECT_FALSE(fs::exists(tmp.path() / "r.html"));
 }
@@ -193,41 +203,48 @@ TEST(CameraBehindBoardToolTest, UncertaintyReportExitsThreeInsteadOfCrashing) {
 // ---------------------------------------------------------------------------
 // D13: cycles of transforms that do not close.
 
-TransformEstimate Entry(const std::string& parent, const std::string& child, double x) {
+TransformEstimate Entry(const std::string& parent, const std::string& child,
+                        double x) {
   TransformEstimate e;
   e.parent = parent;
   e.child = child;
-  e.T_parent_child = Rigid3(Eigen::Quaterniond::Identity(), Eigen::Vector3d(x, 0, 0));
+  e.T_parent_child =
+      Rigid3(Eigen::Quaterniond::Identity(), Eigen::Vector3d(x, 0, 0));
   return e;
 }
 
 TEST(CycleTest, InconsistentCycleIsRefusedWhateverTheOrder) {
   // X->Y->Z says 0.2 m, X->Z says 0: the old answer was -0.2 or +0.2 m
   // (or 0) depending on the order of the entries.
-  std::vector<TransformEstimate> entries = {Entry("X", "Y", 0.1), Entry("Y", "Z", 0.1),
-                                            Entry("X", "Z", 0.0)};
-  std::sort(entries.begin(), entries.end(),
-            [](const auto& a, const auto& b) { return a.parent + a.child < b.parent + b.child; });
+  std::vector<TransformEstimate> entries = {
+      Entry("X", "Y", 0.1), Entry("Y", "Z", 0.1), Entry("X", "Z", 0.0)};
+  std::sort(entries.begin(), entries.end(), [](const auto& a, const auto& b) {
+    return a.parent + a.child < b.parent + b.child;
+  });
   int orders = 0;
   do {
     Calibration cal;
     cal.transforms = entries;
-    const std::string what = InputErrorOf([&] { ResolveTransform(cal, "X", "Z", "c.yaml"); });
+    const std::string what =
+        InputErrorOf([&] { ResolveTransform(cal, "X", "Z", "c.yaml"); });
     EXPECT_NE(what.find("c.yaml: transforms: "), std::string::npos) << what;
-    EXPECT_NE(what.find("cycle that does not close"), std::string::npos) << what;
+    EXPECT_NE(what.find("cycle that does not close"), std::string::npos)
+        << what;
     for (const char* name : {"X<-Y", "Y<-Z", "X<-Z"})
       EXPECT_NE(what.find(name), std::string::npos) << name << " in " << what;
     EXPECT_NE(what.find("200.000 mm"), std::string::npos) << what;
     ++orders;
   } while (std::next_permutation(
-      entries.begin(), entries.end(),
-      [](const auto& a, const auto& b) { return a.parent + a.child < b.parent + b.child; }));
+      entries.begin(), entries.end(), [](const auto& a, const auto& b) {
+        return a.parent + a.child < b.parent + b.child;
+      }));
   EXPECT_EQ(orders, 6);
 }
 
 TEST(CycleTest, ConsistentCycleAndTreeAreAccepted) {
   Calibration cal;
-  cal.transforms = {Entry("X", "Y", 0.1), Entry("Y", "Z", 0.1), Entry("X", "Z", 0.2 + 1e-6)};
+  cal.transforms = {Entry("X", "Y", 0.1), Entry("Y", "Z", 0.1),
+                    Entry("X", "Z", 0.2 + 1e-6)};
   EXPECT_NEAR(ResolveTransform(cal, "X", "Z").t.x(), 0.2, 2e-6);
   EXPECT_NEAR(ResolveTransform(cal, "Z", "Y").t.x(), -0.1, 2e-6);
   cal.transforms.pop_back();
@@ -236,18 +253,22 @@ TEST(CycleTest, ConsistentCycleAndTreeAreAccepted) {
 
 TEST(CycleTest, RotationOffByMoreThanATenthOfADegreeIsRefused) {
   Calibration cal;
-  cal.transforms = {Entry("A", "B", 0.1), Entry("B", "C", 0.1), Entry("A", "C", 0.2)};
-  cal.transforms[2].T_parent_child.q =
-      Eigen::Quaterniond(Eigen::AngleAxisd(0.2 * M_PI / 180, Eigen::Vector3d::UnitZ()));
-  const std::string what = InputErrorOf([&] { ResolveTransform(cal, "A", "B"); });
+  cal.transforms = {Entry("A", "B", 0.1), Entry("B", "C", 0.1),
+                    Entry("A", "C", 0.2)};
+  cal.transforms[2].T_parent_child.q = Eigen::Quaterniond(
+      Eigen::AngleAxisd(0.2 * M_PI / 180, Eigen::Vector3d::UnitZ()));
+  const std::string what =
+      InputErrorOf([&] { ResolveTransform(cal, "A", "B"); });
   EXPECT_NE(what.find("0.200 deg"), std::string::npos) << what;
 }
 
 TEST(CycleTest, RelativeTransformRefusesDisagreeingEntries) {
   Calibration cal;
   cal.reference = "board";
-  cal.transforms = {Entry("board", "A", 0.1), Entry("board", "B", 0.3), Entry("A", "B", 0.0)};
-  const std::string what = InputErrorOf([&] { RelativeTransform(cal, "A", "B"); });
+  cal.transforms = {Entry("board", "A", 0.1), Entry("board", "B", 0.3),
+                    Entry("A", "B", 0.0)};
+  const std::string what =
+      InputErrorOf([&] { RelativeTransform(cal, "A", "B"); });
   EXPECT_NE(what.find("gives two different A<-B"), std::string::npos) << what;
   EXPECT_NE(what.find("200.000 mm"), std::string::npos) << what;
   cal.transforms[2].T_parent_child.t.x() = 0.2;  // consistent
@@ -258,18 +279,24 @@ TEST(CycleTest, RelativeTransformRefusesDisagreeingEntries) {
 TEST(CycleTest, ExportCalibrationExitsThree) {
   TempDir tmp;
   const fs::path cal = tmp.path() / "cycle.yaml";
-  WriteText(cal,
-            "format: touchcal-calibration/1\nmethod: m\nreference: X\ntransforms:\n"
-            "  - {parent: X, child: Z, xyz: [0.0, 0.0, 0.0], quat_xyzw: [0.0, 0.0, 0.0, 1.0]}\n"
-            "  - {parent: X, child: Y, xyz: [0.1, 0.0, 0.0], quat_xyzw: [0.0, 0.0, 0.0, 1.0]}\n"
-            "  - {parent: Y, child: Z, xyz: [0.1, 0.0, 0.0], quat_xyzw: [0.0, 0.0, 0.0, 1.0]}\n");
+  WriteText(
+      cal,
+      "format: touchcal-calibration/1\nmethod: m\nreference: X\ntransforms:\n"
+      "  - {parent: X, child: Z, xyz: [0.0, 0.0, 0.0], quat_xyzw: [0.0, 0.0, "
+      "0.0, 1.0]}\n"
+      "  - {parent: X, child: Y, xyz: [0.1, 0.0, 0.0], quat_xyzw: [0.0, 0.0, "
+      "0.0, 1.0]}\n"
+      "  - {parent: Y, child: Z, xyz: [0.1, 0.0, 0.0], quat_xyzw: [0.0, 0.0, "
+      "0.0, 1.0]}\n");
   const RunResult r =
       RunTool("export-calibration",
-              {"--calibration", cal.string(), "--format", "ros2-launch", "--parent", "X", "--child", "Z",
-               "--output", (tmp.path() / "out.launch.xml").string()},
+              {"--calibration", cal.string(), "--format", "ros2-launch",
+               "--parent", "X", "--child", "Z", "--output",
+               (tmp.path() / "out.launch.xml").string()},
               tmp.path());
   EXPECT_EQ(r.code, 3) << r.err;
-  EXPECT_NE(r.err.find("cycle that does not close"), std::string::npos) << r.err;
+  EXPECT_NE(r.err.find("cycle that does not close"), std::string::npos)
+      << r.err;
   EXPECT_FALSE(fs::exists(tmp.path() / "out.launch.xml"));
 }
 
@@ -277,8 +304,10 @@ TEST(CycleTest, ExportCalibrationExitsThree) {
 // D15: covariances and intrinsics validated on load.
 
 std::string CalibrationWithCovariance(const std::string& covariance) {
-  return "format: touchcal-calibration/1\nmethod: m\nreference: board\ntransforms:\n"
-         "  - {parent: board, child: PSM1, xyz: [0.1, 0.0, 0.0], quat_xyzw: [0.0, 0.0, 0.0, 1.0],\n"
+  return "format: touchcal-calibration/1\nmethod: m\nreference: "
+         "board\ntransforms:\n"
+         "  - {parent: board, child: PSM1, xyz: [0.1, 0.0, 0.0], quat_xyzw: "
+         "[0.0, 0.0, 0.0, 1.0],\n"
          "     covariance: [" +
          covariance + "]}\n";
 }
@@ -299,9 +328,13 @@ TEST(CovarianceTest, IndefiniteCovarianceIsRefused) {
   // more than 1 (the issue's file gave "1.73 mm").
   Matrix6d C = Matrix6d::Identity() * 1e-6;
   C(0, 1) = C(1, 0) = 2e-6;
-  const std::string what = InputErrorOf(
-      [&] { CalibrationFromYaml(CalibrationWithCovariance(CovarianceText(C)), "c.yaml"); });
-  EXPECT_EQ(what.rfind("c.yaml: transforms[0].covariance: is not positive semi-definite", 0), 0u)
+  const std::string what = InputErrorOf([&] {
+    CalibrationFromYaml(CalibrationWithCovariance(CovarianceText(C)), "c.yaml");
+  });
+  EXPECT_EQ(
+      what.rfind(
+          "c.yaml: transforms[0].covariance: is not positive semi-definite", 0),
+      0u)
       << what;
 }
 
@@ -309,8 +342,8 @@ TEST(CovarianceTest, PositiveSemiDefiniteIsAccepted) {
   Matrix6d C = Matrix6d::Identity() * 1e-6;
   C(0, 1) = C(1, 0) = 0.5e-6;
   C(5, 5) = 0;  // semi-definite: a direction without variance
-  const Calibration cal =
-      CalibrationFromYaml(CalibrationWithCovariance(CovarianceText(C)), "c.yaml");
+  const Calibration cal = CalibrationFromYaml(
+      CalibrationWithCovariance(CovarianceText(C)), "c.yaml");
   ASSERT_TRUE(cal.transforms[0].covariance);
   EXPECT_EQ((*cal.transforms[0].covariance)(0, 1), 0.5e-6);
 }
@@ -318,7 +351,8 @@ TEST(CovarianceTest, PositiveSemiDefiniteIsAccepted) {
 class SessionTextTest : public ::testing::Test {
  protected:
   void SetUp() override {
-    fs::copy(kDatasets / "paper-fixed-camera", dir_, fs::copy_options::recursive);
+    fs::copy(kDatasets / "paper-fixed-camera", dir_,
+             fs::copy_options::recursive);
     text_ = ReadText(dir_ / "session.yaml");
   }
   // Loads the session with from replaced by to; the InputError's message.
@@ -333,19 +367,24 @@ class SessionTextTest : public ::testing::Test {
 
 TEST_F(SessionTextTest, HugeDistortionIsRefused) {
   const std::string k1 = ErrorWith("distortion: [0.0,", "distortion: [-1e308,");
-  EXPECT_NE(k1.find("camera.color.distortion[0]: k1 is -1e+308, not a plausible distortion"),
+  EXPECT_NE(k1.find("camera.color.distortion[0]: k1 is -1e+308, not a "
+                    "plausible distortion"),
             std::string::npos)
       << k1;
   const std::string p1 =
       ErrorWith("distortion: [0.0, 0.0, 0.0,", "distortion: [0.0, 0.0, 1e308,");
-  EXPECT_NE(p1.find("camera.color.distortion[2]: p1 is 1e+308"), std::string::npos) << p1;
+  EXPECT_NE(p1.find("camera.color.distortion[2]: p1 is 1e+308"),
+            std::string::npos)
+      << p1;
   EXPECT_EQ(p1.find("collinear"), std::string::npos) << p1;
 }
 
 TEST_F(SessionTextTest, ImplausibleFocalLengthIsRefused) {
   const std::string what = ErrorWith("fx: 615.0", "fx: 1.0e9");
-  EXPECT_NE(what.find("camera.color.fx: is 1e+09 pixels, not a plausible focal length"),
-            std::string::npos)
+  EXPECT_NE(
+      what.find(
+          "camera.color.fx: is 1e+09 pixels, not a plausible focal length"),
+      std::string::npos)
       << what;
 }
 
@@ -361,12 +400,15 @@ TEST(ScenarioIntrinsicsTest, HugeDistortionAndFocalLengthAreRefused) {
   EXPECT_NO_THROW(ValidateScenario(s, "sc.yaml"));
   s.camera.color.distortion[0] = -1e308;
   std::string what = InputErrorOf([&] { ValidateScenario(s, "sc.yaml"); });
-  EXPECT_NE(what.find("sc.yaml: camera.color.distortion[0]: not a plausible"), std::string::npos)
+  EXPECT_NE(what.find("sc.yaml: camera.color.distortion[0]: not a plausible"),
+            std::string::npos)
       << what;
   s = BuiltinScenario("paper-fixed-camera");
   s.camera.color.fy = 1e12;
   what = InputErrorOf([&] { ValidateScenario(s, "sc.yaml"); });
-  EXPECT_NE(what.find("camera.color.fy: not a plausible focal length"), std::string::npos) << what;
+  EXPECT_NE(what.find("camera.color.fy: not a plausible focal length"),
+            std::string::npos)
+      << what;
 }
 
 // ---------------------------------------------------------------------------
@@ -374,25 +416,30 @@ TEST(ScenarioIntrinsicsTest, HugeDistortionAndFocalLengthAreRefused) {
 
 TEST_F(SessionTextTest, UnderflowIsNotCalledInfinite) {
   // 1e-400 reads as 0 where 0 is valid ...
-  WriteText(dir_ / "session.yaml", Replaced(text_, "{id: 2, xyz: [0.0, 0.05, 0.0]}",
-                                            "{id: 2, xyz: [1e-400, 0.05, 0.0]}"));
+  WriteText(dir_ / "session.yaml",
+            Replaced(text_, "{id: 2, xyz: [0.0, 0.05, 0.0]}",
+                     "{id: 2, xyz: [1e-400, 0.05, 0.0]}"));
   EXPECT_EQ(LoadSession(dir_).board.dots[2].xyz.x(), 0.0);
   // ... and is called too small where it is not.
-  const std::string what =
-      ErrorWith("size: 0.03}", "size: 1e-400}");
-  EXPECT_NE(what.find("board.marker.size: is 1e-400, too small for a double"), std::string::npos)
+  const std::string what = ErrorWith("size: 0.03}", "size: 1e-400}");
+  EXPECT_NE(what.find("board.marker.size: is 1e-400, too small for a double"),
+            std::string::npos)
       << what;
   EXPECT_EQ(what.find("finite"), std::string::npos) << what;
 }
 
 TEST_F(SessionTextTest, HugeDistanceIsNotCalledMillimetres) {
-  const std::string what = ErrorWith("{id: 0, xyz: [0.05, 0.0, 0.0]}", "{id: 0, xyz: [1e308, 0.0, 0.0]}");
-  EXPECT_NE(what.find("board.dots[0].xyz: is [1e+308, 0, 0]"), std::string::npos) << what;
+  const std::string what = ErrorWith("{id: 0, xyz: [0.05, 0.0, 0.0]}",
+                                     "{id: 0, xyz: [1e308, 0.0, 0.0]}");
+  EXPECT_NE(what.find("board.dots[0].xyz: is [1e+308, 0, 0]"),
+            std::string::npos)
+      << what;
   EXPECT_NE(what.find("not a plausible distance"), std::string::npos) << what;
   EXPECT_EQ(what.find("millimetres"), std::string::npos) << what;
   EXPECT_EQ(what.find("inf"), std::string::npos) << what;
   // Still millimetres when it looks like it.
-  const std::string mm = ErrorWith("{id: 0, xyz: [0.05, 0.0, 0.0]}", "{id: 0, xyz: [50.0, 0.0, 0.0]}");
+  const std::string mm = ErrorWith("{id: 0, xyz: [0.05, 0.0, 0.0]}",
+                                   "{id: 0, xyz: [50.0, 0.0, 0.0]}");
   EXPECT_NE(mm.find("looks like millimetres"), std::string::npos) << mm;
 }
 
@@ -400,10 +447,12 @@ TEST(CalibrationTextTest, HugeTranslationIsNotCalledMillimetres) {
   const std::string what = InputErrorOf([&] {
     CalibrationFromYaml(
         "format: touchcal-calibration/1\ntransforms:\n"
-        "  - {parent: board, child: PSM1, xyz: [1.5e308, 1.5e308, 0.0], quat_xyzw: [0.0, 0.0, 0.0, 1.0]}\n",
+        "  - {parent: board, child: PSM1, xyz: [1.5e308, 1.5e308, 0.0], "
+        "quat_xyzw: [0.0, 0.0, 0.0, 1.0]}\n",
         "c.yaml");
   });
-  EXPECT_NE(what.find("transforms[0].xyz: is [1.5e+308, 1.5e+308, 0] (beyond 1e308 m long), not a "
+  EXPECT_NE(what.find("transforms[0].xyz: is [1.5e+308, 1.5e+308, 0] (beyond "
+                      "1e308 m long), not a "
                       "plausible distance"),
             std::string::npos)
       << what;
@@ -412,24 +461,31 @@ TEST(CalibrationTextTest, HugeTranslationIsNotCalledMillimetres) {
 
 TEST_F(SessionTextTest, NanIsCalledNotANumber) {
   const std::string what = ErrorWith("size: 0.03}", "size: .nan}");
-  EXPECT_NE(what.find("board.marker.size: is '.nan', not a number"), std::string::npos) << what;
+  EXPECT_NE(what.find("board.marker.size: is '.nan', not a number"),
+            std::string::npos)
+      << what;
 }
 
 TEST_F(SessionTextTest, ImageThatIsADirectoryOrFifo) {
   fs::remove(dir_ / "color" / "001.png");
   fs::create_directory(dir_ / "color" / "001.png");
   std::string what = InputErrorOf([&] { LoadSession(dir_); });
-  EXPECT_NE(what.find("views[1].color: image 'color/001.png' is a directory"), std::string::npos)
+  EXPECT_NE(what.find("views[1].color: image 'color/001.png' is a directory"),
+            std::string::npos)
       << what;
   EXPECT_EQ(what.find("not found"), std::string::npos) << what;
   fs::remove(dir_ / "color" / "001.png");
   ASSERT_EQ(::mkfifo((dir_ / "color" / "001.png").c_str(), 0644), 0);
   what = InputErrorOf([&] { LoadSession(dir_); });
-  EXPECT_NE(what.find("image 'color/001.png' is a FIFO (named pipe)"), std::string::npos) << what;
-  what = InputErrorOf([&] { ReadPngFile(dir_ / "color" / "001.png"); });  // must not block
+  EXPECT_NE(what.find("image 'color/001.png' is a FIFO (named pipe)"),
+            std::string::npos)
+      << what;
+  what = InputErrorOf(
+      [&] { ReadPngFile(dir_ / "color" / "001.png"); });  // must not block
   EXPECT_NE(what.find("is a FIFO"), std::string::npos) << what;
   what = InputErrorOf([&] { ReadPngFile("/dev/null"); });
-  EXPECT_NE(what.find("/dev/null: is a character device"), std::string::npos) << what;
+  EXPECT_NE(what.find("/dev/null: is a character device"), std::string::npos)
+      << what;
   what = InputErrorOf([&] { LoadCalibration(dir_ / "color"); });
   EXPECT_NE(what.find("is a directory"), std::string::npos) << what;
 }
@@ -437,15 +493,21 @@ TEST_F(SessionTextTest, ImageThatIsADirectoryOrFifo) {
 TEST(ImportMessageTest, XmlImageWidthIsRangeChecked) {
   TempDir tmp;
   const fs::path xml = tmp.path() / "camera.xml";
-  WriteText(xml,
-            "<?xml version=\"1.0\"?>\n<root>\n  <camera>\n    <name>Camera</name>\n"
-            "    <image_width>1e20</image_width>\n    <image_height>480</image_height>\n"
-            "    <model>\n      <type>perspectiveProjWithoutDistortion</type>\n"
-            "      <px>600</px>\n      <py>600</py>\n      <u0>320</u0>\n      <v0>240</v0>\n"
-            "    </model>\n  </camera>\n</root>\n");
-  const std::string what = InputErrorOf([&] { ReadVispCameraXml(xml, 640, 480); });
-  EXPECT_NE(what.find(xml.string() + ": camera[0].image_width: is 1e20; expected the image size"),
-            std::string::npos)
+  WriteText(
+      xml,
+      "<?xml version=\"1.0\"?>\n<root>\n  <camera>\n    <name>Camera</name>\n"
+      "    <image_width>1e20</image_width>\n    "
+      "<image_height>480</image_height>\n"
+      "    <model>\n      <type>perspectiveProjWithoutDistortion</type>\n"
+      "      <px>600</px>\n      <py>600</py>\n      <u0>320</u0>\n      "
+      "<v0>240</v0>\n"
+      "    </model>\n  </camera>\n</root>\n");
+  const std::string what =
+      InputErrorOf([&] { ReadVispCameraXml(xml, 640, 480); });
+  EXPECT_NE(
+      what.find(xml.string() +
+                ": camera[0].image_width: is 1e20; expected the image size"),
+      std::string::npos)
       << what;
   EXPECT_EQ(what.find("-2147483648"), std::string::npos) << what;
 }
@@ -457,9 +519,11 @@ TEST(ImportMessageTest, BoardErrorOfAnImportNamesTheTargetFile) {
   RecordingParts parts;
   for (int i = 0; i < 3; ++i) {
     const fs::path image = tmp.path() / ("img" + std::to_string(i) + ".png");
-    ASSERT_TRUE(cv::imwrite(image.string(), cv::Mat(48, 64, CV_8UC1, cv::Scalar(100 + i))));
-    parts.views.push_back({image, Rigid3::FromRotationVector(Eigen::Vector3d(0.1 * i, 0.2, 0),
-                                                             Eigen::Vector3d(0.3, 0, 0.2))});
+    ASSERT_TRUE(cv::imwrite(image.string(),
+                            cv::Mat(48, 64, CV_8UC1, cv::Scalar(100 + i))));
+    parts.views.push_back(
+        {image, Rigid3::FromRotationVector(Eigen::Vector3d(0.1 * i, 0.2, 0),
+                                           Eigen::Vector3d(0.3, 0, 0.2))});
   }
   parts.intrinsics.width = parts.intrinsics.height = 0;  // from the images
   parts.intrinsics.fx = parts.intrinsics.fy = 60;
@@ -475,12 +539,14 @@ TEST(ImportMessageTest, BoardErrorOfAnImportNamesTheTargetFile) {
   ImportOptions options;
   options.input = tmp.path();
   options.arm = "PSM1";
-  const std::string what = InputErrorOf([&] { AssembleRecording(parts, options); });
+  const std::string what =
+      InputErrorOf([&] { AssembleRecording(parts, options); });
   EXPECT_EQ(what.rfind("chessboard-data.txt: target.square: ", 0), 0u) << what;
 }
 
 TEST(MessageTest, ControlCharactersAreEscaped) {
-  const InputError e(std::string("a\nb\0c.yaml", 10), "arms[0].name", "'PSM\x01' is bad\r");
+  const InputError e(std::string("a\nb\0c.yaml", 10), "arms[0].name",
+                     "'PSM\x01' is bad\r");
   const std::string what = e.what();
   EXPECT_EQ(what, "a\\nb\\0c.yaml: arms[0].name: 'PSM\\x01' is bad\\r");
   EXPECT_EQ(e.file(), std::string("a\nb\0c.yaml", 10));  // the raw name
@@ -496,7 +562,8 @@ TEST_F(SessionTextTest, NameWithNewlineOrNulStaysOnOneLine) {
 
 TEST(MessageTest, DeepNestingIsNamed) {
   for (const std::string& text :
-       {std::string(100000, '['), "a:\n" + std::string(100000, '[') + std::string(100000, ']'),
+       {std::string(100000, '['),
+        "a:\n" + std::string(100000, '[') + std::string(100000, ']'),
         [] {
           std::string s;
           for (int i = 0; i < 100000; ++i) s += "- ";
@@ -507,13 +574,15 @@ TEST(MessageTest, DeepNestingIsNamed) {
           for (int i = 0; i < 3000; ++i) s += std::string(i, ' ') + "k:\n";
           return s;
         }()}) {
-    const std::string what = InputErrorOf([&] { CalibrationFromYaml(text, "deep.yaml"); });
+    const std::string what =
+        InputErrorOf([&] { CalibrationFromYaml(text, "deep.yaml"); });
     EXPECT_EQ(what.rfind("deep.yaml: nested deeper than 200 levels", 0), 0u)
         << what.substr(0, 200);
   }
   // Ordinary nesting, quotes and brackets in strings are not counted.
   const Calibration cal = CalibrationFromYaml(
-      "format: touchcal-calibration/1\nmethod: \"[[[[ {{{{ don't\"\ntransforms: []\n"
+      "format: touchcal-calibration/1\nmethod: \"[[[[ {{{{ "
+      "don't\"\ntransforms: []\n"
       "warnings: ['it''s [', \"]]] [[[\"]  # [[[[\n",
       "ok.yaml");
   EXPECT_EQ(cal.warnings.size(), 2u);

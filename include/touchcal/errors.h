@@ -16,8 +16,8 @@ enum ExitCode : int {
 };
 
 // Text for one line of a message: control characters (a NUL byte, a
-// newline, a tab, ...) and DEL become C escapes (\0, \n, \t, \x7f), so that user
-// text echoed in an error can neither cut the line short nor split it.
+// newline, a tab, ...) and DEL become C escapes (\0, \n, \t, \x7f), so that
+// user text echoed in an error can neither cut the line short nor split it.
 std::string EscapeControlCharacters(const std::string& text);
 
 // Bad input: names the file and the field, and says what was expected.

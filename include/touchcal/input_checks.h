@@ -76,11 +76,13 @@ struct Calibration;
 // impossible. Returns a sentence naming the view, the point's depth and the
 // transforms of the chain; empty when every view is consistent (or no view
 // has a pose under the calibration).
-std::string CameraBehindBoard(const Observations& obs, const Calibration& calibration);
+std::string CameraBehindBoard(const Observations& obs,
+                              const Calibration& calibration);
 
 // CameraBehindBoard as an InputError naming file (the calibration file) and
 // the transforms of the camera chain; exit 3 in the tools.
-void CheckCalibrationGeometry(const Observations& obs, const Calibration& calibration,
+void CheckCalibrationGeometry(const Observations& obs,
+                              const Calibration& calibration,
                               const std::string& file);
 
 }  // namespace touchcal

@@ -604,8 +604,10 @@ UncertaintyReport BuildUncertaintyReport(const Session& session,
                                          const Observations& obs,
                                          const Calibration& cal,
                                          const ReportOptions& options) {
-  CheckCalibrationGeometry(
-      obs, cal, options.calibration_label.empty() ? "calibration" : options.calibration_label);
+  CheckCalibrationGeometry(obs, cal,
+                           options.calibration_label.empty()
+                               ? "calibration"
+                               : options.calibration_label);
   UncertaintyReport rep;
   ReportAnalysis analysis;
   const auto ws = WorkspacePoints();

@@ -22,8 +22,8 @@
 #include <vector>
 
 #include "src/core/text_util.h"
-#include "touchcal/errors.h"
 #include "src/io/yaml_io.h"
+#include "touchcal/errors.h"
 
 namespace touchcal {
 
@@ -311,9 +311,11 @@ std::string Entry(const Calibration& calibration, size_t i) {
 // Each transform outside the breadth-first tree closes one cycle; its
 // composition with the tree's chain must be the identity. InputError naming
 // the cycle's transforms otherwise.
-void CheckCycles(const Calibration& calibration, const std::map<std::string, Rigid3>& reached,
-                 const std::map<std::string, std::pair<std::string, size_t>>& via,
-                 const std::set<size_t>& tree, const std::string& file) {
+void CheckCycles(
+    const Calibration& calibration,
+    const std::map<std::string, Rigid3>& reached,
+    const std::map<std::string, std::pair<std::string, size_t>>& via,
+    const std::set<size_t>& tree, const std::string& file) {
   for (size_t i = 0; i < calibration.transforms.size(); ++i) {
     if (tree.count(i)) continue;
     const TransformEstimate& e = calibration.transforms[i];
@@ -323,7 +325,8 @@ void CheckCycles(const Calibration& calibration, const std::map<std::string, Rig
         reached.at(e.child).inverse() * reached.at(e.parent) * e.T_parent_child;
     const double dt = loop.t.norm();
     const double dr = Eigen::AngleAxisd(loop.q.normalized()).angle();
-    if (dt <= kCycleTranslationTolerance && std::min(dr, 2 * M_PI - dr) <= kCycleRotationTolerance)
+    if (dt <= kCycleTranslationTolerance &&
+        std::min(dr, 2 * M_PI - dr) <= kCycleRotationTolerance)
       continue;
     // The cycle: the tree paths from both ends up to their common frame.
     auto path_up = [&](std::string f) {
@@ -337,13 +340,16 @@ void CheckCycles(const Calibration& calibration, const std::map<std::string, Rig
     };
     auto a = path_up(e.parent);
     auto b = path_up(e.child);
-    while (a.size() > 1 && b.size() > 1 && a[a.size() - 2].first == b[b.size() - 2].first) {
+    while (a.size() > 1 && b.size() > 1 &&
+           a[a.size() - 2].first == b[b.size() - 2].first) {
       a.pop_back();
       b.pop_back();
     }
     std::vector<std::string> names;
-    for (size_t k = 0; k + 1 < a.size(); ++k) names.push_back(Entry(calibration, a[k].second));
-    for (size_t k = 0; k + 1 < b.size(); ++k) names.push_back(Entry(calibration, b[k].second));
+    for (size_t k = 0; k + 1 < a.size(); ++k)
+      names.push_back(Entry(calibration, a[k].second));
+    for (size_t k = 0; k + 1 < b.size(); ++k)
+      names.push_back(Entry(calibration, b[k].second));
     names.push_back(Entry(calibration, i));
     std::sort(names.begin(), names.end());
     std::string list;
@@ -351,12 +357,16 @@ void CheckCycles(const Calibration& calibration, const std::map<std::string, Rig
     char numbers[160];
     std::snprintf(numbers, sizeof(numbers), "%.3f mm and %.3f deg", dt * 1e3,
                   std::min(dr, 2 * M_PI - dr) * 180 / M_PI);
-    throw InputError(file, "transforms",
-                     "the transforms " + list + " form a cycle that does not close: composed, " +
-                         "they are off the identity by " + numbers +
-                         " (more than 1 mm or 0.1 deg), so the chain between two frames would "
-                         "depend on the order of the entries; remove or fix the inconsistent "
-                         "transform (keep a tree: one chain between any two frames)");
+    throw InputError(
+        file, "transforms",
+        "the transforms " + list +
+            " form a cycle that does not close: composed, " +
+            "they are off the identity by " + numbers +
+            " (more than 1 mm or 0.1 deg), so the chain between two frames "
+            "would "
+            "depend on the order of the entries; remove or fix the "
+            "inconsistent "
+            "transform (keep a tree: one chain between any two frames)");
   }
 }
 
@@ -400,7 +410,8 @@ Rigid3 ResolveTransform(const Calibration& calibration,
   // is then checked against the chain it closes: an inconsistent cycle
   // would make the answer depend on the order of the entries.
   std::map<std::string, Rigid3> reached;
-  std::map<std::string, std::pair<std::string, size_t>> via;  // frame -> (previous, entry)
+  std::map<std::string, std::pair<std::string, size_t>>
+      via;  // frame -> (previous, entry)
   std::set<size_t> tree;
   reached[parent] = Rigid3::Identity();
   std::deque<std::string> queue = {parent};

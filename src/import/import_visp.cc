@@ -273,9 +273,10 @@ ColorIntrinsics ReadVispCameraXml(const fs::path& file, int width, int height) {
     auto pixels = [&](const char* tag) {
       if (!ParseDouble(XmlChild(cam, tag), &v)) return 0;
       if (!(v >= 1 && v <= 100000) || v != std::floor(v)) {
-        throw InputError(name, path + "." + tag,
-                         "is " + XmlChild(cam, tag).substr(0, 40) +
-                             "; expected the image size in whole pixels (1 to 100000)");
+        throw InputError(
+            name, path + "." + tag,
+            "is " + XmlChild(cam, tag).substr(0, 40) +
+                "; expected the image size in whole pixels (1 to 100000)");
       }
       return static_cast<int>(v);
     };

@@ -561,7 +561,8 @@ ImportedRecording AssembleRecording(const RecordingParts& parts,
     if (field.rfind("board.", 0) == 0 && !parts.target.source.empty())
       throw InputError(parts.target.source, field.substr(6), BareMessage(e));
     if (field.rfind("camera.color", 0) == 0 && !parts.intrinsics_source.empty())
-      throw InputError(parts.intrinsics_source, field.substr(7), BareMessage(e));
+      throw InputError(parts.intrinsics_source, field.substr(7),
+                       BareMessage(e));
     throw InputError(kImportedSession, field, BareMessage(e));
   }
   return out;

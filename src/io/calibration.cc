@@ -12,11 +12,10 @@
 #include <sstream>
 #include <utility>
 
+#include "src/io/yaml_io.h"
 #include "touchcal/errors.h"
 #include "touchcal/file_util.h"
-#include "src/io/yaml_io.h"
 #include "touchcal/observations.h"
-
 
 namespace touchcal {
 
@@ -77,16 +76,19 @@ Matrix6d ParseCovariance(const Reader& r, const YAML::Node& node,
   // direction of negative variance, and every sigma, bound or draw computed
   // from it is meaningless (sqrt of a sum that can be anything).
   const Matrix6d sym = 0.5 * (cov + cov.transpose());
-  const Eigen::SelfAdjointEigenSolver<Matrix6d> eig(sym, Eigen::EigenvaluesOnly);
+  const Eigen::SelfAdjointEigenSolver<Matrix6d> eig(sym,
+                                                    Eigen::EigenvaluesOnly);
   const double smallest = eig.eigenvalues()(0);
   const double largest = eig.eigenvalues()(5);
-  if (eig.info() != Eigen::Success || smallest < -1e-9 * std::max(largest, 0.0)) {
-    r.Fail(node, field,
-           "is not positive semi-definite (smallest eigenvalue " + Num(smallest) +
-               ", largest " + Num(largest) +
-               "); a covariance has no direction of negative variance: check the "
-               "off-diagonal entries (order [tx, ty, tz, rx, ry, rz], 36 numbers "
-               "row-major)");
+  if (eig.info() != Eigen::Success ||
+      smallest < -1e-9 * std::max(largest, 0.0)) {
+    r.Fail(
+        node, field,
+        "is not positive semi-definite (smallest eigenvalue " + Num(smallest) +
+            ", largest " + Num(largest) +
+            "); a covariance has no direction of negative variance: check the "
+            "off-diagonal entries (order [tx, ty, tz, rx, ry, rz], 36 numbers "
+            "row-major)");
   }
   return cov;
 }
@@ -94,7 +96,8 @@ Matrix6d ParseCovariance(const Reader& r, const YAML::Node& node,
 // A translation read from a file: farther than kMaxDistance is either a
 // length in millimetres (up to 1000 times the limit) or not a distance at
 // all (1e308, whose length overflows to infinity).
-std::string ImplausibleTranslation(const Eigen::Vector3d& t, const std::string& what) {
+std::string ImplausibleTranslation(const Eigen::Vector3d& t,
+                                   const std::string& what) {
   const double longest = t.cwiseAbs().maxCoeff();
   const double length = longest * (t / longest).norm();  // no overflow
   if (std::isfinite(length) && length <= 1000 * kMaxDistance) {
@@ -102,9 +105,12 @@ std::string ImplausibleTranslation(const Eigen::Vector3d& t, const std::string& 
            "; looks like millimetres; the format uses metres (divide by 1000)";
   }
   return "is [" + Num(t.x()) + ", " + Num(t.y()) + ", " + Num(t.z()) + "] (" +
-         (std::isfinite(length) ? Num(length) + " m" : std::string("beyond 1e308 m")) +
-         " " + what + "), not a plausible distance; the format uses metres and a "
-         "calibration spans at most " + Num(kMaxDistance) + " m";
+         (std::isfinite(length) ? Num(length) + " m"
+                                : std::string("beyond 1e308 m")) +
+         " " + what +
+         "), not a plausible distance; the format uses metres and a "
+         "calibration spans at most " +
+         Num(kMaxDistance) + " m";
 }
 
 Calibration ParseCalibration(const Reader& r, const std::string& text) {
@@ -162,7 +168,8 @@ Calibration ParseCalibration(const Reader& r, const std::string& text) {
       }
       e.T_parent_child = r.Pose(t, path);
       if (e.T_parent_child.t.norm() > kMaxDistance) {
-        r.Fail(t["xyz"], Join(path, "xyz"), ImplausibleTranslation(e.T_parent_child.t, "long"));
+        r.Fail(t["xyz"], Join(path, "xyz"),
+               ImplausibleTranslation(e.T_parent_child.t, "long"));
       }
       if (Reader::Has(t, "covariance")) {
         e.covariance =

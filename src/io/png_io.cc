@@ -20,9 +20,9 @@
 #include <sstream>
 #include <stdexcept>
 
+#include "src/io/yaml_io.h"
 #include "touchcal/errors.h"
 #include "touchcal/file_util.h"
-#include "src/io/yaml_io.h"
 
 namespace touchcal {
 
@@ -291,7 +291,8 @@ std::vector<unsigned char> EncodePng(const cv::Mat& image,
 cv::Mat ReadPngFile(const std::filesystem::path& path) {
   // Opening a FIFO would block, a directory "opens" and reads nothing.
   const std::string kind = yaml_io::NonRegularFileKind(path);
-  if (kind == "does not exist") throw InputError(path.string(), "", "file not found");
+  if (kind == "does not exist")
+    throw InputError(path.string(), "", "file not found");
   if (!kind.empty())
     throw InputError(path.string(), "", kind + "; expected a PNG file");
   std::ifstream in(path, std::ios::binary);

@@ -49,22 +49,27 @@ constexpr double kMaxDistortion = 100.0;
 // The message for a point or translation farther than max_m: a length in
 // millimetres when within 1000 times the limit, else not a distance at all
 // (1e308, whose length overflows to infinity).
-std::string TooFar(const Eigen::Vector3d& p, const std::string& from, double max_m) {
+std::string TooFar(const Eigen::Vector3d& p, const std::string& from,
+                   double max_m) {
   auto num = [](double v) {
     char buf[64];
     std::snprintf(buf, sizeof(buf), "%.6g", v);
     return std::string(buf);
   };
   const double longest = p.cwiseAbs().maxCoeff();
-  const double length = longest > 0 ? longest * (p / longest).norm() : 0.0;  // no overflow
+  const double length =
+      longest > 0 ? longest * (p / longest).norm() : 0.0;  // no overflow
   if (std::isfinite(length) && length <= 1000 * max_m) {
     return "is " + num(length) + " m from " + from +
            "; looks like millimetres; the format uses metres (divide by 1000)";
   }
   return "is [" + num(p.x()) + ", " + num(p.y()) + ", " + num(p.z()) + "] (" +
-         (std::isfinite(length) ? num(length) + " m" : std::string("beyond 1e308 m")) +
-         " from " + from + "), not a plausible distance; the format uses metres and "
-         "everything lies within " + num(max_m) + " m";
+         (std::isfinite(length) ? num(length) + " m"
+                                : std::string("beyond 1e308 m")) +
+         " from " + from +
+         "), not a plausible distance; the format uses metres and "
+         "everything lies within " +
+         num(max_m) + " m";
 }
 
 struct DictionaryName {
@@ -177,11 +182,13 @@ class SessionParser {
                   const std::string& unit_hint) {
     const double v = r_.Double(node, field);
     if (!(v > 0)) {
-      r_.Fail(node, field,
-              (yaml_io::Underflowed(node, v)
-                   ? "is " + node.Scalar() + ", too small for a double (below ~1e-308, it reads as 0)"
-                   : "is " + Num(v)) +
-                  "; must be > 0 (" + unit_hint + ")");
+      r_.Fail(
+          node, field,
+          (yaml_io::Underflowed(node, v)
+               ? "is " + node.Scalar() +
+                     ", too small for a double (below ~1e-308, it reads as 0)"
+               : "is " + Num(v)) +
+              "; must be > 0 (" + unit_hint + ")");
     }
     return v;
   }
@@ -193,8 +200,8 @@ class SessionParser {
     const double v = Positive(node, field, hint);
     if (v > 1000 * max_m) {
       r_.Fail(node, field,
-              "is " + Num(v) + " m, not a plausible length (at most " + Num(max_m) +
-                  " m); the format uses metres");
+              "is " + Num(v) + " m, not a plausible length (at most " +
+                  Num(max_m) + " m); the format uses metres");
     }
     if (v > max_m) {
       r_.Fail(node, field,
@@ -208,7 +215,8 @@ class SessionParser {
   Eigen::Vector3d Point(const YAML::Node& node, const std::string& field,
                         const std::string& origin) {
     const Eigen::Vector3d p = r_.Vector3(node, field);
-    if (p.norm() > kMaxDistance) r_.Fail(node, field, TooFar(p, origin, kMaxDistance));
+    if (p.norm() > kMaxDistance)
+      r_.Fail(node, field, TooFar(p, origin, kMaxDistance));
     return p;
   }
 
@@ -661,12 +669,15 @@ class SessionParser {
     k.width = pixels("width");
     k.height = pixels("height");
     auto focal = [&](const char* key) {
-      const YAML::Node n = r_.Required(color, cp, key, "the focal length in pixels");
+      const YAML::Node n =
+          r_.Required(color, cp, key, "the focal length in pixels");
       const double f = Positive(n, Join(cp, key), "focal length in pixels");
       if (f > kMaxFocalPx) {
         r_.Fail(n, Join(cp, key),
-                "is " + Num(f) + " pixels, not a plausible focal length (at most " +
-                    Num(kMaxFocalPx) + " pixels); give the focal length in pixels, not in "
+                "is " + Num(f) +
+                    " pixels, not a plausible focal length (at most " +
+                    Num(kMaxFocalPx) +
+                    " pixels); give the focal length in pixels, not in "
                     "millimetres or micrometres");
       }
       return f;
@@ -698,11 +709,12 @@ class SessionParser {
         k.distortion[i] = i < d.size() ? r_.Double(d[i], Index(dp, i)) : 0.0;
         if (std::abs(k.distortion[i]) > kMaxDistortion) {
           static const char* const kNames[] = {"k1", "k2", "p1", "p2", "k3"};
-          r_.Fail(d[i], Index(dp, i),
-                  std::string(kNames[i]) + " is " + Num(k.distortion[i]) +
-                      ", not a plausible distortion coefficient (|value| at most " +
-                      Num(kMaxDistortion) +
-                      "); expected OpenCV's [k1, k2, p1, p2, k3] of this camera");
+          r_.Fail(
+              d[i], Index(dp, i),
+              std::string(kNames[i]) + " is " + Num(k.distortion[i]) +
+                  ", not a plausible distortion coefficient (|value| at most " +
+                  Num(kMaxDistortion) +
+                  "); expected OpenCV's [k1, k2, p1, p2, k3] of this camera");
         }
       }
     }
@@ -759,7 +771,8 @@ class SessionParser {
       if (!kind.empty()) {
         r_.Fail(node, field,
                 "image '" + rel + "' " + kind +
-                    "; an image must be a regular PNG file (fix the path, relative to "
+                    "; an image must be a regular PNG file (fix the path, "
+                    "relative to "
                     "session.yaml)");
       }
     }
@@ -907,10 +920,11 @@ cv::Mat ReadImage(const Session& session, const std::string& rel,
                          "(relative to session.yaml) or add the image");
   }
   if (!kind.empty()) {
-    throw InputError(file, field,
-                     "image '" + rel + "' " + kind +
-                         "; an image must be a regular PNG file (fix the path, relative to "
-                         "session.yaml)");
+    throw InputError(
+        file, field,
+        "image '" + rel + "' " + kind +
+            "; an image must be a regular PNG file (fix the path, relative to "
+            "session.yaml)");
   }
   const ColorIntrinsics& k = session.camera->color;
   // A PNG is at most a few bytes per pixel plus headers; far larger files

@@ -156,7 +156,8 @@ size_t NestingDepth(const std::string& text, size_t* at_line) {
         while (!indents.empty() && indents.back() >= col) indents.pop_back();
         indents.push_back(col);
         // "- - - x": every entry marker opens a level.
-        while (c + 1 < end && (text[c] == '-' || text[c] == '?') && text[c + 1] == ' ') {
+        while (c + 1 < end && (text[c] == '-' || text[c] == '?') &&
+               text[c + 1] == ' ') {
           c += 2;
           while (c < end && text[c] == ' ') ++c;
           indents.push_back(c - i);
@@ -178,7 +179,8 @@ size_t NestingDepth(const std::string& text, size_t* at_line) {
       if ((ch == '"' || ch == '\'') &&
           (c == i || std::strchr(" \t[{,:-?", text[c - 1]) != nullptr)) {
         quote = ch;
-      } else if (ch == '#' && (c == i || text[c - 1] == ' ' || text[c - 1] == '\t')) {
+      } else if (ch == '#' &&
+                 (c == i || text[c - 1] == ' ' || text[c - 1] == '\t')) {
         break;  // a comment
       } else if (ch == '[' || ch == '{') {
         ++flow;
@@ -306,7 +308,8 @@ double Reader::Double(const YAML::Node& node, const std::string& field) const {
              "measured value");
   }
   if (!std::isfinite(value)) {
-    const bool written_inf = node.Scalar().find_first_of("iI") != std::string::npos;
+    const bool written_inf =
+        node.Scalar().find_first_of("iI") != std::string::npos;
     Fail(node, field,
          "is " + Describe(node) +
              (written_inf ? "" : ", too large for a double (beyond 1.8e308)") +

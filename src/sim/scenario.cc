@@ -594,13 +594,16 @@ void ValidateScenario(const Scenario& s, const std::string& source) {
     fail(K.fx > 1e5 ? "camera.color.fx" : "camera.color.fy",
          "not a plausible focal length (at most 1e5 pixels)");
   if (!(K.cx > 0 && K.cx < K.width && K.cy > 0 && K.cy < K.height))
-    fail("camera.color", "the principal point (cx, cy) must lie inside the image");
+    fail("camera.color",
+         "the principal point (cx, cy) must lie inside the image");
   for (size_t i = 0; i < K.distortion.size(); ++i) {
     const double k = K.distortion[i];
-    const std::string field = "camera.color.distortion[" + std::to_string(i) + "]";
+    const std::string field =
+        "camera.color.distortion[" + std::to_string(i) + "]";
     if (!std::isfinite(k)) fail(field, "must be finite");
     if (std::abs(k) > 100)
-      fail(field, "not a plausible distortion coefficient (|value| at most 100)");
+      fail(field,
+           "not a plausible distortion coefficient (|value| at most 100)");
   }
   positive(s.camera.depth.scale, "camera.depth.scale");
   positive(s.camera.depth.subpixel, "camera.depth.subpixel");

@@ -1,8 +1,5 @@
 #include "touchcal/input_checks.h"
 
-#include "touchcal/methods.h"
-#include "touchcal/rig.h"
-
 #include <Eigen/SVD>
 #include <algorithm>
 #include <cstdio>
@@ -10,6 +7,8 @@
 
 #include "touchcal/errors.h"
 #include "touchcal/marker_detection.h"
+#include "touchcal/methods.h"
+#include "touchcal/rig.h"
 
 namespace touchcal {
 
@@ -350,25 +349,29 @@ namespace {
 // "board<-ECM, ECM_tip<-camera".
 std::string CameraChainNames(const Rig& rig) {
   std::string names;
-  if (const auto first = rig.FirstFrames()) names = first->parent + "<-" + first->child + ", ";
+  if (const auto first = rig.FirstFrames())
+    names = first->parent + "<-" + first->child + ", ";
   const FramePair last = rig.CameraFrames();
   return names + last.parent + "<-" + last.child;
 }
 
 }  // namespace
 
-std::string CameraBehindBoard(const Observations& obs, const Calibration& calibration) {
+std::string CameraBehindBoard(const Observations& obs,
+                              const Calibration& calibration) {
   const Rig rig = Rig::Of(obs);
   if (!rig.HasCamera() || !obs.camera) return "";
   for (const ViewObservations& v : obs.views) {
-    const bool seen = v.marker_found || !v.target_points.empty() || !v.dots_px.empty();
+    const bool seen =
+        v.marker_found || !v.target_points.empty() || !v.dots_px.empty();
     if (!seen) continue;
     const std::optional<Rigid3> T_board_camera = rig.CameraPose(calibration, v);
     if (!T_board_camera) continue;
     const Rigid3 T_camera_board = T_board_camera->inverse();
     std::vector<Eigen::Vector3d> points;
     if (v.marker_found && obs.board.target.IsMarker()) {
-      for (const auto& c : MarkerCornersInBoard(obs.board.marker.size)) points.push_back(c);
+      for (const auto& c : MarkerCornersInBoard(obs.board.marker.size))
+        points.push_back(c);
     }
     for (const auto& tp : v.target_points) points.push_back(tp.p_board);
     for (const auto& [i, px] : v.dots_px) {
@@ -378,23 +381,30 @@ std::string CameraBehindBoard(const Observations& obs, const Calibration& calibr
     for (const Eigen::Vector3d& x : points) {
       const double z = (T_camera_board * x).z();
       if (std::isfinite(z) && z > 0) continue;
-      return "puts the camera behind the board in view " + std::to_string(v.view_index) +
+      return "puts the camera behind the board in view " +
+             std::to_string(v.view_index) +
              ": a board point the camera detected there lies " +
-             (std::isfinite(z) ? Num(z * 1e3, "%.1f") + " mm" : std::string("at a non-finite depth")) +
-             " along the camera's optical axis (it must be in front, > 0), so the "
-             "transforms " + CameraChainNames(rig) +
-             " are geometrically impossible for this session; check the signs of xyz "
+             (std::isfinite(z) ? Num(z * 1e3, "%.1f") + " mm"
+                               : std::string("at a non-finite depth")) +
+             " along the camera's optical axis (it must be in front, > 0), so "
+             "the "
+             "transforms " +
+             CameraChainNames(rig) +
+             " are geometrically impossible for this session; check the signs "
+             "of xyz "
              "and the direction (parent<-child) of each";
     }
   }
   return "";
 }
 
-void CheckCalibrationGeometry(const Observations& obs, const Calibration& calibration,
+void CheckCalibrationGeometry(const Observations& obs,
+                              const Calibration& calibration,
                               const std::string& file) {
   const std::string why = CameraBehindBoard(obs, calibration);
   if (!why.empty()) {
-    throw InputError(file, "transforms (" + CameraChainNames(Rig::Of(obs)) + ")", why);
+    throw InputError(
+        file, "transforms (" + CameraChainNames(Rig::Of(obs)) + ")", why);
   }
 }
 

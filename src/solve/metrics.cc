@@ -56,19 +56,22 @@ namespace {
 
 // Two answers for the same T_a_b that differ by more than 1 mm or 0.1 deg
 // come from a cycle of transforms that does not close.
-void CheckSameAnswer(const Rigid3& T1, const std::string& from1, const Rigid3& T2,
-                     const std::string& from2, const std::string& a, const std::string& b) {
+void CheckSameAnswer(const Rigid3& T1, const std::string& from1,
+                     const Rigid3& T2, const std::string& from2,
+                     const std::string& a, const std::string& b) {
   const Rigid3 d = T1.inverse() * T2;
   const double dt = d.t.norm();
   double dr = Eigen::AngleAxisd(d.q.normalized()).angle();
   dr = std::min(dr, 2 * M_PI - dr);
   if (dt <= 1e-3 && dr <= 0.1 * M_PI / 180) return;
   char numbers[128];
-  std::snprintf(numbers, sizeof(numbers), "%.3f mm and %.3f deg", dt * 1e3, dr * 180 / M_PI);
-  throw InputError("calibration", "transforms",
-                   "gives two different " + a + "<-" + b + ": " + from1 + " and " + from2 +
-                       " differ by " + numbers +
-                       " (a cycle of transforms that does not close); fix or remove one");
+  std::snprintf(numbers, sizeof(numbers), "%.3f mm and %.3f deg", dt * 1e3,
+                dr * 180 / M_PI);
+  throw InputError(
+      "calibration", "transforms",
+      "gives two different " + a + "<-" + b + ": " + from1 + " and " + from2 +
+          " differ by " + numbers +
+          " (a cycle of transforms that does not close); fix or remove one");
 }
 
 }  // namespace
@@ -79,18 +82,19 @@ Rigid3 RelativeTransform(const Calibration& calibration, const std::string& a,
   // depend on which one is looked at first.
   {
     std::vector<std::pair<Rigid3, std::string>> answers;
-    if (const auto* d = calibration.Find(a, b)) answers.push_back({d->T_parent_child, a + "<-" + b});
+    if (const auto* d = calibration.Find(a, b))
+      answers.push_back({d->T_parent_child, a + "<-" + b});
     if (const auto* i = calibration.Find(b, a))
       answers.push_back({i->T_parent_child.inverse(), b + "<-" + a});
     const auto* pa = calibration.Find(calibration.reference, a);
     const auto* pb = calibration.Find(calibration.reference, b);
     if (pa && pb)
       answers.push_back({pa->T_parent_child.inverse() * pb->T_parent_child,
-                         calibration.reference + "<-" + a + " with " + calibration.reference +
-                             "<-" + b});
+                         calibration.reference + "<-" + a + " with " +
+                             calibration.reference + "<-" + b});
     for (size_t k = 1; k < answers.size(); ++k)
-      CheckSameAnswer(answers[0].first, answers[0].second, answers[k].first, answers[k].second, a,
-                      b);
+      CheckSameAnswer(answers[0].first, answers[0].second, answers[k].first,
+                      answers[k].second, a, b);
   }
   if (const auto* direct = calibration.Find(a, b)) return direct->T_parent_child;
   if (const auto* inverse = calibration.Find(b, a)) return inverse->T_parent_child.inverse();

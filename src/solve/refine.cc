@@ -175,8 +175,9 @@ Calibration Refine(const Observations& obs, const Calibration& seed,
   // the covariance: refused here, whoever calls.
   const std::string behind = CameraBehindBoard(obs, seed);
   if (!behind.empty())
-    throw CalibrationError("the " + (seed.method.empty() ? std::string("seed") : seed.method) +
-                           " calibration " + behind);
+    throw CalibrationError(
+        "the " + (seed.method.empty() ? std::string("seed") : seed.method) +
+        " calibration " + behind);
   if (!options.estimate_noise || options.max_iterations == 0 || !rig.HasArmLink() ||
       !(options.arm_pose_sigma_t > 0 && options.arm_pose_sigma_r > 0) ||
       NumViewsWithArmPose(obs) < options.min_views_for_noise_estimation) {

@@ -155,7 +155,8 @@ int RunToolMain(const std::string& tool, const std::function<int()>& body) {
   // is not finite). The tools report through their own messages: glog keeps
   // only FATAL unless --minloglevel is given explicitly (this sets the
   // default only, so the flag still wins).
-  gflags::SetCommandLineOptionWithMode("minloglevel", "3", gflags::SET_FLAGS_DEFAULT);
+  gflags::SetCommandLineOptionWithMode("minloglevel", "3",
+                                       gflags::SET_FLAGS_DEFAULT);
   try {
     return body();
   } catch (const std::exception& e) {
