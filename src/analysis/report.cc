@@ -2,7 +2,6 @@
 // directions, advice, bounds, verdicts). The HTML page is written in
 // report_html.cc, its SVG plots in report_svg.cc, the PNG overlay in
 // overlay.cc.
-#include "src/core/text_util.h"
 #include "touchcal/report.h"
 
 #include <Eigen/Eigenvalues>
@@ -13,6 +12,7 @@
 #include <set>
 #include <sstream>
 
+#include "src/core/text_util.h"
 #include "src/analysis/report_html.h"
 #include "src/analysis/report_internal.h"
 #include "touchcal/compare.h"

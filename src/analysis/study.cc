@@ -1,7 +1,7 @@
 // The accuracy study engine (include/touchcal/study.h).
-#include "src/core/text_util.h"
 #include "touchcal/study.h"
 
+#include "src/core/text_util.h"
 #include "touchcal/methods.h"
 #include "touchcal/rig.h"
 

@@ -1,4 +1,3 @@
-#include "src/core/text_util.h"
 #include "touchcal/summary.h"
 
 #include <algorithm>
@@ -7,6 +6,7 @@
 #include <sstream>
 
 #include "touchcal/exports.h"  // RotationToRpy
+#include "src/core/text_util.h"
 #include "touchcal/metrics.h"
 
 namespace touchcal {

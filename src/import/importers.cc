@@ -1,7 +1,6 @@
 // The parts of the importers shared by every layout: dispatch, target specs,
 // intrinsics files, image checks, the AprilTag id, and the atomic write of
 // the session folder (docs/importers.md).
-#include "src/core/text_util.h"
 #include "touchcal/importers.h"
 
 #include <unistd.h>
@@ -18,6 +17,7 @@
 #include <sstream>
 #include <system_error>
 
+#include "src/core/text_util.h"
 #include "touchcal/errors.h"
 #include "touchcal/file_util.h"
 #include "touchcal/output_folder.h"

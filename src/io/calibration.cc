@@ -2,7 +2,6 @@
 // Results add extra keys (status, residuals, outliers, warnings,
 // variance_factor, dot_corrections); they are read back, and keys this
 // version does not know are ignored, as the format asks.
-#include "src/core/text_util.h"
 #include "touchcal/calibration.h"
 
 #include <Eigen/Eigenvalues>
@@ -13,6 +12,7 @@
 #include <sstream>
 #include <utility>
 
+#include "src/core/text_util.h"
 #include "src/io/yaml_io.h"
 #include "touchcal/errors.h"
 #include "touchcal/file_util.h"

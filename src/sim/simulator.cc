@@ -10,9 +10,9 @@
 //   4. the correlated depth field of every view,
 // then the mode's own draws (image and depth noise, or corner and depth-point
 // noise), view by view.
-#include "src/core/text_util.h"
 #include "touchcal/simulator.h"
 
+#include "src/core/text_util.h"
 #include "touchcal/rig.h"
 
 #include <algorithm>

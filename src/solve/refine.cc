@@ -1,7 +1,6 @@
 // The joint refinement (include/touchcal/refine.h): build the problem from
 // the seed, solve, extract the covariance; with an arm-carried camera or
 // board, variance-component estimation of the noise first.
-#include "src/core/text_util.h"
 #include "touchcal/refine.h"
 
 #include <algorithm>
@@ -11,6 +10,7 @@
 #include <sstream>
 
 #include "problems/calibration_problem.h"
+#include "src/core/text_util.h"
 #include "touchcal/errors.h"
 #include "touchcal/input_checks.h"
 #include "touchcal/rig.h"
