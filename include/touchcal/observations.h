@@ -11,6 +11,7 @@
 #include <vector>
 
 #include "touchcal/geometry.h"
+#include "touchcal/limits.h"
 #include "touchcal/session.h"
 
 namespace touchcal {
@@ -151,7 +152,10 @@ struct ObserveOptions {
   // RANSAC inlier threshold as a multiple of the depth sigma at the board.
   double ransac_sigmas = 3.0;
   // Keep at most this many depth points per view (uniform subsample); 0 = all.
-  size_t max_depth_points = 0;
+  // The default, limits::kMaxDepthPointsPerView (8192), is 16 times the
+  // refinement's depth_effective_points: a view's depth weighs the same,
+  // and memory and time no longer grow with the board's pixel count.
+  size_t max_depth_points = limits::kMaxDepthPointsPerView;
   // Find the reference dots' centres in colour (ViewObservations::dots_px)
   // near their positions predicted by the aligned pose, searching within
   // this radius on the board (m).

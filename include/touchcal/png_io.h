@@ -21,7 +21,8 @@ namespace touchcal {
 
 // Decodes a PNG file held in memory. Anything that is not a complete, valid
 // PNG (wrong signature, truncated, corrupt data, bad CRC of a critical chunk,
-// more than 2^30 pixels) is an InputError whose file is what_for_errors.
+// more than limits::kMaxImagePixels pixels, refused from the header before
+// any pixel is allocated) is an InputError whose file is what_for_errors.
 cv::Mat DecodePng(const std::string& bytes, const std::string& what_for_errors);
 
 // Encodes CV_8UC1/3/4 or CV_16UC1/3/4 (channels in BGR / BGRA order) as

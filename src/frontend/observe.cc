@@ -170,6 +170,7 @@ std::vector<Eigen::Vector3d> ExtractBoardDepthPoints(
       kept.push_back(points[static_cast<size_t>(k * step)]);
     points.swap(kept);
   }
+  points.shrink_to_fit();  // kept per view for the whole run
   return points;
 }
 

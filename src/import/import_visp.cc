@@ -14,6 +14,7 @@
 #include "src/core/text_util.h"
 #include "touchcal/errors.h"
 #include "touchcal/importers.h"
+#include "src/import/image_limits.h"
 #include "src/io/yaml_io.h"
 
 namespace touchcal {
@@ -469,6 +470,7 @@ RecordingParts ReadVispParts(const ImportOptions& options) {
   }
   // The first image's size picks the <camera> of a file with several.
   cv::Mat first;
+  CheckImportImage(images.by_index.begin()->second);  // before decoding
   try {
     first = cv::imread(images.by_index.begin()->second.string(),
                        cv::IMREAD_UNCHANGED);

@@ -21,6 +21,7 @@
 #include "touchcal/errors.h"
 #include "touchcal/file_util.h"
 #include "touchcal/target.h"
+#include "src/import/image_limits.h"
 #include "src/io/yaml_io.h"
 
 namespace touchcal {
@@ -186,6 +187,7 @@ cv::Mat ProbeImage(const fs::path& file, const std::string& referenced_by) {
                                    : " (named by " + referenced_by + ")") +
             "; add the image or fix the path");
   }
+  CheckImportImage(file, referenced_by);  // header limits before decoding
   cv::Mat image;
   try {
     image = cv::imread(file.string(), cv::IMREAD_UNCHANGED);

@@ -22,6 +22,7 @@
 
 #include "touchcal/errors.h"
 #include "touchcal/file_util.h"
+#include "touchcal/limits.h"
 
 namespace touchcal {
 
@@ -194,6 +195,7 @@ cv::Mat DecodePng(const std::string& bytes, const std::string& what) {
   guard.info = png_create_info_struct(guard.png);
   if (!guard.info) throw std::bad_alloc();
   png_set_read_fn(guard.png, &ctx, OnRead);
+  png_set_user_limits(guard.png, limits::kMaxImageSide, limits::kMaxImageSide);
 
   Header h;
   if (!ReadHeaderStage(guard.png, guard.info, &h))
@@ -215,14 +217,17 @@ cv::Mat DecodePng(const std::string& bytes, const std::string& what) {
       channels = 1;
   }
   const int depth = h.bit_depth == 16 ? CV_16U : CV_8U;
-  // 2^30 pixels, as OpenCV's default limit; libpng itself caps each side
-  // at 10^6.
+  // The header's size is checked before the pixels are allocated
+  // (include/touchcal/limits.h: kMaxImagePixels, kMaxImageSide); libpng
+  // itself has refused sides above kMaxImageSide (png_set_user_limits).
   if (h.width == 0 || h.height == 0 ||
-      static_cast<uint64_t>(h.width) * h.height > (uint64_t{1} << 30))
+      static_cast<uint64_t>(h.width) * h.height > limits::kMaxImagePixels)
     throw InputError(what, "",
                      "is a " + std::to_string(h.width) + "x" +
                          std::to_string(h.height) +
-                         " PNG, too large to decode");
+                         " PNG, more than the limit of " +
+                         std::to_string(limits::kMaxImagePixels) +
+                         " pixels; not decoded");
   cv::Mat image(static_cast<int>(h.height), static_cast<int>(h.width),
                 CV_MAKETYPE(depth, channels));
   std::vector<png_bytep> rows(h.height);
@@ -288,6 +293,7 @@ std::vector<unsigned char> EncodePng(const cv::Mat& image,
 }
 
 cv::Mat ReadPngFile(const std::filesystem::path& path) {
+  limits::CheckFileSize(path, limits::kMaxImageFileBytes, "PNG file");
   std::ifstream in(path, std::ios::binary);
   if (!in) throw InputError(path.string(), "", "cannot be opened");
   std::ostringstream buffer;

@@ -22,6 +22,7 @@
 
 #include "touchcal/errors.h"
 #include "touchcal/file_util.h"
+#include "touchcal/limits.h"
 #include "touchcal/png_io.h"
 #include "src/io/yaml_io.h"
 
@@ -125,6 +126,17 @@ class SessionParser {
   }
 
  private:
+  // A sequence of at most max entries, checked before any is parsed.
+  void AtMost(const YAML::Node& seq, const std::string& field, size_t max,
+              const std::string& what) {
+    if (seq.size() > max) {
+      r_.Fail(seq, field,
+              "has " + std::to_string(seq.size()) + " entries, more than the "
+              "limit of " + std::to_string(max) + " " + what +
+              " (docs/session-format.md, \"Limits\")");
+    }
+  }
+
   std::string ParseFormat(const YAML::Node& root) {
     if (!Reader::Has(root, "format")) {
       r_.Fail(root, "format",
@@ -459,6 +471,7 @@ class SessionParser {
       const YAML::Node samples = node["samples"];
       const std::string spath = Join(path, "samples");
       r_.ExpectSequence(samples, spath);
+      AtMost(samples, spath, limits::kMaxSamplesPerTouch, "samples per touch");
       if (samples.size() == 0) {
         r_.Fail(samples, spath,
                 "is empty; give at least one reading [x, y, z]");
@@ -476,6 +489,7 @@ class SessionParser {
         "a list of arms, each {name: PSM1, touches: [...]} (may be [] when "
         "only the camera is calibrated)");
     r_.ExpectSequence(arms, "arms");
+    AtMost(arms, "arms", limits::kMaxArms, "arms");
     // The arm that carries the camera may have no touches (hand-eye alone
     // places it); find it before checking touches.
     std::string carrier = s->board.mount != "fixed" ? s->board.mount : "";
@@ -524,6 +538,7 @@ class SessionParser {
       const YAML::Node touches = Reader::Optional(a, "touches");
       if (touches.IsDefined() && !touches.IsNull()) {
         r_.ExpectSequence(touches, tpath);
+        AtMost(touches, tpath, limits::kMaxTouchesPerArm, "touches per arm");
         std::set<int> distinct;
         for (size_t k = 0; k < touches.size(); ++k) {
           arm.touches.push_back(
@@ -631,6 +646,15 @@ class SessionParser {
     };
     k.width = pixels("width");
     k.height = pixels("height");
+    if (static_cast<uint64_t>(k.width) * static_cast<uint64_t>(k.height) >
+        limits::kMaxImagePixels) {
+      r_.Fail(color, cp,
+              "is " + std::to_string(k.width) + "x" + std::to_string(k.height) +
+                  " pixels, more than the limit of " +
+                  std::to_string(limits::kMaxImagePixels) +
+                  " pixels (docs/session-format.md, \"Limits\"); check width "
+                  "and height");
+    }
     auto focal = [&](const char* key) {
       return Positive(r_.Required(color, cp, key, "the focal length in pixels"),
                       Join(cp, key), "focal length in pixels");
@@ -720,6 +744,7 @@ class SessionParser {
     const bool has_views = Reader::Has(root, "views");
     const YAML::Node views = Reader::Optional(root, "views");
     if (has_views) r_.ExpectSequence(views, "views");
+    if (has_views) AtMost(views, "views", limits::kMaxViews, "views");
     const size_t n = has_views ? views.size() : 0;
     if (!s->camera) {
       if (n > 0) {
@@ -846,8 +871,62 @@ std::string SizeMismatch(const std::string& rel, uint64_t w, uint64_t h,
 // Reads a PNG of the session's image size. The header is checked before
 // decoding, so a wrong size is reported precisely and a damaged header
 // claiming a huge image never makes the decoder allocate it.
+// What a view's image must be, checked on the PNG header before decoding.
+enum class ImageKind { kColour, kDepth };
+
+std::string DepthOfHeader(int bit_depth) {
+  return bit_depth == 16 ? "16-bit" : "8-bit";
+}
+
+// Channels of the decoded image (png_io.h) for a colour type; palette and
+// RGB count 3 (a palette with transparency is found after decoding).
+int ChannelsOfHeader(int colour_type) {
+  switch (colour_type) {
+    case 2:
+    case 3:
+      return 3;
+    case 4:
+    case 6:
+      return 4;
+    default:
+      return 1;
+  }
+}
+
+// The same refusals as LoadColorImage / LoadDepthImage make on the decoded
+// image, made on the header so that no wrong image is decoded.
+void CheckHeaderKind(const Session& session, const std::string& rel,
+                     const std::string& field, const PngHeader& header,
+                     ImageKind kind) {
+  const std::string file = SessionFile(session);
+  const int channels = ChannelsOfHeader(header.colour_type);
+  if (kind == ImageKind::kColour) {
+    if (header.bit_depth == 16) {
+      throw InputError(file, field,
+                       "image '" + rel + "' is 16-bit; colour images must be "
+                       "8-bit grey or BGR PNGs");
+    }
+    if (channels == 4) {
+      throw InputError(file, field,
+                       "image '" + rel + "' has 4 channels; colour images "
+                       "must be 8-bit grey (1 channel) or BGR (3 channels), "
+                       "without alpha");
+    }
+    return;
+  }
+  if (header.bit_depth != 16 || channels != 1) {
+    throw InputError(
+        file, field,
+        "image '" + rel + "' is " + DepthOfHeader(header.bit_depth) +
+            " with " + std::to_string(channels) +
+            " channel(s); depth images must be 16-bit single-channel PNGs "
+            "in depth units (camera.depth.scale metres each, 0 = no "
+            "reading)");
+  }
+}
+
 cv::Mat ReadImage(const Session& session, const std::string& rel,
-                  const std::string& field) {
+                  const std::string& field, ImageKind kind) {
   const std::string file = SessionFile(session);
   const fs::path full = ResolveInsideSession(session.dir, rel, file, field);
   std::error_code ec;
@@ -863,7 +942,7 @@ cv::Mat ReadImage(const Session& session, const std::string& rel,
   const uintmax_t size = fs::file_size(full, ec);
   const uintmax_t max_size = std::min<uintmax_t>(
       uintmax_t{16} * static_cast<uintmax_t>(k.width) * k.height + (1u << 20),
-      uintmax_t{1} << 30);
+      limits::kMaxImageFileBytes);
   if (ec || size > max_size) {
     throw InputError(file, field,
                      "image file '" + rel + "' is " +
@@ -899,6 +978,7 @@ cv::Mat ReadImage(const Session& session, const std::string& rel,
     throw InputError(file, field,
                      SizeMismatch(rel, header.width, header.height, k));
   }
+  CheckHeaderKind(session, rel, field, header, kind);
   // 2^28 pixels (16k x 16k) is far beyond any RGB-D camera; decoding more
   // would need gigabytes.
   if (static_cast<uint64_t>(k.width) * static_cast<uint64_t>(k.height) >
@@ -1167,7 +1247,8 @@ void ValidateSessionImages(const Session& session) {
 cv::Mat LoadColorImage(const Session& session, size_t view_index) {
   const View& view = CheckedView(session, view_index);
   const std::string field = Index("views", view_index) + ".color";
-  const cv::Mat image = ReadImage(session, view.color, field);
+  const cv::Mat image =
+      ReadImage(session, view.color, field, ImageKind::kColour);
   if (image.depth() != CV_8U) {
     throw InputError(SessionFile(session), field,
                      "image '" + view.color + "' is " + BitDepth(image) +
@@ -1201,7 +1282,8 @@ cv::Mat LoadDepthImage(const Session& session, size_t view_index) {
                      "colour image; record with alignment on and set "
                      "aligned_to_color: true");
   }
-  const cv::Mat image = ReadImage(session, view.depth, field);
+  const cv::Mat image =
+      ReadImage(session, view.depth, field, ImageKind::kDepth);
   if (image.type() != CV_16UC1) {
     throw InputError(
         file, field,

@@ -10,6 +10,7 @@
 #include <sstream>
 
 #include "touchcal/errors.h"
+#include "touchcal/limits.h"
 
 namespace touchcal::yaml_io {
 
@@ -72,6 +73,7 @@ std::string ReadTextFile(const std::filesystem::path& file,
   if (!std::filesystem::is_regular_file(file, ec)) {
     throw InputError(file.string(), "", "is not a regular file; " + how_to_fix);
   }
+  limits::CheckFileSize(file, limits::kMaxTextFileBytes, "text file");
   std::ifstream in(file, std::ios::binary);
   if (!in) {
     throw InputError(file.string(), "",
@@ -94,6 +96,7 @@ std::string Index(const std::string& path, size_t i) {
 }
 
 YAML::Node Reader::Parse(const std::string& text) const {
+  limits::CheckYamlText(text, file_);
   try {
     return YAML::Load(text);
   } catch (const YAML::ParserException& e) {
