@@ -240,6 +240,11 @@ TEST_F(DamagedDataset, BlurredViewIsSkipped) {
 TEST_F(DamagedDataset, DepthHolesOverHalfTheBoardAreTolerated) {
   Use("paper-fixed-camera");
   const Calibration clean = Calibrate();
+  // The share of depth pixels kept is counted without the per-view cap on
+  // depth points (limits::kMaxDepthPointsPerView), which both runs reach.
+  PipelineOptions uncapped;
+  uncapped.observe.max_depth_points = 0;
+  const Calibration clean_uncapped = Calibrate(uncapped);
   const Camera& camera = *clean_session_.camera;
   const double radius = BoardRegionRadius(clean_session_.board, {});
   for (size_t i = 0; i < clean_session_.views.size(); ++i) {
@@ -271,6 +276,7 @@ TEST_F(DamagedDataset, DepthHolesOverHalfTheBoardAreTolerated) {
   }
   const Calibration holed = Calibrate();
   EXPECT_EQ(holed.status, SolveStatus::kConverged);
+  const Calibration holed_uncapped = Calibrate(uncapped);
   auto depth_count = [](const Calibration& cal) {
     for (const ResidualGroup& g : cal.residuals) {
       if (g.name == "depth") return g.count;
@@ -279,8 +285,8 @@ TEST_F(DamagedDataset, DepthHolesOverHalfTheBoardAreTolerated) {
   };
   // About half of the depth points are gone (the marker's own area and the
   // edge margins are not used in either case).
-  const double kept = static_cast<double>(depth_count(holed)) /
-                      std::max(1, depth_count(clean));
+  const double kept = static_cast<double>(depth_count(holed_uncapped)) /
+                      std::max(1, depth_count(clean_uncapped));
   EXPECT_GT(kept, 0.35);
   EXPECT_LT(kept, 0.65);
   // Accuracy: within 1 mm of the undamaged result's error (the plane is
