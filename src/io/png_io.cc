@@ -222,12 +222,11 @@ cv::Mat DecodePng(const std::string& bytes, const std::string& what) {
   // itself has refused sides above kMaxImageSide (png_set_user_limits).
   if (h.width == 0 || h.height == 0 ||
       static_cast<uint64_t>(h.width) * h.height > limits::kMaxImagePixels)
-    throw InputError(what, "",
-                     "is a " + std::to_string(h.width) + "x" +
-                         std::to_string(h.height) +
-                         " PNG, more than the limit of " +
-                         std::to_string(limits::kMaxImagePixels) +
-                         " pixels; not decoded");
+    throw InputError(
+        what, "",
+        "is a " + std::to_string(h.width) + "x" + std::to_string(h.height) +
+            " PNG, more than the limit of " +
+            std::to_string(limits::kMaxImagePixels) + " pixels; not decoded");
   cv::Mat image(static_cast<int>(h.height), static_cast<int>(h.width),
                 CV_MAKETYPE(depth, channels));
   std::vector<png_bytep> rows(h.height);

@@ -20,11 +20,11 @@
 #include <set>
 #include <sstream>
 
+#include "src/io/yaml_io.h"
 #include "touchcal/errors.h"
 #include "touchcal/file_util.h"
 #include "touchcal/limits.h"
 #include "touchcal/png_io.h"
-#include "src/io/yaml_io.h"
 
 namespace touchcal {
 
@@ -131,9 +131,11 @@ class SessionParser {
               const std::string& what) {
     if (seq.size() > max) {
       r_.Fail(seq, field,
-              "has " + std::to_string(seq.size()) + " entries, more than the "
-              "limit of " + std::to_string(max) + " " + what +
-              " (docs/session-format.md, \"Limits\")");
+              "has " + std::to_string(seq.size()) +
+                  " entries, more than the "
+                  "limit of " +
+                  std::to_string(max) + " " + what +
+                  " (docs/session-format.md, \"Limits\")");
     }
   }
 
@@ -903,22 +905,25 @@ void CheckHeaderKind(const Session& session, const std::string& rel,
   if (kind == ImageKind::kColour) {
     if (header.bit_depth == 16) {
       throw InputError(file, field,
-                       "image '" + rel + "' is 16-bit; colour images must be "
-                       "8-bit grey or BGR PNGs");
+                       "image '" + rel +
+                           "' is 16-bit; colour images must be "
+                           "8-bit grey or BGR PNGs");
     }
     if (channels == 4) {
-      throw InputError(file, field,
-                       "image '" + rel + "' has 4 channels; colour images "
-                       "must be 8-bit grey (1 channel) or BGR (3 channels), "
-                       "without alpha");
+      throw InputError(
+          file, field,
+          "image '" + rel +
+              "' has 4 channels; colour images "
+              "must be 8-bit grey (1 channel) or BGR (3 channels), "
+              "without alpha");
     }
     return;
   }
   if (header.bit_depth != 16 || channels != 1) {
     throw InputError(
         file, field,
-        "image '" + rel + "' is " + DepthOfHeader(header.bit_depth) +
-            " with " + std::to_string(channels) +
+        "image '" + rel + "' is " + DepthOfHeader(header.bit_depth) + " with " +
+            std::to_string(channels) +
             " channel(s); depth images must be 16-bit single-channel PNGs "
             "in depth units (camera.depth.scale metres each, 0 = no "
             "reading)");
