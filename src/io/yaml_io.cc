@@ -13,6 +13,7 @@
 #include <sstream>
 
 #include "touchcal/errors.h"
+#include "touchcal/limits.h"
 
 namespace touchcal::yaml_io {
 
@@ -111,6 +112,7 @@ std::string ReadTextFile(const std::filesystem::path& file,
   if (!kind.empty()) {
     throw InputError(file.string(), "", kind + "; " + how_to_fix);
   }
+  limits::CheckFileSize(file, limits::kMaxTextFileBytes, "text file");
   std::ifstream in(file, std::ios::binary);
   if (!in) {
     throw InputError(file.string(), "",
@@ -132,88 +134,8 @@ std::string Index(const std::string& path, size_t i) {
   return path + "[" + std::to_string(i) + "]";
 }
 
-namespace {
-
-// Deeper than this is no touchcal file; yaml-cpp recurses once per level.
-constexpr size_t kMaxNesting = 200;
-
-// The deepest nesting of text and the line where it is reached, counting
-// block levels (indentation, "- " entries) and flow brackets ([ {) outside
-// quoted scalars and comments. A scan, not a parse: it only has to bound
-// what the parser will recurse into.
-size_t NestingDepth(const std::string& text, size_t* at_line) {
-  std::vector<size_t> indents;  // block levels: their columns
-  size_t flow = 0, deepest = 0, line = 1;
-  char quote = 0;
-  size_t i = 0;
-  while (i < text.size()) {
-    const size_t end = std::min(text.find('\n', i), text.size());
-    size_t c = i;
-    if (flow == 0 && quote == 0) {
-      while (c < end && text[c] == ' ') ++c;
-      if (c < end && text[c] != '#' && text[c] != '\r') {
-        const size_t col = c - i;
-        while (!indents.empty() && indents.back() >= col) indents.pop_back();
-        indents.push_back(col);
-        // "- - - x": every entry marker opens a level.
-        while (c + 1 < end && (text[c] == '-' || text[c] == '?') &&
-               text[c + 1] == ' ') {
-          c += 2;
-          while (c < end && text[c] == ' ') ++c;
-          indents.push_back(c - i);
-        }
-      }
-    }
-    for (; c < end; ++c) {
-      const char ch = text[c];
-      if (quote) {
-        if (ch == '\\' && quote == '"') {
-          ++c;
-        } else if (ch == quote) {
-          quote = 0;
-        }
-        continue;
-      }
-      // A quote opens a quoted scalar only where one can start ("don't" is
-      // plain text).
-      if ((ch == '"' || ch == '\'') &&
-          (c == i || std::strchr(" \t[{,:-?", text[c - 1]) != nullptr)) {
-        quote = ch;
-      } else if (ch == '#' &&
-                 (c == i || text[c - 1] == ' ' || text[c - 1] == '\t')) {
-        break;  // a comment
-      } else if (ch == '[' || ch == '{') {
-        ++flow;
-      } else if ((ch == ']' || ch == '}') && flow > 0) {
-        --flow;
-      }
-      if (indents.size() + flow > deepest) {
-        deepest = indents.size() + flow;
-        *at_line = line;
-      }
-    }
-    if (indents.size() + flow > deepest) {
-      deepest = indents.size() + flow;
-      *at_line = line;
-    }
-    if (deepest > kMaxNesting) return deepest;
-    i = end + 1;
-    ++line;
-  }
-  return deepest;
-}
-
-}  // namespace
-
 YAML::Node Reader::Parse(const std::string& text) const {
-  size_t line = 0;
-  if (NestingDepth(text, &line) > kMaxNesting) {
-    throw InputError(file_, "",
-                     "nested deeper than " + std::to_string(kMaxNesting) +
-                         " levels (at line " + std::to_string(line) +
-                         "); a touchcal file is a few levels deep: check for "
-                         "unclosed brackets or runaway indentation");
-  }
+  limits::CheckYamlText(text, file_);
   try {
     return YAML::Load(text);
   } catch (const YAML::ParserException& e) {
