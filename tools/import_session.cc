@@ -6,11 +6,13 @@
 //                  [--arm NAME] [--force] [--name NAME] [--target SPEC|FILE]
 //                  [--intrinsics FILE] [--tag_id ID]
 //                  [--poses FILE.csv] [--images DIR] [--match auto|name|order]
+//                  [--allow-outside-input]
 //
 // Exit codes: docs/tools.md (0 ok, 2 usage or refused output, 3 invalid
 // input, 1 internal error), via RunToolMain.
 #include <gflags/gflags.h>
 
+#include <algorithm>
 #include <filesystem>
 #include <iostream>
 #include <sstream>
@@ -52,12 +54,42 @@ DEFINE_string(match, "auto",
               "in sorted order (order), or name if every row matches one "
               "image and order if none does (auto)");
 DEFINE_bool(quiet, false, "no summary on stderr");
+DEFINE_bool(allow_outside_input, false,
+            "read files that the recording names or links to outside "
+            "--input (absolute paths, '..', symbolic links); refused "
+            "otherwise (also spelled --allow-outside-input)");
 
 namespace {
 
 using namespace touchcal;
 
+// gflags spells flags with '_'; --allow-outside-input (and its --no form)
+// is accepted as written in the issue and the docs. The rewritten
+// arguments live as long as the process.
+void AcceptDashedFlagNames(int argc, char** argv) {
+  static std::vector<std::string> rewritten;
+  rewritten.reserve(static_cast<size_t>(argc));
+  for (int i = 1; i < argc; ++i) {
+    std::string arg = argv[i];
+    if (arg == "--") break;
+    for (const char* dashed :
+         {"--allow-outside-input", "-allow-outside-input",
+          "--noallow-outside-input", "-noallow-outside-input"}) {
+      const std::string d = dashed;
+      if (arg.compare(0, d.size(), d) == 0 &&
+          (arg.size() == d.size() || arg[d.size()] == '=')) {
+        std::string name = d;
+        std::replace(name.begin() + 2, name.end(), '-', '_');
+        rewritten.push_back(name + arg.substr(d.size()));
+        argv[i] = rewritten.back().data();
+        break;
+      }
+    }
+  }
+}
+
 int Run(int argc, char** argv) {
+  AcceptDashedFlagNames(argc, argv);
   ParseToolFlags(
       "import-session --format visp|industrial-calibration|csv --input DIR "
       "--mount camera-on-arm|target-on-arm --output SESSION_DIR [--arm NAME] "
@@ -116,6 +148,7 @@ int Run(int argc, char** argv) {
   options.poses = FLAGS_poses;
   options.images = FLAGS_images;
   options.match = FLAGS_match;
+  options.allow_outside_input = FLAGS_allow_outside_input;
   // The output is a folder. When nothing is there yet, or a file is, the
   // shared output check applies as for every tool (empty path, an existing
   // file without --force, the input itself); an existing folder is left to

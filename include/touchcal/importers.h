@@ -51,6 +51,15 @@ struct ImportOptions {
   std::filesystem::path poses;   // default DIR/poses.csv
   std::filesystem::path images;  // default DIR/images if it exists, else DIR
   std::string match = "auto";    // "auto", "name" or "order"
+  // Every file the recording contains or names (images, poses, camera and
+  // target files, the paths in cal_data.yaml, the default poses.csv,
+  // intrinsics.yaml and target.yaml) must lie inside the input folder, with
+  // symbolic links resolved; otherwise the reader refuses it (InputError
+  // naming the field) before opening it. True (--allow-outside-input) lifts
+  // the rule. Files given explicitly (intrinsics, target, poses, images)
+  // are the user's choice and are read where they are; the images of an
+  // explicit images folder must lie inside that folder.
+  bool allow_outside_input = false;
 };
 
 // The visual target described by a recording: board.target or board.marker
@@ -150,6 +159,15 @@ Rigid3 ReadVispPoseFile(const std::filesystem::path& file);
 
 // {width, height, fx, fy, cx, cy, distortion: [k1, k2, p1, p2, k3]} YAML.
 ColorIntrinsics ReadIntrinsicsYaml(const std::filesystem::path& file);
+
+// Empty when file, which a recording contains or names, lies inside folder
+// with symbolic links resolved (or options.allow_outside_input); else what
+// is wrong ("leads to '/etc/passwd' (symbolic links resolved), outside the
+// input folder ..."), for an InputError naming the file and the field that
+// gave the path.
+std::string OutsideInputProblem(const ImportOptions& options,
+                                const std::filesystem::path& folder,
+                                const std::filesystem::path& file);
 
 // The OpenCV predefined dictionary name ("DICT_6X6_250") of a
 // cv::aruco::PREDEFINED_DICTIONARY_NAME value, or "" if none.

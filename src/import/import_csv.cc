@@ -263,6 +263,18 @@ RecordingParts ReadCsvParts(const ImportOptions& options) {
                      "is not a folder; --images names the folder of the "
                      "images");
   }
+  // The files taken from the input folder by default stay inside it
+  // (symbolic links resolved); files and folders given explicitly are read
+  // where they are, but the images of --images stay inside that folder.
+  auto check_default = [&](const fs::path& file, const std::string& option) {
+    const std::string problem = OutsideInputProblem(options, dir, file);
+    if (!problem.empty()) {
+      throw InputError(file.string(), "",
+                       problem + " (or give it with " + option + ")");
+    }
+  };
+  if (options.poses.empty()) check_default(poses_file, "--poses");
+  if (options.images.empty()) check_default(image_dir, "--images");
   RecordingParts parts;
   parts.mount = options.mount;
   if (parts.mount.empty()) {
@@ -275,6 +287,9 @@ RecordingParts ReadCsvParts(const ImportOptions& options) {
   std::vector<fs::path> images;
   for (const auto& e : fs::directory_iterator(image_dir)) {
     if (e.is_regular_file() && IsImageFile(e.path())) {
+      const std::string problem =
+          OutsideInputProblem(options, image_dir, e.path());
+      if (!problem.empty()) throw InputError(e.path().string(), "", problem);
       images.push_back(e.path());
     }
   }
@@ -380,11 +395,13 @@ RecordingParts ReadCsvParts(const ImportOptions& options) {
   // Intrinsics and target.
   const fs::path intrinsics =
       options.intrinsics.empty() ? dir / "intrinsics.yaml" : options.intrinsics;
+  if (options.intrinsics.empty()) check_default(intrinsics, "--intrinsics");
   parts.intrinsics = ReadIntrinsicsYaml(intrinsics);
   parts.intrinsics_source = intrinsics.string();
   if (!options.target.empty()) {
     parts.target = ParseTargetSpec(options.target);
   } else if (fs::exists(dir / "target.yaml", ec)) {
+    check_default(dir / "target.yaml", "--target");
     parts.target = ParseTargetSpec((dir / "target.yaml").string());
   } else {
     throw InputError("--target", "",

@@ -154,9 +154,15 @@ Rigid3 ReadPoseFile(const fs::path& file, const std::string& referenced_by) {
 RecordingParts ReadIndustrialCalibrationParts(const ImportOptions& options) {
   std::error_code ec;
   fs::path file = options.input;
-  if (fs::is_directory(file, ec)) file /= "cal_data.yaml";
+  const bool in_folder = fs::is_directory(file, ec);
+  if (in_folder) file /= "cal_data.yaml";
   const fs::path dir = file.parent_path();
   const std::string name = file.string();
+  if (in_folder) {
+    // The folder's cal_data.yaml may not lead out of it.
+    const std::string problem = OutsideInputProblem(options, dir, file);
+    if (!problem.empty()) throw InputError(name, "", problem);
+  }
   const std::string text = yaml_io::ReadTextFile(
       file,
       "--input names the folder of industrial_calibration's "
@@ -242,6 +248,16 @@ RecordingParts ReadIndustrialCalibrationParts(const ImportOptions& options) {
     const std::string pose = r.String(
         r.Required(e, path, "pose", "the pose file, e.g. poses/0.yaml"),
         Join(path, "pose"));
+    // Both paths stay inside the folder of cal_data.yaml (absolute paths,
+    // "..", symbolic links: resolved and checked) before anything is opened.
+    for (const char* key : {"image", "pose"}) {
+      const std::string& named = std::string(key) == "image" ? image : pose;
+      const std::string problem =
+          OutsideInputProblem(options, dir, dir / named);
+      if (!problem.empty()) {
+        r.Fail(e[key], Join(path, key), "'" + named + "' " + problem);
+      }
+    }
     ImportedView v;
     v.image = dir / image;
     if (!fs::is_regular_file(v.image, ec)) {

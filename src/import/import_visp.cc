@@ -6,15 +6,15 @@
 #include <cctype>
 #include <charconv>
 #include <cmath>
+#include <limits>
 #include <map>
 #include <opencv2/imgcodecs.hpp>
-#include <regex>
 #include <system_error>
 
 #include "src/core/text_util.h"
+#include "src/io/yaml_io.h"
 #include "touchcal/errors.h"
 #include "touchcal/importers.h"
-#include "src/io/yaml_io.h"
 
 namespace touchcal {
 
@@ -29,6 +29,12 @@ using text::Lower;
 using text::ParseDouble;
 
 constexpr double kTwoPi = 6.283185307179586;
+
+// The longest line of a ViSP target description file (docs/importers.md).
+constexpr size_t kMaxTargetLineChars = 256;
+
+// The largest image_width / image_height read from a camera XML file.
+constexpr int kMaxImageSide = 65535;
 
 std::vector<std::string> NonEmptyLines(const std::string& text) {
   std::vector<std::string> lines;
@@ -63,12 +69,147 @@ bool ParseLength(const std::string& number, const std::string& unit,
   return true;
 }
 
-// "4x4", "16h5", "36h11": the family token of an AprilTag description.
+bool IsDigit(char c) { return c >= '0' && c <= '9'; }
+
+bool IsAsciiLetter(char c) {
+  return (c >= 'a' && c <= 'z') || (c >= 'A' && c <= 'Z');
+}
+
+bool IsBlank(char c) {
+  return c == ' ' || c == '\t' || c == '\n' || c == '\r' || c == '\f' ||
+         c == '\v';
+}
+
+// At most this many characters of untrusted text are quoted in a message.
+constexpr size_t kMaxQuoted = 80;
+
+std::string Quote(const std::string& text) {
+  if (text.size() <= kMaxQuoted) return "'" + text + "'";
+  return "'" + text.substr(0, kMaxQuoted) + "...' (" +
+         std::to_string(text.size()) + " characters)";
+}
+
+// "16h5", "36h11": the family token of an AprilTag description, the first
+// run of digits followed by 'h' and digits (plain scanning: no std::regex,
+// whose matcher recurses once per character of the line).
 std::string AprilTagFamily(const std::string& line) {
-  static const std::regex kFamily("([0-9]+h[0-9]+)", std::regex::icase);
-  std::smatch m;
-  if (std::regex_search(line, m, kFamily)) return Lower(m[1].str());
+  size_t i = 0;
+  while (i < line.size()) {
+    if (!IsDigit(line[i])) {
+      ++i;
+      continue;
+    }
+    size_t j = i;
+    while (j < line.size() && IsDigit(line[j])) ++j;
+    if (j + 1 < line.size() && (line[j] == 'h' || line[j] == 'H') &&
+        IsDigit(line[j + 1])) {
+      size_t k = j + 1;
+      while (k < line.size() && IsDigit(line[k])) ++k;
+      return Lower(line.substr(i, k - i));
+    }
+    i = j;
+  }
   return "";
+}
+
+// "size: 0.0236 m" anywhere in line (case-insensitive "size", blanks around
+// the colon): the number (characters of [-+0-9.eE]) and the unit (letters
+// right after it, possibly none). False when the line has no such part.
+bool FindSize(const std::string& line, std::string* number, std::string* unit) {
+  const std::string lower = Lower(line);
+  for (size_t at = lower.find("size"); at != std::string::npos;
+       at = lower.find("size", at + 1)) {
+    size_t i = at + 4;
+    while (i < line.size() && IsBlank(line[i])) ++i;
+    if (i >= line.size() || line[i] != ':') continue;
+    ++i;
+    while (i < line.size() && IsBlank(line[i])) ++i;
+    const size_t begin = i;
+    while (i < line.size() &&
+           (IsDigit(line[i]) || line[i] == '-' || line[i] == '+' ||
+            line[i] == '.' || line[i] == 'e' || line[i] == 'E')) {
+      ++i;
+    }
+    if (i == begin) continue;
+    *number = line.substr(begin, i - begin);
+    while (i < line.size() && IsBlank(line[i])) ++i;
+    const size_t unit_begin = i;
+    while (i < line.size() && IsAsciiLetter(line[i])) ++i;
+    *unit = line.substr(unit_begin, i - unit_begin);
+    return true;
+  }
+  return false;
+}
+
+// "9 x 6" (the whole line: digits, blanks, 'x' or 'X', blanks, digits): the
+// two digit runs. False when the line is not of that form.
+bool SplitCounts(const std::string& line, std::string* nx, std::string* ny) {
+  size_t i = 0;
+  while (i < line.size() && IsDigit(line[i])) ++i;
+  if (i == 0) return false;
+  *nx = line.substr(0, i);
+  while (i < line.size() && IsBlank(line[i])) ++i;
+  if (i >= line.size() || (line[i] != 'x' && line[i] != 'X')) return false;
+  ++i;
+  while (i < line.size() && IsBlank(line[i])) ++i;
+  const size_t begin = i;
+  while (i < line.size() && IsDigit(line[i])) ++i;
+  if (i == begin || i != line.size()) return false;
+  *ny = line.substr(begin);
+  return true;
+}
+
+// A run of decimal digits as an int; false when it does not fit.
+bool DigitsToInt(const std::string& digits, int* value) {
+  const auto r =
+      std::from_chars(digits.data(), digits.data() + digits.size(), *value);
+  return !digits.empty() && r.ec == std::errc() &&
+         r.ptr == digits.data() + digits.size();
+}
+
+// "<prefix>image-<N>.<ext>" (image extensions, any case) -> the digits of N.
+bool MatchImageName(const std::string& fname, std::string* number) {
+  const size_t dot = fname.rfind('.');
+  if (dot == std::string::npos) return false;
+  const std::string ext = Lower(fname.substr(dot + 1));
+  bool known = false;
+  for (const char* e :
+       {"png", "jpg", "jpeg", "bmp", "pgm", "ppm", "tif", "tiff"}) {
+    if (ext == e) known = true;
+  }
+  if (!known) return false;
+  size_t begin = dot;
+  while (begin > 0 && IsDigit(fname[begin - 1])) --begin;
+  if (begin == dot) return false;
+  const std::string tag = "image-";
+  if (begin < tag.size() ||
+      Lower(fname.substr(begin - tag.size(), tag.size())) != tag) {
+    return false;
+  }
+  *number = fname.substr(begin, dot - begin);
+  return true;
+}
+
+// "<prefix>pose_<L>Pe_<N>.yaml" (L one letter; case as written) -> N.
+bool MatchPoseName(const std::string& fname, std::string* number) {
+  const std::string ext = ".yaml";
+  if (fname.size() < ext.size() ||
+      fname.compare(fname.size() - ext.size(), ext.size(), ext) != 0) {
+    return false;
+  }
+  const size_t end = fname.size() - ext.size();
+  size_t begin = end;
+  while (begin > 0 && IsDigit(fname[begin - 1])) --begin;
+  if (begin == end) return false;
+  // "pose_" L "Pe_" is 9 characters before the digits.
+  if (begin < 9) return false;
+  const std::string head = fname.substr(begin - 9, 9);
+  if (head.compare(0, 5, "pose_") != 0 || !IsAsciiLetter(head[5]) ||
+      head.compare(6, 3, "Pe_") != 0) {
+    return false;
+  }
+  *number = fname.substr(begin, end - begin);
+  return true;
 }
 
 bool LooksLikeTargetFile(const std::string& text) {
@@ -139,7 +280,7 @@ double XmlNumber(const std::string& block, const std::string& tag,
                      "<u0> and <v0>");
   }
   if (!ParseDouble(text, &v)) {
-    throw InputError(file, path + "." + tag, "'" + text + "' is not a number");
+    throw InputError(file, path + "." + tag, Quote(text) + " is not a number");
   }
   return v;
 }
@@ -178,29 +319,46 @@ TargetDescription ReadVispTargetFile(const fs::path& file) {
       file,
       "ViSP writes the target description beside the images "
       "(chessboard-data.txt or apriltag-data.txt); or pass --target");
-  const std::vector<std::string> lines = NonEmptyLines(text);
   const std::string name = file.string();
+  // ViSP writes three short lines; a long one is not a target description
+  // (and would be quoted in full in a message).
+  {
+    size_t line_no = 1, begin = 0;
+    for (size_t i = 0; i <= text.size(); ++i) {
+      if (i < text.size() && text[i] != '\n') continue;
+      if (i - begin > kMaxTargetLineChars) {
+        throw InputError(name, "line " + std::to_string(line_no),
+                         "is " + std::to_string(i - begin) +
+                             " characters long; a ViSP target description "
+                             "has short lines ('Chessboard', '9 x 6', "
+                             "'square size: 0.0236 m'), at most " +
+                             std::to_string(kMaxTargetLineChars) +
+                             " characters each");
+      }
+      ++line_no;
+      begin = i + 1;
+    }
+  }
+  const std::vector<std::string> lines = NonEmptyLines(text);
   TargetDescription d;
   d.source = name;
   if (lines.empty()) {
     throw InputError(name, "", "is empty; expected a ViSP target description");
   }
   const std::string first = Lower(lines[0]);
-  static const std::regex kSize("size\\s*:\\s*([-+0-9.eE]+)\\s*([a-zA-Z]*)",
-                                std::regex::icase);
   auto size_line = [&](const std::string& what, double* metres) {
     for (const std::string& line : lines) {
-      std::smatch m;
-      if (std::regex_search(line, m, kSize)) {
-        if (!ParseLength(m[1].str(), m[2].str(), metres) || !(*metres > 0)) {
+      std::string number, unit;
+      if (FindSize(line, &number, &unit)) {
+        if (!ParseLength(number, unit, metres) || !(*metres > 0)) {
           throw InputError(name, what,
-                           "'" + line +
-                               "': expected a positive length with a unit "
+                           Quote(line) +
+                               ": expected a positive length with a unit "
                                "m, cm or mm, e.g. 'size: 0.0236 m'");
         }
         if (*metres > 1.0) {
           throw InputError(name, what,
-                           "is " + m[1].str() + " " + m[2].str() +
+                           "is " + number + " " + unit +
                                ", larger than 1 m; looks like millimetres: "
                                "write the unit ('mm') or metres");
         }
@@ -211,13 +369,18 @@ TargetDescription ReadVispTargetFile(const fs::path& file) {
                      "missing; expected a line like 'size: 0.0236 m'");
   };
   if (first.find("chessboard") != std::string::npos) {
-    static const std::regex kCounts("^([0-9]+)\\s*[xX]\\s*([0-9]+)$");
     bool counts = false;
     for (const std::string& line : lines) {
-      std::smatch m;
-      if (std::regex_search(line, m, kCounts)) {
-        d.board.target.nx = std::stoi(m[1].str());
-        d.board.target.ny = std::stoi(m[2].str());
+      std::string nx, ny;
+      if (SplitCounts(line, &nx, &ny)) {
+        if (!DigitsToInt(nx, &d.board.target.nx) ||
+            !DigitsToInt(ny, &d.board.target.ny)) {
+          throw InputError(name, "inner corners",
+                           Quote(line) +
+                               ": the counts are too large; expected the "
+                               "inner corners per row and per column, e.g. "
+                               "'9 x 6'");
+        }
         counts = true;
         break;
       }
@@ -233,14 +396,14 @@ TargetDescription ReadVispTargetFile(const fs::path& file) {
     const std::string family = AprilTagFamily(first);
     if (family.empty()) {
       throw InputError(name, "",
-                       "first line '" + lines[0] +
-                           "' is neither 'Chessboard' nor an AprilTag family "
+                       "first line " + Quote(lines[0]) +
+                           " is neither 'Chessboard' nor an AprilTag family "
                            "such as '36h11'; pass --target instead");
     }
     d.board.marker.dictionary = "DICT_APRILTAG_" + family;
     if (ArucoDictionaryId(d.board.marker.dictionary) < 0) {
       throw InputError(name, "family",
-                       "AprilTag family " + family +
+                       "AprilTag family " + Quote(family) +
                            " is not one of OpenCV's (16h5, 25h9, 36h10, "
                            "36h11); use a tag of those families");
     }
@@ -267,10 +430,24 @@ ColorIntrinsics ReadVispCameraXml(const fs::path& file, int width, int height) {
   for (size_t c = 0; c < cameras.size(); ++c) {
     const std::string& cam = cameras[c];
     const std::string path = Index("camera", c);
-    int w = 0, h = 0;
-    double v = 0;
-    if (ParseDouble(XmlChild(cam, "image_width"), &v)) w = static_cast<int>(v);
-    if (ParseDouble(XmlChild(cam, "image_height"), &v)) h = static_cast<int>(v);
+    // The image size, when given: a whole number of pixels (checked before
+    // the conversion to int, which is undefined for 1e20).
+    auto image_side = [&](const char* tag) {
+      const std::string t = XmlChild(cam, tag);
+      if (t.empty()) return 0;
+      double v = 0;
+      if (!ParseDouble(t, &v) || v != std::floor(v) || v < 1 ||
+          v > kMaxImageSide) {
+        throw InputError(name, path + "." + tag,
+                         Quote(t) +
+                             " is not an image size; expected a whole "
+                             "number of pixels from 1 to " +
+                             std::to_string(kMaxImageSide));
+      }
+      return static_cast<int>(v);
+    };
+    const int w = image_side("image_width");
+    const int h = image_side("image_height");
     sizes += (sizes.empty() ? "" : ", ") + std::to_string(w) + "x" +
              std::to_string(h);
     if (width > 0 && w > 0 && (w != width || h != height)) continue;
@@ -388,10 +565,6 @@ RecordingParts ReadVispParts(const ImportOptions& options) {
     throw InputError(dir.string(), "",
                      "is not a folder; --input names the ViSP data folder");
   }
-  static const std::regex kImage(
-      "^(.*)image-([0-9]+)\\.(png|jpg|jpeg|bmp|pgm|ppm|tif|tiff)$",
-      std::regex::icase);
-  static const std::regex kPose("^(.*)pose_([a-zA-Z])Pe_([0-9]+)\\.yaml$");
   Numbered images, poses;
   std::vector<fs::path> xmls, texts;
   std::vector<fs::path> entries;
@@ -399,16 +572,38 @@ RecordingParts ReadVispParts(const ImportOptions& options) {
     if (e.is_regular_file()) entries.push_back(e.path());
   }
   std::sort(entries.begin(), entries.end());
+  // A file of the folder that is a symbolic link out of it is refused
+  // before it is read (ImportOptions::allow_outside_input).
+  auto check_inside = [&](const fs::path& p) {
+    const std::string problem = OutsideInputProblem(options, dir, p);
+    if (!problem.empty()) throw InputError(p.string(), "", problem);
+  };
+  auto number = [&](const std::string& digits, const fs::path& p,
+                    const std::string& what) {
+    int n = 0;
+    if (!DigitsToInt(digits, &n)) {
+      throw InputError(p.string(), "",
+                       "the " + what + " number " + Quote(digits) +
+                           " in the file name is too large (at most " +
+                           std::to_string(std::numeric_limits<int>::max()) +
+                           "); number the views 1, 2, 3, ...");
+    }
+    return n;
+  };
   for (const fs::path& p : entries) {
     const std::string fname = p.filename().string();
-    std::smatch m;
-    if (std::regex_match(fname, m, kImage)) {
-      AddNumbered(&images, std::stoi(m[2].str()), p, "image");
-    } else if (std::regex_match(fname, m, kPose)) {
-      AddNumbered(&poses, std::stoi(m[3].str()), p, "robot pose file");
+    std::string digits;
+    if (MatchImageName(fname, &digits)) {
+      check_inside(p);
+      AddNumbered(&images, number(digits, p, "image"), p, "image");
+    } else if (MatchPoseName(fname, &digits)) {
+      check_inside(p);
+      AddNumbered(&poses, number(digits, p, "pose"), p, "robot pose file");
     } else if (Lower(p.extension().string()) == ".xml") {
+      check_inside(p);
       xmls.push_back(p);
     } else if (Lower(p.extension().string()) == ".txt" && !IgnoredText(p)) {
+      check_inside(p);
       texts.push_back(p);
     }
   }

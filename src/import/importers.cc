@@ -300,6 +300,23 @@ fs::path RecordingFolder(const ImportOptions& options) {
 
 }  // namespace
 
+std::string OutsideInputProblem(const ImportOptions& options,
+                                const fs::path& folder, const fs::path& file) {
+  if (options.allow_outside_input) return "";
+  if (IsInsideFolder(file, folder)) return "";
+  std::error_code ec;
+  const fs::path abs = fs::absolute(file, ec);
+  const fs::path resolved = fs::weakly_canonical(ec ? file : abs, ec);
+  const std::string where =
+      !ec && resolved.lexically_normal() != abs.lexically_normal()
+          ? "leads to '" + resolved.string() + "' (symbolic links resolved)"
+          : "is";
+  return where + ", outside the input folder '" + folder.string() +
+         "'; an importer reads only files inside --input: copy the file "
+         "into the recording, or pass --allow-outside-input to read it "
+         "anyway";
+}
+
 std::string ArucoDictionaryName(int id) {
   static const char* const kNames[] = {
       "DICT_4X4_50",        "DICT_4X4_100",        "DICT_4X4_250",
