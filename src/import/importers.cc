@@ -309,9 +309,9 @@ std::string OutsideInputProblem(const ImportOptions& options,
   const fs::path resolved = fs::weakly_canonical(ec ? file : abs, ec);
   const std::string where =
       !ec && resolved.lexically_normal() != abs.lexically_normal()
-          ? "leads to '" + resolved.string() + "' (symbolic links resolved)"
+          ? "leads to '" + resolved.string() + "' (symbolic links resolved),"
           : "is";
-  return where + ", outside the input folder '" + folder.string() +
+  return where + " outside the input folder '" + folder.string() +
          "'; an importer reads only files inside --input: copy the file "
          "into the recording, or pass --allow-outside-input to read it "
          "anyway";

@@ -1,0 +1,34 @@
+<?xml version="1.0"?>
+<root>
+  <camera>
+    <name>Camera</name>
+    <image_width>640</image_width>
+    <image_height>480</image_height>
+    <model>
+      <type>perspectiveProjWithoutDistortion</type>
+      <px>600</px>
+      <py>600</py>
+      <u0>320</u0>
+      <v0>240</v0>
+    </model>
+  </camera>
+  <camera>
+    <name>Camera</name>
+    <image_width>64</image_width>
+    <image_height>48</image_height>
+    <model>
+      <type>perspectiveProjWithoutDistortion</type>
+      <px>60.5</px>
+      <py>61.25</py>
+      <u0>31.5</u0>
+      <v0>23.75</v0>
+    </model>
+    <model>
+      <type>ProjWithKannalaBrandtDistortion</type>
+      <px>60</px>
+      <py>60</py>
+      <u0>32</u0>
+      <v0>24</v0>
+    </model>
+  </camera>
+</root>
