@@ -220,6 +220,18 @@ TEST(VispTextHardeningTest, NumbersTooLargeForAnIntNameTheFile) {
                    "franka_image-2147483647.png", "", {"has no robot pose"});
 }
 
+// Found by import_visp_text_fuzzer's contract: counts the session refuses
+// were returned, and refused only later against "<imported session>".
+TEST(VispTextHardeningTest, CountsTheSessionRefusesNameTheTargetFile) {
+  TempDir tmp;
+  const fs::path f = tmp.path() / "chessboard-data.txt";
+  for (const std::string counts : {"0 x 6", "9 x 1", "1001 x 6"}) {
+    WriteText(f, "Chessboard\n" + counts + "\nsquare size: 0.0236 m\n");
+    ExpectInputError([&] { ReadVispTargetFile(f); }, "chessboard-data.txt",
+                     "target.inner_corners", {"2 to 1000"});
+  }
+}
+
 TEST(VispTextHardeningTest, CameraXmlSizeMustBeAPixelCount) {
   TempDir tmp;
   const fs::path f = tmp.path() / "camera.xml";

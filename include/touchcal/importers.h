@@ -147,6 +147,10 @@ TargetDescription ParseTargetSpec(const std::string& spec);
 // "36h11 ... / size: 0.048 m" (an AprilTag family, no id).
 TargetDescription ReadVispTargetFile(const std::filesystem::path& file);
 
+// The session parser's checks of a target's board (counts, lengths,
+// dictionary), reported against d.source (InputError naming the field).
+void CheckTargetDescription(const TargetDescription& d);
+
 // A vpXmlParserCamera XML file. Picks the first <camera> whose image size is
 // width x height (0 = any) and its perspective model: with distortion when
 // present (kud -> OpenCV k1), else without.

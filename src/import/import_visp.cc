@@ -411,6 +411,9 @@ TargetDescription ReadVispTargetFile(const fs::path& file) {
     d.marker_id_unknown = true;
     size_line("size", &d.board.marker.size);
   }
+  // Counts of 0 or 5000 are refused here, naming this file, rather than
+  // later against the assembled session.
+  CheckTargetDescription(d);
   return d;
 }
 

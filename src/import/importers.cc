@@ -300,6 +300,10 @@ fs::path RecordingFolder(const ImportOptions& options) {
 
 }  // namespace
 
+void CheckTargetDescription(const TargetDescription& d) {
+  CheckBoard(d.board, d.source);
+}
+
 std::string OutsideInputProblem(const ImportOptions& options,
                                 const fs::path& folder, const fs::path& file) {
   if (options.allow_outside_input) return "";
