@@ -220,8 +220,8 @@ TEST(VispTextHardeningTest, NumbersTooLargeForAnIntNameTheFile) {
                    "franka_image-2147483647.png", "", {"has no robot pose"});
 }
 
-// Found by import_visp_text_fuzzer's contract: counts the session refuses
-// were returned, and refused only later against "<imported session>".
+// Found while writing import_visp_text_fuzzer's contract: counts the session
+// refuses were returned, and refused only later against "<imported session>".
 TEST(VispTextHardeningTest, CountsTheSessionRefusesNameTheTargetFile) {
   TempDir tmp;
   const fs::path f = tmp.path() / "chessboard-data.txt";
