@@ -646,7 +646,9 @@ TEST(CompareTool, WritesCsvAndRefusesToOverwriteOrWriteIntoTheSession) {
   EXPECT_EQ(Shell(base + " --methods nonsense"), 2);
   EXPECT_EQ(Shell(Tool().string() + " --session " + dir.path().string()), 3);
   EXPECT_EQ(Shell(base + " --truth " + (dir.path() / "missing.yaml").string()), 3);
-  EXPECT_EQ(Shell(base + " --force"), 2);  // --force without --output
+  // --force without --output: allowed (it lets --calibrations of another
+  // session through, with a warning).
+  EXPECT_EQ(Shell(base + " --force"), 0);
   EXPECT_EQ(Shell(base + " stray"), 2);    // positional argument
   EXPECT_EQ(Shell(base + " --draws=abc"), 2);
   EXPECT_EQ(Shell(Tool().string()), 2);    // no --session

@@ -996,17 +996,17 @@ cv::Mat ReadImage(const Session& session, const std::string& rel,
   const std::string file = SessionFile(session);
   const fs::path full = ResolveInsideSession(session.dir, rel, file, field);
   std::error_code ec;
-  const std::string kind = yaml_io::NonRegularFileKind(full);
-  if (kind == "does not exist") {
+  const std::string file_kind = yaml_io::NonRegularFileKind(full);
+  if (file_kind == "does not exist") {
     throw InputError(file, field,
                      "image file '" + rel +
                          "' not found in the session folder; fix the path "
                          "(relative to session.yaml) or add the image");
   }
-  if (!kind.empty()) {
+  if (!file_kind.empty()) {
     throw InputError(
         file, field,
-        "image '" + rel + "' " + kind +
+        "image '" + rel + "' " + file_kind +
             "; an image must be a regular PNG file (fix the path, relative to "
             "session.yaml)");
   }
