@@ -506,7 +506,8 @@ TEST(ImportMessageTest, XmlImageWidthIsRangeChecked) {
       InputErrorOf([&] { ReadVispCameraXml(xml, 640, 480); });
   EXPECT_NE(
       what.find(xml.string() +
-                ": camera[0].image_width: is 1e20; expected the image size"),
+                ": camera[0].image_width: '1e20' is not an image size; expected a "
+                "whole number of pixels"),
       std::string::npos)
       << what;
   EXPECT_EQ(what.find("-2147483648"), std::string::npos) << what;
