@@ -151,6 +151,10 @@ RunResult ToolKilledAtRename(const std::string& tool,
       "trace=" + calls,
       "-e",
       "inject=" + calls + ":signal=SIGKILL:when=" + std::to_string(n),
+      // LeakSanitizer needs ptrace, which strace holds: no leak check in
+      // the traced tool (the sanitizer build; ignored otherwise).
+      "-E",
+      "ASAN_OPTIONS=detect_leaks=0",
       (kBin / tool).string()};
   argv.insert(argv.end(), args.begin(), args.end());
   return Run(argv, scratch);
