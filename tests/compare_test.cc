@@ -131,26 +131,29 @@ TEST_P(CompareDatasets, MethodsAndTransformErrorsMatchIndependentComputation) {
       EXPECT_NEAR(Value(r, "transform-error", source, item, "translation"),
                   TranslationError(t.T_parent_child, tt->T_parent_child) * 1e3,
                   1e-9);
-      EXPECT_NEAR(Value(r, "transform-error", source, item, "rotation"),
-                  RotationError(t.T_parent_child, tt->T_parent_child) * 180 / M_PI,
-                  1e-9);
+      EXPECT_NEAR(
+          Value(r, "transform-error", source, item, "rotation"),
+          RotationError(t.T_parent_child, tt->T_parent_child) * 180 / M_PI,
+          1e-9);
       const CompareRow* row =
           r.Find("transform-error", source, item, "translation");
       if (source == "refined") {
         ASSERT_TRUE(t.covariance.has_value()) << item;
-        EXPECT_NEAR(row->predicted,
-                    std::sqrt(t.covariance->topLeftCorner<3, 3>().trace()) * 1e3,
-                    1e-9);
+        EXPECT_NEAR(
+            row->predicted,
+            std::sqrt(t.covariance->topLeftCorner<3, 3>().trace()) * 1e3, 1e-9);
       } else {
-        EXPECT_TRUE(std::isnan(row->predicted)) << source << " has no covariance";
+        EXPECT_TRUE(std::isnan(row->predicted))
+            << source << " has no covariance";
       }
     }
   }
   // The refined numbers agree with the docs' table (docs/accuracy.md),
   // which the datasets test prints: board<-PSM1 of paper-fixed-camera.
   if (GetParam() == "paper-fixed-camera")
-    EXPECT_NEAR(Value(r, "transform-error", "refined", "board<-PSM1", "translation"),
-                1.19, 0.02);
+    EXPECT_NEAR(
+        Value(r, "transform-error", "refined", "board<-PSM1", "translation"),
+        1.19, 0.02);
 }
 
 TEST_P(CompareDatasets, ResidualsMatchTheRefinementsOwnStatistics) {
@@ -203,15 +206,17 @@ TEST_P(CompareDatasets, CrossValidationMatchesAHandLoop) {
         const auto* est = cal.Find("board", arm.name);
         ASSERT_NE(est, nullptr);
         const double e =
-            (est->T_parent_child.inverse() * run.obs.board.dots[k].xyz - t.p_in_arm)
+            (est->T_parent_child.inverse() * run.obs.board.dots[k].xyz -
+             t.p_in_arm)
                 .norm();
         sum[arm.name].first += e * e;
         sum[arm.name].second += 1;
       }
   }
   for (const auto& [arm, s] : sum) {
-    EXPECT_NEAR(Value(run.result, "cross-validation", "closed-form", arm, "rms"),
-                std::sqrt(s.first / s.second) * 1e3, 1e-9)
+    EXPECT_NEAR(
+        Value(run.result, "cross-validation", "closed-form", arm, "rms"),
+        std::sqrt(s.first / s.second) * 1e3, 1e-9)
         << arm;
     // Refined: the predicted RMS includes the touch noise, so it is at
     // least sqrt(3) touch sigmas.
@@ -289,7 +294,8 @@ TEST_P(CompareDatasets, PaperChecksMatchTheirDefinitions) {
     }
     if (run.obs.camera->IsFixed()) break;  // one pose for every view
   }
-  const double views = run.obs.camera->IsFixed() ? 1 : run.obs.NumViewsWithMarker();
+  const double views =
+      run.obs.camera->IsFixed() ? 1 : run.obs.NumViewsWithMarker();
   EXPECT_NEAR(Value(r, "grasp", "refined", "PSM1", "rms"),
               std::sqrt(g2 / (ws.size() * views)) * 1e3, 1e-6);
   // Predicted sigmas: with a fixed camera for every arm; on the ECM only
@@ -297,7 +303,8 @@ TEST_P(CompareDatasets, PaperChecksMatchTheirDefinitions) {
   const CompareRow* g = r.Find("grasp", "refined", "PSM1", "rms");
   EXPECT_EQ(std::isfinite(g->predicted), run.obs.camera->IsFixed());
   // The closed form has no covariance: no predicted numbers.
-  EXPECT_TRUE(std::isnan(r.Find("same-point", "closed-form", "PSM1<->PSM2", "rms")->predicted));
+  EXPECT_TRUE(std::isnan(
+      r.Find("same-point", "closed-form", "PSM1<->PSM2", "rms")->predicted));
 }
 
 TEST_P(CompareDatasets, FormatsParseBack) {
@@ -316,7 +323,8 @@ TEST_P(CompareDatasets, FormatsParseBack) {
     if (std::isnan(row.value))
       EXPECT_EQ(l[5], "");
     else
-      EXPECT_NEAR(std::stod(l[5]), row.value, 1e-8 * std::max(1.0, std::abs(row.value)));
+      EXPECT_NEAR(std::stod(l[5]), row.value,
+                  1e-8 * std::max(1.0, std::abs(row.value)));
     if (!std::isnan(row.predicted))
       EXPECT_NEAR(std::stod(l[6]), row.predicted,
                   1e-8 * std::max(1.0, std::abs(row.predicted)));
@@ -329,7 +337,8 @@ TEST_P(CompareDatasets, FormatsParseBack) {
     size_t i = 0;
     std::vector<std::map<std::string, std::string>> rows;
     void Ws() {
-      while (i < s.size() && std::isspace(static_cast<unsigned char>(s[i]))) ++i;
+      while (i < s.size() && std::isspace(static_cast<unsigned char>(s[i])))
+        ++i;
     }
     std::string String() {
       EXPECT_EQ(s[i], '"');
@@ -339,7 +348,8 @@ TEST_P(CompareDatasets, FormatsParseBack) {
         if (s[i] == '\\') {
           ++i;
           if (s[i] == 'u') {
-            out += static_cast<char>(std::stoi(s.substr(i + 1, 4), nullptr, 16));
+            out +=
+                static_cast<char>(std::stoi(s.substr(i + 1, 4), nullptr, 16));
             i += 4;
           } else {
             out += s[i];
@@ -388,7 +398,9 @@ TEST_P(CompareDatasets, FormatsParseBack) {
       }
       if (s[i] == '"') return String();
       const size_t start = i;
-      while (i < s.size() && std::string(",}] \n").find(s[i]) == std::string::npos) ++i;
+      while (i < s.size() &&
+             std::string(",}] \n").find(s[i]) == std::string::npos)
+        ++i;
       return s.substr(start, i - start);
     }
   } parser{json};
@@ -412,7 +424,8 @@ TEST_P(CompareDatasets, FormatsParseBack) {
     for (const auto& [id, title] : CompareSections()) {
       bool has_rows = false;
       for (const auto& row : r.rows) has_rows |= row.section == id;
-      EXPECT_EQ(text.find(title) != std::string::npos, has_rows) << format << " " << id;
+      EXPECT_EQ(text.find(title) != std::string::npos, has_rows)
+          << format << " " << id;
     }
     for (const auto& s : r.sources) EXPECT_NE(text.find(s), std::string::npos);
     EXPECT_NE(text.find("\u00b1"), std::string::npos);
@@ -430,12 +443,14 @@ TEST(Compare, WithoutTruthOnlyPredictedChecksAndLoadedFiles) {
   SaveCalibration(refined, dir.path() / "mine.yaml");
   CompareOptions options;
   options.methods = {"closed-form", "opencv-park"};  // park: not applicable
-  options.calibrations = {{"mine.yaml", LoadCalibration(dir.path() / "mine.yaml")}};
+  options.calibrations = {
+      {"mine.yaml", LoadCalibration(dir.path() / "mine.yaml")}};
   options.draws = 200;
   const CompareResult r = CompareCalibrations(run.obs, options);
   EXPECT_EQ(r.sources, (std::vector<std::string>{"closed-form", "mine.yaml"}));
   bool park_note = false;
-  for (const auto& n : r.notes) park_note |= n.find("opencv-park: skipped") == 0;
+  for (const auto& n : r.notes)
+    park_note |= n.find("opencv-park: skipped") == 0;
   EXPECT_TRUE(park_note);
   for (const auto& row : r.rows) {
     EXPECT_NE(row.section, "transform-error");
@@ -462,7 +477,8 @@ TEST(Compare, WithoutTruthOnlyPredictedChecksAndLoadedFiles) {
       PredictedTransferRms(rel->T_parent_child, *rel->covariance,
                            RelativeTransform(refined, "PSM2", "board"), layer) *
       1e3;
-  const CompareRow* row = r.Find("same-point", "mine.yaml", "PSM1<->PSM2", "rms");
+  const CompareRow* row =
+      r.Find("same-point", "mine.yaml", "PSM1<->PSM2", "rms");
   ASSERT_NE(row, nullptr);
   EXPECT_NEAR(row->predicted, analytic, 0.1 * analytic);
   // Cross-validation reruns the file's method.
@@ -479,9 +495,9 @@ TEST(Compare, WithoutTruthOnlyPredictedChecksAndLoadedFiles) {
 // predicted RMS against the observed RMS over the seeds (a ratio of single
 // draws would be dominated by the seeds whose error happens to be near 0).
 // Returns the ratios by "section item quantity".
-std::map<std::string, double> PredictedOverObserved(const std::string& scenario_name,
-                                                    int seeds, int cv_seeds,
-                                                    uint32_t seed_base) {
+std::map<std::string, double> PredictedOverObserved(
+    const std::string& scenario_name, int seeds, int cv_seeds,
+    uint32_t seed_base) {
   const Scenario scenario = BuiltinScenario(scenario_name);
   std::map<std::string, std::pair<double, double>> ms;  // obs^2, pred^2 sums
   std::map<std::string, int> count;
@@ -495,14 +511,16 @@ std::map<std::string, double> PredictedOverObserved(const std::string& scenario_
     options.cross_validation = seed <= cv_seeds;  // one refinement per dot
     options.draws = 100;
     const CompareResult r = CompareCalibrations(obs, options);
-    EXPECT_EQ(r.sources, std::vector<std::string>{"refined"}) << "seed " << seed;
+    EXPECT_EQ(r.sources, std::vector<std::string>{"refined"})
+        << "seed " << seed;
     for (const auto& row : r.rows) {
       const bool wanted =
           row.section == "transform-error" ||
           (row.section == "transfer" && row.quantity == "rms") ||
           (row.section == "cross-validation" && row.quantity == "rms");
       if (!wanted) continue;
-      EXPECT_TRUE(std::isfinite(row.predicted)) << row.section << " " << row.item;
+      EXPECT_TRUE(std::isfinite(row.predicted))
+          << row.section << " " << row.item;
       if (!std::isfinite(row.predicted) || !std::isfinite(row.value)) continue;
       const std::string key = row.section + " " + row.item + " " + row.quantity;
       auto& s = ms[key];
@@ -554,9 +572,12 @@ TEST(Compare, PredictedSigmaMatchesObservedErrorOverSeedsArmMountedCamera) {
   }
 }
 
-// ---- The tool ------------------------------------------------------------------
+// ---- The tool
+// ------------------------------------------------------------------
 
-fs::path Tool() { return fs::path(TOUCHCAL_BINARY_DIR) / "bin" / "compare-calibrations"; }
+fs::path Tool() {
+  return fs::path(TOUCHCAL_BINARY_DIR) / "bin" / "compare-calibrations";
+}
 
 int Shell(const std::string& command) {
   const int status = std::system((command + " >/dev/null 2>&1").c_str());
@@ -589,9 +610,9 @@ TEST_P(CompareDatasets, ToolRunsAndPrintsTheLibrarysNumbers) {
   ASSERT_EQ(Shell(command), 0) << command;
   const auto lines = ParseCsv(ReadFile(out));
   ASSERT_GT(lines.size(), 1u);
-  EXPECT_EQ(lines[0], (std::vector<std::string>{"section", "source", "item",
-                                                "quantity", "unit", "value",
-                                                "predicted", "note"}));
+  EXPECT_EQ(lines[0],
+            (std::vector<std::string>{"section", "source", "item", "quantity",
+                                      "unit", "value", "predicted", "note"}));
   size_t rows = 0;
   std::set<std::string> sections;
   for (size_t k = 1; k < lines.size(); ++k) {
@@ -601,13 +622,15 @@ TEST_P(CompareDatasets, ToolRunsAndPrintsTheLibrarysNumbers) {
     ++rows;
     sections.insert(l[0]);
     const CompareRow* row = run.result.Find(l[0], l[1], l[2], l[3]);
-    ASSERT_NE(row, nullptr) << l[0] << "/" << l[1] << "/" << l[2] << "/" << l[3];
+    ASSERT_NE(row, nullptr)
+        << l[0] << "/" << l[1] << "/" << l[2] << "/" << l[3];
     EXPECT_EQ(l[4], row->unit);
     if (std::isnan(row->value)) {
       EXPECT_EQ(l[5], "");
     } else {
       // %.9g in the file.
-      EXPECT_NEAR(std::stod(l[5]), row->value, 1e-8 * std::max(1.0, std::abs(row->value)))
+      EXPECT_NEAR(std::stod(l[5]), row->value,
+                  1e-8 * std::max(1.0, std::abs(row->value)))
           << l[0] << "/" << l[1] << "/" << l[2] << "/" << l[3];
     }
     if (!std::isnan(row->predicted))
@@ -645,13 +668,14 @@ TEST(CompareTool, WritesCsvAndRefusesToOverwriteOrWriteIntoTheSession) {
   EXPECT_EQ(Shell(base + " --format xml"), 2);
   EXPECT_EQ(Shell(base + " --methods nonsense"), 2);
   EXPECT_EQ(Shell(Tool().string() + " --session " + dir.path().string()), 3);
-  EXPECT_EQ(Shell(base + " --truth " + (dir.path() / "missing.yaml").string()), 3);
+  EXPECT_EQ(Shell(base + " --truth " + (dir.path() / "missing.yaml").string()),
+            3);
   // --force without --output: allowed (it lets --calibrations of another
   // session through, with a warning).
   EXPECT_EQ(Shell(base + " --force"), 0);
-  EXPECT_EQ(Shell(base + " stray"), 2);    // positional argument
+  EXPECT_EQ(Shell(base + " stray"), 2);  // positional argument
   EXPECT_EQ(Shell(base + " --draws=abc"), 2);
-  EXPECT_EQ(Shell(Tool().string()), 2);    // no --session
+  EXPECT_EQ(Shell(Tool().string()), 2);  // no --session
   // The message names the tool (RunToolMain).
   const std::string err = (dir.path() / "err.txt").string();
   std::system((base + " --format xml 2>" + err).c_str());
@@ -674,10 +698,11 @@ TEST(CompareTool, WritesCsvAndRefusesToOverwriteOrWriteIntoTheSession) {
   EXPECT_EQ(Shell(in_copy + " --output " + (copy / "session.yaml").string() +
                   " --allow_output_in_session --force"),
             2);
-  EXPECT_EQ(Shell(in_copy + " --output " + (copy / "ground_truth.yaml").string() +
-                  " --truth " + (copy / "ground_truth.yaml").string() +
-                  " --allow_output_in_session --force"),
-            2);
+  EXPECT_EQ(
+      Shell(in_copy + " --output " + (copy / "ground_truth.yaml").string() +
+            " --truth " + (copy / "ground_truth.yaml").string() +
+            " --allow_output_in_session --force"),
+      2);
   EXPECT_EQ(ReadFile(copy / "session.yaml"), yaml);
   // No temporary file left beside the outputs.
   for (const auto& e : fs::directory_iterator(dir.path()))

@@ -38,17 +38,6 @@ const fs::path kDataset = kSource / "datasets" / "paper-fixed-camera";
 const fs::path kVisp =
     kSource / ".." / "shared" / "realdata" / "visp-eye-in-hand";
 
-std::string ReadText(const fs::path& p) {
-  std::ifstream in(p, std::ios::binary);
-  std::stringstream s;
-  s << in.rdbuf();
-  return s.str();
-}
-
-void WriteText(const fs::path& p, const std::string& text) {
-  std::ofstream(p, std::ios::binary) << text;
-}
-
 // Every entry under dir (relative path -> content; "dir" for folders,
 // "link:" + target for symbolic links).
 using Tree = std::map<std::string, std::string>;
@@ -90,47 +79,10 @@ std::string Join(const std::vector<std::string>& v) {
   return s;
 }
 
-struct RunResult {
-  int code = -1;
-  std::string out;
-  std::string err;
-};
-
-// Runs argv (argv[0] a path) with stdout and stderr captured; the exit code,
-// or 128 + signal when killed.
-RunResult Run(std::vector<std::string> argv_s, const fs::path& scratch) {
-  const fs::path out_file = scratch / "stdout.txt";
-  const fs::path err_file = scratch / "stderr.txt";
-  std::vector<char*> argv;
-  for (std::string& a : argv_s) argv.push_back(a.data());
-  argv.push_back(nullptr);
-  const pid_t pid = ::fork();
-  if (pid == 0) {
-    const int out =
-        ::open(out_file.c_str(), O_WRONLY | O_CREAT | O_TRUNC, 0644);
-    const int err =
-        ::open(err_file.c_str(), O_WRONLY | O_CREAT | O_TRUNC, 0644);
-    if (out < 0 || err < 0) ::_exit(126);
-    ::dup2(out, 1);
-    ::dup2(err, 2);
-    ::execv(argv[0], argv.data());
-    ::_exit(127);
-  }
-  RunResult r;
-  int status = 0;
-  if (pid < 0 || ::waitpid(pid, &status, 0) != pid) return r;
-  r.code = WIFEXITED(status) ? WEXITSTATUS(status) : 128 + WTERMSIG(status);
-  r.out = ReadText(out_file);
-  r.err = ReadText(err_file);
-  fs::remove(out_file);
-  fs::remove(err_file);
-  return r;
-}
-
 RunResult Tool(const std::string& tool, std::vector<std::string> args,
                const fs::path& scratch) {
   args.insert(args.begin(), (kBin / tool).string());
-  return Run(args, scratch);
+  return RunCommand(args, scratch);
 }
 
 const char* kStrace = "/usr/bin/strace";
@@ -142,22 +94,13 @@ RunResult ToolKilledAtRename(const std::string& tool,
                              const fs::path& scratch) {
   const std::string calls = "rename,renameat,renameat2";
   std::vector<std::string> argv = {
-      kStrace,
-      "-f",
-      "-qq",
-      "-o",
-      "/dev/null",
-      "-e",
-      "trace=" + calls,
-      "-e",
+      kStrace, "-f", "-qq", "-o", "/dev/null", "-e", "trace=" + calls, "-e",
       "inject=" + calls + ":signal=SIGKILL:when=" + std::to_string(n),
       // LeakSanitizer needs ptrace, which strace holds: no leak check in
       // the traced tool (the sanitizer build; ignored otherwise).
-      "-E",
-      "ASAN_OPTIONS=detect_leaks=0",
-      (kBin / tool).string()};
+      "-E", "ASAN_OPTIONS=detect_leaks=0", (kBin / tool).string()};
   argv.insert(argv.end(), args.begin(), args.end());
-  return Run(argv, scratch);
+  return RunCommand(argv, scratch);
 }
 
 // Replaces dir by the tree (as ReadTree gave it).

@@ -38,20 +38,7 @@ namespace {
 
 namespace fs = std::filesystem;
 
-const fs::path kBin = fs::path(TOUCHCAL_BINARY_DIR) / "bin";
 const fs::path kDatasets = fs::path(TOUCHCAL_SOURCE_DIR) / "datasets";
-
-std::string ReadText(const fs::path& file) {
-  std::ifstream in(file, std::ios::binary);
-  std::ostringstream s;
-  s << in.rdbuf();
-  return s.str();
-}
-
-void WriteText(const fs::path& file, const std::string& text) {
-  std::ofstream out(file, std::ios::binary | std::ios::trunc);
-  out << text;
-}
 
 // Replaces the one occurrence of from in text (asserted unique, so that a
 // changed dataset cannot make a test vacuous).
@@ -75,38 +62,6 @@ std::string InputErrorOf(F f) {
   }
   ADD_FAILURE() << "no InputError";
   return "";
-}
-
-struct RunResult {
-  int code = -1;
-  std::string err;
-};
-
-RunResult RunTool(const std::string& tool, const std::vector<std::string>& args,
-                  const fs::path& scratch) {
-  const fs::path err_file = scratch / "stderr.txt";
-  std::vector<std::string> argv_s = {(kBin / tool).string()};
-  argv_s.insert(argv_s.end(), args.begin(), args.end());
-  std::vector<char*> argv;
-  for (std::string& a : argv_s) argv.push_back(a.data());
-  argv.push_back(nullptr);
-  const pid_t pid = ::fork();
-  if (pid == 0) {
-    const int out = ::open("/dev/null", O_WRONLY);
-    const int err =
-        ::open(err_file.c_str(), O_WRONLY | O_CREAT | O_TRUNC, 0644);
-    if (out < 0 || err < 0) ::_exit(126);
-    ::dup2(out, 1);
-    ::dup2(err, 2);
-    ::execv(argv[0], argv.data());
-    ::_exit(127);
-  }
-  RunResult r;
-  int status = 0;
-  if (pid < 0 || ::waitpid(pid, &status, 0) != pid) return r;
-  r.code = WIFEXITED(status) ? WEXITSTATUS(status) : 128 + WTERMSIG(status);
-  r.err = ReadText(err_file);
-  return r;
 }
 
 // ---------------------------------------------------------------------------
@@ -505,9 +460,10 @@ TEST(ImportMessageTest, XmlImageWidthIsRangeChecked) {
   const std::string what =
       InputErrorOf([&] { ReadVispCameraXml(xml, 640, 480); });
   EXPECT_NE(
-      what.find(xml.string() +
-                ": camera[0].image_width: '1e20' is not an image size; expected a "
-                "whole number of pixels"),
+      what.find(
+          xml.string() +
+          ": camera[0].image_width: '1e20' is not an image size; expected a "
+          "whole number of pixels"),
       std::string::npos)
       << what;
   EXPECT_EQ(what.find("-2147483648"), std::string::npos) << what;

@@ -4,6 +4,7 @@
 // paths, "..", symbolic links), with --allow-outside-input as the one
 // exception; and the import-session tool's exit codes for each.
 #include <gtest/gtest.h>
+#include <sys/stat.h>
 #include <sys/wait.h>
 
 #include <cstdlib>
@@ -22,12 +23,6 @@ namespace touchcal {
 namespace {
 
 namespace fs = std::filesystem;
-
-void WriteText(const fs::path& file, const std::string& text) {
-  fs::create_directories(file.parent_path());
-  std::ofstream out(file, std::ios::binary);
-  out << text;
-}
 
 cv::Mat TestImage(int seed) {
   cv::Mat image(48, 64, CV_8UC1);
@@ -243,6 +238,69 @@ TEST(VispTextHardeningTest, CameraXmlSizeMustBeAPixelCount) {
     ExpectInputError([&] { ReadVispCameraXml(f); }, "camera.xml",
                      "camera[0].image_width", {"whole number of pixels"});
   }
+}
+
+// ----- D16: the messages of the importers ---------------------------------
+
+TEST(ImportMessagesTest, ASizeThatIsNotANumberIsNotMissing) {
+  TempDir tmp;
+  const fs::path f = tmp.path() / "chessboard-data.txt";
+  for (const std::string bad : {"nan", "inf", "abc"}) {
+    WriteText(f, "Chessboard\n9 x 6\nsquare size: " + bad + " m\n");
+    ExpectInputError([&] { ReadVispTargetFile(f); }, "chessboard-data.txt",
+                     "square size",
+                     {"'square size: " + bad + " m'", "not a number"});
+  }
+  WriteText(f, "Chessboard\n9 x 6\n");
+  ExpectInputError([&] { ReadVispTargetFile(f); }, "chessboard-data.txt",
+                   "square size", {"missing"});
+}
+
+// A damaged image is an InputError naming it, in touchcal's words; the
+// decoders print nothing of their own on stderr.
+TEST(ImportMessagesTest, DamagedImagesAreNamedAndDecodersStayQuiet) {
+  TempDir tmp;
+  const fs::path in = tmp.path() / "rec";
+  MakeIcFolder(in);
+  struct Case {
+    std::string name;
+    std::vector<std::string> words;
+  };
+  for (const Case& c : {Case{"1.jpg",
+                             {"JPEG decoder says: Premature end of JPEG file",
+                              "damaged or truncated"}},
+                        Case{"1.png", {"libpng", "damaged or truncated"}}}) {
+    const fs::path image = in / "images" / c.name;
+    cv::imwrite(image.string(), TestImage(3));
+    const std::string whole = ReadText(image);
+    WriteText(image, whole.substr(0, whole.size() / 2));
+    WriteCalData(in, "images/" + c.name, "poses/1.yaml");
+    testing::internal::CaptureStderr();
+    ExpectInputError([&] { ReadRecording(IcOptions(in)); }, c.name, "",
+                     c.words);
+    EXPECT_EQ(testing::internal::GetCapturedStderr(), "") << c.name;
+    // The whole file imports.
+    WriteText(image, whole);
+    EXPECT_EQ(ReadRecording(IcOptions(in)).session.views.size(), 2u);
+  }
+}
+
+TEST(ImportMessagesTest, AFifoOrAFolderGivenAsAnImageIsNamedAsSuch) {
+  TempDir tmp;
+  const fs::path in = tmp.path() / "rec";
+  MakeIcFolder(in);
+  fs::create_directories(in / "images" / "dir.png");
+  WriteCalData(in, "images/dir.png", "poses/1.yaml");
+  ExpectInputError([&] { ReadRecording(IcOptions(in)); }, "dir.png", "",
+                   {"is a directory"});
+  ASSERT_EQ(::mkfifo((in / "images" / "fifo.png").c_str(), 0644), 0);
+  WriteCalData(in, "images/fifo.png", "poses/1.yaml");
+  ExpectInputError([&] { ReadRecording(IcOptions(in)); }, "fifo.png", "",
+                   {"is a FIFO"});
+  // A missing image is named by the field that gave it.
+  WriteCalData(in, "images/none.png", "poses/1.yaml");
+  ExpectInputError([&] { ReadRecording(IcOptions(in)); }, "cal_data.yaml",
+                   "data[1].image", {"none.png", "not found"});
 }
 
 // ----- D9: nothing is read from outside --input -------------------------

@@ -23,6 +23,7 @@
 #include <string>
 
 #include "tests/test_util.h"
+#include "touchcal/dictionaries.h"
 #include "touchcal/errors.h"
 #include "touchcal/importers.h"
 #include "touchcal/session.h"

@@ -15,6 +15,7 @@
 #include <vector>
 
 #include "src/import/image_limits.h"
+#include "tests/test_util.h"
 #include "touchcal/errors.h"
 #include "touchcal/limits.h"
 #include "touchcal/observations.h"
@@ -26,37 +27,7 @@ namespace {
 
 namespace fs = std::filesystem;
 
-const fs::path kBin = fs::path(TOUCHCAL_BINARY_DIR) / "bin";
 const fs::path kDatasets = fs::path(TOUCHCAL_SOURCE_DIR) / "datasets";
-
-std::string ReadText(const fs::path& file) {
-  std::ifstream in(file, std::ios::binary);
-  std::ostringstream s;
-  s << in.rdbuf();
-  return s.str();
-}
-
-void WriteText(const fs::path& file, const std::string& text) {
-  std::ofstream out(file, std::ios::binary | std::ios::trunc);
-  out << text;
-}
-
-class TempDir {
- public:
-  TempDir() {
-    path_ = fs::temp_directory_path() /
-            ("input_limits_test." + std::to_string(::getpid()) + "." +
-             std::to_string(counter_++));
-    fs::remove_all(path_);
-    fs::create_directories(path_);
-  }
-  ~TempDir() { fs::remove_all(path_); }
-  const fs::path& path() const { return path_; }
-
- private:
-  static inline int counter_ = 0;
-  fs::path path_;
-};
 
 uint32_t Crc32(const std::string& bytes) {
   uint32_t c = 0xFFFFFFFFu;
@@ -88,17 +59,6 @@ std::string HugeHeaderPng(uint32_t width, uint32_t height, int bit_depth,
   const std::string empty_zlib("\x78\x9c\x03\x00\x00\x00\x00\x01", 8);
   return std::string("\x89PNG\r\n\x1a\n", 8) + Chunk("IHDR", ihdr) +
          Chunk("IDAT", empty_zlib) + Chunk("IEND", "");
-}
-
-// Runs bin/tool with args; exit code and stderr.
-int RunTool(const std::string& tool, const std::string& args,
-            const fs::path& scratch, std::string* err) {
-  const fs::path err_file = scratch / "stderr.txt";
-  const std::string cmd = (kBin / tool).string() + " " + args +
-                          " >/dev/null 2>" + err_file.string();
-  const int status = std::system(cmd.c_str());
-  *err = ReadText(err_file);
-  return WIFEXITED(status) ? WEXITSTATUS(status) : -1;
 }
 
 // The paper-fixed-camera dataset in dir with its camera declared
@@ -166,10 +126,10 @@ TEST(ImageLimitsTest, DeclaredImageSizeIsLimited) {
         std::string::npos)
         << e.what();
   }
-  std::string err;
-  EXPECT_EQ(RunTool("refine-calibration", "--session " + s.string(), tmp.path(),
-                    &err),
-            3);
+  const RunResult run =
+      RunTool("refine-calibration", {"--session", s.string()}, tmp.path());
+  const std::string& err = run.err;
+  EXPECT_EQ(run.code, 3);
   EXPECT_NE(err.find("camera.color"), std::string::npos) << err;
   EXPECT_NE(err.find("more than the limit"), std::string::npos) << err;
 }
@@ -248,12 +208,13 @@ TEST(ImageLimitsTest, ImportSessionRefusesHugeHeaderPng) {
   MakeVispFolder(in);
   const fs::path huge = in / "franka_image-2.png";
   WriteText(huge, HugeHeaderPng(16384, 16384, 16, 6));
-  std::string err;
-  const int code =
+  const RunResult run =
       RunTool("import-session",
-              "--format visp --mount camera-on-arm --input " + in.string() +
-                  " --output " + (tmp.path() / "out").string(),
-              tmp.path(), &err);
+              {"--format", "visp", "--mount", "camera-on-arm", "--input",
+               in.string(), "--output", (tmp.path() / "out").string()},
+              tmp.path());
+  const std::string& err = run.err;
+  const int code = run.code;
   EXPECT_EQ(code, 3) << err;
   EXPECT_NE(err.find("franka_image-2.png"), std::string::npos) << err;
   EXPECT_NE(err.find("16384x16384 PNG"), std::string::npos) << err;

@@ -13,9 +13,9 @@
 #include <cstdlib>
 #include <filesystem>
 #include <fstream>
-#include <iterator>
 #include <functional>
 #include <iostream>
+#include <iterator>
 #include <map>
 #include <opencv2/aruco.hpp>
 #include <opencv2/imgcodecs.hpp>
@@ -24,6 +24,7 @@
 #include <string>
 
 #include "tests/test_util.h"
+#include "touchcal/dictionaries.h"
 #include "touchcal/errors.h"
 #include "touchcal/observations.h"
 #include "touchcal/session.h"
@@ -1091,14 +1092,16 @@ TEST(ObserveArms, MeansIndicesAndTop) {
 // The fingerprint of a session: what the observations are made of, not its
 // name or folder.
 TEST(SessionFingerprint, ChangesWithTheDataNotWithTheName) {
-  const fs::path src = fs::path(TOUCHCAL_SOURCE_DIR) / "datasets" / "paper-fixed-camera";
+  const fs::path src =
+      fs::path(TOUCHCAL_SOURCE_DIR) / "datasets" / "paper-fixed-camera";
   TempDir dir;
   fs::copy(src, dir.path() / "s", fs::copy_options::recursive);
   const Session a = LoadSession(dir.path() / "s");
   const std::string fa = SessionFingerprint(a);
   EXPECT_EQ(fa.rfind("fnv1a64:", 0), 0u) << fa;
   EXPECT_EQ(fa.size(), 8u + 16u);
-  EXPECT_EQ(SessionFingerprint(LoadSession(src)), fa);  // the folder does not matter
+  EXPECT_EQ(SessionFingerprint(LoadSession(src)),
+            fa);  // the folder does not matter
   Session renamed = a;
   renamed.name = "another name";
   EXPECT_EQ(SessionFingerprint(renamed), fa);

@@ -14,6 +14,7 @@
 #include <random>
 
 #include "tests/test_util.h"
+#include "touchcal/dictionaries.h"
 #include "touchcal/errors.h"
 #include "touchcal/input_checks.h"
 #include "touchcal/marker_detection.h"

@@ -22,7 +22,8 @@ class TempDir {
   TempDir() {
     static std::atomic<int> counter{0};
     path_ = std::filesystem::temp_directory_path() /
-            ("touchcal-test-" + std::to_string(::getpid()) + "-" + std::to_string(counter++));
+            ("touchcal-test-" + std::to_string(::getpid()) + "-" +
+             std::to_string(counter++));
     std::filesystem::remove_all(path_);
     std::filesystem::create_directories(path_);
   }
@@ -46,20 +47,27 @@ inline std::string ReadText(const std::filesystem::path& file) {
   return s.str();
 }
 
+// Writes text to file, replacing it (and creating its folder).
+inline void WriteText(const std::filesystem::path& file,
+                      const std::string& text) {
+  if (file.has_parent_path())
+    std::filesystem::create_directories(file.parent_path());
+  std::ofstream out(file, std::ios::binary | std::ios::trunc);
+  out << text;
+}
+
 struct RunResult {
   int code = -1;
   std::string out;
   std::string err;
 };
 
-// Runs bin/<tool> args... with stdout and stderr redirected to files in
-// scratch; the exit code, or 128 + signal when the tool was killed.
-inline RunResult RunTool(const std::string& tool, const std::vector<std::string>& args,
-                  const std::filesystem::path& scratch) {
+// Runs argv (argv[0] a path; no shell) with stdout and stderr redirected to
+// files in scratch; the exit code, or 128 + signal when it was killed.
+inline RunResult RunCommand(std::vector<std::string> argv_s,
+                            const std::filesystem::path& scratch) {
   const std::filesystem::path out_file = scratch / ".stdout.txt";
   const std::filesystem::path err_file = scratch / ".stderr.txt";
-  std::vector<std::string> argv_s = {(std::filesystem::path(TOUCHCAL_BINARY_DIR) / "bin" / tool).string()};
-  argv_s.insert(argv_s.end(), args.begin(), args.end());
   std::vector<char*> argv;
   for (std::string& a : argv_s) argv.push_back(a.data());
   argv.push_back(nullptr);
@@ -84,6 +92,16 @@ inline RunResult RunTool(const std::string& tool, const std::vector<std::string>
   std::filesystem::remove(out_file);
   std::filesystem::remove(err_file);
   return r;
+}
+
+// Runs bin/<tool> args... (RunCommand).
+inline RunResult RunTool(const std::string& tool,
+                         const std::vector<std::string>& args,
+                         const std::filesystem::path& scratch) {
+  std::vector<std::string> argv = {
+      (std::filesystem::path(TOUCHCAL_BINARY_DIR) / "bin" / tool).string()};
+  argv.insert(argv.end(), args.begin(), args.end());
+  return RunCommand(argv, scratch);
 }
 
 }  // namespace touchcal

@@ -173,8 +173,4 @@ std::string OutsideInputProblem(const ImportOptions& options,
                                 const std::filesystem::path& folder,
                                 const std::filesystem::path& file);
 
-// The OpenCV predefined dictionary name ("DICT_6X6_250") of a
-// cv::aruco::PREDEFINED_DICTIONARY_NAME value, or "" if none.
-std::string ArucoDictionaryName(int id);
-
 }  // namespace touchcal

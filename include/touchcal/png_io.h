@@ -12,12 +12,27 @@
 // Grey images with a tRNS chunk stay single-channel (as in OpenCV).
 #pragma once
 
+#include <cstddef>
+#include <cstdint>
 #include <filesystem>
 #include <opencv2/core.hpp>
 #include <string>
 #include <vector>
 
 namespace touchcal {
+
+// The IHDR of a PNG: size, bit depth per channel and colour type (0 grey,
+// 2 RGB, 3 palette, 4 grey + alpha, 6 RGBA).
+struct PngHeader {
+  uint32_t width = 0, height = 0;
+  int bit_depth = 0, colour_type = 0;
+};
+
+// Reads the header from the first 33 bytes of a file (signature, then the
+// IHDR chunk); false when they are not a PNG signature followed by an IHDR
+// of length 13. Checks nothing else: the caller decides what it accepts
+// before decoding.
+bool ParsePngHeader(const unsigned char* bytes, size_t size, PngHeader* header);
 
 // Decodes a PNG file held in memory. Anything that is not a complete, valid
 // PNG (wrong signature, truncated, corrupt data, bad CRC of a critical chunk,

@@ -175,10 +175,6 @@ Session SessionFromYaml(const std::string& yaml,
 // built in memory (e.g. by the simulator); throws InputError.
 void ValidateSession(const Session& session);
 
-// The cv::aruco::PREDEFINED_DICTIONARY_NAME of an OpenCV dictionary name
-// ("DICT_4X4_50", ..., "DICT_APRILTAG_36h11"), or -1 if unknown.
-int ArucoDictionaryId(const std::string& name);
-
 // A fingerprint of everything the observations are made from: the
 // session's content (board, arms and touches, camera, views and their arm
 // poses; not its name or folder) and the bytes of every image it names.

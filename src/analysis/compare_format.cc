@@ -7,6 +7,7 @@
 #include <map>
 #include <sstream>
 
+#include "src/core/text_util.h"
 #include "touchcal/compare.h"
 #include "touchcal/errors.h"
 
@@ -17,18 +18,18 @@ namespace touchcal {
 
 namespace {
 
-std::string Num(double v, const std::string& unit) {
+// A table cell's number: 3 decimals with a unit (mm, deg, px), 2 without.
+std::string CellNumber(double v, const std::string& unit) {
   if (std::isnan(v)) return "";
-  char buf[64];
-  std::snprintf(buf, sizeof(buf), unit == "" ? "%.2f" : "%.3f", v);
-  return buf;
+  return text::Fixed(v, unit.empty() ? 2 : 3);
 }
 
 std::string Cell(const CompareRow* r) {
   if (!r) return "";
-  std::string s = Num(r->value, r->unit);
+  std::string s = CellNumber(r->value, r->unit);
   if (std::isnan(r->value)) s = "-";
-  if (!std::isnan(r->predicted)) s += " \u00b1" + Num(r->predicted, r->unit);
+  if (!std::isnan(r->predicted))
+    s += " \u00b1" + CellNumber(r->predicted, r->unit);
   return s;
 }
 

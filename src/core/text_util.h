@@ -27,6 +27,13 @@ inline std::string Num(double v) {
   return buf;
 }
 
+// A number with a given count of significant digits ("%.*g").
+inline std::string Sig(double v, int digits) {
+  char buf[64];
+  std::snprintf(buf, sizeof(buf), "%.*g", digits, v);
+  return buf;
+}
+
 // A number with a fixed count of decimals ("%.*f").
 inline std::string Fixed(double v, int digits) {
   char buf[64];

@@ -8,6 +8,7 @@
 #include <opencv2/calib3d.hpp>
 #include <opencv2/imgproc.hpp>
 
+#include "touchcal/dictionaries.h"
 #include "touchcal/errors.h"
 
 namespace touchcal {
@@ -316,15 +317,8 @@ MarkerDetection DetectMarker(const cv::Mat& grey, const Marker& marker,
                              const ColorIntrinsics& intrinsics,
                              const MarkerDetectionOptions& options) {
   MarkerDetection result;
-  const int dictionary_id = ArucoDictionaryId(marker.dictionary);
-  if (dictionary_id < 0) {
-    throw InputError("session.yaml", "board.marker.dictionary",
-                     "unknown ArUco dictionary '" + marker.dictionary +
-                         "'; expected an OpenCV predefined name such as "
-                         "DICT_4X4_50");
-  }
-  const cv::Ptr<cv::aruco::Dictionary> dictionary =
-      cv::aruco::getPredefinedDictionary(dictionary_id);
+  const cv::Ptr<cv::aruco::Dictionary> dictionary = ArucoDictionary(
+      marker.dictionary, "session.yaml", "board.marker.dictionary");
   cv::Ptr<cv::aruco::DetectorParameters> params =
       cv::aruco::DetectorParameters::create();
   params->cornerRefinementMethod = cv::aruco::CORNER_REFINE_SUBPIX;

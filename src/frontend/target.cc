@@ -13,6 +13,7 @@
 #include <set>
 #include <sstream>
 
+#include "touchcal/dictionaries.h"
 #include "touchcal/errors.h"
 #include "touchcal/marker_detection.h"
 
@@ -40,14 +41,7 @@ std::string Str(double v) {
 cv::Ptr<cv::aruco::Dictionary> NamedDictionary(const std::string& name,
                                                const std::string& file,
                                                const std::string& field) {
-  const int id = ArucoDictionaryId(name);
-  if (id < 0) {
-    throw InputError(file, field,
-                     "unknown ArUco dictionary '" + name +
-                         "'; expected an OpenCV predefined name such as "
-                         "DICT_6X6_250 or DICT_APRILTAG_36h11");
-  }
-  return cv::aruco::getPredefinedDictionary(id);
+  return ArucoDictionary(name, file, field);
 }
 
 void CheckTarget(const Target& t) {

@@ -7,16 +7,13 @@
 
 #include "touchcal/errors.h"
 #include "touchcal/limits.h"
+#include "touchcal/png_io.h"
 
 namespace touchcal {
 
 namespace {
 
 uint32_t Be16(const unsigned char* b) { return (uint32_t{b[0]} << 8) | b[1]; }
-uint32_t Be32(const unsigned char* b) {
-  return (uint32_t{b[0]} << 24) | (uint32_t{b[1]} << 16) |
-         (uint32_t{b[2]} << 8) | b[3];
-}
 int64_t Le32(const unsigned char* b) {
   return static_cast<int32_t>(uint32_t{b[0]} | (uint32_t{b[1]} << 8) |
                               (uint32_t{b[2]} << 16) | (uint32_t{b[3]} << 24));
@@ -93,14 +90,12 @@ ImageHeader ReadImageHeader(const std::filesystem::path& file) {
                                         '\r', '\n', 0x1a, '\n'};
   if (b.size() >= 8 && std::equal(kPng, kPng + 8, b.begin())) {
     h.format = "PNG";
-    // Signature, then IHDR: length 13, "IHDR", width, height, bit depth, colour
-    // type.
-    if (b.size() < 8 + 8 + 13 || Be32(b.data() + 8) != 13 ||
-        std::string(b.begin() + 12, b.begin() + 16) != "IHDR")
+    PngHeader png;
+    if (!ParsePngHeader(b.data(), b.size(), &png))
       Damaged(file, "PNG", "no IHDR header");
-    h.width = Be32(b.data() + 16);
-    h.height = Be32(b.data() + 20);
-    h.bit_depth = b[24];
+    h.width = png.width;
+    h.height = png.height;
+    h.bit_depth = png.bit_depth;
     return h;
   }
   if (b.size() >= 3 && b[0] == 0xFF && b[1] == 0xD8 && b[2] == 0xFF) {

@@ -10,9 +10,10 @@
 #include <system_error>
 
 #include "src/core/text_util.h"
+#include "src/io/yaml_io.h"
 #include "touchcal/errors.h"
 #include "touchcal/importers.h"
-#include "src/io/yaml_io.h"
+#include "touchcal/limits.h"
 
 namespace touchcal {
 
@@ -20,9 +21,9 @@ namespace fs = std::filesystem;
 
 namespace {
 
-using text::Trim;
 using text::Lower;
 using text::ParseDouble;
+using text::Trim;
 
 std::vector<std::string> SplitCsv(const std::string& line) {
   std::vector<std::string> out;
@@ -171,9 +172,9 @@ std::vector<Row> ReadPoses(const fs::path& file) {
       for (size_t c = 0; c < cells.size(); ++c) {
         const std::string h = Lower(cells[c]);
         if (col.count(h)) {
-          throw InputError(
-              name, where,
-              "column '" + cells[c] + "' appears twice; " + header_help);
+          throw InputError(name, where,
+                           "column '" + limits::QuotePrefix(cells[c]) +
+                               "' appears twice; " + header_help);
         }
         col[h] = c;
       }
@@ -198,8 +199,9 @@ std::vector<Row> ReadPoses(const fs::path& file) {
     for (int k = 0; k < 8; ++k) {
       const std::string& cell = cells[col.at(kColumns[k])];
       if (!ParseDouble(cell, &v[k])) {
-        throw InputError(name, where + ", column " + kColumns[k],
-                         "'" + cell + "' is not a finite number");
+        throw InputError(
+            name, where + ", column " + kColumns[k],
+            "'" + limits::QuotePrefix(cell) + "' is not a finite number");
       }
     }
     Row row;
@@ -239,8 +241,8 @@ std::vector<Row> ReadPoses(const fs::path& file) {
     const auto [it, inserted] = seen.emplace(key, r.line);
     if (!inserted) {
       throw InputError(name, "line " + std::to_string(r.line),
-                       "t = " + r.t_text + " is also on line " +
-                           std::to_string(it->second) +
+                       "t = " + limits::QuotePrefix(r.t_text) +
+                           " is also on line " + std::to_string(it->second) +
                            "; every row is one view with its own t");
     }
   }
@@ -324,7 +326,8 @@ RecordingParts ReadCsvParts(const ImportOptions& options) {
     }
     const std::string where = poses_file.filename().string() + " line " +
                               std::to_string(rows[r].line) +
-                              " (t = " + rows[r].t_text + ")";
+                              " (t = " + limits::QuotePrefix(rows[r].t_text) +
+                              ")";
     if (hits.size() == 1) {
       const auto [it, inserted] = claimed.emplace(hits[0], r);
       if (!inserted && problem.empty()) {
@@ -345,7 +348,7 @@ RecordingParts ReadCsvParts(const ImportOptions& options) {
   std::string mode = options.match;
   if (mode != "auto" && mode != "name" && mode != "order") {
     throw InputError("--match", "",
-                     "'" + mode +
+                     "'" + limits::QuotePrefix(mode) +
                          "' is not a rule; expected auto, name or "
                          "order");
   }

@@ -5,6 +5,7 @@
 #include <cmath>
 #include <system_error>
 
+#include "touchcal/dictionaries.h"
 #include "touchcal/errors.h"
 #include "touchcal/importers.h"
 #include "src/io/yaml_io.h"

@@ -12,10 +12,11 @@
 #include <system_error>
 
 #include "src/core/text_util.h"
+#include "src/import/image_limits.h"
 #include "src/io/yaml_io.h"
+#include "touchcal/dictionaries.h"
 #include "touchcal/errors.h"
 #include "touchcal/importers.h"
-#include "src/import/image_limits.h"
 
 namespace touchcal {
 
@@ -25,9 +26,9 @@ using yaml_io::Reader;
 
 namespace {
 
-using text::Trim;
 using text::Lower;
 using text::ParseDouble;
+using text::Trim;
 
 constexpr double kTwoPi = 6.283185307179586;
 
@@ -364,6 +365,16 @@ TargetDescription ReadVispTargetFile(const fs::path& file) {
                                "write the unit ('mm') or metres");
         }
         return;
+      }
+    }
+    // A size line whose value is not a number ("square size: nan m").
+    for (const std::string& line : lines) {
+      if (Lower(line).find("size") != std::string::npos) {
+        throw InputError(name, what,
+                         Quote(line) +
+                             ": the size is not a number; expected a "
+                             "positive length with a unit m, cm or mm, e.g. "
+                             "'size: 0.0236 m'");
       }
     }
     throw InputError(name, what,

@@ -10,6 +10,8 @@
 #include <cctype>
 #include <charconv>
 #include <cmath>
+#include <cstdio>
+#include <fstream>
 #include <map>
 #include <opencv2/aruco.hpp>
 #include <opencv2/imgcodecs.hpp>
@@ -18,12 +20,14 @@
 #include <system_error>
 
 #include "src/core/text_util.h"
+#include "src/import/image_limits.h"
+#include "src/io/yaml_io.h"
+#include "touchcal/dictionaries.h"
 #include "touchcal/errors.h"
 #include "touchcal/file_util.h"
 #include "touchcal/output_folder.h"
+#include "touchcal/png_io.h"
 #include "touchcal/target.h"
-#include "src/import/image_limits.h"
-#include "src/io/yaml_io.h"
 
 namespace touchcal {
 
@@ -33,16 +37,11 @@ using yaml_io::Reader;
 
 namespace {
 
-using text::Trim;
+using text::Num;
 using text::ParseDouble;
+using text::Trim;
 
 constexpr char kImportedSession[] = "<imported session>";
-
-std::string Num(double v) {
-  char buf[64];
-  std::snprintf(buf, sizeof(buf), "%.6g", v);
-  return buf;
-}
 
 std::vector<std::string> Split(const std::string& s, char sep) {
   std::vector<std::string> parts;
@@ -178,27 +177,107 @@ TargetDescription TargetFromYamlFile(const fs::path& file) {
 }
 
 // Decodes an image for the checks; InputError if it cannot be used.
+// What the image decoders print on stderr while they run: libjpeg and
+// libtiff report damaged data there ("Premature end of JPEG file") rather
+// than to the caller. fd 2 goes to a temporary file for the duration.
+class StderrCapture {
+ public:
+  StderrCapture() {
+    std::fflush(stderr);
+    file_ = std::tmpfile();
+    saved_ = file_ ? ::dup(2) : -1;
+    if (saved_ >= 0) ::dup2(::fileno(file_), 2);
+  }
+  ~StderrCapture() { Finish(); }
+  StderrCapture(const StderrCapture&) = delete;
+  StderrCapture& operator=(const StderrCapture&) = delete;
+
+  // Restores stderr; what was printed meanwhile (at most 4 kB).
+  std::string Finish() {
+    std::string said;
+    if (saved_ >= 0) {
+      std::fflush(stderr);
+      ::dup2(saved_, 2);
+      ::close(saved_);
+      saved_ = -1;
+      std::rewind(file_);
+      char buf[4096];
+      said.assign(buf, std::fread(buf, 1, sizeof(buf), file_));
+    }
+    if (file_) std::fclose(file_);
+    file_ = nullptr;
+    return said;
+  }
+
+ private:
+  std::FILE* file_ = nullptr;
+  int saved_ = -1;
+};
+
+// The bytes of a file (already checked against the image size limits).
+std::string ReadBinaryFile(const fs::path& file) {
+  std::ifstream in(file, std::ios::binary);
+  std::ostringstream bytes;
+  bytes << in.rdbuf();
+  if (!in) {
+    throw InputError(file.string(), "",
+                     "cannot be read; check its permissions");
+  }
+  return bytes.str();
+}
+
+// The first line of a decoder's message, trimmed and at most 200 chars.
+std::string FirstLine(const std::string& text) {
+  std::string line = Trim(text.substr(0, text.find('\n')));
+  if (line.size() > 200) line = line.substr(0, 200) + "...";
+  return line;
+}
+
 cv::Mat ProbeImage(const fs::path& file, const std::string& referenced_by) {
-  std::error_code ec;
-  if (!fs::is_regular_file(file, ec)) {
+  const std::string named_by = referenced_by.empty()
+                                   ? std::string()
+                                   : " (named by " + referenced_by + ")";
+  const std::string kind = yaml_io::NonRegularFileKind(file);
+  if (kind == "does not exist") {
     throw InputError(
         file.string(), "",
-        "image file not found" +
-            (referenced_by.empty() ? std::string()
-                                   : " (named by " + referenced_by + ")") +
-            "; add the image or fix the path");
+        "image file not found" + named_by + "; add the image or fix the path");
   }
-  CheckImportImage(file, referenced_by);  // header limits before decoding
-  cv::Mat image;
-  try {
-    image = cv::imread(file.string(), cv::IMREAD_UNCHANGED);
-  } catch (const cv::Exception&) {
-    image.release();
-  }
-  if (image.empty()) {
+  if (!kind.empty()) {
     throw InputError(file.string(), "",
-                     "cannot be decoded as an image; expected a PNG, JPEG, "
-                     "BMP or TIFF colour image");
+                     kind + named_by +
+                         "; an image must be a regular image file (PNG, "
+                         "JPEG, BMP or TIFF)");
+  }
+  const ImageHeader header =
+      CheckImportImage(file, referenced_by);  // limits before decoding
+  cv::Mat image;
+  std::string decoder_said;
+  if (header.format == "PNG") {
+    // libpng through png_io: its errors come back as the reason, and
+    // nothing is printed.
+    image = DecodePng(ReadBinaryFile(file), file.string());
+  } else {
+    StderrCapture capture;
+    try {
+      image = cv::imread(file.string(), cv::IMREAD_UNCHANGED);
+    } catch (const cv::Exception&) {
+      image.release();
+    }
+    decoder_said = FirstLine(capture.Finish());
+  }
+  if (image.empty() || !decoder_said.empty()) {
+    throw InputError(
+        file.string(), "",
+        "cannot be decoded as an image" + named_by +
+            (decoder_said.empty()
+                 ? std::string()
+                 : " (the " +
+                       (header.format.empty() ? std::string("image")
+                                              : header.format) +
+                       " decoder says: " + decoder_said + ")") +
+            "; it is damaged or truncated, or not a PNG, JPEG, BMP or TIFF "
+            "image: re-export it");
   }
   if (image.depth() != CV_8U) {
     throw InputError(file.string(), "",
@@ -322,21 +401,6 @@ std::string OutsideInputProblem(const ImportOptions& options,
          "'; an importer reads only files inside --input: copy the file "
          "into the recording, or pass --allow-outside-input to read it "
          "anyway";
-}
-
-std::string ArucoDictionaryName(int id) {
-  static const char* const kNames[] = {
-      "DICT_4X4_50",        "DICT_4X4_100",        "DICT_4X4_250",
-      "DICT_4X4_1000",      "DICT_5X5_50",         "DICT_5X5_100",
-      "DICT_5X5_250",       "DICT_5X5_1000",       "DICT_6X6_50",
-      "DICT_6X6_100",       "DICT_6X6_250",        "DICT_6X6_1000",
-      "DICT_7X7_50",        "DICT_7X7_100",        "DICT_7X7_250",
-      "DICT_7X7_1000",      "DICT_ARUCO_ORIGINAL", "DICT_APRILTAG_16h5",
-      "DICT_APRILTAG_25h9", "DICT_APRILTAG_36h10", "DICT_APRILTAG_36h11"};
-  for (const char* name : kNames) {
-    if (ArucoDictionaryId(name) == id) return name;
-  }
-  return "";
 }
 
 TargetDescription ParseTargetSpec(const std::string& spec) {

@@ -12,6 +12,7 @@
 #include <png.h>
 #include <zlib.h>
 
+#include <algorithm>
 #include <csetjmp>
 #include <cstdio>
 #include <cstring>
@@ -97,8 +98,8 @@ bool ReadHeaderStage(png_structp png, png_infop info, Header* h) {
   if (setjmp(png_jmpbuf(png))) return false;
   png_read_info(png, info);
   int interlace = 0, compression = 0, filter = 0;
-  png_get_IHDR(png, info, &h->width, &h->height, &h->bit_depth,
-               &h->color_type, &interlace, &compression, &filter);
+  png_get_IHDR(png, info, &h->width, &h->height, &h->bit_depth, &h->color_type,
+               &interlace, &compression, &filter);
   png_bytep trans = nullptr;
   png_color_16p trans_values = nullptr;
   int num_trans = 0;
@@ -190,8 +191,8 @@ cv::Mat DecodePng(const std::string& bytes, const std::string& what) {
   ctx.data = data;
   ctx.size = bytes.size();
   ReadGuard guard;
-  guard.png = png_create_read_struct(PNG_LIBPNG_VER_STRING, &ctx, OnError,
-                                     OnWarning);
+  guard.png =
+      png_create_read_struct(PNG_LIBPNG_VER_STRING, &ctx, OnError, OnWarning);
   if (!guard.png) throw std::bad_alloc();
   guard.info = png_create_info_struct(guard.png);
   if (!guard.info) throw std::bad_alloc();
@@ -200,9 +201,9 @@ cv::Mat DecodePng(const std::string& bytes, const std::string& what) {
 
   Header h;
   if (!ReadHeaderStage(guard.png, guard.info, &h))
-    throw InputError(what, "",
-                     std::string("is a damaged PNG (libpng: ") + ctx.message +
-                         ")");
+    throw InputError(
+        what, "",
+        std::string("is a damaged PNG (libpng: ") + ctx.message + ")");
   // OpenCV's choice of Mat type for IMREAD_UNCHANGED.
   int channels = 1;
   switch (h.color_type) {
@@ -258,9 +259,9 @@ std::vector<unsigned char> EncodePng(const cv::Mat& image,
   const int ch = image.channels();
   if ((image.depth() != CV_8U && image.depth() != CV_16U) ||
       (ch != 1 && ch != 3 && ch != 4))
-    throw std::invalid_argument(
-        "EncodePng: type " + cv::typeToString(image.type()) +
-        " is not CV_8UC1/3/4 or CV_16UC1/3/4");
+    throw std::invalid_argument("EncodePng: type " +
+                                cv::typeToString(image.type()) +
+                                " is not CV_8UC1/3/4 or CV_16UC1/3/4");
   WriteParams p;
   p.width = static_cast<png_uint_32>(image.cols);
   p.height = static_cast<png_uint_32>(image.rows);
@@ -276,8 +277,8 @@ std::vector<unsigned char> EncodePng(const cv::Mat& image,
   Context ctx;
   ctx.out = &out;
   WriteGuard guard;
-  guard.png = png_create_write_struct(PNG_LIBPNG_VER_STRING, &ctx, OnError,
-                                      OnWarning);
+  guard.png =
+      png_create_write_struct(PNG_LIBPNG_VER_STRING, &ctx, OnError, OnWarning);
   if (!guard.png) throw std::bad_alloc();
   guard.info = png_create_info_struct(guard.png);
   if (!guard.info) throw std::bad_alloc();
@@ -312,6 +313,25 @@ void WritePngFile(const std::filesystem::path& path, const cv::Mat& image,
                   bool overwrite, int compression_level) {
   const std::vector<unsigned char> png = EncodePng(image, compression_level);
   WriteFileAtomic(path, std::string(png.begin(), png.end()), overwrite);
+}
+
+bool ParsePngHeader(const unsigned char* b, size_t size, PngHeader* h) {
+  static const unsigned char kSignature[8] = {0x89, 'P',  'N',  'G',
+                                              '\r', '\n', 0x1a, '\n'};
+  // Signature, then the IHDR chunk: length (13), "IHDR", width, height,
+  // bit depth, colour type, ... (all integers big-endian).
+  if (size < 8 + 8 + 13) return false;
+  if (!std::equal(kSignature, kSignature + 8, b)) return false;
+  auto be32 = [&](size_t at) {
+    return (uint32_t{b[at]} << 24) | (uint32_t{b[at + 1]} << 16) |
+           (uint32_t{b[at + 2]} << 8) | uint32_t{b[at + 3]};
+  };
+  if (be32(8) != 13 || std::string(b + 12, b + 16) != "IHDR") return false;
+  h->width = be32(16);
+  h->height = be32(20);
+  h->bit_depth = b[24];
+  h->colour_type = b[25];
+  return true;
 }
 
 }  // namespace touchcal

@@ -1,4 +1,5 @@
-// Reading, validating and writing touchcal-session/1 (docs/session-format.md).
+// Reading and validating touchcal-session/1 (docs/session-format.md); the
+// writer is session_writer.cc, the image reader session_images.cc.
 //
 // The parser checks everything it can without images: types, required
 // fields, finiteness, plausible units (metres, not millimetres), references
@@ -20,7 +21,10 @@
 #include <set>
 #include <sstream>
 
+#include "src/core/text_util.h"
+#include "src/io/session_internal.h"
 #include "src/io/yaml_io.h"
+#include "touchcal/dictionaries.h"
 #include "touchcal/errors.h"
 #include "touchcal/file_util.h"
 #include "touchcal/limits.h"
@@ -29,6 +33,8 @@
 namespace touchcal {
 
 namespace fs = std::filesystem;
+using session_internal::SessionFile;
+using text::Num;
 using yaml_io::Index;
 using yaml_io::Join;
 using yaml_io::Reader;
@@ -36,7 +42,6 @@ using yaml_io::Reader;
 namespace {
 
 constexpr char kSessionFormat[] = "touchcal-session/1";
-constexpr char kInMemoryFile[] = "<in-memory session>";
 
 // Anything farther than this from its frame's origin is not on a surgical
 // robot's workspace: it is almost certainly a length in millimetres.
@@ -52,63 +57,20 @@ constexpr double kMaxDistortion = 100.0;
 // (1e308, whose length overflows to infinity).
 std::string TooFar(const Eigen::Vector3d& p, const std::string& from,
                    double max_m) {
-  auto num = [](double v) {
-    char buf[64];
-    std::snprintf(buf, sizeof(buf), "%.6g", v);
-    return std::string(buf);
-  };
   const double longest = p.cwiseAbs().maxCoeff();
   const double length =
       longest > 0 ? longest * (p / longest).norm() : 0.0;  // no overflow
   if (std::isfinite(length) && length <= 1000 * max_m) {
-    return "is " + num(length) + " m from " + from +
+    return "is " + Num(length) + " m from " + from +
            "; looks like millimetres; the format uses metres (divide by 1000)";
   }
-  return "is [" + num(p.x()) + ", " + num(p.y()) + ", " + num(p.z()) + "] (" +
-         (std::isfinite(length) ? num(length) + " m"
+  return "is [" + Num(p.x()) + ", " + Num(p.y()) + ", " + Num(p.z()) + "] (" +
+         (std::isfinite(length) ? Num(length) + " m"
                                 : std::string("beyond 1e308 m")) +
          " from " + from +
          "), not a plausible distance; the format uses metres and "
          "everything lies within " +
-         num(max_m) + " m";
-}
-
-struct DictionaryName {
-  const char* name;
-  int id;
-};
-
-const std::vector<DictionaryName>& Dictionaries() {
-  static const std::vector<DictionaryName> kNames = {
-      {"DICT_4X4_50", cv::aruco::DICT_4X4_50},
-      {"DICT_4X4_100", cv::aruco::DICT_4X4_100},
-      {"DICT_4X4_250", cv::aruco::DICT_4X4_250},
-      {"DICT_4X4_1000", cv::aruco::DICT_4X4_1000},
-      {"DICT_5X5_50", cv::aruco::DICT_5X5_50},
-      {"DICT_5X5_100", cv::aruco::DICT_5X5_100},
-      {"DICT_5X5_250", cv::aruco::DICT_5X5_250},
-      {"DICT_5X5_1000", cv::aruco::DICT_5X5_1000},
-      {"DICT_6X6_50", cv::aruco::DICT_6X6_50},
-      {"DICT_6X6_100", cv::aruco::DICT_6X6_100},
-      {"DICT_6X6_250", cv::aruco::DICT_6X6_250},
-      {"DICT_6X6_1000", cv::aruco::DICT_6X6_1000},
-      {"DICT_7X7_50", cv::aruco::DICT_7X7_50},
-      {"DICT_7X7_100", cv::aruco::DICT_7X7_100},
-      {"DICT_7X7_250", cv::aruco::DICT_7X7_250},
-      {"DICT_7X7_1000", cv::aruco::DICT_7X7_1000},
-      {"DICT_ARUCO_ORIGINAL", cv::aruco::DICT_ARUCO_ORIGINAL},
-      {"DICT_APRILTAG_16h5", cv::aruco::DICT_APRILTAG_16h5},
-      {"DICT_APRILTAG_25h9", cv::aruco::DICT_APRILTAG_25h9},
-      {"DICT_APRILTAG_36h10", cv::aruco::DICT_APRILTAG_36h10},
-      {"DICT_APRILTAG_36h11", cv::aruco::DICT_APRILTAG_36h11},
-  };
-  return kNames;
-}
-
-std::string Num(double v) {
-  char buf[64];
-  std::snprintf(buf, sizeof(buf), "%.6g", v);
-  return buf;
+         Num(max_m) + " m";
 }
 
 std::string JoinIds(const std::vector<int>& ids) {
@@ -119,11 +81,6 @@ std::string JoinIds(const std::vector<int>& ids) {
     s += std::to_string(ids[i]);
   }
   return s;
-}
-
-std::string SessionFile(const Session& session) {
-  return session.dir.empty() ? std::string(kInMemoryFile)
-                             : (session.dir / "session.yaml").string();
 }
 
 // ---------------------------------------------------------------------------
@@ -244,16 +201,8 @@ class SessionParser {
     m.dictionary = r_.String(dict, Join(path, "dictionary"));
     const int dict_id = ArucoDictionaryId(m.dictionary);
     if (dict_id < 0) {
-      std::string names;
-      for (const auto& d : Dictionaries()) {
-        names += names.empty() ? "" : ", ";
-        names += d.name;
-      }
       r_.Fail(dict, Join(path, "dictionary"),
-              "'" + m.dictionary +
-                  "' is not an OpenCV predefined dictionary; expected one "
-                  "of " +
-                  names);
+              UnknownDictionaryMessage(m.dictionary));
     }
     const YAML::Node id =
         r_.Required(node, path, "id", "the marker's id in its dictionary");
@@ -277,16 +226,7 @@ class SessionParser {
   std::string Dictionary(const YAML::Node& node, const std::string& field) {
     const std::string name = r_.String(node, field);
     if (ArucoDictionaryId(name) < 0) {
-      std::string names;
-      for (const auto& d : Dictionaries()) {
-        names += names.empty() ? "" : ", ";
-        names += d.name;
-      }
-      r_.Fail(node, field,
-              "'" + name +
-                  "' is not an OpenCV predefined dictionary; expected one "
-                  "of " +
-                  names);
+      r_.Fail(node, field, UnknownDictionaryMessage(name));
     }
     return name;
   }
@@ -877,237 +817,15 @@ class SessionParser {
   bool check_files_;
 };
 
-// ---------------------------------------------------------------------------
-// Images.
-
-const View& CheckedView(const Session& session, size_t view_index) {
-  const std::string file = SessionFile(session);
-  if (!session.camera) {
-    throw InputError(file, "camera",
-                     "the session has no camera, so it has no images");
-  }
-  if (view_index >= session.views.size()) {
-    throw InputError(file, Index("views", view_index),
-                     "no such view; the session has " +
-                         std::to_string(session.views.size()) + " view(s)");
-  }
-  return session.views[view_index];
-}
-
-// The header of a PNG file: size, bit depth per channel and colour type
-// (0 grey, 2 RGB, 3 palette, 4 grey + alpha, 6 RGBA). False when bytes are
-// not a PNG.
-struct PngHeader {
-  uint32_t width = 0, height = 0;
-  int bit_depth = 0, colour_type = 0;
-};
-
-bool ParsePngHeader(const std::string& bytes, PngHeader* h) {
-  static const unsigned char kSignature[8] = {0x89, 'P',  'N',  'G',
-                                              '\r', '\n', 0x1a, '\n'};
-  // Signature, then the IHDR chunk: length (13), "IHDR", width, height,
-  // bit depth, colour type, ... (all integers big-endian).
-  if (bytes.size() < 8 + 8 + 13) return false;
-  const auto* b = reinterpret_cast<const unsigned char*>(bytes.data());
-  if (!std::equal(kSignature, kSignature + 8, b)) return false;
-  if (std::string(bytes.data() + 12, 4) != "IHDR") return false;
-  auto be32 = [&](size_t at) {
-    return (uint32_t{b[at]} << 24) | (uint32_t{b[at + 1]} << 16) |
-           (uint32_t{b[at + 2]} << 8) | uint32_t{b[at + 3]};
-  };
-  h->width = be32(16);
-  h->height = be32(20);
-  h->bit_depth = b[24];
-  h->colour_type = b[25];
-  return true;
-}
-
-std::string SizeMismatch(const std::string& rel, uint64_t w, uint64_t h,
-                         const ColorIntrinsics& k) {
-  return "image '" + rel + "' is " + std::to_string(w) + "x" +
-         std::to_string(h) + " pixels but camera.color says " +
-         std::to_string(k.width) + "x" + std::to_string(k.height) +
-         "; fix the intrinsics or record at that size (depth must be "
-         "aligned to colour: one depth pixel per colour pixel)";
-}
-
-// Reads a PNG of the session's image size. The header is checked before
-// decoding, so a wrong size is reported precisely and a damaged header
-// claiming a huge image never makes the decoder allocate it.
-// What a view's image must be, checked on the PNG header before decoding.
-enum class ImageKind { kColour, kDepth };
-
-std::string DepthOfHeader(int bit_depth) {
-  return bit_depth == 16 ? "16-bit" : "8-bit";
-}
-
-// Channels of the decoded image (png_io.h) for a colour type; palette and
-// RGB count 3 (a palette with transparency is found after decoding).
-int ChannelsOfHeader(int colour_type) {
-  switch (colour_type) {
-    case 2:
-    case 3:
-      return 3;
-    case 4:
-    case 6:
-      return 4;
-    default:
-      return 1;
-  }
-}
-
-// The same refusals as LoadColorImage / LoadDepthImage make on the decoded
-// image, made on the header so that no wrong image is decoded.
-void CheckHeaderKind(const Session& session, const std::string& rel,
-                     const std::string& field, const PngHeader& header,
-                     ImageKind kind) {
-  const std::string file = SessionFile(session);
-  const int channels = ChannelsOfHeader(header.colour_type);
-  if (kind == ImageKind::kColour) {
-    if (header.bit_depth == 16) {
-      throw InputError(file, field,
-                       "image '" + rel +
-                           "' is 16-bit; colour images must be "
-                           "8-bit grey or BGR PNGs");
-    }
-    if (channels == 4) {
-      throw InputError(
-          file, field,
-          "image '" + rel +
-              "' has 4 channels; colour images "
-              "must be 8-bit grey (1 channel) or BGR (3 channels), "
-              "without alpha");
-    }
-    return;
-  }
-  if (header.bit_depth != 16 || channels != 1) {
-    throw InputError(
-        file, field,
-        "image '" + rel + "' is " + DepthOfHeader(header.bit_depth) + " with " +
-            std::to_string(channels) +
-            " channel(s); depth images must be 16-bit single-channel PNGs "
-            "in depth units (camera.depth.scale metres each, 0 = no "
-            "reading)");
-  }
-}
-
-cv::Mat ReadImage(const Session& session, const std::string& rel,
-                  const std::string& field, ImageKind kind) {
-  const std::string file = SessionFile(session);
-  const fs::path full = ResolveInsideSession(session.dir, rel, file, field);
-  std::error_code ec;
-  const std::string file_kind = yaml_io::NonRegularFileKind(full);
-  if (file_kind == "does not exist") {
-    throw InputError(file, field,
-                     "image file '" + rel +
-                         "' not found in the session folder; fix the path "
-                         "(relative to session.yaml) or add the image");
-  }
-  if (!file_kind.empty()) {
-    throw InputError(
-        file, field,
-        "image '" + rel + "' " + file_kind +
-            "; an image must be a regular PNG file (fix the path, relative to "
-            "session.yaml)");
-  }
-  const ColorIntrinsics& k = session.camera->color;
-  // A PNG is at most a few bytes per pixel plus headers; far larger files
-  // are not images of this camera.
-  const uintmax_t size = fs::file_size(full, ec);
-  const uintmax_t max_size = std::min<uintmax_t>(
-      uintmax_t{16} * static_cast<uintmax_t>(k.width) * k.height + (1u << 20),
-      limits::kMaxImageFileBytes);
-  if (ec || size > max_size) {
-    throw InputError(file, field,
-                     "image file '" + rel + "' is " +
-                         (ec ? std::string("unreadable")
-                             : std::to_string(size) + " bytes") +
-                         ", far more than a PNG of " + std::to_string(k.width) +
-                         "x" + std::to_string(k.height) +
-                         " pixels can be; check the path");
-  }
-  std::string bytes;
-  {
-    std::ifstream in(full, std::ios::binary);
-    std::ostringstream buffer;
-    buffer << in.rdbuf();
-    if (!in) {
-      throw InputError(file, field,
-                       "image file '" + rel +
-                           "' cannot be read; check its permissions");
-    }
-    bytes = buffer.str();
-  }
-  PngHeader header;
-  if (!ParsePngHeader(bytes, &header)) {
-    throw InputError(file, field,
-                     "image file '" + rel +
-                         "' cannot be decoded: it is not a PNG file; "
-                         "session images are PNG "
-                         "(docs/session-format.md): convert it, e.g. with "
-                         "cv::imwrite(\"x.png\", image)");
-  }
-  if (header.width != static_cast<uint32_t>(k.width) ||
-      header.height != static_cast<uint32_t>(k.height)) {
-    throw InputError(file, field,
-                     SizeMismatch(rel, header.width, header.height, k));
-  }
-  CheckHeaderKind(session, rel, field, header, kind);
-  // 2^28 pixels (16k x 16k) is far beyond any RGB-D camera; decoding more
-  // would need gigabytes.
-  if (static_cast<uint64_t>(k.width) * static_cast<uint64_t>(k.height) >
-      (uint64_t{1} << 28)) {
-    throw InputError(file, "camera.color",
-                     "is " + std::to_string(k.width) + "x" +
-                         std::to_string(k.height) +
-                         " pixels, too large to load; check width and "
-                         "height");
-  }
-  cv::Mat image;
-  try {
-    image = DecodePng(bytes, rel);
-  } catch (const InputError& e) {
-    // DecodePng's message ends with libpng's reason in parentheses.
-    const std::string why = e.what();
-    const size_t at = why.find("(libpng: ");
-    throw InputError(file, field,
-                     "image file '" + rel +
-                         "' cannot be decoded (a damaged or truncated PNG" +
-                         (at == std::string::npos
-                              ? std::string(")")
-                              : "; " + why.substr(at + 1)) +
-                         "; re-export the image");
-  }
-  if (image.cols != k.width || image.rows != k.height) {
-    throw InputError(file, field, SizeMismatch(rel, image.cols, image.rows, k));
-  }
-  return image;
-}
-
-std::string BitDepth(const cv::Mat& image) {
-  switch (image.depth()) {
-    case CV_8U:
-    case CV_8S:
-      return "8-bit";
-    case CV_16U:
-    case CV_16S:
-      return "16-bit";
-    default:
-      return "floating-point or 32-bit";
-  }
-}
-
 }  // namespace
+
+std::string session_internal::SessionFile(const Session& session) {
+  return session.dir.empty() ? std::string("<in-memory session>")
+                             : (session.dir / "session.yaml").string();
+}
 
 // ---------------------------------------------------------------------------
 // Small members.
-
-int ArucoDictionaryId(const std::string& name) {
-  for (const auto& d : Dictionaries()) {
-    if (name == d.name) return d.id;
-  }
-  return -1;
-}
 
 int Board::DotIndex(int id) const {
   for (size_t i = 0; i < dots.size(); ++i) {
@@ -1199,175 +917,6 @@ Session SessionFromYaml(const std::string& yaml, const fs::path& dir,
 void ValidateSession(const Session& session) {
   SessionFromYaml(SessionToYaml(session), session.dir, /*check_files=*/false,
                   SessionFile(session));
-}
-
-std::string SessionToYaml(const Session& s) {
-  using yaml_io::FormatDouble;
-  using yaml_io::FormatQuaternion;
-  using yaml_io::FormatString;
-  using yaml_io::FormatVector3;
-  std::ostringstream out;
-  out << "format: " << FormatString(s.format) << "\n";
-  out << "name: " << FormatString(s.name) << "\n";
-  const Board& b = s.board;
-  out << "board:\n";
-  const Target& t = b.target;
-  if (t.IsMarker()) {
-    out << "  marker: {dictionary: " << FormatString(b.marker.dictionary)
-        << ", id: " << b.marker.id << ", size: " << FormatDouble(b.marker.size)
-        << "}\n";
-  } else {
-    out << "  target: {type: " << FormatString(t.type);
-    const std::string counts =
-        "[" + std::to_string(t.nx) + ", " + std::to_string(t.ny) + "]";
-    if (t.type == "chessboard") {
-      out << ", inner_corners: " << counts
-          << ", square: " << FormatDouble(t.square);
-    } else if (t.type == "charuco") {
-      out << ", squares: " << counts << ", square: " << FormatDouble(t.square)
-          << ", marker: " << FormatDouble(t.marker);
-    } else {
-      out << ", markers: " << counts << ", marker: " << FormatDouble(t.marker)
-          << ", separation: " << FormatDouble(t.separation);
-    }
-    if (!t.dictionary.empty()) {
-      out << ",\n           dictionary: " << FormatString(t.dictionary)
-          << ", first_id: " << t.first_id;
-    }
-    out << "}\n";
-  }
-  if (b.mount != "fixed") out << "  mount: " << FormatString(b.mount) << "\n";
-  out << "  dots:" << (b.dots.empty() ? " []" : "") << "\n";
-  for (const Dot& d : b.dots) {
-    out << "    - {id: " << d.id << ", xyz: " << FormatVector3(d.xyz) << "}\n";
-  }
-  if (b.top) {
-    if (b.top->xyz) {
-      out << "  top: {xyz: " << FormatVector3(*b.top->xyz) << "}\n";
-    } else {
-      out << "  top: {}\n";
-    }
-  }
-  out << "  tolerance: {in_plane: " << FormatDouble(b.tolerance.in_plane)
-      << ", flatness: " << FormatDouble(b.tolerance.flatness) << "}\n";
-  out << "arms:" << (s.arms.empty() ? " []" : "") << "\n";
-  for (const Arm& a : s.arms) {
-    out << "  - name: " << FormatString(a.name) << "\n";
-    out << "    touch_sigma: " << FormatDouble(a.touch_sigma) << "\n";
-    out << "    touches:" << (a.touches.empty() ? " []" : "") << "\n";
-    for (const Touch& t : a.touches) {
-      out << "      - {dot: "
-          << (t.is_top ? std::string("top") : std::to_string(t.dot));
-      if (t.samples.size() == 1) {
-        out << ", xyz: " << FormatVector3(t.samples[0]);
-      } else {
-        out << ", samples: [";
-        for (size_t k = 0; k < t.samples.size(); ++k) {
-          out << (k ? ", " : "") << FormatVector3(t.samples[k]);
-        }
-        out << "]";
-      }
-      out << "}\n";
-    }
-  }
-  if (s.camera) {
-    const Camera& c = *s.camera;
-    const ColorIntrinsics& k = c.color;
-    out << "camera:\n";
-    out << "  name: " << FormatString(c.name) << "\n";
-    out << "  mount: " << FormatString(c.mount) << "\n";
-    out << "  color: {width: " << k.width << ", height: " << k.height
-        << ", fx: " << FormatDouble(k.fx) << ", fy: " << FormatDouble(k.fy)
-        << ", cx: " << FormatDouble(k.cx) << ", cy: " << FormatDouble(k.cy)
-        << ",\n          distortion: [";
-    for (size_t i = 0; i < 5; ++i) {
-      out << (i ? ", " : "") << FormatDouble(k.distortion[i]);
-    }
-    out << "]}\n";
-    const DepthModel& d = c.depth;
-    out << "  depth: {scale: " << FormatDouble(d.scale)
-        << ", aligned_to_color: " << (d.aligned_to_color ? "true" : "false")
-        << ",\n          subpixel: " << FormatDouble(d.subpixel)
-        << ", baseline: " << FormatDouble(d.baseline) << "}\n";
-    out << "  corner_sigma_px: " << FormatDouble(c.corner_sigma_px) << "\n";
-  }
-  if (s.camera || !s.views.empty()) {
-    out << "views:" << (s.views.empty() ? " []" : "") << "\n";
-    for (const View& v : s.views) {
-      out << "  - {color: " << FormatString(v.color);
-      if (!v.depth.empty()) out << ", depth: " << FormatString(v.depth);
-      if (v.arm_pose) {
-        out << ",\n     arm_pose: {xyz: " << FormatVector3(v.arm_pose->t)
-            << ", quat_xyzw: " << FormatQuaternion(v.arm_pose->q) << "}";
-      }
-      out << "}\n";
-    }
-  }
-  return out.str();
-}
-
-void SaveSession(const Session& session, const fs::path& dir, bool overwrite) {
-  WriteFileAtomic(dir / "session.yaml", SessionToYaml(session), overwrite);
-}
-
-void ValidateSessionImages(const Session& session) {
-  if (!session.camera) return;
-  for (size_t i = 0; i < session.views.size(); ++i) {
-    LoadColorImage(session, i);
-    if (!session.views[i].depth.empty()) LoadDepthImage(session, i);
-  }
-}
-
-cv::Mat LoadColorImage(const Session& session, size_t view_index) {
-  const View& view = CheckedView(session, view_index);
-  const std::string field = Index("views", view_index) + ".color";
-  const cv::Mat image =
-      ReadImage(session, view.color, field, ImageKind::kColour);
-  if (image.depth() != CV_8U) {
-    throw InputError(SessionFile(session), field,
-                     "image '" + view.color + "' is " + BitDepth(image) +
-                         "; colour images must be 8-bit grey or BGR PNGs");
-  }
-  if (image.channels() == 1) return image;
-  if (image.channels() == 3) {
-    cv::Mat grey;
-    cv::cvtColor(image, grey, cv::COLOR_BGR2GRAY);
-    return grey;
-  }
-  throw InputError(SessionFile(session), field,
-                   "image '" + view.color + "' has " +
-                       std::to_string(image.channels()) +
-                       " channels; colour images must be 8-bit grey (1 "
-                       "channel) or BGR (3 channels), without alpha");
-}
-
-cv::Mat LoadDepthImage(const Session& session, size_t view_index) {
-  const View& view = CheckedView(session, view_index);
-  const std::string field = Index("views", view_index) + ".depth";
-  const std::string file = SessionFile(session);
-  if (view.depth.empty()) {
-    throw InputError(file, field,
-                     "this view has no depth image; add depth: "
-                     "depth/NNN.png to the view");
-  }
-  if (!session.camera->depth.aligned_to_color) {
-    throw InputError(file, "camera.depth.aligned_to_color",
-                     "is false; touchcal needs depth images aligned to the "
-                     "colour image; record with alignment on and set "
-                     "aligned_to_color: true");
-  }
-  const cv::Mat image =
-      ReadImage(session, view.depth, field, ImageKind::kDepth);
-  if (image.type() != CV_16UC1) {
-    throw InputError(
-        file, field,
-        "image '" + view.depth + "' is " + BitDepth(image) + " with " +
-            std::to_string(image.channels()) +
-            " channel(s); depth images must be 16-bit single-channel PNGs "
-            "in depth units (camera.depth.scale metres each, 0 = no "
-            "reading)");
-  }
-  return image;
 }
 
 }  // namespace touchcal

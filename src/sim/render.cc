@@ -8,6 +8,7 @@
 #include <opencv2/imgproc.hpp>
 
 #include "src/sim/sim_internal.h"
+#include "touchcal/dictionaries.h"
 #include "touchcal/errors.h"
 
 namespace touchcal {
@@ -88,23 +89,9 @@ cv::Mat NormalizedSampleGrid(const ColorIntrinsics& K, int ss) {
   return grid;
 }
 
-// The session's dictionary names (session.h); unknown names are an error of
-// the scenario's board.
-int DictionaryId(const std::string& name, const std::string& source) {
-  const int id = ArucoDictionaryId(name);
-  if (id < 0) {
-    throw InputError(source, "board.marker.dictionary",
-                     "unknown ArUco dictionary '" + name +
-                         "'; expected an OpenCV predefined name such as "
-                         "DICT_4X4_50");
-  }
-  return id;
-}
-
 cv::Mat MarkerCells(const Marker& marker, const std::string& source) {
   const cv::Ptr<cv::aruco::Dictionary> dict =
-      cv::aruco::getPredefinedDictionary(
-          DictionaryId(marker.dictionary, source));
+      ArucoDictionary(marker.dictionary, source, "board.marker.dictionary");
   if (marker.id < 0 || marker.id >= dict->bytesList.rows) {
     throw InputError(source, "board.marker.id",
                      "marker id " + std::to_string(marker.id) + " is not in " +

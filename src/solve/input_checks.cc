@@ -5,6 +5,7 @@
 #include <cstdio>
 #include <set>
 
+#include "src/core/text_util.h"
 #include "touchcal/errors.h"
 #include "touchcal/marker_detection.h"
 #include "touchcal/methods.h"
@@ -14,13 +15,10 @@ namespace touchcal {
 
 namespace {
 
-constexpr double kRadToDeg = 180.0 / M_PI;
+using text::Fixed;
 
-std::string Num(double v, const char* format = "%.3g") {
-  char buf[64];
-  std::snprintf(buf, sizeof(buf), format, v);
-  return buf;
-}
+// A number for a message: 3 significant digits.
+std::string Num(double v) { return text::Sig(v, 3); }
 
 // "views 0, 1, 2" / "view 3", shortened after a dozen.
 std::string ViewList(const std::vector<size_t>& views) {
@@ -121,8 +119,8 @@ void CheckArm(const Board& board, const ArmObservations& arm,
   }
   if (dots.size() < 3) {
     throw CalibrationError(arm.name + " touched " +
-                           std::to_string(dots.size()) +
-                           " distinct dot(s) (" + ids +
+                           std::to_string(dots.size()) + " distinct dot(s) (" +
+                           ids +
                            "); an arm's pose needs at least 3 dots that are "
                            "not on one line: touch more dots");
   }
@@ -148,9 +146,10 @@ void CheckArm(const Board& board, const ArmObservations& arm,
   }
   if (DistanceFromLine(in_arm) < options.collinear_tolerance_m) {
     throw CalibrationError(
-        arm.name + ": the touch readings lie on one line (or at one point) "
-        "although the dots " + ids +
-        " do not; the tool-tip positions were not recorded correctly");
+        arm.name +
+        ": the touch readings lie on one line (or at one point) "
+        "although the dots " +
+        ids + " do not; the tool-tip positions were not recorded correctly");
   }
   // Pairwise distances: a rigid transform keeps them, so readings and dots
   // must agree up to the touch noise. The median ratio ignores a mis-touch.
@@ -197,9 +196,8 @@ std::vector<std::string> CheckArmPoses(const Observations& obs,
   const std::string carrier = CarrierArm(obs);
   if (carrier.empty()) return warnings;
   const bool board_on_arm = Rig::Of(obs).mount == Mount::kTargetOnArm;
-  const std::string unknown =
-      board_on_arm ? "T_" + carrier + "_tip_board" : "T_" + carrier +
-                                                         "_tip_camera";
+  const std::string unknown = board_on_arm ? "T_" + carrier + "_tip_board"
+                                           : "T_" + carrier + "_tip_camera";
   std::vector<size_t> used, missing;
   std::vector<Rigid3> poses;
   for (const ViewObservations& v : obs.views) {
@@ -212,18 +210,17 @@ std::vector<std::string> CheckArmPoses(const Observations& obs,
     poses.push_back(*v.T_arm_tip);
   }
   if (!missing.empty()) {
-    throw CalibrationError(
-        ViewList(missing) + ": no " + carrier + " tip pose (arm_pose), but " +
-        (board_on_arm ? "the board" : "the camera") + " is carried by " +
-        carrier + "; record T_" + carrier + "_" + carrier +
-        "_tip with every view");
+    throw CalibrationError(ViewList(missing) + ": no " + carrier +
+                           " tip pose (arm_pose), but " +
+                           (board_on_arm ? "the board" : "the camera") +
+                           " is carried by " + carrier + "; record T_" +
+                           carrier + "_" + carrier + "_tip with every view");
   }
   const bool needed = NeedsHandEye(obs, method, carrier);
   const ArmPoseDiagnosis d = DiagnoseArmPoses(poses, options);
   const std::string why =
-      board_on_arm
-          ? "the board rides on " + carrier + ", so " + unknown +
-                " comes from the views alone"
+      board_on_arm ? "the board rides on " + carrier + ", so " + unknown +
+                         " comes from the views alone"
       : FindMethod(method) && IsHandEye(*FindMethod(method))
           ? "the " + method + " hand-eye method uses the views alone"
           : carrier + " touched no dots, so " + unknown +
@@ -242,10 +239,9 @@ std::vector<std::string> CheckArmPoses(const Observations& obs,
     const Eigen::Vector3d& a = d.main_axis;
     problem = "the arm_pose of " + ViewList(used) +
               ": between these views the " + carrier +
-              " tip rotates only about one axis ([" + Num(a.x(), "%.2f") +
-              ", " + Num(a.y(), "%.2f") + ", " + Num(a.z(), "%.2f") +
-              "] in the " + carrier + "_tip frame; " +
-              Num(d.off_axis_rotation * kRadToDeg, "%.2f") +
+              " tip rotates only about one axis ([" + Fixed(a.x(), 2) + ", " +
+              Fixed(a.y(), 2) + ", " + Fixed(a.z(), 2) + "] in the " + carrier +
+              "_tip frame; " + Fixed(d.off_axis_rotation * kRadToDeg, 2) +
               " deg RMS about any other axis), which leaves " + unknown +
               " undetermined along that axis";
   }
@@ -282,8 +278,8 @@ ArmPoseDiagnosis DiagnoseArmPoses(const std::vector<Rigid3>& T_arm_tip,
   int col = 0;
   for (size_t i = 0; i < n; ++i) {
     for (size_t j = i + 1; j < n; ++j) {
-      const Eigen::Vector3d r = LogSO3(distinct[i].rotation().transpose() *
-                                       distinct[j].rotation());
+      const Eigen::Vector3d r =
+          LogSO3(distinct[i].rotation().transpose() * distinct[j].rotation());
       d.max_relative_rotation = std::max(d.max_relative_rotation, r.norm());
       M.col(col++) = r;
     }
@@ -384,7 +380,7 @@ std::string CameraBehindBoard(const Observations& obs,
       return "puts the camera behind the board in view " +
              std::to_string(v.view_index) +
              ": a board point the camera detected there lies " +
-             (std::isfinite(z) ? Num(z * 1e3, "%.1f") + " mm"
+             (std::isfinite(z) ? Fixed(z * 1e3, 1) + " mm"
                                : std::string("at a non-finite depth")) +
              " along the camera's optical axis (it must be in front, > 0), so "
              "the "
