@@ -198,7 +198,7 @@ int Run(int argc, char** argv) {
                         "': cannot create the folder: " + ec.message());
     }
     WriteFileAtomic(out / "observations.yaml", ObservationsToYaml(obs), true);
-    WriteFileAtomic(out / "ground_truth.yaml", CalibrationToYaml(truth.truth),
+    WriteFileAtomic(out / "ground_truth.yaml", GroundTruthToYaml(truth),
                     true);
     std::cerr << "simulate-session: " << scenario.name << " (seed "
               << FLAGS_seed << ", fast): " << obs.views.size() << " views, "

@@ -40,6 +40,11 @@ struct SimDepthError {
   double tilt_sigma = 3.0e-4;  // error at the image edge
   double wave_amplitude = 1.0e-4;
   double wave_length = 0.05;  // m on the board
+  // false: one field drawn per view (independent frames). true: the field is
+  // drawn once per camera and is the same in every view (a fixed camera's
+  // frames, or every pose of an arm-mounted camera: one field in the camera
+  // frame). Scenario key depth_error.static (or depth_field.static).
+  bool is_static = false;
 };
 
 // One drawn realisation of the correlated depth error field (one view).
@@ -89,6 +94,16 @@ struct Scenario {
   int depth_border_px = 8;  // invalid band at the left of the depth image
   SimDepthError depth_error;
   bool correlated_depth = true;
+  // Depth scale error of an uncalibrated stereo camera: the depth reads
+  // (1 + depth_scale_bias) times the true range along each pixel ray (the
+  // stored z is (1 + b) z_true; noise and the correlated field are added
+  // after the scaling). Fraction, e.g. 0.015 = 1.5 % long.
+  double depth_scale_bias = 0.0;
+  // Depth-to-colour misregistration of the aligned depth map, px: the depth
+  // pixel (u, v) holds the depth that belongs to colour pixel
+  // (u + du, v + dv), i.e. the depth image is the true one shifted by
+  // (-du, -dv). The front end back-projects it along colour pixel (u, v).
+  Eigen::Vector2d depth_misregistration_px = Eigen::Vector2d::Zero();
   // Fast mode: depth points per view (uniform on the board region).
   int fast_depth_points = 2000;
 
@@ -153,8 +168,14 @@ struct SimTruth {
   // Arm-mounted camera: true T_<arm>_<arm>_tip per view (the session records
   // these with arm_pose_noise).
   std::vector<Rigid3> T_arm_tip;
-  // Per view; all zero when the correlated field is off.
+  // Per view; all zero when the correlated field is off; all equal when
+  // depth_error.is_static.
   std::vector<SimDepthField> depth_fields;
+  // The depth errors of the scenario (copied; ground_truth.yaml records
+  // them under simulated_depth when any differs from the default).
+  double depth_scale_bias = 0.0;
+  Eigen::Vector2d depth_misregistration_px = Eigen::Vector2d::Zero();
+  bool depth_field_static = false;
   // The mis-touches that were displaced (arm, dot id, displacement in the
   // board frame).
   struct Outlier {
@@ -177,6 +198,23 @@ SimulatedSession SimulateSession(const Scenario& scenario, std::mt19937& rng);
 // Writes session.yaml, color/NNN.png, depth/NNN.png, ground_truth.yaml.
 void WriteSimulatedSession(const SimulatedSession& sim,
                            const std::filesystem::path& dir, bool overwrite);
+
+// The true depth errors recorded in a ground_truth.yaml (simulated_depth:
+// {depth_scale_bias, depth_misregistration_px, depth_field_static}). A file
+// without the block (older files, or all defaults) gives the defaults.
+// Throws InputError naming the file and field for a malformed block.
+struct SimDepthTruth {
+  double depth_scale_bias = 0.0;
+  Eigen::Vector2d depth_misregistration_px = Eigen::Vector2d::Zero();
+  bool depth_field_static = false;
+};
+SimDepthTruth LoadSimDepthTruth(const std::filesystem::path& ground_truth);
+SimDepthTruth SimDepthTruthFromYaml(const std::string& yaml,
+                                    const std::string& file_for_errors);
+// The ground_truth.yaml text of a simulated session: CalibrationToYaml of
+// the truth plus the simulated_depth block when any depth error differs
+// from the default (so files of scenarios without them are unchanged).
+std::string GroundTruthToYaml(const SimTruth& truth);
 
 // Fast observation-level mode: the same truth draws, observations directly
 // (corners with pixel noise, depth points with the stereo noise model and the

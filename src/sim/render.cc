@@ -73,13 +73,14 @@ Eigen::Vector2d ProjectToPixel(const ColorIntrinsics& K,
   return {K.fx * xy.x() + K.cx, K.fy * xy.y() + K.cy};
 }
 
-cv::Mat NormalizedSampleGrid(const ColorIntrinsics& K, int ss) {
+cv::Mat NormalizedSampleGrid(const ColorIntrinsics& K, int ss,
+                             const Eigen::Vector2d& shift) {
   cv::Mat grid(K.height * ss, K.width * ss, CV_32FC2);
   for (int r = 0; r < grid.rows; ++r) {
-    const double v = (r + 0.5) / ss - 0.5;
+    const double v = (r + 0.5) / ss - 0.5 + shift.y();
     cv::Vec2f* row = grid.ptr<cv::Vec2f>(r);
     for (int c = 0; c < grid.cols; ++c) {
-      const double u = (c + 0.5) / ss - 0.5;
+      const double u = (c + 0.5) / ss - 0.5 + shift.x();
       const Eigen::Vector2d xy = PixelToNormalized(K, u, v);
       row[c] =
           cv::Vec2f(static_cast<float>(xy.x()), static_cast<float>(xy.y()));
@@ -284,7 +285,10 @@ cv::Mat RenderDepth(const Scenario& sc, const Rigid3& T_camera_board,
       if (z <= 0) continue;
       const Eigen::Vector3d p = z * ray;
       const double sigma = sc.depth_noise_factor * dm.SigmaZ(z, K.fx);
-      const double measured = z + sigma * gaussian + field.Evaluate(K, u, v, p);
+      // Scale error on the true range (the same factor on z along the
+      // ray), then noise and the correlated field of the depth pixel.
+      const double measured = (1.0 + sc.depth_scale_bias) * z +
+                              sigma * gaussian + field.Evaluate(K, u, v, p);
       const double units = std::round(measured / dm.scale);
       if (units < 1 || units > max_units) continue;
       depth.at<uint16_t>(v, u) = static_cast<uint16_t>(units);

@@ -388,7 +388,10 @@ Scenario LoadScenario(const std::filesystem::path& file) {
              "depth_hole_fraction",
              "depth_border_px",
              "depth_error",
+             "depth_field",
              "correlated_depth",
+             "depth_scale_bias",
+             "depth_misregistration_px",
              "fast_depth_points",
              "board_half_size",
              "dot_diameter",
@@ -453,11 +456,35 @@ Scenario LoadScenario(const std::filesystem::path& file) {
     const std::string p = "depth_error";
     const YAML::Node d = root["depth_error"];
     CheckKeys(rd, d, p,
-              {"offset_sigma", "tilt_sigma", "wave_amplitude", "wave_length"});
+              {"offset_sigma", "tilt_sigma", "wave_amplitude", "wave_length",
+               "static"});
     ReadDouble(rd, d, p, "offset_sigma", &s.depth_error.offset_sigma);
     ReadDouble(rd, d, p, "tilt_sigma", &s.depth_error.tilt_sigma);
     ReadDouble(rd, d, p, "wave_amplitude", &s.depth_error.wave_amplitude);
     ReadDouble(rd, d, p, "wave_length", &s.depth_error.wave_length);
+    ReadBool(rd, d, p, "static", &s.depth_error.is_static);
+  }
+  // depth_field: {static: true} is the same switch under the name of the
+  // field (issue 16's spelling); both given must agree.
+  if (Reader::Has(root, "depth_field")) {
+    const std::string p = "depth_field";
+    const YAML::Node d = root["depth_field"];
+    CheckKeys(rd, d, p, {"static"});
+    if (Reader::Has(d, "static")) {
+      const bool value = rd.Bool(d["static"], Join(p, "static"));
+      if (Reader::Has(root, "depth_error") &&
+          Reader::Has(root["depth_error"], "static") &&
+          value != s.depth_error.is_static)
+        rd.Fail(d["static"], Join(p, "static"),
+                "disagrees with depth_error.static; give the switch once");
+      s.depth_error.is_static = value;
+    }
+  }
+  ReadDouble(rd, root, "", "depth_scale_bias", &s.depth_scale_bias);
+  if (Reader::Has(root, "depth_misregistration_px")) {
+    const std::vector<double> d = rd.Doubles(
+        root["depth_misregistration_px"], "depth_misregistration_px", 2);
+    s.depth_misregistration_px = Eigen::Vector2d(d[0], d[1]);
   }
   if (Reader::Has(root, "board")) ReadBoard(rd, root["board"], &s.board);
   if (root["camera"].IsDefined()) ReadCamera(rd, root["camera"], &s);
@@ -632,6 +659,16 @@ void ValidateScenario(const Scenario& s, const std::string& source) {
   non_negative(s.depth_error.tilt_sigma, "depth_error.tilt_sigma");
   non_negative(s.depth_error.wave_amplitude, "depth_error.wave_amplitude");
   positive(s.depth_error.wave_length, "depth_error.wave_length");
+  // Refused: no depth camera reads half as long or short, and a shift of
+  // tens of pixels is a different camera, not a misregistration.
+  if (!std::isfinite(s.depth_scale_bias) || std::abs(s.depth_scale_bias) >= 0.5)
+    fail("depth_scale_bias",
+         "expected a relative depth scale error |b| < 0.5 (a fraction: 0.015 "
+         "= 1.5 %)");
+  if (!s.depth_misregistration_px.allFinite() ||
+      s.depth_misregistration_px.cwiseAbs().maxCoeff() > 50)
+    fail("depth_misregistration_px",
+         "expected a finite shift [du, dv] of at most 50 px per axis");
   non_negative(s.arm_pose_noise_t, "arm_pose_noise_t");
   non_negative(s.arm_pose_noise_r, "arm_pose_noise_r");
   if (s.fast_depth_points < 3 || s.fast_depth_points > 10000000)
@@ -722,6 +759,22 @@ std::vector<std::string> ScenarioWarnings(const Scenario& s,
   metres(s.arm_pose_noise_t, "arm_pose_noise_t", 0, 0.010,
          "an arm pose's translation noise");
   radians(s.arm_pose_noise_r, "arm_pose_noise_r", 5 * kDeg);
+  if (std::isfinite(s.depth_scale_bias) && std::abs(s.depth_scale_bias) > 0.10) {
+    out.push_back(source + ": depth_scale_bias: " + number(s.depth_scale_bias) +
+                  " is implausible (more than 10 % = 0.10; a D435 reads within "
+                  "about 2 %); it is a fraction: was it meant in percent (" +
+                  number(s.depth_scale_bias) +
+                  " % = " + number(s.depth_scale_bias / 100) + ")?");
+  }
+  if (s.depth_misregistration_px.allFinite()) {
+    const double shift = s.depth_misregistration_px.norm();
+    if (shift > 10) {
+      out.push_back(source + ": depth_misregistration_px: a shift of " +
+                    number(shift) +
+                    " px is implausible (more than 10 px; typical depth-to-"
+                    "colour misregistration is 0.3..2 px); it is in pixels");
+    }
+  }
   if (std::isfinite(s.view_spread_deg) && s.view_spread_deg > 90) {
     out.push_back(source + ": view_spread_deg: " + number(s.view_spread_deg) +
                   " deg is implausible (more than 90 deg); it is in "

@@ -43,7 +43,11 @@ Eigen::Vector2d ProjectToPixel(const ColorIntrinsics& K,
 // Normalised coordinates of every sample of an ss x ss supersampled pixel
 // grid (sample (i, j) of pixel (u, v) sits at u + (i + 0.5) / ss - 0.5),
 // as a CV_32FC2 of (height * ss) x (width * ss). Computed once per camera.
-cv::Mat NormalizedSampleGrid(const ColorIntrinsics& K, int ss);
+// shift (px) moves every sample: sample (i, j) of pixel (u, v) looks along
+// u + shift.x() + ..., v + shift.y() + ... (the depth misregistration).
+cv::Mat NormalizedSampleGrid(
+    const ColorIntrinsics& K, int ss,
+    const Eigen::Vector2d& shift = Eigen::Vector2d::Zero());
 
 // The OpenCV predefined dictionary of a name such as "DICT_4X4_50"; throws
 // InputError (field board.marker.dictionary) for unknown names.

@@ -259,10 +259,19 @@ Drawn DrawTruth(const Scenario& sc, std::mt19937& rng) {
     session.arms.push_back(arm);
   }
 
-  // 4. Correlated depth field per view.
+  // 4. Correlated depth field per view. A static field is the first view's
+  // in every view; the other views' fields are still drawn so that the
+  // option changes no other draw of the session.
   for (size_t i = 0; i < session.views.size(); ++i)
     truth.depth_fields.push_back(
         sim::DrawDepthField(sc.depth_error, sc.correlated_depth, rng));
+  if (sc.depth_error.is_static) {
+    for (size_t i = 1; i < truth.depth_fields.size(); ++i)
+      truth.depth_fields[i] = truth.depth_fields[0];
+  }
+  truth.depth_scale_bias = sc.depth_scale_bias;
+  truth.depth_misregistration_px = sc.depth_misregistration_px;
+  truth.depth_field_static = sc.depth_error.is_static;
 
   Calibration& cal = truth.truth;
   cal.method = "truth";
@@ -314,8 +323,9 @@ SimulatedSession SimulateSession(const Scenario& scenario, std::mt19937& rng) {
   const cv::Mat cells = sim::MarkerCells(scenario.board.marker, scenario.name);
   const cv::Mat sample_grid =
       sim::NormalizedSampleGrid(scenario.camera.color, scenario.supersample);
-  const cv::Mat pixel_grid =
-      sim::NormalizedSampleGrid(scenario.camera.color, 1);
+  // The depth pixel (u, v) looks along colour pixel (u + du, v + dv).
+  const cv::Mat pixel_grid = sim::NormalizedSampleGrid(
+      scenario.camera.color, 1, scenario.depth_misregistration_px);
   for (size_t i = 0; i < sim.session.views.size(); ++i) {
     sim.color.push_back(sim::RenderColor(scenario, cells, sim.truth.true_dots,
                                          sim.truth.T_camera_board[i],
@@ -389,7 +399,7 @@ static void WriteSimulatedSessionFiles(const SimulatedSession& sim,
     WritePngFile(dir / v.color, sim.color[i], false, kPngLevel);
     WritePngFile(dir / v.depth, sim.depth[i], false, kPngLevel);
   }
-  WriteFileAtomic(dir / "ground_truth.yaml", CalibrationToYaml(sim.truth.truth),
+  WriteFileAtomic(dir / "ground_truth.yaml", GroundTruthToYaml(sim.truth),
                   false);
   // session.yaml last: a folder with a session.yaml is complete.
   SaveSession(sim.session, dir, false);
@@ -467,6 +477,10 @@ Observations SimulateObservations(const Scenario& scenario, std::mt19937& rng,
       const double keep_out = 0.5 * s + scenario.fast_depth_margin;
       const SimDepthField& field = truth.depth_fields[i];
       const int wanted = scenario.fast_depth_points;
+      const Eigen::Vector2d& shift = scenario.depth_misregistration_px;
+      const bool misregistered = !shift.isZero(0.0);
+      const Eigen::Vector3d board_normal = T_camera_board.rotation().col(2);
+      const double normal_dot_t = board_normal.dot(T_camera_board.t);
       for (long attempt = 0; static_cast<int>(v.depth_points.size()) < wanted &&
                              attempt < 50L * wanted;
            ++attempt) {
@@ -481,8 +495,20 @@ Observations SimulateObservations(const Scenario& scenario, std::mt19937& rng,
             px.x() > K.width - 1 || px.y() > K.height - 1)
           continue;
         const double z = p.z();
+        // Misregistration: the reading at pixel px belongs to the board
+        // point seen at colour pixel px + d (its true depth z_seen); it is
+        // back-projected along px's ray like the front end does.
+        double z_seen = z;
+        if (misregistered) {
+          const Eigen::Vector2d xy =
+              sim::PixelToNormalized(K, px.x() + shift.x(), px.y() + shift.y());
+          const double denom = board_normal.dot(Eigen::Vector3d(xy.x(), xy.y(), 1));
+          if (!(denom < 0)) continue;
+          z_seen = normal_dot_t / denom;
+        }
         double measured =
-            z + scenario.depth_noise_factor * dm.SigmaZ(z, K.fx) * gaussian +
+            (1.0 + scenario.depth_scale_bias) * z_seen +
+            scenario.depth_noise_factor * dm.SigmaZ(z_seen, K.fx) * gaussian +
             field.Evaluate(K, px.x(), px.y(), p);
         if (scenario.fast_quantize_depth)
           measured = std::round(measured / dm.scale) * dm.scale;
@@ -503,6 +529,53 @@ Observations SimulateObservations(const Scenario& scenario, std::mt19937& rng,
   }
   if (truth_out) *truth_out = truth;
   return obs;
+}
+
+std::string GroundTruthToYaml(const SimTruth& truth) {
+  std::string out = CalibrationToYaml(truth.truth);
+  if (truth.depth_scale_bias == 0 && truth.depth_misregistration_px.isZero(0) &&
+      !truth.depth_field_static)
+    return out;
+  using yaml_io::FormatDouble;
+  const Eigen::Vector2d& d = truth.depth_misregistration_px;
+  out += "simulated_depth:\n";
+  out += "  depth_scale_bias: " + FormatDouble(truth.depth_scale_bias) + "\n";
+  out += "  depth_misregistration_px: [" + FormatDouble(d.x()) + ", " +
+         FormatDouble(d.y()) + "]\n";
+  out += std::string("  depth_field_static: ") +
+         (truth.depth_field_static ? "true" : "false") + "\n";
+  return out;
+}
+
+SimDepthTruth SimDepthTruthFromYaml(const std::string& yaml,
+                                    const std::string& file_for_errors) {
+  const yaml_io::Reader rd(file_for_errors);
+  const YAML::Node root = rd.Parse(yaml);
+  SimDepthTruth t;
+  if (!yaml_io::Reader::Has(root, "simulated_depth")) return t;
+  const std::string p = "simulated_depth";
+  const YAML::Node n = root[p];
+  rd.ExpectMap(n, p);
+  if (yaml_io::Reader::Has(n, "depth_scale_bias"))
+    t.depth_scale_bias = rd.Double(n["depth_scale_bias"],
+                                   yaml_io::Join(p, "depth_scale_bias"));
+  if (yaml_io::Reader::Has(n, "depth_misregistration_px")) {
+    const std::vector<double> d =
+        rd.Doubles(n["depth_misregistration_px"],
+                   yaml_io::Join(p, "depth_misregistration_px"), 2);
+    t.depth_misregistration_px = Eigen::Vector2d(d[0], d[1]);
+  }
+  if (yaml_io::Reader::Has(n, "depth_field_static"))
+    t.depth_field_static = rd.Bool(n["depth_field_static"],
+                                   yaml_io::Join(p, "depth_field_static"));
+  return t;
+}
+
+SimDepthTruth LoadSimDepthTruth(const fs::path& ground_truth) {
+  return SimDepthTruthFromYaml(
+      yaml_io::ReadTextFile(ground_truth,
+                            "expected a simulated session's ground_truth.yaml"),
+      ground_truth.string());
 }
 
 std::string ObservationsToYaml(const Observations& obs) {
