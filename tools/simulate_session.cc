@@ -198,8 +198,7 @@ int Run(int argc, char** argv) {
                         "': cannot create the folder: " + ec.message());
     }
     WriteFileAtomic(out / "observations.yaml", ObservationsToYaml(obs), true);
-    WriteFileAtomic(out / "ground_truth.yaml", GroundTruthToYaml(truth),
-                    true);
+    WriteFileAtomic(out / "ground_truth.yaml", GroundTruthToYaml(truth), true);
     std::cerr << "simulate-session: " << scenario.name << " (seed "
               << FLAGS_seed << ", fast): " << obs.views.size() << " views, "
               << obs.arms.size() << " arms -> " << out.string() << "\n";

@@ -482,8 +482,8 @@ Scenario LoadScenario(const std::filesystem::path& file) {
   }
   ReadDouble(rd, root, "", "depth_scale_bias", &s.depth_scale_bias);
   if (Reader::Has(root, "depth_misregistration_px")) {
-    const std::vector<double> d = rd.Doubles(
-        root["depth_misregistration_px"], "depth_misregistration_px", 2);
+    const std::vector<double> d = rd.Doubles(root["depth_misregistration_px"],
+                                             "depth_misregistration_px", 2);
     s.depth_misregistration_px = Eigen::Vector2d(d[0], d[1]);
   }
   if (Reader::Has(root, "board")) ReadBoard(rd, root["board"], &s.board);
@@ -759,7 +759,8 @@ std::vector<std::string> ScenarioWarnings(const Scenario& s,
   metres(s.arm_pose_noise_t, "arm_pose_noise_t", 0, 0.010,
          "an arm pose's translation noise");
   radians(s.arm_pose_noise_r, "arm_pose_noise_r", 5 * kDeg);
-  if (std::isfinite(s.depth_scale_bias) && std::abs(s.depth_scale_bias) > 0.10) {
+  if (std::isfinite(s.depth_scale_bias) &&
+      std::abs(s.depth_scale_bias) > 0.10) {
     out.push_back(source + ": depth_scale_bias: " + number(s.depth_scale_bias) +
                   " is implausible (more than 10 % = 0.10; a D435 reads within "
                   "about 2 %); it is a fraction: was it meant in percent (" +

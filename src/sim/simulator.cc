@@ -502,7 +502,8 @@ Observations SimulateObservations(const Scenario& scenario, std::mt19937& rng,
         if (misregistered) {
           const Eigen::Vector2d xy =
               sim::PixelToNormalized(K, px.x() + shift.x(), px.y() + shift.y());
-          const double denom = board_normal.dot(Eigen::Vector3d(xy.x(), xy.y(), 1));
+          const double denom =
+              board_normal.dot(Eigen::Vector3d(xy.x(), xy.y(), 1));
           if (!(denom < 0)) continue;
           z_seen = normal_dot_t / denom;
         }
@@ -557,8 +558,8 @@ SimDepthTruth SimDepthTruthFromYaml(const std::string& yaml,
   const YAML::Node n = root[p];
   rd.ExpectMap(n, p);
   if (yaml_io::Reader::Has(n, "depth_scale_bias"))
-    t.depth_scale_bias = rd.Double(n["depth_scale_bias"],
-                                   yaml_io::Join(p, "depth_scale_bias"));
+    t.depth_scale_bias =
+        rd.Double(n["depth_scale_bias"], yaml_io::Join(p, "depth_scale_bias"));
   if (yaml_io::Reader::Has(n, "depth_misregistration_px")) {
     const std::vector<double> d =
         rd.Doubles(n["depth_misregistration_px"],
