@@ -228,13 +228,102 @@ TEST(Study, SplitSweepValue) {
   EXPECT_TRUE(std::isnan(SplitSweepValue("big").first));
   EXPECT_EQ(SplitSweepValue("big").second, "big");
   // Every sweep's labels split into the value it was made from.
-  for (const std::string sweep : {"touch-noise", "dots", "views", "outlier"}) {
+  for (const std::string sweep : {"touch-noise", "dots", "views", "outlier",
+                                   "depth-scale", "misregistration"}) {
     for (const SweepPoint& p :
          MakeSweep(BuiltinScenario("paper-fixed-camera"), sweep)) {
       EXPECT_DOUBLE_EQ(SplitSweepValue(p.label).first, p.value) << p.label;
       EXPECT_FALSE(SplitSweepValue(p.label).second.empty()) << p.label;
     }
   }
+}
+
+// NEES by hand: a known perturbation [dt, r] in the convention of
+// geometry.h (R_true = Exp(r) R_hat, t_true = t_hat + dt) against a
+// covariance with a different sigma per axis and a correlation.
+TEST(Study, TransformNeesHandCase) {
+  const Rigid3 T_hat = Rigid3::FromRotationVector(
+      Eigen::Vector3d(0.3, -0.5, 1.1), Eigen::Vector3d(0.1, -0.2, 0.3));
+  Vector6d delta;
+  delta << 1e-3, -2e-3, 0.5e-3, 0.01, 0.0, -0.02;
+  Matrix6d cov = Matrix6d::Zero();
+  cov.diagonal() << 1e-6, 4e-6, 1e-6, 1e-4, 1e-4, 4e-4;
+  // A translation correlation between x and y: rho = 0.5.
+  cov(0, 1) = cov(1, 0) = 0.5 * 1e-3 * 2e-3;
+  Calibration truth, est;
+  TransformEstimate e{"board", "PSM1", T_hat, cov};
+  est.Set(e);
+  est.Set(TransformEstimate{"board", "PSM2", T_hat, std::nullopt});
+  truth.Set(TransformEstimate{"board", "PSM1", Perturb(T_hat, delta), {}});
+  truth.Set(TransformEstimate{"board", "PSM2", T_hat, {}});
+  const auto nees = TransformNees(est, truth);
+  ASSERT_EQ(nees.size(), 1u);  // PSM2 has no covariance
+  ASSERT_EQ(nees.count("board<-PSM1"), 1u);
+  // Translation: x = 1 sigma, y = -1 sigma, rho 0.5:
+  //   (1 + 1 - 2 * 0.5 * 1 * (-1)) / (1 - 0.25) = 3 / 0.75 = 4; z: 0.25.
+  // Rotation: 1 + 0 + 1 = 2.
+  EXPECT_NEAR(nees.at("board<-PSM1"), 4 + 0.25 + 2, 1e-6);
+  // A right-hand rotation perturbation would not give the same number.
+  Rigid3 right = T_hat;
+  right.q = Eigen::Quaterniond(T_hat.rotation() *
+                               ExpSO3(delta.tail<3>()));
+  right.t += delta.head<3>();
+  truth.Set(TransformEstimate{"board", "PSM1", right, {}});
+  EXPECT_GT(std::abs(TransformNees(est, truth).at("board<-PSM1") - 6.25), 0.1);
+}
+
+// The depth sweeps set the scenario's depth errors and the study reports
+// the refined NEES per transform. A 3 % scale bias moves the closed form
+// (which takes the board plane from the depth) by millimetres; the refined
+// figures depend on whether the joint problem models the scale (issue 16,
+// solver side), so they are printed, not asserted here.
+TEST(Study, DepthSweeps) {
+  const Scenario base = BuiltinScenario("paper-fixed-camera");
+  const auto scale = MakeSweep(base, "depth-scale");
+  ASSERT_EQ(scale.size(), 6u);
+  EXPECT_EQ(scale[3].label, "1.5 %");
+  EXPECT_DOUBLE_EQ(scale[3].scenario.depth_scale_bias, 0.015);
+  const auto mis = MakeSweep(base, "misregistration");
+  ASSERT_EQ(mis.size(), 4u);
+  EXPECT_EQ(mis[3].label, "2 px");
+  EXPECT_NEAR(mis[3].scenario.depth_misregistration_px.norm(), 2.0, 1e-12);
+  EXPECT_NEAR(mis[3].scenario.depth_misregistration_px.x(),
+              mis[3].scenario.depth_misregistration_px.y(), 1e-12);
+  EXPECT_THROW(MakeSweep(base, "depth-scale", {12}), InputError);
+  EXPECT_THROW(MakeSweep(base, "misregistration", {-1}), InputError);
+
+  StudyOptions options;
+  options.seeds = 20;
+  options.threads = 2;
+  options.methods = {"closed-form", "refined"};
+  const StudyResult lo = RunStudy(scale[0].scenario, options);
+  const StudyResult hi = RunStudy(scale[5].scenario, options);
+  ASSERT_EQ(lo.refined_nees.size(), 4u);  // board<-PSM1/PSM2/ECM/camera
+  ASSERT_EQ(lo.refined_nees.count("board<-camera"), 1u);
+  for (const auto& [name, per_seed] : lo.refined_nees_per_seed)
+    EXPECT_EQ(per_seed.size(), 20u) << name;
+  const std::string m = "camera<->PSM1 transfer";
+  std::printf("depth scale 0 %%: refined %.3f mm, closed form %.3f mm, "
+              "mean NEES %.2f; 3 %%: refined %.3f mm, closed form %.3f mm, "
+              "mean NEES %.2f\n",
+              lo.Find("refined", m)->rms, lo.Find("closed-form", m)->rms,
+              lo.refined_mean_nees, hi.Find("refined", m)->rms,
+              hi.Find("closed-form", m)->rms, hi.refined_mean_nees);
+  // Bias-free: an honest covariance (6 ideal; 20 seeds x 4 transforms).
+  EXPECT_GT(lo.refined_mean_nees, 3);
+  EXPECT_LT(lo.refined_mean_nees, 9);
+  EXPECT_GT(hi.Find("closed-form", m)->rms,
+            3 * lo.Find("closed-form", m)->rms);
+  for (const auto& [name, value] : hi.refined_nees)
+    EXPECT_TRUE(std::isfinite(value)) << name;
+  // The table shows the NEES of every sweep point.
+  std::vector<StudyResult> results = {lo, hi};
+  results[0].sweep = results[1].sweep = "depth-scale";
+  results[0].sweep_value = scale[0].label;
+  results[1].sweep_value = scale[5].label;
+  const std::string md = FormatStudy(results, "markdown");
+  EXPECT_NE(md.find("refined NEES per transform"), std::string::npos) << md;
+  EXPECT_NE(md.find("| 3 % |"), std::string::npos) << md;
 }
 
 TEST(Study, Formats) {
@@ -256,6 +345,7 @@ TEST(Study, Formats) {
   EXPECT_EQ(lines, 1 + 3 * 9);  // header + (3 methods x 3 metrics) per result
   // The sweep value is a number, its unit a column of its own.
   EXPECT_EQ(csv.rfind("scenario,sweep,value,value_unit,seeds,", 0), 0u) << csv;
+  EXPECT_NE(csv.find(",mean_seconds,refined_mean_nees\n"), std::string::npos);
   EXPECT_NE(csv.find(",outlier,8,mm,2,"), std::string::npos) << csv;
   EXPECT_NE(csv.find(",outlier,0,mm,2,"), std::string::npos) << csv;
   EXPECT_NE(csv.find("paper-fixed-camera,none,,,2,"), std::string::npos) << csv;

@@ -2,8 +2,8 @@
 // simulated sessions, against the Cramér-Rao bound (include/touchcal/study.h).
 //
 //   study-accuracy [--scenario NAME|FILE[,NAME|FILE...]] [--seeds 100]
-//                  [--first_seed 1] [--sweep
-//                  none|touch-noise|dots|views|outlier]
+//                  [--first_seed 1] [--sweep none|touch-noise|dots|views|
+//                  outlier|depth-scale|misregistration]
 //                  [--values v1,v2,...] [--methods m1,m2,...]
 //                  [--format table|markdown|csv] [--output FILE [--force]]
 //                  [--csv FILE] [--raw FILE] [--threads 1] [--quiet]
@@ -36,10 +36,13 @@ DEFINE_string(scenario, "paper-fixed-camera",
               "comma-separated built-in scenario names or scenario YAML files");
 DEFINE_int32(seeds, 100, "simulated sessions per scenario (and sweep value)");
 DEFINE_uint64(first_seed, 1, "seed i uses std::mt19937(first_seed + i)");
-DEFINE_string(sweep, "none", "none, touch-noise, dots, views or outlier");
+DEFINE_string(sweep, "none",
+              "none, touch-noise, dots, views, outlier, depth-scale or "
+              "misregistration");
 DEFINE_string(values, "",
               "comma-separated sweep values (mm for touch-noise and outlier, "
-              "counts for dots and views); default: the built-in list");
+              "counts for dots and views, % for depth-scale, px for "
+              "misregistration); default: the built-in list");
 DEFINE_string(methods, "",
               "comma-separated: closed-form, kabsch, opencv-<name>, opencv, "
               "refined, all; default: every applicable method");
@@ -135,7 +138,8 @@ std::string RawCsv(const std::vector<StudyResult>& results) {
 int Run(int argc, char** argv) {
   ParseToolFlags(
       "study-accuracy --scenario NAME|FILE --seeds N --sweep none|touch-noise|"
-      "dots|views|outlier --methods ... --format table|csv|markdown --output F",
+      "dots|views|outlier|depth-scale|misregistration --methods ... --format "
+      "table|csv|markdown --output F",
       &argc, &argv);
   // "-" is stdout, as no --output.
   if (IsStdoutOutput(FLAGS_output)) FLAGS_output.clear();
@@ -147,8 +151,8 @@ int Run(int argc, char** argv) {
   const auto sweeps = SweepNames();
   if (std::find(sweeps.begin(), sweeps.end(), FLAGS_sweep) == sweeps.end())
     throw UsageError(
-        "--sweep: expected none, touch-noise, dots, views or "
-        "outlier");
+        "--sweep: expected none, touch-noise, dots, views, outlier, "
+        "depth-scale or misregistration");
   if (!FLAGS_values.empty() && FLAGS_sweep == "none")
     throw UsageError("--values needs a --sweep");
   if (FLAGS_output.empty() && FLAGS_raw.empty() && FLAGS_csv.empty() && FLAGS_force)

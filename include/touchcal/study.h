@@ -84,6 +84,13 @@ struct StudyResult {
   // Per seed and metric, the predicted RMS at the truth (NaN when the
   // covariance was rank-deficient or the metric has no bound).
   std::map<std::string, std::vector<double>> crlb_per_seed;
+  // NEES of "refined" per transform of its result ("board<-PSM1",
+  // "board<-camera", ...; TransformNees): per seed (NaN when the seed's
+  // result has no covariance for it) and the mean over the seeds with one.
+  // 6 is ideal (6 dof); refined_mean_nees is the mean over the transforms.
+  std::map<std::string, std::vector<double>> refined_nees_per_seed;
+  std::map<std::string, double> refined_nees;
+  double refined_mean_nees = std::numeric_limits<double>::quiet_NaN();
   int refined_not_converged = 0;  // seeds where Refine kept its seed
   int crlb_unavailable = 0;       // seeds without a covariance at the truth
   std::map<std::string, double> mean_seconds;  // per method, per seed
@@ -101,6 +108,15 @@ struct StudyResult {
 // ("hand-eye translation" in mm, "hand-eye rotation" in deg).
 std::vector<StudyMetric> StudyMetrics(const Scenario& scenario);
 
+// NEES = e^T Sigma^-1 e of every transform of estimate that has a
+// covariance and is in truth (same parent and child), keyed "parent<-child":
+// e = BoxMinus(T_true, T_estimated) = [dt, r] with R_true = Exp(r) R_hat,
+// t_true = t_hat + dt (the covariance convention of geometry.h), Sigma the
+// estimate's covariance of that transform. 6 dof: its mean is 6 when the
+// covariance is honest.
+std::map<std::string, double> TransformNees(const Calibration& estimate,
+                                            const Calibration& truth);
+
 // Runs the study. Throws InputError for an unknown method or seeds < 1.
 StudyResult RunStudy(const Scenario& scenario, const StudyOptions& options);
 
@@ -112,7 +128,8 @@ struct SweepPoint {
   Scenario scenario;
 };
 
-// "none", "touch-noise", "dots", "views", "outlier".
+// "none", "touch-noise", "dots", "views", "outlier", "depth-scale",
+// "misregistration".
 std::vector<std::string> SweepNames();
 // The default values of a sweep:
 //   touch-noise: 0.3 0.5 1.0 1.5 2.0 mm, actual and declared, every arm;
@@ -120,7 +137,12 @@ std::vector<std::string> SweepNames();
 //                all touched by every arm;
 //   views:       2 3 5 8 12 20 views (camera frames, or poses of an
 //                arm-mounted camera);
-//   outlier:     one mis-touch of the first arm of 0 2 5 8 12 20 mm.
+//   outlier:     one mis-touch of the first arm of 0 2 5 8 12 20 mm;
+//   depth-scale: depth_scale_bias of 0 0.5 1 1.5 2 3 % (the depth reads
+//                long by that much; values in percent, |v| <= 10);
+//   misregistration: a depth-to-colour shift of 0 0.5 1 2 px along the
+//                image diagonal (depth_misregistration_px = v [1, 1] /
+//                sqrt 2; 0..20 px).
 std::vector<double> DefaultSweepValues(const std::string& sweep);
 // The scenarios of a sweep ("none": the base itself). Empty values = the
 // defaults. Throws InputError (field "sweep") for an unknown sweep or a value

@@ -289,6 +289,7 @@ RefineOptions BoundOptions(const Scenario& scenario, RefineOptions options) {
 struct SeedRecord {
   // errors[method index][metric index]
   std::vector<std::vector<double>> errors;
+  std::map<std::string, double> refined_nees;  // TransformNees of "refined"
   std::vector<double> crlb;     // per metric
   std::vector<double> seconds;  // per method
   bool refined_converged = true;
@@ -327,6 +328,7 @@ SeedRecord RunSeed(const Scenario& scenario, const Plan& plan,
         const auto refine_start = Clock::now();
         est = Refine(obs, seed_cal, options.refine);
         rec.refined_converged = est->status == SolveStatus::kConverged;
+        rec.refined_nees = TransformNees(*est, truth.truth);
         // The pipeline's cost: the closed-form seed plus the refinement.
         rec.seconds[k] = closed_form_seconds + Seconds(refine_start);
       } else if (method == "closed-form") {
@@ -390,6 +392,19 @@ std::vector<StudyMetric> StudyMetrics(const Scenario& scenario) {
   return metrics;
 }
 
+std::map<std::string, double> TransformNees(const Calibration& estimate,
+                                            const Calibration& truth) {
+  std::map<std::string, double> out;
+  for (const TransformEstimate& e : estimate.transforms) {
+    if (!e.covariance) continue;
+    const TransformEstimate* t = truth.Find(e.parent, e.child);
+    if (!t) continue;
+    const double nees = Nees(t->T_parent_child, e.T_parent_child, *e.covariance);
+    if (std::isfinite(nees)) out[e.parent + "<-" + e.child] = nees;
+  }
+  return out;
+}
+
 StudyResult RunStudy(const Scenario& scenario, const StudyOptions& options) {
   if (options.seeds < 1)
     throw InputError("(command line)", "seeds", "expected at least 1 seed");
@@ -443,6 +458,28 @@ StudyResult RunStudy(const Scenario& scenario, const StudyOptions& options) {
     if (!r.refined_converged) ++result.refined_not_converged;
     if (!r.crlb_ok) ++result.crlb_unavailable;
   }
+  // NEES of the refined result, per transform (in the order of the names).
+  std::set<std::string> nees_names;
+  for (const SeedRecord& r : records)
+    for (const auto& [name, value] : r.refined_nees) nees_names.insert(name);
+  double nees_sum = 0;
+  for (const std::string& name : nees_names) {
+    auto& per_seed = result.refined_nees_per_seed[name];
+    double sum = 0;
+    int count = 0;
+    for (const SeedRecord& r : records) {
+      const auto it = r.refined_nees.find(name);
+      per_seed.push_back(it != r.refined_nees.end() ? it->second : kNaN);
+      if (it != r.refined_nees.end()) {
+        sum += it->second;
+        ++count;
+      }
+    }
+    result.refined_nees[name] = sum / count;  // count >= 1 by construction
+    nees_sum += sum / count;
+  }
+  if (!nees_names.empty())
+    result.refined_mean_nees = nees_sum / nees_names.size();
   for (size_t j = 0; j < plan.metrics.size(); ++j) {
     auto& crlb = result.crlb_per_seed[plan.metrics[j].metric.name];
     for (const SeedRecord& r : records) crlb.push_back(r.crlb[j]);
@@ -481,7 +518,8 @@ StudyResult RunStudy(const Scenario& scenario, const StudyOptions& options) {
 // ---- Sweeps ---------------------------------------------------------------
 
 std::vector<std::string> SweepNames() {
-  return {"none", "touch-noise", "dots", "views", "outlier"};
+  return {"none",    "touch-noise", "dots",           "views",
+          "outlier", "depth-scale", "misregistration"};
 }
 
 std::vector<double> DefaultSweepValues(const std::string& sweep) {
@@ -489,6 +527,8 @@ std::vector<double> DefaultSweepValues(const std::string& sweep) {
   if (sweep == "dots") return {3, 4, 6, 8, 12, 16};
   if (sweep == "views") return {2, 3, 5, 8, 12, 20};
   if (sweep == "outlier") return {0, 2, 5, 8, 12, 20};
+  if (sweep == "depth-scale") return {0, 0.5, 1, 1.5, 2, 3};
+  if (sweep == "misregistration") return {0, 0.5, 1, 2};
   return {};
 }
 
@@ -517,8 +557,8 @@ std::vector<SweepPoint> MakeSweep(const Scenario& base,
   if (std::find(names.begin(), names.end(), sweep) == names.end())
     throw InputError("(command line)", "sweep",
                      "unknown sweep '" + sweep +
-                         "'; expected none, touch-noise, dots, views or "
-                         "outlier");
+                         "'; expected none, touch-noise, dots, views, "
+                         "outlier, depth-scale or misregistration");
   if (sweep == "none") return {SweepPoint{"", 0, base}};
   const std::vector<double> values =
       values_in.empty() ? DefaultSweepValues(sweep) : values_in;
@@ -556,6 +596,20 @@ std::vector<SweepPoint> MakeSweep(const Scenario& base,
     } else if (sweep == "views") {
       s.num_views = Count(v, 1, 1000, "view counts");
       p.label = std::to_string(s.num_views) + " views";
+    } else if (sweep == "depth-scale") {
+      if (!(std::abs(v) <= 10))
+        throw InputError(
+            "(command line)", "values",
+            "depth scale biases must be in [-10, 10] %, got " + Number(v));
+      s.depth_scale_bias = v * 1e-2;
+      p.label = Number(v) + " %";
+    } else if (sweep == "misregistration") {
+      if (!(v >= 0 && v <= 20))
+        throw InputError(
+            "(command line)", "values",
+            "misregistrations must be in [0, 20] px, got " + Number(v));
+      s.depth_misregistration_px = v / std::sqrt(2.0) * Eigen::Vector2d(1, 1);
+      p.label = Number(v) + " px";
     } else {  // outlier
       if (!(v >= 0 && v <= 200))
         throw InputError(
@@ -651,6 +705,21 @@ std::string Notes(const StudyResult& r) {
   return os.str();
 }
 
+// "refined NEES (6 dof, 6 ideal): board<-PSM1 5.9, ...; mean 6.0", or ""
+// without a refined covariance.
+std::string NeesLine(const StudyResult& r) {
+  if (r.refined_nees.empty()) return "";
+  std::ostringstream os;
+  os << "refined NEES (6 dof, 6 ideal):";
+  bool first = true;
+  for (const auto& [name, value] : r.refined_nees) {
+    os << (first ? " " : ", ") << name << " " << Fixed(value, 2);
+    first = false;
+  }
+  os << "; mean " << Fixed(r.refined_mean_nees, 2);
+  return os.str();
+}
+
 // One result (no sweep): a row per (metric, method).
 std::string FormatSingle(const StudyResult& r, bool markdown) {
   TextTable t;
@@ -668,8 +737,10 @@ std::string FormatSingle(const StudyResult& r, bool markdown) {
     }
   std::ostringstream os;
   os << (markdown ? "### " : "== ") << r.scenario << "\n\n"
-     << t.Render(markdown) << "\n"
-     << Notes(r) << "\n\n";
+     << t.Render(markdown) << "\n";
+  const std::string nees = NeesLine(r);
+  if (!nees.empty()) os << nees << "\n\n";
+  os << Notes(r) << "\n\n";
   return os.str();
 }
 
@@ -710,6 +781,30 @@ std::string FormatSweep(const std::vector<const StudyResult*>& points,
        << (markdown ? "**" : "") << "\n\n"
        << t.Render(markdown) << "\n";
   }
+  // The refined NEES per transform, a row per value.
+  std::set<std::string> nees_names;
+  for (const StudyResult* p : points)
+    for (const auto& kv : p->refined_nees) nees_names.insert(kv.first);
+  if (!nees_names.empty()) {
+    TextTable t;
+    t.header = {first.sweep};
+    for (const std::string& name : nees_names) t.header.push_back(name);
+    t.header.push_back("mean");
+    for (const StudyResult* p : points) {
+      std::vector<std::string> row = {p->sweep_value};
+      for (const std::string& name : nees_names) {
+        const auto it = p->refined_nees.find(name);
+        row.push_back(it != p->refined_nees.end() ? Fixed(it->second, 2)
+                                                  : "n/a");
+      }
+      row.push_back(Fixed(p->refined_mean_nees, 2));
+      t.rows.push_back(row);
+    }
+    os << (markdown ? "**" : "")
+       << "refined NEES per transform (6 dof, 6 ideal)"
+       << (markdown ? "**" : "") << "\n\n"
+       << t.Render(markdown) << "\n";
+  }
   os << Notes(first) << " (first point)\n\n";
   return os.str();
 }
@@ -717,7 +812,8 @@ std::string FormatSweep(const std::vector<const StudyResult*>& points,
 std::string FormatCsv(const std::vector<StudyResult>& results) {
   std::ostringstream os;
   os << "scenario,sweep,value,value_unit,seeds,first_seed,metric,unit,method,"
-        "trials,failures,rms,crlb,efficiency,ratio_to_refined,mean_seconds\n";
+        "trials,failures,rms,crlb,efficiency,ratio_to_refined,mean_seconds,"
+        "refined_mean_nees\n";
   for (const StudyResult& r : results)
     for (const MethodMetricResult& row : r.rows) {
       auto it = r.mean_seconds.find(row.method);
@@ -728,7 +824,8 @@ std::string FormatCsv(const std::vector<StudyResult>& results) {
          << row.trials << "," << row.failures << "," << Full(row.rms) << ","
          << Full(row.crlb) << "," << Full(row.efficiency) << ","
          << Full(row.ratio_to_refined) << ","
-         << (it != r.mean_seconds.end() ? Full(it->second) : "") << "\n";
+         << (it != r.mean_seconds.end() ? Full(it->second) : "") << ","
+         << Full(r.refined_mean_nees) << "\n";
     }
   return os.str();
 }
