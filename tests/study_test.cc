@@ -229,7 +229,7 @@ TEST(Study, SplitSweepValue) {
   EXPECT_EQ(SplitSweepValue("big").second, "big");
   // Every sweep's labels split into the value it was made from.
   for (const std::string sweep : {"touch-noise", "dots", "views", "outlier",
-                                   "depth-scale", "misregistration"}) {
+                                  "depth-scale", "misregistration"}) {
     for (const SweepPoint& p :
          MakeSweep(BuiltinScenario("paper-fixed-camera"), sweep)) {
       EXPECT_DOUBLE_EQ(SplitSweepValue(p.label).first, p.value) << p.label;
@@ -265,8 +265,7 @@ TEST(Study, TransformNeesHandCase) {
   EXPECT_NEAR(nees.at("board<-PSM1"), 4 + 0.25 + 2, 1e-6);
   // A right-hand rotation perturbation would not give the same number.
   Rigid3 right = T_hat;
-  right.q = Eigen::Quaterniond(T_hat.rotation() *
-                               ExpSO3(delta.tail<3>()));
+  right.q = Eigen::Quaterniond(T_hat.rotation() * ExpSO3(delta.tail<3>()));
   right.t += delta.head<3>();
   truth.Set(TransformEstimate{"board", "PSM1", right, {}});
   EXPECT_GT(std::abs(TransformNees(est, truth).at("board<-PSM1") - 6.25), 0.1);
@@ -303,17 +302,17 @@ TEST(Study, DepthSweeps) {
   for (const auto& [name, per_seed] : lo.refined_nees_per_seed)
     EXPECT_EQ(per_seed.size(), 20u) << name;
   const std::string m = "camera<->PSM1 transfer";
-  std::printf("depth scale 0 %%: refined %.3f mm, closed form %.3f mm, "
-              "mean NEES %.2f; 3 %%: refined %.3f mm, closed form %.3f mm, "
-              "mean NEES %.2f\n",
-              lo.Find("refined", m)->rms, lo.Find("closed-form", m)->rms,
-              lo.refined_mean_nees, hi.Find("refined", m)->rms,
-              hi.Find("closed-form", m)->rms, hi.refined_mean_nees);
+  std::printf(
+      "depth scale 0 %%: refined %.3f mm, closed form %.3f mm, "
+      "mean NEES %.2f; 3 %%: refined %.3f mm, closed form %.3f mm, "
+      "mean NEES %.2f\n",
+      lo.Find("refined", m)->rms, lo.Find("closed-form", m)->rms,
+      lo.refined_mean_nees, hi.Find("refined", m)->rms,
+      hi.Find("closed-form", m)->rms, hi.refined_mean_nees);
   // Bias-free: an honest covariance (6 ideal; 20 seeds x 4 transforms).
   EXPECT_GT(lo.refined_mean_nees, 3);
   EXPECT_LT(lo.refined_mean_nees, 9);
-  EXPECT_GT(hi.Find("closed-form", m)->rms,
-            3 * lo.Find("closed-form", m)->rms);
+  EXPECT_GT(hi.Find("closed-form", m)->rms, 3 * lo.Find("closed-form", m)->rms);
   for (const auto& [name, value] : hi.refined_nees)
     EXPECT_TRUE(std::isfinite(value)) << name;
   // The table shows the NEES of every sweep point.

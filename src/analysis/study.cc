@@ -399,7 +399,8 @@ std::map<std::string, double> TransformNees(const Calibration& estimate,
     if (!e.covariance) continue;
     const TransformEstimate* t = truth.Find(e.parent, e.child);
     if (!t) continue;
-    const double nees = Nees(t->T_parent_child, e.T_parent_child, *e.covariance);
+    const double nees =
+        Nees(t->T_parent_child, e.T_parent_child, *e.covariance);
     if (std::isfinite(nees)) out[e.parent + "<-" + e.child] = nees;
   }
   return out;
