@@ -142,7 +142,8 @@ void CalibrationProblem::Build() {
   if (rig_.mount == Mount::kTargetOnArm) set_manifold(board_tip_pose_.data());
   set_manifold(identity_pose_.data());
   if (!used) delete pose_manifold;
-  for (double* constant : {identity_pose_.data(), zero_correction_.data(), zero_delta_.data()})
+  for (double* constant : {identity_pose_.data(), zero_correction_.data(), zero_delta_.data(),
+                           zero_static_.data()})
     if (problem_.HasParameterBlock(constant)) problem_.SetParameterBlockConstant(constant);
 
   // Board tolerance priors (and the gauge).
@@ -174,6 +175,7 @@ void CalibrationProblem::HoldSharedBlocksConstant() {
   hold(camera_pose_.data());
   hold(board_tip_pose_.data());
   for (auto& c : dot_corrections_) hold(c.data());
+  hold(depth_scale_.data());
 }
 
 void CalibrationProblem::AddTouches() {
@@ -231,6 +233,7 @@ void CalibrationProblem::AddCamera() {
   const PinholeModel model = ModelOf(camera);
   const bool marker = obs_.board.target.IsMarker();
   const bool robust = options_.loss != Loss::kNone;
+  GroupDepthViewsByCameraPose();
 
   for (const auto& view : obs_.views) {
     if (!view.marker_found) continue;
@@ -286,8 +289,32 @@ void CalibrationProblem::AddCamera() {
         for (double& s : data.sigmas) s *= inflate;
         data.inflation = inflate;
       }
+      // The view's nuisance: its own part plus its camera pose's static
+      // part, splitting the prior variance by depth_static_fraction.
       auto& nu = depth_nuisance_[view.view_index];
       nu = {0, 0, 0};
+      const double f = std::clamp(options_.depth_static_fraction, 0.0, 1.0);
+      const int group = static_group_.at(view.view_index);
+      const bool shared = options_.depth_nuisance && f > 0 && static_group_views_[group] >= 2;
+      double* static_nu = zero_static_.data();
+      if (shared) {
+        auto inserted = static_nuisance_.emplace(group, std::array<double, 3>{0, 0, 0});
+        static_nu = inserted.first->second.data();
+        if (inserted.second) {
+          ResidualEntry p;
+          p.kind = ResidualKind::kDepthNuisance;
+          p.what = "camera pose " + std::to_string(group) + " static depth offset/tilt prior";
+          p.size = 3;
+          const double k = std::sqrt(f);
+          p.id = problem_.AddResidualBlock(
+              DiagonalPriorCost<3>::Create({k * options_.depth_offset_prior,
+                                            k * options_.depth_tilt_prior,
+                                            k * options_.depth_tilt_prior}),
+              nullptr, static_nu);
+          entries_.push_back(p);
+        }
+      }
+      double* scale = depth_scale_.data();
       ResidualEntry e;
       e.kind = ResidualKind::kDepth;
       e.what = vname + " depth";
@@ -296,24 +323,67 @@ void CalibrationProblem::AddCamera() {
       e.view = static_cast<int>(view.view_index);
       e.id = problem_.AddResidualBlock(
           DepthPlaneCost::Create(data.points, data.sigmas, link), nullptr, mount_block,
-          camera_pose_.data(), nu.data(), delta);
+          camera_pose_.data(), nu.data(), static_nu, scale, delta);
       entries_.push_back(e);
-      if (options_.depth_nuisance) {
+      const double k = shared ? std::sqrt(1 - f) : 1.0;
+      if (options_.depth_nuisance && k > 0) {
         ResidualEntry p;
         p.kind = ResidualKind::kDepthNuisance;
         p.what = vname + " depth offset/tilt prior";
         p.size = 3;
         p.view = static_cast<int>(view.view_index);
         p.id = problem_.AddResidualBlock(
-            DiagonalPriorCost<3>::Create({options_.depth_offset_prior, options_.depth_tilt_prior,
-                                          options_.depth_tilt_prior}),
+            DiagonalPriorCost<3>::Create({k * options_.depth_offset_prior,
+                                          k * options_.depth_tilt_prior,
+                                          k * options_.depth_tilt_prior}),
             nullptr, nu.data());
         entries_.push_back(p);
       } else {
         problem_.SetParameterBlockConstant(nu.data());
       }
+      data.nuisance = nu.data();
+      data.static_nuisance = static_nu;
       depth_views_.push_back(std::move(data));
     }
+  }
+  if (depth_views_.empty()) return;
+  // The camera's depth scale: free with its prior, or 0 and constant.
+  if (seed_.depth_scale) depth_scale_[0] = seed_.depth_scale->value;
+  if (options_.estimate_depth_scale && options_.depth_scale_prior > 0) {
+    scale_free_ = true;
+    ResidualEntry p;
+    p.kind = ResidualKind::kDepthScale;
+    p.what = "depth scale prior";
+    p.size = 1;
+    p.id = problem_.AddResidualBlock(
+        DiagonalPriorCost<1>::Create({options_.depth_scale_prior}), nullptr,
+        depth_scale_.data());
+    entries_.push_back(p);
+  } else {
+    depth_scale_[0] = 0;
+    problem_.SetParameterBlockConstant(depth_scale_.data());
+  }
+}
+
+void CalibrationProblem::GroupDepthViewsByCameraPose() {
+  // A camera that does not move (fixed, or looking at a board on an arm)
+  // has one pose; a camera on an arm one per distinct recorded tip pose.
+  std::vector<std::pair<Rigid3, int>> poses;
+  for (const auto& view : obs_.views) {
+    if (!view.marker_found || view.depth_points.size() < 3) continue;
+    int group = 0;
+    if (rig_.mount == Mount::kCameraOnArm && view.T_arm_tip) {
+      group = -1;
+      for (const auto& [pose, g] : poses)
+        if (pose.t == view.T_arm_tip->t && pose.q.coeffs() == view.T_arm_tip->q.coeffs())
+          group = g;
+      if (group < 0) {
+        group = static_cast<int>(poses.size());
+        poses.push_back({*view.T_arm_tip, group});
+      }
+    }
+    static_group_[view.view_index] = group;
+    if (options_.use_depth) ++static_group_views_[group];
   }
 }
 
@@ -369,6 +439,7 @@ Calibration CalibrationProblem::Result() const {
         result.dot_corrections[obs_.board.dots[i].id] =
             Eigen::Vector3d(dot_corrections_[i][0], dot_corrections_[i][1],
                             dot_corrections_[i][2]);
+  if (scale_free_) result.depth_scale = DepthScale{depth_scale_[0], 0};
   for (const auto& [view, d] : arm_pose_errors_) {
     Vector6d delta;
     for (int k = 0; k < 6; ++k) delta[k] = d[k];
@@ -410,6 +481,7 @@ ResidualSet CalibrationProblem::Residuals() const {
     const bool pixel = e.kind == ResidualKind::kCorner || e.kind == ResidualKind::kDot;
     const bool in_sigmas = e.kind == ResidualKind::kBoard ||
                            e.kind == ResidualKind::kDepthNuisance ||
+                           e.kind == ResidualKind::kDepthScale ||
                            e.kind == ResidualKind::kArmPose;
     ResidualGroup& g =
         group(e.kind, e.kind == ResidualKind::kTouch ? "mm" : pixel ? "px" : "sigma");
@@ -445,15 +517,18 @@ ResidualSet CalibrationProblem::Residuals() const {
   // Depth: point-to-plane distances after the view's nuisance.
   const double* mount = CameraMountBlock();
   for (const auto& d : depth_views_) {
-    const double* nu = depth_nuisance_.at(d.view).data();
+    const double* nu = d.nuisance;
+    const double* st = d.static_nuisance;
     const auto r = DepthPlaneCost::PointResiduals(d.points, d.sigmas, mount, d.link, d.delta,
-                                                  camera_pose_.data(), nu);
+                                                  camera_pose_.data(), nu, st,
+                                                  depth_scale_.data());
     const double zero[3] = {0, 0, 0};
-    const auto r_raw = DepthPlaneCost::PointResiduals(d.points, d.sigmas, mount, d.link,
-                                                      d.delta, camera_pose_.data(), zero);
+    const auto r_raw =
+        DepthPlaneCost::PointResiduals(d.points, d.sigmas, mount, d.link, d.delta,
+                                       camera_pose_.data(), zero, zero, depth_scale_.data());
     DepthResiduals out;
     out.view = d.view;
-    out.nuisance = Eigen::Vector3d(nu[0], nu[1], nu[2]);
+    out.nuisance = Eigen::Vector3d(nu[0] + st[0], nu[1] + st[1], nu[2] + st[2]);
     out.pixel = ProjectPoints(d.points, obs_.camera->color);
     ResidualGroup& g = group(ResidualKind::kDepth, "mm");
     double raw2 = 0;

@@ -46,6 +46,8 @@ struct DepthViewData {
   std::vector<double> sigmas;
   MountLink link;
   double* delta = nullptr;  // the view's arm-pose error block
+  double* nuisance = nullptr;         // the view's own [o, a, b]
+  double* static_nuisance = nullptr;  // its camera pose's shared [o, a, b]
   double inflation = 1;  // sigmas = noise-model sigma * inflation
 };
 
@@ -62,7 +64,8 @@ class CalibrationProblem {
   // Every residual at the current parameters, per element and per group
   // (the one residual model, include/touchcal/residuals.h).
   ResidualSet Residuals() const;
-  // Holds the shared blocks (transforms, dot corrections) constant, so that
+  // Holds the shared blocks (transforms, dot corrections, depth scale)
+  // constant, so that
   // Solve() fits only the per-view blocks (arm-pose errors, depth nuisance).
   void HoldSharedBlocksConstant();
   // Tangent parameters of the full problem (as built, before any block was
@@ -85,6 +88,8 @@ class CalibrationProblem {
   std::map<std::string, VarianceComponent> VarianceComponents();
   int NumArmPoseErrors() const { return static_cast<int>(arm_pose_errors_.size()); }
   const Rig& rig() const { return rig_; }
+  // The depth scale s is a free parameter of this problem.
+  bool EstimatesDepthScale() const { return scale_free_; }
 
  private:
   void AddTouches();
@@ -93,6 +98,10 @@ class CalibrationProblem {
   // The view's arm-pose error block (free with a prior) or the zero block.
   double* ArmPoseError(const ViewObservations& view);
   double* CameraMountBlock();
+  // Groups the depth views by camera pose (static_group_): a fixed camera
+  // is one pose; an arm-carried camera one pose per distinct recorded tip
+  // pose.
+  void GroupDepthViewsByCameraPose();
   const double* CameraMountBlock() const;
 
   const Observations& obs_;
@@ -114,6 +123,13 @@ class CalibrationProblem {
   std::vector<std::array<double, 3>> dot_corrections_;
   std::array<double, 3> zero_correction_{0, 0, 0};
   std::map<size_t, std::array<double, 3>> depth_nuisance_;
+  // Static depth field per camera pose group (only groups of >= 2 views).
+  std::map<int, std::array<double, 3>> static_nuisance_;
+  std::map<size_t, int> static_group_;        // view -> camera pose group
+  std::map<int, int> static_group_views_;     // group -> number of depth views
+  std::array<double, 3> zero_static_{0, 0, 0};
+  std::array<double, 1> depth_scale_{0};
+  bool scale_free_ = false;
   std::map<size_t, std::array<double, 6>> arm_pose_errors_;  // by view
   std::array<double, 6> zero_delta_{0, 0, 0, 0, 0, 0};
   std::vector<DepthViewData> depth_views_;

@@ -71,6 +71,9 @@ bool CalibrationProblem::ComputeCovariance(Calibration* result, std::string* mes
   std::vector<std::pair<const double*, const double*>> pairs;
   for (size_t i = 0; i < poses.size(); ++i)
     for (size_t j = i; j < poses.size(); ++j) pairs.push_back({poses[i].block, poses[j].block});
+  // The depth scale's marginal variance (its coupling to the camera pose is
+  // in the pose covariances: s is a parameter of the same problem).
+  if (scale_free_) pairs.push_back({depth_scale_.data(), depth_scale_.data()});
   // Dense SVD (pseudo-inverse with a condition threshold) is cubic in the
   // number of parameters; with many views a sparse QR is tried first, and
   // the SVD, which also names a weak direction, decides when it fails.
@@ -96,6 +99,8 @@ bool CalibrationProblem::ComputeCovariance(Calibration* result, std::string* mes
     for (auto& c : dot_corrections_)
       if (problem_.HasParameterBlock(c.data()) && !problem_.IsParameterBlockConstant(c.data()))
         eo.parameter_blocks.push_back(c.data());
+    for (auto& [g, nu] : static_nuisance_) eo.parameter_blocks.push_back(nu.data());
+    if (scale_free_) eo.parameter_blocks.push_back(depth_scale_.data());
     ceres::CRSMatrix crs;
     problem_.Evaluate(eo, nullptr, nullptr, nullptr, &crs);
     Eigen::MatrixXd J = Eigen::MatrixXd::Zero(crs.num_rows, crs.num_cols);
@@ -111,6 +116,11 @@ bool CalibrationProblem::ComputeCovariance(Calibration* result, std::string* mes
        << " (smallest eigenvalue of the information " << eig.eigenvalues()[0] << ")";
     *message = os.str();
     return false;
+  }
+  if (scale_free_) {
+    double var = 0;
+    covariance->GetCovarianceBlock(depth_scale_.data(), depth_scale_.data(), &var);
+    result->depth_scale = DepthScale{depth_scale_[0], std::sqrt(std::max(var, 0.0))};
   }
   std::vector<Matrix6d> cov(poses.size() * poses.size());
   for (size_t i = 0; i < poses.size(); ++i)

@@ -260,14 +260,18 @@ TEST(DepthPlaneCost, EqualsPointResidualsAndGradient) {
   std::unique_ptr<ceres::CostFunction> cost(
       DepthPlaneCost::Create(points, sigmas, MountLink{}));
   std::array<double, 6> no_delta{0, 0, 0, 0, 0, 0};
-  const double* params[] = {identity.data(), cam.data(), nu.data(), no_delta.data()};
+  std::array<double, 3> no_static{0, 0, 0};
+  std::array<double, 1> no_scale{0};
+  const double* params[] = {identity.data(),  cam.data(),      nu.data(),
+                            no_static.data(), no_scale.data(), no_delta.data()};
   double r[13];
   ASSERT_TRUE(cost->Evaluate(params, r, nullptr));
   double got = 0;
   for (double v : r) got += v * v;
   EXPECT_NEAR(got / expected, 1.0, 1e-9);
   const auto pr = DepthPlaneCost::PointResiduals(
-      points, sigmas, identity.data(), MountLink{}, no_delta.data(), cam.data(), nu.data());
+      points, sigmas, identity.data(), MountLink{}, no_delta.data(), cam.data(), nu.data(),
+      no_static.data(), no_scale.data());
   double by_point = 0;
   for (double v : pr) by_point += v * v;
   EXPECT_NEAR(by_point / expected, 1.0, 1e-9);
@@ -279,13 +283,81 @@ TEST(DepthPlaneCost, EqualsPointResidualsAndGradient) {
   std::unique_ptr<ceres::CostFunction> exact_cost(
       DepthPlaneCost::Create(exact, std::vector<double>(50, 3e-4), MountLink{}));
   std::array<double, 3> nu0{0, 0, 0};
-  const double* params0[] = {identity.data(), cam.data(), nu0.data(), no_delta.data()};
+  const double* params0[] = {identity.data(),  cam.data(),      nu0.data(),
+                             no_static.data(), no_scale.data(), no_delta.data()};
   ASSERT_TRUE(exact_cost->Evaluate(params0, r, nullptr));
   for (double v : r) EXPECT_NEAR(v, 0, 1e-8);  // round-off of |A| |psi| ~ 1e-12
 
   PoseManifold manifold;
-  ExpectGradientsMatch(cost.get(), {&manifold, &manifold, nullptr, nullptr},
-                       {identity.data(), cam.data(), nu.data(), no_delta.data()});
+  ExpectGradientsMatch(cost.get(), {&manifold, &manifold, nullptr, nullptr, nullptr, nullptr},
+                       {identity.data(), cam.data(), nu.data(), no_static.data(),
+                        no_scale.data(), no_delta.data()});
+}
+
+// The depth scale s and the static field: p_c = p (z - dz) / z / (1 + s)
+// with dz from the sum of the view's and the static nuisance.
+TEST(DepthPlaneCost, ScaleAndStaticFieldHandValueZeroAtTruthAndGradient) {
+  std::mt19937 rng(8);
+  std::uniform_real_distribution<double> u(-0.05, 0.05);
+  const Rigid3 T_camera_board = kT_board_camera.inverse();
+  const double s_true = 0.015;
+  std::vector<Eigen::Vector3d> points;
+  for (int i = 0; i < 300; ++i)  // on the plane, read 1.5 % long
+    points.push_back((1 + s_true) * (T_camera_board * Eigen::Vector3d(u(rng), u(rng), 0)));
+  const std::vector<double> sigmas(points.size(), 3e-4);
+  std::unique_ptr<ceres::CostFunction> cost(
+      DepthPlaneCost::Create(points, sigmas, MountLink{}));
+  Block7 identity = ToBlock(Rigid3());
+  Block7 cam = ToBlock(kT_board_camera);
+  std::array<double, 6> no_delta{0, 0, 0, 0, 0, 0};
+  std::array<double, 3> zero3{0, 0, 0};
+  double r[13];
+
+  // Zero at the truth: the scale undoes the long reading exactly.
+  std::array<double, 1> scale{s_true};
+  const double* truth[] = {identity.data(), cam.data(),   zero3.data(),
+                           zero3.data(),    scale.data(), no_delta.data()};
+  ASSERT_TRUE(cost->Evaluate(truth, r, nullptr));
+  for (double v : r) EXPECT_NEAR(v, 0, 1e-7);
+  // Without the scale the residuals are the 1.5 % of the range, in sigmas.
+  std::array<double, 1> no_scale{0};
+  const double* unscaled[] = {identity.data(), cam.data(),      zero3.data(),
+                              zero3.data(),    no_scale.data(), no_delta.data()};
+  ASSERT_TRUE(cost->Evaluate(unscaled, r, nullptr));
+  double chi2 = 0;
+  for (double v : r) chi2 += v * v;
+  EXPECT_GT(chi2, 100.0 * points.size());
+
+  // Hand value with a view nuisance, a static nuisance and a scale.
+  std::array<double, 3> nu{1e-4, -2e-4, 1e-4};
+  std::array<double, 3> st{2e-4, 1e-4, -3e-4};
+  std::array<double, 1> s{0.01};
+  double expected = 0;
+  for (size_t i = 0; i < points.size(); ++i) {
+    const Eigen::Vector3d& p = points[i];
+    const double dz = (nu[0] + st[0]) + (nu[1] + st[1]) * p.x() / p.z() +
+                      (nu[2] + st[2]) * p.y() / p.z();
+    const Eigen::Vector3d pc = p * (p.z() - dz) / p.z() / (1 + s[0]);
+    const double d = (kT_board_camera * pc).z() / sigmas[i];
+    expected += d * d;
+  }
+  const double* params[] = {identity.data(), cam.data(), nu.data(),
+                            st.data(),       s.data(),   no_delta.data()};
+  ASSERT_TRUE(cost->Evaluate(params, r, nullptr));
+  double got = 0;
+  for (double v : r) got += v * v;
+  EXPECT_NEAR(got / expected, 1.0, 1e-9);
+  const auto pr = DepthPlaneCost::PointResiduals(points, sigmas, identity.data(), MountLink{},
+                                                 no_delta.data(), cam.data(), nu.data(),
+                                                 st.data(), s.data());
+  double by_point = 0;
+  for (double v : pr) by_point += v * v;
+  EXPECT_NEAR(by_point / expected, 1.0, 1e-9);
+
+  PoseManifold manifold;
+  ExpectGradientsMatch(cost.get(), {&manifold, &manifold, nullptr, nullptr, nullptr, nullptr},
+                       {identity.data(), cam.data(), nu.data(), st.data(), s.data(),
+                        no_delta.data()});
 }
 
 TEST(PriorCosts, HandValues) {

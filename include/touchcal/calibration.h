@@ -77,6 +77,14 @@ struct NoiseModel {
   double model_arm_pose_sigma_r = 0;
 };
 
+// The camera's depth scale error, estimated by the refinement: the depth
+// reads (1 + value) times the true range (written as depth_scale: {value,
+// sigma}; sigma 0 when no covariance was computed).
+struct DepthScale {
+  double value = 0;
+  double sigma = 0;
+};
+
 // The true pose of one view of a simulated session (ground_truth.yaml,
 // under views).
 struct ViewTruth {
@@ -105,6 +113,8 @@ struct Calibration {
   // Solved error of each view's recorded tip pose (camera or board on an
   // arm), [dt, r] in the arm's base frame, by view index (rig.h).
   std::map<size_t, Vector6d> arm_pose_errors;
+  // Depth scale of the session's camera (refinements with depth only).
+  std::optional<DepthScale> depth_scale;
   std::vector<ResidualGroup> residuals;
   std::vector<OutlierReport> outliers;
   std::vector<std::string> warnings;

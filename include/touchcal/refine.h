@@ -31,6 +31,26 @@ struct RefineOptions {
   // independent readings: a view's depth information is capped at that of
   // this many independent points (sigmas scaled by sqrt(n / cap)); 0 = no cap.
   int depth_effective_points = 500;
+  // The nuisance of a view is the sum of a part shared by every view of one
+  // camera pose (a fixed camera, or an arm-carried camera at identical
+  // recorded tip poses: the sensor's static field, which averaging frames
+  // does not remove) and a per-view part. depth_static_fraction is the
+  // static part's share of the prior variance above (the per-view part has
+  // the rest): 0 = independent per view (the model before issue 16),
+  // 1 = one field per camera pose. With one view per pose it changes
+  // nothing. The default is honest for both worlds (docs/refinement.md).
+  double depth_static_fraction = 0.5;
+  // Depth scale error s of the camera: the depth reads (1 + s) times the
+  // true range (RealSense D4xx: about +-2 % of distance out of the box).
+  // Estimated jointly, one s per camera, with a zero-mean prior of
+  // depth_scale_prior (1-sigma, relative); false = s fixed at 0.
+  bool estimate_depth_scale = true;
+  double depth_scale_prior = 0.03;
+  // Named warnings for residual groups whose chi^2 is far above their
+  // share of the dof (chi-square test p < misfit_p_value and chi^2/dof >
+  // misfit_ratio): a misfit that the model does not explain.
+  double misfit_p_value = 1e-3;
+  double misfit_ratio = 1.5;
   // Error of the recorded tip poses of the arm that carries the camera or
   // the board (kinematics, timing), 1-sigma per axis in the arm's base
   // frame: a 6-dof error per view, estimated with this prior. 0 = exact.

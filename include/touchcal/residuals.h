@@ -21,8 +21,17 @@ namespace touchcal {
 
 // The residual groups of the problem, with one table of names
 // (ResidualKindName): "touch", "corner", "dot", "depth", "depth-nuisance",
-// "board", "arm-pose".
-enum class ResidualKind { kTouch, kCorner, kDot, kDepth, kDepthNuisance, kBoard, kArmPose };
+// "board", "arm-pose", "depth-scale" (the prior on the camera's depth scale).
+enum class ResidualKind {
+  kTouch,
+  kCorner,
+  kDot,
+  kDepth,
+  kDepthNuisance,
+  kBoard,
+  kArmPose,
+  kDepthScale
+};
 const char* ResidualKindName(ResidualKind kind);
 
 // One touch: predicted - measured (problems/touch_cost.h):
@@ -57,8 +66,9 @@ struct DepthResiduals {
   std::vector<Eigen::Vector2d> pixel;  // where each point is in the image
   std::vector<double> residual;        // m, signed distance to the plane
   std::vector<double> sigma;           // m, noise model (before the cap)
-  Eigen::Vector3d nuisance = Eigen::Vector3d::Zero();  // [o, a, b], m
-  double raw_rms = 0;  // m, without the nuisance
+  // [o, a, b], m: the view's part plus the static part of its camera pose.
+  Eigen::Vector3d nuisance = Eigen::Vector3d::Zero();
+  double raw_rms = 0;  // m, without the nuisance (with the depth scale)
 };
 
 struct ResidualSet {

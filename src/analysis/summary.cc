@@ -78,6 +78,26 @@ std::string Line(const TransformEstimate& t, const Calibration& cal,
 
 }  // namespace
 
+std::string FormatDepthScale(const Calibration& cal) {
+  if (!cal.depth_scale) return "";
+  const double s = cal.depth_scale->value;
+  const double sigma = cal.depth_scale->sigma;
+  char buf[256];
+  std::snprintf(buf, sizeof(buf), "depth reads %.1f %% %s", std::abs(s) * 100,
+                s >= 0 ? "long" : "short");
+  std::string line = buf;
+  if (sigma > 0) {
+    std::snprintf(buf, sizeof(buf), " (\u00b1%.1f %%)", sigma * 100);
+    line += buf;
+  }
+  if (std::abs(s) > 0.01 && (sigma > 0 ? std::abs(s) > 3 * sigma : true))
+    line +=
+        ": larger than a calibrated RealSense (about 1 %); run Intel's on-chip calibration "
+        "(RealSense Viewer or Dynamic Calibrator) or keep touchcal's estimate (depth_scale in "
+        "this calibration file corrects it)";
+  return line;
+}
+
 std::string FormatSummary(const Calibration& cal) {
   std::ostringstream os;
   os << "method: " << cal.method;
@@ -121,6 +141,7 @@ std::string FormatSummary(const Calibration& cal) {
       os << buf;
     }
   }
+  if (cal.depth_scale) os << FormatDepthScale(cal) << "\n";
   if (!cal.outliers.empty()) {
     os << "outliers (normalised residual > threshold):\n";
     for (const auto& o : cal.outliers)

@@ -310,6 +310,24 @@ Calibration ParseCalibration(const Reader& r, const std::string& text) {
     number("model_arm_pose_sigma_r", &m.model_arm_pose_sigma_r, false);
     cal.noise = m;
   }
+  if (Reader::Has(root, "depth_scale")) {
+    const YAML::Node n = root["depth_scale"];
+    r.ExpectMap(n, "depth_scale");
+    DepthScale d;
+    d.value = r.Double(r.Required(n, "depth_scale", "value",
+                                  "the relative depth scale error s (depth reads 1 + s times "
+                                  "the range)"),
+                       "depth_scale.value");
+    if (!(d.value > -0.5 && d.value < 0.5))
+      r.Fail(n["value"], "depth_scale.value",
+             "is " + Num(d.value) + "; expected a relative scale error between -0.5 and 0.5");
+    if (Reader::Has(n, "sigma")) {
+      d.sigma = r.Double(n["sigma"], "depth_scale.sigma");
+      if (d.sigma < 0)
+        r.Fail(n["sigma"], "depth_scale.sigma", "is " + Num(d.sigma) + "; expected a 1-sigma");
+    }
+    cal.depth_scale = d;
+  }
   if (Reader::Has(root, "arm_pose_errors")) {
     const YAML::Node list = root["arm_pose_errors"];
     r.ExpectSequence(list, "arm_pose_errors");
@@ -552,6 +570,9 @@ std::string CalibrationToYaml(const Calibration& cal) {
         << "  model_arm_pose_sigma_t: " << FormatDouble(m.model_arm_pose_sigma_t) << "\n"
         << "  model_arm_pose_sigma_r: " << FormatDouble(m.model_arm_pose_sigma_r) << "\n";
   }
+  if (cal.depth_scale)
+    out << "depth_scale: {value: " << FormatDouble(cal.depth_scale->value)
+        << ", sigma: " << FormatDouble(cal.depth_scale->sigma) << "}\n";
   if (!cal.arm_pose_errors.empty()) {
     out << "arm_pose_errors:\n";
     for (const auto& [view, d] : cal.arm_pose_errors) {

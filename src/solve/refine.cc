@@ -6,6 +6,7 @@
 #include <algorithm>
 #include <chrono>
 #include <cmath>
+#include <iomanip>
 #include <map>
 #include <sstream>
 
@@ -39,6 +40,7 @@ void ScaleCovarianceIfInconsistent(const CalibrationProblem& problem,
     if (t.covariance) *t.covariance *= f;
   for (auto& t : result->relative_transforms)
     if (t.covariance) *t.covariance *= f;
+  if (result->depth_scale) result->depth_scale->sigma *= std::sqrt(f);
   std::ostringstream os;
   os.precision(3);
   os << "residuals are " << std::sqrt(f)
@@ -155,6 +157,74 @@ void WarnImplausibleChain(const Observations& obs, const NoiseModel& noise,
                                 Fixed(scale * 1e3, 0) + " mm; " + likely);
 }
 
+// Upper tail P(chi2_dof > x) by the Wilson-Hilferty cube-root normal
+// approximation (within a few per cent of the exact tail down to 1e-6 for
+// dof >= 3, which is all a warning threshold needs).
+double ChiSquareUpperTail(double x, double dof) {
+  if (!(dof > 0) || !(x > 0)) return 1.0;
+  const double v = 2.0 / (9.0 * dof);
+  const double z = (std::cbrt(x / dof) - (1.0 - v)) / std::sqrt(v);
+  return 0.5 * std::erfc(z / std::sqrt(2.0));
+}
+
+// What a group's misfit most likely means, for the warning.
+std::string MisfitCause(const std::string& group, bool scale_estimated) {
+  if (group == "depth-nuisance")
+    return scale_estimated
+               ? "the depth map disagrees with the marker beyond the offset/tilt prior; the "
+                 "depth field is larger than depth_offset_prior/depth_tilt_prior, or the depth "
+                 "is misregistered against the colour image"
+               : "the depth map disagrees with the marker; a depth scale error is likely "
+                 "(refine with the depth scale estimated)";
+  if (group == "depth-scale")
+    return "the depth scale is far outside its prior (depth_scale_prior); check the depth "
+           "units (camera.depth.scale)";
+  if (group == "depth")
+    return "the depth points scatter about the board plane more than the stereo noise "
+           "model; the board is not flat, or the depth is noisier than declared";
+  if (group == "board")
+    return "the dots are off their nominal positions by more than board.tolerance, or "
+           "another unmodelled error (depth scale, camera model) pulls them";
+  if (group == "touch")
+    return "the touches scatter more than touch_sigma; check the arm's kinematics and the "
+           "touching procedure";
+  if (group == "corner" || group == "dot")
+    return "the image points disagree with the camera model more than corner_sigma_px; check "
+           "the intrinsics and distortion, or the detection";
+  if (group == "arm-pose")
+    return "the recorded tip poses are worse than arm_pose_sigma_t/arm_pose_sigma_r";
+  return "a part of the data that the model does not explain";
+}
+
+// A named warning for each residual group whose chi^2 is far above its
+// share of the dof: the overall chi^2/dof averages a misfit of a small
+// group away (issue 16: 0.99 overall with depth-nuisance at 4.4). Groups
+// whose sigma was estimated from these residuals (pixel and arm-pose under
+// variance-component estimation) fit by construction and are skipped.
+void WarnMisfits(const RefineOptions& options, bool scale_estimated, Calibration* result) {
+  if (options.max_iterations == 0 || result->status != SolveStatus::kConverged) return;
+  const bool estimated = result->noise && result->noise->estimated;
+  std::vector<std::string> warnings;
+  for (const auto& g : result->residuals) {
+    if (estimated && (g.name == "corner" || g.name == "dot" || g.name == "arm-pose")) continue;
+    if (!(g.variance_factor > 0) || !(g.chi2 > 0)) continue;
+    const double dof = g.chi2 / g.variance_factor;  // the group's share of the dof
+    const double p = ChiSquareUpperTail(g.chi2, dof);
+    if (!(g.variance_factor > options.misfit_ratio && p < options.misfit_p_value)) continue;
+    const bool prior = g.name == "depth-nuisance" || g.name == "board" ||
+                       g.name == "arm-pose" || g.name == "depth-scale";
+    std::ostringstream os;
+    os.precision(2);
+    os << "unmodelled misfit: " << g.name << " residuals " << std::fixed << std::setprecision(1)
+       << g.variance_factor << "x their " << (prior ? "prior" : "noise model")
+       << " (chi^2/dof " << g.variance_factor << " on " << std::setprecision(0) << dof
+       << " dof, p " << std::scientific << std::setprecision(1) << p
+       << "): " << MisfitCause(g.name, scale_estimated);
+    warnings.push_back(os.str());
+  }
+  result->warnings.insert(result->warnings.begin(), warnings.begin(), warnings.end());
+}
+
 }  // namespace
 
 // With a camera or board on an arm, the recorded tip poses carry an error of
@@ -177,6 +247,7 @@ Calibration Refine(const Observations& obs, const Calibration& seed,
       !(options.arm_pose_sigma_t > 0 && options.arm_pose_sigma_r > 0) ||
       NumViewsWithArmPose(obs) < options.min_views_for_noise_estimation) {
     Calibration result = RefineOnce(obs, seed, options);
+    WarnMisfits(options, result.depth_scale.has_value(), &result);
     if (result.noise) WarnImplausibleChain(obs, *result.noise, &result);
     return result;
   }
@@ -253,6 +324,7 @@ Calibration Refine(const Observations& obs, const Calibration& seed,
           " (redundancy " + Fixed(noise.redundancy_arm_pose_t, 1) + " and " +
           Fixed(noise.redundancy_arm_pose_r, 1) +
           "; covariances include the uncertainty of these estimates)");
+  WarnMisfits(options, result.depth_scale.has_value(), &result);
   WarnImplausibleChain(obs, noise, &result);
   result.solver_seconds =
       std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();

@@ -22,6 +22,8 @@ const char* ResidualKindName(ResidualKind kind) {
       return "board";
     case ResidualKind::kArmPose:
       return "arm-pose";
+    case ResidualKind::kDepthScale:
+      return "depth-scale";
   }
   return "?";
 }
