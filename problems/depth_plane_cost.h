@@ -16,9 +16,13 @@
 //     sigma_i = sigma_z(z_i) * |n . p_i| / z_i,  sigma_z = z^2 sub / (fx b).
 //
 // With rho (row 3 of R_board_camera) and tau (its z translation),
-//     r_i = a_i . psi,  psi = [rho / (1+s), tau, nu (x) rho / (1+s)]   (13)
+//     r_i = a_i . psi,  psi = [rho, tau (1+s), nu (x) rho]        (13)
 //     a_i = [p_i, 1, -(g_i (x) p_i) / z_i] / sigma_i
-// (the scale enters psi only, so the rows a_i do not depend on it) and
+// i.e. the distance (1 + s) (T_board_camera * p_c,i).z in the measured
+// (scaled) space, where the stereo noise and the quantisation live: a
+// distance in true units would shrink every noise residual by 1 / (1 + s)
+// and bias s upwards (errors in variables: 2 % on the paper setup). The
+// scale enters psi only, so the rows a_i do not depend on it, and
 // sum_i r_i^2 = |A psi|^2 with A the N x 13 matrix of rows a_i. With
 // A = Q R (Householder QR, once at construction) the cost returns the 13
 // residuals R psi: the same cost, gradient and Gauss-Newton Hessian
@@ -86,15 +90,13 @@ struct DepthPlaneCost {
     // z_board(p) = rho . p + tau, read off the chain at 0 and the unit axes.
     const Eigen::Matrix<T, 3, 1> zero = Eigen::Matrix<T, 3, 1>::Zero();
     const T tau = CameraToBoard(pose_board_mount, link, delta, pose_tip_camera, zero)[2];
-    const T inv_scale = T(1) / (T(1) + scale[0]);
     Eigen::Matrix<T, 13, 1> psi;
     for (int k = 0; k < 3; ++k) {
       Eigen::Matrix<T, 3, 1> e = zero;
       e[k] = T(1);
-      psi[k] =
-          (CameraToBoard(pose_board_mount, link, delta, pose_tip_camera, e)[2] - tau) * inv_scale;
+      psi[k] = CameraToBoard(pose_board_mount, link, delta, pose_tip_camera, e)[2] - tau;
     }
-    psi[3] = tau;
+    psi[3] = tau * (T(1) + scale[0]);
     for (int m = 0; m < 3; ++m)
       for (int k = 0; k < 3; ++k)
         psi[4 + 3 * m + k] = (nuisance[m] + static_nuisance[m]) * psi[k];

@@ -295,7 +295,8 @@ TEST(DepthPlaneCost, EqualsPointResidualsAndGradient) {
 }
 
 // The depth scale s and the static field: p_c = p (z - dz) / z / (1 + s)
-// with dz from the sum of the view's and the static nuisance.
+// with dz from the sum of the view's and the static nuisance; the residual
+// is the distance in the measured space, (1 + s) (T_board_camera p_c).z.
 TEST(DepthPlaneCost, ScaleAndStaticFieldHandValueZeroAtTruthAndGradient) {
   std::mt19937 rng(8);
   std::uniform_real_distribution<double> u(-0.05, 0.05);
@@ -338,7 +339,7 @@ TEST(DepthPlaneCost, ScaleAndStaticFieldHandValueZeroAtTruthAndGradient) {
     const double dz = (nu[0] + st[0]) + (nu[1] + st[1]) * p.x() / p.z() +
                       (nu[2] + st[2]) * p.y() / p.z();
     const Eigen::Vector3d pc = p * (p.z() - dz) / p.z() / (1 + s[0]);
-    const double d = (kT_board_camera * pc).z() / sigmas[i];
+    const double d = (1 + s[0]) * (kT_board_camera * pc).z() / sigmas[i];
     expected += d * d;
   }
   const double* params[] = {identity.data(), cam.data(), nu.data(),
