@@ -51,29 +51,100 @@ TEST(DepthScale, NoiseFreeScaleRecovered) {
   }
 }
 
-TEST(DepthScale, Debug) {
-  std::mt19937 rng(2024);
-  Scenario sc = BuiltinScenario("paper-fixed-camera");
-  sc.correlated_depth = false;
-  for (int i = 0; i < 6; ++i) {
-    if (i == 2) sc.fast_quantize_depth = false;
-    if (i == 4) sc.depth_noise_factor = 0;
-    SimTruth truth;
-    Observations obs = SimulateObservations(sc, rng, &truth);
-    RefineOptions options;
-    options.depth_nuisance = false;
-    options.depth_effective_points = 0;
-    options.loss = Loss::kNone;
-    const Calibration closed = SolveSeedMethod(obs, "closed-form");
-    const Calibration r = Refine(obs, closed, options);
-    const auto* c = r.Find("board", "camera");
-    const auto* ct = truth.truth.Find("board", "camera");
-    std::printf("trial %d: s %g +- %g, cam err %.3f mm, status %d it %d\n", i,
-                r.depth_scale ? r.depth_scale->value : 0, r.depth_scale ? r.depth_scale->sigma : 0,
-                TranslationError(c->T_parent_child, ct->T_parent_child) * 1e3,
-                static_cast<int>(r.status), r.solver_iterations);
-    for (const auto& g : r.residuals) std::printf("  %s %d rms %.3f vf %.3f\n", g.name.c_str(), g.count, g.rms, g.variance_factor);
+// Issue 16: depth 1.5 % long on the paper setup. Today's model (s fixed at
+// 0) fits it with the depth nuisance and says so in a named warning; with
+// the scale estimated the misfit is gone and s is found.
+TEST(DepthScale, UnmodelledScaleIsNamedAndEstimatedScaleRemovesIt) {
+  std::mt19937 rng(2026);
+  SimTruth truth;
+  Scenario scenario = BuiltinScenario("paper-fixed-camera");
+  scenario.num_views = 10;  // ten frames of the fixed camera
+  Observations obs = SimulateObservations(scenario, rng, &truth);
+  ScaleDepth(0.015, &obs);
+  const Calibration closed = SolveSeedMethod(obs, "closed-form");
+  RefineOptions fixed;
+  fixed.estimate_depth_scale = false;
+  const Calibration without = Refine(obs, closed, fixed);
+  ASSERT_EQ(without.status, SolveStatus::kConverged);
+  EXPECT_FALSE(without.depth_scale.has_value());
+  EXPECT_TRUE(HasWarning(without, "depth-nuisance residuals", "a depth scale error is likely"))
+      << (without.warnings.empty() ? "no warnings" : without.warnings.front());
+  // The warning is in the file and the summary.
+  EXPECT_TRUE(HasWarning(CalibrationFromYaml(CalibrationToYaml(without)), "unmodelled misfit"));
+  EXPECT_NE(FormatSummary(without).find("warning: unmodelled misfit: depth-nuisance"),
+            std::string::npos);
+
+  const Calibration with = Refine(obs, closed, RefineOptions());
+  ASSERT_EQ(with.status, SolveStatus::kConverged);
+  for (const auto& w : with.warnings) EXPECT_EQ(w.find("unmodelled misfit"), std::string::npos) << w;
+  ASSERT_TRUE(with.depth_scale.has_value());
+  EXPECT_GT(with.depth_scale->sigma, 0);
+  EXPECT_LT(with.depth_scale->sigma, 0.005);
+  EXPECT_LT(std::abs(with.depth_scale->value - 0.015), 3 * with.depth_scale->sigma)
+      << with.depth_scale->value << " +- " << with.depth_scale->sigma;
+  const std::string summary = FormatSummary(with);
+  EXPECT_NE(summary.find("depth reads 1."), std::string::npos) << summary;
+  EXPECT_NE(summary.find("% long (\u00b1"), std::string::npos) << summary;
+}
+
+TEST(DepthScale, FileRoundTripAndNoBlockWithoutDepth) {
+  Calibration cal;
+  cal.method = "refined";
+  cal.transforms.push_back({"board", "camera", Rigid3(), std::nullopt});
+  cal.depth_scale = DepthScale{0.0172, 0.0021};
+  const std::string yaml = CalibrationToYaml(cal);
+  EXPECT_NE(yaml.find("depth_scale: {value: 0.0172"), std::string::npos) << yaml;
+  const Calibration back = CalibrationFromYaml(yaml);
+  ASSERT_TRUE(back.depth_scale.has_value());
+  EXPECT_DOUBLE_EQ(back.depth_scale->value, 0.0172);
+  EXPECT_DOUBLE_EQ(back.depth_scale->sigma, 0.0021);
+  // Errors name the field.
+  try {
+    CalibrationFromYaml(yaml + "depth_scale_typo: 1\n");
+  } catch (...) {
+    ADD_FAILURE() << "unknown keys are ignored";
   }
+  bool named = false;
+  try {
+    std::string bad = yaml;
+    bad.replace(bad.find("value: 0.0172"), 13, "value: 3");
+    CalibrationFromYaml(bad, "cal.yaml");
+  } catch (const std::exception& e) {
+    named = std::string(e.what()).find("depth_scale.value") != std::string::npos;
+  }
+  EXPECT_TRUE(named);
+
+  // A session without a camera: no depth, no scale block.
+  std::mt19937 rng(4);
+  SimTruth truth;
+  Scenario touches = BuiltinScenario("paper-fixed-camera");
+  touches.has_camera = false;
+  const Observations obs = SimulateObservations(touches, rng, &truth);
+  const Calibration refined = Refine(obs, SolveSeedMethod(obs, "closed-form"));
+  EXPECT_FALSE(refined.depth_scale.has_value());
+  EXPECT_EQ(CalibrationToYaml(refined).find("depth_scale"), std::string::npos);
+  // Depth switched off: no scale either.
+  Observations with_camera = SimulateObservations(BuiltinScenario("paper-fixed-camera"), rng,
+                                                  &truth);
+  RefineOptions no_depth;
+  no_depth.use_depth = false;
+  EXPECT_FALSE(
+      Refine(with_camera, SolveSeedMethod(with_camera, "closed-form"), no_depth).depth_scale);
+}
+
+TEST(DepthScale, SummaryWordsAndAdvice) {
+  Calibration cal;
+  cal.depth_scale = DepthScale{0.017, 0.002};
+  std::string line = FormatDepthScale(cal);
+  EXPECT_EQ(line.rfind("depth reads 1.7 % long (\u00b10.2 %)", 0), 0u) << line;
+  EXPECT_NE(line.find("on-chip calibration"), std::string::npos);
+  cal.depth_scale = DepthScale{-0.004, 0.002};
+  line = FormatDepthScale(cal);
+  EXPECT_EQ(line, "depth reads 0.4 % short (\u00b10.2 %)");
+  cal.depth_scale = DepthScale{0.015, 0.006};  // large but not significant
+  EXPECT_EQ(FormatDepthScale(cal).find("on-chip"), std::string::npos);
+  cal.depth_scale.reset();
+  EXPECT_EQ(FormatDepthScale(cal), "");
 }
 
 }  // namespace

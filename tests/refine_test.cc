@@ -193,13 +193,19 @@ TEST(RefineMonteCarlo, PaperSetupEfficientAndHonest) {
   RefineOptions options;
   options.depth_nuisance = false;
   options.depth_effective_points = 0;
+  // Nor a depth scale error: the closed form's assumption holds, and the
+  // scale estimated (it costs the camera the depth's range information) is
+  // tested in depth_scale_mc_test.cc.
+  options.estimate_depth_scale = false;
   ExpectEfficientAndHonest(scenario, options, 2024);
 }
 
 TEST(RefineMonteCarlo, PaperSetupWithCorrelatedDepthFieldHonest) {
   Scenario scenario = BuiltinScenario("paper-fixed-camera");
   scenario.correlated_depth = true;
-  ExpectEfficientAndHonest(scenario, RefineOptions(), 2025);  // the defaults
+  RefineOptions options;  // the defaults, but a world without a depth scale error
+  options.estimate_depth_scale = false;
+  ExpectEfficientAndHonest(scenario, options, 2025);
 }
 
 TEST(RefineMonteCarlo, OneMisTouchIsDownWeightedAndFlagged) {
