@@ -27,12 +27,14 @@ struct Figures {
 // Post-processing of the simulator's views: every view's depth field
 // replaced by view 0's (a static field; the simulator draws one per view),
 // then the depth read (1 + scale) times long.
-void MakeWorld(const SimTruth& truth, bool static_field, double scale, Observations* obs) {
+void MakeWorld(const SimTruth& truth, bool static_field, double scale,
+               Observations* obs) {
   const ColorIntrinsics& K = obs->camera->color;
   for (size_t i = 0; i < obs->views.size(); ++i) {
     for (auto& p : obs->views[i].depth_points) {
       if (static_field && i > 0 && i < truth.depth_fields.size()) {
-        const double u = K.fx * p.x() / p.z() + K.cx, v = K.fy * p.y() / p.z() + K.cy;
+        const double u = K.fx * p.x() / p.z() + K.cx,
+                     v = K.fy * p.y() / p.z() + K.cy;
         const double dz = truth.depth_fields[0].Evaluate(K, u, v, p) -
                           truth.depth_fields[i].Evaluate(K, u, v, p);
         p *= (p.z() + dz) / p.z();
@@ -42,8 +44,8 @@ void MakeWorld(const SimTruth& truth, bool static_field, double scale, Observati
   }
 }
 
-Figures RunTrials(bool static_field, double scale, const RefineOptions& options, unsigned seed,
-            int trials) {
+Figures RunTrials(bool static_field, double scale, const RefineOptions& options,
+                  unsigned seed, int trials) {
   std::mt19937 rng(seed);
   Scenario scenario = BuiltinScenario("paper-fixed-camera");
   scenario.correlated_depth = true;
@@ -54,11 +56,14 @@ Figures RunTrials(bool static_field, double scale, const RefineOptions& options,
     SimTruth truth;
     Observations obs = SimulateObservations(scenario, rng, &truth);
     MakeWorld(truth, static_field, scale, &obs);
-    const Calibration refined = Refine(obs, SolveSeedMethod(obs, "closed-form"), options);
+    const Calibration refined =
+        Refine(obs, SolveSeedMethod(obs, "closed-form"), options);
     const Rigid3 Tc1 = RelativeTransform(truth.truth, "camera", "PSM1");
     const Rigid3 T1b = RelativeTransform(truth.truth, "PSM1", "board");
     ms += std::pow(
-        PointTransferError(RelativeTransform(refined, "camera", "PSM1"), Tc1, T1b, workspace).rms,
+        PointTransferError(RelativeTransform(refined, "camera", "PSM1"), Tc1,
+                           T1b, workspace)
+            .rms,
         2);
     for (const auto& t : refined.transforms) {
       const TransformEstimate* tt = truth.truth.Find(t.parent, t.child);
@@ -73,8 +78,8 @@ Figures RunTrials(bool static_field, double scale, const RefineOptions& options,
 }
 
 void Print(const char* label, const Figures& f) {
-  std::printf("%-44s camera<->PSM1 %.3f mm RMS, mean NEES %.2f (", label, f.camera_rms_mm,
-              f.mean_nees);
+  std::printf("%-44s camera<->PSM1 %.3f mm RMS, mean NEES %.2f (", label,
+              f.camera_rms_mm, f.mean_nees);
   for (const auto& [name, n] : f.nees) std::printf(" %s %.2f", name.c_str(), n);
   std::printf(" )\n");
 }
@@ -92,33 +97,44 @@ TEST(DepthScaleMonteCarlo, ScaleBiasUpTo3PercentHonestAndNearBiasFree) {
   for (double scale : {0.015, 0.03}) {
     const Figures f = RunTrials(false, scale, with, 1600, kTrials);
     char label[64];
-    std::snprintf(label, sizeof(label), "scale %.1f %%, estimated (seed 1600)", scale * 100);
+    std::snprintf(label, sizeof(label), "scale %.1f %%, estimated (seed 1600)",
+                  scale * 100);
     Print(label, f);
     EXPECT_LE(f.camera_rms_mm, 1.2 * free.camera_rms_mm) << scale;
     EXPECT_GE(f.mean_nees, 4.5) << scale;
     EXPECT_LE(f.mean_nees, 7.5) << scale;
     const Figures g = RunTrials(false, scale, without, 1600, kTrials);
-    std::snprintf(label, sizeof(label), "scale %.1f %%, not estimated (seed 1600)", scale * 100);
+    std::snprintf(label, sizeof(label),
+                  "scale %.1f %%, not estimated (seed 1600)", scale * 100);
     Print(label, g);
-    EXPECT_GT(g.mean_nees, 7.5) << "today's model is over-confident at " << scale;
+    EXPECT_GT(g.mean_nees, 7.5)
+        << "today's model is over-confident at " << scale;
   }
 }
 
-TEST(DepthScaleMonteCarlo, StaticDepthFieldHonest) {
-  const Figures shared = RunTrials(true, 0.015, RefineOptions(), 1700, kTrials);
-  Print("static field, scale 1.5 %, defaults (seed 1700)", shared);
-  EXPECT_GE(shared.mean_nees, 4.5);
-  EXPECT_LE(shared.mean_nees, 7.5);
-  RefineOptions independent;
-  independent.depth_static_fraction = 0;
-  Print("static field, scale 1.5 %, static fraction 0",
-        RunTrials(true, 0.015, independent, 1700, kTrials));
-  RefineOptions all_static;
-  all_static.depth_static_fraction = 1;
-  Print("static field, scale 1.5 %, static fraction 1",
-        RunTrials(true, 0.015, all_static, 1700, kTrials));
-  Print("per-view field, scale 1.5 %, static fraction 1",
-        RunTrials(false, 0.015, all_static, 1600, kTrials));
+// The depth field the same in every frame of the fixed camera, or drawn
+// per frame: the default split of the nuisance prior (depth_static_fraction)
+// keeps both honest; the other splits are printed for docs/accuracy.md.
+TEST(DepthScaleMonteCarlo, StaticAndPerViewDepthFieldHonest) {
+  for (double fraction : {0.0, 0.5, 0.75, 1.0}) {
+    RefineOptions options;
+    options.depth_static_fraction = fraction;
+    for (bool static_field : {false, true}) {
+      const Figures f = RunTrials(static_field, 0.015, options, 1700, kTrials);
+      char label[96];
+      std::snprintf(label, sizeof(label),
+                    "%s field, scale 1.5 %%, static fraction %.2f",
+                    static_field ? "static" : "per-view", fraction);
+      Print(label, f);
+      if (fraction != RefineOptions().depth_static_fraction) continue;
+      EXPECT_GE(f.mean_nees, 4.5) << label;
+      EXPECT_LE(f.mean_nees, 7.5) << label;
+      for (const auto& [name, nees] : f.nees) {
+        EXPECT_GE(nees, 4.5) << label << " " << name;
+        EXPECT_LE(nees, 7.5) << label << " " << name;
+      }
+    }
+  }
 }
 
 }  // namespace

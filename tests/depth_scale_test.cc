@@ -24,21 +24,41 @@ void ScaleDepth(double s, Observations* obs) {
     for (auto& p : v.depth_points) p *= 1 + s;
 }
 
-bool HasWarning(const Calibration& cal, const std::string& a, const std::string& b = "") {
+// Every view's depth field replaced by view 0's: the field of a real D435,
+// the same in every frame of a fixed camera (the simulator draws one per
+// view).
+void MakeFieldStatic(const SimTruth& truth, Observations* obs) {
+  const ColorIntrinsics& K = obs->camera->color;
+  for (size_t i = 1; i < obs->views.size() && i < truth.depth_fields.size();
+       ++i)
+    for (auto& p : obs->views[i].depth_points) {
+      const double u = K.fx * p.x() / p.z() + K.cx,
+                   v = K.fy * p.y() / p.z() + K.cy;
+      p *= (p.z() + truth.depth_fields[0].Evaluate(K, u, v, p) -
+            truth.depth_fields[i].Evaluate(K, u, v, p)) /
+           p.z();
+    }
+}
+
+bool HasWarning(const Calibration& cal, const std::string& a,
+                const std::string& b = "") {
   for (const auto& w : cal.warnings)
-    if (w.find(a) != std::string::npos && w.find(b) != std::string::npos) return true;
+    if (w.find(a) != std::string::npos && w.find(b) != std::string::npos)
+      return true;
   return false;
 }
 
 TEST(DepthScale, NoiseFreeScaleRecovered) {
   std::mt19937 rng(17);
   SimTruth truth;
-  Observations obs = SimulateObservations(BuiltinScenario("noise-free-fixed"), rng, &truth);
+  Observations obs =
+      SimulateObservations(BuiltinScenario("noise-free-fixed"), rng, &truth);
   ScaleDepth(0.02, &obs);
   RefineOptions options;
   options.loss = Loss::kNone;
   options.depth_scale_prior = 10;  // no pull towards 0
-  const Calibration result = Refine(obs, SolveSeedMethod(obs, "closed-form"), options);
+  const Calibration result =
+      Refine(obs, SolveSeedMethod(obs, "closed-form"), options);
   ASSERT_EQ(result.status, SolveStatus::kConverged);
   ASSERT_TRUE(result.depth_scale.has_value());
   EXPECT_NEAR(result.depth_scale->value, 0.02, 1e-7);
@@ -46,20 +66,22 @@ TEST(DepthScale, NoiseFreeScaleRecovered) {
   for (const auto& t : truth.truth.transforms) {
     const TransformEstimate* est = result.Find(t.parent, t.child);
     ASSERT_NE(est, nullptr);
-    EXPECT_LT(TranslationError(est->T_parent_child, t.T_parent_child), 1e-7) << t.child;
-    EXPECT_LT(RotationError(est->T_parent_child, t.T_parent_child), 1e-6) << t.child;
+    EXPECT_LT(TranslationError(est->T_parent_child, t.T_parent_child), 1e-7)
+        << t.child;
+    EXPECT_LT(RotationError(est->T_parent_child, t.T_parent_child), 1e-6)
+        << t.child;
   }
 }
 
-// Issue 16: depth 1.5 % long on the paper setup. Today's model (s fixed at
-// 0) fits it with the depth nuisance and says so in a named warning; with
-// the scale estimated the misfit is gone and s is found.
+// Issue 16: depth 1.5 % long on the paper setup (a static depth field). Today's
+// model (s fixed at 0) fits it with the depth nuisance and says so in a named
+// warning; with the scale estimated the misfit is gone and s is found.
 TEST(DepthScale, UnmodelledScaleIsNamedAndEstimatedScaleRemovesIt) {
   std::mt19937 rng(2026);
   SimTruth truth;
   Scenario scenario = BuiltinScenario("paper-fixed-camera");
-  scenario.num_views = 10;  // ten frames of the fixed camera
   Observations obs = SimulateObservations(scenario, rng, &truth);
+  MakeFieldStatic(truth, &obs);
   ScaleDepth(0.015, &obs);
   const Calibration closed = SolveSeedMethod(obs, "closed-form");
   RefineOptions fixed;
@@ -67,24 +89,49 @@ TEST(DepthScale, UnmodelledScaleIsNamedAndEstimatedScaleRemovesIt) {
   const Calibration without = Refine(obs, closed, fixed);
   ASSERT_EQ(without.status, SolveStatus::kConverged);
   EXPECT_FALSE(without.depth_scale.has_value());
-  EXPECT_TRUE(HasWarning(without, "depth-nuisance residuals", "a depth scale error is likely"))
+  EXPECT_TRUE(HasWarning(without, "unmodelled misfit: depth",
+                         "a depth scale error is likely"))
       << (without.warnings.empty() ? "no warnings" : without.warnings.front());
   // The warning is in the file and the summary.
-  EXPECT_TRUE(HasWarning(CalibrationFromYaml(CalibrationToYaml(without)), "unmodelled misfit"));
-  EXPECT_NE(FormatSummary(without).find("warning: unmodelled misfit: depth-nuisance"),
+  EXPECT_TRUE(HasWarning(CalibrationFromYaml(CalibrationToYaml(without)),
+                         "unmodelled misfit"));
+  EXPECT_NE(FormatSummary(without).find("warning: unmodelled misfit: depth"),
             std::string::npos);
 
   const Calibration with = Refine(obs, closed, RefineOptions());
   ASSERT_EQ(with.status, SolveStatus::kConverged);
-  for (const auto& w : with.warnings) EXPECT_EQ(w.find("unmodelled misfit"), std::string::npos) << w;
+  for (const auto& w : with.warnings)
+    EXPECT_EQ(w.find("unmodelled misfit"), std::string::npos) << w;
   ASSERT_TRUE(with.depth_scale.has_value());
   EXPECT_GT(with.depth_scale->sigma, 0);
   EXPECT_LT(with.depth_scale->sigma, 0.005);
-  EXPECT_LT(std::abs(with.depth_scale->value - 0.015), 3 * with.depth_scale->sigma)
+  EXPECT_LT(std::abs(with.depth_scale->value - 0.015),
+            3 * with.depth_scale->sigma)
       << with.depth_scale->value << " +- " << with.depth_scale->sigma;
   const std::string summary = FormatSummary(with);
   EXPECT_NE(summary.find("depth reads 1."), std::string::npos) << summary;
   EXPECT_NE(summary.find("% long (\u00b1"), std::string::npos) << summary;
+}
+
+// The group test: touches that scatter twice as much as declared are named
+// (the overall chi^2/dof, dominated by 6000 depth points, hides them).
+TEST(MisfitWarnings, TouchesNoisierThanDeclaredAreNamed) {
+  std::mt19937 rng(31);
+  SimTruth truth;
+  Scenario scenario = BuiltinScenario("paper-fixed-camera");
+  for (auto& arm : scenario.arms) arm.touch_noise = 2 * arm.touch_sigma;
+  const Observations obs = SimulateObservations(scenario, rng, &truth);
+  const Calibration result = Refine(obs, SolveSeedMethod(obs, "closed-form"));
+  EXPECT_TRUE(
+      HasWarning(result, "unmodelled misfit: touch residuals", "touch_sigma"))
+      << (result.warnings.empty() ? "no warnings" : result.warnings.front());
+  EXPECT_FALSE(HasWarning(result, "unmodelled misfit: depth"));
+  // As declared: no misfit warning.
+  std::mt19937 rng2(31);
+  const Observations fine =
+      SimulateObservations(BuiltinScenario("paper-fixed-camera"), rng2, &truth);
+  EXPECT_FALSE(
+      HasWarning(Refine(fine, SolveSeedMethod(fine, "closed-form")), "misfit"));
 }
 
 TEST(DepthScale, FileRoundTripAndNoBlockWithoutDepth) {
@@ -93,7 +140,8 @@ TEST(DepthScale, FileRoundTripAndNoBlockWithoutDepth) {
   cal.transforms.push_back({"board", "camera", Rigid3(), std::nullopt});
   cal.depth_scale = DepthScale{0.0172, 0.0021};
   const std::string yaml = CalibrationToYaml(cal);
-  EXPECT_NE(yaml.find("depth_scale: {value: 0.0172"), std::string::npos) << yaml;
+  EXPECT_NE(yaml.find("depth_scale: {value: 0.0172"), std::string::npos)
+      << yaml;
   const Calibration back = CalibrationFromYaml(yaml);
   ASSERT_TRUE(back.depth_scale.has_value());
   EXPECT_DOUBLE_EQ(back.depth_scale->value, 0.0172);
@@ -110,7 +158,8 @@ TEST(DepthScale, FileRoundTripAndNoBlockWithoutDepth) {
     bad.replace(bad.find("value: 0.0172"), 13, "value: 3");
     CalibrationFromYaml(bad, "cal.yaml");
   } catch (const std::exception& e) {
-    named = std::string(e.what()).find("depth_scale.value") != std::string::npos;
+    named =
+        std::string(e.what()).find("depth_scale.value") != std::string::npos;
   }
   EXPECT_TRUE(named);
 
@@ -124,12 +173,13 @@ TEST(DepthScale, FileRoundTripAndNoBlockWithoutDepth) {
   EXPECT_FALSE(refined.depth_scale.has_value());
   EXPECT_EQ(CalibrationToYaml(refined).find("depth_scale"), std::string::npos);
   // Depth switched off: no scale either.
-  Observations with_camera = SimulateObservations(BuiltinScenario("paper-fixed-camera"), rng,
-                                                  &truth);
+  Observations with_camera =
+      SimulateObservations(BuiltinScenario("paper-fixed-camera"), rng, &truth);
   RefineOptions no_depth;
   no_depth.use_depth = false;
   EXPECT_FALSE(
-      Refine(with_camera, SolveSeedMethod(with_camera, "closed-form"), no_depth).depth_scale);
+      Refine(with_camera, SolveSeedMethod(with_camera, "closed-form"), no_depth)
+          .depth_scale);
 }
 
 TEST(DepthScale, SummaryWordsAndAdvice) {

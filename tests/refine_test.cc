@@ -203,8 +203,13 @@ TEST(RefineMonteCarlo, PaperSetupEfficientAndHonest) {
 TEST(RefineMonteCarlo, PaperSetupWithCorrelatedDepthFieldHonest) {
   Scenario scenario = BuiltinScenario("paper-fixed-camera");
   scenario.correlated_depth = true;
-  RefineOptions options;  // the defaults, but a world without a depth scale error
+  // The defaults, but the model of this world: no depth scale error, and a
+  // field drawn independently per view (the defaults' split into a static
+  // and a per-view part is conservative here; both worlds with the defaults
+  // are in depth_scale_mc_test.cc).
+  RefineOptions options;
   options.estimate_depth_scale = false;
+  options.depth_static_fraction = 0;
   ExpectEfficientAndHonest(scenario, options, 2025);
 }
 

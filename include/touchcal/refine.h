@@ -38,8 +38,11 @@ struct RefineOptions {
   // static part's share of the prior variance above (the per-view part has
   // the rest): 0 = independent per view (the model before issue 16),
   // 1 = one field per camera pose. With one view per pose it changes
-  // nothing. The default is honest for both worlds (docs/refinement.md).
-  double depth_static_fraction = 0.5;
+  // nothing. The default 0.75 keeps board<-camera's NEES honest in both
+  // worlds of the paper setup (per-view field 5.7, static field 7.4; 0
+  // gives 10 on a static field, 1 scales covariances on a per-view field:
+  // tests/depth_scale_mc_test.cc, docs/accuracy.md).
+  double depth_static_fraction = 0.75;
   // Depth scale error s of the camera: the depth reads (1 + s) times the
   // true range (RealSense D4xx: about +-2 % of distance out of the box).
   // Estimated jointly, one s per camera, with a zero-mean prior of

@@ -20,6 +20,7 @@
 #include "touchcal/input_checks.h"
 #include "touchcal/marker_detection.h"
 #include "touchcal/metrics.h"
+#include "touchcal/summary.h"
 
 namespace touchcal {
 
@@ -746,6 +747,10 @@ UncertaintyReport BuildUncertaintyReport(const Session& session,
     else
       verdicts.push_back(GroupVerdict(g, sigma_text));
   }
+  // The camera's depth scale and the refinement's named misfits (issue 16).
+  if (cal.depth_scale) verdicts.push_back(FormatDepthScale(cal));
+  for (const auto& w : cal.warnings)
+    if (w.rfind("unmodelled misfit", 0) == 0) verdicts.push_back(w);
   // Outliers (recomputed; the file's list is shown as well).
   std::vector<Outlier>& outliers = analysis.outliers;
   for (const auto& t : res.touches)

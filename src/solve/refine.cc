@@ -14,6 +14,7 @@
 #include "src/core/text_util.h"
 #include "touchcal/errors.h"
 #include "touchcal/input_checks.h"
+#include "touchcal/residuals.h"
 #include "touchcal/rig.h"
 
 namespace touchcal {
@@ -172,8 +173,9 @@ std::string MisfitCause(const std::string& group, bool scale_estimated) {
   if (group == "depth-nuisance")
     return scale_estimated
                ? "the depth map disagrees with the marker beyond the offset/tilt prior; the "
-                 "depth field is larger than depth_offset_prior/depth_tilt_prior, or the depth "
-                 "is misregistered against the colour image"
+                 "depth field is larger than depth_offset_prior/depth_tilt_prior or changes "
+                 "between frames more than depth_static_fraction allows, or the depth is "
+                 "misregistered against the colour image"
                : "the depth map disagrees with the marker; a depth scale error is likely "
                  "(refine with the depth scale estimated)";
   if (group == "depth-scale")
@@ -225,6 +227,35 @@ void WarnMisfits(const RefineOptions& options, bool scale_estimated, Calibration
   result->warnings.insert(result->warnings.begin(), warnings.begin(), warnings.end());
 }
 
+// With the depth scale held at 0, the group tests above see its misfit
+// spread thinly over corners, depth and nuisance priors (a fixed camera's
+// 1.5 % scale error moves the camera along the ray and raises no group far
+// enough). A targeted test: the same problem with the scale free, from this
+// result and under its noise model; when that s is significant (Wald test,
+// |s| above 3.29 sigma, p < 1e-3 two-sided, and above 0.5 %) the warning
+// names it.
+void WarnUnestimatedDepthScale(const Observations& obs, const RefineOptions& options,
+                               Calibration* result) {
+  if (options.estimate_depth_scale || !options.use_depth || options.max_iterations == 0 ||
+      result->status != SolveStatus::kConverged || !obs.camera)
+    return;
+  RefineOptions probe = ResidualModel(obs, *result, options);
+  probe.estimate_depth_scale = true;
+  probe.compute_covariance = true;
+  probe.scale_covariance_by_variance_factor = false;
+  const Calibration with = RefineOnce(obs, *result, probe);
+  if (!with.depth_scale || !(with.depth_scale->sigma > 0)) return;
+  const double s = with.depth_scale->value, sigma = with.depth_scale->sigma;
+  if (!(std::abs(s) > 3.29 * sigma && std::abs(s) > 0.005)) return;
+  std::ostringstream os;
+  os << "unmodelled misfit: depth scale: the depth reads " << std::fixed << std::setprecision(1)
+     << std::abs(s) * 100 << " % " << (s > 0 ? "long" : "short") << " against the marker ("
+     << std::abs(s) / sigma << " sigma), and this refinement held the scale at 0: a depth "
+     << "scale error is likely; refine with the depth scale estimated (estimate_depth_scale) "
+     << "or run Intel's on-chip calibration";
+  result->warnings.insert(result->warnings.begin(), os.str());
+}
+
 }  // namespace
 
 // With a camera or board on an arm, the recorded tip poses carry an error of
@@ -248,6 +279,7 @@ Calibration Refine(const Observations& obs, const Calibration& seed,
       NumViewsWithArmPose(obs) < options.min_views_for_noise_estimation) {
     Calibration result = RefineOnce(obs, seed, options);
     WarnMisfits(options, result.depth_scale.has_value(), &result);
+    WarnUnestimatedDepthScale(obs, options, &result);
     if (result.noise) WarnImplausibleChain(obs, *result.noise, &result);
     return result;
   }
@@ -325,6 +357,7 @@ Calibration Refine(const Observations& obs, const Calibration& seed,
           Fixed(noise.redundancy_arm_pose_r, 1) +
           "; covariances include the uncertainty of these estimates)");
   WarnMisfits(options, result.depth_scale.has_value(), &result);
+  WarnUnestimatedDepthScale(obs, options, &result);
   WarnImplausibleChain(obs, noise, &result);
   result.solver_seconds =
       std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
