@@ -3,6 +3,7 @@
 // summary that carry it. The Monte-Carlo is in depth_scale_mc_test.cc.
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <cmath>
 #include <random>
 #include <string>
@@ -12,6 +13,7 @@
 #include "touchcal/metrics.h"
 #include "touchcal/pipeline.h"
 #include "touchcal/refine.h"
+#include "touchcal/residuals.h"
 #include "touchcal/simulator.h"
 #include "touchcal/summary.h"
 
@@ -132,6 +134,63 @@ TEST(MisfitWarnings, TouchesNoisierThanDeclaredAreNamed) {
       SimulateObservations(BuiltinScenario("paper-fixed-camera"), rng2, &truth);
   EXPECT_FALSE(
       HasWarning(Refine(fine, SolveSeedMethod(fine, "closed-form")), "misfit"));
+}
+
+// The static part is shared by the views of one camera pose: with the whole
+// prior static, a fixed camera's views have one nuisance; a camera on an
+// arm at distinct tip poses keeps one per view.
+TEST(StaticDepthField, SharedByTheViewsOfOneCameraPose) {
+  RefineOptions options;
+  options.depth_static_fraction = 1;
+  for (const char* name : {"paper-fixed-camera", "ecm-mounted"}) {
+    std::mt19937 rng(12);
+    SimTruth truth;
+    const Observations obs =
+        SimulateObservations(BuiltinScenario(name), rng, &truth);
+    const Calibration result =
+        Refine(obs, SolveSeedMethod(obs, "closed-form"), options);
+    const ResidualSet set =
+        EvaluateResiduals(obs, result, ResidualModel(obs, result, options));
+    ASSERT_GE(set.depth.size(), 3u) << name;
+    double spread = 0;
+    for (const auto& d : set.depth)
+      spread = std::max(spread, (d.nuisance - set.depth[0].nuisance).norm());
+    if (std::string(name) == "paper-fixed-camera")
+      EXPECT_LT(spread, 1e-12) << name;
+    else
+      EXPECT_GT(spread, 1e-5) << name;
+  }
+}
+
+// The residual evaluator reproduces a refined result's residuals with its
+// depth scale (held at the file's value, like the transforms).
+TEST(DepthScale, EvaluatorReproducesTheRefinedResiduals) {
+  std::mt19937 rng(2027);
+  SimTruth truth;
+  Observations obs =
+      SimulateObservations(BuiltinScenario("paper-fixed-camera"), rng, &truth);
+  ScaleDepth(0.02, &obs);
+  const Calibration refined = Refine(obs, SolveSeedMethod(obs, "closed-form"));
+  ASSERT_TRUE(refined.depth_scale.has_value());
+  const Calibration back = CalibrationFromYaml(CalibrationToYaml(refined));
+  const ResidualSet set = EvaluateResiduals(obs, back);
+  for (const char* group : {"depth", "depth-nuisance", "corner"}) {
+    const ResidualGroup* g = set.Group(group);
+    ASSERT_NE(g, nullptr) << group;
+    const ResidualGroup* f = nullptr;
+    for (const auto& r : refined.residuals)
+      if (r.name == group) f = &r;
+    ASSERT_NE(f, nullptr) << group;
+    // The depth whitening is taken at the seed (closed form here, the
+    // refined result there): equal to a fraction of a per cent.
+    EXPECT_NEAR(g->chi2, f->chi2, 2e-3 * f->chi2) << group;
+  }
+  // Without the scale (a file that does not state it), the nuisance priors
+  // take the 2 % range error.
+  Calibration no_scale = back;
+  no_scale.depth_scale.reset();
+  EXPECT_GT(EvaluateResiduals(obs, no_scale).Group("depth-nuisance")->chi2,
+            10 * set.Group("depth-nuisance")->chi2);
 }
 
 TEST(DepthScale, FileRoundTripAndNoBlockWithoutDepth) {
