@@ -142,8 +142,8 @@ void CalibrationProblem::Build() {
   if (rig_.mount == Mount::kTargetOnArm) set_manifold(board_tip_pose_.data());
   set_manifold(identity_pose_.data());
   if (!used) delete pose_manifold;
-  for (double* constant : {identity_pose_.data(), zero_correction_.data(), zero_delta_.data(),
-                           zero_static_.data()})
+  for (double* constant : {identity_pose_.data(), zero_correction_.data(),
+                           zero_delta_.data(), zero_static_.data()})
     if (problem_.HasParameterBlock(constant)) problem_.SetParameterBlockConstant(constant);
 
   // Board tolerance priors (and the gauge).
@@ -295,15 +295,18 @@ void CalibrationProblem::AddCamera() {
       nu = {0, 0, 0};
       const double f = std::clamp(options_.depth_static_fraction, 0.0, 1.0);
       const int group = static_group_.at(view.view_index);
-      const bool shared = options_.depth_nuisance && f > 0 && static_group_views_[group] >= 2;
+      const bool shared =
+          options_.depth_nuisance && f > 0 && static_group_views_[group] >= 2;
       double* static_nu = zero_static_.data();
       if (shared) {
-        auto inserted = static_nuisance_.emplace(group, std::array<double, 3>{0, 0, 0});
+        auto inserted =
+            static_nuisance_.emplace(group, std::array<double, 3>{0, 0, 0});
         static_nu = inserted.first->second.data();
         if (inserted.second) {
           ResidualEntry p;
           p.kind = ResidualKind::kDepthNuisance;
-          p.what = "camera pose " + std::to_string(group) + " static depth offset/tilt prior";
+          p.what = "camera pose " + std::to_string(group) +
+                   " static depth offset/tilt prior";
           p.size = 3;
           const double k = std::sqrt(f);
           p.id = problem_.AddResidualBlock(
@@ -322,8 +325,8 @@ void CalibrationProblem::AddCamera() {
       e.unit_scale = kMetresToMm;
       e.view = static_cast<int>(view.view_index);
       e.id = problem_.AddResidualBlock(
-          DepthPlaneCost::Create(data.points, data.sigmas, link), nullptr, mount_block,
-          camera_pose_.data(), nu.data(), static_nu, scale, delta);
+          DepthPlaneCost::Create(data.points, data.sigmas, link), nullptr,
+          mount_block, camera_pose_.data(), nu.data(), static_nu, scale, delta);
       entries_.push_back(e);
       const double k = shared ? std::sqrt(1 - f) : 1.0;
       if (options_.depth_nuisance && k > 0) {
@@ -375,7 +378,8 @@ void CalibrationProblem::GroupDepthViewsByCameraPose() {
     if (rig_.mount == Mount::kCameraOnArm && view.T_arm_tip) {
       group = -1;
       for (const auto& [pose, g] : poses)
-        if (pose.t == view.T_arm_tip->t && pose.q.coeffs() == view.T_arm_tip->q.coeffs())
+        if (pose.t == view.T_arm_tip->t &&
+            pose.q.coeffs() == view.T_arm_tip->q.coeffs())
           group = g;
       if (group < 0) {
         group = static_cast<int>(poses.size());
@@ -519,13 +523,13 @@ ResidualSet CalibrationProblem::Residuals() const {
   for (const auto& d : depth_views_) {
     const double* nu = d.nuisance;
     const double* st = d.static_nuisance;
-    const auto r = DepthPlaneCost::PointResiduals(d.points, d.sigmas, mount, d.link, d.delta,
-                                                  camera_pose_.data(), nu, st,
-                                                  depth_scale_.data());
+    const auto r = DepthPlaneCost::PointResiduals(
+        d.points, d.sigmas, mount, d.link, d.delta, camera_pose_.data(), nu, st,
+        depth_scale_.data());
     const double zero[3] = {0, 0, 0};
-    const auto r_raw =
-        DepthPlaneCost::PointResiduals(d.points, d.sigmas, mount, d.link, d.delta,
-                                       camera_pose_.data(), zero, zero, depth_scale_.data());
+    const auto r_raw = DepthPlaneCost::PointResiduals(
+        d.points, d.sigmas, mount, d.link, d.delta, camera_pose_.data(), zero,
+        zero, depth_scale_.data());
     DepthResiduals out;
     out.view = d.view;
     out.nuisance = Eigen::Vector3d(nu[0] + st[0], nu[1] + st[1], nu[2] + st[2]);

@@ -125,8 +125,8 @@ class CalibrationProblem {
   std::map<size_t, std::array<double, 3>> depth_nuisance_;
   // Static depth field per camera pose group (only groups of >= 2 views).
   std::map<int, std::array<double, 3>> static_nuisance_;
-  std::map<size_t, int> static_group_;        // view -> camera pose group
-  std::map<int, int> static_group_views_;     // group -> number of depth views
+  std::map<size_t, int> static_group_;     // view -> camera pose group
+  std::map<int, int> static_group_views_;  // group -> number of depth views
   std::array<double, 3> zero_static_{0, 0, 0};
   std::array<double, 1> depth_scale_{0};
   bool scale_free_ = false;

@@ -83,10 +83,11 @@ struct DepthPlaneCost {
   }
 
   template <typename T>
-  static Eigen::Matrix<T, 13, 1> Psi(const T* pose_board_mount, const MountLink& link,
-                                     const T* delta, const T* pose_tip_camera,
-                                     const T* nuisance, const T* static_nuisance,
-                                     const T* scale) {
+  static Eigen::Matrix<T, 13, 1> Psi(const T* pose_board_mount,
+                                     const MountLink& link, const T* delta,
+                                     const T* pose_tip_camera,
+                                     const T* nuisance,
+                                     const T* static_nuisance, const T* scale) {
     // z_board(p) = rho . p + tau, read off the chain at 0 and the unit axes.
     const Eigen::Matrix<T, 3, 1> zero = Eigen::Matrix<T, 3, 1>::Zero();
     const T tau = CameraToBoard(pose_board_mount, link, delta, pose_tip_camera, zero)[2];
@@ -104,11 +105,12 @@ struct DepthPlaneCost {
   }
 
   template <typename T>
-  bool operator()(const T* pose_board_mount, const T* pose_tip_camera, const T* nuisance,
-                  const T* static_nuisance, const T* scale, const T* delta,
-                  T* residual) const {
-    const Eigen::Matrix<T, 13, 1> psi = Psi(pose_board_mount, link_, delta, pose_tip_camera,
-                                            nuisance, static_nuisance, scale);
+  bool operator()(const T* pose_board_mount, const T* pose_tip_camera,
+                  const T* nuisance, const T* static_nuisance, const T* scale,
+                  const T* delta, T* residual) const {
+    const Eigen::Matrix<T, 13, 1> psi =
+        Psi(pose_board_mount, link_, delta, pose_tip_camera, nuisance,
+            static_nuisance, scale);
     Eigen::Map<Eigen::Matrix<T, 13, 1>> out(residual);
     out = factor_.cast<T>() * psi;
     return true;
@@ -119,9 +121,11 @@ struct DepthPlaneCost {
       const std::vector<Eigen::Vector3d>& points_in_camera,
       const std::vector<double>& sigmas, const double* pose_board_mount,
       const MountLink& link, const double* delta, const double* pose_tip_camera,
-      const double* nuisance, const double* static_nuisance, const double* scale) {
-    const Eigen::Matrix<double, 13, 1> psi = Psi(pose_board_mount, link, delta, pose_tip_camera,
-                                                 nuisance, static_nuisance, scale);
+      const double* nuisance, const double* static_nuisance,
+      const double* scale) {
+    const Eigen::Matrix<double, 13, 1> psi =
+        Psi(pose_board_mount, link, delta, pose_tip_camera, nuisance,
+            static_nuisance, scale);
     std::vector<double> r(points_in_camera.size());
     for (size_t i = 0; i < r.size(); ++i)
       r[i] = Row(points_in_camera[i], sigmas[i]).dot(psi);
@@ -132,7 +136,8 @@ struct DepthPlaneCost {
                                      const std::vector<double>& sigmas,
                                      const MountLink& link) {
     // Blocks: mount, camera, view nuisance, static nuisance, scale, delta.
-    return new ceres::AutoDiffCostFunction<DepthPlaneCost, 13, 7, 7, 3, 3, 1, 6>(
+    return new ceres::AutoDiffCostFunction<DepthPlaneCost, 13, 7, 7, 3, 3, 1,
+                                           6>(
         new DepthPlaneCost(points_in_camera, sigmas, link));
   }
 

@@ -99,7 +99,8 @@ bool CalibrationProblem::ComputeCovariance(Calibration* result, std::string* mes
     for (auto& c : dot_corrections_)
       if (problem_.HasParameterBlock(c.data()) && !problem_.IsParameterBlockConstant(c.data()))
         eo.parameter_blocks.push_back(c.data());
-    for (auto& [g, nu] : static_nuisance_) eo.parameter_blocks.push_back(nu.data());
+    for (auto& [g, nu] : static_nuisance_)
+      eo.parameter_blocks.push_back(nu.data());
     if (scale_free_) eo.parameter_blocks.push_back(depth_scale_.data());
     ceres::CRSMatrix crs;
     problem_.Evaluate(eo, nullptr, nullptr, nullptr, &crs);
@@ -119,8 +120,10 @@ bool CalibrationProblem::ComputeCovariance(Calibration* result, std::string* mes
   }
   if (scale_free_) {
     double var = 0;
-    covariance->GetCovarianceBlock(depth_scale_.data(), depth_scale_.data(), &var);
-    result->depth_scale = DepthScale{depth_scale_[0], std::sqrt(std::max(var, 0.0))};
+    covariance->GetCovarianceBlock(depth_scale_.data(), depth_scale_.data(),
+                                   &var);
+    result->depth_scale =
+        DepthScale{depth_scale_[0], std::sqrt(std::max(var, 0.0))};
   }
   std::vector<Matrix6d> cov(poses.size() * poses.size());
   for (size_t i = 0; i < poses.size(); ++i)

@@ -270,8 +270,8 @@ TEST(DepthPlaneCost, EqualsPointResidualsAndGradient) {
   for (double v : r) got += v * v;
   EXPECT_NEAR(got / expected, 1.0, 1e-9);
   const auto pr = DepthPlaneCost::PointResiduals(
-      points, sigmas, identity.data(), MountLink{}, no_delta.data(), cam.data(), nu.data(),
-      no_static.data(), no_scale.data());
+      points, sigmas, identity.data(), MountLink{}, no_delta.data(), cam.data(),
+      nu.data(), no_static.data(), no_scale.data());
   double by_point = 0;
   for (double v : pr) by_point += v * v;
   EXPECT_NEAR(by_point / expected, 1.0, 1e-9);
@@ -283,15 +283,17 @@ TEST(DepthPlaneCost, EqualsPointResidualsAndGradient) {
   std::unique_ptr<ceres::CostFunction> exact_cost(
       DepthPlaneCost::Create(exact, std::vector<double>(50, 3e-4), MountLink{}));
   std::array<double, 3> nu0{0, 0, 0};
-  const double* params0[] = {identity.data(),  cam.data(),      nu0.data(),
-                             no_static.data(), no_scale.data(), no_delta.data()};
+  const double* params0[] = {identity.data(), cam.data(),
+                             nu0.data(),      no_static.data(),
+                             no_scale.data(), no_delta.data()};
   ASSERT_TRUE(exact_cost->Evaluate(params0, r, nullptr));
   for (double v : r) EXPECT_NEAR(v, 0, 1e-8);  // round-off of |A| |psi| ~ 1e-12
 
   PoseManifold manifold;
-  ExpectGradientsMatch(cost.get(), {&manifold, &manifold, nullptr, nullptr, nullptr, nullptr},
-                       {identity.data(), cam.data(), nu.data(), no_static.data(),
-                        no_scale.data(), no_delta.data()});
+  ExpectGradientsMatch(
+      cost.get(), {&manifold, &manifold, nullptr, nullptr, nullptr, nullptr},
+      {identity.data(), cam.data(), nu.data(), no_static.data(),
+       no_scale.data(), no_delta.data()});
 }
 
 // The depth scale s and the static field: p_c = p (z - dz) / z / (1 + s)
@@ -304,7 +306,8 @@ TEST(DepthPlaneCost, ScaleAndStaticFieldHandValueZeroAtTruthAndGradient) {
   const double s_true = 0.015;
   std::vector<Eigen::Vector3d> points;
   for (int i = 0; i < 300; ++i)  // on the plane, read 1.5 % long
-    points.push_back((1 + s_true) * (T_camera_board * Eigen::Vector3d(u(rng), u(rng), 0)));
+    points.push_back((1 + s_true) *
+                     (T_camera_board * Eigen::Vector3d(u(rng), u(rng), 0)));
   const std::vector<double> sigmas(points.size(), 3e-4);
   std::unique_ptr<ceres::CostFunction> cost(
       DepthPlaneCost::Create(points, sigmas, MountLink{}));
@@ -322,8 +325,9 @@ TEST(DepthPlaneCost, ScaleAndStaticFieldHandValueZeroAtTruthAndGradient) {
   for (double v : r) EXPECT_NEAR(v, 0, 1e-7);
   // Without the scale the residuals are the 1.5 % of the range, in sigmas.
   std::array<double, 1> no_scale{0};
-  const double* unscaled[] = {identity.data(), cam.data(),      zero3.data(),
-                              zero3.data(),    no_scale.data(), no_delta.data()};
+  const double* unscaled[] = {identity.data(), cam.data(),
+                              zero3.data(),    zero3.data(),
+                              no_scale.data(), no_delta.data()};
   ASSERT_TRUE(cost->Evaluate(unscaled, r, nullptr));
   double chi2 = 0;
   for (double v : r) chi2 += v * v;
@@ -348,17 +352,18 @@ TEST(DepthPlaneCost, ScaleAndStaticFieldHandValueZeroAtTruthAndGradient) {
   double got = 0;
   for (double v : r) got += v * v;
   EXPECT_NEAR(got / expected, 1.0, 1e-9);
-  const auto pr = DepthPlaneCost::PointResiduals(points, sigmas, identity.data(), MountLink{},
-                                                 no_delta.data(), cam.data(), nu.data(),
-                                                 st.data(), s.data());
+  const auto pr = DepthPlaneCost::PointResiduals(
+      points, sigmas, identity.data(), MountLink{}, no_delta.data(), cam.data(),
+      nu.data(), st.data(), s.data());
   double by_point = 0;
   for (double v : pr) by_point += v * v;
   EXPECT_NEAR(by_point / expected, 1.0, 1e-9);
 
   PoseManifold manifold;
-  ExpectGradientsMatch(cost.get(), {&manifold, &manifold, nullptr, nullptr, nullptr, nullptr},
-                       {identity.data(), cam.data(), nu.data(), st.data(), s.data(),
-                        no_delta.data()});
+  ExpectGradientsMatch(
+      cost.get(), {&manifold, &manifold, nullptr, nullptr, nullptr, nullptr},
+      {identity.data(), cam.data(), nu.data(), st.data(), s.data(),
+       no_delta.data()});
 }
 
 TEST(PriorCosts, HandValues) {

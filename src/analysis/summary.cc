@@ -92,9 +92,10 @@ std::string FormatDepthScale(const Calibration& cal) {
   }
   if (std::abs(s) > 0.01 && (sigma > 0 ? std::abs(s) > 3 * sigma : true))
     line +=
-        ": larger than a calibrated RealSense (about 1 %); run Intel's on-chip calibration "
-        "(RealSense Viewer or Dynamic Calibrator) or keep touchcal's estimate (depth_scale in "
-        "this calibration file corrects it)";
+        ": larger than a calibrated RealSense (about 1 %); run Intel's "
+        "on-chip calibration (RealSense Viewer or Dynamic Calibrator) or keep "
+        "touchcal's estimate (depth_scale in this calibration file corrects "
+        "it)";
   return line;
 }
 

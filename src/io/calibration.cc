@@ -314,17 +314,20 @@ Calibration ParseCalibration(const Reader& r, const std::string& text) {
     const YAML::Node n = root["depth_scale"];
     r.ExpectMap(n, "depth_scale");
     DepthScale d;
-    d.value = r.Double(r.Required(n, "depth_scale", "value",
-                                  "the relative depth scale error s (depth reads 1 + s times "
-                                  "the range)"),
-                       "depth_scale.value");
+    d.value = r.Double(
+        r.Required(n, "depth_scale", "value",
+                   "the relative depth scale error s (depth reads 1 + s times "
+                   "the range)"),
+        "depth_scale.value");
     if (!(d.value > -0.5 && d.value < 0.5))
       r.Fail(n["value"], "depth_scale.value",
-             "is " + Num(d.value) + "; expected a relative scale error between -0.5 and 0.5");
+             "is " + Num(d.value) +
+                 "; expected a relative scale error between -0.5 and 0.5");
     if (Reader::Has(n, "sigma")) {
       d.sigma = r.Double(n["sigma"], "depth_scale.sigma");
       if (d.sigma < 0)
-        r.Fail(n["sigma"], "depth_scale.sigma", "is " + Num(d.sigma) + "; expected a 1-sigma");
+        r.Fail(n["sigma"], "depth_scale.sigma",
+               "is " + Num(d.sigma) + "; expected a 1-sigma");
     }
     cal.depth_scale = d;
   }

@@ -172,29 +172,34 @@ double ChiSquareUpperTail(double x, double dof) {
 std::string MisfitCause(const std::string& group, bool scale_estimated) {
   if (group == "depth-nuisance")
     return scale_estimated
-               ? "the depth map disagrees with the marker beyond the offset/tilt prior; the "
-                 "depth field is larger than depth_offset_prior/depth_tilt_prior or changes "
-                 "between frames more than depth_static_fraction allows, or the depth is "
-                 "misregistered against the colour image"
-               : "the depth map disagrees with the marker; a depth scale error is likely "
-                 "(refine with the depth scale estimated)";
+               ? "the depth map disagrees with the marker beyond the "
+                 "offset/tilt prior; the depth field is larger than "
+                 "depth_offset_prior/depth_tilt_prior or changes between "
+                 "frames more than depth_static_fraction allows, or the depth "
+                 "is misregistered against the colour image"
+               : "the depth map disagrees with the marker; a depth scale "
+                 "error is likely (refine with the depth scale estimated)";
   if (group == "depth-scale")
-    return "the depth scale is far outside its prior (depth_scale_prior); check the depth "
-           "units (camera.depth.scale)";
+    return "the depth scale is far outside its prior (depth_scale_prior); "
+           "check the depth units (camera.depth.scale)";
   if (group == "depth")
-    return "the depth points scatter about the board plane more than the stereo noise "
-           "model; the board is not flat, or the depth is noisier than declared";
+    return "the depth points scatter about the board plane more than the "
+           "stereo noise model; the board is not flat, or the depth is "
+           "noisier than declared";
   if (group == "board")
-    return "the dots are off their nominal positions by more than board.tolerance, or "
-           "another unmodelled error (depth scale, camera model) pulls them";
+    return "the dots are off their nominal positions by more than "
+           "board.tolerance, or another unmodelled error (depth scale, "
+           "camera model) pulls them";
   if (group == "touch")
-    return "the touches scatter more than touch_sigma; check the arm's kinematics and the "
-           "touching procedure";
+    return "the touches scatter more than touch_sigma; check the arm's "
+           "kinematics and the touching procedure";
   if (group == "corner" || group == "dot")
-    return "the image points disagree with the camera model more than corner_sigma_px; check "
-           "the intrinsics and distortion, or the detection";
+    return "the image points disagree with the camera model more than "
+           "corner_sigma_px; check the intrinsics and distortion, or the "
+           "detection";
   if (group == "arm-pose")
-    return "the recorded tip poses are worse than arm_pose_sigma_t/arm_pose_sigma_r";
+    return "the recorded tip poses are worse than "
+           "arm_pose_sigma_t/arm_pose_sigma_r";
   return "a part of the data that the model does not explain";
 }
 
@@ -203,28 +208,37 @@ std::string MisfitCause(const std::string& group, bool scale_estimated) {
 // group away (issue 16: 0.99 overall with depth-nuisance at 4.4). Groups
 // whose sigma was estimated from these residuals (pixel and arm-pose under
 // variance-component estimation) fit by construction and are skipped.
-void WarnMisfits(const RefineOptions& options, bool scale_estimated, Calibration* result) {
-  if (options.max_iterations == 0 || result->status != SolveStatus::kConverged) return;
+void WarnMisfits(const RefineOptions& options, bool scale_estimated,
+                 Calibration* result) {
+  if (options.max_iterations == 0 || result->status != SolveStatus::kConverged)
+    return;
   const bool estimated = result->noise && result->noise->estimated;
   std::vector<std::string> warnings;
   for (const auto& g : result->residuals) {
-    if (estimated && (g.name == "corner" || g.name == "dot" || g.name == "arm-pose")) continue;
+    if (estimated &&
+        (g.name == "corner" || g.name == "dot" || g.name == "arm-pose"))
+      continue;
     if (!(g.variance_factor > 0) || !(g.chi2 > 0)) continue;
-    const double dof = g.chi2 / g.variance_factor;  // the group's share of the dof
+    const double dof =
+        g.chi2 / g.variance_factor;  // the group's share of the dof
     const double p = ChiSquareUpperTail(g.chi2, dof);
-    if (!(g.variance_factor > options.misfit_ratio && p < options.misfit_p_value)) continue;
+    if (!(g.variance_factor > options.misfit_ratio &&
+          p < options.misfit_p_value))
+      continue;
     const bool prior = g.name == "depth-nuisance" || g.name == "board" ||
                        g.name == "arm-pose" || g.name == "depth-scale";
     std::ostringstream os;
     os.precision(2);
-    os << "unmodelled misfit: " << g.name << " residuals " << std::fixed << std::setprecision(1)
-       << g.variance_factor << "x their " << (prior ? "prior" : "noise model")
-       << " (chi^2/dof " << g.variance_factor << " on " << std::setprecision(0) << dof
+    os << "unmodelled misfit: " << g.name << " residuals " << std::fixed
+       << std::setprecision(1) << g.variance_factor << "x their "
+       << (prior ? "prior" : "noise model") << " (chi^2/dof "
+       << g.variance_factor << " on " << std::setprecision(0) << dof
        << " dof, p " << std::scientific << std::setprecision(1) << p
        << "): " << MisfitCause(g.name, scale_estimated);
     warnings.push_back(os.str());
   }
-  result->warnings.insert(result->warnings.begin(), warnings.begin(), warnings.end());
+  result->warnings.insert(result->warnings.begin(), warnings.begin(),
+                          warnings.end());
 }
 
 // With the depth scale held at 0, the group tests above see its misfit
@@ -234,9 +248,11 @@ void WarnMisfits(const RefineOptions& options, bool scale_estimated, Calibration
 // result and under its noise model; when that s is significant (Wald test,
 // |s| above 3.29 sigma, p < 1e-3 two-sided, and above 0.5 %) the warning
 // names it.
-void WarnUnestimatedDepthScale(const Observations& obs, const RefineOptions& options,
+void WarnUnestimatedDepthScale(const Observations& obs,
+                               const RefineOptions& options,
                                Calibration* result) {
-  if (options.estimate_depth_scale || !options.use_depth || options.max_iterations == 0 ||
+  if (options.estimate_depth_scale || !options.use_depth ||
+      options.max_iterations == 0 ||
       result->status != SolveStatus::kConverged || !obs.camera)
     return;
   RefineOptions probe = ResidualModel(obs, *result, options);
@@ -248,10 +264,13 @@ void WarnUnestimatedDepthScale(const Observations& obs, const RefineOptions& opt
   const double s = with.depth_scale->value, sigma = with.depth_scale->sigma;
   if (!(std::abs(s) > 3.29 * sigma && std::abs(s) > 0.005)) return;
   std::ostringstream os;
-  os << "unmodelled misfit: depth scale: the depth reads " << std::fixed << std::setprecision(1)
-     << std::abs(s) * 100 << " % " << (s > 0 ? "long" : "short") << " against the marker ("
-     << std::abs(s) / sigma << " sigma), and this refinement held the scale at 0: a depth "
-     << "scale error is likely; refine with the depth scale estimated (estimate_depth_scale) "
+  os << "unmodelled misfit: depth scale: the depth reads " << std::fixed
+     << std::setprecision(1) << std::abs(s) * 100 << " % "
+     << (s > 0 ? "long" : "short") << " against the marker ("
+     << std::abs(s) / sigma
+     << " sigma), and this refinement held the scale at 0: a depth "
+     << "scale error is likely; refine with the depth scale estimated "
+        "(estimate_depth_scale) "
      << "or run Intel's on-chip calibration";
   result->warnings.insert(result->warnings.begin(), os.str());
 }
