@@ -13,7 +13,9 @@
 #include "touchcal/metrics.h"
 #include "touchcal/pipeline.h"
 #include "touchcal/refine.h"
+#include "touchcal/report.h"
 #include "touchcal/residuals.h"
+#include "touchcal/session.h"
 #include "touchcal/simulator.h"
 #include "touchcal/summary.h"
 
@@ -191,6 +193,36 @@ TEST(DepthScale, EvaluatorReproducesTheRefinedResiduals) {
   no_scale.depth_scale.reset();
   EXPECT_GT(EvaluateResiduals(obs, no_scale).Group("depth-nuisance")->chi2,
             10 * set.Group("depth-nuisance")->chi2);
+}
+
+// The report shows the scale line and the named misfit.
+TEST(DepthScale, ReportShowsTheScaleAndTheMisfit) {
+  std::mt19937 rng(2026);
+  SimTruth truth;
+  Observations obs =
+      SimulateObservations(BuiltinScenario("paper-fixed-camera"), rng, &truth);
+  MakeFieldStatic(truth, &obs);
+  ScaleDepth(0.015, &obs);
+  const Calibration closed = SolveSeedMethod(obs, "closed-form");
+  Session session;
+  session.name = "scaled";
+  ReportOptions options;
+  options.include_advice = false;
+  const UncertaintyReport with =
+      BuildUncertaintyReport(session, obs, Refine(obs, closed), options);
+  bool scale_line = false;
+  for (const auto& v : with.verdicts)
+    scale_line |= v.rfind("depth reads 1.", 0) == 0;
+  EXPECT_TRUE(scale_line);
+  EXPECT_NE(with.html.find("depth reads 1."), std::string::npos);
+  RefineOptions fixed;
+  fixed.estimate_depth_scale = false;
+  const UncertaintyReport without =
+      BuildUncertaintyReport(session, obs, Refine(obs, closed, fixed), options);
+  bool misfit = false;
+  for (const auto& v : without.verdicts)
+    misfit |= v.find("unmodelled misfit: depth") != std::string::npos;
+  EXPECT_TRUE(misfit);
 }
 
 TEST(DepthScale, FileRoundTripAndNoBlockWithoutDepth) {
