@@ -138,6 +138,23 @@ TEST(MisfitWarnings, TouchesNoisierThanDeclaredAreNamed) {
       HasWarning(Refine(fine, SolveSeedMethod(fine, "closed-form")), "misfit"));
 }
 
+// A flagged mis-touch is named as an outlier, not as a group misfit.
+TEST(MisfitWarnings, FlaggedOutliersAreLeftOutOfTheGroupTest) {
+  std::mt19937 rng(5);
+  SimTruth truth;
+  Scenario scenario = BuiltinScenario("paper-fixed-camera");
+  scenario.arms[0].outliers = 1;
+  scenario.arms[0].outlier_size = 0.012;
+  const Observations obs = SimulateObservations(scenario, rng, &truth);
+  const Calibration result = Refine(obs, SolveSeedMethod(obs, "closed-form"));
+  ASSERT_FALSE(result.outliers.empty());
+  // With the mis-touch, the group's chi^2/dof is far above 1.5.
+  for (const auto& g : result.residuals)
+    if (g.name == "touch") EXPECT_GT(g.variance_factor, 3.0);
+  EXPECT_FALSE(HasWarning(result, "unmodelled misfit: touch"))
+      << result.warnings.front();
+}
+
 // The static part is shared by the views of one camera pose: with the whole
 // prior static, a fixed camera's views have one nuisance; a camera on an
 // arm at distinct tip poses keeps one per view.
@@ -284,6 +301,8 @@ TEST(DepthScale, SummaryWordsAndAdvice) {
   EXPECT_EQ(line, "depth reads 0.4 % short (\u00b10.2 %)");
   cal.depth_scale = DepthScale{0.015, 0.006};  // large but not significant
   EXPECT_EQ(FormatDepthScale(cal).find("on-chip"), std::string::npos);
+  cal.depth_scale = DepthScale{0.0002, 0.0004};  // a precise scale
+  EXPECT_EQ(FormatDepthScale(cal), "depth reads 0.02 % long (\u00b10.04 %)");
   cal.depth_scale.reset();
   EXPECT_EQ(FormatDepthScale(cal), "");
 }

@@ -82,12 +82,14 @@ std::string FormatDepthScale(const Calibration& cal) {
   if (!cal.depth_scale) return "";
   const double s = cal.depth_scale->value;
   const double sigma = cal.depth_scale->sigma;
+  // One decimal of a per cent, two when the 1-sigma is below 0.1 %.
+  const int digits = sigma > 0 && sigma < 0.001 ? 2 : 1;
   char buf[256];
-  std::snprintf(buf, sizeof(buf), "depth reads %.1f %% %s", std::abs(s) * 100,
-                s >= 0 ? "long" : "short");
+  std::snprintf(buf, sizeof(buf), "depth reads %.*f %% %s", digits,
+                std::abs(s) * 100, s >= 0 ? "long" : "short");
   std::string line = buf;
   if (sigma > 0) {
-    std::snprintf(buf, sizeof(buf), " (\u00b1%.1f %%)", sigma * 100);
+    std::snprintf(buf, sizeof(buf), " (\u00b1%.*f %%)", digits, sigma * 100);
     line += buf;
   }
   if (std::abs(s) > 0.01 && (sigma > 0 ? std::abs(s) > 3 * sigma : true))

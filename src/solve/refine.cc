@@ -219,21 +219,33 @@ void WarnMisfits(const RefineOptions& options, bool scale_estimated,
         (g.name == "corner" || g.name == "dot" || g.name == "arm-pose"))
       continue;
     if (!(g.variance_factor > 0) || !(g.chi2 > 0)) continue;
-    const double dof =
-        g.chi2 / g.variance_factor;  // the group's share of the dof
-    const double p = ChiSquareUpperTail(g.chi2, dof);
-    if (!(g.variance_factor > options.misfit_ratio &&
-          p < options.misfit_p_value))
+    // The group's share of the dof; residuals already flagged as outliers
+    // (named in the file's outliers) are left out of the test.
+    double dof = g.chi2 / g.variance_factor;
+    double chi2 = g.chi2;
+    int flagged = 0;
+    for (const auto& o : result->outliers) {
+      if (o.group != g.name) continue;
+      chi2 -= o.normalized_residual * o.normalized_residual;
+      dof -= g.name == "touch" ? 3 : 2;
+      ++flagged;
+    }
+    if (!(dof >= 1) || !(chi2 > 0)) continue;
+    const double ratio = chi2 / dof;
+    const double p = ChiSquareUpperTail(chi2, dof);
+    if (!(ratio > options.misfit_ratio && p < options.misfit_p_value))
       continue;
     const bool prior = g.name == "depth-nuisance" || g.name == "board" ||
                        g.name == "arm-pose" || g.name == "depth-scale";
     std::ostringstream os;
-    os.precision(2);
     os << "unmodelled misfit: " << g.name << " residuals " << std::fixed
-       << std::setprecision(1) << g.variance_factor << "x their "
-       << (prior ? "prior" : "noise model") << " (chi^2/dof "
-       << g.variance_factor << " on " << std::setprecision(0) << dof
-       << " dof, p " << std::scientific << std::setprecision(1) << p
+       << std::setprecision(1) << ratio << "x their "
+       << (prior ? "prior" : "noise model") << " (chi^2/dof " << ratio
+       << " on " << std::setprecision(0) << dof << " dof";
+    if (flagged > 0)
+      os << " without the " << flagged << " flagged outlier"
+         << (flagged > 1 ? "s" : "");
+    os << ", p " << std::scientific << std::setprecision(1) << p
        << "): " << MisfitCause(g.name, scale_estimated);
     warnings.push_back(os.str());
   }
