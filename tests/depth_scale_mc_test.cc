@@ -22,6 +22,7 @@ struct Figures {
   double camera_rms_mm = 0;  // camera<->PSM1 point transfer over the workspace
   double mean_nees = 0;      // over the transforms
   std::map<std::string, double> nees;
+  int warned = 0;  // trials with an "unmodelled misfit" warning
 };
 
 // Post-processing of the simulator's views: every view's depth field
@@ -65,6 +66,11 @@ Figures RunTrials(bool static_field, double scale, const RefineOptions& options,
                            T1b, workspace)
             .rms,
         2);
+    for (const auto& w : refined.warnings)
+      if (w.rfind("unmodelled misfit", 0) == 0) {
+        ++f.warned;
+        break;
+      }
     for (const auto& t : refined.transforms) {
       const TransformEstimate* tt = truth.truth.Find(t.parent, t.child);
       if (tt && t.covariance)
@@ -81,7 +87,7 @@ void Print(const char* label, const Figures& f) {
   std::printf("%-44s camera<->PSM1 %.3f mm RMS, mean NEES %.2f (", label,
               f.camera_rms_mm, f.mean_nees);
   for (const auto& [name, n] : f.nees) std::printf(" %s %.2f", name.c_str(), n);
-  std::printf(" )\n");
+  std::printf(" ), misfit warned in %d trials\n", f.warned);
 }
 
 constexpr int kTrials = 200;
@@ -92,8 +98,10 @@ TEST(DepthScaleMonteCarlo, ScaleBiasUpTo3PercentHonestAndNearBiasFree) {
   without.estimate_depth_scale = false;
   const Figures free = RunTrials(false, 0.0, with, 1600, kTrials);
   Print("scale 0 %, estimated (seed 1600)", free);
+  EXPECT_LE(free.warned, kTrials / 50) << "false misfit warnings";
   const Figures today_free = RunTrials(false, 0.0, without, 1600, kTrials);
   Print("scale 0 %, not estimated (seed 1600)", today_free);
+  EXPECT_LE(today_free.warned, kTrials / 50) << "false misfit warnings";
   for (double scale : {0.015, 0.03}) {
     const Figures f = RunTrials(false, scale, with, 1600, kTrials);
     char label[64];
@@ -103,6 +111,7 @@ TEST(DepthScaleMonteCarlo, ScaleBiasUpTo3PercentHonestAndNearBiasFree) {
     EXPECT_LE(f.camera_rms_mm, 1.2 * free.camera_rms_mm) << scale;
     EXPECT_GE(f.mean_nees, 4.5) << scale;
     EXPECT_LE(f.mean_nees, 7.5) << scale;
+    EXPECT_LE(f.warned, kTrials / 50) << "false misfit warnings at " << scale;
     const Figures g = RunTrials(false, scale, without, 1600, kTrials);
     std::snprintf(label, sizeof(label),
                   "scale %.1f %%, not estimated (seed 1600)", scale * 100);
@@ -116,7 +125,7 @@ TEST(DepthScaleMonteCarlo, ScaleBiasUpTo3PercentHonestAndNearBiasFree) {
 // per frame: the default split of the nuisance prior (depth_static_fraction)
 // keeps both honest; the other splits are printed for docs/accuracy.md.
 TEST(DepthScaleMonteCarlo, StaticAndPerViewDepthFieldHonest) {
-  for (double fraction : {0.0, 0.5, 0.75, 1.0}) {
+  for (double fraction : {0.0, 0.75, 1.0}) {
     RefineOptions options;
     options.depth_static_fraction = fraction;
     for (bool static_field : {false, true}) {
@@ -129,6 +138,7 @@ TEST(DepthScaleMonteCarlo, StaticAndPerViewDepthFieldHonest) {
       if (fraction != RefineOptions().depth_static_fraction) continue;
       EXPECT_GE(f.mean_nees, 4.5) << label;
       EXPECT_LE(f.mean_nees, 7.5) << label;
+      EXPECT_LE(f.warned, kTrials / 50) << label;
       for (const auto& [name, nees] : f.nees) {
         EXPECT_GE(nees, 4.5) << label << " " << name;
         EXPECT_LE(nees, 7.5) << label << " " << name;

@@ -208,10 +208,32 @@ std::string MisfitCause(const std::string& group, bool scale_estimated) {
 // group away (issue 16: 0.99 overall with depth-nuisance at 4.4). Groups
 // whose sigma was estimated from these residuals (pixel and arm-pose under
 // variance-component estimation) fit by construction and are skipped.
-void WarnMisfits(const RefineOptions& options, bool scale_estimated,
-                 Calibration* result) {
+// The depth nuisance is tested per view, on its total (static plus own
+// part) against the whole prior: the split between the parts
+// (depth_static_fraction) is a modelling choice whose misfit on a field
+// drawn per frame does not bias the result (tests/depth_scale_mc_test.cc),
+// while a depth map that disagrees with the marker raises every view's
+// total.
+void WarnMisfits(const Observations& obs, const RefineOptions& options,
+                 bool scale_estimated, Calibration* result) {
   if (options.max_iterations == 0 || result->status != SolveStatus::kConverged)
     return;
+  double nuisance_chi2 = 0;
+  int nuisance_dof = 0;
+  bool has_nuisance = false;
+  for (const auto& g : result->residuals)
+    has_nuisance |= g.name == "depth-nuisance";
+  if (has_nuisance && options.depth_offset_prior > 0 &&
+      options.depth_tilt_prior > 0) {
+    const ResidualSet set =
+        EvaluateResiduals(obs, *result, ResidualModel(obs, *result, options));
+    for (const auto& d : set.depth) {
+      nuisance_chi2 += std::pow(d.nuisance[0] / options.depth_offset_prior, 2) +
+                       std::pow(d.nuisance[1] / options.depth_tilt_prior, 2) +
+                       std::pow(d.nuisance[2] / options.depth_tilt_prior, 2);
+      nuisance_dof += 3;
+    }
+  }
   const bool estimated = result->noise && result->noise->estimated;
   std::vector<std::string> warnings;
   for (const auto& g : result->residuals) {
@@ -223,6 +245,11 @@ void WarnMisfits(const RefineOptions& options, bool scale_estimated,
     // (named in the file's outliers) are left out of the test.
     double dof = g.chi2 / g.variance_factor;
     double chi2 = g.chi2;
+    if (g.name == "depth-nuisance") {
+      if (nuisance_dof == 0) continue;
+      dof = nuisance_dof;
+      chi2 = nuisance_chi2;
+    }
     int flagged = 0;
     for (const auto& o : result->outliers) {
       if (o.group != g.name) continue;
@@ -233,15 +260,14 @@ void WarnMisfits(const RefineOptions& options, bool scale_estimated,
     if (!(dof >= 1) || !(chi2 > 0)) continue;
     const double ratio = chi2 / dof;
     const double p = ChiSquareUpperTail(chi2, dof);
-    if (!(ratio > options.misfit_ratio && p < options.misfit_p_value))
-      continue;
+    if (!(ratio > options.misfit_ratio && p < options.misfit_p_value)) continue;
     const bool prior = g.name == "depth-nuisance" || g.name == "board" ||
                        g.name == "arm-pose" || g.name == "depth-scale";
     std::ostringstream os;
     os << "unmodelled misfit: " << g.name << " residuals " << std::fixed
        << std::setprecision(1) << ratio << "x their "
-       << (prior ? "prior" : "noise model") << " (chi^2/dof " << ratio
-       << " on " << std::setprecision(0) << dof << " dof";
+       << (prior ? "prior" : "noise model") << " (chi^2/dof " << ratio << " on "
+       << std::setprecision(0) << dof << " dof";
     if (flagged > 0)
       os << " without the " << flagged << " flagged outlier"
          << (flagged > 1 ? "s" : "");
@@ -309,7 +335,7 @@ Calibration Refine(const Observations& obs, const Calibration& seed,
       !(options.arm_pose_sigma_t > 0 && options.arm_pose_sigma_r > 0) ||
       NumViewsWithArmPose(obs) < options.min_views_for_noise_estimation) {
     Calibration result = RefineOnce(obs, seed, options);
-    WarnMisfits(options, result.depth_scale.has_value(), &result);
+    WarnMisfits(obs, options, result.depth_scale.has_value(), &result);
     WarnUnestimatedDepthScale(obs, options, &result);
     if (result.noise) WarnImplausibleChain(obs, *result.noise, &result);
     return result;
@@ -387,7 +413,7 @@ Calibration Refine(const Observations& obs, const Calibration& seed,
           " (redundancy " + Fixed(noise.redundancy_arm_pose_t, 1) + " and " +
           Fixed(noise.redundancy_arm_pose_r, 1) +
           "; covariances include the uncertainty of these estimates)");
-  WarnMisfits(options, result.depth_scale.has_value(), &result);
+  WarnMisfits(obs, options, result.depth_scale.has_value(), &result);
   WarnUnestimatedDepthScale(obs, options, &result);
   WarnImplausibleChain(obs, noise, &result);
   result.solver_seconds =
