@@ -193,13 +193,24 @@ TEST(RefineMonteCarlo, PaperSetupEfficientAndHonest) {
   RefineOptions options;
   options.depth_nuisance = false;
   options.depth_effective_points = 0;
+  // Nor a depth scale error: the closed form's assumption holds, and the
+  // scale estimated (it costs the camera the depth's range information) is
+  // tested in depth_scale_mc_test.cc.
+  options.estimate_depth_scale = false;
   ExpectEfficientAndHonest(scenario, options, 2024);
 }
 
 TEST(RefineMonteCarlo, PaperSetupWithCorrelatedDepthFieldHonest) {
   Scenario scenario = BuiltinScenario("paper-fixed-camera");
   scenario.correlated_depth = true;
-  ExpectEfficientAndHonest(scenario, RefineOptions(), 2025);  // the defaults
+  // The defaults, but the model of this world: no depth scale error, and a
+  // field drawn independently per view (the defaults' split into a static
+  // and a per-view part is conservative here; both worlds with the defaults
+  // are in depth_scale_mc_test.cc).
+  RefineOptions options;
+  options.estimate_depth_scale = false;
+  options.depth_static_fraction = 0;
+  ExpectEfficientAndHonest(scenario, options, 2025);
 }
 
 TEST(RefineMonteCarlo, OneMisTouchIsDownWeightedAndFlagged) {

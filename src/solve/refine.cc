@@ -6,6 +6,7 @@
 #include <algorithm>
 #include <chrono>
 #include <cmath>
+#include <iomanip>
 #include <map>
 #include <sstream>
 
@@ -13,6 +14,7 @@
 #include "src/core/text_util.h"
 #include "touchcal/errors.h"
 #include "touchcal/input_checks.h"
+#include "touchcal/residuals.h"
 #include "touchcal/rig.h"
 
 namespace touchcal {
@@ -39,6 +41,7 @@ void ScaleCovarianceIfInconsistent(const CalibrationProblem& problem,
     if (t.covariance) *t.covariance *= f;
   for (auto& t : result->relative_transforms)
     if (t.covariance) *t.covariance *= f;
+  if (result->depth_scale) result->depth_scale->sigma *= std::sqrt(f);
   std::ostringstream os;
   os.precision(3);
   os << "residuals are " << std::sqrt(f)
@@ -155,6 +158,161 @@ void WarnImplausibleChain(const Observations& obs, const NoiseModel& noise,
                                 Fixed(scale * 1e3, 0) + " mm; " + likely);
 }
 
+// Upper tail P(chi2_dof > x) by the Wilson-Hilferty cube-root normal
+// approximation (within a few per cent of the exact tail down to 1e-6 for
+// dof >= 3, which is all a warning threshold needs).
+double ChiSquareUpperTail(double x, double dof) {
+  if (!(dof > 0) || !(x > 0)) return 1.0;
+  const double v = 2.0 / (9.0 * dof);
+  const double z = (std::cbrt(x / dof) - (1.0 - v)) / std::sqrt(v);
+  return 0.5 * std::erfc(z / std::sqrt(2.0));
+}
+
+// What a group's misfit most likely means, for the warning.
+std::string MisfitCause(const std::string& group, bool scale_estimated) {
+  if (group == "depth-nuisance")
+    return scale_estimated
+               ? "the depth map disagrees with the marker beyond the "
+                 "offset/tilt prior; the depth field is larger than "
+                 "depth_offset_prior/depth_tilt_prior or changes between "
+                 "frames more than depth_static_fraction allows, or the depth "
+                 "is misregistered against the colour image"
+               : "the depth map disagrees with the marker; a depth scale "
+                 "error is likely (refine with the depth scale estimated)";
+  if (group == "depth-scale")
+    return "the depth scale is far outside its prior (depth_scale_prior); "
+           "check the depth units (camera.depth.scale)";
+  if (group == "depth")
+    return "the depth points scatter about the board plane more than the "
+           "stereo noise model; the board is not flat, or the depth is "
+           "noisier than declared";
+  if (group == "board")
+    return "the dots are off their nominal positions by more than "
+           "board.tolerance, or another unmodelled error (depth scale, "
+           "camera model) pulls them";
+  if (group == "touch")
+    return "the touches scatter more than touch_sigma; check the arm's "
+           "kinematics and the touching procedure";
+  if (group == "corner" || group == "dot")
+    return "the image points disagree with the camera model more than "
+           "corner_sigma_px; check the intrinsics and distortion, or the "
+           "detection";
+  if (group == "arm-pose")
+    return "the recorded tip poses are worse than "
+           "arm_pose_sigma_t/arm_pose_sigma_r";
+  return "a part of the data that the model does not explain";
+}
+
+// A named warning for each residual group whose chi^2 is far above its
+// share of the dof: the overall chi^2/dof averages a misfit of a small
+// group away (issue 16: 0.99 overall with depth-nuisance at 4.4). Groups
+// whose sigma was estimated from these residuals (pixel and arm-pose under
+// variance-component estimation) fit by construction and are skipped.
+// The depth nuisance is tested per view, on its total (static plus own
+// part) against the whole prior: the split between the parts
+// (depth_static_fraction) is a modelling choice whose misfit on a field
+// drawn per frame does not bias the result (tests/depth_scale_mc_test.cc),
+// while a depth map that disagrees with the marker raises every view's
+// total.
+void WarnMisfits(const Observations& obs, const RefineOptions& options,
+                 bool scale_estimated, Calibration* result) {
+  if (options.max_iterations == 0 || result->status != SolveStatus::kConverged)
+    return;
+  double nuisance_chi2 = 0;
+  int nuisance_dof = 0;
+  bool has_nuisance = false;
+  for (const auto& g : result->residuals)
+    has_nuisance |= g.name == "depth-nuisance";
+  if (has_nuisance && options.depth_offset_prior > 0 &&
+      options.depth_tilt_prior > 0) {
+    const ResidualSet set =
+        EvaluateResiduals(obs, *result, ResidualModel(obs, *result, options));
+    for (const auto& d : set.depth) {
+      nuisance_chi2 += std::pow(d.nuisance[0] / options.depth_offset_prior, 2) +
+                       std::pow(d.nuisance[1] / options.depth_tilt_prior, 2) +
+                       std::pow(d.nuisance[2] / options.depth_tilt_prior, 2);
+      nuisance_dof += 3;
+    }
+  }
+  const bool estimated = result->noise && result->noise->estimated;
+  std::vector<std::string> warnings;
+  for (const auto& g : result->residuals) {
+    if (estimated &&
+        (g.name == "corner" || g.name == "dot" || g.name == "arm-pose"))
+      continue;
+    if (!(g.variance_factor > 0) || !(g.chi2 > 0)) continue;
+    // The group's share of the dof; residuals already flagged as outliers
+    // (named in the file's outliers) are left out of the test.
+    double dof = g.chi2 / g.variance_factor;
+    double chi2 = g.chi2;
+    if (g.name == "depth-nuisance") {
+      if (nuisance_dof == 0) continue;
+      dof = nuisance_dof;
+      chi2 = nuisance_chi2;
+    }
+    int flagged = 0;
+    for (const auto& o : result->outliers) {
+      if (o.group != g.name) continue;
+      chi2 -= o.normalized_residual * o.normalized_residual;
+      dof -= g.name == "touch" ? 3 : 2;
+      ++flagged;
+    }
+    if (!(dof >= 1) || !(chi2 > 0)) continue;
+    const double ratio = chi2 / dof;
+    const double p = ChiSquareUpperTail(chi2, dof);
+    if (!(ratio > options.misfit_ratio && p < options.misfit_p_value)) continue;
+    const bool prior = g.name == "depth-nuisance" || g.name == "board" ||
+                       g.name == "arm-pose" || g.name == "depth-scale";
+    std::ostringstream os;
+    os << "unmodelled misfit: " << g.name << " residuals " << std::fixed
+       << std::setprecision(1) << ratio << "x their "
+       << (prior ? "prior" : "noise model") << " (chi^2/dof " << ratio << " on "
+       << std::setprecision(0) << dof << " dof";
+    if (flagged > 0)
+      os << " without the " << flagged << " flagged outlier"
+         << (flagged > 1 ? "s" : "");
+    os << ", p " << std::scientific << std::setprecision(1) << p
+       << "): " << MisfitCause(g.name, scale_estimated);
+    warnings.push_back(os.str());
+  }
+  result->warnings.insert(result->warnings.begin(), warnings.begin(),
+                          warnings.end());
+}
+
+// With the depth scale held at 0, the group tests above see its misfit
+// spread thinly over corners, depth and nuisance priors (a fixed camera's
+// 1.5 % scale error moves the camera along the ray and raises no group far
+// enough). A targeted test: the same problem with the scale free, from this
+// result and under its noise model; when that s is significant (Wald test,
+// |s| above 3.29 sigma, p < 1e-3 two-sided, and above 0.5 %) the warning
+// names it.
+void WarnUnestimatedDepthScale(const Observations& obs,
+                               const RefineOptions& options,
+                               Calibration* result) {
+  if (options.estimate_depth_scale || !options.use_depth ||
+      options.max_iterations == 0 ||
+      result->status != SolveStatus::kConverged || !obs.camera)
+    return;
+  RefineOptions probe = ResidualModel(obs, *result, options);
+  probe.estimate_depth_scale = true;
+  probe.compute_covariance = true;
+  probe.scale_covariance_by_variance_factor = false;
+  const Calibration with = RefineOnce(obs, *result, probe);
+  if (!with.depth_scale || !(with.depth_scale->sigma > 0)) return;
+  const double s = with.depth_scale->value, sigma = with.depth_scale->sigma;
+  if (!(std::abs(s) > 3.29 * sigma && std::abs(s) > 0.005)) return;
+  std::ostringstream os;
+  os << "unmodelled misfit: depth scale: the depth reads " << std::fixed
+     << std::setprecision(1) << std::abs(s) * 100 << " % "
+     << (s > 0 ? "long" : "short") << " against the marker ("
+     << std::abs(s) / sigma
+     << " sigma), and this refinement held the scale at 0: a depth "
+     << "scale error is likely; refine with the depth scale estimated "
+        "(estimate_depth_scale) "
+     << "or run Intel's on-chip calibration";
+  result->warnings.insert(result->warnings.begin(), os.str());
+}
+
 }  // namespace
 
 // With a camera or board on an arm, the recorded tip poses carry an error of
@@ -177,6 +335,8 @@ Calibration Refine(const Observations& obs, const Calibration& seed,
       !(options.arm_pose_sigma_t > 0 && options.arm_pose_sigma_r > 0) ||
       NumViewsWithArmPose(obs) < options.min_views_for_noise_estimation) {
     Calibration result = RefineOnce(obs, seed, options);
+    WarnMisfits(obs, options, result.depth_scale.has_value(), &result);
+    WarnUnestimatedDepthScale(obs, options, &result);
     if (result.noise) WarnImplausibleChain(obs, *result.noise, &result);
     return result;
   }
@@ -253,6 +413,8 @@ Calibration Refine(const Observations& obs, const Calibration& seed,
           " (redundancy " + Fixed(noise.redundancy_arm_pose_t, 1) + " and " +
           Fixed(noise.redundancy_arm_pose_r, 1) +
           "; covariances include the uncertainty of these estimates)");
+  WarnMisfits(obs, options, result.depth_scale.has_value(), &result);
+  WarnUnestimatedDepthScale(obs, options, &result);
   WarnImplausibleChain(obs, noise, &result);
   result.solver_seconds =
       std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
