@@ -14,6 +14,12 @@ option(TOUCHCAL_BUILD_BENCHMARKS "Build the Google Benchmark targets" OFF)
 option(TOUCHCAL_SANITIZE "Build with AddressSanitizer and UBSan" OFF)
 
 option(TOUCHCAL_FUZZ "Build the libFuzzer targets in fuzz/ (clang)" OFF)
+# The sanitizer suite (scripts/test-sanitized) runs only the test
+# executables not labelled slow, each as one process: it builds without the
+# slow ones and without gtest test discovery (which runs every executable at
+# build time, slow under ASan).
+option(TOUCHCAL_SLOW_TEST_TARGETS "Build the test executables labelled slow" ON)
+option(TOUCHCAL_DISCOVER_TESTS "Register each GoogleTest test with ctest" ON)
 
 if(TOUCHCAL_SANITIZE)
   # UB aborts the test (no recovery), so a sanitizer finding fails ctest.
@@ -166,6 +172,9 @@ if(TOUCHCAL_BUILD_TESTS)
   set(TOUCHCAL_FAST_TEST_BINARIES "")
   # touchcal_add_test(<name> <source>): one GoogleTest executable per file.
   function(touchcal_add_test name src)
+    if(NOT TOUCHCAL_SLOW_TEST_TARGETS AND name IN_LIST TOUCHCAL_SLOW_TESTS)
+      return()
+    endif()
     add_executable(${name} ${src})
     # Tests read and write images freely (cv::imread/imwrite).
     target_link_libraries(${name} PRIVATE touchcal::touchcal touchcal::touchcal_import touchcal::touchcal_tool opencv_imgcodecs Ceres::ceres yaml-cpp GTest::gmock GTest::gtest GTest::gtest_main)
@@ -179,7 +188,7 @@ if(TOUCHCAL_BUILD_TESTS)
     else()
       set(TOUCHCAL_FAST_TEST_BINARIES ${TOUCHCAL_FAST_TEST_BINARIES} ${name} PARENT_SCOPE)
     endif()
-    if(name IN_LIST TOUCHCAL_WHOLE_BINARY_TESTS)
+    if(name IN_LIST TOUCHCAL_WHOLE_BINARY_TESTS OR NOT TOUCHCAL_DISCOVER_TESTS)
       add_test(NAME ${name} COMMAND ${name})
       set_tests_properties(${name} PROPERTIES TIMEOUT 900 LABELS "${labels}")
     else()
@@ -198,10 +207,12 @@ if(TOUCHCAL_BUILD_TESTS)
   # The short kill -9 loop over the writing tools (scripts/kill-loop,
   # docs/robustness.md): 12 kills, about 40 s; label "slow" (ctest -LE slow
   # leaves it out).
-  add_test(NAME kill_loop_short
-           COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/scripts/kill-loop --kills 12
-                   --bin ${CMAKE_BINARY_DIR}/bin)
-  set_tests_properties(kill_loop_short PROPERTIES LABELS slow TIMEOUT 600)
+  if(TOUCHCAL_SLOW_TEST_TARGETS)
+    add_test(NAME kill_loop_short
+             COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/scripts/kill-loop --kills 12
+                     --bin ${CMAKE_BINARY_DIR}/bin)
+    set_tests_properties(kill_loop_short PROPERTIES LABELS slow TIMEOUT 600)
+  endif()
 endif()
 
 if(TOUCHCAL_BUILD_BENCHMARKS)
