@@ -25,38 +25,29 @@ struct Figures {
   int warned = 0;  // trials with an "unmodelled misfit" warning
 };
 
-// Post-processing of the simulator's views: every view's depth field
-// replaced by view 0's (a static field; the simulator draws one per view),
-// then the depth read (1 + scale) times long.
-void MakeWorld(const SimTruth& truth, bool static_field, double scale,
-               Observations* obs) {
-  const ColorIntrinsics& K = obs->camera->color;
-  for (size_t i = 0; i < obs->views.size(); ++i) {
-    for (auto& p : obs->views[i].depth_points) {
-      if (static_field && i > 0 && i < truth.depth_fields.size()) {
-        const double u = K.fx * p.x() / p.z() + K.cx,
-                     v = K.fy * p.y() / p.z() + K.cy;
-        const double dz = truth.depth_fields[0].Evaluate(K, u, v, p) -
-                          truth.depth_fields[i].Evaluate(K, u, v, p);
-        p *= (p.z() + dz) / p.z();
-      }
-      p *= 1 + scale;
-    }
-  }
-}
+// The simulated world: the depth read (1 + scale) times long, its
+// correlated field static (the same in every frame) or drawn per frame, and
+// the depth map shifted against colour by misregistration_px.
+struct World {
+  bool static_field = false;
+  double scale = 0;
+  Eigen::Vector2d misregistration_px = Eigen::Vector2d::Zero();
+};
 
-Figures RunTrials(bool static_field, double scale, const RefineOptions& options,
+Figures RunTrials(const World& world, const RefineOptions& options,
                   unsigned seed, int trials) {
   std::mt19937 rng(seed);
   Scenario scenario = BuiltinScenario("paper-fixed-camera");
   scenario.correlated_depth = true;
+  scenario.depth_error.is_static = world.static_field;
+  scenario.depth_scale_bias = world.scale;
+  scenario.depth_misregistration_px = world.misregistration_px;
   const auto workspace = WorkspacePoints();
   Figures f;
   double ms = 0;
   for (int i = 0; i < trials; ++i) {
     SimTruth truth;
     Observations obs = SimulateObservations(scenario, rng, &truth);
-    MakeWorld(truth, static_field, scale, &obs);
     const Calibration refined =
         Refine(obs, SolveSeedMethod(obs, "closed-form"), options);
     const Rigid3 Tc1 = RelativeTransform(truth.truth, "camera", "PSM1");
@@ -96,14 +87,14 @@ TEST(DepthScaleMonteCarlo, ScaleBiasUpTo3PercentHonestAndNearBiasFree) {
   const RefineOptions with;  // the defaults: scale estimated
   RefineOptions without;
   without.estimate_depth_scale = false;
-  const Figures free = RunTrials(false, 0.0, with, 1600, kTrials);
+  const Figures free = RunTrials(World{}, with, 1600, kTrials);
   Print("scale 0 %, estimated (seed 1600)", free);
   EXPECT_LE(free.warned, kTrials / 50) << "false misfit warnings";
-  const Figures today_free = RunTrials(false, 0.0, without, 1600, kTrials);
+  const Figures today_free = RunTrials(World{}, without, 1600, kTrials);
   Print("scale 0 %, not estimated (seed 1600)", today_free);
   EXPECT_LE(today_free.warned, kTrials / 50) << "false misfit warnings";
   for (double scale : {0.015, 0.03}) {
-    const Figures f = RunTrials(false, scale, with, 1600, kTrials);
+    const Figures f = RunTrials(World{false, scale}, with, 1600, kTrials);
     char label[64];
     std::snprintf(label, sizeof(label), "scale %.1f %%, estimated (seed 1600)",
                   scale * 100);
@@ -111,8 +102,10 @@ TEST(DepthScaleMonteCarlo, ScaleBiasUpTo3PercentHonestAndNearBiasFree) {
     EXPECT_LE(f.camera_rms_mm, 1.2 * free.camera_rms_mm) << scale;
     EXPECT_GE(f.mean_nees, 4.5) << scale;
     EXPECT_LE(f.mean_nees, 7.5) << scale;
+    EXPECT_GE(f.nees.at("board<-camera"), 4.5) << scale;
+    EXPECT_LE(f.nees.at("board<-camera"), 7.5) << scale;
     EXPECT_LE(f.warned, kTrials / 50) << "false misfit warnings at " << scale;
-    const Figures g = RunTrials(false, scale, without, 1600, kTrials);
+    const Figures g = RunTrials(World{false, scale}, without, 1600, kTrials);
     std::snprintf(label, sizeof(label),
                   "scale %.1f %%, not estimated (seed 1600)", scale * 100);
     Print(label, g);
@@ -129,7 +122,8 @@ TEST(DepthScaleMonteCarlo, StaticAndPerViewDepthFieldHonest) {
     RefineOptions options;
     options.depth_static_fraction = fraction;
     for (bool static_field : {false, true}) {
-      const Figures f = RunTrials(static_field, 0.015, options, 1700, kTrials);
+      const Figures f =
+          RunTrials(World{static_field, 0.015}, options, 1700, kTrials);
       char label[96];
       std::snprintf(label, sizeof(label),
                     "%s field, scale 1.5 %%, static fraction %.2f",
@@ -144,6 +138,32 @@ TEST(DepthScaleMonteCarlo, StaticAndPerViewDepthFieldHonest) {
         EXPECT_LE(nees, 7.5) << label << " " << name;
       }
     }
+  }
+}
+
+// Depth shifted against colour (the factory depth-to-colour extrinsics off
+// by a fraction of a pixel to a pixel or two) in the world of an
+// uncalibrated D435 (static field, depth 1.8 % short, as
+// datasets/d435-uncalibrated): not modelled, absorbed by the depth nuisance
+// and the scale. Up to 1 px the refined camera stays within 1.2x its
+// unshifted error and NEES stays honest; 2 px is printed.
+TEST(DepthScaleMonteCarlo, MisregistrationAbsorbedWithoutBias) {
+  const RefineOptions options;
+  const Figures none = RunTrials(World{true, -0.018}, options, 1800, kTrials);
+  Print("static field, scale -1.8 %, no shift", none);
+  for (const double shift : {0.5, 1.0, 2.0}) {
+    const Eigen::Vector2d d = Eigen::Vector2d(1, 1).normalized() * shift;
+    const Figures f = RunTrials(World{true, -0.018, d}, options, 1800, kTrials);
+    char label[96];
+    std::snprintf(label, sizeof(label),
+                  "static field, scale -1.8 %%, shift %.1f px", shift);
+    Print(label, f);
+    if (shift > 1.0) continue;
+    EXPECT_LE(f.camera_rms_mm, 1.2 * none.camera_rms_mm) << label;
+    EXPECT_GE(f.mean_nees, 4.5) << label;
+    EXPECT_LE(f.mean_nees, 7.5) << label;
+    EXPECT_GE(f.nees.at("board<-camera"), 4.5) << label;
+    EXPECT_LE(f.nees.at("board<-camera"), 7.5) << label;
   }
 }
 

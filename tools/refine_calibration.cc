@@ -55,6 +55,14 @@ DEFINE_double(arm_pose_sigma_deg, 2.0e-3 * 180 / M_PI,
 DEFINE_bool(estimate_noise, true,
             "camera or board on an arm: estimate the arm-pose and pixel "
             "sigmas from the residuals (variance components)");
+DEFINE_bool(estimate_depth_scale, true,
+            "estimate the depth scale error of the camera (an uncalibrated "
+            "RealSense reads up to +-2 % long or short); false holds it at 0");
+DEFINE_double(depth_scale_prior_percent, 3.0,
+              "1-sigma prior of the depth scale error, in percent");
+DEFINE_double(depth_static_fraction, 0.75,
+              "share of the depth field's prior that is the same in every "
+              "view of one camera pose (0: independent per view, 1: static)");
 DEFINE_bool(quiet, false, "no summary on stderr");
 DEFINE_string(exclude, "",
               "touches to leave out, ARM:DOT_ID (a dot id of the board) or "
@@ -151,6 +159,14 @@ int Run(int argc, char** argv) {
   options.refine.arm_pose_sigma_t = FLAGS_arm_pose_sigma_mm * 1e-3;
   options.refine.arm_pose_sigma_r = FLAGS_arm_pose_sigma_deg * M_PI / 180;
   options.refine.estimate_noise = FLAGS_estimate_noise;
+  if (!(FLAGS_depth_scale_prior_percent > 0) ||
+      !(FLAGS_depth_scale_prior_percent <= 50))
+    throw UsageError("--depth_scale_prior_percent must be in (0, 50]");
+  if (!(FLAGS_depth_static_fraction >= 0) || !(FLAGS_depth_static_fraction <= 1))
+    throw UsageError("--depth_static_fraction must be in [0, 1]");
+  options.refine.estimate_depth_scale = FLAGS_estimate_depth_scale;
+  options.refine.depth_scale_prior = FLAGS_depth_scale_prior_percent / 100;
+  options.refine.depth_static_fraction = FLAGS_depth_static_fraction;
   Observations obs = Observe(session, options.observe);
   if (!exclude.empty()) ExcludeTouches(&obs, exclude);
   Calibration calibration = CalibrateObservations(obs, options);

@@ -53,6 +53,9 @@ DEFINE_string(csv, "", "also write the summary as CSV to this file");
 DEFINE_string(raw, "", "also write every seed's errors as CSV to this file");
 DEFINE_int32(threads, 1, "seeds in parallel (results do not depend on it)");
 DEFINE_string(loss, "huber", "robust loss of the refinement");
+DEFINE_bool(estimate_depth_scale, true,
+            "refined estimates the depth scale error (false: held at 0, the "
+            "model before it was a parameter)");
 DEFINE_bool(quiet, false, "no progress line");
 
 namespace {
@@ -184,6 +187,7 @@ int Run(int argc, char** argv) {
   options.methods = SplitFlagList(FLAGS_methods);
   options.threads = FLAGS_threads;
   options.refine.loss = ParseLoss(FLAGS_loss, "--loss");
+  options.refine.estimate_depth_scale = FLAGS_estimate_depth_scale;
 
   // Resolve everything first, so that a bad scenario fails before the run.
   std::vector<std::vector<SweepPoint>> plans;
