@@ -291,12 +291,19 @@ TEST(ImportMessagesTest, AFifoOrAFolderGivenAsAnImageIsNamedAsSuch) {
   MakeIcFolder(in);
   fs::create_directories(in / "images" / "dir.png");
   WriteCalData(in, "images/dir.png", "poses/1.yaml");
-  ExpectInputError([&] { ReadRecording(IcOptions(in)); }, "dir.png", "",
-                   {"is a directory"});
+  ExpectInputError([&] { ReadRecording(IcOptions(in)); }, "cal_data.yaml",
+                   "data[1].image", {"dir.png", "is a directory"});
   ASSERT_EQ(::mkfifo((in / "images" / "fifo.png").c_str(), 0644), 0);
   WriteCalData(in, "images/fifo.png", "poses/1.yaml");
-  ExpectInputError([&] { ReadRecording(IcOptions(in)); }, "fifo.png", "",
-                   {"is a FIFO"});
+  ExpectInputError([&] { ReadRecording(IcOptions(in)); }, "cal_data.yaml",
+                   "data[1].image", {"fifo.png", "is a FIFO"});
+  // The same for an importer that finds its images itself (ViSP).
+  TempDir visp;
+  MakeVispFolder(visp.path(), 3);
+  fs::remove(visp.path() / "franka_image-2.png");
+  ASSERT_EQ(::mkfifo((visp.path() / "franka_image-2.png").c_str(), 0644), 0);
+  ExpectInputError([&] { ReadRecording(VispOptions(visp.path())); },
+                   "franka_image-2.png", "", {"is a FIFO"});
   // A missing image is named by the field that gave it.
   WriteCalData(in, "images/none.png", "poses/1.yaml");
   ExpectInputError([&] { ReadRecording(IcOptions(in)); }, "cal_data.yaml",

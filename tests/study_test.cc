@@ -65,6 +65,12 @@ TEST(Study, PaperSetupSummariesConsistentAndBoundPositive) {
   StudyOptions options;
   options.seeds = 40;
   options.first_seed = 100;
+  // The world of the closed form: depth read at its true scale. With the
+  // depth scale estimated (the default), refined spends the depth's range
+  // information on the scale and the closed form, which trusts the scale,
+  // is better on the camera here (0.79 vs 0.49 mm); tests/
+  // depth_scale_mc_test.cc checks the default in worlds with a scale error.
+  options.refine.estimate_depth_scale = false;
   const StudyResult r =
       RunStudy(BuiltinScenario("paper-fixed-camera"), options);
   ASSERT_EQ(r.rows.size(), 3u * 3u);

@@ -261,11 +261,17 @@ RecordingParts ReadIndustrialCalibrationParts(const ImportOptions& options) {
     }
     ImportedView v;
     v.image = dir / image;
-    if (!fs::is_regular_file(v.image, ec)) {
+    const std::string kind = yaml_io::NonRegularFileKind(v.image);
+    if (kind == "does not exist") {
       r.Fail(e["image"], Join(path, "image"),
              "image file '" + v.image.string() +
                  "' not found; add it or fix the path (relative to "
                  "cal_data.yaml)");
+    }
+    if (!kind.empty()) {
+      r.Fail(e["image"], Join(path, "image"),
+             "image '" + v.image.string() + "' " + kind +
+                 "; an image must be a regular image file");
     }
     v.T_arm_tip = ReadPoseFile(dir / pose, name + " " + path + ".pose");
     parts.views.push_back(v);
