@@ -175,6 +175,26 @@ Session SessionFromYaml(const std::string& yaml,
 // built in memory (e.g. by the simulator); throws InputError.
 void ValidateSession(const Session& session);
 
+// A board on its own (make-board, plans): the board block of a file with a
+// top-level `board:` map, and the file's top-level `name` ("" when absent).
+// Accepted files: a board file `{name: ..., board: {...}}` (no format), a
+// plan (format touchcal-plan/...: only name and board are read) or a whole
+// session.yaml (format touchcal-session/1: the whole session is checked,
+// images excepted). The board gets the same checks and messages as in a
+// session; errors name file_for_errors and the field.
+struct BoardBlock {
+  std::string name;
+  Board board;
+};
+BoardBlock BoardFromYaml(const std::string& yaml,
+                         const std::string& file_for_errors);
+// BoardFromYaml of a file's content (a missing or unreadable file is an
+// InputError naming it).
+BoardBlock LoadBoardBlock(const std::filesystem::path& file);
+// The `board:` block exactly as SessionToYaml writes it ("board:\n  marker:
+// ..."), to paste into a plan or a session.
+std::string BoardToYaml(const Board& board);
+
 // The cv::aruco::PREDEFINED_DICTIONARY_NAME of an OpenCV dictionary name
 // ("DICT_4X4_50", ..., "DICT_APRILTAG_36h11"), or -1 if unknown.
 int ArucoDictionaryId(const std::string& name);

@@ -156,6 +156,40 @@ class SessionParser {
     return s;
   }
 
+  // The board (and name) of a board file, a plan or a whole session.
+  BoardBlock ParseBoardFile(const std::string& text) {
+    const YAML::Node root = r_.Parse(text);
+    if (!root.IsDefined() || root.IsNull()) {
+      r_.Fail(root, "",
+              "the file is empty; expected a board file with a top-level "
+              "'board:' map (the board block of a session)");
+    }
+    r_.ExpectMap(root, "");
+    if (Reader::Has(root, "format")) {
+      const std::string format = r_.String(root["format"], "format");
+      if (format.rfind("touchcal-session/", 0) == 0) {
+        Session s = Parse(text);
+        return {s.name, s.board};
+      }
+      if (format.rfind("touchcal-plan/", 0) != 0) {
+        r_.Fail(root["format"], "format",
+                "'" + format +
+                    "': expected a board file (a top-level 'board:' map and "
+                    "no format), a plan (touchcal-plan/1) or a session "
+                    "(touchcal-session/1)");
+      }
+    }
+    BoardBlock block;
+    if (Reader::Has(root, "name")) {
+      block.name = r_.String(root["name"], "name");
+    }
+    block.board = ParseBoard(r_.Required(
+        root, "", "board",
+        "a map with marker, dots and optional top (the board block of a "
+        "session)"));
+    return block;
+  }
+
  private:
   // A sequence of at most max entries, checked before any is parsed.
   void AtMost(const YAML::Node& seq, const std::string& field, size_t max,
@@ -1018,13 +1052,12 @@ cv::Mat ReadImage(const Session& session, const std::string& rel,
       uintmax_t{16} * static_cast<uintmax_t>(k.width) * k.height + (1u << 20),
       limits::kMaxImageFileBytes);
   if (ec || size > max_size) {
-    throw InputError(file, field,
-                     "image file '" + rel + "' is " +
-                         (ec ? std::string("unreadable")
-                             : std::to_string(size) + " bytes") +
-                         ", far more than a PNG of " + std::to_string(k.width) +
-                         "x" + std::to_string(k.height) +
-                         " pixels can be; check the path");
+    throw InputError(
+        file, field,
+        "image file '" + rel + "' is " +
+            (ec ? std::string("unreadable") : std::to_string(size) + " bytes") +
+            ", far more than a PNG of " + std::to_string(k.width) + "x" +
+            std::to_string(k.height) + " pixels can be; check the path");
   }
   std::string bytes;
   {
@@ -1032,9 +1065,9 @@ cv::Mat ReadImage(const Session& session, const std::string& rel,
     std::ostringstream buffer;
     buffer << in.rdbuf();
     if (!in) {
-      throw InputError(file, field,
-                       "image file '" + rel +
-                           "' cannot be read; check its permissions");
+      throw InputError(
+          file, field,
+          "image file '" + rel + "' cannot be read; check its permissions");
     }
     bytes = buffer.str();
   }
@@ -1073,9 +1106,8 @@ cv::Mat ReadImage(const Session& session, const std::string& rel,
     throw InputError(file, field,
                      "image file '" + rel +
                          "' cannot be decoded (a damaged or truncated PNG" +
-                         (at == std::string::npos
-                              ? std::string(")")
-                              : "; " + why.substr(at + 1)) +
+                         (at == std::string::npos ? std::string(")")
+                                                  : "; " + why.substr(at + 1)) +
                          "; re-export the image");
   }
   if (image.cols != k.width || image.rows != k.height) {
@@ -1201,15 +1233,11 @@ void ValidateSession(const Session& session) {
                   SessionFile(session));
 }
 
-std::string SessionToYaml(const Session& s) {
+std::string BoardToYaml(const Board& b) {
   using yaml_io::FormatDouble;
-  using yaml_io::FormatQuaternion;
   using yaml_io::FormatString;
   using yaml_io::FormatVector3;
   std::ostringstream out;
-  out << "format: " << FormatString(s.format) << "\n";
-  out << "name: " << FormatString(s.name) << "\n";
-  const Board& b = s.board;
   out << "board:\n";
   const Target& t = b.target;
   if (t.IsMarker()) {
@@ -1250,6 +1278,37 @@ std::string SessionToYaml(const Session& s) {
   }
   out << "  tolerance: {in_plane: " << FormatDouble(b.tolerance.in_plane)
       << ", flatness: " << FormatDouble(b.tolerance.flatness) << "}\n";
+  return out.str();
+}
+
+BoardBlock BoardFromYaml(const std::string& yaml,
+                         const std::string& file_for_errors) {
+  SessionParser parser(file_for_errors, {}, /*check_files=*/false);
+  try {
+    return parser.ParseBoardFile(yaml);
+  } catch (const YAML::Exception& e) {
+    throw InputError(file_for_errors, "",
+                     std::string("unexpected YAML structure: ") + e.what());
+  }
+}
+
+BoardBlock LoadBoardBlock(const fs::path& file) {
+  const std::string text = yaml_io::ReadTextFile(
+      file,
+      "pass a board file (a top-level 'board:' map), a plan or a "
+      "session.yaml");
+  return BoardFromYaml(text, file.string());
+}
+
+std::string SessionToYaml(const Session& s) {
+  using yaml_io::FormatDouble;
+  using yaml_io::FormatQuaternion;
+  using yaml_io::FormatString;
+  using yaml_io::FormatVector3;
+  std::ostringstream out;
+  out << "format: " << FormatString(s.format) << "\n";
+  out << "name: " << FormatString(s.name) << "\n";
+  out << BoardToYaml(s.board);
   out << "arms:" << (s.arms.empty() ? " []" : "") << "\n";
   for (const Arm& a : s.arms) {
     out << "  - name: " << FormatString(a.name) << "\n";

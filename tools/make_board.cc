@@ -1,0 +1,108 @@
+// make-board: a printable board at 1:1 for the touchcal method (the ArUco
+// marker of a board block at the centre of its dots), as SVG or PDF, and the
+// matching board block to paste into a plan (docs/tools.md).
+//
+//   make-board --board BOARD.yaml --output board.svg|board.pdf [--force]
+//              [--name NAME] [--page fit|a4|letter] [--dot_diameter 0.003]
+//              [--board_block PATH]
+//
+// BOARD.yaml: a file with a top-level board: map (a board file or a plan)
+// or a whole session.yaml. The board block goes beside the output
+// (board.svg -> board.yaml) unless --board_block names it. Exit codes:
+// docs/tools.md (0 ok, 2 usage or refused output, 3 invalid input), via
+// RunToolMain.
+#include <gflags/gflags.h>
+
+#include <filesystem>
+#include <iostream>
+#include <stdexcept>
+
+#include "touchcal/board_print.h"
+#include "touchcal/errors.h"
+#include "touchcal/file_util.h"
+#include "touchcal/session.h"
+#include "touchcal/tool_main.h"
+
+DEFINE_string(board, "",
+              "a board file (top-level board: map, as in a session), a plan "
+              "or a session.yaml");
+DEFINE_string(output, "", "the drawing to write: FILE.svg or FILE.pdf");
+DEFINE_bool(force, false, "overwrite existing outputs");
+DEFINE_string(name, "",
+              "the title printed on the board (default: the file's name)");
+DEFINE_string(page, "fit",
+              "page size: fit (the board plus margins), a4 or letter");
+DEFINE_double(dot_diameter, 0.003, "diameter of the printed dots, m");
+DEFINE_string(board_block, "",
+              "where to write the board block (default: the output with "
+              ".yaml)");
+
+namespace {
+
+using namespace touchcal;
+namespace fs = std::filesystem;
+
+int Run(int argc, char** argv) {
+  ParseToolFlags(
+      "make-board --board BOARD.yaml --output board.svg|board.pdf "
+      "[--force] [--name NAME] [--page fit|a4|letter] [--dot_diameter M] "
+      "[--board_block PATH]",
+      &argc, &argv);
+  if (FLAGS_board.empty() || FLAGS_output.empty()) {
+    throw UsageError(
+        "--board and --output are required: make-board --board BOARD.yaml "
+        "--output board.svg|board.pdf");
+  }
+  const fs::path output = FLAGS_output;
+  const std::string ext = output.extension().string();
+  if (ext != ".svg" && ext != ".pdf") {
+    throw UsageError("--output: '" + FLAGS_output +
+                     "' must end in .svg or .pdf");
+  }
+  if (FLAGS_page != "fit" && FLAGS_page != "a4" && FLAGS_page != "letter") {
+    throw UsageError("--page: '" + FLAGS_page +
+                     "': expected fit, a4 or letter");
+  }
+  if (!(FLAGS_dot_diameter > 0) || FLAGS_dot_diameter > 0.05) {
+    throw UsageError(
+        "--dot_diameter: expected a diameter in metres in (0, 0.05], e.g. "
+        "0.003 for 3 mm");
+  }
+  const fs::path block_path = FLAGS_board_block.empty()
+                                  ? fs::path(output).replace_extension(".yaml")
+                                  : fs::path(FLAGS_board_block);
+  if (block_path.lexically_normal() == output.lexically_normal()) {
+    throw UsageError("--board_block is the --output itself");
+  }
+  // Refuse bad outputs before reading anything; never replace the input.
+  CheckToolOutput(output, {}, FLAGS_force, false, {FLAGS_board});
+  CheckToolOutput(block_path, {}, FLAGS_force, false, {FLAGS_board});
+  if (ext == ".pdf" && !HaveSvgConverter()) {
+    throw OutputError(
+        "cannot write a PDF: rsvg-convert is not installed (Debian package "
+        "librsvg2-bin, scripts/install-deps); write an .svg instead");
+  }
+
+  const BoardBlock block = LoadBoardBlock(FLAGS_board);
+  BoardPrintOptions options;
+  options.name = FLAGS_name.empty() ? block.name : FLAGS_name;
+  options.page = FLAGS_page;
+  options.dot_diameter = FLAGS_dot_diameter;
+  const BoardLayout layout = LayoutBoard(block.board, options, FLAGS_board);
+  const std::string svg = BoardToSvg(block.board, options, FLAGS_board);
+  const std::string drawing = ext == ".pdf" ? ConvertSvg(svg, "pdf") : svg;
+  const std::string yaml =
+      PrintedBoardBlock(block.board, options, output.filename().string());
+  WriteFilesAtomic({{output, drawing}, {block_path, yaml}}, FLAGS_force);
+  std::cerr << "make-board: wrote " << output.string() << " ("
+            << layout.page_width_mm << " x " << layout.page_height_mm
+            << " mm; print at 100 %, check the 100 mm scale bar) and "
+            << block_path.string() << "\n";
+  return kExitOk;
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  return touchcal::RunToolMain("make-board", [&] { return Run(argc, argv); });
+}
