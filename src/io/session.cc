@@ -1052,12 +1052,13 @@ cv::Mat ReadImage(const Session& session, const std::string& rel,
       uintmax_t{16} * static_cast<uintmax_t>(k.width) * k.height + (1u << 20),
       limits::kMaxImageFileBytes);
   if (ec || size > max_size) {
-    throw InputError(
-        file, field,
-        "image file '" + rel + "' is " +
-            (ec ? std::string("unreadable") : std::to_string(size) + " bytes") +
-            ", far more than a PNG of " + std::to_string(k.width) + "x" +
-            std::to_string(k.height) + " pixels can be; check the path");
+    throw InputError(file, field,
+                     "image file '" + rel + "' is " +
+                         (ec ? std::string("unreadable")
+                             : std::to_string(size) + " bytes") +
+                         ", far more than a PNG of " + std::to_string(k.width) +
+                         "x" + std::to_string(k.height) +
+                         " pixels can be; check the path");
   }
   std::string bytes;
   {
@@ -1065,9 +1066,9 @@ cv::Mat ReadImage(const Session& session, const std::string& rel,
     std::ostringstream buffer;
     buffer << in.rdbuf();
     if (!in) {
-      throw InputError(
-          file, field,
-          "image file '" + rel + "' cannot be read; check its permissions");
+      throw InputError(file, field,
+                       "image file '" + rel +
+                           "' cannot be read; check its permissions");
     }
     bytes = buffer.str();
   }
@@ -1106,8 +1107,9 @@ cv::Mat ReadImage(const Session& session, const std::string& rel,
     throw InputError(file, field,
                      "image file '" + rel +
                          "' cannot be decoded (a damaged or truncated PNG" +
-                         (at == std::string::npos ? std::string(")")
-                                                  : "; " + why.substr(at + 1)) +
+                         (at == std::string::npos
+                              ? std::string(")")
+                              : "; " + why.substr(at + 1)) +
                          "; re-export the image");
   }
   if (image.cols != k.width || image.rows != k.height) {
