@@ -58,8 +58,8 @@ Eigen::Vector2d PxToMm(double u, double v) {
 }
 
 struct Measured {
-  double max_corner_mm = 0;  // marker corners vs the layout
-  double max_dot_mm = 0;     // dots vs the layout
+  double max_corner_mm = 0;           // marker corners vs the layout
+  double max_dot_mm = 0;              // dots vs the layout
   double max_dot_from_marker_mm = 0;  // dots vs the detected marker centre
   double marker_side_error_mm = 0;
   double scale_bar_mm = 0;
@@ -94,8 +94,8 @@ Measured MeasurePrintout(const std::string& svg, const Board& board,
   std::array<Eigen::Vector2d, 4> found;
   for (int k = 0; k < 4; ++k) {
     found[k] = PxToMm(corners[0][k].x, corners[0][k].y);
-    m.max_corner_mm = std::max(
-        m.max_corner_mm, (found[k] - layout.OnPage(ideal[k])).norm());
+    m.max_corner_mm =
+        std::max(m.max_corner_mm, (found[k] - layout.OnPage(ideal[k])).norm());
   }
   for (int k = 0; k < 4; ++k) {
     const double side = (found[(k + 1) % 4] - found[k]).norm();
@@ -104,8 +104,8 @@ Measured MeasurePrintout(const std::string& svg, const Board& board,
   }
   // The detected marker centre and axes: board x along corner 0 -> 1, board
   // y along corner 3 -> 0 (page y points down).
-  const Eigen::Vector2d centre = 0.25 * (found[0] + found[1] + found[2] +
-                                         found[3]);
+  const Eigen::Vector2d centre =
+      0.25 * (found[0] + found[1] + found[2] + found[3]);
   const Eigen::Vector2d ex =
       (found[1] - found[0] + found[2] - found[3]).normalized();
   const Eigen::Vector2d ey =
@@ -152,8 +152,8 @@ Measured MeasurePrintout(const std::string& svg, const Board& board,
   const Eigen::Vector2d s = layout.scale_bar_start_mm;
   const int row = static_cast<int>(std::lround(s.y() * kPxPerMm - 0.5));
   const int from = static_cast<int>((s.x() - 3) * kPxPerMm);
-  const int to = static_cast<int>((s.x() + layout.scale_bar_length_mm + 3) *
-                                  kPxPerMm);
+  const int to =
+      static_cast<int>((s.x() + layout.scale_bar_length_mm + 3) * kPxPerMm);
   double ink = 0;
   for (int x = std::max(0, from); x < std::min(image.cols, to); ++x) {
     ink += (255.0 - image.at<uchar>(row, x)) / 255.0;
@@ -178,18 +178,19 @@ void ExpectWithinTolerance(const Measured& m) {
   EXPECT_NEAR(m.scale_bar_mm, 100.0, kToleranceMm);
 }
 
-#define SKIP_WITHOUT_RSVG()                                                 \
-  if (!HaveSvgConverter())                                                  \
-  GTEST_SKIP() << "rsvg-convert is not installed (Debian librsvg2-bin, "   \
+#define SKIP_WITHOUT_RSVG()                                              \
+  if (!HaveSvgConverter())                                               \
+  GTEST_SKIP() << "rsvg-convert is not installed (Debian librsvg2-bin, " \
                   "scripts/install-deps): the printout cannot be rendered"
 
 TEST(MakeBoardTest, PaperBoardPrintsAtScale) {
   SKIP_WITHOUT_RSVG();
   TempDir dir;
   const fs::path svg = dir.path() / "board.svg";
-  const RunResult r = RunTool(
-      "make-board", {"--board", PaperSession().string(), "--output", svg.string()},
-      dir.path());
+  const RunResult r =
+      RunTool("make-board",
+              {"--board", PaperSession().string(), "--output", svg.string()},
+              dir.path());
   ASSERT_EQ(r.code, 0) << r.err;
   // The whole session.yaml is accepted; its name is the title.
   const std::string text = ReadText(svg);
@@ -202,8 +203,8 @@ TEST(MakeBoardTest, PaperBoardPrintsAtScale) {
   BoardPrintOptions options;
   options.name = block.name;
   EXPECT_EQ(text, BoardToSvg(block.board, options, "x"));
-  const Measured m = MeasurePrintout(
-      text, block.board, LayoutBoard(block.board, options, "x"));
+  const Measured m = MeasurePrintout(text, block.board,
+                                     LayoutBoard(block.board, options, "x"));
   Report("paper board, 600 dpi", m);
   ExpectWithinTolerance(m);
 }
@@ -214,15 +215,16 @@ TEST(MakeBoardTest, AsymmetricBoardOnA4PrintsAtScale) {
   const fs::path input = dir.path() / "board.in.yaml";
   std::ofstream(input) << kAsymmetricBoard;
   const fs::path svg = dir.path() / "bench.svg";
-  const RunResult r = RunTool("make-board",
-                              {"--board", input.string(), "--output",
-                               svg.string(), "--page", "a4",
-                               "--dot_diameter", "0.004"},
-                              dir.path());
+  const RunResult r =
+      RunTool("make-board",
+              {"--board", input.string(), "--output", svg.string(), "--page",
+               "a4", "--dot_diameter", "0.004"},
+              dir.path());
   ASSERT_EQ(r.code, 0) << r.err;
   const std::string text = ReadText(svg);
-  EXPECT_NE(text.find("width=\"210mm\" height=\"297mm\" viewBox=\"0 0 210 297\""),
-            std::string::npos);
+  EXPECT_NE(
+      text.find("width=\"210mm\" height=\"297mm\" viewBox=\"0 0 210 297\""),
+      std::string::npos);
   // The name is escaped for XML.
   EXPECT_NE(text.find("lab-bench &amp; co &lt;2&gt;"), std::string::npos);
   const BoardBlock block = BoardFromYaml(kAsymmetricBoard, "x");
@@ -269,12 +271,11 @@ TEST(MakeBoardTest, WritesTheBoardBlockBesideTheDrawing) {
   EXPECT_EQ(BoardToYaml(back), BoardToYaml(in));
   // --board_block puts it elsewhere.
   const fs::path other = dir.path() / "plan-board.yaml";
-  const RunResult r2 =
-      RunTool("make-board",
-              {"--board", input.string(), "--output",
-               (dir.path() / "b2.svg").string(), "--board_block",
-               other.string()},
-              dir.path());
+  const RunResult r2 = RunTool(
+      "make-board",
+      {"--board", input.string(), "--output", (dir.path() / "b2.svg").string(),
+       "--board_block", other.string()},
+      dir.path());
   ASSERT_EQ(r2.code, 0) << r2.err;
   EXPECT_TRUE(fs::exists(other));
   EXPECT_FALSE(fs::exists(dir.path() / "b2.yaml"));
@@ -296,9 +297,10 @@ TEST(MakeBoardTest, WritesAPdf) {
   SKIP_WITHOUT_RSVG();
   TempDir dir;
   const fs::path pdf = dir.path() / "board.pdf";
-  const RunResult r = RunTool(
-      "make-board", {"--board", PaperSession().string(), "--output", pdf.string()},
-      dir.path());
+  const RunResult r =
+      RunTool("make-board",
+              {"--board", PaperSession().string(), "--output", pdf.string()},
+              dir.path());
   ASSERT_EQ(r.code, 0) << r.err;
   const std::string bytes = ReadText(pdf);
   EXPECT_EQ(bytes.rfind("%PDF-", 0), 0u);
@@ -310,11 +312,10 @@ TEST(MakeBoardTest, PdfWithoutRsvgConvertIsAClearError) {
   const char* old_path = std::getenv("PATH");
   const std::string saved = old_path ? old_path : "";
   ::setenv("PATH", dir.path().c_str(), 1);  // no rsvg-convert there
-  const RunResult r = RunTool(
-      "make-board",
-      {"--board", PaperSession().string(), "--output",
-       (dir.path() / "board.pdf").string()},
-      dir.path());
+  const RunResult r = RunTool("make-board",
+                              {"--board", PaperSession().string(), "--output",
+                               (dir.path() / "board.pdf").string()},
+                              dir.path());
   ::setenv("PATH", saved.c_str(), 1);
   EXPECT_EQ(r.code, 2) << r.err;
   EXPECT_NE(r.err.find("rsvg-convert is not installed"), std::string::npos)
@@ -365,7 +366,8 @@ TEST(MakeBoardTest, UnprintableBoardsAreInvalidInput) {
   const std::string marker =
       "board:\n  marker: {dictionary: DICT_4X4_50, id: 0, size: 0.03}\n";
   // On the marker's quiet zone (15 mm half side + 5 mm zone).
-  RunResult r = MakeBoard(dir, marker + "  dots: [{id: 0, xyz: [0.021, 0, 0]}]\n");
+  RunResult r =
+      MakeBoard(dir, marker + "  dots: [{id: 0, xyz: [0.021, 0, 0]}]\n");
   EXPECT_EQ(r.code, 3) << r.err;
   EXPECT_NE(r.err.find("board.dots[0].xyz"), std::string::npos) << r.err;
   EXPECT_NE(r.err.find("quiet zone"), std::string::npos) << r.err;
@@ -413,16 +415,17 @@ TEST(MakeBoardTest, RefusesToOverwriteWithoutForce) {
   EXPECT_EQ(r.code, 0) << r.err;
   EXPECT_NE(ReadText(out).find("<svg"), std::string::npos);
   // The input is never replaced, even with --force.
-  r = MakeBoard(dir, kAsymmetricBoard,
-                {"--force", "--board_block", (dir.path() / "in.yaml").string()});
+  r = MakeBoard(
+      dir, kAsymmetricBoard,
+      {"--force", "--board_block", (dir.path() / "in.yaml").string()});
   EXPECT_EQ(r.code, 2) << r.err;
   EXPECT_EQ(ReadText(dir.path() / "in.yaml"), kAsymmetricBoard);
 }
 
 TEST(MakeBoardTest, BadCommandLinesAreUsageErrors) {
   TempDir dir;
-  EXPECT_EQ(MakeBoard(dir, kAsymmetricBoard, {"--output",
-                                              (dir.path() / "x.png").string()})
+  EXPECT_EQ(MakeBoard(dir, kAsymmetricBoard,
+                      {"--output", (dir.path() / "x.png").string()})
                 .code,
             2);
   EXPECT_EQ(MakeBoard(dir, kAsymmetricBoard, {"--page", "a3"}).code, 2);
