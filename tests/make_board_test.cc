@@ -304,6 +304,18 @@ TEST(MakeBoardTest, WritesAPdf) {
   ASSERT_EQ(r.code, 0) << r.err;
   const std::string bytes = ReadText(pdf);
   EXPECT_EQ(bytes.rfind("%PDF-", 0), 0u);
+  // The page is the SVG's, 1:1: mm -> PostScript points (1/72 in).
+  const size_t at = bytes.find("/MediaBox");
+  ASSERT_NE(at, std::string::npos);
+  double x0 = -1, y0 = -1, w = 0, h = 0;
+  ASSERT_EQ(std::sscanf(bytes.c_str() + at, "/MediaBox [ %lf %lf %lf %lf", &x0,
+                        &y0, &w, &h),
+            4);
+  const BoardBlock block = LoadBoardBlock(PaperSession());
+  BoardPrintOptions options;
+  const BoardLayout layout = LayoutBoard(block.board, options, "x");
+  EXPECT_NEAR(w, layout.page_width_mm * 72 / 25.4, 0.01);
+  EXPECT_NEAR(h, layout.page_height_mm * 72 / 25.4, 0.01);
   EXPECT_TRUE(fs::exists(dir.path() / "board.yaml"));
 }
 
