@@ -36,8 +36,8 @@ constexpr double kArmFactor = 1.5;   // cross-hair half-length / diameter
 constexpr double kLabelGap = 1.5;    // mm, cross-hair end to label box
 constexpr double kScaleBar = 100.0;  // mm
 constexpr double kScaleBarHeight = 1.0;
-constexpr double kTickWidth = 0.3;  // mm
-constexpr double kCharWidth = 0.6;  // of the font size, a generous guess
+constexpr double kTickWidth = 0.3;   // mm
+constexpr double kCharWidth = 0.65;  // of the font size, a generous guess
 
 std::string Mm(double v) {
   char buf[64];
