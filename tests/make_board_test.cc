@@ -432,6 +432,15 @@ TEST(MakeBoardTest, RefusesToOverwriteWithoutForce) {
       {"--force", "--board_block", (dir.path() / "in.yaml").string()});
   EXPECT_EQ(r.code, 2) << r.err;
   EXPECT_EQ(ReadText(dir.path() / "in.yaml"), kAsymmetricBoard);
+  // Nor by the default board block beside the output (in.svg -> in.yaml).
+  r = RunTool("make-board",
+              {"--board", (dir.path() / "in.yaml").string(), "--output",
+               (dir.path() / "in.svg").string(), "--force"},
+              dir.path());
+  EXPECT_EQ(r.code, 2) << r.err;
+  EXPECT_NE(r.err.find("--board_block"), std::string::npos) << r.err;
+  EXPECT_EQ(ReadText(dir.path() / "in.yaml"), kAsymmetricBoard);
+  EXPECT_FALSE(fs::exists(dir.path() / "in.svg"));
 }
 
 TEST(MakeBoardTest, BadCommandLinesAreUsageErrors) {

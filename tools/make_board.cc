@@ -74,6 +74,14 @@ int Run(int argc, char** argv) {
   if (block_path.lexically_normal() == output.lexically_normal()) {
     throw UsageError("--board_block is the --output itself");
   }
+  std::error_code ec;
+  if (FLAGS_board_block.empty() && fs::weakly_canonical(block_path, ec) ==
+                                       fs::weakly_canonical(FLAGS_board, ec)) {
+    throw UsageError("the board block beside the output, '" +
+                     block_path.string() +
+                     "', is the input --board; name "
+                     "another with --board_block PATH");
+  }
   // Refuse bad outputs before reading anything; never replace the input.
   CheckToolOutput(output, {}, FLAGS_force, false, {FLAGS_board});
   CheckToolOutput(block_path, {}, FLAGS_force, false, {FLAGS_board});
