@@ -113,6 +113,40 @@ class SessionParser {
     return s;
   }
 
+  // The board (and name) of a board file, a plan or a whole session.
+  BoardBlock ParseBoardFile(const std::string& text) {
+    const YAML::Node root = r_.Parse(text);
+    if (!root.IsDefined() || root.IsNull()) {
+      r_.Fail(root, "",
+              "the file is empty; expected a board file with a top-level "
+              "'board:' map (the board block of a session)");
+    }
+    r_.ExpectMap(root, "");
+    if (Reader::Has(root, "format")) {
+      const std::string format = r_.String(root["format"], "format");
+      if (format.rfind("touchcal-session/", 0) == 0) {
+        Session s = Parse(text);
+        return {s.name, s.board};
+      }
+      if (format.rfind("touchcal-plan/", 0) != 0) {
+        r_.Fail(root["format"], "format",
+                "'" + format +
+                    "': expected a board file (a top-level 'board:' map and "
+                    "no format), a plan (touchcal-plan/1) or a session "
+                    "(touchcal-session/1)");
+      }
+    }
+    BoardBlock block;
+    if (Reader::Has(root, "name")) {
+      block.name = r_.String(root["name"], "name");
+    }
+    block.board = ParseBoard(r_.Required(
+        root, "", "board",
+        "a map with marker, dots and optional top (the board block of a "
+        "session)"));
+    return block;
+  }
+
  private:
   // A sequence of at most max entries, checked before any is parsed.
   void AtMost(const YAML::Node& seq, const std::string& field, size_t max,
@@ -917,6 +951,25 @@ Session SessionFromYaml(const std::string& yaml, const fs::path& dir,
 void ValidateSession(const Session& session) {
   SessionFromYaml(SessionToYaml(session), session.dir, /*check_files=*/false,
                   SessionFile(session));
+}
+
+BoardBlock BoardFromYaml(const std::string& yaml,
+                         const std::string& file_for_errors) {
+  SessionParser parser(file_for_errors, {}, /*check_files=*/false);
+  try {
+    return parser.ParseBoardFile(yaml);
+  } catch (const YAML::Exception& e) {
+    throw InputError(file_for_errors, "",
+                     std::string("unexpected YAML structure: ") + e.what());
+  }
+}
+
+BoardBlock LoadBoardBlock(const fs::path& file) {
+  const std::string text = yaml_io::ReadTextFile(
+      file,
+      "pass a board file (a top-level 'board:' map), a plan or a "
+      "session.yaml");
+  return BoardFromYaml(text, file.string());
 }
 
 }  // namespace touchcal

@@ -10,15 +10,11 @@ namespace touchcal {
 
 namespace fs = std::filesystem;
 
-std::string SessionToYaml(const Session& s) {
+std::string BoardToYaml(const Board& b) {
   using yaml_io::FormatDouble;
-  using yaml_io::FormatQuaternion;
   using yaml_io::FormatString;
   using yaml_io::FormatVector3;
   std::ostringstream out;
-  out << "format: " << FormatString(s.format) << "\n";
-  out << "name: " << FormatString(s.name) << "\n";
-  const Board& b = s.board;
   out << "board:\n";
   const Target& t = b.target;
   if (t.IsMarker()) {
@@ -59,6 +55,18 @@ std::string SessionToYaml(const Session& s) {
   }
   out << "  tolerance: {in_plane: " << FormatDouble(b.tolerance.in_plane)
       << ", flatness: " << FormatDouble(b.tolerance.flatness) << "}\n";
+  return out.str();
+}
+
+std::string SessionToYaml(const Session& s) {
+  using yaml_io::FormatDouble;
+  using yaml_io::FormatQuaternion;
+  using yaml_io::FormatString;
+  using yaml_io::FormatVector3;
+  std::ostringstream out;
+  out << "format: " << FormatString(s.format) << "\n";
+  out << "name: " << FormatString(s.name) << "\n";
+  out << BoardToYaml(s.board);
   out << "arms:" << (s.arms.empty() ? " []" : "") << "\n";
   for (const Arm& a : s.arms) {
     out << "  - name: " << FormatString(a.name) << "\n";
