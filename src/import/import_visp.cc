@@ -583,8 +583,12 @@ RecordingParts ReadVispParts(const ImportOptions& options) {
   Numbered images, poses;
   std::vector<fs::path> xmls, texts;
   std::vector<fs::path> entries;
+  // Everything but folders: a FIFO, device or dangling link named like an
+  // image or pose is then refused by name for what it is, not reported as
+  // missing.
   for (const auto& e : fs::directory_iterator(dir)) {
-    if (e.is_regular_file()) entries.push_back(e.path());
+    std::error_code kind_ec;
+    if (!e.is_directory(kind_ec)) entries.push_back(e.path());
   }
   std::sort(entries.begin(), entries.end());
   // A file of the folder that is a symbolic link out of it is refused
