@@ -12,9 +12,9 @@
 #include <set>
 #include <sstream>
 
-#include "src/core/text_util.h"
 #include "src/analysis/report_html.h"
 #include "src/analysis/report_internal.h"
+#include "src/core/text_util.h"
 #include "touchcal/compare.h"
 #include "touchcal/errors.h"
 #include "touchcal/input_checks.h"
@@ -30,11 +30,20 @@ std::string Esc(const std::string& s) {
   std::string out;
   for (char c : s) {
     switch (c) {
-      case '<': out += "&lt;"; break;
-      case '>': out += "&gt;"; break;
-      case '&': out += "&amp;"; break;
-      case '"': out += "&quot;"; break;
-      default: out += c;
+      case '<':
+        out += "&lt;";
+        break;
+      case '>':
+        out += "&gt;";
+        break;
+      case '&':
+        out += "&amp;";
+        break;
+      case '"':
+        out += "&quot;";
+        break;
+      default:
+        out += c;
     }
   }
   return out;
@@ -128,7 +137,8 @@ std::string AxisName(Eigen::Vector3d v, const std::string& parent) {
 
 }  // namespace
 
-// ---- Weak directions ---------------------------------------------------------
+// ---- Weak directions
+// ---------------------------------------------------------
 
 std::optional<Rigid3> FrameFromBoard(const Observations& obs,
                                      const Calibration& cal,
@@ -202,7 +212,8 @@ double WorkspaceSigma(const Observations& obs, const Calibration& cal,
                               WorkspacePoints());
 }
 
-// ---- Advice ------------------------------------------------------------------
+// ---- Advice
+// ------------------------------------------------------------------
 
 namespace {
 
@@ -233,7 +244,8 @@ SigmaSet EvaluateSigmas(const Observations& obs, const Calibration& cal,
   }
   // A solve that fell back to the seed carries the seed's covariance: not
   // an evaluation of these observations.
-  if (options.max_iterations > 0 && c.status != SolveStatus::kConverged) return set;
+  if (options.max_iterations > 0 && c.status != SolveStatus::kConverged)
+    return set;
   for (const auto& t : c.transforms)
     set.sigma.push_back({t.parent + "<-" + t.child, WorkspaceSigma(obs, c, t)});
   return set;
@@ -291,8 +303,8 @@ RefineOptions AdviceModel(const Observations& obs, const Calibration& cal,
     ro.estimate_noise = false;
     os << "Refine re-solved from this calibration, noise fixed at ";
     if (stated)
-      os << "the calibration's " << (cal.noise->estimated ? "estimate" : "declared model")
-         << ": ";
+      os << "the calibration's "
+         << (cal.noise->estimated ? "estimate" : "declared model") << ": ";
     else
       os << "the defaults (the file states no noise model): ";
     os << Fix(obs.camera->corner_sigma_px * ro.pixel_sigma_scale, 3)
@@ -376,13 +388,15 @@ std::vector<AdviceItem> AdviseObservations(const Observations& obs,
       const Rigid3 T_board_camera = *Rig::Of(obs).CameraPose(cal, *best);
       std::vector<std::pair<std::string, Rigid3>> poses;
       const std::string from = "view " + std::to_string(best->view_index);
-      poses.push_back({"record one more view (as " + from + ")", T_board_camera});
+      poses.push_back(
+          {"record one more view (as " + from + ")", T_board_camera});
       const bool on_arm = rig.mount == Mount::kCameraOnArm;
       if (on_arm) {
         for (int axis = 0; axis < 2; ++axis)
           for (double deg : {15.0, -15.0}) {
             const Rigid3 R = Rigid3::FromRotationVector(
-                Eigen::Vector3d::Unit(axis) * deg / kDeg, Eigen::Vector3d::Zero());
+                Eigen::Vector3d::Unit(axis) * deg / kDeg,
+                Eigen::Vector3d::Zero());
             char what[128];
             std::snprintf(what, sizeof(what),
                           "record one more view, tilted %+.0f deg about the "
@@ -525,7 +539,8 @@ DepthPatternTest TestDepthPattern(const DepthResiduals& d, double radius_px,
 
 namespace {
 
-std::string GroupVerdict(const ResidualGroup& g, const std::string& sigma_text) {
+std::string GroupVerdict(const ResidualGroup& g,
+                         const std::string& sigma_text) {
   char buf[512];
   const double f = g.variance_factor;
   if (f < 0.5) {
@@ -541,9 +556,10 @@ std::string GroupVerdict(const ResidualGroup& g, const std::string& sigma_text) 
                   "by about %.1fx unless outliers explain it.",
                   g.name.c_str(), sigma_text.c_str(), f, std::sqrt(f));
   } else {
-    std::snprintf(buf, sizeof(buf),
-                  "%s residuals match the declared noise%s (chi\u00b2/dof %.2f).",
-                  g.name.c_str(), sigma_text.c_str(), f);
+    std::snprintf(
+        buf, sizeof(buf),
+        "%s residuals match the declared noise%s (chi\u00b2/dof %.2f).",
+        g.name.c_str(), sigma_text.c_str(), f);
   }
   std::string s = buf;
   s[0] = static_cast<char>(std::toupper(s[0]));
@@ -613,8 +629,8 @@ UncertaintyReport BuildUncertaintyReport(const Session& session,
   UncertaintyReport rep;
   ReportAnalysis analysis;
   const auto ws = WorkspacePoints();
-  analysis.res =
-      EvaluateResiduals(obs, cal, ResidualModel(obs, cal, options.advice.refine));
+  analysis.res = EvaluateResiduals(
+      obs, cal, ResidualModel(obs, cal, options.advice.refine));
   const ResidualSet& res = analysis.res;
   bool& any_cov = analysis.any_cov;
   for (const auto& t : cal.transforms) any_cov |= t.covariance.has_value();
@@ -628,10 +644,11 @@ UncertaintyReport BuildUncertaintyReport(const Session& session,
   std::vector<ToolPair>& pairs = analysis.pairs;
   if (cal.reference == "board") {
     std::vector<std::string> tools = BoardTools(cal);
-    std::stable_sort(tools.begin(), tools.end(), [](const auto& x, const auto& y) {
-      const bool cx = x == "camera", cy = y == "camera";
-      return cx != cy ? cy : x < y;
-    });
+    std::stable_sort(tools.begin(), tools.end(),
+                     [](const auto& x, const auto& y) {
+                       const bool cx = x == "camera", cy = y == "camera";
+                       return cx != cy ? cy : x < y;
+                     });
     uint32_t seed = 7;
     for (size_t i = 0; i < tools.size(); ++i)
       for (size_t j = i + 1; j < tools.size(); ++j) {
@@ -663,10 +680,11 @@ UncertaintyReport BuildUncertaintyReport(const Session& session,
   for (const auto& p : pairs) {
     char buf[512];
     if (p.b == "camera")
-      std::snprintf(buf, sizeof(buf),
-                    "Points seen by the camera reach %s to %.2f mm (95%%: "
-                    "%.2f mm) within 50 mm of the board centre, 0-50 mm above it.",
-                    p.a.c_str(), p.transfer.rms * kMm, p.transfer.q95 * kMm);
+      std::snprintf(
+          buf, sizeof(buf),
+          "Points seen by the camera reach %s to %.2f mm (95%%: "
+          "%.2f mm) within 50 mm of the board centre, 0-50 mm above it.",
+          p.a.c_str(), p.transfer.rms * kMm, p.transfer.q95 * kMm);
     else
       std::snprintf(buf, sizeof(buf),
                     "%s\u2194%s points agree to %.2f mm (95%%: %.2f mm) within "
@@ -730,7 +748,8 @@ UncertaintyReport BuildUncertaintyReport(const Session& session,
                     Arrow(worst->parent, worst->child).c_str(),
                     std::sqrt(C.topLeftCorner<3, 3>().trace()) * kMm,
                     std::sqrt(C.bottomRightCorner<3, 3>().trace()) * kDeg,
-                    worst_sigma * kMm, weak.empty() ? "?" : weak[0].name.c_str());
+                    worst_sigma * kMm,
+                    weak.empty() ? "?" : weak[0].name.c_str());
       verdicts.push_back(buf);
     }
   }
@@ -738,10 +757,15 @@ UncertaintyReport BuildUncertaintyReport(const Session& session,
     rep.depth_patterns.push_back(TestDepthPattern(
         d, options.depth_pattern_radius_px, options.depth_pattern_z_limit));
   for (const auto& g : res.groups) {
-    if (g.name == "board" || g.name == "depth-nuisance" || g.count == 0) continue;
+    // Priors (board flatness, depth nuisance, depth scale) are not a sensor.
+    if (g.name == "board" || g.name == "depth-nuisance" ||
+        g.name == "depth-scale" || g.count == 0)
+      continue;
     std::string sigma_text;
     if (g.name == "corner" || g.name == "dot")
-      sigma_text = obs.camera ? " of " + Fix(obs.camera->corner_sigma_px, 2) + " px" : "";
+      sigma_text = obs.camera
+                       ? " of " + Fix(obs.camera->corner_sigma_px, 2) + " px"
+                       : "";
     if (g.name == "depth")
       verdicts.push_back(DepthVerdict(g, rep.depth_patterns));
     else
@@ -755,19 +779,21 @@ UncertaintyReport BuildUncertaintyReport(const Session& session,
   std::vector<Outlier>& outliers = analysis.outliers;
   for (const auto& t : res.touches)
     if (t.Whitened() > options.outlier_threshold_sigmas)
-      outliers.push_back({"touch",
-                          t.arm + (t.dot_id < 0 ? " top" : " dot " + std::to_string(t.dot_id)),
-                          t.Whitened(), t.error_in_arm.norm() * kMm, "mm"});
+      outliers.push_back(
+          {"touch",
+           t.arm + (t.dot_id < 0 ? " top" : " dot " + std::to_string(t.dot_id)),
+           t.Whitened(), t.error_in_arm.norm() * kMm, "mm"});
   for (const auto& p : res.pixels) {
     const double w = p.Error().norm() / p.sigma_px;
     if (w > options.outlier_threshold_sigmas)
       outliers.push_back({p.kind,
-                          "view " + std::to_string(p.view) + " " + p.kind + " " +
-                              std::to_string(p.index),
+                          "view " + std::to_string(p.view) + " " + p.kind +
+                              " " + std::to_string(p.index),
                           w, p.Error().norm(), "px"});
   }
-  std::sort(outliers.begin(), outliers.end(),
-            [](const Outlier& a, const Outlier& b) { return a.sigmas > b.sigmas; });
+  std::sort(
+      outliers.begin(), outliers.end(),
+      [](const Outlier& a, const Outlier& b) { return a.sigmas > b.sigmas; });
   if (outliers.empty()) {
     verdicts.push_back("No touch, corner or dot residual exceeds " +
                        Fix(options.outlier_threshold_sigmas, 0) + " sigma.");
@@ -804,7 +830,8 @@ UncertaintyReport BuildUncertaintyReport(const Session& session,
     int v = options.overlay_view;
     if (v < 0)
       for (size_t k = 0; k < obs.views.size(); ++k)
-        if (obs.views[k].marker_found && Rig::Of(obs).CameraPose(cal, obs.views[k])) {
+        if (obs.views[k].marker_found &&
+            Rig::Of(obs).CameraPose(cal, obs.views[k])) {
           v = static_cast<int>(k);
           break;
         }
