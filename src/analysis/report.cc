@@ -26,28 +26,7 @@ namespace touchcal {
 
 namespace report_internal {
 
-std::string Esc(const std::string& s) {
-  std::string out;
-  for (char c : s) {
-    switch (c) {
-      case '<':
-        out += "&lt;";
-        break;
-      case '>':
-        out += "&gt;";
-        break;
-      case '&':
-        out += "&amp;";
-        break;
-      case '"':
-        out += "&quot;";
-        break;
-      default:
-        out += c;
-    }
-  }
-  return out;
-}
+std::string Esc(const std::string& s) { return text::XmlEscape(s); }
 
 std::string Fix(double v, int decimals) {
   if (!std::isfinite(v)) return "n/a";

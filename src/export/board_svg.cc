@@ -17,6 +17,7 @@
 #include <stdexcept>
 #include <vector>
 
+#include "src/core/text_util.h"
 #include "touchcal/board_print.h"
 #include "touchcal/dictionaries.h"
 #include "touchcal/errors.h"
@@ -48,43 +49,6 @@ std::string Mm(double v) {
   while (!s.empty() && s.back() == '0') s.pop_back();
   if (!s.empty() && s.back() == '.') s.pop_back();
   return s == "-0" ? "0" : s;
-}
-
-std::string Short(double v) {
-  char buf[64];
-  std::snprintf(buf, sizeof(buf), "%.6g", v);
-  return buf;
-}
-
-std::string XmlEscape(const std::string& text) {
-  std::string out;
-  for (const char c : text) {
-    switch (c) {
-      case '&':
-        out += "&amp;";
-        break;
-      case '<':
-        out += "&lt;";
-        break;
-      case '>':
-        out += "&gt;";
-        break;
-      case '"':
-        out += "&quot;";
-        break;
-      case '\'':
-        out += "&apos;";
-        break;
-      default:
-        // Control characters are not allowed in XML 1.0 text.
-        if (static_cast<unsigned char>(c) < 0x20) {
-          out += ' ';
-        } else {
-          out += c;
-        }
-    }
-  }
-  return out;
 }
 
 double TextWidth(const std::string& text, double font) {
@@ -132,7 +96,7 @@ Page Compose(const Board& board, const BoardPrintOptions& options,
                          " target is printed with OpenCV's own board tools");
   }
   if (!(options.dot_diameter > 0) || options.dot_diameter > 0.05) {
-    throw std::invalid_argument("dot diameter " + Short(options.dot_diameter) +
+    throw std::invalid_argument("dot diameter " + text::Num(options.dot_diameter) +
                                 " m: expected a value in (0, 0.05] m");
   }
   double page_w = 0, page_h = 0;
@@ -179,27 +143,27 @@ Page Compose(const Board& board, const BoardPrintOptions& options,
     if (std::abs(dot.xyz.z()) > 1e-6) {
       throw InputError(file, DotsField(i),
                        "dot " + std::to_string(dot.id) +
-                           " has z = " + Short(dot.xyz.z()) +
+                           " has z = " + text::Num(dot.xyz.z()) +
                            " m; a printed board is flat: every dot needs "
                            "z = 0");
     }
     if (std::abs(c.x()) < quiet + arm && std::abs(c.y()) < quiet + arm) {
       throw InputError(
           file, DotsField(i),
-          "dot " + std::to_string(dot.id) + " at [" + Short(c.x()) + ", " +
-              Short(c.y()) +
+          "dot " + std::to_string(dot.id) + " at [" + text::Num(c.x()) + ", " +
+              text::Num(c.y()) +
               "] mm lies on the marker or its white quiet zone (within " +
-              Short(quiet) + " mm of the centre in x and y, plus " +
-              Short(arm) + " mm for the dot and its cross-hairs)");
+              text::Num(quiet) + " mm of the centre in x and y, plus " +
+              text::Num(arm) + " mm for the dot and its cross-hairs)");
     }
     for (size_t j = 0; j < i; ++j) {
       const double dist = (1000.0 * board.dots[j].xyz.head<2>() - c).norm();
       if (dist < d) {
         throw InputError(file, DotsField(i),
                          "dot " + std::to_string(dot.id) + " is " +
-                             Short(dist) + " mm from dot " +
+                             text::Num(dist) + " mm from dot " +
                              std::to_string(board.dots[j].id) + ": their " +
-                             Short(d) +
+                             text::Num(d) +
                              " mm discs overlap (use a smaller "
                              "--dot_diameter)");
       }
@@ -224,11 +188,11 @@ Page Compose(const Board& board, const BoardPrintOptions& options,
   // Texts.
   p.title = options.name.empty() ? "touchcal board" : options.name;
   p.info = board.marker.dictionary + " id " + std::to_string(board.marker.id) +
-           ", marker " + Short(size) + " mm, " +
-           std::to_string(board.dots.size()) + " dots of " + Short(d) + " mm";
+           ", marker " + text::Num(size) + " mm, " +
+           std::to_string(board.dots.size()) + " dots of " + text::Num(d) + " mm";
   p.notes = {
       "Print at 100 % / actual size (no \"fit to page\").",
-      "Check: the scale bar measures 100 mm, the marker " + Short(size) +
+      "Check: the scale bar measures 100 mm, the marker " + text::Num(size) +
           " mm.",
       "Board frame: origin at the marker centre, x right, y up, z out of "
       "the paper.",
@@ -236,9 +200,9 @@ Page Compose(const Board& board, const BoardPrintOptions& options,
   if (board.top) {
     p.notes.push_back(
         board.top->xyz
-            ? "Top point (not printed): [" + Short(1000 * board.top->xyz->x()) +
-                  ", " + Short(1000 * board.top->xyz->y()) + ", " +
-                  Short(1000 * board.top->xyz->z()) + "] mm."
+            ? "Top point (not printed): [" + text::Num(1000 * board.top->xyz->x()) +
+                  ", " + text::Num(1000 * board.top->xyz->y()) + ", " +
+                  text::Num(1000 * board.top->xyz->z()) + "] mm."
             : std::string("Top point (not printed): above the board."));
   }
 
@@ -265,11 +229,11 @@ Page Compose(const Board& board, const BoardPrintOptions& options,
   } else {
     if (width + 2 * kMargin > page_w || height + 2 * kMargin > page_h) {
       throw InputError(file, "board",
-                       "the board needs " + Short(width + 2 * kMargin) + " x " +
-                           Short(height + 2 * kMargin) +
+                       "the board needs " + text::Num(width + 2 * kMargin) + " x " +
+                           text::Num(height + 2 * kMargin) +
                            " mm with its margins and does not fit on " +
-                           options.page + " (" + Short(page_w) + " x " +
-                           Short(page_h) + " mm); use --page fit");
+                           options.page + " (" + text::Num(page_w) + " x " +
+                           text::Num(page_h) + " mm); use --page fit");
     }
     x0 = 0.5 * (page_w - width);
     y0 = 0.5 * (page_h - height);
@@ -293,7 +257,7 @@ std::string Text(double x, double y, double font, const std::string& text,
   s << "<text x=\"" << Mm(x) << "\" y=\"" << Mm(y) << "\" font-size=\""
     << Mm(font) << "\" text-anchor=\"" << anchor << "\"";
   if (weight) s << " font-weight=\"" << weight << "\"";
-  s << ">" << XmlEscape(text) << "</text>\n";
+  s << ">" << text::XmlEscape(text) << "</text>\n";
   return s.str();
 }
 
@@ -321,7 +285,7 @@ std::string BoardToSvg(const Board& board, const BoardPrintOptions& options,
     << Mm(L.page_width_mm) << "mm\" height=\"" << Mm(L.page_height_mm)
     << "mm\" viewBox=\"0 0 " << Mm(L.page_width_mm) << " "
     << Mm(L.page_height_mm) << "\" font-family=\"DejaVu Sans, sans-serif\">\n"
-    << "<title>" << XmlEscape(p.title) << "</title>\n"
+    << "<title>" << text::XmlEscape(p.title) << "</title>\n"
     << Rect(0, 0, L.page_width_mm, L.page_height_mm, "#ffffff");
 
   // The marker: quiet zone, the black square (its border cells included),
@@ -414,7 +378,7 @@ std::string PrintedBoardBlock(const Board& board,
          (options.name.empty() ? std::string("touchcal board") : options.name);
   out += ", " + board.marker.dictionary + " id " +
          std::to_string(board.marker.id) + ", dots printed as " +
-         Short(1000.0 * options.dot_diameter) +
+         text::Num(1000.0 * options.dot_diameter) +
          " mm discs.\n# Paste the board block into a plan (touchcal-plan/1) "
          "or a session.\n";
   return out + BoardToYaml(board);
@@ -473,7 +437,7 @@ std::string ConvertSvg(const std::string& svg, const std::string& format,
     f << svg;
     if (!f.flush()) throw OutputError("cannot write " + in.string());
   }
-  const std::string dpi_text = Short(dpi);
+  const std::string dpi_text = text::Num(dpi);
   std::vector<std::string> args = {"rsvg-convert", "-f", format};
   if (format == "png") {
     args.insert(args.end(), {"-d", dpi_text, "-p", dpi_text, "-b", "white"});

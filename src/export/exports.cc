@@ -222,29 +222,6 @@ std::vector<XmlTag> FindTags(const std::string& text, const std::string& name,
   return tags;
 }
 
-std::string XmlAttribute(const std::string& s) {
-  std::string out;
-  for (const char c : s) {
-    switch (c) {
-      case '&':
-        out += "&amp;";
-        break;
-      case '<':
-        out += "&lt;";
-        break;
-      case '>':
-        out += "&gt;";
-        break;
-      case '"':
-        out += "&quot;";
-        break;
-      default:
-        out += c;
-    }
-  }
-  return out;
-}
-
 Rigid3 FromXyzQuaternion(const double v[7], const std::string& file,
                          const std::string& field) {
   Eigen::Quaterniond q(v[6], v[3], v[4], v[5]);
@@ -706,7 +683,7 @@ std::string RosStaticTransformLaunch(const NamedTransform& t,
         << name << "\"\n        args=\"" << JoinNumbers(p) << " "
         << FormatDouble(q.x()) << " " << FormatDouble(q.y()) << " "
         << FormatDouble(q.z()) << " " << FormatDouble(q.w()) << " "
-        << XmlAttribute(t.parent) << " " << XmlAttribute(t.child) << "\"/>\n";
+        << text::XmlEscape(t.parent) << " " << text::XmlEscape(t.child) << "\"/>\n";
   } else {
     out << "  <node pkg=\"tf2_ros\" exec=\"static_transform_publisher\" "
            "name=\""
@@ -714,8 +691,8 @@ std::string RosStaticTransformLaunch(const NamedTransform& t,
         << FormatDouble(p.y()) << " --z " << FormatDouble(p.z()) << " --qx "
         << FormatDouble(q.x()) << " --qy " << FormatDouble(q.y()) << " --qz "
         << FormatDouble(q.z()) << " --qw " << FormatDouble(q.w())
-        << " --frame-id " << XmlAttribute(t.parent) << " --child-frame-id "
-        << XmlAttribute(t.child) << "\"/>\n";
+        << " --frame-id " << text::XmlEscape(t.parent) << " --child-frame-id "
+        << text::XmlEscape(t.child) << "\"/>\n";
   }
   out << "</launch>\n";
   return out.str();
@@ -853,8 +830,8 @@ std::string UrdfFixedJoint(const NamedTransform& t,
       << "; metres, rpy in radians, fixed axes: R = Rz(yaw) Ry(pitch) "
          "Rx(roll). -->\n"
       << "<joint name=\"" << name << "\" type=\"fixed\">\n"
-      << "  <parent link=\"" << XmlAttribute(t.parent) << "\"/>\n"
-      << "  <child link=\"" << XmlAttribute(t.child) << "\"/>\n"
+      << "  <parent link=\"" << text::XmlEscape(t.parent) << "\"/>\n"
+      << "  <child link=\"" << text::XmlEscape(t.child) << "\"/>\n"
       << "  <origin xyz=\"" << JoinNumbers(t.T_parent_child.t) << "\" rpy=\""
       << JoinNumbers(rpy) << "\"/>\n"
       << "</joint>\n";
@@ -877,8 +854,8 @@ std::string UrdfRobot(const NamedTransform& t, const std::string& joint_name,
   std::ostringstream out;
   out << "<?xml version=\"1.0\"?>\n"
       << "<robot name=\"" << name << "\">\n"
-      << "  <link name=\"" << XmlAttribute(t.parent) << "\"/>\n"
-      << "  <link name=\"" << XmlAttribute(t.child) << "\"/>\n";
+      << "  <link name=\"" << text::XmlEscape(t.parent) << "\"/>\n"
+      << "  <link name=\"" << text::XmlEscape(t.child) << "\"/>\n";
   std::istringstream joint(UrdfFixedJoint(t, joint_name));
   for (std::string line; std::getline(joint, line);)
     out << "  " << line << "\n";
@@ -907,8 +884,8 @@ std::string UrdfXacroMacro(const NamedTransform& t,
       << "     R = Rz(yaw) Ry(pitch) Rx(roll). -->\n"
       << "<robot xmlns:xacro=\"http://www.ros.org/wiki/xacro\">\n"
       << "  <xacro:macro name=\"" << name
-      << "\" params=\"parent:=" << XmlAttribute(t.parent)
-      << " child:=" << XmlAttribute(t.child) << "\">\n"
+      << "\" params=\"parent:=" << text::XmlEscape(t.parent)
+      << " child:=" << text::XmlEscape(t.child) << "\">\n"
       << "    <joint name=\"${parent}_to_${child}\" type=\"fixed\">\n"
       << "      <parent link=\"${parent}\"/>\n"
       << "      <child link=\"${child}\"/>\n"
