@@ -90,6 +90,10 @@ TEST(DepthScaleMonteCarlo, ScaleBiasUpTo3PercentHonestAndNearBiasFree) {
   const Figures free = RunTrials(World{}, with, 1600, kTrials);
   Print("scale 0 %, estimated (seed 1600)", free);
   EXPECT_LE(free.warned, kTrials / 50) << "false misfit warnings";
+  EXPECT_GE(free.mean_nees, 4.5);
+  EXPECT_LE(free.mean_nees, 7.5);
+  EXPECT_GE(free.nees.at("board<-camera"), 4.5);
+  EXPECT_LE(free.nees.at("board<-camera"), 7.5);
   const Figures today_free = RunTrials(World{}, without, 1600, kTrials);
   Print("scale 0 %, not estimated (seed 1600)", today_free);
   EXPECT_LE(today_free.warned, kTrials / 50) << "false misfit warnings";
