@@ -51,7 +51,8 @@ DEFINE_string(output, "", "file to write (default: stdout)");
 DEFINE_bool(force, false, "overwrite an existing --output / --raw file");
 DEFINE_string(csv, "", "also write the summary as CSV to this file");
 DEFINE_string(raw, "", "also write every seed's errors as CSV to this file");
-DEFINE_int32(threads, 1, "seeds in parallel (results agree to about 1e-8 relative)");
+DEFINE_int32(threads, 1,
+             "seeds in parallel (results agree to about 1e-8 relative)");
 DEFINE_string(loss, "huber", "robust loss of the refinement");
 DEFINE_bool(estimate_depth_scale, true,
             "refined estimates the depth scale error (false: held at 0, the "
@@ -158,7 +159,8 @@ int Run(int argc, char** argv) {
         "depth-scale or misregistration");
   if (!FLAGS_values.empty() && FLAGS_sweep == "none")
     throw UsageError("--values needs a --sweep");
-  if (FLAGS_output.empty() && FLAGS_raw.empty() && FLAGS_csv.empty() && FLAGS_force)
+  if (FLAGS_output.empty() && FLAGS_raw.empty() && FLAGS_csv.empty() &&
+      FLAGS_force)
     throw UsageError(
         "--force without --output, --csv or --raw: nothing to "
         "overwrite");

@@ -96,7 +96,8 @@ Page Compose(const Board& board, const BoardPrintOptions& options,
                          " target is printed with OpenCV's own board tools");
   }
   if (!(options.dot_diameter > 0) || options.dot_diameter > 0.05) {
-    throw std::invalid_argument("dot diameter " + text::Num(options.dot_diameter) +
+    throw std::invalid_argument("dot diameter " +
+                                text::Num(options.dot_diameter) +
                                 " m: expected a value in (0, 0.05] m");
   }
   double page_w = 0, page_h = 0;
@@ -110,8 +111,8 @@ Page Compose(const Board& board, const BoardPrintOptions& options,
     throw std::invalid_argument("page '" + options.page + "': expected " +
                                 kPageNames);
   }
-  const cv::Ptr<cv::aruco::Dictionary> dict = ArucoDictionary(
-      board.marker.dictionary, file, "board.marker.dictionary");
+  const cv::Ptr<cv::aruco::Dictionary> dict =
+      ArucoDictionary(board.marker.dictionary, file, "board.marker.dictionary");
   if (board.marker.id < 0 || board.marker.id >= dict->bytesList.rows) {
     throw InputError(file, "board.marker.id",
                      "is " + std::to_string(board.marker.id) + "; " +
@@ -189,7 +190,8 @@ Page Compose(const Board& board, const BoardPrintOptions& options,
   p.title = options.name.empty() ? "touchcal board" : options.name;
   p.info = board.marker.dictionary + " id " + std::to_string(board.marker.id) +
            ", marker " + text::Num(size) + " mm, " +
-           std::to_string(board.dots.size()) + " dots of " + text::Num(d) + " mm";
+           std::to_string(board.dots.size()) + " dots of " + text::Num(d) +
+           " mm";
   p.notes = {
       "Print at 100 % / actual size (no \"fit to page\").",
       "Check: the scale bar measures 100 mm, the marker " + text::Num(size) +
@@ -200,8 +202,9 @@ Page Compose(const Board& board, const BoardPrintOptions& options,
   if (board.top) {
     p.notes.push_back(
         board.top->xyz
-            ? "Top point (not printed): [" + text::Num(1000 * board.top->xyz->x()) +
-                  ", " + text::Num(1000 * board.top->xyz->y()) + ", " +
+            ? "Top point (not printed): [" +
+                  text::Num(1000 * board.top->xyz->x()) + ", " +
+                  text::Num(1000 * board.top->xyz->y()) + ", " +
                   text::Num(1000 * board.top->xyz->z()) + "] mm."
             : std::string("Top point (not printed): above the board."));
   }
@@ -229,8 +232,8 @@ Page Compose(const Board& board, const BoardPrintOptions& options,
   } else {
     if (width + 2 * kMargin > page_w || height + 2 * kMargin > page_h) {
       throw InputError(file, "board",
-                       "the board needs " + text::Num(width + 2 * kMargin) + " x " +
-                           text::Num(height + 2 * kMargin) +
+                       "the board needs " + text::Num(width + 2 * kMargin) +
+                           " x " + text::Num(height + 2 * kMargin) +
                            " mm with its margins and does not fit on " +
                            options.page + " (" + text::Num(page_w) + " x " +
                            text::Num(page_h) + " mm); use --page fit");

@@ -683,7 +683,8 @@ std::string RosStaticTransformLaunch(const NamedTransform& t,
         << name << "\"\n        args=\"" << JoinNumbers(p) << " "
         << FormatDouble(q.x()) << " " << FormatDouble(q.y()) << " "
         << FormatDouble(q.z()) << " " << FormatDouble(q.w()) << " "
-        << text::XmlEscape(t.parent) << " " << text::XmlEscape(t.child) << "\"/>\n";
+        << text::XmlEscape(t.parent) << " " << text::XmlEscape(t.child)
+        << "\"/>\n";
   } else {
     out << "  <node pkg=\"tf2_ros\" exec=\"static_transform_publisher\" "
            "name=\""

@@ -9,6 +9,7 @@
 #include <sstream>
 #include <system_error>
 
+#include "src/core/text_util.h"
 #include "touchcal/file_util.h"
 #include "touchcal/version.h"
 
@@ -63,6 +64,11 @@ bool IsOwnFlag(const gflags::CommandLineFlagInfo& info,
 std::string FlagHelpLines(const gflags::CommandLineFlagInfo& info) {
   std::string def = info.default_value;
   if (info.type == "string") def = "\"" + def + "\"";
+  // gflags prints a double's shortest exact decimal (0.003 as
+  // 0.0030000000000000001); show what was written.
+  double value = 0;
+  if (info.type == "double" && text::ParseDouble(def, &value))
+    def = text::Num(value);
   std::string text =
       "  --" + info.name + " (" + info.type + ", default " + def + ")\n";
   if (!info.description.empty()) text += "      " + info.description + "\n";
