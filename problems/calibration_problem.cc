@@ -25,9 +25,15 @@ constexpr double kMetresToMm = 1000.0;
 
 PinholeModel ModelOf(const Camera& camera) {
   const auto& c = camera.color;
-  return PinholeModel{c.fx,           c.fy,           c.cx,
-                      c.cy,           c.distortion[0], c.distortion[1],
-                      c.distortion[2], c.distortion[3], c.distortion[4]};
+  return PinholeModel{c.fx,
+                      c.fy,
+                      c.cx,
+                      c.cy,
+                      c.distortion[0],
+                      c.distortion[1],
+                      c.distortion[2],
+                      c.distortion[3],
+                      c.distortion[4]};
 }
 
 ceres::LossFunction* MakeLoss(const RefineOptions& options) {
@@ -47,19 +53,46 @@ ceres::LossFunction* MakeLoss(const RefineOptions& options) {
   return nullptr;
 }
 
+// Doubles for every block Build can create: a pose per arm, the camera,
+// the board-on-tip and the identity; a correction per dot and the zero
+// one; per view a depth nuisance, a static group and an arm-pose error,
+// and their zero blocks; the depth scale.
+size_t ArenaCapacity(const Observations& obs) {
+  const size_t views = obs.views.size();
+  return 7 * (obs.arms.size() + 3) + 3 * (obs.board.dots.size() + 1) +
+         3 * (2 * views + 1) + 6 * (views + 1) + 1;
+}
+
 }  // namespace
 
 CalibrationProblem::CalibrationProblem(const Observations& obs,
                                        const Calibration& seed,
                                        const RefineOptions& options)
-    : obs_(obs), seed_(seed), options_(options), rig_(Rig::Of(obs)) {}
+    : obs_(obs),
+      seed_(seed),
+      options_(options),
+      rig_(Rig::Of(obs)),
+      arena_(ArenaCapacity(obs)) {
+  camera_pose_ = arena_.New<7>();
+  identity_pose_ = arena_.New<7>();
+  identity_pose_[6] = 1;
+  board_tip_pose_ = arena_.New<7>();
+  board_tip_pose_[6] = 1;
+  zero_correction_ = arena_.New<3>();
+  zero_static_ = arena_.New<3>();
+  zero_delta_ = arena_.New<6>();
+  depth_scale_ = arena_.New<1>();
+}
 
 MountLink CalibrationProblem::MountLinkOf(const ViewObservations& view) const {
   if (!rig_.HasArmLink()) return MountLink{};
   if (!view.T_arm_tip)
-    throw InputError("session.yaml", "views[" + std::to_string(view.view_index) + "].arm_pose",
-                     "a camera or board on an arm needs the tip pose of every view");
-  // Board on the arm: T_board_camera = T_board_tip * T_tip_arm(i) * T_arm_camera.
+    throw InputError(
+        "session.yaml",
+        "views[" + std::to_string(view.view_index) + "].arm_pose",
+        "a camera or board on an arm needs the tip pose of every view");
+  // Board on the arm: T_board_camera = T_board_tip * T_tip_arm(i) *
+  // T_arm_camera.
   return MountLink{*view.T_arm_tip, rig_.mount == Mount::kTargetOnArm};
 }
 
@@ -69,8 +102,8 @@ double* CalibrationProblem::ArmPoseError(const ViewObservations& view) {
     return zero_delta_.data();
   auto it = arm_pose_errors_.find(view.view_index);
   if (it != arm_pose_errors_.end()) return it->second.data();
-  auto& delta = arm_pose_errors_[view.view_index];
-  delta = {0, 0, 0, 0, 0, 0};
+  auto& delta =
+      arm_pose_errors_.emplace(view.view_index, arena_.New<6>()).first->second;
   auto seeded = seed_.arm_pose_errors.find(view.view_index);
   if (seeded != seed_.arm_pose_errors.end())
     for (int k = 0; k < 6; ++k) delta[k] = seeded->second[k];
@@ -80,9 +113,10 @@ double* CalibrationProblem::ArmPoseError(const ViewObservations& view) {
   e.size = 6;
   e.view = static_cast<int>(view.view_index);
   e.id = problem_.AddResidualBlock(
-      DiagonalPriorCost<6>::Create({options_.arm_pose_sigma_t, options_.arm_pose_sigma_t,
-                                    options_.arm_pose_sigma_t, options_.arm_pose_sigma_r,
-                                    options_.arm_pose_sigma_r, options_.arm_pose_sigma_r}),
+      DiagonalPriorCost<6>::Create(
+          {options_.arm_pose_sigma_t, options_.arm_pose_sigma_t,
+           options_.arm_pose_sigma_t, options_.arm_pose_sigma_r,
+           options_.arm_pose_sigma_r, options_.arm_pose_sigma_r}),
       MakeLoss(options_), delta.data());
   e.robust = options_.loss != Loss::kNone;
   entries_.push_back(e);
@@ -100,9 +134,10 @@ double* CalibrationProblem::CameraMountBlock() {
     case Mount::kCameraOnArm: {
       auto it = arm_poses_.find(rig_.carrier);
       if (it == arm_poses_.end())
-        throw CalibrationError("the camera rides on arm '" + rig_.carrier +
-                               "', but that arm has no calibrated base (it needs at least 3 "
-                               "touched dots)");
+        throw CalibrationError(
+            "the camera rides on arm '" + rig_.carrier +
+            "', but that arm has no calibrated base (it needs at least 3 "
+            "touched dots)");
       return it->second.data();
     }
     default:
@@ -115,12 +150,14 @@ void CalibrationProblem::Build() {
   for (const auto& arm : obs_.arms) {
     const auto* est = seed_.Find("board", arm.name);
     if (!est) continue;
-    PoseBlock& block = arm_poses_[arm.name];
+    PoseBlock& block =
+        arm_poses_.emplace(arm.name, arena_.New<7>()).first->second;
     PoseToBlock(est->T_parent_child, block.data());
   }
   // Dot corrections, seeded from the seed's when present.
-  dot_corrections_.assign(obs_.board.dots.size(), {0, 0, 0});
+  dot_corrections_.clear();
   for (size_t i = 0; i < obs_.board.dots.size(); ++i) {
+    dot_corrections_.push_back(arena_.New<3>());
     auto it = seed_.dot_corrections.find(obs_.board.dots[i].id);
     if (it != seed_.dot_corrections.end())
       for (int k = 0; k < 3; ++k) dot_corrections_[i][k] = it->second[k];
@@ -144,7 +181,8 @@ void CalibrationProblem::Build() {
   if (!used) delete pose_manifold;
   for (double* constant : {identity_pose_.data(), zero_correction_.data(),
                            zero_delta_.data(), zero_static_.data()})
-    if (problem_.HasParameterBlock(constant)) problem_.SetParameterBlockConstant(constant);
+    if (problem_.HasParameterBlock(constant))
+      problem_.SetParameterBlockConstant(constant);
 
   // Board tolerance priors (and the gauge).
   for (size_t i = 0; i < dot_corrections_.size(); ++i) {
@@ -161,7 +199,9 @@ void CalibrationProblem::Build() {
     e.index = obs_.board.dots[i].id;
     const Tolerance& tol = obs_.board.tolerance;
     e.id = problem_.AddResidualBlock(
-        DiagonalPriorCost<3>::Create({tol.in_plane, tol.in_plane, tol.flatness}), nullptr, c);
+        DiagonalPriorCost<3>::Create(
+            {tol.in_plane, tol.in_plane, tol.flatness}),
+        nullptr, c);
     entries_.push_back(e);
   }
   model_parameters_ = NumTangentParameters();
@@ -169,7 +209,8 @@ void CalibrationProblem::Build() {
 
 void CalibrationProblem::HoldSharedBlocksConstant() {
   auto hold = [&](double* block) {
-    if (problem_.HasParameterBlock(block)) problem_.SetParameterBlockConstant(block);
+    if (problem_.HasParameterBlock(block))
+      problem_.SetParameterBlockConstant(block);
   };
   for (auto& [name, block] : arm_poses_) hold(block.data());
   hold(camera_pose_.data());
@@ -208,8 +249,8 @@ void CalibrationProblem::AddTouches() {
       e.index = touch.is_top ? -1 : obs_.board.dots[touch.dot_index].id;
       e.arm_block = it->second.data();
       e.id = problem_.AddResidualBlock(
-          TouchCost::Create(touch.p_in_arm, nominal, arm.touch_sigma), MakeLoss(options_),
-          it->second.data(), correction);
+          TouchCost::Create(touch.p_in_arm, nominal, arm.touch_sigma),
+          MakeLoss(options_), it->second.data(), correction);
       entries_.push_back(e);
     }
   }
@@ -240,11 +281,12 @@ void CalibrationProblem::AddCamera() {
     if (rig_.HasArmLink() && !view.T_arm_tip) continue;
     const MountLink link = MountLinkOf(view);
     double* delta = ArmPoseError(view);
-    const double pixel_sigma = camera.corner_sigma_px * options_.pixel_sigma_scale;
+    const double pixel_sigma =
+        camera.corner_sigma_px * options_.pixel_sigma_scale;
     const std::string vname = "view " + std::to_string(view.view_index);
     auto add_pixel = [&](ResidualKind kind, const std::string& what, int index,
-                         const Eigen::Vector2d& u, const Eigen::Vector3d& p_board,
-                         double* correction) {
+                         const Eigen::Vector2d& u,
+                         const Eigen::Vector3d& p_board, double* correction) {
       ResidualEntry e;
       e.kind = kind;
       e.what = what;
@@ -255,27 +297,32 @@ void CalibrationProblem::AddCamera() {
       e.index = index;
       e.detected = u;
       e.id = problem_.AddResidualBlock(
-          ReprojectionCost::Create(u, p_board, model, link, pixel_sigma), MakeLoss(options_),
-          mount_block, camera_pose_.data(), correction, delta);
+          ReprojectionCost::Create(u, p_board, model, link, pixel_sigma),
+          MakeLoss(options_), mount_block, camera_pose_.data(), correction,
+          delta);
       entries_.push_back(e);
     };
     if (options_.use_corners)
       for (const TargetPoint& point : ImagePoints(obs_.board, view))
         add_pixel(ResidualKind::kCorner,
-                  vname + (marker ? " corner " : " point ") + std::to_string(point.id), point.id,
-                  point.px, point.p_board, zero_correction_.data());
+                  vname + (marker ? " corner " : " point ") +
+                      std::to_string(point.id),
+                  point.id, point.px, point.p_board, zero_correction_.data());
     if (options_.use_dot_centres)
       for (const auto& [dot_index, u] : view.dots_px)
-        add_pixel(ResidualKind::kDot, vname + " dot " + std::to_string(obs_.board.dots[dot_index].id),
-                  obs_.board.dots[dot_index].id, u, obs_.board.dots[dot_index].xyz,
-                  dot_corrections_[dot_index].data());
+        add_pixel(
+            ResidualKind::kDot,
+            vname + " dot " + std::to_string(obs_.board.dots[dot_index].id),
+            obs_.board.dots[dot_index].id, u, obs_.board.dots[dot_index].xyz,
+            dot_corrections_[dot_index].data());
     if (options_.use_depth && view.depth_points.size() >= 3) {
       // Whitening weights at the seed: the normal of the board in the camera.
       Eigen::Quaterniond q_mt;
       Eigen::Vector3d t_mt;
       link.Evaluate(delta, &q_mt, &t_mt);
-      const Rigid3 T_board_camera =
-          BlockToPose(mount_block) * Rigid3(q_mt, t_mt) * BlockToPose(camera_pose_.data());
+      const Rigid3 T_board_camera = BlockToPose(mount_block) *
+                                    Rigid3(q_mt, t_mt) *
+                                    BlockToPose(camera_pose_.data());
       DepthViewData data;
       data.view = view.view_index;
       data.link = link;
@@ -283,24 +330,26 @@ void CalibrationProblem::AddCamera() {
       data.points = view.depth_points;
       data.sigmas = DepthPointSigmas(camera, T_board_camera, view.depth_points);
       if (options_.depth_effective_points > 0 &&
-          data.points.size() > static_cast<size_t>(options_.depth_effective_points)) {
+          data.points.size() >
+              static_cast<size_t>(options_.depth_effective_points)) {
         const double inflate =
-            std::sqrt(static_cast<double>(data.points.size()) / options_.depth_effective_points);
+            std::sqrt(static_cast<double>(data.points.size()) /
+                      options_.depth_effective_points);
         for (double& s : data.sigmas) s *= inflate;
         data.inflation = inflate;
       }
       // The view's nuisance: its own part plus its camera pose's static
       // part, splitting the prior variance by depth_static_fraction.
-      auto& nu = depth_nuisance_[view.view_index];
-      nu = {0, 0, 0};
+      auto& nu = depth_nuisance_.emplace(view.view_index, arena_.New<3>())
+                     .first->second;
       const double f = std::clamp(options_.depth_static_fraction, 0.0, 1.0);
       const int group = static_group_.at(view.view_index);
       const bool shared =
           options_.depth_nuisance && f > 0 && static_group_views_[group] >= 2;
       double* static_nu = zero_static_.data();
       if (shared) {
-        auto inserted =
-            static_nuisance_.emplace(group, std::array<double, 3>{0, 0, 0});
+        auto inserted = static_nuisance_.emplace(group, Block<3>());
+        if (inserted.second) inserted.first->second = arena_.New<3>();
         static_nu = inserted.first->second.data();
         if (inserted.second) {
           ResidualEntry p;
@@ -416,7 +465,8 @@ int CalibrationProblem::NumTangentParameters() const {
   problem_.GetParameterBlocks(&blocks);
   int n = 0;
   for (double* b : blocks)
-    if (!problem_.IsParameterBlockConstant(b)) n += problem_.ParameterBlockTangentSize(b);
+    if (!problem_.IsParameterBlockConstant(b))
+      n += problem_.ParameterBlockTangentSize(b);
   return n;
 }
 int CalibrationProblem::NumResiduals() const { return problem_.NumResiduals(); }
@@ -426,20 +476,25 @@ Calibration CalibrationProblem::Result() const {
   result.method = "refined";
   result.reference = rig_.Reference();
   for (const auto& [name, block] : arm_poses_) {
-    if (!problem_.HasParameterBlock(const_cast<double*>(block.data()))) continue;
-    result.transforms.push_back({"board", name, BlockToPose(block.data()), std::nullopt});
+    if (!problem_.HasParameterBlock(const_cast<double*>(block.data())))
+      continue;
+    result.transforms.push_back(
+        {"board", name, BlockToPose(block.data()), std::nullopt});
   }
   if (has_camera_) {
     const FramePair last = rig_.CameraFrames();
-    result.transforms.push_back(
-        {last.parent, last.child, BlockToPose(camera_pose_.data()), std::nullopt});
+    result.transforms.push_back({last.parent, last.child,
+                                 BlockToPose(camera_pose_.data()),
+                                 std::nullopt});
     if (rig_.mount == Mount::kTargetOnArm)  // the file holds First's inverse
-      result.transforms.push_back({rig_.CarrierTip(), "board",
-                                   BlockToPose(board_tip_pose_.data()).inverse(), std::nullopt});
+      result.transforms.push_back(
+          {rig_.CarrierTip(), "board",
+           BlockToPose(board_tip_pose_.data()).inverse(), std::nullopt});
   }
   if (options_.estimate_dot_corrections)
     for (size_t i = 0; i < dot_corrections_.size(); ++i)
-      if (problem_.HasParameterBlock(const_cast<double*>(dot_corrections_[i].data())))
+      if (problem_.HasParameterBlock(
+              const_cast<double*>(dot_corrections_[i].data())))
         result.dot_corrections[obs_.board.dots[i].id] =
             Eigen::Vector3d(dot_corrections_[i][0], dot_corrections_[i][1],
                             dot_corrections_[i][2]);
@@ -460,8 +515,10 @@ ResidualSet CalibrationProblem::Residuals() const {
   ResidualSet set;
   std::map<ResidualKind, ResidualGroup> groups;
   int n_total = 0;
-  for (const auto& e : entries_) n_total += e.kind == ResidualKind::kDepth ? 0 : e.size;
-  for (const auto& d : depth_views_) n_total += static_cast<int>(d.points.size());
+  for (const auto& e : entries_)
+    n_total += e.kind == ResidualKind::kDepth ? 0 : e.size;
+  for (const auto& d : depth_views_)
+    n_total += static_cast<int>(d.points.size());
   const int dof_total = std::max(1, n_total - model_parameters_);
   double chi2_total = 0;
   auto group = [&](ResidualKind kind, const char* unit) -> ResidualGroup& {
@@ -472,7 +529,8 @@ ResidualSet CalibrationProblem::Residuals() const {
   };
   for (const auto& e : entries_) {
     if (e.kind == ResidualKind::kDepth) continue;  // per-point statistics below
-    const ceres::CostFunction* cost = problem_.GetCostFunctionForResidualBlock(e.id);
+    const ceres::CostFunction* cost =
+        problem_.GetCostFunctionForResidualBlock(e.id);
     std::vector<double*> blocks;
     problem_.GetParameterBlocksForResidualBlock(e.id, &blocks);
     std::vector<double> r(cost->num_residuals(), 0.0);
@@ -482,19 +540,23 @@ ResidualSet CalibrationProblem::Residuals() const {
     double s2 = 0;
     for (double v : r) s2 += v * v;
     chi2_total += s2;
-    const bool pixel = e.kind == ResidualKind::kCorner || e.kind == ResidualKind::kDot;
+    const bool pixel =
+        e.kind == ResidualKind::kCorner || e.kind == ResidualKind::kDot;
     const bool in_sigmas = e.kind == ResidualKind::kBoard ||
                            e.kind == ResidualKind::kDepthNuisance ||
                            e.kind == ResidualKind::kDepthScale ||
                            e.kind == ResidualKind::kArmPose;
-    ResidualGroup& g =
-        group(e.kind, e.kind == ResidualKind::kTouch ? "mm" : pixel ? "px" : "sigma");
+    ResidualGroup& g = group(e.kind, e.kind == ResidualKind::kTouch ? "mm"
+                                     : pixel                        ? "px"
+                                                                    : "sigma");
     g.chi2 += s2;
     g.count += e.size;
     // Groups of priors report their RMS in sigmas.
-    g.rms += in_sigmas ? s2 : s2 * e.sigma * e.sigma * e.unit_scale * e.unit_scale;
+    g.rms +=
+        in_sigmas ? s2 : s2 * e.sigma * e.sigma * e.unit_scale * e.unit_scale;
     const double norm = std::sqrt(s2);
-    if ((e.kind == ResidualKind::kTouch || pixel) && norm > options_.outlier_threshold_sigmas)
+    if ((e.kind == ResidualKind::kTouch || pixel) &&
+        norm > options_.outlier_threshold_sigmas)
       set.outliers.push_back({ResidualKindName(e.kind), e.what, norm});
     if (e.kind == ResidualKind::kTouch) {
       TouchResidual t;
@@ -553,7 +615,8 @@ ResidualSet CalibrationProblem::Residuals() const {
   for (auto& [kind, g] : groups) {
     if (g.count > 0) g.rms = std::sqrt(g.rms / g.count);
     // The group's share of the redundancy, in proportion to its residuals.
-    const double share = static_cast<double>(dof_total) * g.count / std::max(1, n_total);
+    const double share =
+        static_cast<double>(dof_total) * g.count / std::max(1, n_total);
     g.variance_factor = share > 0 ? g.chi2 / share : 0;
     set.groups.push_back(g);
   }

@@ -12,6 +12,7 @@
 #include <vector>
 
 #include "problems/camera_chain.h"
+#include "problems/parameter_arena.h"
 #include "touchcal/calibration.h"
 #include "touchcal/observations.h"
 #include "touchcal/refine.h"
@@ -20,20 +21,20 @@
 
 namespace touchcal {
 
-using PoseBlock = std::array<double, 7>;
+using PoseBlock = Block<7>;
 
 // One group of residual blocks with how to name and read them.
 struct ResidualEntry {
   ResidualKind kind = ResidualKind::kTouch;
-  std::string what;   // e.g. "PSM1 dot 3", "view 2 corner 1"
+  std::string what;  // e.g. "PSM1 dot 3", "view 2 corner 1"
   ceres::ResidualBlockId id = nullptr;
   int size = 0;
-  double sigma = 1;   // to convert whitened residuals back to units
+  double sigma = 1;       // to convert whitened residuals back to units
   double unit_scale = 1;  // m -> mm (1000) or px (1)
   bool robust = false;
   // What the residual is of (for the per-element ResidualSet).
-  int view = -1;             // camera terms
-  int index = 0;             // target point id or dot id
+  int view = -1;  // camera terms
+  int index = 0;  // target point id or dot id
   Eigen::Vector2d detected = Eigen::Vector2d::Zero();  // pixel terms
   const ArmObservations* arm = nullptr;                // touches
   int touch_index = -1;
@@ -45,10 +46,10 @@ struct DepthViewData {
   std::vector<Eigen::Vector3d> points;
   std::vector<double> sigmas;
   MountLink link;
-  double* delta = nullptr;  // the view's arm-pose error block
+  double* delta = nullptr;            // the view's arm-pose error block
   double* nuisance = nullptr;         // the view's own [o, a, b]
   double* static_nuisance = nullptr;  // its camera pose's shared [o, a, b]
-  double inflation = 1;  // sigmas = noise-model sigma * inflation
+  double inflation = 1;               // sigmas = noise-model sigma * inflation
 };
 
 class CalibrationProblem {
@@ -86,7 +87,9 @@ class CalibrationProblem {
     int count = 0;
   };
   std::map<std::string, VarianceComponent> VarianceComponents();
-  int NumArmPoseErrors() const { return static_cast<int>(arm_pose_errors_.size()); }
+  int NumArmPoseErrors() const {
+    return static_cast<int>(arm_pose_errors_.size());
+  }
   const Rig& rig() const { return rig_; }
   // The depth scale s is a free parameter of this problem.
   bool EstimatesDepthScale() const { return scale_free_; }
@@ -109,29 +112,33 @@ class CalibrationProblem {
   RefineOptions options_;
   Rig rig_;
   int model_parameters_ = 0;
+  // Every parameter block lives in arena_ (parameter_arena.h says why),
+  // declared before the problem that points into it; the constructor
+  // allocates the fixed blocks, Build the rest.
+  ParameterArena arena_;
   ceres::Problem problem_;
 
   std::map<std::string, PoseBlock> arm_poses_;  // T_board_<arm>
   // The chain's Last block (rig.h): T_board_camera, T_<arm>_tip_camera or
   // T_<arm>_camera.
-  PoseBlock camera_pose_{};
-  PoseBlock identity_pose_{0, 0, 0, 0, 0, 0, 1};
+  PoseBlock camera_pose_;
+  PoseBlock identity_pose_;  // [0 0 0 0 0 0 1], constant
   // Board carried by an arm (eye-to-hand): the chain's First block,
   // T_board_<arm>_tip.
-  PoseBlock board_tip_pose_{0, 0, 0, 0, 0, 0, 1};
+  PoseBlock board_tip_pose_;
   bool has_camera_ = false;
-  std::vector<std::array<double, 3>> dot_corrections_;
-  std::array<double, 3> zero_correction_{0, 0, 0};
-  std::map<size_t, std::array<double, 3>> depth_nuisance_;
+  std::vector<Block<3>> dot_corrections_;
+  Block<3> zero_correction_;
+  std::map<size_t, Block<3>> depth_nuisance_;
   // Static depth field per camera pose group (only groups of >= 2 views).
-  std::map<int, std::array<double, 3>> static_nuisance_;
+  std::map<int, Block<3>> static_nuisance_;
   std::map<size_t, int> static_group_;     // view -> camera pose group
   std::map<int, int> static_group_views_;  // group -> number of depth views
-  std::array<double, 3> zero_static_{0, 0, 0};
-  std::array<double, 1> depth_scale_{0};
+  Block<3> zero_static_;
+  Block<1> depth_scale_;
   bool scale_free_ = false;
-  std::map<size_t, std::array<double, 6>> arm_pose_errors_;  // by view
-  std::array<double, 6> zero_delta_{0, 0, 0, 0, 0, 0};
+  std::map<size_t, Block<6>> arm_pose_errors_;  // by view
+  Block<6> zero_delta_;
   std::vector<DepthViewData> depth_views_;
   std::vector<ResidualEntry> entries_;
 };

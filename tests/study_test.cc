@@ -145,19 +145,16 @@ TEST(Study, SameSeedsSameNumbersWhateverTheThreads) {
   EXPECT_EQ(calls, 6);
   ASSERT_EQ(a.methods, b.methods);
   EXPECT_EQ(a.methods.back(), "refined");  // always run: the reference
-  // Not bit-identical: a seed solved on a worker thread can differ from the
-  // same seed solved on the main thread in the last bits (the summation
-  // order of vectorised reductions follows the data's memory alignment),
-  // and the iterative solves' stopping rules amplify that to 2.1e-8
-  // relative (measured under valgrind and under a loaded ctest; 0 in most
-  // plain runs). 1e-7 still catches any seed-dependent or order-dependent
-  // result, which differs by orders of magnitude more.
-  EXPECT_LT(MaxRelativeDifference(a, b, 0), 1e-7);
+  // Bit-identical: every parameter block lives in one buffer in creation
+  // order (problems/parameter_arena.h), so Ceres' address-ordered
+  // covariance columns no longer follow the thread's heap. Before, a seed
+  // solved on a worker thread differed by up to 2.1e-8 relative.
+  EXPECT_EQ(MaxRelativeDifference(a, b, 0), 0.0);
   // Seed i is the same session in a study that starts elsewhere.
   options.first_seed = 4;
   options.seeds = 3;
   const StudyResult c = RunStudy(s, options);
-  EXPECT_LT(MaxRelativeDifference(c, a, 3), 1e-7);  // threads = 2 vs 1
+  EXPECT_EQ(MaxRelativeDifference(c, a, 3), 0.0);  // threads = 2 vs 1
 }
 
 TEST(Study, ArmMountedRefinedHandEyeBeatsOpenCv) {

@@ -51,8 +51,7 @@ DEFINE_string(output, "", "file to write (default: stdout)");
 DEFINE_bool(force, false, "overwrite an existing --output / --raw file");
 DEFINE_string(csv, "", "also write the summary as CSV to this file");
 DEFINE_string(raw, "", "also write every seed's errors as CSV to this file");
-DEFINE_int32(threads, 1,
-             "seeds in parallel (results agree to about 1e-8 relative)");
+DEFINE_int32(threads, 1, "seeds in parallel (the same numbers, bit for bit)");
 DEFINE_string(loss, "huber", "robust loss of the refinement");
 DEFINE_bool(estimate_depth_scale, true,
             "refined estimates the depth scale error (false: held at 0, the "

@@ -50,7 +50,7 @@ struct StudyOptions {
   // StudyResult::skipped_methods.
   std::vector<std::string> methods;
   RefineOptions refine;  // for "refined" and (with loss none) for the bound
-  int threads = 1;       // seeds in parallel; results agree to ~1e-8 relative
+  int threads = 1;       // seeds in parallel; the same numbers, bit for bit
   // Called after every finished seed (under a lock, from a worker thread).
   std::function<void(int done, int total)> progress;
 };
