@@ -14,6 +14,9 @@ option(TOUCHCAL_BUILD_BENCHMARKS "Build the Google Benchmark targets" OFF)
 option(TOUCHCAL_SANITIZE "Build with AddressSanitizer and UBSan" OFF)
 
 option(TOUCHCAL_FUZZ "Build the libFuzzer targets in fuzz/ (clang)" OFF)
+# ROS 1 acquisition (src/ros: bag import and writing, record-session):
+# built when Debian's ROS 1 libraries are found, unless OFF.
+option(TOUCHCAL_WITH_ROS "Build the ROS 1 parts when ROS 1 is found" ON)
 # The sanitizer suite (scripts/test-sanitized) runs only the test
 # executables not labelled slow, each as one process: it builds without the
 # slow ones and without gtest test discovery (which runs every executable at
@@ -46,6 +49,29 @@ find_package(PCL 1.12 REQUIRED COMPONENTS common sample_consensus)
 find_package(yaml-cpp REQUIRED)
 find_package(gflags REQUIRED)
 find_package(PNG REQUIRED)  # src/png_io.cc: session images without imgcodecs
+
+# ROS 1 (catkin packages from Debian 12). Their CMake configs run ament
+# templates with Python 3, which fail with a Python without ament_package:
+# Debian's /usr/bin/python3 has it.
+set(TOUCHCAL_HAVE_ROS OFF)
+if(TOUCHCAL_WITH_ROS)
+  if(NOT DEFINED Python3_EXECUTABLE AND EXISTS /usr/bin/python3)
+    set(Python3_EXECUTABLE /usr/bin/python3)
+  endif()
+  find_package(rosbag QUIET)
+  find_package(roscpp QUIET)
+  find_package(sensor_msgs QUIET)
+  find_package(geometry_msgs QUIET)
+  find_package(topic_tools QUIET)
+  if(rosbag_FOUND AND roscpp_FOUND AND sensor_msgs_FOUND AND geometry_msgs_FOUND
+     AND topic_tools_FOUND)
+    set(TOUCHCAL_HAVE_ROS ON)
+    message(STATUS "touchcal: ROS 1 found: building src/ros and record-session")
+  else()
+    message(STATUS "touchcal: ROS 1 not found: no rosbag import, no record-session "
+                   "(scripts/install-deps installs it)")
+  endif()
+endif()
 
 # ---- version ---------------------------------------------------------------
 # The project version above and the git commit at configure time (rerun
@@ -81,7 +107,10 @@ file(GLOB_RECURSE TOUCHCAL_IMPORT_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOUR
 # The command-line plumbing (flags, exit codes, output checks) is not part of
 # the library: touchcal_tool, linked by tools/ and the tests.
 file(GLOB_RECURSE TOUCHCAL_TOOL_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/src/tool/*.cc)
-list(REMOVE_ITEM TOUCHCAL_SOURCES ${TOUCHCAL_IMPORT_SOURCES} ${TOUCHCAL_TOOL_SOURCES})
+# ROS 1 (src/ros/): touchcal_ros, so that the core library links no ROS.
+file(GLOB_RECURSE TOUCHCAL_ROS_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/src/ros/*.cc)
+list(REMOVE_ITEM TOUCHCAL_SOURCES ${TOUCHCAL_IMPORT_SOURCES} ${TOUCHCAL_TOOL_SOURCES}
+     ${TOUCHCAL_ROS_SOURCES})
 # OpenCV modules of libtouchcal: no imgcodecs (PNG goes through libpng).
 set(TOUCHCAL_OPENCV_LIBS opencv_core opencv_imgproc opencv_calib3d opencv_aruco)
 add_library(touchcal ${TOUCHCAL_SOURCES})
@@ -115,13 +144,45 @@ target_include_directories(touchcal_tool PRIVATE ${CMAKE_CURRENT_SOURCE_DIR})
 target_link_libraries(touchcal_tool PUBLIC touchcal PRIVATE gflags)
 target_compile_options(touchcal_tool PRIVATE -Wall -Wextra)
 
+if(TOUCHCAL_HAVE_ROS)
+  add_library(touchcal_ros ${TOUCHCAL_ROS_SOURCES})
+  add_library(touchcal::touchcal_ros ALIAS touchcal_ros)
+  target_include_directories(touchcal_ros PRIVATE ${CMAKE_CURRENT_SOURCE_DIR})
+  target_include_directories(touchcal_ros SYSTEM PRIVATE
+    ${rosbag_INCLUDE_DIRS} ${roscpp_INCLUDE_DIRS} ${sensor_msgs_INCLUDE_DIRS}
+    ${geometry_msgs_INCLUDE_DIRS} ${topic_tools_INCLUDE_DIRS})
+  target_link_libraries(touchcal_ros
+    PUBLIC touchcal
+    PRIVATE ${rosbag_LIBRARIES} ${roscpp_LIBRARIES} ${topic_tools_LIBRARIES})
+  target_compile_options(touchcal_ros PRIVATE -Wall -Wextra)
+endif()
+
 # ---- tools -----------------------------------------------------------------
 file(GLOB TOUCHCAL_TOOLS CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/tools/*.cc)
+# Tools that need ROS 1 (the live recorder); the others take --format
+# rosbag only when TOUCHCAL_HAVE_ROS.
+set(TOUCHCAL_ROS_ONLY_TOOLS record-session)
+set(TOUCHCAL_ROS_TOOLS import-session simulate-session record-session)
 foreach(tool_src ${TOUCHCAL_TOOLS})
   get_filename_component(tool ${tool_src} NAME_WE)
   string(REPLACE "_" "-" tool_name ${tool})
+  if(tool_name IN_LIST TOUCHCAL_ROS_ONLY_TOOLS AND NOT TOUCHCAL_HAVE_ROS)
+    continue()
+  endif()
   add_executable(${tool_name} ${tool_src})
   target_link_libraries(${tool_name} PRIVATE touchcal::touchcal touchcal::touchcal_tool gflags)
+  if(TOUCHCAL_HAVE_ROS AND tool_name IN_LIST TOUCHCAL_ROS_TOOLS)
+    target_link_libraries(${tool_name} PRIVATE touchcal::touchcal_ros)
+    target_compile_definitions(${tool_name} PRIVATE TOUCHCAL_HAVE_ROS=1)
+    target_include_directories(${tool_name} PRIVATE ${CMAKE_CURRENT_SOURCE_DIR})
+    if(tool_name STREQUAL "record-session")
+      target_include_directories(${tool_name} SYSTEM PRIVATE
+        ${roscpp_INCLUDE_DIRS} ${sensor_msgs_INCLUDE_DIRS} ${geometry_msgs_INCLUDE_DIRS}
+        ${topic_tools_INCLUDE_DIRS} ${rosbag_INCLUDE_DIRS})
+      target_link_libraries(${tool_name} PRIVATE ${roscpp_LIBRARIES} ${rosbag_LIBRARIES}
+                            ${topic_tools_LIBRARIES})
+    endif()
+  endif()
   if(tool_name STREQUAL "import-session")
     target_link_libraries(${tool_name} PRIVATE touchcal::touchcal_import)
   elseif(tool_name STREQUAL "png-stats")
@@ -199,7 +260,14 @@ if(TOUCHCAL_BUILD_TESTS)
   file(GLOB TOUCHCAL_TESTS CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/tests/*_test.cc)
   foreach(test_src ${TOUCHCAL_TESTS})
     get_filename_component(test_name ${test_src} NAME_WE)
+    # ros_*_test: the ROS 1 parts (bags, the recorder against a real master).
+    if(test_name MATCHES "^ros_" AND NOT TOUCHCAL_HAVE_ROS)
+      continue()
+    endif()
     touchcal_add_test(${test_name} ${test_src})
+    if(test_name MATCHES "^ros_" AND TARGET ${test_name})
+      target_link_libraries(${test_name} PRIVATE touchcal::touchcal_ros)
+    endif()
   endforeach()
   # The executables the sanitizer suite runs, each as one process.
   string(REPLACE ";" "\n" fast_list "${TOUCHCAL_FAST_TEST_BINARIES}")

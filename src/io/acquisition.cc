@@ -1,0 +1,352 @@
+// Recorded streams -> session (include/touchcal/acquisition.h).
+#include "touchcal/acquisition.h"
+
+#include <algorithm>
+#include <cmath>
+#include <cstdio>
+#include <sstream>
+
+#include "touchcal/errors.h"
+#include "touchcal/file_util.h"
+#include "touchcal/output_folder.h"
+#include "touchcal/png_io.h"
+
+namespace touchcal {
+
+namespace fs = std::filesystem;
+
+std::string RelativeTime(const RecordedStreams& streams, double t) {
+  char buf[64];
+  std::snprintf(buf, sizeof buf, "t = %.3f s", t - streams.start);
+  return buf;
+}
+
+namespace {
+
+std::string Ms(double seconds) {
+  char buf[32];
+  std::snprintf(buf, sizeof buf, "%.1f ms", seconds * 1e3);
+  return buf;
+}
+
+[[noreturn]] void Fail(const RecordedStreams& s, const std::string& field,
+                       const std::string& message) {
+  throw InputError(s.source, field, message);
+}
+
+// Planned touch k (over all arms, in plan order).
+struct PlannedSlot {
+  size_t arm = 0;
+  PlannedTouch touch;
+};
+
+std::vector<PlannedSlot> Slots(const Plan& plan) {
+  std::vector<PlannedSlot> slots;
+  for (size_t a = 0; a < plan.arms.size(); ++a)
+    for (const auto& t : plan.arms[a].dots) slots.push_back({a, t});
+  return slots;
+}
+
+}  // namespace
+
+std::vector<PedalPress> PedalPresses(const std::vector<PedalEvent>& events,
+                                     const RecordedStreams& streams,
+                                     const std::string& topic) {
+  std::vector<PedalPress> presses;
+  bool down = false;
+  double since = 0;
+  for (const auto& e : events) {
+    if (e.pressed && !down) {
+      down = true;
+      since = e.t;
+    } else if (!e.pressed && down) {
+      down = false;
+      presses.push_back({since, e.t});
+    }
+  }
+  if (down)
+    Fail(streams, topic,
+         "pressed at " + RelativeTime(streams, since) +
+             " and never released before the recording ends; every press "
+             "needs its release (record until the pedal is up)");
+  return presses;
+}
+
+std::vector<Eigen::Vector3d> ReadingsInside(
+    const std::vector<StampedPose>& poses, const PedalPress& press) {
+  std::vector<Eigen::Vector3d> readings;
+  for (const auto& p : poses)
+    if (p.t >= press.press && p.t <= press.release) readings.push_back(p.T.t);
+  return readings;
+}
+
+std::optional<Rigid3> PoseAt(const std::vector<StampedPose>& poses, double t,
+                             double max_dt) {
+  if (poses.empty()) return std::nullopt;
+  // First message stamped at or after t.
+  auto after = std::lower_bound(
+      poses.begin(), poses.end(), t,
+      [](const StampedPose& p, double time) { return p.t < time; });
+  if (after != poses.end() && after->t == t) return after->T;
+  const StampedPose* hi = after != poses.end() ? &*after : nullptr;
+  const StampedPose* lo = after != poses.begin() ? &*(after - 1) : nullptr;
+  const bool lo_ok = lo && t - lo->t <= max_dt;
+  const bool hi_ok = hi && hi->t - t <= max_dt;
+  if (lo_ok && hi_ok) {
+    const double a = (t - lo->t) / (hi->t - lo->t);
+    Eigen::Quaterniond qb = hi->T.q;
+    if (lo->T.q.dot(qb) < 0) qb.coeffs() = -qb.coeffs();
+    return Rigid3(lo->T.q.slerp(a, qb).normalized(),
+                  (1 - a) * lo->T.t + a * hi->T.t);
+  }
+  if (lo_ok && (!hi_ok || t - lo->t <= hi->t - t)) return lo->T;
+  if (hi_ok) return hi->T;
+  return std::nullopt;
+}
+
+int NearestDepth(const RecordedStreams& streams, double t, double max_dt) {
+  int best = -1;
+  double best_dt = max_dt;
+  for (size_t i = 0; i < streams.depth.size(); ++i) {
+    const double dt = std::abs(streams.depth[i].t - t);
+    if (dt <= best_dt) {
+      best_dt = dt;
+      best = static_cast<int>(i);
+    }
+  }
+  return best;
+}
+
+AcquiredSession AssembleSession(const Plan& plan,
+                                const RecordedStreams& streams,
+                                const AcquireOptions& options) {
+  AcquiredSession out;
+  out.notes = streams.notes;
+  Session& session = out.session;
+  session.name = plan.name;
+  session.board = plan.board;
+
+  // ---- Touches: presses in plan order.
+  const std::vector<PedalPress> presses =
+      PedalPresses(streams.touch_pedal, streams, plan.topics.touch_pedal);
+  const std::vector<PlannedSlot> slots = Slots(plan);
+  if (presses.size() != slots.size()) {
+    std::ostringstream os;
+    os << presses.size() << " touch presses, but the plan has " << slots.size()
+       << " touches:";
+    for (size_t k = 0; k < std::max(presses.size(), slots.size()); ++k) {
+      os << "\n  " << k + 1 << ": ";
+      if (k < presses.size())
+        os << "pressed " << RelativeTime(streams, presses[k].press) << " for "
+           << Ms(presses[k].release - presses[k].press);
+      else
+        os << "(no press)";
+      if (k < slots.size())
+        os << " -> " << plan.arms[slots[k].arm].name << " "
+           << slots[k].touch.Name();
+      else
+        os << " -> not in the plan";
+    }
+    os << "\nRecord one press per planned touch, or fix the plan's dots lists";
+    Fail(streams, plan.topics.touch_pedal, os.str());
+  }
+  for (const auto& pa : plan.arms) {
+    Arm arm;
+    arm.name = pa.name;
+    arm.touch_sigma = pa.touch_sigma;
+    session.arms.push_back(arm);
+  }
+  static const std::vector<StampedPose> kNone;
+  for (size_t k = 0; k < slots.size(); ++k) {
+    const PlanArm& pa = plan.arms[slots[k].arm];
+    auto it = streams.arm_poses.find(pa.name);
+    const auto& poses = it != streams.arm_poses.end() ? it->second : kNone;
+    Touch touch;
+    touch.is_top = slots[k].touch.is_top;
+    touch.dot = slots[k].touch.dot;
+    touch.samples = ReadingsInside(poses, presses[k]);
+    if (touch.samples.empty())
+      Fail(streams, plan.topics.Arm(pa.name),
+           "touch press " + std::to_string(k + 1) + " (" + pa.name + " " +
+               slots[k].touch.Name() + ", pressed " +
+               RelativeTime(streams, presses[k].press) + " for " +
+               Ms(presses[k].release - presses[k].press) + ") has no " +
+               pa.name +
+               " pose message stamped inside it; hold the pedal while the "
+               "arm publishes measured_cp");
+    session.arms[slots[k].arm].touches.push_back(touch);
+  }
+
+  // ---- Camera and views.
+  if (!streams.intrinsics)
+    Fail(streams, plan.topics.camera_info,
+         "no camera_info message; the intrinsics come from the bag");
+  Camera camera;
+  camera.name = plan.camera.name;
+  camera.mount = plan.camera.mount;
+  camera.color = *streams.intrinsics;
+  camera.depth.scale = streams.depth_scale;
+  camera.depth.aligned_to_color = true;
+  camera.depth.subpixel = plan.camera.subpixel;
+  camera.depth.baseline = plan.camera.baseline;
+  camera.corner_sigma_px = plan.camera.corner_sigma_px;
+  const bool carried = camera.mount != "fixed";
+
+  std::vector<size_t> chosen;  // colour frame indices
+  const std::vector<PedalPress> view_presses =
+      PedalPresses(streams.view_pedal, streams, plan.topics.view_pedal);
+  if (!view_presses.empty()) {
+    for (size_t k = 0; k < view_presses.size(); ++k) {
+      const double t = view_presses[k].press;
+      std::optional<size_t> pick;
+      double nearest = INFINITY;
+      for (size_t i = 0; i < streams.color.size(); ++i) {
+        if (streams.color[i].t < t) continue;
+        if (NearestDepth(streams, streams.color[i].t, options.max_pair_dt) >=
+            0) {
+          pick = i;
+          break;
+        }
+        for (const auto& d : streams.depth)
+          nearest = std::min(nearest, std::abs(d.t - streams.color[i].t));
+      }
+      if (!pick)
+        Fail(streams, plan.topics.depth,
+             "view press " + std::to_string(k + 1) + " (" +
+                 RelativeTime(streams, t) +
+                 "): no colour frame at or after it has a depth frame within " +
+                 Ms(options.max_pair_dt) +
+                 (std::isfinite(nearest)
+                      ? " (the closest pair is " + Ms(nearest) + " apart)"
+                      : std::string(" (no depth frame after it)")) +
+                 "; record aligned depth with the colour stream");
+      if (!chosen.empty() && *pick == chosen.back())
+        Fail(streams, plan.topics.view_pedal,
+             "view presses " + std::to_string(k) + " and " +
+                 std::to_string(k + 1) + " select the same colour frame (" +
+                 RelativeTime(streams, streams.color[*pick].t) +
+                 "); wait for a new frame between presses");
+      chosen.push_back(*pick);
+    }
+  } else if (carried) {
+    Fail(streams, plan.topics.view_pedal,
+         "no view-pedal press, and the camera is carried by " + camera.mount +
+             ": each view must be chosen with the pedal where the arm holds "
+             "still");
+  } else {
+    std::vector<size_t> paired;
+    for (size_t i = 0; i < streams.color.size(); ++i)
+      if (NearestDepth(streams, streams.color[i].t, options.max_pair_dt) >= 0)
+        paired.push_back(i);
+    if (paired.empty())
+      Fail(streams, plan.topics.depth,
+           "no colour frame has a depth frame within " +
+               Ms(options.max_pair_dt) +
+               "; record aligned depth with the colour stream");
+    const size_t n =
+        std::min<size_t>(std::max(options.views, 1), paired.size());
+    for (size_t k = 0; k < n; ++k) {
+      const size_t j =
+          n == 1 ? paired.size() / 2
+                 : static_cast<size_t>(std::llround(
+                       static_cast<double>(k) * (paired.size() - 1) / (n - 1)));
+      chosen.push_back(paired[j]);
+    }
+    out.notes.push_back("no view-pedal press: took " + std::to_string(n) +
+                        " of " + std::to_string(paired.size()) +
+                        " colour/depth pairs, evenly spread");
+  }
+
+  for (size_t k = 0; k < chosen.size(); ++k) {
+    const StampedImage& color = streams.color[chosen[k]];
+    const int d = NearestDepth(streams, color.t, options.max_pair_dt);
+    const StampedImage& depth = streams.depth[d];
+    if (color.image.cols != camera.color.width ||
+        color.image.rows != camera.color.height)
+      Fail(streams, plan.topics.color,
+           "the colour frame at " + RelativeTime(streams, color.t) + " is " +
+               std::to_string(color.image.cols) + "x" +
+               std::to_string(color.image.rows) + ", camera_info says " +
+               std::to_string(camera.color.width) + "x" +
+               std::to_string(camera.color.height));
+    if (depth.image.size() != color.image.size())
+      Fail(streams, plan.topics.depth,
+           "the depth frame at " + RelativeTime(streams, depth.t) + " is " +
+               std::to_string(depth.image.cols) + "x" +
+               std::to_string(depth.image.rows) + ", the colour frame " +
+               std::to_string(color.image.cols) + "x" +
+               std::to_string(color.image.rows) +
+               "; record the depth aligned to colour "
+               "(/camera/aligned_depth_to_color/image_raw)");
+    View view;
+    char name[32];
+    std::snprintf(name, sizeof name, "%03zu.png", k);
+    view.color = std::string("color/") + name;
+    view.depth = std::string("depth/") + name;
+    if (carried) {
+      auto it = streams.arm_poses.find(camera.mount);
+      static const std::vector<StampedPose> kEmpty;
+      const auto& poses = it != streams.arm_poses.end() ? it->second : kEmpty;
+      view.arm_pose = PoseAt(poses, color.t, options.max_pose_dt);
+      if (!view.arm_pose)
+        Fail(streams, plan.topics.Arm(camera.mount),
+             "view " + std::to_string(k + 1) + " (colour frame at " +
+                 RelativeTime(streams, color.t) + "): no " + camera.mount +
+                 " pose within " + Ms(options.max_pose_dt) +
+                 " of it; the carrier's measured_cp must be recorded "
+                 "throughout");
+    }
+    session.views.push_back(view);
+    out.color.push_back(color.image);
+    out.depth.push_back(depth.image);
+  }
+  session.camera = camera;
+  ValidateSession(session);
+  return out;
+}
+
+Session WriteAcquiredSession(const AcquiredSession& acquired,
+                             const fs::path& output, bool overwrite) {
+  std::error_code ec;
+  fs::path out = output.lexically_normal();
+  if (!out.empty() && out.filename().empty() && out.has_parent_path())
+    out = out.parent_path();
+  if (out.empty() || out.filename() == "." || out.filename() == "..")
+    throw OutputError("output '" + output.string() +
+                      "': expected the path of a session folder");
+  const fs::path parent = out.has_parent_path() ? out.parent_path() : ".";
+  CleanStaleTemporaries(parent);
+  const auto status = fs::symlink_status(out, ec);
+  if (fs::exists(status) &&
+      (fs::is_symlink(status) || !fs::is_directory(out, ec)))
+    throw OutputError("output " + out.string() + " exists and is not a folder");
+  CheckOutputFolderExists(out);
+  const bool existed = fs::exists(out, ec);
+  if (existed && !fs::is_empty(out, ec)) {
+    if (!overwrite)
+      throw OutputError("output folder " + out.string() +
+                        " is not empty; choose another folder or use --force");
+    CheckReplaceableOutputFolder(out);
+  }
+  const fs::path tmp = CreateTemporaryFolderBeside(out, "acquire");
+  try {
+    fs::create_directories(tmp / "color", ec);
+    if (!ec) fs::create_directories(tmp / "depth", ec);
+    if (ec)
+      throw OutputError("cannot create " + tmp.string() + ": " + ec.message());
+    for (size_t i = 0; i < acquired.session.views.size(); ++i) {
+      const View& v = acquired.session.views[i];
+      WritePngFile(tmp / v.color, acquired.color[i], false);
+      WritePngFile(tmp / v.depth, acquired.depth[i], false);
+    }
+    SaveSession(acquired.session, tmp, false);
+    if (existed) CheckReplaceableOutputFolder(out);
+  } catch (...) {
+    fs::remove_all(tmp, ec);
+    throw;
+  }
+  ReplaceFolderAtomic(tmp, out);
+  return LoadSession(out);
+}
+
+}  // namespace touchcal
