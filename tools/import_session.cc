@@ -7,6 +7,9 @@
 //                  [--intrinsics FILE] [--tag_id ID]
 //                  [--poses FILE.csv] [--images DIR] [--match auto|name|order]
 //                  [--allow-outside-input]
+//   import-session --format rosbag --input FILE.bag --plan PLAN.yaml
+//                  --output SESSION_DIR [--views N] [--name NAME] [--force]
+//                  (docs/recording.md)
 //
 // Exit codes: docs/tools.md (0 ok, 2 usage or refused output, 3 invalid
 // input, 1 internal error), via RunToolMain.
@@ -21,9 +24,19 @@
 #include "touchcal/importers.h"
 #include "touchcal/session.h"
 #include "touchcal/tool_main.h"
+#ifdef TOUCHCAL_HAVE_ROS
+#include "touchcal/ros_bag.h"
+#endif
 
 DEFINE_string(format, "",
-              "layout of the input: visp, industrial-calibration, csv");
+              "layout of the input: visp, industrial-calibration, csv, "
+              "rosbag (a ROS 1 bag with --plan; docs/recording.md)");
+DEFINE_string(plan, "",
+              "rosbag: the touchcal-plan/1 file (board, arms and their dots "
+              "in touch order, camera mount, topics)");
+DEFINE_int32(views, 3,
+             "rosbag, fixed camera, no view-pedal press in the bag: the "
+             "number of colour/depth pairs to take, evenly spread");
 DEFINE_string(input, "",
               "the recording's folder (industrial-calibration: "
               "the folder of cal_data.yaml, or the file)");
@@ -88,12 +101,60 @@ void AcceptDashedFlagNames(int argc, char** argv) {
   }
 }
 
+// --format rosbag: a bag + its plan -> a session with touches, views and
+// depth (docs/recording.md).
+int RunRosbag() {
+  if (FLAGS_plan.empty())
+    throw UsageError(
+        "--format rosbag needs --plan PLAN.yaml (the board, the arms and "
+        "their dots in touch order: docs/recording.md)");
+  if (FLAGS_views < 1) throw UsageError("--views: expected 1 or more");
+#ifndef TOUCHCAL_HAVE_ROS
+  throw UsageError(
+      "--format rosbag: this touchcal was built without ROS 1 (install "
+      "it with scripts/install-deps and rebuild)");
+#else
+  std::error_code ec;
+  if (!std::filesystem::is_directory(FLAGS_output, ec)) {
+    CheckToolOutput(FLAGS_output, /*session_dir=*/{}, FLAGS_force,
+                    /*allow_in_session=*/false, {FLAGS_input, FLAGS_plan});
+  }
+  Plan plan = LoadPlan(FLAGS_plan);
+  if (!FLAGS_name.empty()) plan.name = FLAGS_name;
+  AcquireOptions options;
+  options.views = FLAGS_views;
+  // Everything is read and checked before anything is written.
+  const AcquiredSession acquired = ImportBag(FLAGS_input, plan, options);
+  const Session session =
+      WriteAcquiredSession(acquired, FLAGS_output, FLAGS_force);
+  if (!FLAGS_quiet) {
+    size_t touches = 0, readings = 0;
+    for (const auto& a : session.arms)
+      for (const auto& t : a.touches) {
+        ++touches;
+        readings += t.samples.size();
+      }
+    const Camera& c = *session.camera;
+    std::cerr << "imported " << touches << " touches (" << readings
+              << " readings) of " << session.arms.size() << " arms and "
+              << session.views.size() << " views into " << FLAGS_output
+              << "\n  camera " << c.color.width << "x" << c.color.height
+              << ", fx " << c.color.fx << ", fy " << c.color.fy << ", cx "
+              << c.color.cx << ", cy " << c.color.cy << ", depth scale "
+              << c.depth.scale << " m; mount " << c.mount << "\n";
+    for (const std::string& n : acquired.notes) std::cerr << "  " << n << "\n";
+  }
+  return kExitOk;
+#endif
+}
+
 int Run(int argc, char** argv) {
   AcceptDashedFlagNames(argc, argv);
   ParseToolFlags(
       "import-session --format visp|industrial-calibration|csv --input DIR "
       "--mount camera-on-arm|target-on-arm --output SESSION_DIR [--arm NAME] "
-      "[--force]",
+      "[--force]\n  import-session --format rosbag --input FILE.bag --plan "
+      "PLAN.yaml --output SESSION_DIR [--views N]",
       &argc, &argv);
   if (FLAGS_format.empty() || FLAGS_input.empty() || FLAGS_output.empty()) {
     throw UsageError(
@@ -101,11 +162,12 @@ int Run(int argc, char** argv) {
         "--format visp|industrial-calibration|csv --input DIR --mount "
         "camera-on-arm|target-on-arm --output SESSION_DIR");
   }
+  if (FLAGS_format == "rosbag") return RunRosbag();
   if (FLAGS_format != "visp" && FLAGS_format != "industrial-calibration" &&
       FLAGS_format != "csv") {
     throw UsageError("--format: '" + FLAGS_format +
                      "' is not a layout; expected visp, "
-                     "industrial-calibration or csv");
+                     "industrial-calibration, csv or rosbag");
   }
   if (!FLAGS_mount.empty() && FLAGS_mount != "camera-on-arm" &&
       FLAGS_mount != "target-on-arm") {

@@ -6,6 +6,9 @@
 // Writes DIR/session.yaml, DIR/color/NNN.png, DIR/depth/NNN.png and
 // DIR/ground_truth.yaml. With --fast nothing is rendered: DIR gets
 // observations.yaml (the observation-level mode) and ground_truth.yaml.
+// With --format rosbag, --output is FILE.bag: the session as a ROS 1 bag
+// in the documented topics, with FILE.plan.yaml and
+// FILE.ground_truth.yaml beside it (docs/recording.md).
 // Scenarios and overrides: docs/simulator.md. Exit codes: docs/tools.md
 // (0 ok, 2 usage or refused output, 3 invalid scenario, 1 internal error),
 // via RunToolMain.
@@ -21,6 +24,9 @@
 #include "touchcal/output_folder.h"
 #include "touchcal/simulator.h"
 #include "touchcal/tool_main.h"
+#ifdef TOUCHCAL_HAVE_ROS
+#include "touchcal/ros_bag.h"
+#endif
 
 DEFINE_string(scenario, "",
               "built-in scenario (paper-fixed-camera, ecm-mounted, hard, "
@@ -32,6 +38,12 @@ DEFINE_bool(force, false,
 DEFINE_bool(fast, false,
             "observation-level mode: no images, writes observations.yaml");
 DEFINE_bool(list, false, "list the built-in scenarios and exit");
+DEFINE_string(format, "session",
+              "session (a session folder) or rosbag (--output FILE.bag, "
+              "with FILE.plan.yaml and FILE.ground_truth.yaml beside it)");
+DEFINE_string(pose_type, "mixed",
+              "rosbag: arm messages PoseStamped (pose), TransformStamped "
+              "(transform) or mixed (alternating by arm)");
 // Overrides of the scenario (applied after it is loaded).
 DEFINE_string(name, "", "session name");
 DEFINE_double(touch_noise, -1,
@@ -163,6 +175,63 @@ void CheckOutputFolder(const std::filesystem::path& out) {
   }
 }
 
+// The files --format rosbag writes: FILE.bag, FILE.plan.yaml,
+// FILE.ground_truth.yaml.
+std::filesystem::path Beside(const std::filesystem::path& bag,
+                             const std::string& suffix) {
+  std::filesystem::path p = bag;
+  p.replace_extension();
+  return p.string() + suffix;
+}
+
+Scenario LoadScenarioWithFlags();
+
+int WriteBag(const std::filesystem::path& bag) {
+#ifndef TOUCHCAL_HAVE_ROS
+  (void)bag;
+  throw UsageError("--format rosbag: this touchcal was built without ROS 1 "
+                   "(install it with scripts/install-deps and rebuild)");
+#else
+  if (bag.extension() != ".bag")
+    throw UsageError("--format rosbag: --output must name a FILE.bag");
+  const auto plan = Beside(bag, ".plan.yaml");
+  const auto truth = Beside(bag, ".ground_truth.yaml");
+  for (const auto& f : {bag, plan, truth}) {
+    CheckRegularFileOrAbsent(f);
+    std::error_code ec;
+    if (std::filesystem::exists(f, ec) && !FLAGS_force)
+      throw OutputError("'" + f.string() +
+                        "' exists; choose another --output or use --force");
+  }
+  const Scenario scenario = LoadScenarioWithFlags();
+  std::mt19937 rng(static_cast<std::mt19937::result_type>(FLAGS_seed));
+  const SimulatedSession sim = SimulateSession(scenario, rng);
+  BagWriteOptions options;
+  options.pose_type = FLAGS_pose_type;
+  if (options.pose_type != "pose" && options.pose_type != "transform" &&
+      options.pose_type != "mixed")
+    throw UsageError("--pose_type: '" + FLAGS_pose_type +
+                     "': expected pose, transform or mixed");
+  WriteFileAtomic(truth, GroundTruthToYaml(sim.truth), true);
+  WriteSessionBag(sim.session, sim.color, sim.depth, bag, plan, options);
+  std::cerr << "simulate-session: " << scenario.name << " (seed " << FLAGS_seed
+            << "): " << sim.session.views.size() << " views, "
+            << sim.session.arms.size() << " arms -> " << bag.string() << ", "
+            << plan.string() << ", " << truth.string() << "\n";
+  return kExitOk;
+#endif
+}
+
+Scenario LoadScenarioWithFlags() {
+  Scenario scenario = ResolveScenario(FLAGS_scenario);
+  ApplyFlags(&scenario);
+  // Valid but implausible values: most likely a unit mistake.
+  for (const std::string& w : ScenarioWarnings(scenario, FLAGS_scenario)) {
+    std::cerr << "simulate-session: warning: " << w << "\n";
+  }
+  return scenario;
+}
+
 int Run(int argc, char** argv) {
   ParseToolFlags(
       "simulate-session --scenario NAME|FILE --seed N --output DIR [--force] "
@@ -179,14 +248,15 @@ int Run(int argc, char** argv) {
   if (FLAGS_output.empty()) {
     throw UsageError("--output is required: the folder to write into");
   }
+  if (FLAGS_format != "session" && FLAGS_format != "rosbag")
+    throw UsageError("--format: '" + FLAGS_format +
+                     "': expected session or rosbag");
+  if (FLAGS_format == "rosbag" && FLAGS_fast)
+    throw UsageError("--format rosbag renders images; it cannot be --fast");
   const std::filesystem::path out = FLAGS_output;
+  if (FLAGS_format == "rosbag") return WriteBag(out);
   CheckOutputFolder(out);
-  Scenario scenario = ResolveScenario(FLAGS_scenario);
-  ApplyFlags(&scenario);
-  // Valid but implausible values: most likely a unit mistake.
-  for (const std::string& w : ScenarioWarnings(scenario, FLAGS_scenario)) {
-    std::cerr << "simulate-session: warning: " << w << "\n";
-  }
+  const Scenario scenario = LoadScenarioWithFlags();
   std::mt19937 rng(static_cast<std::mt19937::result_type>(FLAGS_seed));
   if (FLAGS_fast) {
     SimTruth truth;

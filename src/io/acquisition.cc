@@ -133,9 +133,9 @@ AcquiredSession AssembleSession(const Plan& plan,
   if (presses.size() != slots.size()) {
     std::ostringstream os;
     os << presses.size() << " touch presses, but the plan has " << slots.size()
-       << " touches:";
+       << " touches, in the plan's order:";
     for (size_t k = 0; k < std::max(presses.size(), slots.size()); ++k) {
-      os << "\n  " << k + 1 << ": ";
+      os << (k ? ";" : "") << " (" << k + 1 << ") ";
       if (k < presses.size())
         os << "pressed " << RelativeTime(streams, presses[k].press) << " for "
            << Ms(presses[k].release - presses[k].press);
@@ -147,7 +147,8 @@ AcquiredSession AssembleSession(const Plan& plan,
       else
         os << " -> not in the plan";
     }
-    os << "\nRecord one press per planned touch, or fix the plan's dots lists";
+    os << ". Record one press per planned touch, or fix the plan's dots "
+          "lists";
     Fail(streams, plan.topics.touch_pedal, os.str());
   }
   for (const auto& pa : plan.arms) {
@@ -301,7 +302,12 @@ AcquiredSession AssembleSession(const Plan& plan,
     out.depth.push_back(depth.image);
   }
   session.camera = camera;
-  ValidateSession(session);
+  try {
+    ValidateSession(session);
+  } catch (const InputError& e) {
+    Fail(streams, "",
+         std::string("the recorded session is not valid: ") + e.what());
+  }
   return out;
 }
 

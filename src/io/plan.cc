@@ -199,7 +199,15 @@ class PlanParser {
           }
         }
         arm.dots.push_back(t);
+        if (!t.is_top) seen.insert(std::to_string(t.dot));
       }
+      // The session's rule, said at planning time: an arm that touches
+      // needs 3 distinct dots (non-collinear: checked with the session).
+      if (!arm.dots.empty() && seen.size() < 3)
+        r_.Fail(dots, path + ".dots",
+                arm.name + " touches " + std::to_string(seen.size()) +
+                    " distinct dots; an arm that touches needs at least 3 "
+                    "distinct, non-collinear dots (or dots: [] for none)");
       plan->arms.push_back(arm);
     }
   }

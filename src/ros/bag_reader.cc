@@ -8,6 +8,7 @@
 #include <map>
 #include <set>
 #include <sstream>
+#include <utility>
 
 #include "src/ros/ros_messages.h"
 #include "touchcal/errors.h"
@@ -64,8 +65,9 @@ RecordedStreams ReadBag(const fs::path& path, const Plan& plan) {
     auto listing = [&] {
       std::ostringstream os;
       os << "the bag has " << in_bag.size() << " topics:";
+      bool first = true;
       for (const auto& [topic, types] : in_bag)
-        os << "\n  " << topic << " ("
+        os << (std::exchange(first, false) ? " " : ", ") << topic << " ("
            << Join(std::vector<std::string>(types.begin(), types.end()), ", ")
            << ")";
       return os.str();
@@ -85,7 +87,7 @@ RecordedStreams ReadBag(const fs::path& path, const Plan& plan) {
                          "missing: the plan needs " + use.what + " (" +
                              Join(use.types, " or ") + ") on " + topic + "; " +
                              listing() +
-                             "\nname the topic in the plan's topics block if "
+                             ". Name the topic in the plan's topics block if "
                              "it was recorded under another name");
       }
       for (const auto& type : it->second)
