@@ -244,6 +244,9 @@ if(TOUCHCAL_BUILD_TESTS)
     target_compile_definitions(${name} PRIVATE
       TOUCHCAL_SOURCE_DIR="${CMAKE_CURRENT_SOURCE_DIR}"
       TOUCHCAL_BINARY_DIR="${CMAKE_BINARY_DIR}")
+    if(TOUCHCAL_HAVE_ROS)
+      target_compile_definitions(${name} PRIVATE TOUCHCAL_HAVE_ROS=1)
+    endif()
     set(labels unit)
     if(name IN_LIST TOUCHCAL_SLOW_TESTS)
       set(labels slow)

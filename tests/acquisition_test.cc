@@ -82,7 +82,8 @@ TEST(Plan, ErrorsNameTheFileAndField) {
       {with("dots: [1, 2, 3]", "dots: [1, 2, 9]"),
        "plan.yaml: arms[1].dots[2]: dot 9 is not on the board (its dots: 0, "
        "1, 2, 3, and top)"},
-      {with("name: PSM2", "name: PSM1"), "arms[1].name: 'PSM1' is listed twice"},
+      {with("name: PSM2", "name: PSM1"),
+       "arms[1].name: 'PSM1' is listed twice"},
       {with("mount: fixed", "mount: ECM"),
        "camera.mount: 'ECM' is not one of the plan's arms"},
       {with("touchcal-plan/1", "touchcal-plan/2"),
@@ -97,14 +98,16 @@ TEST(Plan, ErrorsNameTheFileAndField) {
        "topics.color: 'camera color' is not a ROS topic name"},
       {kPlan + std::string("topics: {arms: {ECM: /ECM/measured_cp}}\n"),
        "topics.arms.ECM: 'ECM' is not one of the plan's arms"},
-      {with("arms:\n  - {name: PSM1, touch_sigma: 0.0005, dots: [0, 1, 2, top]}\n"
+      {with("arms:\n  - {name: PSM1, touch_sigma: 0.0005, dots: [0, 1, 2, "
+            "top]}\n"
             "  - {name: PSM2, dots: [1, 2, 3]}\n",
             "arms: []\n"),
        "arms: is empty"},
   };
   for (const auto& c : cases) {
     const std::string e = ErrorOf([&] { PlanFromYaml(c.yaml, "plan.yaml"); });
-    EXPECT_NE(e.find(c.expect), std::string::npos) << e << " / expected: " << c.expect;
+    EXPECT_NE(e.find(c.expect), std::string::npos)
+        << e << " / expected: " << c.expect;
   }
   // A board error comes from the session parser, with the plan's name.
   const std::string e = ErrorOf(
@@ -147,9 +150,9 @@ RecordedStreams Streams(const Plan& plan) {
     for (size_t k = 0; k < arm.dots.size(); ++k) {
       s.touch_pedal.push_back({t, true});
       for (int r = 1; r <= 3; ++r)
-        poses.push_back({t + 0.01 * r,
-                         Rigid3(Eigen::Quaterniond::Identity(),
-                                Eigen::Vector3d(k, r * 0.005, 0))});
+        poses.push_back(
+            {t + 0.01 * r, Rigid3(Eigen::Quaterniond::Identity(),
+                                  Eigen::Vector3d(k, r * 0.005, 0))});
       s.touch_pedal.push_back({t + 0.04, false});
       t += 1;
     }
@@ -251,9 +254,11 @@ TEST(Acquisition, BadRecordingsAreNamed) {
   }
   {  // depth not aligned to colour
     RecordedStreams s = Streams(plan);
-    for (auto& d : s.depth) d.image = cv::Mat(720, 1280, CV_16UC1, cv::Scalar(1));
+    for (auto& d : s.depth)
+      d.image = cv::Mat(720, 1280, CV_16UC1, cv::Scalar(1));
     const std::string e = ErrorOf([&] { AssembleSession(plan, s); });
-    EXPECT_NE(e.find("is 1280x720, the colour frame 640x480"), std::string::npos)
+    EXPECT_NE(e.find("is 1280x720, the colour frame 640x480"),
+              std::string::npos)
         << e;
   }
 }
@@ -274,7 +279,8 @@ TEST(Acquisition, WithoutViewPressesAFixedCameraTakesEvenlySpreadPairs) {
   ASSERT_EQ(a.color.size(), 4u);
   // Pairs 0 1 2 3 5 6 7 8 9 (9 of them): indices 0, 3 (2.67), 5 (5.33), 8.
   const int expect[] = {0, 3, 6, 9};
-  for (int k = 0; k < 4; ++k) EXPECT_EQ(a.color[k].at<uint8_t>(0, 0), expect[k]);
+  for (int k = 0; k < 4; ++k)
+    EXPECT_EQ(a.color[k].at<uint8_t>(0, 0), expect[k]);
   EXPECT_EQ(a.depth[1].at<uint16_t>(0, 0), 3);
 }
 
@@ -299,8 +305,9 @@ TEST(Acquisition, ArmCarriedCameraInterpolatesTheCarrierPose) {
   // Rotating about z by 0.1 rad per 10 ms and moving 1 mm per 10 ms.
   for (int i = 0; i < 1000; ++i) {
     const double t = 3 + 0.01 * i;
-    ecm.push_back({t, Rigid3::FromRotationVector(Eigen::Vector3d(0, 0, 0.1 * i),
-                                                 Eigen::Vector3d(0.001 * i, 0, 0))});
+    ecm.push_back(
+        {t, Rigid3::FromRotationVector(Eigen::Vector3d(0, 0, 0.1 * i),
+                                       Eigen::Vector3d(0.001 * i, 0, 0))});
   }
   const AcquiredSession a = AssembleSession(plan, s);
   ASSERT_EQ(a.session.views.size(), 3u);
@@ -311,7 +318,8 @@ TEST(Acquisition, ArmCarriedCameraInterpolatesTheCarrierPose) {
     const double i = (tc - 3) / 0.01;
     const Rigid3& T = *a.session.views[v].arm_pose;
     EXPECT_NEAR(T.t.x(), 0.001 * i, 1e-12) << v;
-    EXPECT_NEAR(T.rotation_vector().z(), std::remainder(0.1 * i, 2 * M_PI), 1e-9)
+    EXPECT_NEAR(T.rotation_vector().z(), std::remainder(0.1 * i, 2 * M_PI),
+                1e-9)
         << v;
   }
   // Halfway between two messages: slerp gives the middle rotation.
@@ -328,10 +336,9 @@ TEST(Acquisition, ArmCarriedCameraInterpolatesTheCarrierPose) {
   // A carrier pose more than 20 ms away from a view is an error.
   RecordedStreams gap = s;
   auto& g = gap.arm_poses["ECM"];
-  g.erase(std::remove_if(g.begin(), g.end(),
-                         [](const StampedPose& p) {
-                           return p.t > 4.9 && p.t < 5.2;
-                         }),
+  g.erase(std::remove_if(
+              g.begin(), g.end(),
+              [](const StampedPose& p) { return p.t > 4.9 && p.t < 5.2; }),
           g.end());
   const std::string e = ErrorOf([&] { AssembleSession(plan, gap); });
   EXPECT_NE(e.find("/ECM/measured_cp: view 2 (colour frame at t = 5.030 s): no "

@@ -1,5 +1,5 @@
 // The shell commands of the docs run: every ```sh block of
-// docs/importers.md and docs/exports.md is run from the repository root with
+// docs/importers.md, docs/exports.md and docs/recording.md is run from the repository root with
 // build/bin first on the PATH, each block as one `bash -e -o pipefail`
 // script, with "/tmp/" replaced by a fresh temporary folder. A block fails
 // the test when any command in it exits non-zero. Blocks that read
@@ -124,6 +124,13 @@ void RunBlocksOf(const std::string& doc, int expected_at_least) {
 TEST(DocCommandsTest, ImportersMd) { RunBlocksOf("docs/importers.md", 2); }
 
 TEST(DocCommandsTest, ExportsMd) { RunBlocksOf("docs/exports.md", 1); }
+
+TEST(DocCommandsTest, RecordingMd) {
+#ifndef TOUCHCAL_HAVE_ROS
+  GTEST_SKIP() << "built without ROS 1: no --format rosbag";
+#endif
+  RunBlocksOf("docs/recording.md", 1);
+}
 
 }  // namespace
 }  // namespace touchcal

@@ -3,6 +3,8 @@
 // independent writer (scripts/session-to-bag: Python's rosbag, no touchcal
 // code) import and calibrate like the session they came from, and every
 // bad bag is refused by name with nothing written.
+#include "touchcal/ros_bag.h"
+
 #include <gtest/gtest.h>
 
 #include <random>
@@ -11,7 +13,6 @@
 #include "touchcal/acquisition.h"
 #include "touchcal/pipeline.h"
 #include "touchcal/plan.h"
-#include "touchcal/ros_bag.h"
 #include "touchcal/session.h"
 #include "touchcal/simulator.h"
 
@@ -34,16 +35,19 @@ std::string Content(const Session& s) {
 void ExpectSameImages(const Session& a, const Session& b) {
   ASSERT_EQ(a.views.size(), b.views.size());
   for (size_t v = 0; v < a.views.size(); ++v) {
-    EXPECT_EQ(cv::norm(LoadColorImage(a, v), LoadColorImage(b, v), cv::NORM_INF), 0)
+    EXPECT_EQ(
+        cv::norm(LoadColorImage(a, v), LoadColorImage(b, v), cv::NORM_INF), 0)
         << v;
-    EXPECT_EQ(cv::norm(LoadDepthImage(a, v), LoadDepthImage(b, v), cv::NORM_INF), 0)
+    EXPECT_EQ(
+        cv::norm(LoadDepthImage(a, v), LoadDepthImage(b, v), cv::NORM_INF), 0)
         << v;
   }
 }
 
 // Every transform of a and b agrees to tol (m, and rad of the relative
 // rotation), and so do the covariances (relative to their size).
-void ExpectSameCalibration(const Calibration& a, const Calibration& b, double tol) {
+void ExpectSameCalibration(const Calibration& a, const Calibration& b,
+                           double tol) {
   ASSERT_EQ(a.transforms.size(), b.transforms.size());
   for (const auto& t : a.transforms) {
     const auto* u = b.Find(t.parent, t.child);
@@ -69,7 +73,8 @@ class SimulatedBag : public ::testing::TestWithParam<std::string> {};
 TEST_P(SimulatedBag, RoundTripsToTheSameCalibration) {
   TempDir dir;
   std::mt19937 rng(7);
-  const SimulatedSession sim = SimulateSession(BuiltinScenario(GetParam()), rng);
+  const SimulatedSession sim =
+      SimulateSession(BuiltinScenario(GetParam()), rng);
   const fs::path bag = dir.path() / "sim.bag";
   const fs::path plan_file = dir.path() / "sim.plan.yaml";
   WriteSessionBag(sim.session, sim.color, sim.depth, bag, plan_file);
@@ -89,7 +94,8 @@ TEST_P(SimulatedBag, RoundTripsToTheSameCalibration) {
 }
 
 INSTANTIATE_TEST_SUITE_P(Scenarios, SimulatedBag,
-                         ::testing::Values("paper-fixed-camera", "ecm-mounted"));
+                         ::testing::Values("paper-fixed-camera",
+                                           "ecm-mounted"));
 
 TEST(RosBag, TransformStampedOnlyAndPoseStampedOnlyReadAlike) {
   TempDir dir;
@@ -105,8 +111,8 @@ TEST(RosBag, TransformStampedOnlyAndPoseStampedOnlyReadAlike) {
     const fs::path bag = dir.path() / (std::string(type) + ".bag");
     WriteSessionBag(sim.session, sim.color, sim.depth, bag,
                     dir.path() / (std::string(type) + ".plan.yaml"), o);
-    const AcquiredSession a =
-        ImportBag(bag, LoadPlan(dir.path() / (std::string(type) + ".plan.yaml")));
+    const AcquiredSession a = ImportBag(
+        bag, LoadPlan(dir.path() / (std::string(type) + ".plan.yaml")));
     yaml[i++] = Content(a.session);
     EXPECT_EQ(cv::norm(a.color[0], sim.color[0], cv::NORM_INF), 0);
   }
@@ -116,23 +122,27 @@ TEST(RosBag, TransformStampedOnlyAndPoseStampedOnlyReadAlike) {
 
 // ---- The independent writer ------------------------------------------------
 
-fs::path Writer() { return fs::path(TOUCHCAL_SOURCE_DIR) / "scripts" / "session-to-bag"; }
+fs::path Writer() {
+  return fs::path(TOUCHCAL_SOURCE_DIR) / "scripts" / "session-to-bag";
+}
 
 RunResult WriteBag(const fs::path& session, const fs::path& bag,
-                   const std::vector<std::string>& knobs, const fs::path& scratch) {
-  std::vector<std::string> argv = {"/usr/bin/python3", Writer().string(), "--quiet"};
+                   const std::vector<std::string>& knobs,
+                   const fs::path& scratch) {
+  std::vector<std::string> argv = {"/usr/bin/python3", Writer().string(),
+                                   "--quiet"};
   argv.insert(argv.end(), knobs.begin(), knobs.end());
   argv.push_back(session.string());
   argv.push_back(bag.string());
   return RunCommand(argv, scratch);
 }
 
-RunResult Import(const fs::path& bag, const fs::path& out, const fs::path& scratch,
-                 std::vector<std::string> extra = {}) {
+RunResult Import(const fs::path& bag, const fs::path& out,
+                 const fs::path& scratch, std::vector<std::string> extra = {}) {
   fs::path plan = bag;
   plan.replace_extension(".plan.yaml");
-  std::vector<std::string> args = {"--format", "rosbag",       "--input",
-                                   bag.string(), "--plan",     plan.string(),
+  std::vector<std::string> args = {"--format",   "rosbag",    "--input",
+                                   bag.string(), "--plan",    plan.string(),
                                    "--output",   out.string()};
   args.insert(args.end(), extra.begin(), extra.end());
   return RunTool("import-session", args, scratch);
@@ -168,14 +178,16 @@ TEST_P(IndependentBag, ImportsAndCalibratesLikeItsSession) {
     if (!g) continue;
     const double err_b = (t.T_parent_child.t - g->T_parent_child.t).norm();
     const double err_a =
-        (a.Find(t.parent, t.child)->T_parent_child.t - g->T_parent_child.t).norm();
+        (a.Find(t.parent, t.child)->T_parent_child.t - g->T_parent_child.t)
+            .norm();
     EXPECT_NEAR(err_b, err_a, 1e-9) << t.parent << "<-" << t.child;
     EXPECT_LT(err_b, 0.005) << t.parent << "<-" << t.child;
   }
 }
 
 INSTANTIATE_TEST_SUITE_P(Datasets, IndependentBag,
-                         ::testing::Values("paper-fixed-camera", "ecm-mounted"));
+                         ::testing::Values("paper-fixed-camera",
+                                           "ecm-mounted"));
 
 TEST(IndependentBagVariants, FloatDepthRationalModelAndNoViewPresses) {
   TempDir dir;
@@ -193,7 +205,8 @@ TEST(IndependentBagVariants, FloatDepthRationalModelAndNoViewPresses) {
     EXPECT_DOUBLE_EQ(s.camera->depth.scale, 1e-4);
     for (size_t v = 0; v < s.views.size(); ++v) {
       cv::Mat a, b;
-      LoadDepthImage(original, v).convertTo(a, CV_64F, original.camera->depth.scale);
+      LoadDepthImage(original, v)
+          .convertTo(a, CV_64F, original.camera->depth.scale);
       LoadDepthImage(s, v).convertTo(b, CV_64F, s.camera->depth.scale);
       EXPECT_LT(cv::norm(a, b, cv::NORM_INF), 1e-12) << v;
     }
@@ -209,18 +222,21 @@ TEST(IndependentBagVariants, FloatDepthRationalModelAndNoViewPresses) {
       const auto* g = truth.Find(t.parent, t.child);
       const auto* u = a.Find(t.parent, t.child);
       ASSERT_TRUE(g && u) << t.child;
-      EXPECT_LT((t.T_parent_child.t - u->T_parent_child.t).norm(), 1e-3) << t.child;
-      EXPECT_LT(t.T_parent_child.q.angularDistance(u->T_parent_child.q), 0.2 * M_PI / 180)
+      EXPECT_LT((t.T_parent_child.t - u->T_parent_child.t).norm(), 1e-3)
           << t.child;
-      EXPECT_LT((t.T_parent_child.t - g->T_parent_child.t).norm(), 0.005) << t.child;
+      EXPECT_LT(t.T_parent_child.q.angularDistance(u->T_parent_child.q),
+                0.2 * M_PI / 180)
+          << t.child;
+      EXPECT_LT((t.T_parent_child.t - g->T_parent_child.t).norm(), 0.005)
+          << t.child;
     }
   }
   {
     // No view-pedal press, fixed camera: --views pairs evenly spread over
     // the frames that have depth (the writer's decoy frames have none).
     const fs::path bag = dir.path() / "nopress.bag";
-    ASSERT_EQ(WriteBag(Dataset("paper-fixed-camera"), bag, {"--no-view-presses"},
-                       dir.path())
+    ASSERT_EQ(WriteBag(Dataset("paper-fixed-camera"), bag,
+                       {"--no-view-presses"}, dir.path())
                   .code,
               0);
     const RunResult r = Import(bag, dir.path() / "nopress", dir.path());
@@ -228,7 +244,8 @@ TEST(IndependentBagVariants, FloatDepthRationalModelAndNoViewPresses) {
     EXPECT_NE(r.err.find("no view-pedal press: took 3 of 3"), std::string::npos)
         << r.err;
     ExpectSameImages(LoadSession(dir.path() / "nopress"), original);
-    const RunResult two = Import(bag, dir.path() / "two", dir.path(), {"--views", "2"});
+    const RunResult two =
+        Import(bag, dir.path() / "two", dir.path(), {"--views", "2"});
     ASSERT_EQ(two.code, 0) << two.err;
     EXPECT_EQ(LoadSession(dir.path() / "two").views.size(), 2u);
   }
@@ -246,7 +263,8 @@ TEST(IndependentBagVariants, BadBagsAreRefusedByName) {
       {"paper-fixed-camera",
        {"--drop-topic", "/PSM2/measured_cp"},
        {"/PSM2/measured_cp: missing: the plan needs PSM2 poses",
-        "the bag has 7 topics:", "/PSM1/measured_cp (geometry_msgs/PoseStamped)",
+        "the bag has 7 topics:",
+        "/PSM1/measured_cp (geometry_msgs/PoseStamped)",
         "/camera/color/image_raw (sensor_msgs/Image)"}},
       {"paper-fixed-camera",
        {"--drop-topic", "/camera/color/camera_info"},
@@ -261,7 +279,8 @@ TEST(IndependentBagVariants, BadBagsAreRefusedByName) {
        {"/camera/color/image_raw: has messages of type std_msgs/String"}},
       {"paper-fixed-camera",
        {"--color-encoding", "yuv422"},
-       {"colour encoding 'yuv422' is not supported; record rgb8, bgr8 or mono8"}},
+       {"colour encoding 'yuv422' is not supported; record rgb8, bgr8 or "
+        "mono8"}},
       {"paper-fixed-camera",
        {"--depth-offset-ms", "50"},
        {"view press 1", "has a depth frame within 20.0 ms",
@@ -269,17 +288,23 @@ TEST(IndependentBagVariants, BadBagsAreRefusedByName) {
       {"paper-fixed-camera",
        {"--extra-press"},
        {"/footpedals/coag: 28 touch presses, but the plan has 27 touches",
-        "(1) pressed t = ", "-> PSM1 dot 0", "(28) pressed", "-> not in the plan"}},
+        "(1) pressed t = ", "-> PSM1 dot 0", "(28) pressed",
+        "-> not in the plan"}},
       {"paper-fixed-camera",
        {"--empty-press", "3"},
-       {"touch press 4 (PSM1 dot 3, pressed t = ", "has no PSM1 pose message "
-                                                    "stamped inside it"}},
+       {"touch press 4 (PSM1 dot 3, pressed t = ",
+        "has no PSM1 pose message "
+        "stamped inside it"}},
       {"ecm-mounted",
        {"--no-view-presses"},
        {"/footpedals/camera: no view-pedal press, and the camera is carried by "
         "ECM"}},
-      {"paper-fixed-camera", {"--unindexed"}, {"the bag is unindexed", "rosbag reindex"}},
-      {"paper-fixed-camera", {"--truncate", "0.7"}, {"cannot read the bag (truncated"}},
+      {"paper-fixed-camera",
+       {"--unindexed"},
+       {"the bag is unindexed", "rosbag reindex"}},
+      {"paper-fixed-camera",
+       {"--truncate", "0.7"},
+       {"cannot read the bag (truncated"}},
   };
   int n = 0;
   for (const auto& c : cases) {
@@ -293,36 +318,43 @@ TEST(IndependentBagVariants, BadBagsAreRefusedByName) {
               std::string::npos)
         << r.err;
     for (const auto& e : c.expect)
-      EXPECT_NE(r.err.find(e), std::string::npos) << c.knobs[0] << ": " << r.err;
+      EXPECT_NE(r.err.find(e), std::string::npos)
+          << c.knobs[0] << ": " << r.err;
     EXPECT_FALSE(fs::exists(out)) << c.knobs[0];
     // Nothing beside it either (no temporaries left).
     for (const auto& entry : fs::directory_iterator(dir.path()))
-      EXPECT_EQ(entry.path().filename().string().find(".out"), std::string::npos)
+      EXPECT_EQ(entry.path().filename().string().find(".out"),
+                std::string::npos)
           << entry.path();
   }
 }
 
 TEST(RosBagTool, UsageErrors) {
   TempDir dir;
-  const RunResult no_plan = RunTool(
-      "import-session",
-      {"--format", "rosbag", "--input", "x.bag", "--output", (dir.path() / "o").string()},
-      dir.path());
+  const RunResult no_plan = RunTool("import-session",
+                                    {"--format", "rosbag", "--input", "x.bag",
+                                     "--output", (dir.path() / "o").string()},
+                                    dir.path());
   EXPECT_EQ(no_plan.code, 2);
-  EXPECT_NE(no_plan.err.find("--format rosbag needs --plan PLAN.yaml"), std::string::npos)
+  EXPECT_NE(no_plan.err.find("--format rosbag needs --plan PLAN.yaml"),
+            std::string::npos)
       << no_plan.err;
   WriteText(dir.path() / "plan.yaml", "format: touchcal-plan/1\narms: []\n");
-  const RunResult bad_plan = RunTool(
-      "import-session",
-      {"--format", "rosbag", "--input", (dir.path() / "x.bag").string(), "--plan",
-       (dir.path() / "plan.yaml").string(), "--output", (dir.path() / "o").string()},
-      dir.path());
+  const RunResult bad_plan =
+      RunTool("import-session",
+              {"--format", "rosbag", "--input", (dir.path() / "x.bag").string(),
+               "--plan", (dir.path() / "plan.yaml").string(), "--output",
+               (dir.path() / "o").string()},
+              dir.path());
   EXPECT_EQ(bad_plan.code, 3);
-  EXPECT_NE(bad_plan.err.find("plan.yaml: board"), std::string::npos) << bad_plan.err;
+  EXPECT_NE(bad_plan.err.find("plan.yaml: board"), std::string::npos)
+      << bad_plan.err;
   WriteText(dir.path() / "x.bag", "not a bag");
-  WriteText(dir.path() / "x.plan.yaml",
-            PlanToYaml(PlanForSession(LoadSession(Dataset("paper-fixed-camera")))));
-  const RunResult not_bag = Import(dir.path() / "x.bag", dir.path() / "o", dir.path());
+  WriteText(
+      dir.path() / "x.plan.yaml",
+      PlanToYaml(PlanForSession(LoadSession(Dataset("paper-fixed-camera")))));
+  const RunResult not_bag =
+      Import(dir.path() / "x.bag", dir.path() / "o", dir.path());
   EXPECT_EQ(not_bag.code, 3);
   EXPECT_NE(not_bag.err.find("x.bag: cannot read the bag"), std::string::npos)
       << not_bag.err;
