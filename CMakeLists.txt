@@ -153,7 +153,8 @@ if(TOUCHCAL_HAVE_ROS)
     ${geometry_msgs_INCLUDE_DIRS} ${topic_tools_INCLUDE_DIRS})
   target_link_libraries(touchcal_ros
     PUBLIC touchcal
-    PRIVATE ${rosbag_LIBRARIES} ${roscpp_LIBRARIES} ${topic_tools_LIBRARIES})
+    PRIVATE ${rosbag_LIBRARIES} ${roscpp_LIBRARIES} ${topic_tools_LIBRARIES}
+            yaml-cpp)  # yaml-cpp: record-session's journal
   target_compile_options(touchcal_ros PRIVATE -Wall -Wextra)
 endif()
 

@@ -1,0 +1,67 @@
+// record-session's node (docs/recording.md, "With the live recorder"):
+// subscribes to a plan's topics, prompts each planned touch and view,
+// shows the live feedback, keeps a crash-safe journal in DIR/.record/ and
+// writes the session atomically at the end. Private to touchcal_ros; no
+// ROS header here, so that the tool and the tests need none.
+#pragma once
+
+#include <filesystem>
+#include <optional>
+#include <string>
+#include <vector>
+
+#include "touchcal/geometry.h"
+#include "touchcal/session.h"
+
+namespace touchcal {
+
+struct RecorderOptions {
+  std::filesystem::path plan;
+  std::filesystem::path output;  // the session folder DIR
+  std::filesystem::path bag;     // "" = no raw bag
+  bool resume = false;
+  bool force = false;
+  int views = 3;
+  double timeout = 0;  // s without any message; 0 = none
+  // Wall time a decision waits for late messages of other topics (a pose
+  // stamped inside a press that arrives after its release), s.
+  double grace = 1.0;
+};
+
+// ros::init (strips ROS remapping arguments such as __name:=x from argv);
+// call before parsing the tool's own flags.
+void InitRecorderNode(int* argc, char** argv);
+
+// Runs the node until the plan's touches and options.views views are
+// recorded (returns 0 with the session written), or a SIGINT / SIGTERM
+// (returns 128 + the signal; the journal is kept and the resume command
+// printed). Throws InputError (a bad plan or message, no master, --timeout
+// without a message; the journal is kept) or OutputError (a refused output).
+int RunRecorder(const RecorderOptions& options);
+
+// ---- The journal, DIR/.record/journal.yaml (touchcal-record-journal/1).
+struct JournalTouch {
+  size_t slot = 0;  // index of the planned touch (plan order over all arms)
+  std::string arm;
+  Touch touch;
+  bool kept_flagged = false;  // flagged and kept by the user
+};
+struct JournalView {
+  std::string color, depth;  // relative to DIR/.record/
+  double t = 0;              // colour stamp, s
+  std::optional<Rigid3> arm_pose;
+};
+struct RecordJournal {
+  std::string plan_fingerprint;  // of PlanToYaml(plan)
+  std::optional<ColorIntrinsics> intrinsics;
+  double depth_scale = 0.001;
+  std::vector<JournalTouch> touches;  // in the order they were accepted
+  std::vector<JournalView> views;
+};
+std::string JournalToYaml(const RecordJournal& journal);
+// Throws InputError naming file and field.
+RecordJournal JournalFromYaml(const std::string& yaml,
+                              const std::string& file_for_errors);
+RecordJournal LoadJournal(const std::filesystem::path& journal_file);
+
+}  // namespace touchcal
