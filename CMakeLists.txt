@@ -268,6 +268,10 @@ if(TOUCHCAL_BUILD_TESTS)
     touchcal_add_test(${test_name} ${test_src})
     if(test_name MATCHES "^ros_" AND TARGET ${test_name})
       target_link_libraries(${test_name} PRIVATE touchcal::touchcal_ros)
+      # The tests read bags back with the rosbag library.
+      target_include_directories(${test_name} SYSTEM PRIVATE ${rosbag_INCLUDE_DIRS}
+                                 ${roscpp_INCLUDE_DIRS})
+      target_link_libraries(${test_name} PRIVATE ${rosbag_LIBRARIES} ${roscpp_LIBRARIES})
     endif()
   endforeach()
   # The executables the sanitizer suite runs, each as one process.

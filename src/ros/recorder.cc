@@ -316,7 +316,14 @@ int RunRecorder(const RecorderOptions& opt) {
   }
   fs::create_directories(record / "color", ec);
   fs::create_directories(record / "depth", ec);
+
+  RecordedStreams live;
+  live.source = "live";
+  if (journal.intrinsics) live.intrinsics = journal.intrinsics;
+  live.depth_scale = journal.depth_scale;
   auto save_journal = [&] {
+    journal.intrinsics = live.intrinsics;
+    journal.depth_scale = live.depth_scale;
     WriteFileAtomic(journal_file, JournalToYaml(journal), true);
   };
   save_journal();
@@ -353,10 +360,6 @@ int RunRecorder(const RecorderOptions& opt) {
   ros::NodeHandle nh;
   std::signal(SIGINT, OnSignal);
   std::signal(SIGTERM, OnSignal);
-  RecordedStreams live;
-  live.source = "live";
-  if (journal.intrinsics) live.intrinsics = journal.intrinsics;
-  live.depth_scale = journal.depth_scale;
   std::exception_ptr failure;
   ros::WallTime last_message = ros::WallTime::now();
   size_t colour_seen = 0;
@@ -788,6 +791,7 @@ int RunRecorder(const RecorderOptions& opt) {
   // ---- 5. Stopped: keep the journal. Complete: write the session.
   for (auto& s : subs) s.shutdown();
   close_bag();
+  ros::shutdown();
   if (stopped_by || !stop_reason.empty()) {
     const std::string resume = "go on with: record-session --plan " +
                                opt.plan.string() + " --output " +

@@ -1,0 +1,347 @@
+// record-session against a real ROS master on the loopback: a bundled
+// dataset is written as a bag (WriteSessionBag), played with `rosbag play`
+// to the recorder, and the session it writes must equal ImportBag's for the
+// same bag; the raw --bag must hold the same messages. A second test stops
+// the recorder with SIGINT midway and resumes it.
+#include <arpa/inet.h>
+#include <fcntl.h>
+#include <gtest/gtest.h>
+#include <netinet/in.h>
+#include <rosbag/bag.h>
+#include <rosbag/view.h>
+#include <signal.h>
+#include <sys/prctl.h>
+#include <sys/socket.h>
+#include <sys/wait.h>
+#include <unistd.h>
+
+#include <chrono>
+#include <cstdlib>
+#include <map>
+#include <thread>
+
+#include "src/ros/recorder.h"
+#include "tests/test_util.h"
+#include "touchcal/acquisition.h"
+#include "touchcal/plan.h"
+#include "touchcal/png_io.h"
+#include "touchcal/ros_bag.h"
+#include "touchcal/session.h"
+
+namespace touchcal {
+namespace {
+
+namespace fs = std::filesystem;
+using Clock = std::chrono::steady_clock;
+
+int FreePort() {
+  const int s = ::socket(AF_INET, SOCK_STREAM, 0);
+  sockaddr_in a{};
+  a.sin_family = AF_INET;
+  a.sin_addr.s_addr = htonl(INADDR_LOOPBACK);
+  a.sin_port = 0;
+  ::bind(s, reinterpret_cast<sockaddr*>(&a), sizeof a);
+  socklen_t n = sizeof a;
+  ::getsockname(s, reinterpret_cast<sockaddr*>(&a), &n);
+  const int port = ntohs(a.sin_port);
+  ::close(s);
+  return port;
+}
+
+// Starts argv in the background (stdin /dev/null, stdout and stderr to
+// log); the child dies with the test process.
+pid_t Spawn(std::vector<std::string> argv_s, const fs::path& log) {
+  std::vector<char*> argv;
+  for (auto& a : argv_s) argv.push_back(a.data());
+  argv.push_back(nullptr);
+  const pid_t pid = ::fork();
+  if (pid == 0) {
+    ::prctl(PR_SET_PDEATHSIG, SIGKILL);
+    ::setpgid(0, 0);
+    const int in = ::open("/dev/null", O_RDONLY);
+    const int out = ::open(log.c_str(), O_WRONLY | O_CREAT | O_TRUNC, 0644);
+    ::dup2(in, 0);
+    ::dup2(out, 1);
+    ::dup2(out, 2);
+    ::execvp(argv[0], argv.data());
+    ::_exit(127);
+  }
+  return pid;
+}
+
+// Exit code (128 + signal when killed), or -1 after timeout_s (then killed).
+int WaitFor(pid_t pid, double timeout_s) {
+  const auto end = Clock::now() + std::chrono::duration<double>(timeout_s);
+  int status = 0;
+  while (Clock::now() < end) {
+    if (::waitpid(pid, &status, WNOHANG) == pid)
+      return WIFEXITED(status) ? WEXITSTATUS(status)
+                               : 128 + WTERMSIG(status);
+    std::this_thread::sleep_for(std::chrono::milliseconds(20));
+  }
+  ::kill(-pid, SIGKILL);
+  ::waitpid(pid, &status, 0);
+  return -1;
+}
+
+bool WaitUntil(const std::function<bool()>& ok, double timeout_s) {
+  const auto end = Clock::now() + std::chrono::duration<double>(timeout_s);
+  while (Clock::now() < end) {
+    if (ok()) return true;
+    std::this_thread::sleep_for(std::chrono::milliseconds(50));
+  }
+  return ok();
+}
+
+// A real rosmaster on 127.0.0.1, for the whole test binary.
+class RecorderTest : public ::testing::Test {
+ protected:
+  static void SetUpTestSuite() {
+    scratch_ = new TempDir;
+    const int port = FreePort();
+    const std::string uri = "http://127.0.0.1:" + std::to_string(port);
+    ::setenv("ROS_MASTER_URI", uri.c_str(), 1);
+    ::setenv("ROS_HOSTNAME", "127.0.0.1", 1);
+    ::setenv("ROS_LOG_DIR", scratch_->path().c_str(), 1);
+    ::setenv("ROS_HOME", scratch_->path().c_str(), 1);
+    master_ = Spawn({"rosmaster", "--core", "-p", std::to_string(port)},
+                    scratch_->path() / "master.log");
+    master_up_ = WaitUntil(
+        [&] {
+          return RunCommand({"/usr/bin/rostopic", "list"}, scratch_->path())
+                     .code == 0;
+        },
+        20);
+  }
+  static void TearDownTestSuite() {
+    if (master_ > 0) {
+      ::kill(-master_, SIGTERM);
+      if (WaitFor(master_, 5) < 0) ::kill(-master_, SIGKILL);
+    }
+    delete scratch_;
+  }
+  void SetUp() override { ASSERT_TRUE(master_up_) << "rosmaster did not answer"; }
+
+  static TempDir* scratch_;
+  static pid_t master_;
+  static bool master_up_;
+};
+TempDir* RecorderTest::scratch_ = nullptr;
+pid_t RecorderTest::master_ = -1;
+bool RecorderTest::master_up_ = false;
+
+struct BagFixture {
+  fs::path bag, plan;
+  AcquiredSession imported;
+};
+
+BagFixture WriteDatasetBag(const std::string& dataset, const fs::path& dir) {
+  const Session s =
+      LoadSession(fs::path(TOUCHCAL_SOURCE_DIR) / "datasets" / dataset);
+  std::vector<cv::Mat> color, depth;
+  for (const View& v : s.views) {
+    color.push_back(ReadPngFile(s.dir / v.color));
+    depth.push_back(ReadPngFile(s.dir / v.depth));
+  }
+  BagFixture f;
+  f.bag = dir / (dataset + ".bag");
+  f.plan = dir / (dataset + "-plan.yaml");
+  WriteSessionBag(s, color, depth, f.bag, f.plan);
+  f.imported = ImportBag(f.bag, LoadPlan(f.plan));
+  return f;
+}
+
+std::string Log(const fs::path& log) { return ReadText(log); }
+
+pid_t StartRecorder(const std::vector<std::string>& args, const fs::path& log) {
+  std::vector<std::string> argv = {
+      (fs::path(TOUCHCAL_BINARY_DIR) / "bin" / "record-session").string()};
+  argv.insert(argv.end(), args.begin(), args.end());
+  const pid_t pid = Spawn(argv, log);
+  WaitUntil([&] { return Log(log).find("subscribed to") != std::string::npos; },
+            20);
+  return pid;
+}
+
+RunResult Play(const fs::path& bag, const std::vector<std::string>& extra,
+               const fs::path& scratch) {
+  std::vector<std::string> argv = {"/usr/bin/rosbag", "play", "-q",
+                                   "--wait-for-subscribers", "-r", "5"};
+  argv.insert(argv.end(), extra.begin(), extra.end());
+  argv.push_back(bag.string());
+  return RunCommand(argv, scratch);
+}
+
+void ExpectSameSession(const AcquiredSession& expected, const fs::path& dir) {
+  const Session got = LoadSession(dir);
+  const Session& want = expected.session;
+  EXPECT_EQ(got.name, want.name);
+  ASSERT_EQ(got.arms.size(), want.arms.size());
+  for (size_t a = 0; a < want.arms.size(); ++a) {
+    ASSERT_EQ(got.arms[a].touches.size(), want.arms[a].touches.size())
+        << want.arms[a].name;
+    for (size_t t = 0; t < want.arms[a].touches.size(); ++t) {
+      const Touch& g = got.arms[a].touches[t];
+      const Touch& w = want.arms[a].touches[t];
+      EXPECT_EQ(g.is_top, w.is_top);
+      EXPECT_EQ(g.dot, w.dot);
+      ASSERT_EQ(g.samples.size(), w.samples.size());
+      for (size_t k = 0; k < w.samples.size(); ++k)
+        EXPECT_EQ(g.samples[k], w.samples[k]) << want.arms[a].name << " " << t;
+    }
+  }
+  ASSERT_TRUE(got.camera && want.camera);
+  EXPECT_EQ(got.camera->mount, want.camera->mount);
+  EXPECT_EQ(got.camera->color.fx, want.camera->color.fx);
+  EXPECT_EQ(got.camera->depth.scale, want.camera->depth.scale);
+  ASSERT_EQ(got.views.size(), want.views.size());
+  for (size_t v = 0; v < want.views.size(); ++v) {
+    ASSERT_EQ(got.views[v].arm_pose.has_value(),
+              want.views[v].arm_pose.has_value());
+    if (want.views[v].arm_pose) {
+      EXPECT_LE((got.views[v].arm_pose->t - want.views[v].arm_pose->t).norm(),
+                1e-12);
+      EXPECT_LE(got.views[v].arm_pose->q.angularDistance(
+                    want.views[v].arm_pose->q),
+                1e-12);
+    }
+    const cv::Mat c = ReadPngFile(dir / got.views[v].color);
+    const cv::Mat d = ReadPngFile(dir / got.views[v].depth);
+    ASSERT_EQ(c.type(), expected.color[v].type());
+    ASSERT_EQ(d.type(), expected.depth[v].type());
+    EXPECT_EQ(cv::norm(c, expected.color[v], cv::NORM_INF), 0) << v;
+    EXPECT_EQ(cv::norm(d, expected.depth[v], cv::NORM_INF), 0) << v;
+  }
+  EXPECT_FALSE(fs::exists(dir / ".record")) << "the journal is left";
+}
+
+std::map<std::string, size_t> MessageCounts(const fs::path& bag_path) {
+  rosbag::Bag bag(bag_path.string(), rosbag::bagmode::Read);
+  rosbag::View view(bag);
+  std::map<std::string, size_t> n;
+  for (const rosbag::MessageInstance& m : view) ++n[m.getTopic()];
+  return n;
+}
+
+void RecordWholeBag(const std::string& dataset, int views,
+                    const fs::path& dir) {
+  const BagFixture f = WriteDatasetBag(dataset, dir);
+  const fs::path out = dir / "recorded";
+  const fs::path raw = dir / "raw.bag";
+  const fs::path log = dir / "recorder.log";
+  const pid_t rec = StartRecorder(
+      {"--plan", f.plan.string(), "--output", out.string(), "--bag",
+       raw.string(), "--views", std::to_string(views), "--timeout", "30"},
+      log);
+  const RunResult play = Play(f.bag, {}, dir);
+  EXPECT_EQ(play.code, 0) << play.err;
+  const int code = WaitFor(rec, 30);
+  ASSERT_EQ(code, 0) << Log(log);
+  const std::string text = Log(log);
+  EXPECT_NE(text.find(": touch dot 3, press COAG"), std::string::npos) << text;
+  EXPECT_NE(text.find("press CAMERA for view 1 of " + std::to_string(views)),
+            std::string::npos);
+  EXPECT_NE(text.find("marker found at"), std::string::npos) << text;
+  EXPECT_NE(text.find("closed-form residual"), std::string::npos);
+  ExpectSameSession(f.imported, out);
+  EXPECT_EQ(MessageCounts(raw), MessageCounts(f.bag));
+}
+
+TEST_F(RecorderTest, FixedCameraEqualsImport) {
+  TempDir dir;
+  RecordWholeBag("paper-fixed-camera", 3, dir.path());
+}
+
+TEST_F(RecorderTest, ArmCarriedCameraEqualsImport) {
+  TempDir dir;
+  RecordWholeBag("ecm-mounted", 8, dir.path());
+}
+
+// SIGINT after the 10th touch (the bag played up to midway between the
+// 10th release and the 11th press), then --resume with the rest of the bag
+// (rosbag play -s from the same time): a resumed recording goes on at the
+// next planned touch, as the user would after a restart.
+TEST_F(RecorderTest, InterruptAndResume) {
+  TempDir dir;
+  const BagFixture f = WriteDatasetBag("paper-fixed-camera", dir.path());
+  const Plan plan = LoadPlan(f.plan);
+  const RecordedStreams streams = ReadBag(f.bag, plan);
+  const std::vector<PedalPress> presses =
+      PedalPresses(streams.touch_pedal, streams, plan.topics.touch_pedal);
+  ASSERT_GT(presses.size(), 11u);
+  const double cut = (presses[9].release + presses[10].press) / 2;
+  const fs::path out = dir.path() / "recorded";
+  const fs::path log = dir.path() / "recorder.log";
+  const fs::path journal = out / ".record" / "journal.yaml";
+  const std::vector<std::string> args = {"--plan", f.plan.string(), "--output",
+                                         out.string(), "--timeout", "30"};
+  pid_t rec = StartRecorder(args, log);
+  RunResult play = Play(f.bag, {"-u", std::to_string(cut)}, dir.path());
+  EXPECT_EQ(play.code, 0) << play.err;
+  EXPECT_TRUE(WaitUntil(
+      [&] {
+        try {
+          return LoadJournal(journal).touches.size() == 10;
+        } catch (...) {
+          return false;
+        }
+      },
+      10))
+      << Log(log);
+  ::kill(rec, SIGINT);
+  EXPECT_EQ(WaitFor(rec, 10), 128 + SIGINT) << Log(log);
+  const std::string text = Log(log);
+  EXPECT_NE(text.find("10 of " + std::to_string(presses.size()) +
+                      " touches and 0 views recorded; go on with: "
+                      "record-session --plan "),
+            std::string::npos)
+      << text;
+  EXPECT_NE(text.find("--resume"), std::string::npos);
+  // The journal holds the first 10 planned touches, exactly.
+  const RecordJournal j = LoadJournal(journal);
+  ASSERT_EQ(j.touches.size(), 10u);
+  const Arm& psm1 = f.imported.session.arms[0];
+  ASSERT_GE(psm1.touches.size(), 9u);
+  for (size_t k = 0; k < 9; ++k) {
+    EXPECT_EQ(j.touches[k].slot, k);
+    EXPECT_EQ(j.touches[k].arm, "PSM1");
+    EXPECT_EQ(j.touches[k].touch.samples, psm1.touches[k].samples);
+  }
+  EXPECT_EQ(j.touches[9].touch.samples,
+            f.imported.session.arms[1].touches[0].samples);
+  EXPECT_FALSE(fs::exists(out / "session.yaml"));
+
+  // Resume with the rest.
+  std::vector<std::string> resume = args;
+  resume.push_back("--resume");
+  rec = StartRecorder(resume, log);
+  play = Play(f.bag, {"-s", std::to_string(cut)}, dir.path());
+  EXPECT_EQ(play.code, 0) << play.err;
+  ASSERT_EQ(WaitFor(rec, 30), 0) << Log(log);
+  EXPECT_NE(Log(log).find("PSM2: touch dot 1, press COAG"), std::string::npos);
+  ExpectSameSession(f.imported, out);
+}
+
+// Without --resume, an unfinished recording is refused (exit 2), and
+// --resume without a journal is an input error (exit 3); neither needs
+// messages.
+TEST_F(RecorderTest, RefusesUnfinishedAndMissingJournal) {
+  TempDir dir;
+  const BagFixture f = WriteDatasetBag("paper-fixed-camera", dir.path());
+  const fs::path out = dir.path() / "recorded";
+  fs::create_directories(out / ".record");
+  WriteText(out / ".record" / "journal.yaml", "format: x\n");
+  RunResult r = RunTool("record-session",
+                        {"--plan", f.plan.string(), "--output", out.string()},
+                        dir.path());
+  EXPECT_EQ(r.code, 2) << r.err;
+  EXPECT_NE(r.err.find("--resume"), std::string::npos) << r.err;
+  r = RunTool("record-session",
+              {"--plan", f.plan.string(), "--output",
+               (dir.path() / "none").string(), "--resume"},
+              dir.path());
+  EXPECT_EQ(r.code, 3) << r.err;
+}
+
+}  // namespace
+}  // namespace touchcal
