@@ -362,13 +362,13 @@ int RunRecorder(const RecorderOptions& opt) {
   std::signal(SIGTERM, OnSignal);
   std::exception_ptr failure;
   ros::WallTime last_message = ros::WallTime::now();
-  size_t colour_seen = 0;
-  auto stamp_of = [](const ros::Time& stamp) {
-    return rosmsg::StampOr(stamp, ros::Time::now()).toSec();
+  auto stamp_of = [&](const ros::Time& stamp) {
+    const double t = rosmsg::StampOr(stamp, ros::Time::now()).toSec();
+    if (live.start == 0) live.start = t;  // for relative times in messages
+    return t;
   };
   auto guarded = [&](const std::string& topic, auto body) {
     last_message = ros::WallTime::now();
-    if (live.start == 0) live.start = ros::Time::now().toSec();
     try {
       body();
     } catch (...) {
@@ -437,7 +437,6 @@ int RunRecorder(const RecorderOptions& opt) {
           live.color.push_back({stamp_of(m->header.stamp),
                                 rosmsg::ColorImageOf(*m, live.source,
                                                      topics.color)});
-          ++colour_seen;
         });
       }));
   subs.push_back(nh.subscribe<sensor_msgs::Image>(
@@ -494,7 +493,7 @@ int RunRecorder(const RecorderOptions& opt) {
   StdinLines input;
   std::optional<size_t> question;  // slot of a flagged touch awaiting answer
   ros::WallTime last_feedback_print(0, 0);
-  size_t feedback_frame = 0;
+  double feedback_t = -1;  // stamp of the last frame evaluated
   bool last_marker_found = false;
 
   auto camera_now = [&]() -> std::optional<Camera> {
@@ -738,13 +737,18 @@ int RunRecorder(const RecorderOptions& opt) {
       last_prompt.clear();
     }
 
-    // Per-frame feedback on the newest frame, printed at most once a second
-    // (and when the marker appears or disappears).
-    if (colour_seen > feedback_frame && !live.color.empty()) {
-      feedback_frame = colour_seen;
-      if (const auto cam = camera_now()) {
-        const StampedImage& c = live.color.back();
-        const int d = NearestDepth(live, c.t, rules.max_pair_dt);
+    // Per-frame feedback on the newest frame once its depth is in (or
+    // cannot come any more), printed at most once a second (and when the
+    // marker appears or disappears).
+    if (!live.color.empty() && live.color.back().t > feedback_t) {
+      const StampedImage& c = live.color.back();
+      const int d = NearestDepth(live, c.t, rules.max_pair_dt);
+      const bool depth_done =
+          d >= 0 || (!live.depth.empty() &&
+                     live.depth.back().t > c.t + rules.max_pair_dt);
+      const auto cam = camera_now();
+      if (cam && depth_done) {
+        feedback_t = c.t;
         const FrameFeedback fb = EvaluateFrame(
             plan.board, *cam, c.image, d >= 0 ? live.depth[d].image : cv::Mat());
         if (fb.marker_found != last_marker_found ||
