@@ -30,8 +30,8 @@ void BM_EvaluateFrame(benchmark::State& state) {
   const SimulatedSession& sim = Frame();
   const Camera& camera = *sim.session.camera;
   for (auto _ : state) {
-    const FrameFeedback fb = EvaluateFrame(sim.session.board, camera,
-                                           sim.color[0], sim.depth[0]);
+    const FrameFeedback fb =
+        EvaluateFrame(sim.session.board, camera, sim.color[0], sim.depth[0]);
     if (!fb.marker_found || !fb.plane_rms)
       throw CalibrationError("benchmark: " + fb.Line());
     benchmark::DoNotOptimize(fb);

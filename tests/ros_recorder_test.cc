@@ -75,8 +75,7 @@ int WaitFor(pid_t pid, double timeout_s) {
   int status = 0;
   while (Clock::now() < end) {
     if (::waitpid(pid, &status, WNOHANG) == pid)
-      return WIFEXITED(status) ? WEXITSTATUS(status)
-                               : 128 + WTERMSIG(status);
+      return WIFEXITED(status) ? WEXITSTATUS(status) : 128 + WTERMSIG(status);
     std::this_thread::sleep_for(std::chrono::milliseconds(20));
   }
   ::kill(-pid, SIGKILL);
@@ -120,7 +119,9 @@ class RecorderTest : public ::testing::Test {
     }
     delete scratch_;
   }
-  void SetUp() override { ASSERT_TRUE(master_up_) << "rosmaster did not answer"; }
+  void SetUp() override {
+    ASSERT_TRUE(master_up_) << "rosmaster did not answer";
+  }
 
   static TempDir* scratch_;
   static pid_t master_;
@@ -165,8 +166,8 @@ pid_t StartRecorder(const std::vector<std::string>& args, const fs::path& log) {
 
 RunResult Play(const fs::path& bag, const std::vector<std::string>& extra,
                const fs::path& scratch) {
-  std::vector<std::string> argv = {"/usr/bin/rosbag", "play", "-q",
-                                   "--wait-for-subscribers", "-r", "5"};
+  std::vector<std::string> argv = {"/usr/bin/rosbag",        "play", "-q",
+                                   "--wait-for-subscribers", "-r",   "5"};
   argv.insert(argv.end(), extra.begin(), extra.end());
   argv.push_back(bag.string());
   return RunCommand(argv, scratch);
@@ -201,9 +202,9 @@ void ExpectSameSession(const AcquiredSession& expected, const fs::path& dir) {
     if (want.views[v].arm_pose) {
       EXPECT_LE((got.views[v].arm_pose->t - want.views[v].arm_pose->t).norm(),
                 1e-12);
-      EXPECT_LE(got.views[v].arm_pose->q.angularDistance(
-                    want.views[v].arm_pose->q),
-                1e-12);
+      EXPECT_LE(
+          got.views[v].arm_pose->q.angularDistance(want.views[v].arm_pose->q),
+          1e-12);
     }
     const cv::Mat c = ReadPngFile(dir / got.views[v].color);
     const cv::Mat d = ReadPngFile(dir / got.views[v].depth);
@@ -273,8 +274,8 @@ TEST_F(RecorderTest, InterruptAndResume) {
   const fs::path out = dir.path() / "recorded";
   const fs::path log = dir.path() / "recorder.log";
   const fs::path journal = out / ".record" / "journal.yaml";
-  const std::vector<std::string> args = {"--plan", f.plan.string(), "--output",
-                                         out.string(), "--timeout", "30"};
+  const std::vector<std::string> args = {
+      "--plan", f.plan.string(), "--output", out.string(), "--timeout", "30"};
   pid_t rec = StartRecorder(args, log);
   RunResult play = Play(f.bag, {"-u", std::to_string(cut)}, dir.path());
   EXPECT_EQ(play.code, 0) << play.err;

@@ -18,8 +18,7 @@
 
 DEFINE_string(plan, "", "the recording plan (touchcal-plan/1)");
 DEFINE_string(output, "", "the session folder to write (DIR)");
-DEFINE_string(bag, "",
-              "also write every received message to this ROS 1 bag");
+DEFINE_string(bag, "", "also write every received message to this ROS 1 bag");
 DEFINE_bool(resume, false,
             "go on with the unfinished recording in DIR/.record/");
 DEFINE_int32(views, 3, "the number of views to record");

@@ -26,7 +26,8 @@ constexpr double kChi3At3Sigma = 3.7629;
 }  // namespace
 
 std::string FrameFeedback::Line() const {
-  if (!marker_found) return "marker NOT found" + (note.empty() ? "" : ": " + note);
+  if (!marker_found)
+    return "marker NOT found" + (note.empty() ? "" : ": " + note);
   char buf[160];
   if (!plane_rms) {
     std::snprintf(buf, sizeof buf, "marker found at %.3f m, no plane RMS",
@@ -63,8 +64,8 @@ FrameFeedback EvaluateFrame(const Board& board, const Camera& camera,
   out.marker_found = true;
   Rigid3 T_pnp;
   try {
-    T_pnp = SolveMarkerPose(detection.corners_px, board.marker.size,
-                            camera.color);
+    T_pnp =
+        SolveMarkerPose(detection.corners_px, board.marker.size, camera.color);
   } catch (const CalibrationError& e) {
     out.note = e.what();
     return out;
@@ -79,8 +80,8 @@ FrameFeedback EvaluateFrame(const Board& board, const Camera& camera,
       ExtractBoardDepthPoints(depth, camera, board, T_pnp, options);
   out.depth_points = points.size();
   if (points.size() < kMinPlanePoints) {
-    out.note = "only " + std::to_string(points.size()) +
-               " depth points on the board";
+    out.note =
+        "only " + std::to_string(points.size()) + " depth points on the board";
     return out;
   }
   // The front end's threshold at the board's farthest point.
@@ -141,7 +142,8 @@ ArmFitFeedback FitArmTouches(const std::vector<FitTouch>& touches) {
   double sum = 0;
   for (size_t i = 0; i < touches.size(); ++i) {
     if (!touches[i].in_model) continue;
-    out.residuals[i] = (T_board_arm * touches[i].p_arm - touches[i].p_board).norm();
+    out.residuals[i] =
+        (T_board_arm * touches[i].p_arm - touches[i].p_board).norm();
     sum += out.residuals[i] * out.residuals[i];
   }
   out.rms = std::sqrt(sum / board.size());
@@ -150,7 +152,8 @@ ArmFitFeedback FitArmTouches(const std::vector<FitTouch>& touches) {
 
 double TouchFlagThreshold(const Board& board, double touch_sigma) {
   const double in_plane = board.tolerance.in_plane;
-  return kChi3At3Sigma * std::sqrt(touch_sigma * touch_sigma + in_plane * in_plane);
+  return kChi3At3Sigma *
+         std::sqrt(touch_sigma * touch_sigma + in_plane * in_plane);
 }
 
 }  // namespace touchcal

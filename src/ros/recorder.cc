@@ -232,15 +232,16 @@ RecordJournal JournalFromYaml(const std::string& yaml,
             p["quat_xyzw"][1].as<double>(), p["quat_xyzw"][2].as<double>());
         Rigid3 T;
         T.q = q;  // as recorded (no renormalisation: exact round trip)
-        T.t = Eigen::Vector3d(p["xyz"][0].as<double>(),
-                              p["xyz"][1].as<double>(),
-                              p["xyz"][2].as<double>());
+        T.t =
+            Eigen::Vector3d(p["xyz"][0].as<double>(), p["xyz"][1].as<double>(),
+                            p["xyz"][2].as<double>());
         v.arm_pose = T;
       }
       j.views.push_back(v);
     }
   } catch (const YAML::Exception& e) {
-    throw InputError(file, field, std::string("malformed journal: ") + e.what());
+    throw InputError(file, field,
+                     std::string("malformed journal: ") + e.what());
   }
   return j;
 }
@@ -258,12 +259,13 @@ RecordJournal LoadJournal(const fs::path& file) {
 }
 
 void InitRecorderNode(int* argc, char** argv) {
-  ros::init(*argc, argv, "touchcal_record_session",
-            ros::init_options::NoSigintHandler |
-                ros::init_options::AnonymousName);
+  ros::init(
+      *argc, argv, "touchcal_record_session",
+      ros::init_options::NoSigintHandler | ros::init_options::AnonymousName);
 }
 
-// ---- the node ----------------------------------------------------------------
+// ---- the node
+// ----------------------------------------------------------------
 
 int RunRecorder(const RecorderOptions& opt) {
   // ---- 1. Plan, output folder, journal.
@@ -302,8 +304,9 @@ int RunRecorder(const RecorderOptions& opt) {
                           " holds an unfinished recording (.record/); go on "
                           "with --resume, or start over with --force");
       if (!opt.force)
-        throw OutputError("output folder " + out.string() +
-                          " is not empty; choose another folder or use --force");
+        throw OutputError(
+            "output folder " + out.string() +
+            " is not empty; choose another folder or use --force");
       fs::remove_all(record, ec);
       CheckReplaceableOutputFolder(out);
     }
@@ -417,8 +420,8 @@ int RunRecorder(const RecorderOptions& opt) {
   }
   for (const std::string* pedal : {&topics.touch_pedal, &topics.view_pedal}) {
     const std::string topic = *pedal;
-    auto* events = pedal == &topics.touch_pedal ? &live.touch_pedal
-                                                : &live.view_pedal;
+    auto* events =
+        pedal == &topics.touch_pedal ? &live.touch_pedal : &live.view_pedal;
     subs.push_back(nh.subscribe<sensor_msgs::Joy>(
         topic, 1000, [&, topic, events](const sensor_msgs::Joy::ConstPtr& m) {
           guarded(topic, [&] {
@@ -434,9 +437,9 @@ int RunRecorder(const RecorderOptions& opt) {
       topics.color, 30, [&](const sensor_msgs::Image::ConstPtr& m) {
         guarded(topics.color, [&] {
           if (want_bag) bag.write(topics.color, ros::Time::now(), *m);
-          live.color.push_back({stamp_of(m->header.stamp),
-                                rosmsg::ColorImageOf(*m, live.source,
-                                                     topics.color)});
+          live.color.push_back(
+              {stamp_of(m->header.stamp),
+               rosmsg::ColorImageOf(*m, live.source, topics.color)});
         });
       }));
   subs.push_back(nh.subscribe<sensor_msgs::Image>(
@@ -654,18 +657,17 @@ int RunRecorder(const RecorderOptions& opt) {
 
     // View presses: the first colour frame at or after the press with a
     // depth frame within 20 ms (and, carried, the carrier's pose).
-    const std::vector<PedalPress> view_presses = PedalPresses(
-        UpToLastRelease(live.view_pedal), live, topics.view_pedal);
+    const std::vector<PedalPress> view_presses =
+        PedalPresses(UpToLastRelease(live.view_pedal), live, topics.view_pedal);
     while (!question && view_presses_used < view_presses.size()) {
       const double t = view_presses[view_presses_used].press;
       // A carried camera's views follow the touches: first settle every
       // touch press (and an open one).
-      if (carried && (touch_presses_used < presses.size() ||
-                      (!live.touch_pedal.empty() &&
-                       live.touch_pedal.back().pressed)))
+      if (carried &&
+          (touch_presses_used < presses.size() ||
+           (!live.touch_pedal.empty() && live.touch_pedal.back().pressed)))
         break;
-      if (journal.views.size() >= views_wanted ||
-          (carried && next_slot())) {
+      if (journal.views.size() >= views_wanted || (carried && next_slot())) {
         Say("  view press at " + RelativeTime(live, t) + " ignored: " +
             (journal.views.size() >= views_wanted
                  ? std::string("every view is recorded")
@@ -683,8 +685,10 @@ int RunRecorder(const RecorderOptions& opt) {
         const double tc = live.color[i].t;
         if (tc < t || tc <= last_view_t) continue;
         const bool depth_complete = depth_last > tc + rules.max_pair_dt;
-        if (!depth_complete && !late) wait = true;
-        else if (NearestDepth(live, tc, rules.max_pair_dt) >= 0) pick = i;
+        if (!depth_complete && !late)
+          wait = true;
+        else if (NearestDepth(live, tc, rules.max_pair_dt) >= 0)
+          pick = i;
       }
       if (pick && carried && !late) {
         const auto& cp = live.arm_poses[carrier];
@@ -699,8 +703,8 @@ int RunRecorder(const RecorderOptions& opt) {
       JournalView v;
       v.t = colour.t;
       if (carried) {
-        v.arm_pose = PoseAt(live.arm_poses[carrier], colour.t,
-                            rules.max_pose_dt);
+        v.arm_pose =
+            PoseAt(live.arm_poses[carrier], colour.t, rules.max_pose_dt);
         if (!v.arm_pose) {
           Say("  view press at " + RelativeTime(live, t) + ": no " + carrier +
               " pose within 20 ms of the colour frame; press again");
@@ -708,10 +712,9 @@ int RunRecorder(const RecorderOptions& opt) {
           continue;
         }
       }
-      if (live.intrinsics &&
-          (colour.image.cols != live.intrinsics->width ||
-           colour.image.rows != live.intrinsics->height ||
-           depth.image.size() != colour.image.size())) {
+      if (live.intrinsics && (colour.image.cols != live.intrinsics->width ||
+                              colour.image.rows != live.intrinsics->height ||
+                              depth.image.size() != colour.image.size())) {
         Say("  view press at " + RelativeTime(live, t) +
             ": the colour frame, depth frame and camera_info sizes differ; "
             "record the depth aligned to colour");
@@ -749,8 +752,9 @@ int RunRecorder(const RecorderOptions& opt) {
       const auto cam = camera_now();
       if (cam && depth_done) {
         feedback_t = c.t;
-        const FrameFeedback fb = EvaluateFrame(
-            plan.board, *cam, c.image, d >= 0 ? live.depth[d].image : cv::Mat());
+        const FrameFeedback fb =
+            EvaluateFrame(plan.board, *cam, c.image,
+                          d >= 0 ? live.depth[d].image : cv::Mat());
         if (fb.marker_found != last_marker_found ||
             (now - last_feedback_print).toSec() >= 1.0) {
           Say("  frame: " + fb.Line());
@@ -774,8 +778,7 @@ int RunRecorder(const RecorderOptions& opt) {
     if (question) continue;
     // Done, or the next prompt.
     const std::optional<size_t> slot = next_slot();
-    if (!slot && journal.views.size() >= views_wanted && live.intrinsics)
-      break;
+    if (!slot && journal.views.size() >= views_wanted && live.intrinsics) break;
     std::string prompt;
     if (slot)
       prompt = plan.arms[slots[*slot].arm].name + ": touch " +
@@ -798,8 +801,8 @@ int RunRecorder(const RecorderOptions& opt) {
   ros::shutdown();
   if (stopped_by || !stop_reason.empty()) {
     const std::string resume = "go on with: record-session --plan " +
-                               opt.plan.string() + " --output " +
-                               out.string() + " --resume";
+                               opt.plan.string() + " --output " + out.string() +
+                               " --resume";
     if (stopped_by) {
       Say(progress() + "; " + resume);
       return 128 + stopped_by;
