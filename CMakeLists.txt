@@ -17,6 +17,9 @@ option(TOUCHCAL_FUZZ "Build the libFuzzer targets in fuzz/ (clang)" OFF)
 # ROS 1 acquisition (src/ros: bag import and writing, record-session):
 # built when Debian's ROS 1 libraries are found, unless OFF.
 option(TOUCHCAL_WITH_ROS "Build the ROS 1 parts when ROS 1 is found" ON)
+# ROS 2 bags (src/ros2: rosbag2 .db3 and MCAP, no ROS 2 libraries): built
+# when SQLite 3, zstd and lz4 are found, unless OFF.
+option(TOUCHCAL_WITH_ROSBAG2 "Build the rosbag2 reader when its libraries are found" ON)
 # The sanitizer suite (scripts/test-sanitized) runs only the test
 # executables not labelled slow, each as one process: it builds without the
 # slow ones and without gtest test discovery (which runs every executable at
@@ -73,6 +76,24 @@ if(TOUCHCAL_WITH_ROS)
   endif()
 endif()
 
+# rosbag2 (src/ros2): SQLite 3 for .db3, zstd and lz4 for MCAP chunks.
+set(TOUCHCAL_HAVE_ROSBAG2 OFF)
+if(TOUCHCAL_WITH_ROSBAG2)
+  find_package(SQLite3 QUIET)
+  find_package(PkgConfig QUIET)
+  if(PkgConfig_FOUND)
+    pkg_check_modules(TOUCHCAL_ZSTD QUIET IMPORTED_TARGET libzstd)
+    pkg_check_modules(TOUCHCAL_LZ4 QUIET IMPORTED_TARGET liblz4)
+  endif()
+  if(SQLite3_FOUND AND TOUCHCAL_ZSTD_FOUND AND TOUCHCAL_LZ4_FOUND)
+    set(TOUCHCAL_HAVE_ROSBAG2 ON)
+    message(STATUS "touchcal: SQLite 3, zstd and lz4 found: building src/ros2 (rosbag2)")
+  else()
+    message(STATUS "touchcal: SQLite 3, zstd or lz4 not found: no rosbag2 import "
+                   "(scripts/install-deps installs them)")
+  endif()
+endif()
+
 # ---- version ---------------------------------------------------------------
 # The project version above and the git commit at configure time (rerun
 # cmake to refresh it), for touchcal::VersionString() and the tools'
@@ -109,8 +130,11 @@ file(GLOB_RECURSE TOUCHCAL_IMPORT_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOUR
 file(GLOB_RECURSE TOUCHCAL_TOOL_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/src/tool/*.cc)
 # ROS 1 (src/ros/): touchcal_ros, so that the core library links no ROS.
 file(GLOB_RECURSE TOUCHCAL_ROS_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/src/ros/*.cc)
+# ROS 2 bags (src/ros2/): touchcal_rosbag2, so that the core library links
+# no SQLite, zstd or lz4.
+file(GLOB_RECURSE TOUCHCAL_ROSBAG2_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/src/ros2/*.cc)
 list(REMOVE_ITEM TOUCHCAL_SOURCES ${TOUCHCAL_IMPORT_SOURCES} ${TOUCHCAL_TOOL_SOURCES}
-     ${TOUCHCAL_ROS_SOURCES})
+     ${TOUCHCAL_ROS_SOURCES} ${TOUCHCAL_ROSBAG2_SOURCES})
 # OpenCV modules of libtouchcal: no imgcodecs (PNG goes through libpng).
 set(TOUCHCAL_OPENCV_LIBS opencv_core opencv_imgproc opencv_calib3d opencv_aruco)
 add_library(touchcal ${TOUCHCAL_SOURCES})
@@ -157,6 +181,16 @@ if(TOUCHCAL_HAVE_ROS)
   target_compile_options(touchcal_ros PRIVATE -Wall -Wextra)
 endif()
 
+if(TOUCHCAL_HAVE_ROSBAG2)
+  add_library(touchcal_rosbag2 ${TOUCHCAL_ROSBAG2_SOURCES})
+  add_library(touchcal::touchcal_rosbag2 ALIAS touchcal_rosbag2)
+  target_include_directories(touchcal_rosbag2 PRIVATE ${CMAKE_CURRENT_SOURCE_DIR})
+  target_link_libraries(touchcal_rosbag2
+    PUBLIC touchcal
+    PRIVATE SQLite::SQLite3 PkgConfig::TOUCHCAL_ZSTD PkgConfig::TOUCHCAL_LZ4 yaml-cpp)
+  target_compile_options(touchcal_rosbag2 PRIVATE -Wall -Wextra)
+endif()
+
 # ---- tools -----------------------------------------------------------------
 file(GLOB TOUCHCAL_TOOLS CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/tools/*.cc)
 # Tools that need ROS 1 (the live recorder); the others take --format
@@ -185,6 +219,10 @@ foreach(tool_src ${TOUCHCAL_TOOLS})
   endif()
   if(tool_name STREQUAL "import-session")
     target_link_libraries(${tool_name} PRIVATE touchcal::touchcal_import)
+    if(TOUCHCAL_HAVE_ROSBAG2)
+      target_link_libraries(${tool_name} PRIVATE touchcal::touchcal_rosbag2)
+      target_compile_definitions(${tool_name} PRIVATE TOUCHCAL_HAVE_ROSBAG2=1)
+    endif()
   elseif(tool_name STREQUAL "png-stats")
     target_link_libraries(${tool_name} PRIVATE opencv_imgcodecs)
   endif()
@@ -197,7 +235,18 @@ if(TOUCHCAL_FUZZ)
   file(GLOB TOUCHCAL_FUZZERS CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/fuzz/*_fuzzer.cc)
   foreach(fuzz_src ${TOUCHCAL_FUZZERS})
     get_filename_component(fuzzer ${fuzz_src} NAME_WE)
+    # cdr_fuzzer, mcap_fuzzer: the rosbag2 parsers (src/ros2).
+    set(rosbag2_fuzzer OFF)
+    if(fuzzer MATCHES "^(cdr|mcap)_")
+      set(rosbag2_fuzzer ON)
+    endif()
+    if(rosbag2_fuzzer AND NOT TOUCHCAL_HAVE_ROSBAG2)
+      continue()
+    endif()
     add_executable(${fuzzer} ${fuzz_src})
+    if(rosbag2_fuzzer)
+      target_link_libraries(${fuzzer} PRIVATE touchcal::touchcal_rosbag2)
+    endif()
     target_link_libraries(${fuzzer} PRIVATE touchcal::touchcal)
     # import_*_fuzzer: the importers (src/import, OpenCV's imgcodecs).
     if(fuzzer MATCHES "^import_")
@@ -268,9 +317,16 @@ if(TOUCHCAL_BUILD_TESTS)
     if(test_name MATCHES "^ros_" AND NOT TOUCHCAL_HAVE_ROS)
       continue()
     endif()
+    # rosbag2_test: the ROS 2 bag parts (src/ros2), no ROS needed.
+    if(test_name MATCHES "^rosbag2_" AND NOT TOUCHCAL_HAVE_ROSBAG2)
+      continue()
+    endif()
     touchcal_add_test(${test_name} ${test_src})
     if(test_name MATCHES "^ros_" AND TARGET ${test_name})
       target_link_libraries(${test_name} PRIVATE touchcal::touchcal_ros)
+    endif()
+    if(test_name MATCHES "^rosbag2_" AND TARGET ${test_name})
+      target_link_libraries(${test_name} PRIVATE touchcal::touchcal_rosbag2)
     endif()
   endforeach()
   # The executables the sanitizer suite runs, each as one process.

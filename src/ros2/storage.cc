@@ -1,0 +1,262 @@
+// rosbag2 storage files: SQLite 3 (.db3) through libsqlite3, MCAP through
+// src/ros2/mcap.h (src/ros2/storage.h).
+#include "src/ros2/storage.h"
+
+#include <sqlite3.h>
+
+#include <algorithm>
+#include <fstream>
+#include <iterator>
+#include <map>
+
+#include "touchcal/errors.h"
+
+namespace touchcal {
+namespace ros2 {
+
+namespace fs = std::filesystem;
+
+namespace {
+
+// ---- .db3 -------------------------------------------------------------------
+
+class Statement {
+ public:
+  Statement(sqlite3* db, const char* sql) {
+    if (sqlite3_prepare_v2(db, sql, -1, &stmt_, nullptr) != SQLITE_OK)
+      stmt_ = nullptr;
+  }
+  ~Statement() { sqlite3_finalize(stmt_); }
+  Statement(const Statement&) = delete;
+  Statement& operator=(const Statement&) = delete;
+  bool ok() const { return stmt_ != nullptr; }
+  sqlite3_stmt* get() { return stmt_; }
+
+ private:
+  sqlite3_stmt* stmt_ = nullptr;
+};
+
+std::string Text(sqlite3_stmt* s, int column) {
+  const unsigned char* t = sqlite3_column_text(s, column);
+  return t ? std::string(reinterpret_cast<const char*>(t)) : std::string();
+}
+
+using Db = std::unique_ptr<sqlite3, int (*)(sqlite3*)>;
+
+class Db3Reader : public StorageReader {
+ public:
+  explicit Db3Reader(const fs::path& file) : source_(file.string()) {
+    sqlite3* db = nullptr;
+    const int rc_open =
+        sqlite3_open_v2(source_.c_str(), &db, SQLITE_OPEN_READONLY, nullptr);
+    db_.reset(db);
+    if (rc_open != SQLITE_OK) Fail();
+    Statement s(db_.get(),
+                "SELECT id, name, type, serialization_format FROM topics "
+                "ORDER BY id");
+    if (!s.ok()) Fail();
+    int rc;
+    while ((rc = sqlite3_step(s.get())) == SQLITE_ROW) {
+      ids_[sqlite3_column_int64(s.get(), 0)] = topics_.size();
+      topics_.push_back({Text(s.get(), 1), Text(s.get(), 2), Text(s.get(), 3)});
+    }
+    if (rc != SQLITE_DONE) Fail();
+  }
+
+  const std::vector<StorageTopic>& Topics() const override { return topics_; }
+
+  void Visit(const std::set<std::string>& topics,
+             const MessageVisitor& visit) override {
+    Statement s(db_.get(),
+                "SELECT topic_id, timestamp, data FROM messages ORDER BY "
+                "timestamp, id");
+    if (!s.ok()) Fail();
+    int rc;
+    while ((rc = sqlite3_step(s.get())) == SQLITE_ROW) {
+      auto it = ids_.find(sqlite3_column_int64(s.get(), 0));
+      if (it == ids_.end())
+        throw InputError(source_, "",
+                         "a message names topic id " +
+                             std::to_string(sqlite3_column_int64(s.get(), 0)) +
+                             ", which the topics table does not have");
+      const StorageTopic& topic = topics_[it->second];
+      if (!topics.count(topic.name)) continue;
+      const int64_t t = sqlite3_column_int64(s.get(), 1);
+      const void* blob = sqlite3_column_blob(s.get(), 2);
+      const int n = sqlite3_column_bytes(s.get(), 2);
+      visit(topic, t, static_cast<const uint8_t*>(blob),
+            blob ? static_cast<size_t>(n) : 0);
+    }
+    if (rc != SQLITE_DONE) Fail();
+  }
+
+ private:
+  [[noreturn]] void Fail() {
+    throw InputError(source_, "",
+                     std::string("cannot read the bag (truncated or not a "
+                                 "rosbag2 .db3?): ") +
+                         (db_ ? sqlite3_errmsg(db_.get()) : "cannot open it"));
+  }
+  std::string source_;
+  Db db_{nullptr, &sqlite3_close};
+  std::vector<StorageTopic> topics_;
+  std::map<int64_t, size_t> ids_;
+};
+
+class Db3Writer : public StorageWriter {
+ public:
+  explicit Db3Writer(const fs::path& file) : file_(file) {
+    sqlite3* db = nullptr;
+    const int rc_open =
+        sqlite3_open_v2(file.string().c_str(), &db,
+                        SQLITE_OPEN_READWRITE | SQLITE_OPEN_CREATE, nullptr);
+    db_.reset(db);
+    if (rc_open != SQLITE_OK) Fail("open");
+    Exec(
+        "PRAGMA journal_mode=OFF;"
+        "CREATE TABLE topics(id INTEGER PRIMARY KEY, name TEXT NOT NULL, "
+        "type TEXT NOT NULL, serialization_format TEXT NOT NULL, "
+        "offered_qos_profiles TEXT NOT NULL);"
+        "CREATE TABLE messages(id INTEGER PRIMARY KEY, topic_id INTEGER NOT "
+        "NULL, timestamp INTEGER NOT NULL, data BLOB NOT NULL);"
+        "CREATE INDEX timestamp_idx ON messages (timestamp ASC);"
+        "BEGIN;");
+    if (sqlite3_prepare_v2(db_.get(),
+                           "INSERT INTO messages (topic_id, timestamp, data) "
+                           "VALUES (?, ?, ?)",
+                           -1, &insert_, nullptr) != SQLITE_OK)
+      Fail("prepare");
+  }
+  ~Db3Writer() override { sqlite3_finalize(insert_); }
+  void Write(const std::string& topic, const std::string& type, int64_t time_ns,
+             const std::vector<uint8_t>& data) override {
+    auto it = ids_.find(topic);
+    if (it == ids_.end()) {
+      const int64_t id = static_cast<int64_t>(ids_.size()) + 1;
+      sqlite3_stmt* s = nullptr;
+      sqlite3_prepare_v2(db_.get(),
+                         "INSERT INTO topics (id, name, type, "
+                         "serialization_format, offered_qos_profiles) VALUES "
+                         "(?, ?, ?, 'cdr', '')",
+                         -1, &s, nullptr);
+      sqlite3_bind_int64(s, 1, id);
+      sqlite3_bind_text(s, 2, topic.c_str(), -1, SQLITE_TRANSIENT);
+      sqlite3_bind_text(s, 3, type.c_str(), -1, SQLITE_TRANSIENT);
+      const int rc = sqlite3_step(s);
+      sqlite3_finalize(s);
+      if (rc != SQLITE_DONE) Fail("insert a topic");
+      it = ids_.emplace(topic, id).first;
+    }
+    sqlite3_reset(insert_);
+    sqlite3_bind_int64(insert_, 1, it->second);
+    sqlite3_bind_int64(insert_, 2, time_ns);
+    sqlite3_bind_blob64(insert_, 3, data.data(), data.size(), SQLITE_TRANSIENT);
+    if (sqlite3_step(insert_) != SQLITE_DONE) Fail("insert a message");
+  }
+  void Close() override { Exec("COMMIT;"); }
+
+ private:
+  void Exec(const char* sql) {
+    char* err = nullptr;
+    if (sqlite3_exec(db_.get(), sql, nullptr, nullptr, &err) != SQLITE_OK) {
+      const std::string e = err ? err : "?";
+      sqlite3_free(err);
+      throw OutputError("cannot write " + file_.string() + ": " + e);
+    }
+  }
+  [[noreturn]] void Fail(const char* what) {
+    throw OutputError("cannot write " + file_.string() + " (" + what + "): " +
+                      (db_ ? sqlite3_errmsg(db_.get()) : "no database"));
+  }
+  fs::path file_;
+  Db db_{nullptr, &sqlite3_close};
+  sqlite3_stmt* insert_ = nullptr;
+  std::map<std::string, int64_t> ids_;
+};
+
+// ---- MCAP ------------------------------------------------------------------
+
+class McapReader : public StorageReader {
+ public:
+  McapReader(const fs::path& file, const McapLimits& limits) {
+    const std::string source = file.string();
+    std::ifstream in(file, std::ios::binary);
+    if (!in) throw InputError(source, "", "cannot be opened");
+    data_.assign(std::istreambuf_iterator<char>(in),
+                 std::istreambuf_iterator<char>());
+    if (in.bad()) throw InputError(source, "", "cannot be read");
+    contents_ = ReadMcap(reinterpret_cast<const uint8_t*>(data_.data()),
+                         data_.size(), source, limits);
+    for (const auto& [id, c] : contents_.channels) {
+      index_[id] = topics_.size();
+      topics_.push_back({c.topic, contents_.TypeOf(c), c.message_encoding});
+    }
+  }
+  const std::vector<StorageTopic>& Topics() const override { return topics_; }
+  void Visit(const std::set<std::string>& topics,
+             const MessageVisitor& visit) override {
+    std::vector<const McapMessage*> order;
+    for (const McapMessage& m : contents_.messages) order.push_back(&m);
+    std::stable_sort(order.begin(), order.end(), [](auto* a, auto* b) {
+      return a->log_time < b->log_time;
+    });
+    for (const McapMessage* m : order) {
+      const StorageTopic& t = topics_[index_.at(m->channel_id)];
+      if (topics.count(t.name)) visit(t, m->log_time, m->data, m->size);
+    }
+  }
+
+ private:
+  std::string data_;
+  McapContents contents_;
+  std::vector<StorageTopic> topics_;
+  std::map<uint16_t, size_t> index_;
+};
+
+class McapFileWriter : public StorageWriter {
+ public:
+  McapFileWriter(const fs::path& file, const std::string& compression)
+      : file_(file), writer_(compression) {}
+  void Write(const std::string& topic, const std::string& type, int64_t time_ns,
+             const std::vector<uint8_t>& data) override {
+    writer_.Write(writer_.Channel(topic, type), time_ns, data);
+  }
+  void Close() override {
+    const std::vector<uint8_t> bytes = writer_.Finish();
+    std::ofstream out(file_, std::ios::binary | std::ios::trunc);
+    out.write(reinterpret_cast<const char*>(bytes.data()),
+              static_cast<std::streamsize>(bytes.size()));
+    out.close();
+    if (!out) throw OutputError("cannot write " + file_.string());
+  }
+
+ private:
+  fs::path file_;
+  McapWriter writer_;
+};
+
+}  // namespace
+
+std::unique_ptr<StorageReader> OpenDb3(const fs::path& file) {
+  return std::make_unique<Db3Reader>(file);
+}
+
+std::unique_ptr<StorageReader> OpenMcap(const fs::path& file,
+                                        const McapLimits& limits) {
+  return std::make_unique<McapReader>(file, limits);
+}
+
+std::unique_ptr<StorageWriter> CreateDb3(const fs::path& file) {
+  return std::make_unique<Db3Writer>(file);
+}
+
+std::unique_ptr<StorageWriter> CreateMcap(const fs::path& file,
+                                          const std::string& compression) {
+  if (compression != "" && compression != "zstd" && compression != "lz4")
+    throw std::invalid_argument("MCAP compression '" + compression +
+                                "': expected '', zstd or lz4");
+  return std::make_unique<McapFileWriter>(file, compression);
+}
+
+}  // namespace ros2
+}  // namespace touchcal
