@@ -10,6 +10,9 @@
 //   import-session --format rosbag --input FILE.bag --plan PLAN.yaml
 //                  --output SESSION_DIR [--views N] [--name NAME] [--force]
 //                  (docs/recording.md)
+//   import-session --format rosbag2 --input BAG_DIR|FILE.db3|FILE.mcap
+//                  --plan PLAN.yaml --output SESSION_DIR [--views N]
+//                  [--name NAME] [--force]   (ROS 2, docs/recording.md)
 //
 // Exit codes: docs/tools.md (0 ok, 2 usage or refused output, 3 invalid
 // input, 1 internal error), via RunToolMain.
@@ -27,10 +30,14 @@
 #ifdef TOUCHCAL_HAVE_ROS
 #include "touchcal/ros_bag.h"
 #endif
+#ifdef TOUCHCAL_HAVE_ROSBAG2
+#include "touchcal/rosbag2.h"
+#endif
 
 DEFINE_string(format, "",
               "layout of the input: visp, industrial-calibration, csv, "
-              "rosbag (a ROS 1 bag with --plan; docs/recording.md)");
+              "rosbag (a ROS 1 bag with --plan; docs/recording.md), "
+              "rosbag2 (a ROS 2 bag folder, .db3 or .mcap with --plan)");
 DEFINE_string(plan, "",
               "rosbag: the touchcal-plan/1 file (board, arms and their dots "
               "in touch order, camera mount, topics)");
@@ -148,13 +155,62 @@ int RunRosbag() {
 #endif
 }
 
+// --format rosbag2: a ROS 2 bag (folder, .db3 or .mcap) + its plan -> a
+// session, by the rules of --format rosbag (docs/recording.md).
+int RunRosbag2() {
+  if (FLAGS_plan.empty())
+    throw UsageError(
+        "--format rosbag2 needs --plan PLAN.yaml (the board, the arms and "
+        "their dots in touch order: docs/recording.md)");
+  if (FLAGS_views < 1) throw UsageError("--views: expected 1 or more");
+#ifndef TOUCHCAL_HAVE_ROSBAG2
+  throw UsageError(
+      "--format rosbag2: this touchcal was built without SQLite 3, zstd and "
+      "lz4 (install them with scripts/install-deps and rebuild)");
+#else
+  std::error_code ec;
+  if (!std::filesystem::is_directory(FLAGS_output, ec)) {
+    CheckToolOutput(FLAGS_output, /*session_dir=*/{}, FLAGS_force,
+                    /*allow_in_session=*/false, {FLAGS_input, FLAGS_plan});
+  }
+  Plan plan = LoadPlan(FLAGS_plan);
+  if (!FLAGS_name.empty()) plan.name = FLAGS_name;
+  AcquireOptions options;
+  options.views = FLAGS_views;
+  // Everything is read and checked before anything is written.
+  const AcquiredSession acquired = ImportRosbag2(FLAGS_input, plan, options);
+  const Session session =
+      WriteAcquiredSession(acquired, FLAGS_output, FLAGS_force);
+  if (!FLAGS_quiet) {
+    size_t touches = 0, readings = 0;
+    for (const auto& a : session.arms)
+      for (const auto& t : a.touches) {
+        ++touches;
+        readings += t.samples.size();
+      }
+    const Camera& c = *session.camera;
+    std::cerr << "imported " << touches << " touches (" << readings
+              << " readings) of " << session.arms.size() << " arms and "
+              << session.views.size() << " views into " << FLAGS_output
+              << "\n  camera " << c.color.width << "x" << c.color.height
+              << ", fx " << c.color.fx << ", fy " << c.color.fy << ", cx "
+              << c.color.cx << ", cy " << c.color.cy << ", depth scale "
+              << c.depth.scale << " m; mount " << c.mount << "\n";
+    for (const std::string& n : acquired.notes) std::cerr << "  " << n << "\n";
+  }
+  return kExitOk;
+#endif
+}
+
 int Run(int argc, char** argv) {
   AcceptDashedFlagNames(argc, argv);
   ParseToolFlags(
       "import-session --format visp|industrial-calibration|csv --input DIR "
       "--mount camera-on-arm|target-on-arm --output SESSION_DIR [--arm NAME] "
       "[--force]\n  import-session --format rosbag --input FILE.bag --plan "
-      "PLAN.yaml --output SESSION_DIR [--views N]",
+      "PLAN.yaml --output SESSION_DIR [--views N]\n  import-session --format "
+      "rosbag2 --input BAG_DIR|FILE.db3|FILE.mcap --plan PLAN.yaml --output "
+      "SESSION_DIR [--views N]",
       &argc, &argv);
   if (FLAGS_format.empty() || FLAGS_input.empty() || FLAGS_output.empty()) {
     throw UsageError(
@@ -163,11 +219,12 @@ int Run(int argc, char** argv) {
         "camera-on-arm|target-on-arm --output SESSION_DIR");
   }
   if (FLAGS_format == "rosbag") return RunRosbag();
+  if (FLAGS_format == "rosbag2") return RunRosbag2();
   if (FLAGS_format != "visp" && FLAGS_format != "industrial-calibration" &&
       FLAGS_format != "csv") {
     throw UsageError("--format: '" + FLAGS_format +
                      "' is not a layout; expected visp, "
-                     "industrial-calibration, csv or rosbag");
+                     "industrial-calibration, csv, rosbag or rosbag2");
   }
   if (!FLAGS_mount.empty() && FLAGS_mount != "camera-on-arm" &&
       FLAGS_mount != "target-on-arm") {
