@@ -435,6 +435,38 @@ TEST(Rosbag2Tool, ImportsABagFolder) {
             Content(original.session));
 }
 
+// simulate-session --format rosbag2 writes a bag that imports to the
+// session simulate-session writes directly with the same seed.
+TEST(Rosbag2Tool, SimulatedBagImportsToTheSimulatedSession) {
+  TempDir dir;
+  const std::string d = dir.path().string();
+  ASSERT_EQ(
+      RunTool("simulate-session",
+              {"--scenario", "paper-fixed-camera", "--seed", "5", "--format",
+               "rosbag2", "--compression", "zstd", "--output", d + "/rec.mcap"},
+              dir.path())
+          .code,
+      0);
+  ASSERT_TRUE(fs::exists(dir.path() / "rec.plan.yaml"));
+  ASSERT_TRUE(fs::exists(dir.path() / "rec.ground_truth.yaml"));
+  ASSERT_EQ(RunTool("simulate-session",
+                    {"--scenario", "paper-fixed-camera", "--seed", "5",
+                     "--output", d + "/direct"},
+                    dir.path())
+                .code,
+            0);
+  const RunResult r =
+      RunTool("import-session",
+              {"--format", "rosbag2", "--input", d + "/rec.mcap", "--plan",
+               d + "/rec.plan.yaml", "--output", d + "/in"},
+              dir.path());
+  ASSERT_EQ(r.code, 0) << r.err;
+  const Session direct = LoadSession(dir.path() / "direct");
+  const Session imported = LoadSession(dir.path() / "in");
+  EXPECT_EQ(Content(imported), Content(direct));
+  ExpectSameImages(imported, direct);
+}
+
 // ---- Bad inputs ------------------------------------------------------------
 
 std::string ImportError(const fs::path& bag, const Plan& plan) {

@@ -8,7 +8,9 @@
 // observations.yaml (the observation-level mode) and ground_truth.yaml.
 // With --format rosbag, --output is FILE.bag: the session as a ROS 1 bag
 // in the documented topics, with FILE.plan.yaml and
-// FILE.ground_truth.yaml beside it (docs/recording.md).
+// FILE.ground_truth.yaml beside it (docs/recording.md). With --format
+// rosbag2, --output is FILE.db3, FILE.mcap or a bag folder (--storage
+// sqlite3|mcap), with the plan and ground truth beside it the same way.
 // Scenarios and overrides: docs/simulator.md. Exit codes: docs/tools.md
 // (0 ok, 2 usage or refused output, 3 invalid scenario, 1 internal error),
 // via RunToolMain.
@@ -27,6 +29,9 @@
 #ifdef TOUCHCAL_HAVE_ROS
 #include "touchcal/ros_bag.h"
 #endif
+#ifdef TOUCHCAL_HAVE_ROSBAG2
+#include "touchcal/rosbag2.h"
+#endif
 
 DEFINE_string(scenario, "",
               "built-in scenario (paper-fixed-camera, ecm-mounted, hard, "
@@ -40,10 +45,16 @@ DEFINE_bool(fast, false,
 DEFINE_bool(list, false, "list the built-in scenarios and exit");
 DEFINE_string(format, "session",
               "session (a session folder) or rosbag (--output FILE.bag, "
-              "with FILE.plan.yaml and FILE.ground_truth.yaml beside it)");
-DEFINE_string(pose_type, "mixed",
-              "rosbag: arm messages PoseStamped (pose), TransformStamped "
-              "(transform) or mixed (alternating by arm)");
+              "with FILE.plan.yaml and FILE.ground_truth.yaml beside it) or "
+              "rosbag2 (--output FILE.db3, FILE.mcap or a bag folder)");
+DEFINE_string(storage, "sqlite3",
+              "rosbag2 with a folder --output: sqlite3 (.db3) or mcap");
+DEFINE_string(compression, "",
+              "rosbag2, MCAP: chunk compression, '' (none), zstd or lz4");
+DEFINE_string(
+    pose_type, "mixed",
+    "rosbag, rosbag2: arm messages PoseStamped (pose), TransformStamped "
+    "(transform) or mixed (alternating by arm)");
 // Overrides of the scenario (applied after it is loaded).
 DEFINE_string(name, "", "session name");
 DEFINE_double(touch_noise, -1,
@@ -189,8 +200,9 @@ Scenario LoadScenarioWithFlags();
 int WriteBag(const std::filesystem::path& bag) {
 #ifndef TOUCHCAL_HAVE_ROS
   (void)bag;
-  throw UsageError("--format rosbag: this touchcal was built without ROS 1 "
-                   "(install it with scripts/install-deps and rebuild)");
+  throw UsageError(
+      "--format rosbag: this touchcal was built without ROS 1 "
+      "(install it with scripts/install-deps and rebuild)");
 #else
   if (bag.extension() != ".bag")
     throw UsageError("--format rosbag: --output must name a FILE.bag");
@@ -222,6 +234,59 @@ int WriteBag(const std::filesystem::path& bag) {
 #endif
 }
 
+int WriteBag2(const std::filesystem::path& bag) {
+#ifndef TOUCHCAL_HAVE_ROSBAG2
+  (void)bag;
+  throw UsageError(
+      "--format rosbag2: this touchcal was built without SQLite "
+      "3, zstd and lz4 (install them with scripts/install-deps "
+      "and rebuild)");
+#else
+  Rosbag2WriteOptions options;
+  options.storage = FLAGS_storage;
+  options.compression = FLAGS_compression;
+  options.pose_type = FLAGS_pose_type;
+  if (options.storage != "sqlite3" && options.storage != "mcap")
+    throw UsageError("--storage: '" + FLAGS_storage +
+                     "': expected sqlite3 or mcap");
+  if (!options.compression.empty() && options.compression != "zstd" &&
+      options.compression != "lz4")
+    throw UsageError("--compression: '" + FLAGS_compression +
+                     "': expected zstd or lz4 (or empty)");
+  if (options.pose_type != "pose" && options.pose_type != "transform" &&
+      options.pose_type != "mixed")
+    throw UsageError("--pose_type: '" + FLAGS_pose_type +
+                     "': expected pose, transform or mixed");
+  const auto plan = Beside(bag, ".plan.yaml");
+  const auto truth = Beside(bag, ".ground_truth.yaml");
+  std::error_code ec;
+  if (std::filesystem::exists(bag, ec) && !FLAGS_force)
+    throw OutputError("'" + bag.string() +
+                      "' exists; choose another --output or use --force");
+  if (std::filesystem::is_directory(bag, ec) &&
+      !std::filesystem::exists(bag / "metadata.yaml", ec))
+    throw OutputError("'" + bag.string() +
+                      "' is a folder but not a rosbag2 bag; it was left "
+                      "untouched");
+  for (const auto& f : {plan, truth}) {
+    CheckRegularFileOrAbsent(f);
+    if (std::filesystem::exists(f, ec) && !FLAGS_force)
+      throw OutputError("'" + f.string() +
+                        "' exists; choose another --output or use --force");
+  }
+  const Scenario scenario = LoadScenarioWithFlags();
+  std::mt19937 rng(static_cast<std::mt19937::result_type>(FLAGS_seed));
+  const SimulatedSession sim = SimulateSession(scenario, rng);
+  WriteFileAtomic(truth, GroundTruthToYaml(sim.truth), true);
+  WriteRosbag2(sim.session, sim.color, sim.depth, bag, plan, options);
+  std::cerr << "simulate-session: " << scenario.name << " (seed " << FLAGS_seed
+            << "): " << sim.session.views.size() << " views, "
+            << sim.session.arms.size() << " arms -> " << bag.string() << ", "
+            << plan.string() << ", " << truth.string() << "\n";
+  return kExitOk;
+#endif
+}
+
 Scenario LoadScenarioWithFlags() {
   Scenario scenario = ResolveScenario(FLAGS_scenario);
   ApplyFlags(&scenario);
@@ -242,19 +307,23 @@ int Run(int argc, char** argv) {
     return kExitOk;
   }
   if (FLAGS_scenario.empty()) {
-    throw UsageError("--scenario is required: a built-in name (--list) or a "
-                     "scenario YAML file");
+    throw UsageError(
+        "--scenario is required: a built-in name (--list) or a "
+        "scenario YAML file");
   }
   if (FLAGS_output.empty()) {
     throw UsageError("--output is required: the folder to write into");
   }
-  if (FLAGS_format != "session" && FLAGS_format != "rosbag")
+  if (FLAGS_format != "session" && FLAGS_format != "rosbag" &&
+      FLAGS_format != "rosbag2")
     throw UsageError("--format: '" + FLAGS_format +
-                     "': expected session or rosbag");
-  if (FLAGS_format == "rosbag" && FLAGS_fast)
-    throw UsageError("--format rosbag renders images; it cannot be --fast");
+                     "': expected session, rosbag or rosbag2");
+  if (FLAGS_format != "session" && FLAGS_fast)
+    throw UsageError("--format " + FLAGS_format +
+                     " renders images; it cannot be --fast");
   const std::filesystem::path out = FLAGS_output;
   if (FLAGS_format == "rosbag") return WriteBag(out);
+  if (FLAGS_format == "rosbag2") return WriteBag2(out);
   CheckOutputFolder(out);
   const Scenario scenario = LoadScenarioWithFlags();
   std::mt19937 rng(static_cast<std::mt19937::result_type>(FLAGS_seed));

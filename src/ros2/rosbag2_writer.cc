@@ -221,9 +221,13 @@ void WriteRosbag2(const Session& session, const std::vector<cv::Mat>& color,
         "WriteRosbag2: one colour and one depth image per view");
   const Plan plan = PlanForSession(session);
 
+  std::error_code ec;
+  if (fs::is_directory(bag, ec) && !fs::exists(bag / "metadata.yaml", ec))
+    throw OutputError("'" + bag.string() +
+                      "' is a folder but not a rosbag2 bag (no "
+                      "metadata.yaml); it was left untouched");
   const fs::path tmp =
       bag.parent_path() / ("." + bag.filename().string() + ".tmp");
-  std::error_code ec;
   fs::remove_all(tmp, ec);
   try {
     const std::string file_name =
