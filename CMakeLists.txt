@@ -213,6 +213,20 @@ install(TARGETS touchcal touchcal_import touchcal_tool EXPORT touchcalTargets
   ARCHIVE DESTINATION lib LIBRARY DESTINATION lib)
 install(DIRECTORY include/touchcal DESTINATION include)
 install(EXPORT touchcalTargets NAMESPACE touchcal:: DESTINATION lib/cmake/touchcal)
+# find_package(touchcal) for C++ users (examples/cpp-consumer/,
+# scripts/test-install): the config finds the dependencies of the exported
+# link interface; 0.x: a minor version may break the API (SameMinorVersion).
+include(CMakePackageConfigHelpers)
+configure_package_config_file(
+  ${CMAKE_CURRENT_SOURCE_DIR}/cmake/touchcalConfig.cmake.in
+  ${CMAKE_CURRENT_BINARY_DIR}/touchcalConfig.cmake
+  INSTALL_DESTINATION lib/cmake/touchcal)
+write_basic_package_version_file(
+  ${CMAKE_CURRENT_BINARY_DIR}/touchcalConfigVersion.cmake
+  VERSION ${PROJECT_VERSION} COMPATIBILITY SameMinorVersion)
+install(FILES ${CMAKE_CURRENT_BINARY_DIR}/touchcalConfig.cmake
+              ${CMAKE_CURRENT_BINARY_DIR}/touchcalConfigVersion.cmake
+        DESTINATION lib/cmake/touchcal)
 
 # ---- tests -----------------------------------------------------------------
 if(TOUCHCAL_BUILD_TESTS)
@@ -284,6 +298,11 @@ if(TOUCHCAL_BUILD_TESTS)
              COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/scripts/kill-loop --kills 12
                      --bin ${CMAKE_BINARY_DIR}/bin)
     set_tests_properties(kill_loop_short PROPERTIES LABELS slow TIMEOUT 600)
+    # find_package(touchcal) from a temporary install prefix, with the
+    # consumer project examples/cpp-consumer (scripts/test-install).
+    add_test(NAME install_consumer
+             COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/scripts/test-install ${CMAKE_BINARY_DIR})
+    set_tests_properties(install_consumer PROPERTIES LABELS slow TIMEOUT 600)
   endif()
 endif()
 
