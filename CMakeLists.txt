@@ -228,6 +228,59 @@ install(FILES ${CMAKE_CURRENT_BINARY_DIR}/touchcalConfig.cmake
               ${CMAKE_CURRENT_BINARY_DIR}/touchcalConfigVersion.cmake
         DESTINATION lib/cmake/touchcal)
 
+# ---- Python module (python/; `import touchcal`) ----------------------------
+# Built when Debian's pybind11 is found (pybind11-dev, python3-dev), with
+# Debian's /usr/bin/python3, into build/python/touchcal*.so: use it from the
+# build tree with PYTHONPATH=build/python. Not in the sanitizer / fuzz builds.
+option(TOUCHCAL_PYTHON "Build the Python module when pybind11 is found" ON)
+set(TOUCHCAL_HAVE_PYTHON OFF)
+if(TOUCHCAL_PYTHON AND NOT TOUCHCAL_SANITIZE AND NOT TOUCHCAL_FUZZ)
+  if(NOT DEFINED Python3_EXECUTABLE AND EXISTS /usr/bin/python3)
+    set(Python3_EXECUTABLE /usr/bin/python3)
+  endif()
+  find_package(Python3 COMPONENTS Interpreter Development QUIET)
+  if(Python3_FOUND)
+    set(PYBIND11_FINDPYTHON ON)
+    find_package(pybind11 CONFIG QUIET)
+  endif()
+  if(Python3_FOUND AND pybind11_FOUND)
+    set(TOUCHCAL_HAVE_PYTHON ON)
+    message(STATUS "touchcal: building the Python module (${Python3_EXECUTABLE})")
+  else()
+    message(STATUS "touchcal: pybind11 or the Python 3 headers not found: no Python module "
+                   "(scripts/install-deps installs them)")
+  endif()
+endif()
+if(TOUCHCAL_HAVE_PYTHON)
+  # The static library goes into a shared module.
+  set_target_properties(touchcal PROPERTIES POSITION_INDEPENDENT_CODE ON)
+  pybind11_add_module(touchcal_python MODULE python/touchcal_py.cc)
+  set_target_properties(touchcal_python PROPERTIES
+    OUTPUT_NAME touchcal
+    LIBRARY_OUTPUT_DIRECTORY ${CMAKE_BINARY_DIR}/python)
+  target_link_libraries(touchcal_python PRIVATE touchcal::touchcal)
+  target_compile_options(touchcal_python PRIVATE -Wall -Wextra)
+  # Installed where the system's Python finds it: /usr/lib/python3/
+  # dist-packages under the prefix /usr (the .deb), else Debian's
+  # lib/python3.X/dist-packages (e.g. /usr/local); decided at install time,
+  # so that cmake --install --prefix and cpack both get it right.
+  # TOUCHCAL_PYTHON_INSTALL_DIR (relative to the prefix) overrides it.
+  set(TOUCHCAL_PYTHON_INSTALL_DIR "" CACHE STRING
+      "Python module folder, relative to the install prefix (empty: automatic)")
+  if(TOUCHCAL_PYTHON_INSTALL_DIR)
+    set(touchcal_python_dir "${TOUCHCAL_PYTHON_INSTALL_DIR}")
+  else()
+    set(touchcal_python_dir "\${TOUCHCAL_PYTHON_DIR}")
+    install(CODE "
+      if(CMAKE_INSTALL_PREFIX MATCHES \"/usr/?$\")
+        set(TOUCHCAL_PYTHON_DIR lib/python3/dist-packages)
+      else()
+        set(TOUCHCAL_PYTHON_DIR lib/python${Python3_VERSION_MAJOR}.${Python3_VERSION_MINOR}/dist-packages)
+      endif()")
+  endif()
+  install(TARGETS touchcal_python LIBRARY DESTINATION "${touchcal_python_dir}")
+endif()
+
 # ---- tests -----------------------------------------------------------------
 if(TOUCHCAL_BUILD_TESTS)
   enable_testing()
@@ -303,8 +356,39 @@ if(TOUCHCAL_BUILD_TESTS)
     add_test(NAME install_consumer
              COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/scripts/test-install ${CMAKE_BINARY_DIR})
     set_tests_properties(install_consumer PROPERTIES LABELS slow TIMEOUT 600)
+    if(TOUCHCAL_HAVE_PYTHON)
+      # The Python module against the tools' files (python/tests, pytest).
+      add_test(NAME python_tests
+               COMMAND ${Python3_EXECUTABLE} -m pytest -q -p no:cacheprovider
+                       ${CMAKE_CURRENT_SOURCE_DIR}/python/tests)
+      set_tests_properties(python_tests PROPERTIES LABELS slow TIMEOUT 600
+        ENVIRONMENT "PYTHONPATH=${CMAKE_BINARY_DIR}/python;TOUCHCAL_BIN=${CMAKE_BINARY_DIR}/bin")
+      # The .deb: cpack, dpkg -c, dpkg-deb -x, its tools and Python module.
+      add_test(NAME deb_package
+               COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/scripts/test-deb ${CMAKE_BINARY_DIR})
+      set_tests_properties(deb_package PROPERTIES LABELS slow TIMEOUT 600 RUN_SERIAL ON)
+    endif()
   endif()
 endif()
+
+# ---- Debian package (cpack -G DEB; scripts/test-deb) -----------------------
+# touchcal_<version>_amd64.deb: the tools, the libraries, the headers, the
+# CMake config and the Python module, under /usr; its dependencies are
+# computed from the binaries (dpkg-shlibdeps).
+set(CPACK_PACKAGE_NAME touchcal)
+set(CPACK_PACKAGE_VERSION ${PROJECT_VERSION})
+set(CPACK_PACKAGE_CONTACT "touchcal maintainers <touchcal@localhost>")
+set(CPACK_PACKAGE_DESCRIPTION_SUMMARY
+    "Calibration of dVRK surgical robot arms and an RGB-D camera into one board frame")
+set(CPACK_PACKAGING_INSTALL_PREFIX /usr)
+set(CPACK_GENERATOR DEB)
+set(CPACK_DEBIAN_FILE_NAME DEB-DEFAULT)  # touchcal_<version>_<arch>.deb
+set(CPACK_DEBIAN_PACKAGE_SHLIBDEPS ON)
+set(CPACK_DEBIAN_PACKAGE_SECTION science)
+if(TOUCHCAL_HAVE_PYTHON)
+  set(CPACK_DEBIAN_PACKAGE_DEPENDS "python3 (>= 3.11), python3 (<< 3.12), python3-numpy")
+endif()
+include(CPack)
 
 if(TOUCHCAL_BUILD_BENCHMARKS)
   find_package(benchmark REQUIRED)
