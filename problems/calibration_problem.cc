@@ -13,6 +13,7 @@
 #include "problems/diagonal_prior_cost.h"
 #include "problems/pose_manifold.h"
 #include "problems/reprojection_cost.h"
+#include "problems/target_pose_cost.h"
 #include "problems/touch_cost.h"
 #include "touchcal/errors.h"
 #include "touchcal/marker_detection.h"
@@ -302,6 +303,28 @@ void CalibrationProblem::AddCamera() {
           delta);
       entries_.push_back(e);
     };
+    if (view.T_camera_board_measured) {
+      // A detector's pose of the target (pose-pair sessions): the declared
+      // sigmas, or the options' (estimated by variance components).
+      const double st = camera.target_pose_sigma
+                            ? camera.target_pose_sigma->translation
+                            : options_.target_pose_sigma_t;
+      const double sr = camera.target_pose_sigma
+                            ? camera.target_pose_sigma->rotation
+                            : options_.target_pose_sigma_r;
+      ResidualEntry e;
+      e.kind = ResidualKind::kTargetPose;
+      e.what = vname + " target pose";
+      e.size = 6;
+      e.sigma = st;
+      e.sigma_r = sr;
+      e.robust = robust;
+      e.view = static_cast<int>(view.view_index);
+      e.id = problem_.AddResidualBlock(
+          TargetPoseCost::Create(*view.T_camera_board_measured, link, st, sr),
+          MakeLoss(options_), mount_block, camera_pose_.data(), delta);
+      entries_.push_back(e);
+    }
     if (options_.use_corners)
       for (const TargetPoint& point : ImagePoints(obs_.board, view))
         add_pixel(ResidualKind::kCorner,
@@ -545,7 +568,8 @@ ResidualSet CalibrationProblem::Residuals() const {
     const bool in_sigmas = e.kind == ResidualKind::kBoard ||
                            e.kind == ResidualKind::kDepthNuisance ||
                            e.kind == ResidualKind::kDepthScale ||
-                           e.kind == ResidualKind::kArmPose;
+                           e.kind == ResidualKind::kArmPose ||
+                           e.kind == ResidualKind::kTargetPose;
     ResidualGroup& g = group(e.kind, e.kind == ResidualKind::kTouch ? "mm"
                                      : pixel                        ? "px"
                                                                     : "sigma");
@@ -569,6 +593,16 @@ ResidualSet CalibrationProblem::Residuals() const {
       t.error_in_arm = Eigen::Vector3d(r[0], r[1], r[2]) * e.sigma;
       t.error_in_board = BlockToPose(e.arm_block).rotation() * t.error_in_arm;
       set.touches.push_back(t);
+    } else if (e.kind == ResidualKind::kTargetPose) {
+      TargetPoseResidual t;
+      t.view = static_cast<size_t>(e.view);
+      t.error_t = Eigen::Vector3d(r[0], r[1], r[2]) * e.sigma;
+      t.error_r = Eigen::Vector3d(r[3], r[4], r[5]) * e.sigma_r;
+      t.sigma_t = e.sigma;
+      t.sigma_r = e.sigma_r;
+      set.target_poses.push_back(t);
+      if (norm > options_.outlier_threshold_sigmas)
+        set.outliers.push_back({ResidualKindName(e.kind), e.what, norm});
     } else if (pixel) {
       PixelResidual p;
       p.view = static_cast<size_t>(e.view);

@@ -30,6 +30,7 @@ struct ResidualEntry {
   ceres::ResidualBlockId id = nullptr;
   int size = 0;
   double sigma = 1;       // to convert whitened residuals back to units
+  double sigma_r = 1;     // target poses: the rotation part's sigma (rad)
   double unit_scale = 1;  // m -> mm (1000) or px (1)
   bool robust = false;
   // What the residual is of (for the per-element ResidualSet).

@@ -23,6 +23,8 @@ CalibrationProblem::VarianceComponents() {
       std::string g;
       if (e.kind == ResidualKind::kCorner || e.kind == ResidualKind::kDot) g = "pixel";
       if (e.kind == ResidualKind::kArmPose) g = k < 3 ? "arm-pose-t" : "arm-pose-r";
+      if (e.kind == ResidualKind::kTargetPose)
+        g = k < 3 ? "target-pose-t" : "target-pose-r";
       row_group.push_back(g);
     }
   }

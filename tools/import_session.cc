@@ -7,6 +7,10 @@
 //                  [--intrinsics FILE] [--tag_id ID]
 //                  [--poses FILE.csv] [--images DIR] [--match auto|name|order]
 //                  [--allow-outside-input]
+//   import-session --format moveit|easy-handeye --input FILE
+//                  --mount camera-on-arm|target-on-arm --output SESSION_DIR
+//                  [--arm NAME] [--target_pose_sigma_mm X
+//                  --target_pose_sigma_deg Y] (docs/pose-pairs.md)
 //   import-session --format rosbag --input FILE.bag --plan PLAN.yaml
 //                  --output SESSION_DIR [--views N] [--name NAME] [--force]
 //                  (docs/recording.md)
@@ -16,10 +20,12 @@
 #include <gflags/gflags.h>
 
 #include <algorithm>
+#include <cmath>
 #include <filesystem>
 #include <iostream>
 #include <sstream>
 
+#include "touchcal/acquisition.h"
 #include "touchcal/errors.h"
 #include "touchcal/importers.h"
 #include "touchcal/session.h"
@@ -31,6 +37,12 @@
 DEFINE_string(format, "",
               "layout of the input: visp, industrial-calibration, csv, "
               "rosbag (a ROS 1 bag with --plan; docs/recording.md)");
+DEFINE_double(target_pose_sigma_mm, 0,
+              "moveit, easy-handeye: the detector's 1-sigma per axis of a "
+              "target pose translation (mm; 0 = estimate it)");
+DEFINE_double(target_pose_sigma_deg, 0,
+              "moveit, easy-handeye: the detector's 1-sigma per axis of a "
+              "target pose rotation (deg; 0 = estimate it)");
 DEFINE_string(plan, "",
               "rosbag: the touchcal-plan/1 file (board, arms and their dots "
               "in touch order, camera mount, topics)");
@@ -148,6 +160,41 @@ int RunRosbag() {
 #endif
 }
 
+// --format moveit | easy-handeye: pose pairs -> a session without images.
+int RunPosePairs() {
+  if (FLAGS_mount.empty())
+    throw UsageError("--mount is required for --format " + FLAGS_format +
+                     ": camera-on-arm (eye-in-hand) or target-on-arm "
+                     "(eye-to-hand)");
+  if ((FLAGS_target_pose_sigma_mm > 0) != (FLAGS_target_pose_sigma_deg > 0) ||
+      FLAGS_target_pose_sigma_mm < 0 || FLAGS_target_pose_sigma_deg < 0)
+    throw UsageError(
+        "--target_pose_sigma_mm and --target_pose_sigma_deg go together (both "
+        "positive), or neither (the noise is then estimated)");
+  std::error_code ec;
+  if (!std::filesystem::is_directory(FLAGS_output, ec))
+    CheckToolOutput(FLAGS_output, /*session_dir=*/{}, FLAGS_force,
+                    /*allow_in_session=*/false, {FLAGS_input});
+  PosePairImportOptions options;
+  options.mount = FLAGS_mount;
+  options.arm = FLAGS_arm;
+  options.name = FLAGS_name;
+  if (FLAGS_target_pose_sigma_mm > 0)
+    options.target_pose_sigma =
+        PoseSigma{FLAGS_target_pose_sigma_mm * 1e-3,
+                  FLAGS_target_pose_sigma_deg * M_PI / 180};
+  AcquiredSession a;
+  a.session = FLAGS_format == "moveit"
+                  ? ReadMoveItSamples(FLAGS_input, options)
+                  : ReadEasyHandeyeSamples(FLAGS_input, options);
+  const Session session = WriteAcquiredSession(a, FLAGS_output, FLAGS_force);
+  if (!FLAGS_quiet)
+    std::cerr << "imported " << session.views.size() << " pose pairs into "
+              << FLAGS_output << " (" << FLAGS_mount << ", arm " << FLAGS_arm
+              << ")\n";
+  return kExitOk;
+}
+
 int Run(int argc, char** argv) {
   AcceptDashedFlagNames(argc, argv);
   ParseToolFlags(
@@ -163,11 +210,14 @@ int Run(int argc, char** argv) {
         "camera-on-arm|target-on-arm --output SESSION_DIR");
   }
   if (FLAGS_format == "rosbag") return RunRosbag();
+  const bool pose_pairs =
+      FLAGS_format == "moveit" || FLAGS_format == "easy-handeye";
   if (FLAGS_format != "visp" && FLAGS_format != "industrial-calibration" &&
-      FLAGS_format != "csv") {
+      FLAGS_format != "csv" && !pose_pairs) {
     throw UsageError("--format: '" + FLAGS_format +
                      "' is not a layout; expected visp, "
-                     "industrial-calibration, csv or rosbag");
+                     "industrial-calibration, csv, rosbag, moveit or "
+                     "easy-handeye");
   }
   if (!FLAGS_mount.empty() && FLAGS_mount != "camera-on-arm" &&
       FLAGS_mount != "target-on-arm") {
@@ -198,6 +248,7 @@ int Run(int argc, char** argv) {
   if (FLAGS_tag_id < -1) {
     throw UsageError("--tag_id: expected a marker id (0 or more)");
   }
+  if (pose_pairs) return RunPosePairs();
   ImportOptions options;
   options.format = FLAGS_format;
   options.input = FLAGS_input;

@@ -75,6 +75,15 @@ struct NoiseModel {
   double model_corner_sigma_px = 0;
   double model_arm_pose_sigma_t = 0;
   double model_arm_pose_sigma_r = 0;
+  // Pose-pair sessions: the measured target poses' 1-sigma per axis (m,
+  // rad, camera frame), its redundancy and the final solve's sigma; all 0
+  // when no view has a target pose (and then not written).
+  double target_pose_sigma_t = 0;
+  double target_pose_sigma_r = 0;
+  double redundancy_target_pose_t = 0;
+  double redundancy_target_pose_r = 0;
+  double model_target_pose_sigma_t = 0;
+  double model_target_pose_sigma_r = 0;
 };
 
 // The camera's depth scale error, estimated by the refinement: the depth

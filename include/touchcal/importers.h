@@ -133,6 +133,26 @@ Session ImportSession(const ImportOptions& options,
                       std::vector<std::string>* notes = nullptr);
 
 // ---------------------------------------------------------------------------
+// Pose-pair recordings (docs/pose-pairs.md): the robot's pose and an
+// external detector's target pose per sample, no images. The session has
+// board.target external, camera without intrinsics, and views with
+// arm_pose and target_pose.
+struct PosePairImportOptions {
+  std::string mount;        // "camera-on-arm" or "target-on-arm"
+  std::string arm = "arm";  // the robot's name in the session
+  std::string name;         // default: the file's stem
+  // The detector's declared noise (absent: estimated by the refinement).
+  std::optional<PoseSigma> target_pose_sigma;
+};
+// MoveIt Calibration's JSON list of [eef_wrt_world 4x4, obj_wrt_sensor 4x4].
+Session ReadMoveItSamples(const std::filesystem::path& file,
+                          const PosePairImportOptions& options);
+// easy_handeye2's samples YAML ({samples: [{robot, tracking}]}) and ROS 1
+// easy_handeye's saved samples.
+Session ReadEasyHandeyeSamples(const std::filesystem::path& file,
+                               const PosePairImportOptions& options);
+
+// ---------------------------------------------------------------------------
 // Pieces of the readers, public for tests and for other importers.
 
 // A target spec: "chessboard:NXxNY:SQUARE", "charuco:NXxNY:SQUARE:MARKER:

@@ -81,6 +81,10 @@ struct ViewObservations {
   Rigid3 T_camera_board_aligned;
   // Arm-mounted camera: the carrying arm's recorded tip pose T_<arm>_<arm>_tip.
   std::optional<Rigid3> T_arm_tip;
+  // A detector's measured T_camera_board (the view's target_pose; pose-pair
+  // sessions). For an external target it is the view's only observation:
+  // marker_found is true and T_camera_board_pnp / _aligned are this pose.
+  std::optional<Rigid3> T_camera_board_measured;
   std::vector<std::string> warnings;
 };
 

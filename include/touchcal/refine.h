@@ -59,6 +59,12 @@ struct RefineOptions {
   // frame: a 6-dof error per view, estimated with this prior. 0 = exact.
   double arm_pose_sigma_t = 1.0e-3;  // m
   double arm_pose_sigma_r = 2.0e-3;  // rad
+  // Noise of the views' measured target poses (pose-pair sessions), 1-sigma
+  // per axis in the camera frame: the session's camera.target_pose_sigma
+  // when it declares one (Refine takes it from there), else these starting
+  // values, estimated from the residuals (estimate_noise).
+  double target_pose_sigma_t = 2.0e-3;  // m
+  double target_pose_sigma_r = 1.0e-2;  // rad
   // Estimate the arm-pose sigmas and the scale of the pixel sigma from the
   // residuals (variance-component estimation: re-solve with sigma_g^2 *=
   // chi2_g / redundancy_g until they settle) when at least

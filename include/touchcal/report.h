@@ -179,8 +179,28 @@ struct ReportOptions {
   int overlay_view = -1;
 };
 
+// Pose-pair sessions: one measured target pose against the calibration.
+struct PoseSampleRow {
+  size_t view = 0;
+  double translation_mm = 0;  // |predicted - measured|, camera frame
+  double rotation_deg = 0;
+  double sigmas = 0;          // whitened norm (6 dof)
+  bool flagged = false;       // above the outlier threshold
+};
+// The sample whose removal moves the hand-eye most, and by how much (the
+// calibration re-solved without it).
+struct PoseSampleAdvice {
+  size_t view = 0;
+  double sigmas = 0;
+  double shift_mm = 0, shift_deg = 0;  // of the camera chain's transform
+  std::string transform;               // "arm_tip<-camera"
+  double sigma_mm = 0;                 // its 1-sigma (translation), for scale
+};
+
 struct UncertaintyReport {
   std::string html;
+  std::vector<PoseSampleRow> pose_samples;  // pose-pair sessions only
+  std::optional<PoseSampleAdvice> pose_advice;
   cv::Mat overlay;  // empty without camera
   std::vector<std::string> verdicts;
   std::vector<ToleranceVerdict> tolerance;  // the verdict box, in its order

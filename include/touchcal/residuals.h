@@ -10,6 +10,7 @@
 #pragma once
 
 #include <Eigen/Core>
+#include <cmath>
 #include <string>
 #include <vector>
 
@@ -30,7 +31,8 @@ enum class ResidualKind {
   kDepthNuisance,
   kBoard,
   kArmPose,
-  kDepthScale
+  kDepthScale,
+  kTargetPose
 };
 const char* ResidualKindName(ResidualKind kind);
 
@@ -59,6 +61,19 @@ struct PixelResidual {
   Eigen::Vector2d Error() const { return predicted - detected; }
 };
 
+// A measured target pose (pose-pair sessions): predicted - measured
+// T_camera_board (problems/target_pose_cost.h), camera frame.
+struct TargetPoseResidual {
+  size_t view = 0;
+  Eigen::Vector3d error_t = Eigen::Vector3d::Zero();  // m
+  Eigen::Vector3d error_r = Eigen::Vector3d::Zero();  // rad, rotation vector
+  double sigma_t = 0, sigma_r = 0;                    // the model's sigmas
+  double Whitened() const {
+    return std::sqrt((error_t / sigma_t).squaredNorm() +
+                     (error_r / sigma_r).squaredNorm());
+  }
+};
+
 // Depth points of one view against the board plane, after the view's
 // offset/tilt nuisance (problems/depth_plane_cost.h).
 struct DepthResiduals {
@@ -74,6 +89,7 @@ struct DepthResiduals {
 struct ResidualSet {
   std::vector<TouchResidual> touches;
   std::vector<PixelResidual> pixels;
+  std::vector<TargetPoseResidual> target_poses;
   std::vector<DepthResiduals> depth;
   // Statistics per group in the refinement's convention (calibration.h).
   std::vector<ResidualGroup> groups;

@@ -35,9 +35,12 @@ struct Marker {
 //   origin at the bottom-left corner of the board, x along its bottom edge,
 //   y up the printed side; OpenCV 4.6 itself puts the origin top-left with
 //   y down and z into the board, which touchcal converts.
+// - external: the target frame of another detector (aruco_ros,
+//   apriltag_ros, MoveIt Calibration's plugin), known only through the
+//   views' measured target_pose (pose-pair sessions); no images.
 struct Target {
   std::string type =
-      "marker";  // "marker", "chessboard", "charuco", "aruco-grid"
+      "marker";  // "marker", "chessboard", "charuco", "aruco-grid", "external"
   int nx = 0, ny = 0;
   double square = 0;       // chessboard, charuco: square side, m
   double marker = 0;       // charuco, aruco-grid: marker side, m
@@ -45,6 +48,7 @@ struct Target {
   std::string dictionary;  // charuco, aruco-grid
   int first_id = 0;        // charuco, aruco-grid
   bool IsMarker() const { return type == "marker"; }
+  bool IsExternal() const { return type == "external"; }
 };
 
 struct Dot {
@@ -115,10 +119,23 @@ struct DepthModel {
   }
 };
 
+// 1-sigma per axis of a measured target pose (T_camera_board): translation
+// in m, rotation in rad (the file convention of geometry.h, camera frame).
+struct PoseSigma {
+  double translation = 0;
+  double rotation = 0;
+};
+
 struct Camera {
   std::string name = "camera";
   std::string mount = "fixed";  // or the name of the arm that carries it
+  // False for a pose-pair session (board.target external): no images, so
+  // no intrinsics; color is then unused and not written.
+  bool has_color = true;
   ColorIntrinsics color;
+  // The declared noise of the views' target_pose; without it the noise is
+  // estimated (variance-component estimation, docs/refinement.md).
+  std::optional<PoseSigma> target_pose_sigma;
   DepthModel depth;
   double corner_sigma_px = 0.3;
 
@@ -126,8 +143,11 @@ struct Camera {
 };
 
 struct View {
-  std::string color;  // path relative to the session folder
+  std::string color;  // path relative to the session folder; empty for a
+                      // pose-only view (board.target external)
   std::string depth;  // path relative to the session folder; may be empty
+  // A detector's measured T_camera_board (pose-pair sessions).
+  std::optional<Rigid3> target_pose;
   // T_<arm>_<arm>_tip of the arm that carries the camera or the board.
   std::optional<Rigid3> arm_pose;
 };

@@ -226,4 +226,30 @@ Observations SimulateObservations(const Scenario& scenario, std::mt19937& rng,
 // touches, per-view corners, poses and plane, and the depth point count.
 std::string ObservationsToYaml(const Observations& observations);
 
+// ---- Pose-pair sessions (docs/pose-pairs.md) --------------------------------
+// An easy_handeye / MoveIt-style recording: per sample the robot's recorded
+// tip pose (with kinematic noise) and a detector's T_camera_target (with
+// detection noise), no images.
+struct PosePairScenario {
+  std::string mount = "camera-on-arm";  // or "target-on-arm"
+  int samples = 15;
+  double rotation_spread_deg = 30;   // tip rotations: uniform in a ball
+  double translation_spread = 0.10;  // tip positions: +- this per axis, m
+  // Rotations about one axis only (a degenerate set, OpenCV #24871).
+  bool single_axis = false;
+  double target_sigma_t = 1.0e-3;    // detector, camera frame, m per axis
+  double target_sigma_r = 5.0e-3;    // rad per axis
+  double robot_sigma_t = 0.3e-3;     // recorded tip pose, base frame
+  double robot_sigma_r = 1.0e-3;
+  // Write camera.target_pose_sigma (the true detector noise); else the
+  // refinement estimates it.
+  bool declare_target_sigma = false;
+};
+struct SimulatedPosePairs {
+  Session session;  // in memory (session.dir empty)
+  Calibration truth;
+};
+SimulatedPosePairs SimulatePosePairs(const PosePairScenario& scenario,
+                                     std::mt19937& rng);
+
 }  // namespace touchcal

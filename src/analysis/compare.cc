@@ -41,7 +41,8 @@ std::string Pair(const std::string& a, const std::string& b) {
 
 namespace {
 
-Eigen::Vector3d DotCorrection(const Calibration& cal, const Board& board, int dot_index) {
+Eigen::Vector3d DotCorrection(const Calibration& cal, const Board& board,
+                              int dot_index) {
   if (dot_index < 0) return Eigen::Vector3d::Zero();
   auto it = cal.dot_corrections.find(board.dots[dot_index].id);
   return it == cal.dot_corrections.end() ? Eigen::Vector3d::Zero() : it->second;
@@ -136,7 +137,14 @@ std::vector<std::string> ApplicableMethods(const Observations& obs) {
 std::vector<std::string> DefaultCompareMethods(const Observations& obs) {
   const auto applicable = ApplicableMethods(obs);
   std::vector<std::string> m;
-  for (const char* name : {"closed-form", "kabsch", "opencv-park", "refined"})
+  // Pose-pair sessions: the hand-eye methods MoveIt and easy_handeye call.
+  const std::vector<const char*> names =
+      obs.board.target.IsExternal()
+          ? std::vector<const char*>{"opencv-tsai", "opencv-park",
+                                     "opencv-daniilidis", "refined"}
+          : std::vector<const char*>{"closed-form", "kabsch", "opencv-park",
+                                     "refined"};
+  for (const char* name : names)
     if (std::find(applicable.begin(), applicable.end(), name) !=
         applicable.end())
       m.push_back(name);
@@ -303,8 +311,8 @@ void TransferErrors(Context& ctx, const std::string& source,
 
 void Residuals(Context& ctx, const std::string& source,
                const Calibration& cal) {
-  const ResidualSet set =
-      EvaluateResiduals(ctx.obs, cal, ResidualModel(ctx.obs, cal, ctx.options.pipeline.refine));
+  const ResidualSet set = EvaluateResiduals(
+      ctx.obs, cal, ResidualModel(ctx.obs, cal, ctx.options.pipeline.refine));
   // Touches per arm: RMS per component, as the refinement reports them;
   // expected sigma * sqrt((n - 6) / n) for n components and a 6-dof pose.
   for (const auto& arm : ctx.obs.arms) {
@@ -324,7 +332,8 @@ void Residuals(Context& ctx, const std::string& source,
   // With a camera or board on an arm, through each view's solved arm-pose
   // error (the calibration's, or fitted at its transforms).
   const bool carried = Rig::Of(ctx.obs).HasArmLink();
-  const std::string carried_note = carried ? "with the per-view arm-pose errors" : "";
+  const std::string carried_note =
+      carried ? "with the per-view arm-pose errors" : "";
   for (const char* name : {"corner", "dot"}) {
     const ResidualGroup* g = set.Group(name);
     if (!g || g->count == 0 || !ctx.obs.camera) continue;
@@ -530,7 +539,8 @@ void GraspCheck(Context& ctx, const std::string& source, const Calibration& cal,
                 const Calibration* truth) {
   const Observations& obs = ctx.obs;
   const Rig rig = Rig::Of(obs);
-  if (rig.mount != Mount::kFixedCamera && rig.mount != Mount::kCameraOnArm) return;
+  if (rig.mount != Mount::kFixedCamera && rig.mount != Mount::kCameraOnArm)
+    return;
   std::vector<std::string> arms;
   for (const auto& t : OrderedTools(cal))
     if (!IsCameraName(t)) arms.push_back(t);

@@ -20,6 +20,7 @@
 #include "touchcal/input_checks.h"
 #include "touchcal/marker_detection.h"
 #include "touchcal/metrics.h"
+#include "touchcal/pipeline.h"
 #include "touchcal/summary.h"
 
 namespace touchcal {
@@ -804,8 +805,60 @@ UncertaintyReport BuildUncertaintyReport(const Session& session,
       rep.weak_directions.push_back(w[1]);
     }
 
-  // Overlay.
-  if (obs.camera && !session.dir.empty()) {
+  // Pose-pair sessions: every sample's residual, and which one to drop or
+  // re-take (the largest, re-solved without it).
+  for (const auto& t : res.target_poses) {
+    PoseSampleRow row;
+    row.view = t.view;
+    row.translation_mm = t.error_t.norm() * 1e3;
+    row.rotation_deg = t.error_r.norm() * 180 / M_PI;
+    row.sigmas = t.Whitened();
+    row.flagged = row.sigmas > options.outlier_threshold_sigmas;
+    rep.pose_samples.push_back(row);
+  }
+  if (rep.pose_samples.size() >= 4) {
+    const auto worst =
+        std::max_element(rep.pose_samples.begin(), rep.pose_samples.end(),
+                         [](const PoseSampleRow& a, const PoseSampleRow& b) {
+                           return a.sigmas < b.sigmas;
+                         });
+    const FramePair chain = Rig::Of(obs).CameraFrames();
+    const auto* before = cal.Find(chain.parent, chain.child);
+    if (before) {
+      Observations without = obs;
+      without.views.erase(
+          std::remove_if(without.views.begin(), without.views.end(),
+                         [&](const ViewObservations& v) {
+                           return v.view_index == worst->view;
+                         }),
+          without.views.end());
+      try {
+        const Calibration again = CalibrateObservations(without);
+        if (const auto* after = again.Find(chain.parent, chain.child)) {
+          PoseSampleAdvice a;
+          a.view = worst->view;
+          a.sigmas = worst->sigmas;
+          a.transform = chain.parent + "<-" + chain.child;
+          a.shift_mm =
+              (after->T_parent_child.t - before->T_parent_child.t).norm() * 1e3;
+          a.shift_deg = after->T_parent_child.q.angularDistance(
+                            before->T_parent_child.q) *
+                        180 / M_PI;
+          if (before->covariance)
+            a.sigma_mm =
+                std::sqrt(before->covariance->topLeftCorner<3, 3>().trace()) *
+                1e3;
+          rep.pose_advice = a;
+        }
+      } catch (const std::exception&) {
+        // Without it the rest does not calibrate: the sample is needed.
+      }
+    }
+  }
+
+  // Overlay (not for pose-pair sessions: they have no images).
+  if (obs.camera && !session.dir.empty() &&
+      !session.board.target.IsExternal()) {
     int v = options.overlay_view;
     if (v < 0)
       for (size_t k = 0; k < obs.views.size(); ++k)

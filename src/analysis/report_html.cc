@@ -1,6 +1,6 @@
-// uncertainty-report's HTML page (src/analysis/report_html.h): one self-contained
-// file, inline CSS and SVG (report_svg.cc), the overlay as a data: URI.
-#include "src/core/text_util.h"
+// uncertainty-report's HTML page (src/analysis/report_html.h): one
+// self-contained file, inline CSS and SVG (report_svg.cc), the overlay as a
+// data: URI.
 #include "src/analysis/report_html.h"
 
 #include <algorithm>
@@ -12,9 +12,10 @@
 #include <sstream>
 
 #include "src/analysis/report_internal.h"
+#include "src/core/text_util.h"
 #include "touchcal/metrics.h"
-#include "touchcal/rig.h"
 #include "touchcal/png_io.h"
+#include "touchcal/rig.h"
 #include "touchcal/version.h"
 
 namespace touchcal {
@@ -96,11 +97,14 @@ void WriteReportHtml(const Session& session, const Observations& obs,
     << (cal.status == SolveStatus::kNone
             ? std::string()
             : " (" + Esc(SolveStatusName(cal.status)) +
-                  (cal.status_detail.empty() ? "" : ": " + Esc(cal.status_detail)) + ")")
-    << " &middot; "
-    << obs.arms.size() << " arms, " << obs.views.size() << " views"
+                  (cal.status_detail.empty() ? ""
+                                             : ": " + Esc(cal.status_detail)) +
+                  ")")
+    << " &middot; " << obs.arms.size() << " arms, " << obs.views.size()
+    << " views"
     << ", " << MountName(Rig::Of(obs).mount)
-    << (Rig::Of(obs).HasArmLink() ? " (" + Esc(Rig::Of(obs).carrier) + ")" : std::string())
+    << (Rig::Of(obs).HasArmLink() ? " (" + Esc(Rig::Of(obs).carrier) + ")"
+                                  : std::string())
     << ". Units: mm and degrees; files are in metres. 1-sigma values are RMS "
        "errors predicted by the covariance; 95% bounds from "
     << kDraws << " draws of it.</p>\n";
@@ -327,6 +331,31 @@ void WriteReportHtml(const Session& session, const Observations& obs,
         h << "; and " << order.size() - file_shown << " more";
       h << ".</p>\n";
     }
+  }
+
+  if (!rep->pose_samples.empty()) {
+    section("pose-samples",
+            "Pose samples: each measured target pose against the calibration");
+    if (const auto& a = rep->pose_advice) {
+      const bool flagged = a->sigmas > options.outlier_threshold_sigmas;
+      h << "<p class=\"" << (flagged ? "warn" : "ok") << "\">"
+        << (flagged ? "Drop or re-take " : "The most influential sample is ")
+        << "view " << a->view << " (" << Fix(a->sigmas, 1)
+        << " sigma): without it " << Esc(a->transform) << " moves by "
+        << Fix(a->shift_mm, 3) << " mm and " << Fix(a->shift_deg, 4)
+        << " deg (its 1-sigma: " << Fix(a->sigma_mm, 3) << " mm)"
+        << (flagged ? "." : "; no sample is above the outlier threshold.")
+        << "</p>\n";
+    }
+    h << "<table><tr><th>view</th><th>translation (mm)</th><th>rotation "
+         "(deg)</th>"
+         "<th>normalised (sigma)</th><th class=\"l\">flag</th></tr>\n";
+    for (const auto& row : rep->pose_samples)
+      h << "<tr><td>" << row.view << "</td><td>" << Fix(row.translation_mm, 3)
+        << "</td><td>" << Fix(row.rotation_deg, 4) << "</td><td>"
+        << Fix(row.sigmas, 2) << "</td><td class=\"l\">"
+        << (row.flagged ? "outlier" : "") << "</td></tr>\n";
+    h << "</table>\n";
   }
 
   section("weak", "Weak directions");

@@ -51,6 +51,7 @@ void DetectViewDots(const cv::Mat& grey, const Board& board,
 }
 
 std::string ViewLabel(const Session& session, size_t i) {
+  if (session.views[i].color.empty()) return "view " + std::to_string(i);
   return "view " + std::to_string(i) + " (" + session.views[i].color + ")";
 }
 
@@ -257,6 +258,15 @@ Observations Observe(const Session& session, const ObserveOptions& options) {
     ViewObservations view;
     view.view_index = i;
     view.T_arm_tip = view_in.arm_pose;
+    view.T_camera_board_measured = view_in.target_pose;
+    if (session.board.target.IsExternal()) {
+      // A pose-pair view: the detector's pose is the observation.
+      view.marker_found = true;
+      view.T_camera_board_pnp = *view_in.target_pose;
+      view.T_camera_board_aligned = *view_in.target_pose;
+      obs.views.push_back(std::move(view));
+      continue;
+    }
     const cv::Mat grey = LoadColorImage(session, i);
     if (!session.board.target.IsMarker()) {
       ObserveTargetView(session, i, grey, options, &view);

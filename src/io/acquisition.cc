@@ -342,8 +342,8 @@ Session WriteAcquiredSession(const AcquiredSession& acquired,
       throw OutputError("cannot create " + tmp.string() + ": " + ec.message());
     for (size_t i = 0; i < acquired.session.views.size(); ++i) {
       const View& v = acquired.session.views[i];
-      WritePngFile(tmp / v.color, acquired.color[i], false);
-      WritePngFile(tmp / v.depth, acquired.depth[i], false);
+      if (!v.color.empty()) WritePngFile(tmp / v.color, acquired.color[i], false);
+      if (!v.depth.empty()) WritePngFile(tmp / v.depth, acquired.depth[i], false);
     }
     SaveSession(acquired.session, tmp, false);
     if (existed) CheckReplaceableOutputFolder(out);

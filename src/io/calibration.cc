@@ -308,6 +308,14 @@ Calibration ParseCalibration(const Reader& r, const std::string& text) {
     number("model_corner_sigma_px", &m.model_corner_sigma_px, false);
     number("model_arm_pose_sigma_t", &m.model_arm_pose_sigma_t, false);
     number("model_arm_pose_sigma_r", &m.model_arm_pose_sigma_r, false);
+    number("target_pose_sigma_t", &m.target_pose_sigma_t, false);
+    number("target_pose_sigma_r", &m.target_pose_sigma_r, false);
+    number("redundancy_target_pose_t", &m.redundancy_target_pose_t, false);
+    number("redundancy_target_pose_r", &m.redundancy_target_pose_r, false);
+    m.model_target_pose_sigma_t = m.target_pose_sigma_t;
+    m.model_target_pose_sigma_r = m.target_pose_sigma_r;
+    number("model_target_pose_sigma_t", &m.model_target_pose_sigma_t, false);
+    number("model_target_pose_sigma_r", &m.model_target_pose_sigma_r, false);
     cal.noise = m;
   }
   if (Reader::Has(root, "depth_scale")) {
@@ -572,6 +580,17 @@ std::string CalibrationToYaml(const Calibration& cal) {
         << "  model_corner_sigma_px: " << FormatDouble(m.model_corner_sigma_px) << "\n"
         << "  model_arm_pose_sigma_t: " << FormatDouble(m.model_arm_pose_sigma_t) << "\n"
         << "  model_arm_pose_sigma_r: " << FormatDouble(m.model_arm_pose_sigma_r) << "\n";
+    if (m.target_pose_sigma_t > 0)
+      out << "  target_pose_sigma_t: " << FormatDouble(m.target_pose_sigma_t) << "\n"
+          << "  target_pose_sigma_r: " << FormatDouble(m.target_pose_sigma_r) << "\n"
+          << "  redundancy_target_pose_t: " << FormatDouble(m.redundancy_target_pose_t)
+          << "\n"
+          << "  redundancy_target_pose_r: " << FormatDouble(m.redundancy_target_pose_r)
+          << "\n"
+          << "  model_target_pose_sigma_t: "
+          << FormatDouble(m.model_target_pose_sigma_t) << "\n"
+          << "  model_target_pose_sigma_r: "
+          << FormatDouble(m.model_target_pose_sigma_r) << "\n";
   }
   if (cal.depth_scale)
     out << "depth_scale: {value: " << FormatDouble(cal.depth_scale->value)

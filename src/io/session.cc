@@ -334,12 +334,15 @@ class SessionParser {
       t.marker = length("marker", "the side of one marker");
       t.separation = length("separation", "the gap between markers");
       dictionary();
+    } else if (t.type == "external") {
+      // Another detector's target frame: nothing to describe (pose-pair
+      // sessions, docs/pose-pairs.md).
     } else {
       r_.Fail(type, Join(path, "type"),
               "'" + t.type +
-                  "' is not a target type; expected chessboard, charuco or "
-                  "aruco-grid (a single ArUco or AprilTag marker is "
-                  "board.marker instead)");
+                  "' is not a target type; expected chessboard, charuco, "
+                  "aruco-grid or external (a single ArUco or AprilTag "
+                  "marker is board.marker instead)");
     }
     if (!t.dictionary.empty()) {
       const int size =
@@ -640,6 +643,13 @@ class SessionParser {
                     "camera");
       }
     }
+    // A pose-pair session (board.target external) has no images and so
+    // needs no intrinsics.
+    if (s.board.target.IsExternal() && !Reader::Has(node, "color")) {
+      c.has_color = false;
+      ParseCameraNoise(node, &c);
+      return c;
+    }
     const YAML::Node color = r_.Required(
         node, "camera", "color",
         "the colour intrinsics {width, height, fx, fy, cx, cy, distortion}");
@@ -752,7 +762,28 @@ class SessionParser {
           Positive(node["corner_sigma_px"], "camera.corner_sigma_px",
                    "1-sigma of a marker corner in pixels, e.g. 0.3");
     }
+    ParseCameraNoise(node, &c);
     return c;
+  }
+
+  // camera.target_pose_sigma: {translation: m, rotation: rad}.
+  void ParseCameraNoise(const YAML::Node& node, Camera* c) {
+    if (!Reader::Has(node, "target_pose_sigma")) return;
+    const std::string p = "camera.target_pose_sigma";
+    const YAML::Node n = node["target_pose_sigma"];
+    r_.ExpectMap(n, p);
+    PoseSigma sigma;
+    sigma.translation = Length(
+        r_.Required(n, p, "translation", "1-sigma per axis in metres"),
+        Join(p, "translation"), 1.0, "1-sigma per axis in metres, e.g. 0.002");
+    sigma.rotation =
+        Positive(r_.Required(n, p, "rotation", "1-sigma per axis in radians"),
+                 Join(p, "rotation"), "1-sigma per axis in radians, e.g. 0.01");
+    if (sigma.rotation > 1.0)
+      r_.Fail(n["rotation"], Join(p, "rotation"),
+              "is " + Num(sigma.rotation) +
+                  " rad; expected a 1-sigma in radians (below 1)");
+    c->target_pose_sigma = sigma;
   }
 
   std::string ImagePath(const YAML::Node& node, const std::string& field) {
@@ -810,13 +841,32 @@ class SessionParser {
       const YAML::Node v = views[i];
       r_.ExpectMap(v, path);
       View view;
-      view.color =
-          ImagePath(r_.Required(v, path, "color",
-                                "the colour image path, e.g. color/000.png"),
-                    Join(path, "color"));
-      if (Reader::Has(v, "depth")) {
-        view.depth = ImagePath(v["depth"], Join(path, "depth"));
+      const bool external = s->board.target.IsExternal();
+      if (external) {
+        if (Reader::Has(v, "color") || Reader::Has(v, "depth"))
+          r_.Fail(v, path,
+                  "has images, but board.target is external (a pose-pair "
+                  "session: each view is a measured target_pose); describe "
+                  "the target to use the images, or remove them");
+        view.target_pose = r_.Pose(
+            r_.Required(v, path, "target_pose",
+                        "the measured T_camera_target {xyz, quat_xyzw}"),
+            Join(path, "target_pose"));
+      } else {
+        view.color =
+            ImagePath(r_.Required(v, path, "color",
+                                  "the colour image path, e.g. color/000.png"),
+                      Join(path, "color"));
+        if (Reader::Has(v, "depth")) {
+          view.depth = ImagePath(v["depth"], Join(path, "depth"));
+        }
+        if (Reader::Has(v, "target_pose"))
+          view.target_pose =
+              r_.Pose(v["target_pose"], Join(path, "target_pose"));
       }
+      if (view.target_pose && view.target_pose->t.norm() > kMaxDistance)
+        r_.Fail(v["target_pose"]["xyz"], Join(path, "target_pose.xyz"),
+                TooFar(view.target_pose->t, "the camera", kMaxDistance));
       const bool has_pose = Reader::Has(v, "arm_pose");
       const std::string carrier = s->CarrierArm();
       if (carrier.empty() && has_pose) {

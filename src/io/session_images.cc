@@ -218,7 +218,7 @@ std::string BitDepth(const cv::Mat& image) {
 void ValidateSessionImages(const Session& session) {
   if (!session.camera) return;
   for (size_t i = 0; i < session.views.size(); ++i) {
-    LoadColorImage(session, i);
+    if (!session.views[i].color.empty()) LoadColorImage(session, i);
     if (!session.views[i].depth.empty()) LoadDepthImage(session, i);
   }
 }

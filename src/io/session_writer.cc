@@ -21,6 +21,8 @@ std::string BoardToYaml(const Board& b) {
     out << "  marker: {dictionary: " << FormatString(b.marker.dictionary)
         << ", id: " << b.marker.id << ", size: " << FormatDouble(b.marker.size)
         << "}\n";
+  } else if (t.IsExternal()) {
+    out << "  target: {type: external}\n";
   } else {
     out << "  target: {type: " << FormatString(t.type);
     const std::string counts =
@@ -89,10 +91,18 @@ std::string SessionToYaml(const Session& s) {
   }
   if (s.camera) {
     const Camera& c = *s.camera;
-    const ColorIntrinsics& k = c.color;
     out << "camera:\n";
     out << "  name: " << FormatString(c.name) << "\n";
     out << "  mount: " << FormatString(c.mount) << "\n";
+    if (c.target_pose_sigma)
+      out << "  target_pose_sigma: {translation: "
+          << FormatDouble(c.target_pose_sigma->translation)
+          << ", rotation: " << FormatDouble(c.target_pose_sigma->rotation)
+          << "}\n";
+  }
+  if (s.camera && s.camera->has_color) {
+    const Camera& c = *s.camera;
+    const ColorIntrinsics& k = c.color;
     out << "  color: {width: " << k.width << ", height: " << k.height
         << ", fx: " << FormatDouble(k.fx) << ", fy: " << FormatDouble(k.fy)
         << ", cx: " << FormatDouble(k.cx) << ", cy: " << FormatDouble(k.cy)
@@ -111,10 +121,20 @@ std::string SessionToYaml(const Session& s) {
   if (s.camera || !s.views.empty()) {
     out << "views:" << (s.views.empty() ? " []" : "") << "\n";
     for (const View& v : s.views) {
-      out << "  - {color: " << FormatString(v.color);
+      const char* sep = "";
+      out << "  - {";
+      if (!v.color.empty()) {
+        out << "color: " << FormatString(v.color);
+        sep = ",\n     ";
+      }
       if (!v.depth.empty()) out << ", depth: " << FormatString(v.depth);
+      if (v.target_pose) {
+        out << sep << "target_pose: {xyz: " << FormatVector3(v.target_pose->t)
+            << ", quat_xyzw: " << FormatQuaternion(v.target_pose->q) << "}";
+        sep = ",\n     ";
+      }
       if (v.arm_pose) {
-        out << ",\n     arm_pose: {xyz: " << FormatVector3(v.arm_pose->t)
+        out << sep << "arm_pose: {xyz: " << FormatVector3(v.arm_pose->t)
             << ", quat_xyzw: " << FormatQuaternion(v.arm_pose->q) << "}";
       }
       out << "}\n";

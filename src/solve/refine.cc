@@ -27,11 +27,14 @@ using text::Fixed;
 // 1 + 3.1 sqrt(2/dof) (the 99.9 % one-sided quantile) the noise model is
 // rejected and the covariance takes the observed scatter.
 void ScaleCovarianceIfInconsistent(const CalibrationProblem& problem,
-                                   const RefineOptions& options, Calibration* result) {
+                                   const RefineOptions& options,
+                                   Calibration* result) {
   // Only at the least-squares minimum is chi^2/dof an estimate of the noise
   // scale (evaluated at a seed, e.g. the truth for a Cramer-Rao bound, it is
   // not).
-  if (!options.scale_covariance_by_variance_factor || options.max_iterations == 0) return;
+  if (!options.scale_covariance_by_variance_factor ||
+      options.max_iterations == 0)
+    return;
   const int dof = problem.NumResiduals() - problem.NumTangentParameters();
   if (dof <= 0 || !(result->variance_factor > 0)) return;
   const double limit = 1.0 + 3.1 * std::sqrt(2.0 / dof);
@@ -46,22 +49,50 @@ void ScaleCovarianceIfInconsistent(const CalibrationProblem& problem,
   os.precision(3);
   os << "residuals are " << std::sqrt(f)
      << " times larger than the noise model (chi^2/dof " << f
-     << "); covariances scaled by chi^2/dof. Check touch_sigma and corner_sigma_px, "
+     << "); covariances scaled by chi^2/dof. Check touch_sigma and "
+        "corner_sigma_px, "
         "or the robot's kinematic accuracy";
   result->warnings.push_back(os.str());
 }
 
 // The noise model a solve ran under (declared, or estimated by the caller).
-NoiseModel DeclaredNoise(const Observations& obs, const RefineOptions& options) {
+int NumViewsWithTargetPose(const Observations& obs) {
+  int n = 0;
+  for (const auto& v : obs.views) n += v.T_camera_board_measured ? 1 : 0;
+  return n;
+}
+
+// The session's declared target-pose noise, when it declares one, replaces
+// the options' (which are then not estimated).
+RefineOptions WithDeclaredTargetPoseSigma(const Observations& obs,
+                                          const RefineOptions& options) {
+  RefineOptions o = options;
+  if (obs.camera && obs.camera->target_pose_sigma) {
+    o.target_pose_sigma_t = obs.camera->target_pose_sigma->translation;
+    o.target_pose_sigma_r = obs.camera->target_pose_sigma->rotation;
+  }
+  return o;
+}
+
+NoiseModel DeclaredNoise(const Observations& obs,
+                         const RefineOptions& options) {
   NoiseModel m;
-  if (obs.camera) m.corner_sigma_px = obs.camera->corner_sigma_px * options.pixel_sigma_scale;
+  if (obs.camera)
+    m.corner_sigma_px = obs.camera->corner_sigma_px * options.pixel_sigma_scale;
   if (Rig::Of(obs).HasArmLink()) {
     m.arm_pose_sigma_t = options.arm_pose_sigma_t;
     m.arm_pose_sigma_r = options.arm_pose_sigma_r;
   }
+  if (NumViewsWithTargetPose(obs) > 0) {
+    const RefineOptions o = WithDeclaredTargetPoseSigma(obs, options);
+    m.target_pose_sigma_t = o.target_pose_sigma_t;
+    m.target_pose_sigma_r = o.target_pose_sigma_r;
+  }
   m.model_corner_sigma_px = m.corner_sigma_px;
   m.model_arm_pose_sigma_t = m.arm_pose_sigma_t;
   m.model_arm_pose_sigma_r = m.arm_pose_sigma_r;
+  m.model_target_pose_sigma_t = m.target_pose_sigma_t;
+  m.model_target_pose_sigma_r = m.target_pose_sigma_r;
   return m;
 }
 
@@ -84,8 +115,9 @@ Calibration RefineOnce(const Observations& obs, const Calibration& seed,
     Calibration fallback = seed;
     fallback.status = SolveStatus::kSeedFallback;
     fallback.status_detail = "refinement did not converge: " + summary.message;
-    fallback.warnings.push_back("refinement did not converge; the result is the " +
-                                seed.method + " seed");
+    fallback.warnings.push_back(
+        "refinement did not converge; the result is the " + seed.method +
+        " seed");
     return fallback;
   }
   Calibration result = problem.Result();
@@ -95,13 +127,15 @@ Calibration RefineOnce(const Observations& obs, const Calibration& seed,
   StoreResiduals(problem.Residuals(), &result);
   if (options.compute_covariance) {
     std::string message;
-    if (!problem.ComputeCovariance(&result, &message)) result.warnings.push_back(message);
+    if (!problem.ComputeCovariance(&result, &message))
+      result.warnings.push_back(message);
     ScaleCovarianceIfInconsistent(problem, options, &result);
   }
   for (const auto& w : obs.warnings) result.warnings.push_back(w);
   result.solver_iterations = static_cast<int>(summary.iterations.size());
   result.solver_seconds =
-      std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+      std::chrono::duration<double>(std::chrono::steady_clock::now() - start)
+          .count();
   return result;
 }
 
@@ -126,19 +160,23 @@ void WarnImplausibleChain(const Observations& obs, const NoiseModel& noise,
   const Rig rig = Rig::Of(obs);
   if (!rig.HasArmLink()) return;
   const std::string likely =
-      std::string("likely causes: the wrong mount (this session is ") + MountName(rig.mount) +
-      "; try --mount " + (rig.mount == Mount::kCameraOnArm ? "target-on-arm" : "camera-on-arm") +
-      " when importing), the wrong board frame, or tip poses in the wrong units (mm "
+      std::string("likely causes: the wrong mount (this session is ") +
+      MountName(rig.mount) + "; try --mount " +
+      (rig.mount == Mount::kCameraOnArm ? "target-on-arm" : "camera-on-arm") +
+      " when importing), the wrong board frame, or tip poses in the wrong "
+      "units (mm "
       "instead of m) or inverted (base<-tip vs tip<-base)";
   if (noise.arm_pose_sigma_t > kPlausibleArmPoseSigmaT ||
       noise.arm_pose_sigma_r > kPlausibleArmPoseSigmaR) {
     result->warnings.insert(
         result->warnings.begin(),
-        "implausible chain: the recorded tip poses of " + rig.carrier + " would need errors of " +
-            Fixed(noise.arm_pose_sigma_t * 1e3, 1) + " mm and " +
-            Fixed(noise.arm_pose_sigma_r * 180 / M_PI, 2) +
-            " deg per axis (1-sigma) to fit the images, far above any arm's kinematic error "
-            "(a few mm, a fraction of a degree); " + likely);
+        "implausible chain: the recorded tip poses of " + rig.carrier +
+            " would need errors of " + Fixed(noise.arm_pose_sigma_t * 1e3, 1) +
+            " mm and " + Fixed(noise.arm_pose_sigma_r * 180 / M_PI, 2) +
+            " deg per axis (1-sigma) to fit the images, far above any arm's "
+            "kinematic error "
+            "(a few mm, a fraction of a degree); " +
+            likely);
     return;
   }
   // The hand-eye itself: a 1-sigma larger than a tenth of the camera's
@@ -151,11 +189,12 @@ void WarnImplausibleChain(const Observations& obs, const NoiseModel& noise,
   const double sigma_r = std::sqrt(C(3, 3) + C(4, 4) + C(5, 5));
   const double scale = std::max(eye->T_parent_child.t.norm(), 0.05);
   if (sigma_t > 0.1 * scale || sigma_r > 10.0 * M_PI / 180)
-    result->warnings.insert(result->warnings.begin(),
-                            "implausible chain: " + frames.parent + "<-" + frames.child +
-                                " has a 1-sigma of " + Fixed(sigma_t * 1e3, 1) + " mm and " +
-                                Fixed(sigma_r * 180 / M_PI, 2) + " deg, against a distance of " +
-                                Fixed(scale * 1e3, 0) + " mm; " + likely);
+    result->warnings.insert(
+        result->warnings.begin(),
+        "implausible chain: " + frames.parent + "<-" + frames.child +
+            " has a 1-sigma of " + Fixed(sigma_t * 1e3, 1) + " mm and " +
+            Fixed(sigma_r * 180 / M_PI, 2) + " deg, against a distance of " +
+            Fixed(scale * 1e3, 0) + " mm; " + likely);
 }
 
 // Upper tail P(chi2_dof > x) by the Wilson-Hilferty cube-root normal
@@ -237,8 +276,13 @@ void WarnMisfits(const Observations& obs, const RefineOptions& options,
   const bool estimated = result->noise && result->noise->estimated;
   std::vector<std::string> warnings;
   for (const auto& g : result->residuals) {
+    // Groups whose sigma was estimated fit by construction (their
+    // redundancy, not the dof share, is what the estimate equalises).
+    const bool declared_target =
+        obs.camera && obs.camera->target_pose_sigma.has_value();
     if (estimated &&
-        (g.name == "corner" || g.name == "dot" || g.name == "arm-pose"))
+        (g.name == "corner" || g.name == "dot" || g.name == "arm-pose" ||
+         (g.name == "target-pose" && !declared_target)))
       continue;
     if (!(g.variance_factor > 0) || !(g.chi2 > 0)) continue;
     // The group's share of the dof; residuals already flagged as outliers
@@ -321,7 +365,11 @@ void WarnUnestimatedDepthScale(const Observations& obs,
 // solve, then for each group g scale sigma_g^2 by chi2_g / r_g (r_g its
 // redundancy), and repeat until every factor is within 5 % of 1.
 Calibration Refine(const Observations& obs, const Calibration& seed,
-                   const RefineOptions& options) {
+                   const RefineOptions& options_in) {
+  const RefineOptions options = WithDeclaredTargetPoseSigma(obs, options_in);
+  const bool estimate_target_pose =
+      NumViewsWithTargetPose(obs) > 0 &&
+      !(obs.camera && obs.camera->target_pose_sigma);
   const Rig rig = Rig::Of(obs);
   // A seed with the camera behind the board has no meaningful residuals (the
   // projections flip) and would hand non-finite Jacobians to the solver and
@@ -331,9 +379,15 @@ Calibration Refine(const Observations& obs, const Calibration& seed,
     throw CalibrationError(
         "the " + (seed.method.empty() ? std::string("seed") : seed.method) +
         " calibration " + behind);
-  if (!options.estimate_noise || options.max_iterations == 0 || !rig.HasArmLink() ||
-      !(options.arm_pose_sigma_t > 0 && options.arm_pose_sigma_r > 0) ||
-      NumViewsWithArmPose(obs) < options.min_views_for_noise_estimation) {
+  const bool arm_noise =
+      rig.HasArmLink() && options.arm_pose_sigma_t > 0 &&
+      options.arm_pose_sigma_r > 0 &&
+      NumViewsWithArmPose(obs) >= options.min_views_for_noise_estimation;
+  const bool target_noise =
+      estimate_target_pose &&
+      NumViewsWithTargetPose(obs) >= options.min_views_for_noise_estimation;
+  if (!options.estimate_noise || options.max_iterations == 0 ||
+      !(arm_noise || target_noise)) {
     Calibration result = RefineOnce(obs, seed, options);
     WarnMisfits(obs, options, result.depth_scale.has_value(), &result);
     WarnUnestimatedDepthScale(obs, options, &result);
@@ -356,17 +410,23 @@ Calibration Refine(const Observations& obs, const Calibration& seed,
     if (!summary.IsSolutionUsable()) break;
     const auto vc = problem.VarianceComponents();
     settled = true;
-    auto update = [&](const std::string& group, double* sigma, double min_sigma) {
+    auto update = [&](const std::string& group, double* sigma,
+                      double min_sigma) {
       auto it = vc.find(group);
       if (it == vc.end() || it->second.redundancy < 2) return;  // not estimable
       redundancy[group] = it->second.redundancy;
-      const double f = std::clamp(it->second.chi2 / it->second.redundancy, 1e-4, 1e4);
+      const double f =
+          std::clamp(it->second.chi2 / it->second.redundancy, 1e-4, 1e4);
       *sigma = std::max(*sigma * std::sqrt(f), min_sigma);
       if (std::abs(f - 1) > 0.05) settled = false;
     };
     update("pixel", &o.pixel_sigma_scale, 1e-3);
     update("arm-pose-t", &o.arm_pose_sigma_t, 1e-7);
     update("arm-pose-r", &o.arm_pose_sigma_r, 1e-7);
+    if (estimate_target_pose) {
+      update("target-pose-t", &o.target_pose_sigma_t, 1e-7);
+      update("target-pose-r", &o.target_pose_sigma_r, 1e-7);
+    }
     Calibration next = problem.Result();
     next.method = seed.method;
     current = next;
@@ -386,8 +446,11 @@ Calibration Refine(const Observations& obs, const Calibration& seed,
   inflate("pixel", &o.pixel_sigma_scale);
   inflate("arm-pose-t", &o.arm_pose_sigma_t);
   inflate("arm-pose-r", &o.arm_pose_sigma_r);
+  inflate("target-pose-t", &o.target_pose_sigma_t);
+  inflate("target-pose-r", &o.target_pose_sigma_r);
   Calibration result = RefineOnce(obs, current, o);
-  if (result.status == SolveStatus::kSeedFallback) return RefineOnce(obs, seed, options);
+  if (result.status == SolveStatus::kSeedFallback)
+    return RefineOnce(obs, seed, options);
   // The noise model in the file: the estimates, and the sigmas the final
   // solve (and so the residuals and the covariance) used.
   NoiseModel noise = DeclaredNoise(obs, estimated);
@@ -401,6 +464,10 @@ Calibration Refine(const Observations& obs, const Calibration& seed,
   noise.model_corner_sigma_px = used.corner_sigma_px;
   noise.model_arm_pose_sigma_t = used.arm_pose_sigma_t;
   noise.model_arm_pose_sigma_r = used.arm_pose_sigma_r;
+  noise.redundancy_target_pose_t = redundancy["target-pose-t"];
+  noise.redundancy_target_pose_r = redundancy["target-pose-r"];
+  noise.model_target_pose_sigma_t = used.target_pose_sigma_t;
+  noise.model_target_pose_sigma_r = used.target_pose_sigma_r;
   result.noise = noise;
   result.warnings.insert(
       result.warnings.begin(),
@@ -412,12 +479,21 @@ Calibration Refine(const Observations& obs, const Calibration& seed,
           Fixed(noise.arm_pose_sigma_r * 180 / M_PI, 4) + " deg per axis" +
           " (redundancy " + Fixed(noise.redundancy_arm_pose_t, 1) + " and " +
           Fixed(noise.redundancy_arm_pose_r, 1) +
+          (target_noise
+               ? "; target pose 1-sigma " +
+                     Fixed(noise.target_pose_sigma_t * 1e3, 3) + " mm, " +
+                     Fixed(noise.target_pose_sigma_r * 180 / M_PI, 4) +
+                     " deg per axis (redundancy " +
+                     Fixed(noise.redundancy_target_pose_t, 1) + " and " +
+                     Fixed(noise.redundancy_target_pose_r, 1) + ")"
+               : std::string()) +
           "; covariances include the uncertainty of these estimates)");
   WarnMisfits(obs, options, result.depth_scale.has_value(), &result);
   WarnUnestimatedDepthScale(obs, options, &result);
   WarnImplausibleChain(obs, noise, &result);
   result.solver_seconds =
-      std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+      std::chrono::duration<double>(std::chrono::steady_clock::now() - start)
+          .count();
   return result;
 }
 

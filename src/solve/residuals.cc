@@ -24,6 +24,8 @@ const char* ResidualKindName(ResidualKind kind) {
       return "arm-pose";
     case ResidualKind::kDepthScale:
       return "depth-scale";
+    case ResidualKind::kTargetPose:
+      return "target-pose";
   }
   return "?";
 }
@@ -44,6 +46,10 @@ RefineOptions ResidualModel(const Observations& obs, const Calibration& calibrat
   if (m.model_arm_pose_sigma_t > 0 && m.model_arm_pose_sigma_r > 0) {
     o.arm_pose_sigma_t = m.model_arm_pose_sigma_t;
     o.arm_pose_sigma_r = m.model_arm_pose_sigma_r;
+  }
+  if (m.model_target_pose_sigma_t > 0 && m.model_target_pose_sigma_r > 0) {
+    o.target_pose_sigma_t = m.model_target_pose_sigma_t;
+    o.target_pose_sigma_r = m.model_target_pose_sigma_r;
   }
   return o;
 }

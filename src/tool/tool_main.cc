@@ -295,7 +295,7 @@ std::vector<fs::path> SessionInputFiles(const Session& session) {
   const fs::path dir = session.dir.empty() ? fs::path(".") : session.dir;
   std::vector<fs::path> files = {dir / "session.yaml"};
   for (const View& v : session.views) {
-    files.push_back(dir / v.color);
+    if (!v.color.empty()) files.push_back(dir / v.color);
     if (!v.depth.empty()) files.push_back(dir / v.depth);
   }
   return files;
