@@ -194,6 +194,22 @@ TEST(PosePairRealData, EasyHandeyeSamplesOfTheSameDataGiveTheSameCalibration) {
     y << "\n";
   }
   WriteText(dir.path() / "lab.samples", y.str());
+  // End to end through the tools, with a covariance in the file.
+  const RunResult imp =
+      RunTool("import-session",
+              {"--format", "easy-handeye", "--input",
+               (dir.path() / "lab.samples").string(), "--mount",
+               "target-on-arm", "--output", (dir.path() / "eh").string()},
+              dir.path());
+  ASSERT_EQ(imp.code, 0) << imp.err;
+  const RunResult ref = RunTool("refine-calibration",
+                                {"--session", (dir.path() / "eh").string(),
+                                 "--output", (dir.path() / "eh.yaml").string()},
+                                dir.path());
+  ASSERT_EQ(ref.code, 0) << ref.err;
+  const Calibration file = LoadCalibration(dir.path() / "eh.yaml");
+  ASSERT_NE(file.Find("arm", "camera"), nullptr);
+  EXPECT_TRUE(file.Find("arm", "camera")->covariance);
   const Session eh = ReadEasyHandeyeSamples(dir.path() / "lab.samples", o);
   ASSERT_EQ(eh.views.size(), 50u);
   EXPECT_EQ(eh.name, "lab");

@@ -121,66 +121,28 @@ void AcceptDashedFlagNames(int argc, char** argv) {
   }
 }
 
-// --format rosbag: a bag + its plan -> a session with touches, views and
-// depth (docs/recording.md).
-int RunRosbag() {
+// --format rosbag (ROS 1) and rosbag2 (a ROS 2 bag folder, .db3 or .mcap):
+// a bag + its plan -> a session with touches, views and depth, by the same
+// rules (docs/recording.md).
+int RunBagImport() {
+  const bool ros2 = FLAGS_format == "rosbag2";
   if (FLAGS_plan.empty())
-    throw UsageError(
-        "--format rosbag needs --plan PLAN.yaml (the board, the arms and "
-        "their dots in touch order: docs/recording.md)");
+    throw UsageError("--format " + FLAGS_format +
+                     " needs --plan PLAN.yaml (the board, the arms and "
+                     "their dots in touch order: docs/recording.md)");
   if (FLAGS_views < 1) throw UsageError("--views: expected 1 or more");
 #ifndef TOUCHCAL_HAVE_ROS
-  throw UsageError(
-      "--format rosbag: this touchcal was built without ROS 1 (install "
-      "it with scripts/install-deps and rebuild)");
-#else
-  std::error_code ec;
-  if (!std::filesystem::is_directory(FLAGS_output, ec)) {
-    CheckToolOutput(FLAGS_output, /*session_dir=*/{}, FLAGS_force,
-                    /*allow_in_session=*/false, {FLAGS_input, FLAGS_plan});
-  }
-  Plan plan = LoadPlan(FLAGS_plan);
-  if (!FLAGS_name.empty()) plan.name = FLAGS_name;
-  AcquireOptions options;
-  options.views = FLAGS_views;
-  // Everything is read and checked before anything is written.
-  const AcquiredSession acquired = ImportBag(FLAGS_input, plan, options);
-  const Session session =
-      WriteAcquiredSession(acquired, FLAGS_output, FLAGS_force);
-  if (!FLAGS_quiet) {
-    size_t touches = 0, readings = 0;
-    for (const auto& a : session.arms)
-      for (const auto& t : a.touches) {
-        ++touches;
-        readings += t.samples.size();
-      }
-    const Camera& c = *session.camera;
-    std::cerr << "imported " << touches << " touches (" << readings
-              << " readings) of " << session.arms.size() << " arms and "
-              << session.views.size() << " views into " << FLAGS_output
-              << "\n  camera " << c.color.width << "x" << c.color.height
-              << ", fx " << c.color.fx << ", fy " << c.color.fy << ", cx "
-              << c.color.cx << ", cy " << c.color.cy << ", depth scale "
-              << c.depth.scale << " m; mount " << c.mount << "\n";
-    for (const std::string& n : acquired.notes) std::cerr << "  " << n << "\n";
-  }
-  return kExitOk;
-#endif
-}
-
-// --format rosbag2: a ROS 2 bag (folder, .db3 or .mcap) + its plan -> a
-// session, by the rules of --format rosbag (docs/recording.md).
-int RunRosbag2() {
-  if (FLAGS_plan.empty())
+  if (!ros2)
     throw UsageError(
-        "--format rosbag2 needs --plan PLAN.yaml (the board, the arms and "
-        "their dots in touch order: docs/recording.md)");
-  if (FLAGS_views < 1) throw UsageError("--views: expected 1 or more");
+        "--format rosbag: this touchcal was built without ROS 1 (install "
+        "it with scripts/install-deps and rebuild)");
+#endif
 #ifndef TOUCHCAL_HAVE_ROSBAG2
-  throw UsageError(
-      "--format rosbag2: this touchcal was built without SQLite 3, zstd and "
-      "lz4 (install them with scripts/install-deps and rebuild)");
-#else
+  if (ros2)
+    throw UsageError(
+        "--format rosbag2: this touchcal was built without SQLite 3, zstd and "
+        "lz4 (install them with scripts/install-deps and rebuild)");
+#endif
   std::error_code ec;
   if (!std::filesystem::is_directory(FLAGS_output, ec)) {
     CheckToolOutput(FLAGS_output, /*session_dir=*/{}, FLAGS_force,
@@ -191,7 +153,13 @@ int RunRosbag2() {
   AcquireOptions options;
   options.views = FLAGS_views;
   // Everything is read and checked before anything is written.
-  const AcquiredSession acquired = ImportRosbag2(FLAGS_input, plan, options);
+  AcquiredSession acquired;
+#ifdef TOUCHCAL_HAVE_ROSBAG2
+  if (ros2) acquired = ImportRosbag2(FLAGS_input, plan, options);
+#endif
+#ifdef TOUCHCAL_HAVE_ROS
+  if (!ros2) acquired = ImportBag(FLAGS_input, plan, options);
+#endif
   const Session session =
       WriteAcquiredSession(acquired, FLAGS_output, FLAGS_force);
   if (!FLAGS_quiet) {
@@ -212,7 +180,6 @@ int RunRosbag2() {
     for (const std::string& n : acquired.notes) std::cerr << "  " << n << "\n";
   }
   return kExitOk;
-#endif
 }
 
 // --format moveit | easy-handeye: pose pairs -> a session without images.
@@ -266,8 +233,8 @@ int Run(int argc, char** argv) {
         "--format visp|industrial-calibration|csv --input DIR --mount "
         "camera-on-arm|target-on-arm --output SESSION_DIR");
   }
-  if (FLAGS_format == "rosbag") return RunRosbag();
-  if (FLAGS_format == "rosbag2") return RunRosbag2();
+  if (FLAGS_format == "rosbag" || FLAGS_format == "rosbag2")
+    return RunBagImport();
   const bool pose_pairs =
       FLAGS_format == "moveit" || FLAGS_format == "easy-handeye";
   if (FLAGS_format != "visp" && FLAGS_format != "industrial-calibration" &&
