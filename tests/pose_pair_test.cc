@@ -187,8 +187,9 @@ TEST(PosePairRealData, EasyHandeyeSamplesOfTheSameDataGiveTheSameCalibration) {
       << ", y: " << T.q.y() << ", z: " << T.q.z() << ", w: " << T.q.w() << "}}";
   };
   for (const View& v : moveit.views) {
+    // Eye-on-base: easy_handeye records the robot as effector -> base.
     y << "  - robot: ";
-    tf(*v.arm_pose);
+    tf(v.arm_pose->inverse());
     y << "\n    tracking: ";
     tf(*v.target_pose);
     y << "\n";

@@ -8,8 +8,11 @@
 // - easy-handeye: easy_handeye2's samples file, {samples: [{robot:
 //   {translation: {x, y, z}, rotation: {x, y, z, w}}, tracking: {...}}]},
 //   and ROS 1 easy_handeye's saved samples (the same list at the top level
-//   or under samples; tracking may be called optical). robot is
-//   T_base_effector, tracking T_camera_marker.
+//   or under samples; tracking may be called optical). tracking is
+//   T_camera_marker. robot is what easy_handeye looks up in tf: base ->
+//   effector for eye-on-hand, but effector -> base for eye-on-base (its
+//   handeye_sampler.py inverts the robot transform there), so for
+//   target-on-arm it is inverted back to T_base_effector.
 #include <yaml-cpp/yaml.h>
 
 #include <cmath>
@@ -215,8 +218,9 @@ Session ReadEasyHandeyeSamples(const fs::path& file,
       throw InputError(
           f, field + ".tracking",
           "missing (the tracking system's camera->marker transform)");
-    pairs.push_back({Transform(s["robot"], f, field + ".robot"),
-                     Transform(s[tracking], f, field + "." + tracking)});
+    Rigid3 robot = Transform(s["robot"], f, field + ".robot");
+    if (o.mount == "target-on-arm") robot = robot.inverse();  // eye-on-base
+    pairs.push_back({robot, Transform(s[tracking], f, field + "." + tracking)});
   }
   PosePairImportOptions opts = o;
   if (opts.name.empty()) opts.name = file.stem().string();
