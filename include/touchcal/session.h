@@ -67,6 +67,18 @@ struct Tolerance {
   double flatness = 5.0e-5;  // 1-sigma out of plane, m
 };
 
+// A divot board (docs/session-format.md, "Divot boards"): every dot is a
+// conical dimple in the board's top surface (z = 0) that centres a touching
+// tip. The reference point of a dot, its xyz, is the cone's apex, depth_m
+// below the surface: xyz.z = -depth_m (checked). The cone's full opening
+// angle is cone_angle_deg; its mouth on the surface has radius
+// depth_m * tan(cone_angle_deg / 2), centred above the apex.
+struct Divot {
+  double cone_angle_deg = 90.0;
+  double depth_m = 0.0015;
+  double MouthRadius() const;  // m
+};
+
 struct Board {
   Marker marker;  // the single ArUco/AprilTag marker (target.type "marker")
   Target target;
@@ -77,6 +89,7 @@ struct Board {
   std::vector<Dot> dots;  // may be empty (camera-only sessions)
   std::optional<TopPoint> top;
   Tolerance tolerance;
+  std::optional<Divot> divot;  // absent: flat printed dots (v1 boards)
 
   // Index into dots of the dot with this id, or -1.
   int DotIndex(int id) const;

@@ -438,7 +438,37 @@ class SessionParser {
             Length(tol["flatness"], "board.tolerance.flatness", 0.01, hint);
       }
     }
+    if (Reader::Has(node, "divot")) b.divot = ParseDivot(node["divot"], b);
     return b;
+  }
+
+  Divot ParseDivot(const YAML::Node& node, const Board& b) {
+    const std::string path = "board.divot";
+    r_.ExpectMap(node, path);
+    Divot d;
+    const YAML::Node angle =
+        r_.Required(node, path, "cone_angle_deg",
+                    "the cone's full opening angle in degrees, e.g. 90");
+    d.cone_angle_deg = r_.Double(angle, Join(path, "cone_angle_deg"));
+    if (!(d.cone_angle_deg >= 30 && d.cone_angle_deg <= 150)) {
+      r_.Fail(angle, Join(path, "cone_angle_deg"),
+              "is " + Num(d.cone_angle_deg) +
+                  "; expected a full cone angle in degrees in [30, 150]");
+    }
+    d.depth_m = Length(r_.Required(node, path, "depth_m",
+                                   "the apex depth below the surface, m"),
+                       Join(path, "depth_m"), 0.01,
+                       "the apex depth below the surface in metres");
+    for (size_t i = 0; i < b.dots.size(); ++i) {
+      if (std::abs(b.dots[i].xyz.z() + d.depth_m) > 1e-6) {
+        r_.Fail(node, Join(Index("board.dots", i), "xyz"),
+                "has z = " + Num(b.dots[i].xyz.z()) +
+                    "; on a divot board a dot's xyz is the divot apex, "
+                    "depth_m below the surface: z = -" +
+                    Num(d.depth_m));
+      }
+    }
+    return d;
   }
 
   Touch ParseTouch(const YAML::Node& node, const std::string& path,
@@ -910,6 +940,10 @@ std::string session_internal::SessionFile(const Session& session) {
 
 // ---------------------------------------------------------------------------
 // Small members.
+
+double Divot::MouthRadius() const {
+  return depth_m * std::tan(0.5 * cone_angle_deg * M_PI / 180.0);
+}
 
 int Board::DotIndex(int id) const {
   for (size_t i = 0; i < dots.size(); ++i) {

@@ -57,6 +57,10 @@ std::string BoardToYaml(const Board& b) {
   }
   out << "  tolerance: {in_plane: " << FormatDouble(b.tolerance.in_plane)
       << ", flatness: " << FormatDouble(b.tolerance.flatness) << "}\n";
+  if (b.divot) {
+    out << "  divot: {cone_angle_deg: " << FormatDouble(b.divot->cone_angle_deg)
+        << ", depth_m: " << FormatDouble(b.divot->depth_m) << "}\n";
+  }
   return out.str();
 }
 
