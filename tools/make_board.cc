@@ -5,6 +5,12 @@
 //   make-board --board BOARD.yaml --output board.svg|board.pdf [--force]
 //              [--name NAME] [--page fit|a4|letter] [--dot_diameter 0.003]
 //              [--board_block PATH]
+//   make-board --board BOARD.yaml --output board.scad [--cone_angle_deg 90]
+//              [--divot_depth 0.0015] [--thickness 0.005]
+//
+// A .scad output is the 3D-printable divot board (OpenSCAD): the board's
+// own board.divot, or, for a flat board, divots of --cone_angle_deg and
+// --divot_depth; its board block then has the divot and the apexes as dots.
 //
 // BOARD.yaml: a file with a top-level board: map (a board file or a plan)
 // or a whole session.yaml. The board block goes beside the output
@@ -33,6 +39,12 @@ DEFINE_string(name, "",
 DEFINE_string(page, "fit",
               "page size: fit (the board plus margins), a4 or letter");
 DEFINE_double(dot_diameter, 0.003, "diameter of the printed dots, m");
+DEFINE_double(cone_angle_deg, 90.0,
+              ".scad: full cone angle of the divots of a flat board, deg");
+DEFINE_double(divot_depth, 0.0015,
+              ".scad: apex depth below the surface of a flat board's divots, "
+              "m");
+DEFINE_double(thickness, 0.005, ".scad: plate thickness, m");
 DEFINE_string(board_block, "",
               "where to write the board block (default: the output with "
               ".yaml)");
@@ -46,7 +58,8 @@ int Run(int argc, char** argv) {
   ParseToolFlags(
       "make-board --board BOARD.yaml --output board.svg|board.pdf "
       "[--force] [--name NAME] [--page fit|a4|letter] [--dot_diameter M] "
-      "[--board_block PATH]",
+      "[--board_block PATH] | --output board.scad [--cone_angle_deg 90] "
+      "[--divot_depth 0.0015] [--thickness 0.005]",
       &argc, &argv);
   if (FLAGS_board.empty() || FLAGS_output.empty()) {
     throw UsageError(
@@ -55,9 +68,9 @@ int Run(int argc, char** argv) {
   }
   const fs::path output = FLAGS_output;
   const std::string ext = output.extension().string();
-  if (ext != ".svg" && ext != ".pdf") {
+  if (ext != ".svg" && ext != ".pdf" && ext != ".scad") {
     throw UsageError("--output: '" + FLAGS_output +
-                     "' must end in .svg or .pdf");
+                     "' must end in .svg, .pdf or .scad");
   }
   if (FLAGS_page != "fit" && FLAGS_page != "a4" && FLAGS_page != "letter") {
     throw UsageError("--page: '" + FLAGS_page +
@@ -92,6 +105,35 @@ int Run(int argc, char** argv) {
   }
 
   const BoardBlock block = LoadBoardBlock(FLAGS_board);
+  if (ext == ".scad") {
+    if (!(FLAGS_divot_depth > 0) || FLAGS_divot_depth > 0.01 ||
+        !(FLAGS_cone_angle_deg >= 30) || FLAGS_cone_angle_deg > 150 ||
+        !(FLAGS_thickness > 0) || FLAGS_thickness > 0.05) {
+      throw UsageError(
+          "--divot_depth in (0, 0.01] m, --cone_angle_deg in [30, 150], "
+          "--thickness in (0, 0.05] m");
+    }
+    const Board board =
+        block.board.divot
+            ? block.board
+            : WithDivots(block.board,
+                         Divot{FLAGS_cone_angle_deg, FLAGS_divot_depth},
+                         FLAGS_board);
+    DivotPrintOptions options;
+    options.name = FLAGS_name.empty() ? block.name : FLAGS_name;
+    options.thickness = FLAGS_thickness;
+    const std::string scad = BoardToScad(board, options, FLAGS_board);
+    const std::string yaml =
+        "# The divot board of make-board (" + output.filename().string() +
+        "): every dot's xyz is its divot's apex.\n# Paste the board block "
+        "into a plan (touchcal-plan/1) or a session.\n" +
+        BoardToYaml(board);
+    WriteFilesAtomic({{output, scad}, {block_path, yaml}}, FLAGS_force);
+    std::cerr << "make-board: wrote " << output.string()
+              << " (OpenSCAD, mm; render and export an STL to print) and "
+              << block_path.string() << "\n";
+    return kExitOk;
+  }
   BoardPrintOptions options;
   options.name = FLAGS_name.empty() ? block.name : FLAGS_name;
   options.page = FLAGS_page;

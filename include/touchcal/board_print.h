@@ -78,4 +78,32 @@ bool HaveSvgConverter();
 std::string ConvertSvg(const std::string& svg, const std::string& format,
                        double dpi = 72);
 
+// ---- Divot boards (3D printed; docs/session-format.md, "Divot boards") ----
+// The board with every dot made a divot: each dot's xyz.z becomes
+// -divot.depth_m (the apex) and board.divot is set. The flat board's dots
+// must lie on its plane (|z| <= 1 um). InputError (naming file_for_errors
+// and the field) for mouths that overlap (closer than 1 mm) or reach the
+// marker's seat (the marker square plus one quiet-zone cell).
+Board WithDivots(const Board& flat, const Divot& divot,
+                 const std::string& file_for_errors);
+
+struct DivotPrintOptions {
+  std::string name;            // a comment in the file
+  double thickness = 0.005;    // plate thickness, m (> depth + 1 mm)
+  double margin = 0.010;       // plate beyond the outermost mouth, m
+  double seat_depth = 3.0e-4;  // the marker's recess (a printed sticker)
+};
+
+// An OpenSCAD model of a divot board, in millimetres, in the board frame:
+// the plate's top surface is z = 0 (origin at the marker centre, x right,
+// y up), the plate spans z in [-thickness, 0]; every dot is a cone
+// (`cylinder(r1 = 0, r2 = ...)`) with its apex at the dot's xyz; the
+// marker's seat is a shallow square recess to glue the printed marker in.
+// The numbers are top-level variables (`cone_angle_deg`, `depth_mm`,
+// `thickness_mm`, `dots_mm = [[id, x, y], ...]`) so that the file can be
+// read back. Requires board.divot and a single-marker target (InputError
+// otherwise).
+std::string BoardToScad(const Board& board, const DivotPrintOptions& options,
+                        const std::string& file_for_errors);
+
 }  // namespace touchcal

@@ -88,10 +88,12 @@ class SimulatedArm {
   void set_T_arm_board(const Rigid3& T) { options_.T_arm_board = T; }
 
  private:
-  // Surface height (board z) under the board-frame point's x, y and the
-  // surface point nearest p (board frame) with its outward normal.
+  // The surface point nearest p (board frame), its outward normal, and
+  // whether it lies in a divot.
   void NearestSurface(const Eigen::Vector3d& p_board, Eigen::Vector3d* s,
                       Eigen::Vector3d* normal, bool* in_divot) const;
+  // The surface's z (board frame) under a board point's x, y.
+  double SurfaceHeight(const Eigen::Vector2d& xy) const;
 
   SimulatedArmOptions options_;
   std::mt19937& rng_;

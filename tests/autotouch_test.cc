@@ -1,0 +1,244 @@
+// autotouch::Controller against SimulatedArm in closed loop at 1 kHz: full
+// runs on a flat and a divot board, and every safety case of issue 17.
+#include "touchcal/autotouch.h"
+
+#include <gtest/gtest.h>
+
+#include "tests/autotouch_bench.h"
+#include "touchcal/errors.h"
+
+namespace touchcal {
+namespace {
+
+using autotouch::Command;
+using autotouch::Controller;
+using autotouch_bench::Bench;
+using autotouch_bench::MakeBench;
+using autotouch_bench::Run;
+using autotouch_bench::RunLog;
+
+constexpr double kDt = 0.001;
+
+bool Contains(const std::string& s, const std::string& part) {
+  return s.find(part) != std::string::npos;
+}
+
+// Distance of each autonomous touch from the true reference point.
+std::vector<double> TouchErrors(const Bench& b, const Controller& c) {
+  std::vector<double> e;
+  for (const Touch& t : c.touches())
+    e.push_back(
+        (t.Mean() - b.T_arm_board * b.board.dots[b.board.DotIndex(t.dot)].xyz)
+            .norm());
+  return e;
+}
+
+void ExpectFullRun(bool divot, double max_error) {
+  std::mt19937 rng(5);
+  const Bench b = MakeBench(divot, rng);
+  Controller ctrl(b.setup);
+  SimulatedArm arm(b.arm_options, rng);
+  double max_force = 0;
+  const RunLog log = Run(&ctrl, &arm, kDt, 200.0, nullptr,
+                         [&](const Command&, const SimulatedArm& a) {
+                           max_force = std::max(max_force, a.contact_force());
+                         });
+  ASSERT_TRUE(log.finished) << log.message;
+  EXPECT_FALSE(log.aborted);
+  ASSERT_EQ(ctrl.touches().size(), 5u);  // 8 dots, 3 seeds
+  const std::vector<int> expected = {1, 2, 4, 6, 7};
+  for (size_t i = 0; i < expected.size(); ++i) {
+    EXPECT_EQ(ctrl.touches()[i].dot, expected[i]);
+    EXPECT_EQ(ctrl.touches()[i].samples.size(), 6u);
+  }
+  for (double e : TouchErrors(b, ctrl)) EXPECT_LT(e, max_error);
+  // Gentle: the press stays below 1 N.
+  EXPECT_LT(max_force, 1.0);
+  EXPECT_GT(max_force, 0.05);
+  // The arm ends retracted, above the board.
+  const Eigen::Vector3d n = b.T_arm_board.rotation().col(2);
+  EXPECT_GT((arm.true_tip() - b.T_arm_board.t).dot(n), 0.008);
+}
+
+TEST(Autotouch, FlatBoardTouchesEveryDot) { ExpectFullRun(false, 1.5e-3); }
+
+TEST(Autotouch, DivotBoardTouchesEveryDotAtTheApex) {
+  ExpectFullRun(true, 0.25e-3);
+}
+
+TEST(Autotouch, GoalOutsideTheWorkspaceIsRefusedNamingTheDot) {
+  std::mt19937 rng(6);
+  Bench b = MakeBench(false, rng);
+  // Workspace only from the seeds (dots 0 at 0 deg, 3 at 135 deg, 5 at 225
+  // deg on the 50 mm circle): the box spans y in +-45 mm (35.4 + 10).
+  b.setup.workspace_points.clear();
+  b.setup.dots = {0, 3, 5, 2};  // dot 2: (0, 50 mm), above the seeds' box
+  Controller ctrl(b.setup);
+  SimulatedArm arm(b.arm_options, rng);
+  const Rigid3 start = arm.setpoint_cp();
+  const RunLog log = Run(&ctrl, &arm, kDt, 5.0);
+  EXPECT_TRUE(log.aborted);
+  EXPECT_EQ(log.moves, 0);  // nothing commanded
+  EXPECT_TRUE(Contains(log.message, "dot 2")) << log.message;
+  EXPECT_TRUE(Contains(log.message, "outside the workspace")) << log.message;
+  EXPECT_LT((arm.setpoint_cp().t - start.t).norm(), 1e-3);
+  // The dry run flags it too.
+  bool flagged = false;
+  for (const autotouch::Goal& g : ctrl.PlannedGoals())
+    flagged |= g.dot == "dot 2" && !g.inside_workspace;
+  EXPECT_TRUE(flagged);
+}
+
+TEST(Autotouch, PedalReleaseHoldsOnTheNextStepAndStopsWithin50ms) {
+  std::mt19937 rng(7);
+  const Bench b = MakeBench(false, rng);
+  Controller ctrl(b.setup);
+  SimulatedArm arm(b.arm_options, rng);
+  // Release 2 s in (moving towards dot 1), press again 1 s later.
+  const double t_release = 2.0, t_press = 3.0;
+  double hold_at = -1, last_speed_above = -1;
+  int moves_while_released = 0;
+  Eigen::Vector3d prev = arm.true_tip();
+  double max_speed_before = 0;
+  const RunLog log = Run(
+      &ctrl, &arm, kDt, 200.0,
+      [&](autotouch::Inputs* in) {
+        in->pedal_held = !(in->now >= t_release && in->now < t_press);
+      },
+      [&](const Command& c, const SimulatedArm& a) {
+        const double speed = (a.true_tip() - prev).norm() / kDt;
+        prev = a.true_tip();
+        if (a.now() < t_release) max_speed_before = speed;
+        if (a.now() >= t_release && a.now() < t_press) {
+          if (c.kind == Command::Kind::kHold && hold_at < 0) hold_at = a.now();
+          if (c.kind == Command::Kind::kMoveCp) ++moves_while_released;
+          if (speed > 0.5e-3) last_speed_above = a.now();
+        }
+      });
+  // The arm was moving when the pedal went up.
+  EXPECT_GT(max_speed_before, 5e-3);
+  ASSERT_GE(hold_at, 0);
+  EXPECT_NEAR(hold_at, t_release, 0.5 * kDt);  // the very next step
+  EXPECT_EQ(moves_while_released, 0);
+  // Stopped: the tip's speed stays below 0.5 mm/s from 50 ms on.
+  const double stop_latency = last_speed_above - t_release + kDt;
+  EXPECT_LE(stop_latency, 0.050) << stop_latency;
+  std::cout << "pedal stop latency " << 1000 * stop_latency << " ms\n";
+  // Resumed, and finished.
+  EXPECT_TRUE(log.finished) << log.message;
+  EXPECT_EQ(ctrl.touches().size(), 5u);
+}
+
+TEST(Autotouch, ObstacleAboveADotAbortsOnEarlyContact) {
+  std::mt19937 rng(8);
+  Bench b = MakeBench(false, rng);
+  // A 6 mm post on dot 1 (the first autonomous dot).
+  b.arm_options.obstacle_at = b.board.dots[b.board.DotIndex(1)].xyz;
+  b.arm_options.obstacle_height = 0.006;
+  b.arm_options.obstacle_radius = 0.004;
+  Controller ctrl(b.setup);
+  SimulatedArm arm(b.arm_options, rng);
+  const RunLog log = Run(&ctrl, &arm, kDt, 100.0);
+  ASSERT_TRUE(log.aborted);
+  EXPECT_TRUE(Contains(log.message, "dot 1")) << log.message;
+  EXPECT_TRUE(Contains(log.message, "above the expected height"))
+      << log.message;
+  EXPECT_TRUE(ctrl.touches().empty());
+  // Stopped on the post with a gentle force.
+  for (int i = 0; i < 200; ++i) arm.Advance(kDt);
+  EXPECT_LT(arm.contact_force(), 0.5);
+}
+
+TEST(Autotouch, LoweredBoardAbortsWithoutContact) {
+  std::mt19937 rng(9);
+  Bench b = MakeBench(false, rng);
+  // The board sank 5 mm after the seed touches.
+  const Eigen::Vector3d n = b.T_arm_board.rotation().col(2);
+  b.arm_options.T_arm_board.t -= 0.005 * n;
+  Controller ctrl(b.setup);
+  SimulatedArm arm(b.arm_options, rng);
+  const RunLog log = Run(&ctrl, &arm, kDt, 100.0);
+  ASSERT_TRUE(log.aborted);
+  EXPECT_TRUE(Contains(log.message, "no contact 3.00 mm past")) << log.message;
+  EXPECT_TRUE(Contains(log.message, "dot 1")) << log.message;
+  EXPECT_FALSE(arm.in_contact());
+}
+
+TEST(Autotouch, SilentTopicAborts) {
+  for (const std::string topic :
+       {"measured_cp", "setpoint_cp", "measured_js"}) {
+    std::mt19937 rng(10);
+    const Bench b = MakeBench(false, rng);
+    Controller ctrl(b.setup);
+    SimulatedArm arm(b.arm_options, rng);
+    const double t_silent = 1.5;
+    const RunLog log = Run(&ctrl, &arm, kDt, 100.0, [&](autotouch::Inputs* in) {
+      if (in->now < t_silent) return;
+      if (topic == "measured_cp") in->stamp_measured_cp = t_silent;
+      if (topic == "setpoint_cp") in->stamp_setpoint_cp = t_silent;
+      if (topic == "measured_js") in->stamp_measured_js = t_silent;
+    });
+    ASSERT_TRUE(log.aborted) << topic;
+    EXPECT_TRUE(Contains(log.message, topic + " silent for 10")) << log.message;
+    EXPECT_GT(log.end_time, t_silent + 0.100);
+    EXPECT_LT(log.end_time, t_silent + 0.100 + 2 * kDt);
+  }
+}
+
+TEST(Autotouch, TrackingErrorInFreeMotionAborts) {
+  std::mt19937 rng(11);
+  Bench b = MakeBench(false, rng);
+  // Something holds the arm back: it lags its setpoint by 0.4 s (4 mm at
+  // 10 mm/s).
+  b.arm_options.tracking_tau = 0.4;
+  Controller ctrl(b.setup);
+  SimulatedArm arm(b.arm_options, rng);
+  const RunLog log = Run(&ctrl, &arm, kDt, 100.0);
+  ASSERT_TRUE(log.aborted);
+  EXPECT_TRUE(Contains(log.message, "tracking error")) << log.message;
+  EXPECT_TRUE(ctrl.touches().empty());
+  // A normal arm's lag (10 ms) is far below the bound: the flat run above.
+}
+
+TEST(Autotouch, DryRunListsEveryGoalAndSendsNothing) {
+  std::mt19937 rng(12);
+  const Bench b = MakeBench(false, rng);
+  const Controller ctrl(b.setup);
+  const std::vector<autotouch::Goal> goals = ctrl.PlannedGoals();
+  ASSERT_EQ(goals.size(), 5u * 4u);
+  const Eigen::Vector3d n = b.T_arm_board.rotation().col(2);
+  for (const autotouch::Goal& g : goals) {
+    EXPECT_TRUE(g.inside_workspace) << g.dot << " " << g.kind;
+    const int id = std::stoi(g.dot.substr(4));
+    const Eigen::Vector3d truth =
+        b.T_arm_board * b.board.dots[b.board.DotIndex(id)].xyz;
+    const double above = (g.pose.t - truth).dot(n);
+    if (g.kind == "approach" || g.kind == "retract")
+      EXPECT_NEAR(above, 0.010, 1.5e-3);
+    if (g.kind == "lowest") EXPECT_NEAR(above, -0.003, 1.5e-3);
+  }
+  EXPECT_EQ(ctrl.current(), 0u);
+  EXPECT_TRUE(ctrl.records().empty());
+}
+
+TEST(Autotouch, RejectsBadSetups) {
+  std::mt19937 rng(13);
+  Bench b = MakeBench(false, rng);
+  autotouch::Setup s = b.setup;
+  s.seed_touches.resize(2);
+  EXPECT_THROW(Controller{s}, InputError);
+  s = b.setup;
+  s.dots.push_back(42);
+  EXPECT_THROW(Controller{s}, InputError);
+  s = b.setup;
+  s.limits.approach_speed = 0.05;
+  EXPECT_THROW(Controller{s}, InputError);
+  // Collinear seeds: dots 0, 0 and 4 (opposite ends of a diameter).
+  s = b.setup;
+  s.seed_touches[2].dot = 4;
+  s.seed_touches[1].dot = 0;
+  EXPECT_THROW(Controller{s}, CalibrationError);
+}
+
+}  // namespace
+}  // namespace touchcal
