@@ -97,9 +97,9 @@ inline autotouch::Inputs Read(const SimulatedArm& arm, bool pedal) {
 using Hook = std::function<void(autotouch::Inputs*)>;
 using CommandHook =
     std::function<void(const autotouch::Command&, const SimulatedArm&)>;
-inline RunLog Run(autotouch::Controller* ctrl, SimulatedArm* arm, double dt,
-                  double max_time, const Hook& hook = nullptr,
-                  const CommandHook& on_command = nullptr) {
+inline RunLog RunLoop(autotouch::Controller* ctrl, SimulatedArm* arm, double dt,
+                      double max_time, const Hook& hook = nullptr,
+                      const CommandHook& on_command = nullptr) {
   RunLog log;
   using Kind = autotouch::Command::Kind;
   while (arm->now() < max_time) {

@@ -14,8 +14,8 @@ using autotouch::Command;
 using autotouch::Controller;
 using autotouch_bench::Bench;
 using autotouch_bench::MakeBench;
-using autotouch_bench::Run;
 using autotouch_bench::RunLog;
+using autotouch_bench::RunLoop;
 
 constexpr double kDt = 0.001;
 
@@ -39,10 +39,11 @@ void ExpectFullRun(bool divot, double max_error) {
   Controller ctrl(b.setup);
   SimulatedArm arm(b.arm_options, rng);
   double max_force = 0;
-  const RunLog log = Run(&ctrl, &arm, kDt, 200.0, nullptr,
-                         [&](const Command&, const SimulatedArm& a) {
-                           max_force = std::max(max_force, a.contact_force());
-                         });
+  const RunLog log = RunLoop(&ctrl, &arm, kDt, 200.0, nullptr,
+                             [&](const Command&, const SimulatedArm& a) {
+                               max_force =
+                                   std::max(max_force, a.contact_force());
+                             });
   ASSERT_TRUE(log.finished) << log.message;
   EXPECT_FALSE(log.aborted);
   ASSERT_EQ(ctrl.touches().size(), 5u);  // 8 dots, 3 seeds
@@ -76,7 +77,7 @@ TEST(Autotouch, GoalOutsideTheWorkspaceIsRefusedNamingTheDot) {
   Controller ctrl(b.setup);
   SimulatedArm arm(b.arm_options, rng);
   const Rigid3 start = arm.setpoint_cp();
-  const RunLog log = Run(&ctrl, &arm, kDt, 5.0);
+  const RunLog log = RunLoop(&ctrl, &arm, kDt, 5.0);
   EXPECT_TRUE(log.aborted);
   EXPECT_EQ(log.moves, 0);  // nothing commanded
   EXPECT_TRUE(Contains(log.message, "dot 2")) << log.message;
@@ -100,7 +101,7 @@ TEST(Autotouch, PedalReleaseHoldsOnTheNextStepAndStopsWithin50ms) {
   int moves_while_released = 0;
   Eigen::Vector3d prev = arm.true_tip();
   double max_speed_before = 0;
-  const RunLog log = Run(
+  const RunLog log = RunLoop(
       &ctrl, &arm, kDt, 200.0,
       [&](autotouch::Inputs* in) {
         in->pedal_held = !(in->now >= t_release && in->now < t_press);
@@ -138,7 +139,7 @@ TEST(Autotouch, ObstacleAboveADotAbortsOnEarlyContact) {
   b.arm_options.obstacle_radius = 0.004;
   Controller ctrl(b.setup);
   SimulatedArm arm(b.arm_options, rng);
-  const RunLog log = Run(&ctrl, &arm, kDt, 100.0);
+  const RunLog log = RunLoop(&ctrl, &arm, kDt, 100.0);
   ASSERT_TRUE(log.aborted);
   EXPECT_TRUE(Contains(log.message, "dot 1")) << log.message;
   EXPECT_TRUE(Contains(log.message, "above the expected height"))
@@ -157,7 +158,7 @@ TEST(Autotouch, LoweredBoardAbortsWithoutContact) {
   b.arm_options.T_arm_board.t -= 0.005 * n;
   Controller ctrl(b.setup);
   SimulatedArm arm(b.arm_options, rng);
-  const RunLog log = Run(&ctrl, &arm, kDt, 100.0);
+  const RunLog log = RunLoop(&ctrl, &arm, kDt, 100.0);
   ASSERT_TRUE(log.aborted);
   EXPECT_TRUE(Contains(log.message, "no contact 3.00 mm past")) << log.message;
   EXPECT_TRUE(Contains(log.message, "dot 1")) << log.message;
@@ -172,12 +173,13 @@ TEST(Autotouch, SilentTopicAborts) {
     Controller ctrl(b.setup);
     SimulatedArm arm(b.arm_options, rng);
     const double t_silent = 1.5;
-    const RunLog log = Run(&ctrl, &arm, kDt, 100.0, [&](autotouch::Inputs* in) {
-      if (in->now < t_silent) return;
-      if (topic == "measured_cp") in->stamp_measured_cp = t_silent;
-      if (topic == "setpoint_cp") in->stamp_setpoint_cp = t_silent;
-      if (topic == "measured_js") in->stamp_measured_js = t_silent;
-    });
+    const RunLog log =
+        RunLoop(&ctrl, &arm, kDt, 100.0, [&](autotouch::Inputs* in) {
+          if (in->now < t_silent) return;
+          if (topic == "measured_cp") in->stamp_measured_cp = t_silent;
+          if (topic == "setpoint_cp") in->stamp_setpoint_cp = t_silent;
+          if (topic == "measured_js") in->stamp_measured_js = t_silent;
+        });
     ASSERT_TRUE(log.aborted) << topic;
     EXPECT_TRUE(Contains(log.message, topic + " silent for 10")) << log.message;
     EXPECT_GT(log.end_time, t_silent + 0.100);
@@ -193,7 +195,7 @@ TEST(Autotouch, TrackingErrorInFreeMotionAborts) {
   b.arm_options.tracking_tau = 0.4;
   Controller ctrl(b.setup);
   SimulatedArm arm(b.arm_options, rng);
-  const RunLog log = Run(&ctrl, &arm, kDt, 100.0);
+  const RunLog log = RunLoop(&ctrl, &arm, kDt, 100.0);
   ASSERT_TRUE(log.aborted);
   EXPECT_TRUE(Contains(log.message, "tracking error")) << log.message;
   EXPECT_TRUE(ctrl.touches().empty());

@@ -161,6 +161,9 @@ struct Setup {
   // Extra arm-frame points (tip positions the operator visited) that widen
   // the workspace box beyond the seed touches.
   std::vector<Eigen::Vector3d> workspace_points;
+  // Also touch the seed dots autonomously, after the others (in the order
+  // of dots), so that every dot has an autonomous touch.
+  bool retouch_seeds = false;
   Limits limits;
 };
 

@@ -91,6 +91,13 @@ Controller::Controller(const Setup& setup) : setup_(setup) {
     for (const auto& r : registered_) seeded |= r.first == id;
     if (!seeded) dots_.push_back(id);
   }
+  if (setup_.retouch_seeds) {
+    for (int id : setup_.dots) {
+      bool seeded = false;
+      for (const auto& r : registered_) seeded |= r.first == id;
+      if (seeded) dots_.push_back(id);
+    }
+  }
   if (setup_.T_arm_board) {
     T_arm_board_ = *setup_.T_arm_board;
   } else {
