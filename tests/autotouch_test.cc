@@ -4,6 +4,8 @@
 
 #include <gtest/gtest.h>
 
+#include <cstdio>
+
 #include "tests/autotouch_bench.h"
 #include "touchcal/errors.h"
 
@@ -52,9 +54,17 @@ void ExpectFullRun(bool divot, double max_error) {
     EXPECT_EQ(ctrl.touches()[i].dot, expected[i]);
     EXPECT_EQ(ctrl.touches()[i].samples.size(), 6u);
   }
-  for (double e : TouchErrors(b, ctrl)) EXPECT_LT(e, max_error);
+  std::printf("%s board: %d moves, %.1f s simulated; touch errors (mm):",
+              divot ? "divot" : "flat", log.moves, log.end_time);
+  for (double e : TouchErrors(b, ctrl)) {
+    std::printf(" %.3f", 1e3 * e);
+    EXPECT_LT(e, max_error);
+  }
+  std::printf("; max force %.2f N\n", max_force);
   // Gentle: the press stays below 1 N.
   EXPECT_LT(max_force, 1.0);
+  for (const autotouch::TouchRecord& r : ctrl.records())
+    EXPECT_GT(r.end_time - r.start_time, 5.0);  // 10 mm at <= 2 mm/s
   EXPECT_GT(max_force, 0.05);
   // The arm ends retracted, above the board.
   const Eigen::Vector3d n = b.T_arm_board.rotation().col(2);
@@ -97,34 +107,38 @@ TEST(Autotouch, PedalReleaseHoldsOnTheNextStepAndStopsWithin50ms) {
   SimulatedArm arm(b.arm_options, rng);
   // Release 2 s in (moving towards dot 1), press again 1 s later.
   const double t_release = 2.0, t_press = 3.0;
-  double hold_at = -1, last_speed_above = -1;
+  double released_at = -1, hold_at = -1, last_speed_above = -1;
   int moves_while_released = 0;
   Eigen::Vector3d prev = arm.true_tip();
-  double max_speed_before = 0;
+  double speed_at_release = 0, speed = 0;
   const RunLog log = RunLoop(
       &ctrl, &arm, kDt, 200.0,
       [&](autotouch::Inputs* in) {
         in->pedal_held = !(in->now >= t_release && in->now < t_press);
+        if (!in->pedal_held && released_at < 0) {
+          released_at = in->now;
+          speed_at_release = speed;
+        }
       },
       [&](const Command& c, const SimulatedArm& a) {
-        const double speed = (a.true_tip() - prev).norm() / kDt;
+        speed = (a.true_tip() - prev).norm() / kDt;
         prev = a.true_tip();
-        if (a.now() < t_release) max_speed_before = speed;
-        if (a.now() >= t_release && a.now() < t_press) {
+        if (released_at >= 0 && a.now() < t_press) {
           if (c.kind == Command::Kind::kHold && hold_at < 0) hold_at = a.now();
           if (c.kind == Command::Kind::kMoveCp) ++moves_while_released;
           if (speed > 0.5e-3) last_speed_above = a.now();
         }
       });
-  // The arm was moving when the pedal went up.
-  EXPECT_GT(max_speed_before, 5e-3);
+  // The arm was moving at about 10 mm/s when the pedal went up.
+  EXPECT_GT(speed_at_release, 5e-3);
   ASSERT_GE(hold_at, 0);
-  EXPECT_NEAR(hold_at, t_release, 0.5 * kDt);  // the very next step
+  EXPECT_EQ(hold_at, released_at);  // the very step that saw the release
   EXPECT_EQ(moves_while_released, 0);
-  // Stopped: the tip's speed stays below 0.5 mm/s from 50 ms on.
-  const double stop_latency = last_speed_above - t_release + kDt;
+  // Stopped: the tip's speed stays below 0.5 mm/s (5 % of the approach
+  // speed) from stop_latency after the release on.
+  const double stop_latency = last_speed_above - released_at + kDt;
   EXPECT_LE(stop_latency, 0.050) << stop_latency;
-  std::cout << "pedal stop latency " << 1000 * stop_latency << " ms\n";
+  std::printf("pedal stop latency %.0f ms\n", 1000 * stop_latency);
   // Resumed, and finished.
   EXPECT_TRUE(log.finished) << log.message;
   EXPECT_EQ(ctrl.touches().size(), 5u);

@@ -48,7 +48,7 @@ TEST(DivotBoard, ParsesAndRoundTrips) {
   EXPECT_DOUBLE_EQ(b.divot->depth_m, 0.0015);
   EXPECT_NEAR(b.divot->MouthRadius(), 0.0015, 1e-12);  // tan 45 deg = 1
   const std::string yaml = BoardToYaml(b);
-  EXPECT_NE(yaml.find("divot: {cone_angle_deg: 90, depth_m: 0.0015}"),
+  EXPECT_NE(yaml.find("divot: {cone_angle_deg: 90.0, depth_m: 0.0015}"),
             std::string::npos)
       << yaml;
   const Board back = BoardFromYaml("name: x\n" + yaml, "b.yaml").board;

@@ -24,7 +24,9 @@
 //           divot board: slide into the divot: every step the setpoint is
 //           press_depth below the measured tip along n, under it laterally
 //           (a gentle constant force), until the tip moved less than
-//           slide_still over the last slide_window, at most slide_timeout;
+//           slide_still over the last slide_window (the means of the
+//           window's halves), at most slide_timeout; a tip then at or above
+//           the estimated surface missed the divot (abort);
 //   hold    hold_time of readings, hold_samples of them evenly spaced:
 //           the touch (samples of measured_cp's position);
 //   retract along n to approach_height above the surface at approach_speed;
@@ -91,7 +93,7 @@ struct Limits {
   // Divot boards: the press below the tip while sliding into the divot,
   // and when the slide is done.
   double press_depth = 8.0e-4;
-  double slide_still = 1.0e-5;  // tip motion over slide_window, m
+  double slide_still = 3.0e-5;  // tip motion over slide_window, m
   double slide_window = 0.10;
   double slide_timeout = 2.0;
   // Aborts.
@@ -219,8 +221,9 @@ class Controller {
   std::vector<Goal> GoalsFor(int dot) const;
   Command Abort(const Inputs& in, const std::string& why);
   Command Move(const Inputs& in, const Eigen::Vector3d& p, const char* what);
-  void StartSegment(const Inputs& in, const Eigen::Vector3d& from,
-                    const Eigen::Vector3d& to, double speed);
+  // By value: callers pass the segment's own end as the new start.
+  void StartSegment(const Inputs& in, Eigen::Vector3d from, Eigen::Vector3d to,
+                    double speed);
   Eigen::Vector3d SegmentPoint(double now) const;
   bool SegmentArrived(double now) const;
   Command StartDot(const Inputs& in);

@@ -222,8 +222,8 @@ Command Controller::Move(const Inputs& in, const Eigen::Vector3d& p,
   return c;
 }
 
-void Controller::StartSegment(const Inputs& in, const Eigen::Vector3d& from,
-                              const Eigen::Vector3d& to, double speed) {
+void Controller::StartSegment(const Inputs& in, Eigen::Vector3d from,
+                              Eigen::Vector3d to, double speed) {
   seg_from_ = from;
   seg_to_ = to;
   seg_start_ = in.now;
@@ -463,7 +463,7 @@ Command Controller::Step(const Inputs& in) {
           return Move(in, press_setpoint_, "press");
         }
         const double h = (p - Reference(dot)).dot(n);
-        if (h > 0.5 * setup_.board.divot->depth_m)
+        if (h > setup_.board.divot->depth_m)
           return Abort(in, DotName(dot) + ": the tip rests " + Mm(h) +
                                " above the divot's apex: it missed the "
                                "divot (the estimate is off by more than "
