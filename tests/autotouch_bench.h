@@ -1,5 +1,5 @@
 // A closed loop of autotouch::Controller and SimulatedArm for the tests and
-// the study: the paper's 8-dot board (flat, or with 90-degree, 1.5 mm
+// the study: the paper's 8-dot board (flat, or with 90-degree, 2.5 mm
 // divots), PSM1's true base pose, 3 manual seed touches with the
 // simulator's touch noise, the operator's workspace points at the board's
 // corners.
@@ -17,7 +17,7 @@ namespace touchcal::autotouch_bench {
 inline Board PaperBoard(bool divot) {
   Board b = BuiltinScenario("paper-fixed-camera").board;
   if (divot) {
-    b.divot = Divot{90.0, 0.0015};
+    b.divot = Divot{90.0, 0.0025};
     for (Dot& d : b.dots) d.xyz.z() = -b.divot->depth_m;
   }
   return b;

@@ -149,7 +149,8 @@ Stats RunStudy(bool divot, unsigned seed) {
     const Rigid3 T2b = RelativeTransform(truth.truth, "PSM2", "board");
     double e[2];
     int k = 0;
-    for (const Observations* obs : {&manual, &autonomous}) {
+    for (const Observations* obs :
+         std::vector<const Observations*>{&manual, &autonomous}) {
       const Calibration closed = SolveSeedMethod(*obs, "closed-form");
       const Calibration refined = Refine(*obs, closed, RefineOptions());
       e[k++] = PointTransferError(RelativeTransform(refined, "PSM1", "PSM2"),

@@ -6,7 +6,7 @@
 //              [--name NAME] [--page fit|a4|letter] [--dot_diameter 0.003]
 //              [--board_block PATH]
 //   make-board --board BOARD.yaml --output board.scad [--cone_angle_deg 90]
-//              [--divot_depth 0.0015] [--thickness 0.005]
+//              [--divot_depth 0.0025] [--thickness 0.005]
 //
 // A .scad output is the 3D-printable divot board (OpenSCAD): the board's
 // own board.divot, or, for a flat board, divots of --cone_angle_deg and
@@ -41,7 +41,7 @@ DEFINE_string(page, "fit",
 DEFINE_double(dot_diameter, 0.003, "diameter of the printed dots, m");
 DEFINE_double(cone_angle_deg, 90.0,
               ".scad: full cone angle of the divots of a flat board, deg");
-DEFINE_double(divot_depth, 0.0015,
+DEFINE_double(divot_depth, 0.0025,
               ".scad: apex depth below the surface of a flat board's divots, "
               "m");
 DEFINE_double(thickness, 0.005, ".scad: plate thickness, m");
@@ -59,7 +59,7 @@ int Run(int argc, char** argv) {
       "make-board --board BOARD.yaml --output board.svg|board.pdf "
       "[--force] [--name NAME] [--page fit|a4|letter] [--dot_diameter M] "
       "[--board_block PATH] | --output board.scad [--cone_angle_deg 90] "
-      "[--divot_depth 0.0015] [--thickness 0.005]",
+      "[--divot_depth 0.0025] [--thickness 0.005]",
       &argc, &argv);
   if (FLAGS_board.empty() || FLAGS_output.empty()) {
     throw UsageError(
