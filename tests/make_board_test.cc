@@ -282,6 +282,40 @@ TEST(MakeBoardTest, WritesTheBoardBlockBesideTheDrawing) {
   EXPECT_FALSE(fs::exists(dir.path() / "b2.yaml"));
 }
 
+TEST(MakeBoardTest, WritesADivotBoardForPrinting) {
+  TempDir dir;
+  const fs::path input = dir.path() / "in.yaml";
+  std::ofstream(input) << kAsymmetricBoard;
+  const fs::path scad = dir.path() / "bench.scad";
+  const RunResult r = RunTool("make-board",
+                              {"--board", input.string(), "--output",
+                               scad.string(), "--divot_depth", "0.002"},
+                              dir.path());
+  ASSERT_EQ(r.code, 0) << r.err;
+  // The block beside it is the divot board: apexes 2 mm down.
+  const Board in = BoardFromYaml(kAsymmetricBoard, "x").board;
+  const Board back =
+      BoardFromYaml(ReadText(dir.path() / "bench.yaml"), "bench.yaml").board;
+  ASSERT_TRUE(back.divot.has_value());
+  EXPECT_DOUBLE_EQ(back.divot->depth_m, 0.002);
+  EXPECT_DOUBLE_EQ(back.divot->cone_angle_deg, 90.0);
+  ASSERT_EQ(back.dots.size(), in.dots.size());
+  for (size_t i = 0; i < in.dots.size(); ++i) {
+    EXPECT_EQ(back.dots[i].id, in.dots[i].id);
+    EXPECT_NEAR((back.dots[i].xyz - in.dots[i].xyz).norm(), 0.002, 1e-9);
+  }
+  const std::string model = ReadText(scad);
+  EXPECT_NE(model.find("depth_mm = 2;"), std::string::npos) << model;
+  EXPECT_NE(model.find("difference()"), std::string::npos);
+  // A bad divot is a usage error.
+  const RunResult bad =
+      RunTool("make-board",
+              {"--board", input.string(), "--output",
+               (dir.path() / "b.scad").string(), "--divot_depth", "2.5"},
+              dir.path());
+  EXPECT_EQ(bad.code, 2) << bad.err;
+}
+
 TEST(MakeBoardTest, SessionToYamlKeepsItsBoardBlock) {
   // SessionToYaml now writes the board through BoardToYaml: the paper
   // session still round-trips, and its board block is BoardToYaml's.
