@@ -77,6 +77,33 @@ TEST(Autotouch, DivotBoardTouchesEveryDotAtTheApex) {
   ExpectFullRun(true, 0.25e-3);
 }
 
+TEST(Autotouch, TouchesFitTheSessionTouchList) {
+  // A divot board session with the seeds and the autonomous touches writes
+  // and reads back exactly, and validates.
+  std::mt19937 rng(14);
+  const Bench b = MakeBench(true, rng);
+  Controller ctrl(b.setup);
+  SimulatedArm arm(b.arm_options, rng);
+  ASSERT_TRUE(RunLoop(&ctrl, &arm, kDt, 200.0).finished);
+  Session s;
+  s.name = "autotouch";
+  s.board = b.board;
+  Arm a;
+  a.name = "PSM1";
+  a.touch_sigma = 0.15e-3;
+  a.touches = b.setup.seed_touches;
+  for (const Touch& t : ctrl.touches()) a.touches.push_back(t);
+  s.arms.push_back(a);
+  ASSERT_EQ(s.arms[0].touches.size(), 8u);
+  EXPECT_NO_THROW(ValidateSession(s));
+  const std::string yaml = SessionToYaml(s);
+  const Session back = SessionFromYaml(yaml);
+  EXPECT_EQ(SessionToYaml(back), yaml);
+  ASSERT_TRUE(back.board.divot.has_value());
+  EXPECT_EQ(back.arms[0].touches.size(), 8u);
+  EXPECT_EQ(back.arms[0].touches[3].samples.size(), 6u);
+}
+
 TEST(Autotouch, GoalOutsideTheWorkspaceIsRefusedNamingTheDot) {
   std::mt19937 rng(6);
   Bench b = MakeBench(false, rng);
