@@ -171,6 +171,54 @@ TEST(Autotouch, PedalReleaseHoldsOnTheNextStepAndStopsWithin50ms) {
   EXPECT_EQ(ctrl.touches().size(), 5u);
 }
 
+TEST(Autotouch, PedalReleaseDuringAReadingDropsItAndRetouches) {
+  std::mt19937 rng(15);
+  const Bench b = MakeBench(false, rng);
+  Controller ctrl(b.setup);
+  SimulatedArm arm(b.arm_options, rng);
+  // Release for 0.5 s in the middle of the first touch's readings: the
+  // arm rests on the dot, touching.
+  double released_at = -1;
+  const RunLog log =
+      RunLoop(&ctrl, &arm, kDt, 300.0, [&](autotouch::Inputs* in) {
+        if (released_at < 0 && arm.in_contact() && ctrl.records().empty() &&
+            arm.contact_force() > 0.1)
+          released_at = in->now + 0.2;  // into the hold
+        if (released_at >= 0 && in->now >= released_at &&
+            in->now < released_at + 0.5)
+          in->pedal_held = false;
+      });
+  ASSERT_GE(released_at, 0);
+  ASSERT_TRUE(log.finished) << log.message;
+  EXPECT_EQ(log.holds, 1);
+  // Still one touch per dot, and the first one was taken after the pause.
+  ASSERT_EQ(ctrl.touches().size(), 5u);
+  EXPECT_EQ(ctrl.touches()[0].dot, 1);
+  EXPECT_GT(ctrl.records()[0].end_time, released_at + 0.5);
+  for (double e : TouchErrors(b, ctrl)) EXPECT_LT(e, 1.5e-3);
+}
+
+TEST(Autotouch, JointEffortsAloneDetectContact) {
+  std::mt19937 rng(16);
+  Bench b = MakeBench(false, rng);
+  b.setup.limits.contact_gap = 0.05;  // 50 mm: never the gap
+  Controller ctrl(b.setup);
+  SimulatedArm arm(b.arm_options, rng);
+  double max_force = 0;
+  const RunLog log = RunLoop(&ctrl, &arm, kDt, 200.0, nullptr,
+                             [&](const Command&, const SimulatedArm& a) {
+                               max_force =
+                                   std::max(max_force, a.contact_force());
+                             });
+  ASSERT_TRUE(log.finished) << log.message;
+  EXPECT_EQ(ctrl.touches().size(), 5u);
+  // The effort threshold (0.25) is reached at about 0.25 N of contact.
+  EXPECT_GT(max_force, 0.2);
+  EXPECT_LT(max_force, 0.6);
+  for (const autotouch::TouchRecord& r : ctrl.records())
+    EXPECT_GT(r.max_effort, 0.2);
+}
+
 TEST(Autotouch, ObstacleAboveADotAbortsOnEarlyContact) {
   std::mt19937 rng(8);
   Bench b = MakeBench(false, rng);
