@@ -38,8 +38,9 @@
 //     estimate around the seed touches and any extra workspace points,
 //     grown by workspace_margin in plane, and along n from
 //     workspace_margin below the lowest point to workspace_margin above
-//     max(highest point, approach_height). Before a dot is started, its
-//     approach, contact and lowest (overtravel) goals are checked; any
+//     max(highest point, approach_height, retract_height). Before a dot is
+//     started, its approach, contact, lowest (overtravel) and retract goals
+//     are checked; any
 //     outside aborts the run (kAborted, "dot 5: approach goal ... is outside
 //     the workspace ...") before anything is sent for it. Every interpolated
 //     goal is checked again before it is returned.
