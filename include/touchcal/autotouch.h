@@ -40,10 +40,10 @@
 //     workspace_margin below the lowest point to workspace_margin above
 //     max(highest point, approach_height, retract_height). Before a dot is
 //     started, its approach, contact, lowest (overtravel) and retract goals
-//     are checked; any
-//     outside aborts the run (kAborted, "dot 5: approach goal ... is outside
-//     the workspace ...") before anything is sent for it. Every interpolated
-//     goal is checked again before it is returned.
+//     are checked; any outside aborts the run (kAborted, "dot 5: the
+//     approach goal ... is outside the workspace ...") before anything is
+//     sent for it. Every interpolated goal is checked again before it is
+//     returned.
 //   - dead-man pedal: while !pedal_held no motion: the first Step() that
 //     sees the pedal released returns kHold at the current measured pose;
 //     later steps return kNone until the pedal is held again, when the
