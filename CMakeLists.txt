@@ -194,10 +194,12 @@ endif()
 
 # ---- tools -----------------------------------------------------------------
 file(GLOB TOUCHCAL_TOOLS CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/tools/*.cc)
-# Tools that need ROS 1 (the live recorder); the others take --format
-# rosbag only when TOUCHCAL_HAVE_ROS.
-set(TOUCHCAL_ROS_ONLY_TOOLS record-session)
-set(TOUCHCAL_ROS_TOOLS import-session simulate-session record-session)
+# Tools that need ROS 1 (the live recorder, autonomous touching and its
+# simulated dVRK arm); the others take --format rosbag only when
+# TOUCHCAL_HAVE_ROS.
+set(TOUCHCAL_ROS_ONLY_TOOLS record-session autotouch sim-dvrk-arm)
+set(TOUCHCAL_ROS_TOOLS import-session simulate-session record-session autotouch
+    sim-dvrk-arm)
 foreach(tool_src ${TOUCHCAL_TOOLS})
   get_filename_component(tool ${tool_src} NAME_WE)
   string(REPLACE "_" "-" tool_name ${tool})
@@ -348,7 +350,7 @@ if(TOUCHCAL_BUILD_TESTS)
       arm_chain_test study_test compare_test report_test accuracy_docs_test
       doc_commands_test tool_runs_test render_test datasets_accuracy_test
       simulator_test target_test tool_cli_test realdata_test depth_scale_mc_test
-      ros_bag_test ros_recorder_test pose_pair_test)
+      ros_bag_test ros_recorder_test pose_pair_test ros_autotouch_test)
   set(TOUCHCAL_FAST_TEST_BINARIES "")
   # touchcal_add_test(<name> <source>): one GoogleTest executable per file.
   function(touchcal_add_test name src)

@@ -33,6 +33,7 @@
 #include <set>
 #include <sstream>
 
+#include "src/ros/crtk.h"
 #include "src/ros/ros_messages.h"
 #include "touchcal/acquisition.h"
 #include "touchcal/errors.h"
@@ -60,18 +61,6 @@ std::string Num(double v) {
 std::string Mm(double metres) {
   char buf[32];
   std::snprintf(buf, sizeof buf, "%.2f mm", metres * 1e3);
-  return buf;
-}
-
-std::string Fingerprint(const std::string& text) {
-  uint64_t h = 1469598103934665603ull;
-  for (unsigned char c : text) {
-    h ^= c;
-    h *= 1099511628211ull;
-  }
-  char buf[32];
-  std::snprintf(buf, sizeof buf, "fnv1a64:%016llx",
-                static_cast<unsigned long long>(h));
   return buf;
 }
 
@@ -125,6 +114,42 @@ struct StdinLines {
 };
 
 }  // namespace
+
+std::string PlanFingerprint(const Plan& plan) {
+  uint64_t h = 1469598103934665603ull;
+  for (unsigned char c : PlanToYaml(plan)) {
+    h ^= c;
+    h *= 1099511628211ull;
+  }
+  char buf[32];
+  std::snprintf(buf, sizeof buf, "fnv1a64:%016llx",
+                static_cast<unsigned long long>(h));
+  return buf;
+}
+
+// ---- touch presses ----------------------------------------------------------
+
+std::optional<PedalPress> PressTaker::Pending(
+    const std::vector<PedalEvent>& events, const RecordedStreams& streams,
+    const std::string& topic) const {
+  const std::vector<PedalPress> presses =
+      PedalPresses(UpToLastRelease(events), streams, topic);
+  if (used_ >= presses.size()) return std::nullopt;
+  return presses[used_];
+}
+
+bool PressTaker::Settled(const PedalPress& press,
+                         const std::vector<StampedPose>& poses,
+                         double wall_now, double grace) {
+  if (!release_seen_) release_seen_ = wall_now;
+  const bool moved_on = !poses.empty() && poses.back().t > press.release;
+  return moved_on || wall_now - *release_seen_ >= grace;
+}
+
+void PressTaker::Use() {
+  ++used_;
+  release_seen_.reset();
+}
 
 // ---- journal ---------------------------------------------------------------
 
@@ -258,6 +283,44 @@ RecordJournal LoadJournal(const fs::path& file) {
   return JournalFromYaml(text.str(), file.string());
 }
 
+RecordJournal StartJournal(const fs::path& out, const std::string& plan_fp,
+                           const fs::path& plan_file, bool resume,
+                           bool force) {
+  const fs::path record = out / ".record";
+  const fs::path journal_file = record / "journal.yaml";
+  RecordJournal journal;
+  std::error_code ec;
+  if (resume) {
+    journal = LoadJournal(journal_file);
+    if (journal.plan_fingerprint != plan_fp)
+      throw InputError(journal_file.string(), "plan_fingerprint",
+                       "the journal was recorded with another plan than " +
+                           plan_file.string() +
+                           "; resume with the same plan file");
+  } else {
+    CheckOutputFolderExists(out);
+    if (fs::exists(out, ec) && !fs::is_empty(out, ec)) {
+      if (fs::exists(journal_file, ec) && !force)
+        throw OutputError("output folder " + out.string() +
+                          " holds an unfinished recording (.record/); go on "
+                          "with --resume, or start over with --force");
+      if (!force)
+        throw OutputError(
+            "output folder " + out.string() +
+            " is not empty; choose another folder or use --force");
+      fs::remove_all(record, ec);
+      CheckReplaceableOutputFolder(out);
+    }
+    journal.plan_fingerprint = plan_fp;
+  }
+  fs::create_directories(record / "color", ec);
+  if (!ec) fs::create_directories(record / "depth", ec);
+  if (ec)
+    throw OutputError("cannot create " + record.string() + ": " +
+                      ec.message());
+  return journal;
+}
+
 void InitRecorderNode(int* argc, char** argv) {
   ros::init(
       *argc, argv, "touchcal_record_session",
@@ -277,17 +340,11 @@ int RunRecorder(const RecorderOptions& opt) {
   const std::string& carrier = plan.camera.mount;
   const fs::path record = out / ".record";
   const fs::path journal_file = record / "journal.yaml";
-  const std::string plan_fp = Fingerprint(PlanToYaml(plan));
-  RecordJournal journal;
+  const std::string plan_fp = PlanFingerprint(plan);
   std::vector<cv::Mat> view_color, view_depth;
   std::error_code ec;
+  RecordJournal journal = StartJournal(out, plan_fp, opt.plan, opt.resume, opt.force);
   if (opt.resume) {
-    journal = LoadJournal(journal_file);
-    if (journal.plan_fingerprint != plan_fp)
-      throw InputError(journal_file.string(), "plan_fingerprint",
-                       "the journal was recorded with another plan than " +
-                           opt.plan.string() +
-                           "; resume with the same plan file");
     for (const auto& t : journal.touches)
       if (t.slot >= slots.size() || plan.arms[slots[t.slot].arm].name != t.arm)
         throw InputError(journal_file.string(), "touches",
@@ -296,29 +353,7 @@ int RunRecorder(const RecorderOptions& opt) {
       view_color.push_back(ReadPngFile(record / v.color));
       view_depth.push_back(ReadPngFile(record / v.depth));
     }
-  } else {
-    CheckOutputFolderExists(out);
-    if (fs::exists(out, ec) && !fs::is_empty(out, ec)) {
-      if (fs::exists(journal_file, ec) && !opt.force)
-        throw OutputError("output folder " + out.string() +
-                          " holds an unfinished recording (.record/); go on "
-                          "with --resume, or start over with --force");
-      if (!opt.force)
-        throw OutputError(
-            "output folder " + out.string() +
-            " is not empty; choose another folder or use --force");
-      fs::remove_all(record, ec);
-      CheckReplaceableOutputFolder(out);
-    }
-    fs::create_directories(record / "color", ec);
-    if (!ec) fs::create_directories(record / "depth", ec);
-    if (ec)
-      throw OutputError("cannot create " + record.string() + ": " +
-                        ec.message());
-    journal.plan_fingerprint = plan_fp;
   }
-  fs::create_directories(record / "color", ec);
-  fs::create_directories(record / "depth", ec);
 
   RecordedStreams live;
   live.source = "live";
@@ -389,22 +424,9 @@ int RunRecorder(const RecorderOptions& opt) {
         [&, topic, name](const topic_tools::ShapeShifter::ConstPtr& msg) {
           guarded(topic, [&] {
             if (want_bag) bag.write(topic, ros::Time::now(), *msg);
-            StampedPose p;
-            const std::string& type = msg->getDataType();
-            if (type == rosmsg::kPoseStamped) {
-              auto m = msg->instantiate<geometry_msgs::PoseStamped>();
-              p.t = stamp_of(m->header.stamp);
-              p.T = rosmsg::PoseOf(m->pose, live.source, topic);
-            } else if (type == rosmsg::kTransformStamped) {
-              auto m = msg->instantiate<geometry_msgs::TransformStamped>();
-              p.t = stamp_of(m->header.stamp);
-              p.T = rosmsg::PoseOf(m->transform, live.source, topic);
-            } else {
-              throw InputError(live.source, topic,
-                               "has messages of type " + type + "; " + name +
-                                   " poses must be " + rosmsg::kPoseStamped +
-                                   " or " + rosmsg::kTransformStamped);
-            }
+            StampedPose p =
+                crtk::CpOf(*msg, ros::Time::now(), live.source, topic);
+            if (live.start == 0) live.start = p.t;
             auto& poses = live.arm_poses[name];
             if (!poses.empty() && p.t < poses.back().t) {
               // Out of order within a topic: keep the vector sorted.
@@ -489,8 +511,9 @@ int RunRecorder(const RecorderOptions& opt) {
   };
   auto touches_done = [&] { return journal.touches.size(); };
   const size_t views_wanted = static_cast<size_t>(std::max(opt.views, 1));
-  size_t touch_presses_used = 0, view_presses_used = 0;
-  std::optional<ros::WallTime> touch_release_seen, view_press_seen;
+  PressTaker touch_taker;
+  size_t view_presses_used = 0;
+  std::optional<ros::WallTime> view_press_seen;
   double last_view_t = journal.views.empty() ? -1 : journal.views.back().t;
   std::string last_prompt;
   StdinLines input;
@@ -616,24 +639,23 @@ int RunRecorder(const RecorderOptions& opt) {
     }
 
     // Touch presses, in order; each waits for its arm's next pose.
-    const std::vector<PedalPress> presses = PedalPresses(
-        UpToLastRelease(live.touch_pedal), live, topics.touch_pedal);
-    while (!question && touch_presses_used < presses.size()) {
-      const PedalPress& press = presses[touch_presses_used];
+    for (;;) {
+      if (question) break;
+      const std::optional<PedalPress> pending =
+          touch_taker.Pending(live.touch_pedal, live, topics.touch_pedal);
+      if (!pending) break;
+      const PedalPress press = *pending;
       const std::optional<size_t> slot = next_slot();
       if (!slot) {
         Say("  touch press at " + RelativeTime(live, press.press) +
             " ignored: every planned touch is recorded");
-        ++touch_presses_used;
+        touch_taker.Use();
         continue;
       }
       const PlanArm& pa = plan.arms[slots[*slot].arm];
       const auto& poses = live.arm_poses[pa.name];
-      if (!touch_release_seen) touch_release_seen = now;
-      const bool moved_on = !poses.empty() && poses.back().t > press.release;
-      if (!moved_on && (now - *touch_release_seen).toSec() < opt.grace) break;
-      ++touch_presses_used;
-      touch_release_seen.reset();
+      if (!touch_taker.Settled(press, poses, now.toSec(), opt.grace)) break;
+      touch_taker.Use();
       Touch touch;
       touch.is_top = slots[*slot].touch.is_top;
       touch.dot = slots[*slot].touch.dot;
@@ -664,7 +686,7 @@ int RunRecorder(const RecorderOptions& opt) {
       // A carried camera's views follow the touches: first settle every
       // touch press (and an open one).
       if (carried &&
-          (touch_presses_used < presses.size() ||
+          (touch_taker.Pending(live.touch_pedal, live, topics.touch_pedal) ||
            (!live.touch_pedal.empty() && live.touch_pedal.back().pressed)))
         break;
       if (journal.views.size() >= views_wanted || (carried && next_slot())) {

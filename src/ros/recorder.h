@@ -10,7 +10,9 @@
 #include <string>
 #include <vector>
 
+#include "touchcal/acquisition.h"
 #include "touchcal/geometry.h"
+#include "touchcal/plan.h"
 #include "touchcal/session.h"
 
 namespace touchcal {
@@ -39,6 +41,31 @@ void InitRecorderNode(int* argc, char** argv);
 // without a message; the journal is kept) or OutputError (a refused output).
 int RunRecorder(const RecorderOptions& options);
 
+// The touch pedal's presses, taken one at a time with the importer's rules
+// (acquisition.h): record-session's touches and autotouch's seed touches.
+// A released press is settled once the arm has a pose stamped after the
+// release (every reading inside it has arrived), or grace seconds of wall
+// time after the release was first seen (messages arriving late).
+class PressTaker {
+ public:
+  // The next press not used yet that has been released, or nullopt.
+  std::optional<PedalPress> Pending(const std::vector<PedalEvent>& events,
+                                    const RecordedStreams& streams,
+                                    const std::string& topic) const;
+  bool Settled(const PedalPress& press, const std::vector<StampedPose>& poses,
+               double wall_now, double grace);
+  // The pending press is used (taken, or ignored).
+  void Use();
+  size_t used() const { return used_; }
+
+ private:
+  size_t used_ = 0;
+  std::optional<double> release_seen_;
+};
+
+// The journal's plan_fingerprint: FNV-1a 64 of PlanToYaml(plan).
+std::string PlanFingerprint(const Plan& plan);
+
 // ---- The journal, DIR/.record/journal.yaml (touchcal-record-journal/1).
 struct JournalTouch {
   size_t slot = 0;  // index of the planned touch (plan order over all arms)
@@ -63,5 +90,16 @@ std::string JournalToYaml(const RecordJournal& journal);
 RecordJournal JournalFromYaml(const std::string& yaml,
                               const std::string& file_for_errors);
 RecordJournal LoadJournal(const std::filesystem::path& journal_file);
+
+// The journal of a recording into out (out/.record/journal.yaml, with
+// .record/color/ and .record/depth/ created): with resume, the journal
+// loaded and checked to be of the plan (plan_fp, PlanFingerprint); else a
+// new one, out being absent, empty, or (with force) a session folder or an
+// unfinished recording to replace. Throws InputError (no journal, another
+// plan) or OutputError (a refused folder).
+RecordJournal StartJournal(const std::filesystem::path& out,
+                           const std::string& plan_fp,
+                           const std::filesystem::path& plan_file, bool resume,
+                           bool force);
 
 }  // namespace touchcal
