@@ -139,8 +139,8 @@ std::optional<PedalPress> PressTaker::Pending(
 }
 
 bool PressTaker::Settled(const PedalPress& press,
-                         const std::vector<StampedPose>& poses,
-                         double wall_now, double grace) {
+                         const std::vector<StampedPose>& poses, double wall_now,
+                         double grace) {
   if (!release_seen_) release_seen_ = wall_now;
   const bool moved_on = !poses.empty() && poses.back().t > press.release;
   return moved_on || wall_now - *release_seen_ >= grace;
@@ -284,8 +284,7 @@ RecordJournal LoadJournal(const fs::path& file) {
 }
 
 RecordJournal StartJournal(const fs::path& out, const std::string& plan_fp,
-                           const fs::path& plan_file, bool resume,
-                           bool force) {
+                           const fs::path& plan_file, bool resume, bool force) {
   const fs::path record = out / ".record";
   const fs::path journal_file = record / "journal.yaml";
   RecordJournal journal;
@@ -316,8 +315,7 @@ RecordJournal StartJournal(const fs::path& out, const std::string& plan_fp,
   fs::create_directories(record / "color", ec);
   if (!ec) fs::create_directories(record / "depth", ec);
   if (ec)
-    throw OutputError("cannot create " + record.string() + ": " +
-                      ec.message());
+    throw OutputError("cannot create " + record.string() + ": " + ec.message());
   return journal;
 }
 
@@ -343,7 +341,8 @@ int RunRecorder(const RecorderOptions& opt) {
   const std::string plan_fp = PlanFingerprint(plan);
   std::vector<cv::Mat> view_color, view_depth;
   std::error_code ec;
-  RecordJournal journal = StartJournal(out, plan_fp, opt.plan, opt.resume, opt.force);
+  RecordJournal journal =
+      StartJournal(out, plan_fp, opt.plan, opt.resume, opt.force);
   if (opt.resume) {
     for (const auto& t : journal.touches)
       if (t.slot >= slots.size() || plan.arms[slots[t.slot].arm].name != t.arm)

@@ -1,0 +1,189 @@
+// sim-dvrk-arm's node (src/ros/sim_arm_node.h): SimulatedArm stepped on
+// the wall clock, its signals published as the dVRK's CRTK topics.
+#include "src/ros/sim_arm_node.h"
+
+#include <ros/callback_queue.h>
+#include <ros/ros.h>
+#include <sensor_msgs/JointState.h>
+#include <std_msgs/Empty.h>
+#include <std_msgs/String.h>
+#include <topic_tools/shape_shifter.h>
+
+#include <atomic>
+#include <csignal>
+#include <exception>
+#include <iostream>
+#include <random>
+#include <sstream>
+
+#include "src/ros/crtk.h"
+#include "touchcal/calibration.h"
+#include "touchcal/errors.h"
+#include "touchcal/session.h"
+#include "touchcal/sim_arm.h"
+
+namespace touchcal {
+
+namespace fs = std::filesystem;
+
+namespace {
+
+std::atomic<int> g_signal{0};
+void OnSignal(int sig) { g_signal = sig; }
+
+// The dVRK PSM's joint names (measured_js.name), for a readable echo.
+const char* const kJointNames[] = {"outer_yaw",         "outer_pitch",
+                                   "outer_insertion",   "outer_roll",
+                                   "outer_wrist_pitch", "outer_wrist_yaw"};
+
+}  // namespace
+
+void InitSimArmNode(int* argc, char** argv) {
+  ros::init(*argc, argv, "touchcal_sim_dvrk_arm",
+            ros::init_options::NoSigintHandler);
+}
+
+int RunSimArmNode(const SimArmNodeOptions& opt) {
+  if (!(opt.rate >= 10 && opt.rate <= 2000))
+    throw InputError("--rate", "", "expected 10 to 2000 Hz");
+  const Session session = LoadSession(opt.session);
+  const fs::path truth_file = session.dir / "ground_truth.yaml";
+  const Calibration truth = LoadCalibration(truth_file);
+  const TransformEstimate* board_arm = truth.Find("board", opt.arm);
+  if (!board_arm)
+    throw InputError(truth_file.string(), "transforms",
+                     "has no board -> " + opt.arm + " transform");
+  SimulatedArmOptions so;
+  so.T_arm_board = board_arm->T_parent_child.inverse();
+  so.divot = session.board.divot;
+  for (const Dot& d : session.board.dots) {
+    Eigen::Vector3d p = d.xyz;
+    const auto c = truth.dot_corrections.find(d.id);
+    if (c != truth.dot_corrections.end()) p += c->second;
+    so.dots.push_back(p);
+  }
+  so.report_delay = opt.latency;
+  so.kinematic_noise = opt.kinematic_noise;
+  if (opt.obstacle_dot >= 0) {
+    const int k = session.board.DotIndex(opt.obstacle_dot);
+    if (k < 0)
+      throw InputError(
+          "--obstacle_dot", "",
+          "the board has no dot " + std::to_string(opt.obstacle_dot));
+    so.obstacle_at = so.dots[k];
+    so.obstacle_at.z() = 0;
+    so.obstacle_height = opt.obstacle_height;
+    so.obstacle_radius = opt.obstacle_radius;
+  }
+  so.initial_pose =
+      Rigid3(so.T_arm_board.q,
+             so.T_arm_board * Eigen::Vector3d(0, 0, opt.start_height));
+  std::mt19937 rng(opt.seed);
+  SimulatedArm sim(so, rng);
+  const crtk::CpType type = crtk::ParseCpType(opt.cp_type, "--cp_type");
+
+  if (!ros::master::check())
+    throw InputError(ros::master::getURI(), "ROS_MASTER_URI",
+                     "no ROS master answers; start roscore");
+  ros::NodeHandle nh;
+  std::signal(SIGINT, OnSignal);
+  std::signal(SIGTERM, OnSignal);
+  const std::string ns = "/" + opt.arm + "/";
+  const crtk::CpPublisher measured(nh, ns + "measured_cp", type);
+  const crtk::CpPublisher setpoint(nh, ns + "setpoint_cp", type);
+  ros::Publisher js =
+      nh.advertise<sensor_msgs::JointState>(ns + "measured_js", 10);
+
+  bool stalled = false;
+  Rigid3 stalled_setpoint;
+  bool silent_measured = false, silent_setpoint = false, silent_js = false;
+  std::exception_ptr failure;
+  auto guarded = [&](auto body) {
+    try {
+      body();
+    } catch (...) {
+      if (!failure) failure = std::current_exception();
+    }
+  };
+  ros::Subscriber move_sub = nh.subscribe<topic_tools::ShapeShifter>(
+      ns + "move_cp", 100, [&](const topic_tools::ShapeShifter::ConstPtr& m) {
+        guarded([&] {
+          const StampedPose p =
+              crtk::CpOf(*m, ros::Time::now(), "live", ns + "move_cp");
+          if (stalled)
+            stalled_setpoint = p.T;
+          else
+            sim.MoveCp(p.T);
+        });
+      });
+  ros::Subscriber hold_sub = nh.subscribe<std_msgs::Empty>(
+      ns + "hold", 10, [&](const std_msgs::Empty::ConstPtr&) {
+        if (stalled)
+          stalled_setpoint = sim.measured_cp();
+        else
+          sim.Hold();
+      });
+  ros::Subscriber fault_sub = nh.subscribe<std_msgs::String>(
+      ns + "sim/fault", 10, [&](const std_msgs::String::ConstPtr& m) {
+        std::istringstream is(m->data);
+        std::string what, arg;
+        is >> what >> arg;
+        if (what == "stall") {
+          stalled = true;
+          stalled_setpoint = sim.setpoint_cp();
+        } else if (what == "silence") {
+          silent_measured |= arg == "measured_cp";
+          silent_setpoint |= arg == "setpoint_cp";
+          silent_js |= arg == "measured_js";
+        } else if (what == "drop_board") {
+          const double d = std::stod(arg);
+          Rigid3 T = sim.options().T_arm_board;
+          T.t -= d * (T.q * Eigen::Vector3d::UnitZ());
+          sim.set_T_arm_board(T);
+        } else if (what == "clear") {
+          stalled = silent_measured = silent_setpoint = silent_js = false;
+        }
+        std::cerr << "sim-dvrk-arm: fault '" << m->data << "'" << std::endl;
+      });
+  std::cerr << "sim-dvrk-arm: " << opt.arm << " at " << opt.rate
+            << " Hz, board " << (so.divot ? "with divots" : "flat") << ", "
+            << crtk::CpTypeName(type) << " on " << ns << "measured_cp"
+            << std::endl;
+
+  sensor_msgs::JointState jsm;
+  for (const char* n : kJointNames) jsm.name.push_back(n);
+  jsm.position.assign(jsm.name.size(), 0.0);
+  const ros::WallDuration period(1.0 / opt.rate);
+  ros::WallTime next = ros::WallTime::now();
+  ros::WallTime last = next;
+  while (!g_signal && ros::ok()) {
+    next += period;
+    for (;;) {
+      const ros::WallDuration left = next - ros::WallTime::now();
+      if (left <= ros::WallDuration(0)) break;
+      ros::getGlobalCallbackQueue()->callAvailable(left);
+    }
+    if (failure) std::rethrow_exception(failure);
+    const ros::WallTime now = ros::WallTime::now();
+    // The arm integrates the wall time that passed (at most 50 ms, after a
+    // stall of this process).
+    const double dt = std::min((now - last).toSec(), 0.05);
+    last = now;
+    if (!stalled) sim.Advance(dt);
+    const ros::Time stamp = ros::Time::now();
+    if (!silent_measured) measured.Publish(sim.measured_cp(), stamp);
+    if (!silent_setpoint)
+      setpoint.Publish(stalled ? stalled_setpoint : sim.setpoint_cp(), stamp);
+    if (!silent_js) {
+      jsm.header.stamp = stamp;
+      jsm.effort = sim.joint_effort();
+      jsm.effort.resize(jsm.name.size(), 0.0);
+      js.publish(jsm);
+    }
+    if (now - next > ros::WallDuration(0.1)) next = now;  // fell behind
+  }
+  ros::shutdown();
+  return 0;
+}
+
+}  // namespace touchcal

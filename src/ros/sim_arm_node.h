@@ -1,0 +1,50 @@
+// sim-dvrk-arm's node (docs/recording.md, "Autonomous touching"): one
+// simulated dVRK arm (SimulatedArm, sim_arm.h) behind the arm's CRTK
+// topics, for autotouch's tests and demos. No ROS header here.
+//
+// Publishes, at options.rate, stamped with the node's clock:
+//   /<ARM>/measured_cp  PoseStamped or TransformStamped (options.cp_type)
+//   /<ARM>/setpoint_cp  the same type
+//   /<ARM>/measured_js  sensor_msgs/JointState (effort; position zeros)
+// Subscribes:
+//   /<ARM>/move_cp      either pose type: the new setpoint
+//   /<ARM>/hold         std_msgs/Empty: setpoint := measured pose
+//   /<ARM>/sim/fault    std_msgs/String, simulation only (tests): "stall"
+//                       (the tip stops following: a tracking error),
+//                       "silence TOPIC" (stop publishing measured_cp,
+//                       setpoint_cp or measured_js), "drop_board METRES"
+//                       (move the true board that far along -normal),
+//                       "clear" (undo stall and silence).
+#pragma once
+
+#include <filesystem>
+#include <string>
+
+namespace touchcal {
+
+struct SimArmNodeOptions {
+  std::string arm = "PSM1";
+  // A simulated session (simulate-session output): its session.yaml gives
+  // the board (flat, or divot with board.divot), its ground_truth.yaml the
+  // true T_board_<arm> and the dots' manufacturing errors.
+  std::filesystem::path session;
+  double rate = 200;              // Hz
+  double latency = 0.004;         // s: measured_cp reports the tip this late
+  double kinematic_noise = 2e-5;  // m per axis
+  double start_height = 0.030;    // tip above the board centre at start, m
+  std::string cp_type = "PoseStamped";  // or TransformStamped
+  // Obstacle: a disc of obstacle_radius at obstacle_height above this dot
+  // (none when obstacle_dot < 0).
+  int obstacle_dot = -1;
+  double obstacle_height = 0.006;
+  double obstacle_radius = 0.004;
+  unsigned seed = 1;
+};
+
+void InitSimArmNode(int* argc, char** argv);
+
+// Runs until SIGINT / SIGTERM (returns 0). Throws InputError (a bad
+// session, no truth for the arm, no master).
+int RunSimArmNode(const SimArmNodeOptions& options);
+
+}  // namespace touchcal
