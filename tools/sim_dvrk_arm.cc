@@ -17,6 +17,9 @@ DEFINE_string(session, "",
               "a simulated session (simulate-session output, with its "
               "ground_truth.yaml); a board.divot makes a divot board");
 DEFINE_string(arm, "PSM1", "the arm: topics /<ARM>/...");
+DEFINE_string(truth_arm, "",
+              "the arm of ground_truth.yaml to take the board pose of "
+              "(default: --arm)");
 DEFINE_double(rate, 200, "publishing and simulation rate, Hz");
 DEFINE_double(latency, 0.004, "measured_cp reports the tip this late, s");
 DEFINE_double(kinematic_noise, 2e-5, "measured_cp noise per axis, m");
@@ -42,6 +45,7 @@ int main(int argc, char** argv) {
           "SIMULATED_SESSION --arm PSM1");
     touchcal::SimArmNodeOptions o;
     o.arm = FLAGS_arm;
+    o.truth_arm = FLAGS_truth_arm;
     o.session = FLAGS_session;
     o.rate = FLAGS_rate;
     o.latency = FLAGS_latency;

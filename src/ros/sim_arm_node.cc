@@ -49,10 +49,11 @@ int RunSimArmNode(const SimArmNodeOptions& opt) {
   const Session session = LoadSession(opt.session);
   const fs::path truth_file = session.dir / "ground_truth.yaml";
   const Calibration truth = LoadCalibration(truth_file);
-  const TransformEstimate* board_arm = truth.Find("board", opt.arm);
+  const std::string truth_arm = opt.truth_arm.empty() ? opt.arm : opt.truth_arm;
+  const TransformEstimate* board_arm = truth.Find("board", truth_arm);
   if (!board_arm)
     throw InputError(truth_file.string(), "transforms",
-                     "has no board -> " + opt.arm + " transform");
+                     "has no board -> " + truth_arm + " transform");
   SimulatedArmOptions so;
   so.T_arm_board = board_arm->T_parent_child.inverse();
   so.divot = session.board.divot;

@@ -23,7 +23,10 @@
 namespace touchcal {
 
 struct SimArmNodeOptions {
-  std::string arm = "PSM1";
+  std::string arm = "PSM1";  // the topics' namespace /<ARM>/
+  // The arm of ground_truth.yaml whose pose the board has ("" = arm), so
+  // that several simulated arms can share one truth (tests).
+  std::string truth_arm;
   // A simulated session (simulate-session output): its session.yaml gives
   // the board (flat, or divot with board.divot), its ground_truth.yaml the
   // true T_board_<arm> and the dots' manufacturing errors.
