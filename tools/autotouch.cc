@@ -32,6 +32,9 @@ DEFINE_bool(force, false, "replace a session or an unfinished run in DIR");
 DEFINE_double(rate, 200, "control rate, Hz");
 DEFINE_double(workspace_margin, 0.010,
               "the workspace box around the seed touches grows by this, m");
+DEFINE_int32(workspace_points, 0,
+             "after the seeds, this many COAG presses at tip positions that "
+             "widen the workspace (e.g. the board's corners)");
 DEFINE_double(timeout, 0,
               "stop after this many seconds without measured_cp while "
               "waiting for the seed touches (0: never)");
@@ -62,6 +65,7 @@ int main(int argc, char** argv) {
     o.force = FLAGS_force;
     o.rate = FLAGS_rate;
     o.workspace_margin = FLAGS_workspace_margin;
+    o.workspace_points = FLAGS_workspace_points;
     o.timeout = FLAGS_timeout;
     return touchcal::RunAutotouch(o);
   });

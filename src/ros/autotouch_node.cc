@@ -15,6 +15,7 @@
 #include <std_msgs/Empty.h>
 #include <topic_tools/shape_shifter.h>
 
+#include <algorithm>
 #include <atomic>
 #include <csignal>
 #include <cstdio>
@@ -235,6 +236,7 @@ int RunAutotouch(const AutotouchOptions& opt) {
   // ---- 4. The seed touches, by hand (record-session's pedal rules).
   PressTaker taker;
   std::string last_prompt;
+  std::vector<Eigen::Vector3d> workspace_points;
   for (;;) {
     spin_for(0.01);
     if (g_signal) return stopped(g_signal);
@@ -247,10 +249,16 @@ int RunAutotouch(const AutotouchOptions& opt) {
     std::optional<size_t> slot;
     for (size_t k = 0; k < kSeeds && !slot; ++k)
       if (!done[k]) slot = k;
-    if (!slot) break;
-    const std::string prompt = opt.arm + ": touch " + name_of(*slot) +
-                               " by hand (seed " + std::to_string(*slot + 1) +
-                               " of 3), press COAG";
+    const bool want_point =
+        !slot && workspace_points.size() <
+                     static_cast<size_t>(std::max(opt.workspace_points, 0));
+    if (!slot && !want_point) break;
+    const std::string prompt =
+        slot ? opt.arm + ": touch " + name_of(*slot) + " by hand (seed " +
+                   std::to_string(*slot + 1) + " of 3), press COAG"
+             : opt.arm + ": move the tip to workspace point " +
+                   std::to_string(workspace_points.size() + 1) + " of " +
+                   std::to_string(opt.workspace_points) + ", press COAG";
     if (prompt != last_prompt) Say(prompt);
     last_prompt = prompt;
     const std::optional<PedalPress> press =
@@ -261,12 +269,18 @@ int RunAutotouch(const AutotouchOptions& opt) {
       continue;
     taker.Use();
     Touch touch;
-    touch.dot = dots[*slot];
+    touch.dot = slot ? dots[*slot] : -1;
     touch.samples = ReadingsInside(poses, *press);
     if (touch.samples.empty()) {
       Say("  no " + opt.arm + " reading inside the press at " +
           RelativeTime(live, press->press) +
           " (is measured_cp published?); press again");
+      continue;
+    }
+    if (!slot) {
+      workspace_points.push_back(touch.Mean());
+      Say("  workspace point " + std::to_string(workspace_points.size()) +
+          ": " + MmVec(touch.Mean()));
       continue;
     }
     journal.touches.push_back({*slot, opt.arm, touch, false});
@@ -300,6 +314,7 @@ int RunAutotouch(const AutotouchOptions& opt) {
     Say("  seed closed form: " + std::to_string(fit.size()) + " touches, RMS " +
         Fixed(seed_fit.rms * 1e3, 2) + " mm");
   setup.T_arm_board = T_arm_board_cal;
+  setup.workspace_points = workspace_points;
   setup.limits.workspace_margin = opt.workspace_margin;
   autotouch::Controller controller(setup);
 
