@@ -22,6 +22,9 @@ struct AutotouchOptions {
   std::string pedal_topic = "/footpedals/clutch";  // the dead-man pedal
   double rate = 200;                               // control rate, Hz
   double workspace_margin = 0.010;                 // m, around the seed touches
+  // After the seeds, this many more COAG presses, each at a tip position
+  // that widens the workspace (e.g. the board's corners); not journaled.
+  int workspace_points = 0;
   double timeout = 0;  // s without any arm message before the motion; 0 none
   double grace = 1.0;  // s, late messages of a seed touch (record-session's)
 };
