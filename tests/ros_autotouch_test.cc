@@ -1,0 +1,546 @@
+// autotouch against sim-dvrk-arm through a real ROS master on the loopback
+// (docs/recording.md, "Autonomous touching (autotouch)"). The test process
+// is the operator: it moves the simulated arm for the seed touches (move_cp
+// to the true dot, as a teleoperated tip would rest there), presses COAG
+// for them, and holds or releases the dead-man pedal. Each rig is one
+// simulated arm with its own topics (/<ARM>/..., its own pedals), so that
+// the rigs of a test run side by side.
+//
+// - FullRunsCalibrate: a whole 8-dot arm on a flat and on a divot board;
+//   each session, with the simulated session's camera views, calibrates
+//   end to end with refine-calibration.
+// - PedalReleaseStops: the hold (and move_cp to the measured pose) follows
+//   the pedal's release message within 50 ms, and the arm stays put.
+// - SafetyStops: an obstacle, no contact, a silent topic, a tracking error
+//   (each an abort, exit 5, the arm told to hold), a goal outside the
+//   workspace (refused naming the dot, the arm not moved) and --dry-run
+//   (every goal printed, nothing on move_cp).
+#include <geometry_msgs/PoseStamped.h>
+#include <gtest/gtest.h>
+#include <ros/ros.h>
+#include <sensor_msgs/Joy.h>
+#include <std_msgs/Empty.h>
+#include <std_msgs/String.h>
+
+#include <chrono>
+#include <cstdio>
+#include <memory>
+#include <mutex>
+#include <thread>
+
+#include "src/ros/autotouch_node.h"
+#include "src/ros/recorder.h"
+#include "tests/ros_test_util.h"
+#include "tests/test_util.h"
+#include "touchcal/calibration.h"
+#include "touchcal/plan.h"
+#include "touchcal/session.h"
+
+namespace touchcal {
+namespace {
+
+namespace fs = std::filesystem;
+
+double WallNow() {
+  return std::chrono::duration<double>(
+             std::chrono::steady_clock::now().time_since_epoch())
+      .count();
+}
+
+void Sleep(double s) {
+  std::this_thread::sleep_for(std::chrono::duration<double>(s));
+}
+
+fs::path Bin(const std::string& tool) {
+  return fs::path(TOUCHCAL_BINARY_DIR) / "bin" / tool;
+}
+
+// The bundled simulated session as a flat board, and the same with 90
+// degree, 1.5 mm divots (dots at the apexes; its camera views are those of
+// the flat board, whose surface and marker are the same).
+void MakeSessions(const fs::path& dir) {
+  const fs::path src =
+      fs::path(TOUCHCAL_SOURCE_DIR) / "datasets" / "paper-fixed-camera";
+  for (const char* name : {"flat", "divot"})
+    fs::copy(src, dir / name, fs::copy_options::recursive);
+  Session s = LoadSession(dir / "divot");
+  s.board.divot = Divot{90.0, 0.0015};
+  for (Dot& d : s.board.dots) d.xyz.z() = -0.0015;
+  // (The arms' manual touches stay: each test replaces them.)
+  SaveSession(s, dir / "divot", true);
+}
+
+// One simulated arm, its autotouch, and the operator's topics.
+struct Rig {
+  std::string arm;
+  fs::path dir, plan, out, sim_log, at_log;
+  Rigid3 T_arm_board;                   // truth
+  std::map<int, Eigen::Vector3d> dots;  // true reference points, arm frame
+  Eigen::Vector3d n;                    // board normal, arm frame
+  pid_t sim = -1, at = -1;
+  ros::Publisher op_move, fault, coag, clutch;
+  std::vector<ros::Subscriber> subs;
+  std::mutex m;
+  // autotouch's move_cp goals (wall receipt time, position), holds.
+  std::vector<std::pair<double, Eigen::Vector3d>> moves;
+  std::vector<double> holds;
+  Eigen::Vector3d tip = Eigen::Vector3d::Zero();
+  int tips = 0;
+
+  ~Rig() {
+    for (pid_t p : {at, sim})
+      if (p > 0) {
+        ::kill(-p, SIGKILL);
+        WaitFor(p, 5);
+      }
+  }
+  std::string AtLog() const { return ReadText(at_log); }
+  bool WaitLog(const std::string& text, double timeout) const {
+    return WaitUntil([&] { return AtLog().find(text) != std::string::npos; },
+                     timeout, 0.02);
+  }
+  Eigen::Vector3d Tip() {
+    std::lock_guard<std::mutex> lock(m);
+    return tip;
+  }
+  size_t Moves() {
+    std::lock_guard<std::mutex> lock(m);
+    return moves.size();
+  }
+  void Move(const Eigen::Vector3d& p) {
+    geometry_msgs::PoseStamped msg;
+    msg.header.stamp = ros::Time::now();
+    msg.header.frame_id = "operator";
+    msg.pose.position.x = p.x();
+    msg.pose.position.y = p.y();
+    msg.pose.position.z = p.z();
+    msg.pose.orientation.w = 1;
+    op_move.publish(msg);
+  }
+  void Pedal(const ros::Publisher& pub, bool pressed) {
+    sensor_msgs::Joy j;
+    j.header.stamp = ros::Time::now();
+    j.buttons = {pressed ? 1 : 0};
+    pub.publish(j);
+  }
+  // A touch by hand: above the dot, pressed 0.5 mm into it (the tip rests
+  // on the surface, or in the divot), COAG held 0.3 s, lifted.
+  void ManualTouch(const Eigen::Vector3d& p) {
+    Move(p + 0.005 * n);
+    Sleep(0.15);
+    Move(p - 0.0005 * n);
+    Sleep(0.15);
+    Pedal(coag, true);
+    Sleep(0.3);
+    Pedal(coag, false);
+    Sleep(0.05);
+    Move(p + 0.005 * n);
+    Sleep(0.1);
+  }
+  // The seeds (the plan's first 3 dots) with the operator's own errors,
+  // then the motion waits for the dead-man pedal.
+  void Seeds(const std::vector<int>& order) {
+    const Eigen::Vector3d u = n.unitOrthogonal(), v = n.cross(u);
+    const Eigen::Vector3d err[3] = {3e-4 * u, -3e-4 * v, -2e-4 * u + 2e-4 * v};
+    for (size_t k = 0; k < 3; ++k) {
+      ASSERT_TRUE(WaitLog("touch dot " + std::to_string(order[k]) +
+                              " by hand (seed " + std::to_string(k + 1),
+                          10))
+          << AtLog();
+      ManualTouch(dots.at(order[k]) + err[k]);
+    }
+  }
+};
+
+struct RigSpec {
+  std::string arm, truth_arm = "PSM1", board = "flat";
+  std::vector<int> order = {0, 3, 5, 1, 2, 4, 6, 7};
+  std::vector<std::string> sim_args, at_args;
+};
+
+class AutotouchTest : public RosMasterTest {
+ protected:
+  static void SetUpTestSuite() {
+    RosMasterTest::SetUpTestSuite();
+    if (!master_up_) return;
+    ros::init(
+        ros::M_string(), "touchcal_autotouch_test",
+        ros::init_options::NoSigintHandler | ros::init_options::AnonymousName);
+    ros::start();
+    nh_ = new ros::NodeHandle;
+    spinner_ = new ros::AsyncSpinner(2);
+    spinner_->start();
+    data_ = new fs::path(scratch_->path() / "data");
+    fs::create_directories(*data_);
+    MakeSessions(*data_);
+  }
+  static void TearDownTestSuite() {
+    if (spinner_) spinner_->stop();
+    delete nh_;
+    nh_ = nullptr;
+    ros::shutdown();
+    delete spinner_;
+    delete data_;
+    RosMasterTest::TearDownTestSuite();
+  }
+
+  // Starts sim-dvrk-arm and autotouch for spec.arm.
+  static std::unique_ptr<Rig> StartRig(const RigSpec& spec,
+                                       const fs::path& dir) {
+    auto rig = std::make_unique<Rig>();
+    Rig& r = *rig;
+    r.arm = spec.arm;
+    r.dir = dir / spec.arm;
+    fs::create_directories(r.dir);
+    const fs::path session_dir = *data_ / spec.board;
+    const Session session = LoadSession(session_dir);
+    const Calibration truth =
+        LoadCalibration(session_dir / "ground_truth.yaml");
+    r.T_arm_board =
+        truth.Find("board", spec.truth_arm)->T_parent_child.inverse();
+    r.n = r.T_arm_board.rotation().col(2);
+    for (const Dot& d : session.board.dots) {
+      Eigen::Vector3d p = d.xyz;
+      if (truth.dot_corrections.count(d.id))
+        p += truth.dot_corrections.at(d.id);
+      r.dots[d.id] = r.T_arm_board * p;
+    }
+    Plan plan = PlanForSession(session);
+    PlanArm pa;
+    pa.name = spec.arm;
+    pa.touch_sigma = 5e-4;
+    for (int id : spec.order) pa.dots.push_back(PlannedTouch{false, id});
+    plan.arms = {pa};
+    plan.camera.mount = "fixed";
+    plan.topics.touch_pedal = "/" + spec.arm + "/test/coag";
+    r.plan = r.dir / "plan.yaml";
+    WriteText(r.plan, PlanToYaml(plan));
+    r.out = r.dir / "out";
+
+    const std::string ns = "/" + spec.arm + "/";
+    ros::NodeHandle& nh = *nh_;
+    Rig* p = rig.get();
+    r.subs.push_back(nh.subscribe<geometry_msgs::PoseStamped>(
+        ns + "move_cp", 1000,
+        [p](const geometry_msgs::PoseStamped::ConstPtr& m) {
+          if (m->header.frame_id == "operator") return;
+          const double t = WallNow();
+          std::lock_guard<std::mutex> lock(p->m);
+          p->moves.push_back(
+              {t, Eigen::Vector3d(m->pose.position.x, m->pose.position.y,
+                                  m->pose.position.z)});
+        }));
+    r.subs.push_back(nh.subscribe<std_msgs::Empty>(
+        ns + "hold", 100, [p](const std_msgs::Empty::ConstPtr&) {
+          const double t = WallNow();
+          std::lock_guard<std::mutex> lock(p->m);
+          p->holds.push_back(t);
+        }));
+    r.subs.push_back(nh.subscribe<geometry_msgs::PoseStamped>(
+        ns + "measured_cp", 10,
+        [p](const geometry_msgs::PoseStamped::ConstPtr& m) {
+          std::lock_guard<std::mutex> lock(p->m);
+          p->tip = Eigen::Vector3d(m->pose.position.x, m->pose.position.y,
+                                   m->pose.position.z);
+          ++p->tips;
+        }));
+    r.op_move = nh.advertise<geometry_msgs::PoseStamped>(ns + "move_cp", 10);
+    r.fault = nh.advertise<std_msgs::String>(ns + "sim/fault", 10);
+    r.coag = nh.advertise<sensor_msgs::Joy>(plan.topics.touch_pedal, 10);
+    r.clutch = nh.advertise<sensor_msgs::Joy>(ns + "test/clutch", 10);
+
+    std::vector<std::string> sim = {Bin("sim-dvrk-arm").string(),
+                                    "--session",
+                                    session_dir.string(),
+                                    "--arm",
+                                    spec.arm,
+                                    "--truth_arm",
+                                    spec.truth_arm};
+    sim.insert(sim.end(), spec.sim_args.begin(), spec.sim_args.end());
+    r.sim_log = r.dir / "sim.log";
+    r.sim = Spawn(sim, r.sim_log);
+    EXPECT_TRUE(WaitUntil(
+        [&] {
+          std::lock_guard<std::mutex> lock(r.m);
+          return r.tips > 0;
+        },
+        20))
+        << ReadText(r.sim_log);
+    std::vector<std::string> at = {Bin("autotouch").string(),
+                                   "--plan",
+                                   r.plan.string(),
+                                   "--arm",
+                                   spec.arm,
+                                   "--output",
+                                   r.out.string(),
+                                   "--pedal-topic",
+                                   ns + "test/clutch"};
+    at.insert(at.end(), spec.at_args.begin(), spec.at_args.end());
+    r.at_log = r.dir / "autotouch.log";
+    r.at = Spawn(at, r.at_log);
+    EXPECT_TRUE(r.WaitLog("subscribed to", 20)) << r.AtLog();
+    EXPECT_TRUE(WaitUntil(
+        [&] {
+          return r.coag.getNumSubscribers() > 0 &&
+                 r.clutch.getNumSubscribers() > 0 &&
+                 r.fault.getNumSubscribers() > 0;
+        },
+        20));
+    Sleep(0.2);
+    return rig;
+  }
+
+  static inline ros::NodeHandle* nh_ = nullptr;
+  static inline ros::AsyncSpinner* spinner_ = nullptr;
+  static inline fs::path* data_ = nullptr;
+};
+
+// The autonomous touches' errors against the truth, mm.
+std::vector<double> TouchErrors(Rig& r, const Session& s,
+                                const std::vector<int>& order) {
+  std::vector<double> e;
+  const Arm* arm = s.FindArm(r.arm);
+  if (!arm) return e;
+  for (size_t k = 3; k < arm->touches.size(); ++k) {
+    EXPECT_EQ(arm->touches[k].dot, order[k]);
+    e.push_back((arm->touches[k].Mean() - r.dots.at(order[k])).norm() * 1e3);
+  }
+  return e;
+}
+
+// A whole arm on a flat and on a divot board, side by side; each session
+// with the camera views calibrates end to end.
+TEST_F(AutotouchTest, FullRunsCalibrate) {
+  TempDir dir;
+  RigSpec flat;
+  flat.arm = "PSM1";
+  // The operator widens the workspace with two presses at the board's
+  // corners; the divot rig uses a 20 mm margin instead.
+  flat.at_args = {"--workspace-points", "2"};
+  RigSpec divot;
+  divot.arm = "PSM2";
+  divot.truth_arm = "PSM2";
+  divot.board = "divot";
+  divot.at_args = {"--workspace-margin", "0.02"};
+  auto a = StartRig(flat, dir.path());
+  auto b = StartRig(divot, dir.path());
+  a->Seeds(flat.order);
+  for (double sx : {-1.0, 1.0}) {
+    ASSERT_TRUE(a->WaitLog("move the tip to workspace point", 5)) << a->AtLog();
+    const Eigen::Vector3d corner =
+        a->T_arm_board * Eigen::Vector3d(0.065 * sx, 0.065 * sx, 0.005);
+    a->Move(corner);
+    Sleep(0.2);
+    a->Pedal(a->coag, true);
+    Sleep(0.1);
+    a->Pedal(a->coag, false);
+    Sleep(0.05);
+  }
+  b->Seeds(divot.order);
+  for (Rig* r : {a.get(), b.get()}) {
+    ASSERT_TRUE(r->WaitLog("hold the dead-man pedal", 5)) << r->AtLog();
+    r->Pedal(r->clutch, true);
+  }
+  const double start = WallNow();
+  const int code_a = WaitFor(a->at, 90);
+  const double time_a = WallNow() - start;
+  const int code_b = WaitFor(b->at, 90);
+  a->at = b->at = -1;
+  ASSERT_EQ(code_a, 0) << a->AtLog();
+  ASSERT_EQ(code_b, 0) << b->AtLog();
+  std::printf("8-dot arm (3 seeds by hand + 5 autonomous): %.1f s of motion\n",
+              time_a);
+
+  for (auto [r, spec, limit_mm] : {std::make_tuple(a.get(), &flat, 1.0),
+                                   std::make_tuple(b.get(), &divot, 0.3)}) {
+    const Session s = LoadSession(r->out);
+    ASSERT_EQ(s.arms.size(), 1u);
+    ASSERT_EQ(s.arms[0].touches.size(), spec->order.size());
+    EXPECT_FALSE(fs::exists(r->out / ".record"));
+    const std::vector<double> e = TouchErrors(*r, s, spec->order);
+    double worst = 0, sum = 0;
+    for (double v : e) {
+      worst = std::max(worst, v);
+      sum += v;
+    }
+    std::printf("%s board: autonomous touch error mean %.3f mm, max %.3f mm\n",
+                spec->board.c_str(), sum / e.size(), worst);
+    EXPECT_LE(worst, limit_mm) << spec->board;
+    const std::string log = r->AtLog();
+    EXPECT_NE(log.find("autonomous touches in"), std::string::npos) << log;
+
+    // The simulated session's camera views with these touches.
+    const fs::path e2e = r->dir / "e2e";
+    fs::copy(*data_ / spec->board, e2e, fs::copy_options::recursive);
+    Session with_views = LoadSession(e2e);
+    with_views.arms = s.arms;
+    SaveSession(with_views, e2e, true);
+    const fs::path cal_file = r->dir / "cal.yaml";
+    const RunResult run = RunTool(
+        "refine-calibration",
+        {"--session", e2e.string(), "--output", cal_file.string()}, r->dir);
+    ASSERT_EQ(run.code, 0) << run.err;
+    const Calibration cal = LoadCalibration(cal_file);
+    const TransformEstimate* got = cal.Find("board", r->arm);
+    ASSERT_NE(got, nullptr);
+    const Rigid3 want = r->T_arm_board.inverse();
+    const double dt = TranslationError(got->T_parent_child, want) * 1e3;
+    const double dr =
+        got->T_parent_child.q.angularDistance(want.q) * 180 / M_PI;
+    std::printf(
+        "%s board: refine-calibration board->%s off by %.3f mm, "
+        "%.3f deg\n",
+        spec->board.c_str(), r->arm.c_str(), dt, dr);
+    EXPECT_LE(dt, 1.0) << spec->board;
+    EXPECT_LE(dr, 0.5) << spec->board;
+  }
+}
+
+// Releasing the dead-man pedal: hold and move_cp to the measured pose
+// within 50 ms of the release message, five times over; the arm stays.
+TEST_F(AutotouchTest, PedalReleaseStops) {
+  TempDir dir;
+  RigSpec spec;
+  spec.arm = "PSM1";
+  spec.at_args = {"--workspace-margin", "0.02"};
+  auto r = StartRig(spec, dir.path());
+  r->Seeds(spec.order);
+  ASSERT_TRUE(r->WaitLog("hold the dead-man pedal", 5)) << r->AtLog();
+  double worst = 0;
+  for (int k = 0; k < 5; ++k) {
+    r->Pedal(r->clutch, true);
+    Sleep(0.6);  // moving (rise, transit or descent)
+    const size_t moves_before = r->Moves();
+    ASSERT_GT(moves_before, 0u) << r->AtLog();
+    const double t0 = WallNow();
+    r->Pedal(r->clutch, false);
+    ASSERT_TRUE(WaitUntil(
+        [&] {
+          std::lock_guard<std::mutex> lock(r->m);
+          return !r->holds.empty() && r->holds.back() >= t0;
+        },
+        1.0, 0.001))
+        << r->AtLog();
+    double t_hold = 0;
+    Eigen::Vector3d stop_goal;
+    {
+      std::lock_guard<std::mutex> lock(r->m);
+      for (double t : r->holds)
+        if (t >= t0) {
+          t_hold = t;
+          break;
+        }
+      ASSERT_GT(r->moves.size(), moves_before);
+      stop_goal = r->moves[moves_before].second;  // move_cp to the pose
+    }
+    const double latency = t_hold - t0;
+    worst = std::max(worst, latency);
+    EXPECT_LE(latency, 0.050) << "release " << k;
+    Sleep(0.3);
+    const Eigen::Vector3d tip0 = r->Tip();
+    EXPECT_LE((stop_goal - tip0).norm(), 5e-4) << "release " << k;
+    const size_t moves_after = r->Moves();
+    Sleep(0.4);
+    EXPECT_LE((r->Tip() - tip0).norm(), 1e-4) << "the arm moved after "
+                                                 "the release "
+                                              << k;
+    EXPECT_EQ(r->Moves(), moves_after) << "move_cp sent while released";
+  }
+  std::printf("dead-man pedal: release -> hold, worst of 5: %.1f ms\n",
+              worst * 1e3);
+  EXPECT_NE(r->AtLog().find("pedal released"), std::string::npos);
+  ::kill(r->at, SIGINT);
+  EXPECT_EQ(WaitFor(r->at, 10), 128 + SIGINT) << r->AtLog();
+  r->at = -1;
+  // The seeds (and any finished touch) are kept for --resume.
+  EXPECT_GE(LoadJournal(r->out / ".record" / "journal.yaml").touches.size(),
+            3u);
+}
+
+// Each abort through ROS, side by side; a refused goal; the dry run.
+TEST_F(AutotouchTest, SafetyStops) {
+  TempDir dir;
+  std::vector<RigSpec> specs(6);
+  specs[0].arm = "OBSTACLE";  // an obstacle disc 6 mm above dot 1
+  specs[0].sim_args = {"--obstacle_dot", "1"};
+  specs[1].arm = "NOCONTACT";  // the board drops 6 mm after the seeds
+  specs[2].arm = "SILENT";     // measured_js stops
+  specs[3].arm = "TRACKING";   // the tip stops following
+  for (int k = 0; k < 4; ++k) specs[k].at_args = {"--workspace-margin", "0.02"};
+  specs[4].arm = "OUTSIDE";  // seeds 0, 1, 2 and a 10 mm margin: dot 4 out
+  specs[4].order = {0, 1, 2, 4, 3};
+  specs[5].arm = "DRYRUN";
+  specs[5].at_args = {"--dry-run"};
+  std::vector<std::unique_ptr<Rig>> rigs;
+  for (const RigSpec& s : specs) rigs.push_back(StartRig(s, dir.path()));
+  std::vector<std::thread> ops;
+  std::vector<std::string> notes(specs.size());
+  for (size_t k = 0; k < rigs.size(); ++k) {
+    ops.emplace_back([&, k] {
+      Rig& r = *rigs[k];
+      r.Seeds(specs[k].order);
+      if (k == 5) return;  // the dry run needs no pedal
+      if (!r.WaitLog("hold the dead-man pedal", 5)) return;
+      if (k == 1) {
+        std_msgs::String f;
+        f.data = "drop_board 0.006";
+        r.fault.publish(f);
+        Sleep(0.1);
+      }
+      r.Pedal(r.clutch, true);
+      if (k == 2 || k == 3) {
+        Sleep(0.5);  // moving freely: the rise or transit to dot 1
+        std_msgs::String f;
+        f.data = k == 2 ? "silence measured_js" : "stall";
+        r.fault.publish(f);
+      }
+    });
+  }
+  for (auto& t : ops) t.join();
+  const char* expect[] = {"contact",        "no contact", "measured_js silent",
+                          "tracking error", "dot 4: the", ""};
+  for (size_t k = 0; k < rigs.size(); ++k) {
+    Rig& r = *rigs[k];
+    const int code = WaitFor(r.at, 30);
+    r.at = -1;
+    const std::string log = r.AtLog();
+    if (k == 5) {
+      EXPECT_EQ(code, 0) << log;
+      for (int id : {1, 2, 4, 6, 7})
+        for (const char* kind : {"approach", "contact", "lowest", "retract"})
+          EXPECT_NE(log.find("dot " + std::to_string(id) + " " + kind),
+                    std::string::npos)
+              << kind << " " << id << "\n"
+              << log;
+      EXPECT_NE(log.find("dry run: nothing sent"), std::string::npos) << log;
+      EXPECT_EQ(r.Moves(), 0u) << "the dry run published on move_cp";
+      continue;
+    }
+    EXPECT_EQ(code, kExitAborted) << r.arm << "\n" << log;
+    EXPECT_NE(log.find("ABORTED: "), std::string::npos) << log;
+    EXPECT_NE(log.find(expect[k]), std::string::npos)
+        << r.arm << " expects '" << expect[k] << "'\n"
+        << log;
+    {
+      std::lock_guard<std::mutex> lock(r.m);
+      EXPECT_FALSE(r.holds.empty()) << r.arm << ": no hold sent";
+    }
+    if (k == 4) {
+      EXPECT_NE(log.find("outside the workspace"), std::string::npos) << log;
+      // Nothing but the stop at the measured pose was sent.
+      std::lock_guard<std::mutex> lock(r.m);
+      for (const auto& [t, p] : r.moves)
+        EXPECT_LE((p - r.tip).norm(), 1e-3) << "a goal was sent";
+    }
+    if (k == 0) {  // the obstacle abort names the dot
+      EXPECT_NE(log.find("dot 1: contact"), std::string::npos) << log;
+    }
+    // The seeds are kept for --resume.
+    EXPECT_EQ(LoadJournal(r.out / ".record" / "journal.yaml").touches.size(),
+              3u)
+        << r.arm;
+  }
+}
+
+}  // namespace
+}  // namespace touchcal
