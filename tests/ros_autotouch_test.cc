@@ -411,6 +411,18 @@ TEST_F(AutotouchTest, PedalReleaseStops) {
     r->Pedal(r->clutch, true);
     Sleep(0.6);  // moving (rise, transit or descent)
     const size_t moves_before = r->Moves();
+    if (getenv("DEBUG_AT")) {
+      std::lock_guard<std::mutex> lock(r->m);
+      for (size_t i = 0; i < r->moves.size(); i += 10)
+        std::printf("move %zu t %.3f %.2f %.2f %.2f\n", i, r->moves[i].first,
+                    r->moves[i].second.x() * 1e3, r->moves[i].second.y() * 1e3,
+                    r->moves[i].second.z() * 1e3);
+      std::printf("tip %.2f %.2f %.2f\n", r->tip.x() * 1e3, r->tip.y() * 1e3,
+                  r->tip.z() * 1e3);
+      for (auto& [id, p] : r->dots)
+        std::printf("dot %d %.2f %.2f %.2f\n", id, p.x() * 1e3, p.y() * 1e3,
+                    p.z() * 1e3);
+    }
     ASSERT_GT(moves_before, 0u) << r->AtLog();
     const double t0 = WallNow();
     r->Pedal(r->clutch, false);

@@ -424,6 +424,8 @@ int RunAutotouch(const AutotouchOptions& opt) {
           Fixed(r.end_time - r.start_time, 2) + " s");
     }
     if (cmd.kind == Kind::kAborted) {
+      Say("  at the abort: measured_cp " + MmVec(in.measured_cp.t) +
+          ", setpoint_cp " + MmVec(in.setpoint_cp.t));
       Say("autotouch: ABORTED: " + cmd.message +
           "; the arm was told to hold; " + progress() + " (kept in " +
           journal_file.string() + "); " + resume_hint);
