@@ -4,6 +4,8 @@
 
 #include <gtest/gtest.h>
 
+#include <cstdio>
+
 #include "tests/autotouch_bench.h"
 #include "touchcal/errors.h"
 
@@ -14,8 +16,8 @@ using autotouch::Command;
 using autotouch::Controller;
 using autotouch_bench::Bench;
 using autotouch_bench::MakeBench;
-using autotouch_bench::Run;
 using autotouch_bench::RunLog;
+using autotouch_bench::RunLoop;
 
 constexpr double kDt = 0.001;
 
@@ -39,10 +41,11 @@ void ExpectFullRun(bool divot, double max_error) {
   Controller ctrl(b.setup);
   SimulatedArm arm(b.arm_options, rng);
   double max_force = 0;
-  const RunLog log = Run(&ctrl, &arm, kDt, 200.0, nullptr,
-                         [&](const Command&, const SimulatedArm& a) {
-                           max_force = std::max(max_force, a.contact_force());
-                         });
+  const RunLog log = RunLoop(&ctrl, &arm, kDt, 200.0, nullptr,
+                             [&](const Command&, const SimulatedArm& a) {
+                               max_force =
+                                   std::max(max_force, a.contact_force());
+                             });
   ASSERT_TRUE(log.finished) << log.message;
   EXPECT_FALSE(log.aborted);
   ASSERT_EQ(ctrl.touches().size(), 5u);  // 8 dots, 3 seeds
@@ -51,9 +54,17 @@ void ExpectFullRun(bool divot, double max_error) {
     EXPECT_EQ(ctrl.touches()[i].dot, expected[i]);
     EXPECT_EQ(ctrl.touches()[i].samples.size(), 6u);
   }
-  for (double e : TouchErrors(b, ctrl)) EXPECT_LT(e, max_error);
+  std::printf("%s board: %d moves, %.1f s simulated; touch errors (mm):",
+              divot ? "divot" : "flat", log.moves, log.end_time);
+  for (double e : TouchErrors(b, ctrl)) {
+    std::printf(" %.3f", 1e3 * e);
+    EXPECT_LT(e, max_error);
+  }
+  std::printf("; max force %.2f N\n", max_force);
   // Gentle: the press stays below 1 N.
   EXPECT_LT(max_force, 1.0);
+  for (const autotouch::TouchRecord& r : ctrl.records())
+    EXPECT_GT(r.end_time - r.start_time, 5.0);  // 10 mm at <= 2 mm/s
   EXPECT_GT(max_force, 0.05);
   // The arm ends retracted, above the board.
   const Eigen::Vector3d n = b.T_arm_board.rotation().col(2);
@@ -76,7 +87,7 @@ TEST(Autotouch, GoalOutsideTheWorkspaceIsRefusedNamingTheDot) {
   Controller ctrl(b.setup);
   SimulatedArm arm(b.arm_options, rng);
   const Rigid3 start = arm.setpoint_cp();
-  const RunLog log = Run(&ctrl, &arm, kDt, 5.0);
+  const RunLog log = RunLoop(&ctrl, &arm, kDt, 5.0);
   EXPECT_TRUE(log.aborted);
   EXPECT_EQ(log.moves, 0);  // nothing commanded
   EXPECT_TRUE(Contains(log.message, "dot 2")) << log.message;
@@ -96,34 +107,38 @@ TEST(Autotouch, PedalReleaseHoldsOnTheNextStepAndStopsWithin50ms) {
   SimulatedArm arm(b.arm_options, rng);
   // Release 2 s in (moving towards dot 1), press again 1 s later.
   const double t_release = 2.0, t_press = 3.0;
-  double hold_at = -1, last_speed_above = -1;
+  double released_at = -1, hold_at = -1, last_speed_above = -1;
   int moves_while_released = 0;
   Eigen::Vector3d prev = arm.true_tip();
-  double max_speed_before = 0;
-  const RunLog log = Run(
+  double speed_at_release = 0, speed = 0;
+  const RunLog log = RunLoop(
       &ctrl, &arm, kDt, 200.0,
       [&](autotouch::Inputs* in) {
         in->pedal_held = !(in->now >= t_release && in->now < t_press);
+        if (!in->pedal_held && released_at < 0) {
+          released_at = in->now;
+          speed_at_release = speed;
+        }
       },
       [&](const Command& c, const SimulatedArm& a) {
-        const double speed = (a.true_tip() - prev).norm() / kDt;
+        speed = (a.true_tip() - prev).norm() / kDt;
         prev = a.true_tip();
-        if (a.now() < t_release) max_speed_before = speed;
-        if (a.now() >= t_release && a.now() < t_press) {
+        if (released_at >= 0 && a.now() < t_press) {
           if (c.kind == Command::Kind::kHold && hold_at < 0) hold_at = a.now();
           if (c.kind == Command::Kind::kMoveCp) ++moves_while_released;
           if (speed > 0.5e-3) last_speed_above = a.now();
         }
       });
-  // The arm was moving when the pedal went up.
-  EXPECT_GT(max_speed_before, 5e-3);
+  // The arm was moving at about 10 mm/s when the pedal went up.
+  EXPECT_GT(speed_at_release, 5e-3);
   ASSERT_GE(hold_at, 0);
-  EXPECT_NEAR(hold_at, t_release, 0.5 * kDt);  // the very next step
+  EXPECT_EQ(hold_at, released_at);  // the very step that saw the release
   EXPECT_EQ(moves_while_released, 0);
-  // Stopped: the tip's speed stays below 0.5 mm/s from 50 ms on.
-  const double stop_latency = last_speed_above - t_release + kDt;
+  // Stopped: the tip's speed stays below 0.5 mm/s (5 % of the approach
+  // speed) from stop_latency after the release on.
+  const double stop_latency = last_speed_above - released_at + kDt;
   EXPECT_LE(stop_latency, 0.050) << stop_latency;
-  std::cout << "pedal stop latency " << 1000 * stop_latency << " ms\n";
+  std::printf("pedal stop latency %.0f ms\n", 1000 * stop_latency);
   // Resumed, and finished.
   EXPECT_TRUE(log.finished) << log.message;
   EXPECT_EQ(ctrl.touches().size(), 5u);
@@ -138,7 +153,7 @@ TEST(Autotouch, ObstacleAboveADotAbortsOnEarlyContact) {
   b.arm_options.obstacle_radius = 0.004;
   Controller ctrl(b.setup);
   SimulatedArm arm(b.arm_options, rng);
-  const RunLog log = Run(&ctrl, &arm, kDt, 100.0);
+  const RunLog log = RunLoop(&ctrl, &arm, kDt, 100.0);
   ASSERT_TRUE(log.aborted);
   EXPECT_TRUE(Contains(log.message, "dot 1")) << log.message;
   EXPECT_TRUE(Contains(log.message, "above the expected height"))
@@ -157,7 +172,7 @@ TEST(Autotouch, LoweredBoardAbortsWithoutContact) {
   b.arm_options.T_arm_board.t -= 0.005 * n;
   Controller ctrl(b.setup);
   SimulatedArm arm(b.arm_options, rng);
-  const RunLog log = Run(&ctrl, &arm, kDt, 100.0);
+  const RunLog log = RunLoop(&ctrl, &arm, kDt, 100.0);
   ASSERT_TRUE(log.aborted);
   EXPECT_TRUE(Contains(log.message, "no contact 3.00 mm past")) << log.message;
   EXPECT_TRUE(Contains(log.message, "dot 1")) << log.message;
@@ -172,12 +187,13 @@ TEST(Autotouch, SilentTopicAborts) {
     Controller ctrl(b.setup);
     SimulatedArm arm(b.arm_options, rng);
     const double t_silent = 1.5;
-    const RunLog log = Run(&ctrl, &arm, kDt, 100.0, [&](autotouch::Inputs* in) {
-      if (in->now < t_silent) return;
-      if (topic == "measured_cp") in->stamp_measured_cp = t_silent;
-      if (topic == "setpoint_cp") in->stamp_setpoint_cp = t_silent;
-      if (topic == "measured_js") in->stamp_measured_js = t_silent;
-    });
+    const RunLog log =
+        RunLoop(&ctrl, &arm, kDt, 100.0, [&](autotouch::Inputs* in) {
+          if (in->now < t_silent) return;
+          if (topic == "measured_cp") in->stamp_measured_cp = t_silent;
+          if (topic == "setpoint_cp") in->stamp_setpoint_cp = t_silent;
+          if (topic == "measured_js") in->stamp_measured_js = t_silent;
+        });
     ASSERT_TRUE(log.aborted) << topic;
     EXPECT_TRUE(Contains(log.message, topic + " silent for 10")) << log.message;
     EXPECT_GT(log.end_time, t_silent + 0.100);
@@ -193,7 +209,7 @@ TEST(Autotouch, TrackingErrorInFreeMotionAborts) {
   b.arm_options.tracking_tau = 0.4;
   Controller ctrl(b.setup);
   SimulatedArm arm(b.arm_options, rng);
-  const RunLog log = Run(&ctrl, &arm, kDt, 100.0);
+  const RunLog log = RunLoop(&ctrl, &arm, kDt, 100.0);
   ASSERT_TRUE(log.aborted);
   EXPECT_TRUE(Contains(log.message, "tracking error")) << log.message;
   EXPECT_TRUE(ctrl.touches().empty());
