@@ -229,13 +229,16 @@ class AutotouchTest : public RosMasterTest {
           p->moves.push_back(
               {t, Eigen::Vector3d(m->pose.position.x, m->pose.position.y,
                                   m->pose.position.z)});
-        }));
+        },
+        ros::VoidConstPtr(), ros::TransportHints().tcpNoDelay()));
     r.subs.push_back(nh.subscribe<std_msgs::Empty>(
-        ns + "hold", 100, [p](const std_msgs::Empty::ConstPtr&) {
+        ns + "hold", 100,
+        [p](const std_msgs::Empty::ConstPtr&) {
           const double t = WallNow();
           std::lock_guard<std::mutex> lock(p->m);
           p->holds.push_back(t);
-        }));
+        },
+        ros::VoidConstPtr(), ros::TransportHints().tcpNoDelay()));
     r.subs.push_back(nh.subscribe<geometry_msgs::PoseStamped>(
         ns + "measured_cp", 10,
         [p](const geometry_msgs::PoseStamped::ConstPtr& m) {
@@ -243,7 +246,8 @@ class AutotouchTest : public RosMasterTest {
           p->tip = Eigen::Vector3d(m->pose.position.x, m->pose.position.y,
                                    m->pose.position.z);
           ++p->tips;
-        }));
+        },
+        ros::VoidConstPtr(), ros::TransportHints().tcpNoDelay()));
     r.op_move = nh.advertise<geometry_msgs::PoseStamped>(ns + "move_cp", 10);
     r.fault = nh.advertise<std_msgs::String>(ns + "sim/fault", 10);
     r.coag = nh.advertise<sensor_msgs::Joy>(plan.topics.touch_pedal, 10);

@@ -161,7 +161,8 @@ int RunAutotouch(const AutotouchOptions& opt) {
 
   std::vector<ros::Subscriber> subs;
   subs.push_back(nh.subscribe<topic_tools::ShapeShifter>(
-      measured_topic, 1000, [&](const topic_tools::ShapeShifter::ConstPtr& m) {
+      measured_topic, 1000,
+      [&](const topic_tools::ShapeShifter::ConstPtr& m) {
         guarded([&] {
           last_message = ros::WallTime::now();
           const double t = now_s();
@@ -177,23 +178,29 @@ int RunAutotouch(const AutotouchOptions& opt) {
             if (poses.empty() || p.t >= poses.back().t) poses.push_back(p);
           }
         });
-      }));
+      },
+      ros::VoidConstPtr(), ros::TransportHints().tcpNoDelay()));
   subs.push_back(nh.subscribe<topic_tools::ShapeShifter>(
-      setpoint_topic, 100, [&](const topic_tools::ShapeShifter::ConstPtr& m) {
+      setpoint_topic, 100,
+      [&](const topic_tools::ShapeShifter::ConstPtr& m) {
         guarded([&] {
           const double t = now_s();
           setpoint.value =
               crtk::CpOf(*m, ros::Time(t), live.source, setpoint_topic).T;
           setpoint.received = t;
         });
-      }));
+      },
+      ros::VoidConstPtr(), ros::TransportHints().tcpNoDelay()));
   subs.push_back(nh.subscribe<sensor_msgs::JointState>(
-      js_topic, 100, [&](const sensor_msgs::JointState::ConstPtr& m) {
+      js_topic, 100,
+      [&](const sensor_msgs::JointState::ConstPtr& m) {
         effort.value = m->effort;
         effort.received = now_s();
-      }));
+      },
+      ros::VoidConstPtr(), ros::TransportHints().tcpNoDelay()));
   subs.push_back(nh.subscribe<sensor_msgs::Joy>(
-      opt.pedal_topic, 100, [&](const sensor_msgs::Joy::ConstPtr& m) {
+      opt.pedal_topic, 100,
+      [&](const sensor_msgs::Joy::ConstPtr& m) {
         const rosmsg::PedalState s = rosmsg::PedalOf(*m);
         if (s == rosmsg::PedalState::kOther) return;
         const bool held = s == rosmsg::PedalState::kPressed;
@@ -201,15 +208,18 @@ int RunAutotouch(const AutotouchOptions& opt) {
         if (pedal_held && !held && stop_now)
           stop_now("dead-man pedal released");
         pedal_held = held;
-      }));
+      },
+      ros::VoidConstPtr(), ros::TransportHints().tcpNoDelay()));
   subs.push_back(nh.subscribe<sensor_msgs::Joy>(
-      plan.topics.touch_pedal, 100, [&](const sensor_msgs::Joy::ConstPtr& m) {
+      plan.topics.touch_pedal, 100,
+      [&](const sensor_msgs::Joy::ConstPtr& m) {
         const rosmsg::PedalState s = rosmsg::PedalOf(*m);
         if (s == rosmsg::PedalState::kOther || !keep_poses) return;
         const double t =
             rosmsg::StampOr(m->header.stamp, ros::Time::now()).toSec();
         live.touch_pedal.push_back({t, s == rosmsg::PedalState::kPressed});
-      }));
+      },
+      ros::VoidConstPtr(), ros::TransportHints().tcpNoDelay()));
   Say("autotouch: subscribed to " + measured_topic + ", " + setpoint_topic +
       ", " + js_topic + ", " + opt.pedal_topic + " (dead-man) and " +
       plan.topics.touch_pedal + " (seed touches)");
@@ -370,6 +380,9 @@ int RunAutotouch(const AutotouchOptions& opt) {
       if (left <= ros::WallDuration(0)) break;
       spin_for(left.toSec());
     }
+    // Late (this process was not scheduled): first take what arrived, so
+    // that our own delay is not taken for a silent topic.
+    spin_for(0.0);
     if (ros::WallTime::now() - next > ros::WallDuration(0.1))
       next = ros::WallTime::now();
     if (g_signal) {
@@ -421,7 +434,7 @@ int RunAutotouch(const AutotouchOptions& opt) {
       Say("  " + opt.arm + " " + name_of(slot) + ": " +
           std::to_string(r.touch.samples.size()) + " readings, contact " +
           Fixed(r.contact_height * 1e3, 2) + " mm from the expected height, " +
-          Fixed(r.end_time - r.start_time, 2) + " s");
+          Fixed(in.now - r.start_time, 2) + " s from its rise");
     }
     if (cmd.kind == Kind::kAborted) {
       Say("  at the abort: measured_cp " + MmVec(in.measured_cp.t) +
@@ -435,6 +448,9 @@ int RunAutotouch(const AutotouchOptions& opt) {
     if (cmd.kind == Kind::kFinished) break;
   }
   const double run_time = now_s() - run_start;
+  for (const autotouch::TouchRecord& r : controller.records())
+    Say("  dot " + std::to_string(r.touch.dot) + ": " +
+        Fixed(r.end_time - r.start_time, 2) + " s (rise to retract)");
   const size_t autonomous = controller.records().size();
   Say("autotouch: " + std::to_string(autonomous) + " autonomous touches in " +
       Fixed(run_time, 1) + " s" +

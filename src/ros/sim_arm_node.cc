@@ -39,8 +39,9 @@ const char* const kJointNames[] = {"outer_yaw",         "outer_pitch",
 }  // namespace
 
 void InitSimArmNode(int* argc, char** argv) {
-  ros::init(*argc, argv, "touchcal_sim_dvrk_arm",
-            ros::init_options::NoSigintHandler);
+  ros::init(
+      *argc, argv, "touchcal_sim_dvrk_arm",
+      ros::init_options::NoSigintHandler | ros::init_options::AnonymousName);
 }
 
 int RunSimArmNode(const SimArmNodeOptions& opt) {
@@ -107,7 +108,8 @@ int RunSimArmNode(const SimArmNodeOptions& opt) {
     }
   };
   ros::Subscriber move_sub = nh.subscribe<topic_tools::ShapeShifter>(
-      ns + "move_cp", 100, [&](const topic_tools::ShapeShifter::ConstPtr& m) {
+      ns + "move_cp", 100,
+      [&](const topic_tools::ShapeShifter::ConstPtr& m) {
         guarded([&] {
           const StampedPose p =
               crtk::CpOf(*m, ros::Time::now(), "live", ns + "move_cp");
@@ -116,16 +118,20 @@ int RunSimArmNode(const SimArmNodeOptions& opt) {
           else
             sim.MoveCp(p.T);
         });
-      });
+      },
+      ros::VoidConstPtr(), ros::TransportHints().tcpNoDelay());
   ros::Subscriber hold_sub = nh.subscribe<std_msgs::Empty>(
-      ns + "hold", 10, [&](const std_msgs::Empty::ConstPtr&) {
+      ns + "hold", 10,
+      [&](const std_msgs::Empty::ConstPtr&) {
         if (stalled)
           stalled_setpoint = sim.measured_cp();
         else
           sim.Hold();
-      });
+      },
+      ros::VoidConstPtr(), ros::TransportHints().tcpNoDelay());
   ros::Subscriber fault_sub = nh.subscribe<std_msgs::String>(
-      ns + "sim/fault", 10, [&](const std_msgs::String::ConstPtr& m) {
+      ns + "sim/fault", 10,
+      [&](const std_msgs::String::ConstPtr& m) {
         std::istringstream is(m->data);
         std::string what, arg;
         is >> what >> arg;
@@ -145,7 +151,8 @@ int RunSimArmNode(const SimArmNodeOptions& opt) {
           stalled = silent_measured = silent_setpoint = silent_js = false;
         }
         std::cerr << "sim-dvrk-arm: fault '" << m->data << "'" << std::endl;
-      });
+      },
+      ros::VoidConstPtr(), ros::TransportHints().tcpNoDelay());
   std::cerr << "sim-dvrk-arm: " << opt.arm << " at " << opt.rate
             << " Hz, board " << (so.divot ? "with divots" : "flat") << ", "
             << crtk::CpTypeName(type) << " on " << ns << "measured_cp"
