@@ -9,12 +9,12 @@
 // - FullRunsCalibrate: a whole 8-dot arm on a flat and on a divot board;
 //   each session, with the simulated session's camera views, calibrates
 //   end to end with refine-calibration.
-// - PedalReleaseStops: the hold (and move_cp to the measured pose) follows
-//   the pedal's release message within 50 ms, and the arm stays put.
-// - SafetyStops: an obstacle, no contact, a silent topic, a tracking error
-//   (each an abort, exit 5, the arm told to hold), a goal outside the
-//   workspace (refused naming the dot, the arm not moved) and --dry-run
-//   (every goal printed, nothing on move_cp).
+// - SafetyStops, seven rigs side by side: an obstacle, no contact, a
+//   silent topic, a tracking error (each an abort, exit 5, the arm told to
+//   hold), a goal outside the workspace (refused naming the dot, the arm
+//   not moved), --dry-run (every goal printed, nothing on move_cp), and
+//   the dead-man pedal: the hold (and move_cp to the measured pose)
+//   follows the release message within 50 ms, and the arm stays put.
 #include <geometry_msgs/PoseStamped.h>
 #include <gtest/gtest.h>
 #include <ros/ros.h>
@@ -318,6 +318,8 @@ TEST_F(AutotouchTest, FullRunsCalibrate) {
   TempDir dir;
   RigSpec flat;
   flat.arm = "PSM1";
+  // The shortest tour of the dots left after the seeds 0, 3, 5.
+  flat.order = {0, 3, 5, 6, 7, 1, 2, 4};
   // The operator widens the workspace with two presses at the board's
   // corners; the divot rig uses a 20 mm margin instead.
   flat.at_args = {"--workspace-points", "2"};
@@ -325,6 +327,7 @@ TEST_F(AutotouchTest, FullRunsCalibrate) {
   divot.arm = "PSM2";
   divot.truth_arm = "PSM2";
   divot.board = "divot";
+  divot.order = flat.order;
   divot.at_args = {"--workspace-margin", "0.02"};
   auto a = StartRig(flat, dir.path());
   auto b = StartRig(divot, dir.path());
@@ -400,33 +403,16 @@ TEST_F(AutotouchTest, FullRunsCalibrate) {
   }
 }
 
-// Releasing the dead-man pedal: hold and move_cp to the measured pose
-// within 50 ms of the release message, five times over; the arm stays.
-TEST_F(AutotouchTest, PedalReleaseStops) {
-  TempDir dir;
-  RigSpec spec;
-  spec.arm = "PSM1";
-  spec.at_args = {"--workspace-margin", "0.02"};
-  auto r = StartRig(spec, dir.path());
-  r->Seeds(spec.order);
+// The pedal rig of SafetyStops. Releasing the dead-man pedal: hold and move_cp
+// to the measured pose within 50 ms of the release message, five times over;
+// the arm stays.
+void PedalReleaseChecks(Rig* r) {
   ASSERT_TRUE(r->WaitLog("hold the dead-man pedal", 5)) << r->AtLog();
   double worst = 0;
   for (int k = 0; k < 5; ++k) {
     r->Pedal(r->clutch, true);
     Sleep(0.6);  // moving (rise, transit or descent)
     const size_t moves_before = r->Moves();
-    if (getenv("DEBUG_AT")) {
-      std::lock_guard<std::mutex> lock(r->m);
-      for (size_t i = 0; i < r->moves.size(); i += 10)
-        std::printf("move %zu t %.3f %.2f %.2f %.2f\n", i, r->moves[i].first,
-                    r->moves[i].second.x() * 1e3, r->moves[i].second.y() * 1e3,
-                    r->moves[i].second.z() * 1e3);
-      std::printf("tip %.2f %.2f %.2f\n", r->tip.x() * 1e3, r->tip.y() * 1e3,
-                  r->tip.z() * 1e3);
-      for (auto& [id, p] : r->dots)
-        std::printf("dot %d %.2f %.2f %.2f\n", id, p.x() * 1e3, p.y() * 1e3,
-                    p.z() * 1e3);
-    }
     ASSERT_GT(moves_before, 0u) << r->AtLog();
     const double t0 = WallNow();
     r->Pedal(r->clutch, false);
@@ -476,7 +462,7 @@ TEST_F(AutotouchTest, PedalReleaseStops) {
 // Each abort through ROS, side by side; a refused goal; the dry run.
 TEST_F(AutotouchTest, SafetyStops) {
   TempDir dir;
-  std::vector<RigSpec> specs(6);
+  std::vector<RigSpec> specs(7);
   specs[0].arm = "OBSTACLE";  // an obstacle disc 6 mm above dot 1
   specs[0].sim_args = {"--obstacle_dot", "1"};
   specs[1].arm = "NOCONTACT";  // the board drops 6 mm after the seeds
@@ -487,6 +473,8 @@ TEST_F(AutotouchTest, SafetyStops) {
   specs[4].order = {0, 1, 2, 4, 3};
   specs[5].arm = "DRYRUN";
   specs[5].at_args = {"--dry-run"};
+  specs[6].arm = "PEDAL";  // five releases of the dead-man pedal
+  specs[6].at_args = {"--workspace-margin", "0.02"};
   std::vector<std::unique_ptr<Rig>> rigs;
   for (const RigSpec& s : specs) rigs.push_back(StartRig(s, dir.path()));
   std::vector<std::thread> ops;
@@ -496,6 +484,7 @@ TEST_F(AutotouchTest, SafetyStops) {
       Rig& r = *rigs[k];
       r.Seeds(specs[k].order);
       if (k == 5) return;  // the dry run needs no pedal
+      if (k == 6) return PedalReleaseChecks(&r);
       if (!r.WaitLog("hold the dead-man pedal", 5)) return;
       if (k == 1) {
         std_msgs::String f;
@@ -515,7 +504,7 @@ TEST_F(AutotouchTest, SafetyStops) {
   for (auto& t : ops) t.join();
   const char* expect[] = {"contact",        "no contact", "measured_js silent",
                           "tracking error", "dot 4: the", ""};
-  for (size_t k = 0; k < rigs.size(); ++k) {
+  for (size_t k = 0; k < 6; ++k) {
     Rig& r = *rigs[k];
     const int code = WaitFor(r.at, 30);
     r.at = -1;
