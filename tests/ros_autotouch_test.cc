@@ -152,8 +152,13 @@ struct Rig {
   }
 };
 
+// Every rig but the silent-topic one runs autotouch with a 0.3 s topic
+// timeout: on this shared 2-core test machine a process is now and then not
+// scheduled for ~100 ms, which the default 100 ms takes for a silent topic
+// (the SILENT rig checks the default).
 struct RigSpec {
   std::string arm, truth_arm = "PSM1", board = "flat";
+  std::string topic_timeout = "0.3";
   std::vector<int> order = {0, 3, 5, 1, 2, 4, 6, 7};
   std::vector<std::string> sim_args, at_args;
 };
@@ -278,7 +283,9 @@ class AutotouchTest : public RosMasterTest {
                                    "--output",
                                    r.out.string(),
                                    "--pedal-topic",
-                                   ns + "test/clutch"};
+                                   ns + "test/clutch",
+                                   "--topic-timeout",
+                                   spec.topic_timeout};
     at.insert(at.end(), spec.at_args.begin(), spec.at_args.end());
     r.at_log = r.dir / "autotouch.log";
     r.at = Spawn(at, r.at_log);
@@ -467,7 +474,8 @@ TEST_F(AutotouchTest, SafetyStops) {
   specs[0].sim_args = {"--obstacle_dot", "1"};
   specs[1].arm = "NOCONTACT";  // the board drops 6 mm after the seeds
   specs[2].arm = "SILENT";     // measured_js stops
-  specs[3].arm = "TRACKING";   // the tip stops following
+  specs[2].topic_timeout = "0.1";
+  specs[3].arm = "TRACKING";  // the tip stops following
   for (int k = 0; k < 4; ++k) specs[k].at_args = {"--workspace-margin", "0.02"};
   specs[4].arm = "OUTSIDE";  // seeds 0, 1, 2 and a 10 mm margin: dot 4 out
   specs[4].order = {0, 1, 2, 4, 3};
@@ -526,10 +534,12 @@ TEST_F(AutotouchTest, SafetyStops) {
     EXPECT_NE(log.find(expect[k]), std::string::npos)
         << r.arm << " expects '" << expect[k] << "'\n"
         << log;
-    {
+    if (k != 4) {  // (OUTSIDE stops at once: our hold subscriber may be
+                   // connecting still; the log says the hold went out)
       std::lock_guard<std::mutex> lock(r.m);
       EXPECT_FALSE(r.holds.empty()) << r.arm << ": no hold sent";
     }
+    EXPECT_NE(log.find("the arm was told to hold"), std::string::npos) << log;
     if (k == 4) {
       EXPECT_NE(log.find("outside the workspace"), std::string::npos) << log;
       // Nothing but the stop at the measured pose was sent.

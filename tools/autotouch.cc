@@ -35,6 +35,9 @@ DEFINE_double(workspace_margin, 0.010,
 DEFINE_int32(workspace_points, 0,
              "after the seeds, this many COAG presses at tip positions that "
              "widen the workspace (e.g. the board's corners)");
+DEFINE_double(topic_timeout, 0.100,
+              "abort when measured_cp, setpoint_cp or measured_js is older "
+              "than this, s");
 DEFINE_double(timeout, 0,
               "stop after this many seconds without measured_cp while "
               "waiting for the seed touches (0: never)");
@@ -52,6 +55,8 @@ int main(int argc, char** argv) {
           "--arm PSM1 --output DIR");
     if (!(FLAGS_workspace_margin >= 0 && FLAGS_workspace_margin <= 0.05))
       throw touchcal::UsageError("--workspace_margin: 0 to 0.05 m");
+    if (!(FLAGS_topic_timeout > 0 && FLAGS_topic_timeout <= 1))
+      throw touchcal::UsageError("--topic_timeout: more than 0, at most 1 s");
     if (!(FLAGS_timeout >= 0))
       throw touchcal::UsageError("--timeout: seconds, 0 or more");
     touchcal::AutotouchOptions o;
@@ -66,6 +71,7 @@ int main(int argc, char** argv) {
     o.rate = FLAGS_rate;
     o.workspace_margin = FLAGS_workspace_margin;
     o.workspace_points = FLAGS_workspace_points;
+    o.topic_timeout = FLAGS_topic_timeout;
     o.timeout = FLAGS_timeout;
     return touchcal::RunAutotouch(o);
   });

@@ -326,6 +326,7 @@ int RunAutotouch(const AutotouchOptions& opt) {
   setup.T_arm_board = T_arm_board_cal;
   setup.workspace_points = workspace_points;
   setup.limits.workspace_margin = opt.workspace_margin;
+  setup.limits.topic_timeout = opt.topic_timeout;
   autotouch::Controller controller(setup);
 
   if (opt.dry_run) {

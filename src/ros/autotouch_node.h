@@ -25,6 +25,8 @@ struct AutotouchOptions {
   // After the seeds, this many more COAG presses, each at a tip position
   // that widens the workspace (e.g. the board's corners); not journaled.
   int workspace_points = 0;
+  // An arm topic older than this stops the run (autotouch::Limits).
+  double topic_timeout = 0.100;  // s
   double timeout = 0;  // s without any arm message before the motion; 0 none
   double grace = 1.0;  // s, late messages of a seed touch (record-session's)
 };
