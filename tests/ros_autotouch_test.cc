@@ -6,15 +6,15 @@
 // simulated arm with its own topics (/<ARM>/..., its own pedals), so that
 // the rigs of a test run side by side.
 //
-// - FullRunsCalibrate: a whole 8-dot arm on a flat and on a divot board;
+// - FullRunsAndSafetyStops: a whole 8-dot arm on a flat and on a divot board;
 //   each session, with the simulated session's camera views, calibrates
 //   end to end with refine-calibration.
-// - SafetyStops, seven rigs side by side: an obstacle, no contact, a
-//   silent topic, a tracking error (each an abort, exit 5, the arm told to
-//   hold), a goal outside the workspace (refused naming the dot, the arm
-//   not moved), --dry-run (every goal printed, nothing on move_cp), and
-//   the dead-man pedal: the hold (and move_cp to the measured pose)
-//   follows the release message within 50 ms, and the arm stays put.
+//   While these two move, SafetyStops: seven more rigs side by side: an
+//   obstacle, no contact, a silent topic, a tracking error (each an abort, exit
+//   5, the arm told to hold), a goal outside the workspace (refused naming the
+//   dot, the arm not moved), --dry-run (every goal printed, nothing on
+//   move_cp), and the dead-man pedal: the hold (and move_cp to the measured
+//   pose) follows the release message within 50 ms, and the arm stays put.
 #include <geometry_msgs/PoseStamped.h>
 #include <gtest/gtest.h>
 #include <ros/ros.h>
@@ -26,6 +26,7 @@
 #include <cstdio>
 #include <memory>
 #include <mutex>
+#include <sstream>
 #include <thread>
 
 #include "src/ros/autotouch_node.h"
@@ -301,6 +302,10 @@ class AutotouchTest : public RosMasterTest {
     return rig;
   }
 
+  // Each abort through ROS, side by side; a refused goal; the dry run; the
+  // dead-man pedal.
+  static void SafetyStops(const fs::path& dir);
+
   static inline ros::NodeHandle* nh_ = nullptr;
   static inline ros::AsyncSpinner* spinner_ = nullptr;
   static inline fs::path* data_ = nullptr;
@@ -317,97 +322,6 @@ std::vector<double> TouchErrors(Rig& r, const Session& s,
     e.push_back((arm->touches[k].Mean() - r.dots.at(order[k])).norm() * 1e3);
   }
   return e;
-}
-
-// A whole arm on a flat and on a divot board, side by side; each session
-// with the camera views calibrates end to end.
-TEST_F(AutotouchTest, FullRunsCalibrate) {
-  TempDir dir;
-  RigSpec flat;
-  flat.arm = "PSM1";
-  // The shortest tour of the dots left after the seeds 0, 3, 5.
-  flat.order = {0, 3, 5, 6, 7, 1, 2, 4};
-  // The operator widens the workspace with two presses at the board's
-  // corners; the divot rig uses a 20 mm margin instead.
-  flat.at_args = {"--workspace-points", "2"};
-  RigSpec divot;
-  divot.arm = "PSM2";
-  divot.truth_arm = "PSM2";
-  divot.board = "divot";
-  divot.order = flat.order;
-  divot.at_args = {"--workspace-margin", "0.02"};
-  auto a = StartRig(flat, dir.path());
-  auto b = StartRig(divot, dir.path());
-  a->Seeds(flat.order);
-  for (double sx : {-1.0, 1.0}) {
-    ASSERT_TRUE(a->WaitLog("move the tip to workspace point", 5)) << a->AtLog();
-    const Eigen::Vector3d corner =
-        a->T_arm_board * Eigen::Vector3d(0.065 * sx, 0.065 * sx, 0.005);
-    a->Move(corner);
-    Sleep(0.2);
-    a->Pedal(a->coag, true);
-    Sleep(0.1);
-    a->Pedal(a->coag, false);
-    Sleep(0.05);
-  }
-  b->Seeds(divot.order);
-  for (Rig* r : {a.get(), b.get()}) {
-    ASSERT_TRUE(r->WaitLog("hold the dead-man pedal", 5)) << r->AtLog();
-    r->Pedal(r->clutch, true);
-  }
-  const double start = WallNow();
-  const int code_a = WaitFor(a->at, 90);
-  const double time_a = WallNow() - start;
-  const int code_b = WaitFor(b->at, 90);
-  a->at = b->at = -1;
-  ASSERT_EQ(code_a, 0) << a->AtLog();
-  ASSERT_EQ(code_b, 0) << b->AtLog();
-  std::printf("8-dot arm (3 seeds by hand + 5 autonomous): %.1f s of motion\n",
-              time_a);
-
-  for (auto [r, spec, limit_mm] : {std::make_tuple(a.get(), &flat, 1.0),
-                                   std::make_tuple(b.get(), &divot, 0.3)}) {
-    const Session s = LoadSession(r->out);
-    ASSERT_EQ(s.arms.size(), 1u);
-    ASSERT_EQ(s.arms[0].touches.size(), spec->order.size());
-    EXPECT_FALSE(fs::exists(r->out / ".record"));
-    const std::vector<double> e = TouchErrors(*r, s, spec->order);
-    double worst = 0, sum = 0;
-    for (double v : e) {
-      worst = std::max(worst, v);
-      sum += v;
-    }
-    std::printf("%s board: autonomous touch error mean %.3f mm, max %.3f mm\n",
-                spec->board.c_str(), sum / e.size(), worst);
-    EXPECT_LE(worst, limit_mm) << spec->board;
-    const std::string log = r->AtLog();
-    EXPECT_NE(log.find("autonomous touches in"), std::string::npos) << log;
-
-    // The simulated session's camera views with these touches.
-    const fs::path e2e = r->dir / "e2e";
-    fs::copy(*data_ / spec->board, e2e, fs::copy_options::recursive);
-    Session with_views = LoadSession(e2e);
-    with_views.arms = s.arms;
-    SaveSession(with_views, e2e, true);
-    const fs::path cal_file = r->dir / "cal.yaml";
-    const RunResult run = RunTool(
-        "refine-calibration",
-        {"--session", e2e.string(), "--output", cal_file.string()}, r->dir);
-    ASSERT_EQ(run.code, 0) << run.err;
-    const Calibration cal = LoadCalibration(cal_file);
-    const TransformEstimate* got = cal.Find("board", r->arm);
-    ASSERT_NE(got, nullptr);
-    const Rigid3 want = r->T_arm_board.inverse();
-    const double dt = TranslationError(got->T_parent_child, want) * 1e3;
-    const double dr =
-        got->T_parent_child.q.angularDistance(want.q) * 180 / M_PI;
-    std::printf(
-        "%s board: refine-calibration board->%s off by %.3f mm, "
-        "%.3f deg\n",
-        spec->board.c_str(), r->arm.c_str(), dt, dr);
-    EXPECT_LE(dt, 1.0) << spec->board;
-    EXPECT_LE(dr, 0.5) << spec->board;
-  }
 }
 
 // The pedal rig of SafetyStops. Releasing the dead-man pedal: hold and move_cp
@@ -467,8 +381,7 @@ void PedalReleaseChecks(Rig* r) {
 }
 
 // Each abort through ROS, side by side; a refused goal; the dry run.
-TEST_F(AutotouchTest, SafetyStops) {
-  TempDir dir;
+void AutotouchTest::SafetyStops(const fs::path& dir) {
   std::vector<RigSpec> specs(7);
   specs[0].arm = "OBSTACLE";  // an obstacle disc 6 mm above dot 1
   specs[0].sim_args = {"--obstacle_dot", "1"};
@@ -484,7 +397,7 @@ TEST_F(AutotouchTest, SafetyStops) {
   specs[6].arm = "PEDAL";  // five releases of the dead-man pedal
   specs[6].at_args = {"--workspace-margin", "0.02"};
   std::vector<std::unique_ptr<Rig>> rigs;
-  for (const RigSpec& s : specs) rigs.push_back(StartRig(s, dir.path()));
+  for (const RigSpec& s : specs) rigs.push_back(StartRig(s, dir));
   std::vector<std::thread> ops;
   std::vector<std::string> notes(specs.size());
   for (size_t k = 0; k < rigs.size(); ++k) {
@@ -554,6 +467,108 @@ TEST_F(AutotouchTest, SafetyStops) {
     EXPECT_EQ(LoadJournal(r.out / ".record" / "journal.yaml").touches.size(),
               3u)
         << r.arm;
+  }
+}
+
+// A whole arm on a flat and on a divot board, side by side; each session
+// with the camera views calibrates end to end. While they move, the safety
+// rigs run (SafetyStops), so that the binary stays near a minute and a
+// half.
+TEST_F(AutotouchTest, FullRunsAndSafetyStops) {
+  TempDir dir;
+  RigSpec flat;
+  flat.arm = "PSM1";
+  // The shortest tour of the dots left after the seeds 0, 3, 5.
+  flat.order = {0, 3, 5, 6, 7, 1, 2, 4};
+  // The operator widens the workspace with two presses at the board's
+  // corners; the divot rig uses a 20 mm margin instead.
+  flat.at_args = {"--workspace-points", "2"};
+  RigSpec divot;
+  divot.arm = "PSM2";
+  divot.truth_arm = "PSM2";
+  divot.board = "divot";
+  divot.order = flat.order;
+  divot.at_args = {"--workspace-margin", "0.02"};
+  auto a = StartRig(flat, dir.path());
+  auto b = StartRig(divot, dir.path());
+  a->Seeds(flat.order);
+  for (double sx : {-1.0, 1.0}) {
+    ASSERT_TRUE(a->WaitLog("move the tip to workspace point", 5)) << a->AtLog();
+    const Eigen::Vector3d corner =
+        a->T_arm_board * Eigen::Vector3d(0.065 * sx, 0.065 * sx, 0.005);
+    a->Move(corner);
+    Sleep(0.2);
+    a->Pedal(a->coag, true);
+    Sleep(0.1);
+    a->Pedal(a->coag, false);
+    Sleep(0.05);
+  }
+  b->Seeds(divot.order);
+  for (Rig* r : {a.get(), b.get()}) {
+    ASSERT_TRUE(r->WaitLog("hold the dead-man pedal", 5)) << r->AtLog();
+    r->Pedal(r->clutch, true);
+  }
+  const double start = WallNow();
+  {
+    TempDir safety_dir;
+    SafetyStops(safety_dir.path());
+  }
+  const int code_a = WaitFor(a->at, 90);
+  const double time_a = WallNow() - start;
+  const int code_b = WaitFor(b->at, 90);
+  a->at = b->at = -1;
+  ASSERT_EQ(code_a, 0) << a->AtLog();
+  ASSERT_EQ(code_b, 0) << b->AtLog();
+  std::printf("8-dot arm (3 seeds by hand + 5 autonomous): %.1f s of motion\n",
+              time_a);
+
+  for (auto [r, spec, limit_mm] : {std::make_tuple(a.get(), &flat, 1.0),
+                                   std::make_tuple(b.get(), &divot, 0.3)}) {
+    const Session s = LoadSession(r->out);
+    ASSERT_EQ(s.arms.size(), 1u);
+    ASSERT_EQ(s.arms[0].touches.size(), spec->order.size());
+    EXPECT_FALSE(fs::exists(r->out / ".record"));
+    const std::vector<double> e = TouchErrors(*r, s, spec->order);
+    double worst = 0, sum = 0;
+    for (double v : e) {
+      worst = std::max(worst, v);
+      sum += v;
+    }
+    std::printf("%s board: autonomous touch error mean %.3f mm, max %.3f mm\n",
+                spec->board.c_str(), sum / e.size(), worst);
+    EXPECT_LE(worst, limit_mm) << spec->board;
+    const std::string log = r->AtLog();
+    EXPECT_NE(log.find("autonomous touches in"), std::string::npos) << log;
+    std::istringstream lines(log);
+    for (std::string line; std::getline(lines, line);)
+      if (line.find("rise to retract") != std::string::npos ||
+          line.find("autonomous touches in") != std::string::npos)
+        std::printf("%s %s\n", spec->board.c_str(), line.c_str());
+
+    // The simulated session's camera views with these touches.
+    const fs::path e2e = r->dir / "e2e";
+    fs::copy(*data_ / spec->board, e2e, fs::copy_options::recursive);
+    Session with_views = LoadSession(e2e);
+    with_views.arms = s.arms;
+    SaveSession(with_views, e2e, true);
+    const fs::path cal_file = r->dir / "cal.yaml";
+    const RunResult run = RunTool(
+        "refine-calibration",
+        {"--session", e2e.string(), "--output", cal_file.string()}, r->dir);
+    ASSERT_EQ(run.code, 0) << run.err;
+    const Calibration cal = LoadCalibration(cal_file);
+    const TransformEstimate* got = cal.Find("board", r->arm);
+    ASSERT_NE(got, nullptr);
+    const Rigid3 want = r->T_arm_board.inverse();
+    const double dt = TranslationError(got->T_parent_child, want) * 1e3;
+    const double dr =
+        got->T_parent_child.q.angularDistance(want.q) * 180 / M_PI;
+    std::printf(
+        "%s board: refine-calibration board->%s off by %.3f mm, "
+        "%.3f deg\n",
+        spec->board.c_str(), r->arm.c_str(), dt, dr);
+    EXPECT_LE(dt, 1.0) << spec->board;
+    EXPECT_LE(dr, 0.5) << spec->board;
   }
 }
 
