@@ -6,15 +6,18 @@
 // simulated arm with its own topics (/<ARM>/..., its own pedals), so that
 // the rigs of a test run side by side.
 //
-// - FullRunsAndSafetyStops: a whole 8-dot arm on a flat and on a divot board;
-//   each session, with the simulated session's camera views, calibrates
-//   end to end with refine-calibration.
-//   While these two move, SafetyStops: seven more rigs side by side: an
-//   obstacle, no contact, a silent topic, a tracking error (each an abort, exit
-//   5, the arm told to hold), a goal outside the workspace (refused naming the
-//   dot, the arm not moved), --dry-run (every goal printed, nothing on
-//   move_cp), and the dead-man pedal: the hold (and move_cp to the measured
-//   pose) follows the release message within 50 ms, and the arm stays put.
+// FullRunsAndSafetyStops:
+// - a whole 8-dot arm on a flat and on a divot board; each session, with
+//   the simulated session's camera views, calibrates end to end with
+//   refine-calibration;
+// - while these two move, SafetyStops, seven more rigs side by side: an
+//   obstacle, no contact, a silent topic, a tracking error (each an abort,
+//   exit 5, the arm told to hold), a goal outside the workspace (refused
+//   naming the dot, the arm not moved), --dry-run (every goal printed,
+//   nothing on move_cp), and the dead-man pedal: the hold (and move_cp to
+//   the measured pose) follows the release message within 50 ms and the
+//   arm stays put; then SIGINT, and --resume finishes that arm from the
+//   journal.
 #include <geometry_msgs/PoseStamped.h>
 #include <gtest/gtest.h>
 #include <ros/ros.h>
@@ -79,6 +82,7 @@ struct Rig {
   std::map<int, Eigen::Vector3d> dots;  // true reference points, arm frame
   Eigen::Vector3d n;                    // board normal, arm frame
   pid_t sim = -1, at = -1;
+  std::vector<std::string> at_argv;  // autotouch's command line
   ros::Publisher op_move, fault, coag, clutch;
   std::vector<ros::Subscriber> subs;
   std::mutex m;
@@ -289,6 +293,7 @@ class AutotouchTest : public RosMasterTest {
                                    spec.topic_timeout};
     at.insert(at.end(), spec.at_args.begin(), spec.at_args.end());
     r.at_log = r.dir / "autotouch.log";
+    r.at_argv = at;
     r.at = Spawn(at, r.at_log);
     EXPECT_TRUE(r.WaitLog("subscribed to", 20)) << r.AtLog();
     EXPECT_TRUE(WaitUntil(
@@ -375,9 +380,25 @@ void PedalReleaseChecks(Rig* r) {
   ::kill(r->at, SIGINT);
   EXPECT_EQ(WaitFor(r->at, 10), 128 + SIGINT) << r->AtLog();
   r->at = -1;
-  // The seeds (and any finished touch) are kept for --resume.
-  EXPECT_GE(LoadJournal(r->out / ".record" / "journal.yaml").touches.size(),
-            3u);
+  // The seeds (and any finished touch) are kept for --resume ...
+  const RecordJournal journal =
+      LoadJournal(r->out / ".record" / "journal.yaml");
+  ASSERT_GE(journal.touches.size(), 3u);
+  // ... which goes on without asking for them again and writes the session.
+  std::vector<std::string> resume = r->at_argv;
+  resume.push_back("--resume");
+  r->at_log = r->dir / "autotouch-resumed.log";
+  r->at = Spawn(resume, r->at_log);
+  ASSERT_TRUE(r->WaitLog("hold the dead-man pedal", 20)) << r->AtLog();
+  EXPECT_EQ(r->AtLog().find("by hand"), std::string::npos) << r->AtLog();
+  r->Pedal(r->clutch, true);
+  EXPECT_EQ(WaitFor(r->at, 90), 0) << r->AtLog();
+  r->at = -1;
+  const Session s = LoadSession(r->out);
+  ASSERT_EQ(s.arms.size(), 1u);
+  ASSERT_EQ(s.arms[0].touches.size(), 8u);
+  for (const JournalTouch& t : journal.touches)
+    EXPECT_EQ(s.arms[0].touches[t.slot].samples, t.touch.samples) << t.slot;
 }
 
 // Each abort through ROS, side by side; a refused goal; the dry run.
