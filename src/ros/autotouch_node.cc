@@ -127,10 +127,7 @@ int RunAutotouch(const AutotouchOptions& opt) {
   save_journal();
 
   // ---- 3. Subscriptions.
-  if (!ros::master::check())
-    throw InputError(ros::master::getURI(), "ROS_MASTER_URI",
-                     "no ROS master answers; start roscore (or set "
-                     "ROS_MASTER_URI to the robot's master)");
+  crtk::RequireMaster();
   ros::NodeHandle nh;
   std::signal(SIGINT, OnSignal);
   std::signal(SIGTERM, OnSignal);

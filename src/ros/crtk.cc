@@ -74,5 +74,12 @@ void CpPublisher::Publish(const Rigid3& T, const ros::Time& stamp,
   }
 }
 
+void RequireMaster() {
+  if (!ros::master::check())
+    throw InputError(ros::master::getURI(), "ROS_MASTER_URI",
+                     "no ROS master answers; start roscore (or set "
+                     "ROS_MASTER_URI to the robot's master)");
+}
+
 }  // namespace crtk
 }  // namespace touchcal

@@ -30,6 +30,10 @@ StampedPose CpOf(const topic_tools::ShapeShifter& msg,
                  const ros::Time& receive_time, const std::string& source,
                  const std::string& topic, CpType* type = nullptr);
 
+// Throws InputError(master URI, "ROS_MASTER_URI", ...) when no ROS master
+// answers: every node checks this before it subscribes.
+void RequireMaster();
+
 // A publisher of poses in one of the two types.
 class CpPublisher {
  public:

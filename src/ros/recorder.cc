@@ -390,10 +390,7 @@ int RunRecorder(const RecorderOptions& opt) {
   };
 
   // ---- 3. Subscriptions: callbacks fill the live streams.
-  if (!ros::master::check())
-    throw InputError(ros::master::getURI(), "ROS_MASTER_URI",
-                     "no ROS master answers; start roscore (or set "
-                     "ROS_MASTER_URI to the robot's master)");
+  crtk::RequireMaster();
   ros::NodeHandle nh;
   std::signal(SIGINT, OnSignal);
   std::signal(SIGTERM, OnSignal);

@@ -84,9 +84,7 @@ int RunSimArmNode(const SimArmNodeOptions& opt) {
   SimulatedArm sim(so, rng);
   const crtk::CpType type = crtk::ParseCpType(opt.cp_type, "--cp_type");
 
-  if (!ros::master::check())
-    throw InputError(ros::master::getURI(), "ROS_MASTER_URI",
-                     "no ROS master answers; start roscore");
+  crtk::RequireMaster();
   ros::NodeHandle nh;
   std::signal(SIGINT, OnSignal);
   std::signal(SIGTERM, OnSignal);
