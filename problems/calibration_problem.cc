@@ -12,7 +12,9 @@
 #include "problems/depth_plane_cost.h"
 #include "problems/diagonal_prior_cost.h"
 #include "problems/pose_manifold.h"
+#include "problems/pose_prior_cost.h"
 #include "problems/reprojection_cost.h"
+#include "problems/stereo_reprojection_cost.h"
 #include "problems/target_pose_cost.h"
 #include "problems/touch_cost.h"
 #include "touchcal/errors.h"
@@ -24,8 +26,7 @@ namespace {
 
 constexpr double kMetresToMm = 1000.0;
 
-PinholeModel ModelOf(const Camera& camera) {
-  const auto& c = camera.color;
+PinholeModel ModelOf(const ColorIntrinsics& c) {
   return PinholeModel{c.fx,
                       c.fy,
                       c.cx,
@@ -55,12 +56,12 @@ ceres::LossFunction* MakeLoss(const RefineOptions& options) {
 }
 
 // Doubles for every block Build can create: a pose per arm, the camera,
-// the board-on-tip and the identity; a correction per dot and the zero
-// one; per view a depth nuisance, a static group and an arm-pose error,
+// the board-on-tip, the identity and T_left_right; a correction per dot and the
+// zero one; per view a depth nuisance, a static group and an arm-pose error,
 // and their zero blocks; the depth scale.
 size_t ArenaCapacity(const Observations& obs) {
   const size_t views = obs.views.size();
-  return 7 * (obs.arms.size() + 3) + 3 * (obs.board.dots.size() + 1) +
+  return 7 * (obs.arms.size() + 4) + 3 * (obs.board.dots.size() + 1) +
          3 * (2 * views + 1) + 6 * (views + 1) + 1;
 }
 
@@ -177,6 +178,7 @@ void CalibrationProblem::Build() {
   };
   for (auto& [name, block] : arm_poses_) set_manifold(block.data());
   if (has_camera_) set_manifold(camera_pose_.data());
+  if (has_right_) set_manifold(left_right_pose_.data());
   if (rig_.mount == Mount::kTargetOnArm) set_manifold(board_tip_pose_.data());
   set_manifold(identity_pose_.data());
   if (!used) delete pose_manifold;
@@ -184,6 +186,8 @@ void CalibrationProblem::Build() {
                            zero_delta_.data(), zero_static_.data()})
     if (problem_.HasParameterBlock(constant))
       problem_.SetParameterBlockConstant(constant);
+  if (has_right_ && !right_free_)
+    problem_.SetParameterBlockConstant(left_right_pose_.data());
 
   // Board tolerance priors (and the gauge).
   for (size_t i = 0; i < dot_corrections_.size(); ++i) {
@@ -216,6 +220,7 @@ void CalibrationProblem::HoldSharedBlocksConstant() {
   for (auto& [name, block] : arm_poses_) hold(block.data());
   hold(camera_pose_.data());
   hold(board_tip_pose_.data());
+  if (has_right_) hold(left_right_pose_.data());
   for (auto& c : dot_corrections_) hold(c.data());
   hold(depth_scale_.data());
 }
@@ -272,7 +277,10 @@ void CalibrationProblem::AddCamera() {
   PoseToBlock(est->T_parent_child, camera_pose_.data());
   has_camera_ = true;
   double* mount_block = CameraMountBlock();
-  const PinholeModel model = ModelOf(camera);
+  const PinholeModel model = ModelOf(camera.color);
+  const bool right_eye = AddRightEye();
+  const PinholeModel right_model =
+      right_eye ? ModelOf(camera.right->color) : model;
   const bool marker = obs_.board.target.IsMarker();
   const bool robust = options_.loss != Loss::kNone;
   GroupDepthViewsByCameraPose();
@@ -285,9 +293,12 @@ void CalibrationProblem::AddCamera() {
     const double pixel_sigma =
         camera.corner_sigma_px * options_.pixel_sigma_scale;
     const std::string vname = "view " + std::to_string(view.view_index);
+    // A point seen by the left eye, or by the right eye through
+    // T_left_right (right_eye).
     auto add_pixel = [&](ResidualKind kind, const std::string& what, int index,
                          const Eigen::Vector2d& u,
-                         const Eigen::Vector3d& p_board, double* correction) {
+                         const Eigen::Vector3d& p_board, double* correction,
+                         bool right_eye = false) {
       ResidualEntry e;
       e.kind = kind;
       e.what = what;
@@ -297,10 +308,18 @@ void CalibrationProblem::AddCamera() {
       e.view = static_cast<int>(view.view_index);
       e.index = index;
       e.detected = u;
-      e.id = problem_.AddResidualBlock(
-          ReprojectionCost::Create(u, p_board, model, link, pixel_sigma),
-          MakeLoss(options_), mount_block, camera_pose_.data(), correction,
-          delta);
+      e.right_eye = right_eye;
+      e.id = right_eye
+                 ? problem_.AddResidualBlock(
+                       StereoReprojectionCost::Create(u, p_board, right_model,
+                                                      link, pixel_sigma),
+                       MakeLoss(options_), mount_block, camera_pose_.data(),
+                       left_right_pose_.data(), correction, delta)
+                 : problem_.AddResidualBlock(
+                       ReprojectionCost::Create(u, p_board, model, link,
+                                                pixel_sigma),
+                       MakeLoss(options_), mount_block, camera_pose_.data(),
+                       correction, delta);
       entries_.push_back(e);
     };
     if (view.T_camera_board_measured) {
@@ -338,6 +357,21 @@ void CalibrationProblem::AddCamera() {
             vname + " dot " + std::to_string(obs_.board.dots[dot_index].id),
             obs_.board.dots[dot_index].id, u, obs_.board.dots[dot_index].xyz,
             dot_corrections_[dot_index].data());
+    if (right_eye && options_.use_corners)
+      for (const TargetPoint& point : view.right_points)
+        add_pixel(ResidualKind::kCorner,
+                  vname + " right" + (marker ? " corner " : " point ") +
+                      std::to_string(point.id),
+                  point.id, point.px, point.p_board, zero_correction_.data(),
+                  true);
+    if (right_eye && options_.use_dot_centres)
+      for (const auto& [dot_index, u] : view.right_dots_px)
+        add_pixel(ResidualKind::kDot,
+                  vname + " right dot " +
+                      std::to_string(obs_.board.dots[dot_index].id),
+                  obs_.board.dots[dot_index].id, u,
+                  obs_.board.dots[dot_index].xyz,
+                  dot_corrections_[dot_index].data(), true);
     if (options_.use_depth && view.depth_points.size() >= 3) {
       // Whitening weights at the seed: the normal of the board in the camera.
       Eigen::Quaterniond q_mt;
@@ -440,6 +474,36 @@ void CalibrationProblem::AddCamera() {
   }
 }
 
+bool CalibrationProblem::AddRightEye() {
+  const Camera& camera = *obs_.camera;
+  if (!camera.right) return false;
+  bool any = false;
+  for (const auto& view : obs_.views)
+    any = any || !view.right_points.empty() || !view.right_dots_px.empty();
+  if (!any) return false;
+  const StereoPartner& right = *camera.right;
+  const FramePair frames = rig_.RightEyeFrames();
+  // Allocated here, only for a stereo camera: a single camera's blocks keep
+  // their places in the arena.
+  left_right_pose_ = arena_.New<7>();
+  const TransformEstimate* seeded = seed_.Find(frames.parent, frames.child);
+  PoseToBlock(seeded ? seeded->T_parent_child : right.T_left_right,
+              left_right_pose_.data());
+  has_right_ = true;
+  right_free_ = right.covariance.has_value();
+  if (right_free_) {
+    ResidualEntry p;
+    p.kind = ResidualKind::kStereoPrior;
+    p.what = frames.parent + " <- " + frames.child + " stereo prior";
+    p.size = 6;
+    p.id = problem_.AddResidualBlock(
+        PosePriorCost::Create(right.T_left_right, *right.covariance), nullptr,
+        left_right_pose_.data());
+    entries_.push_back(p);
+  }
+  return true;
+}
+
 void CalibrationProblem::GroupDepthViewsByCameraPose() {
   // A camera that does not move (fixed, or looking at a board on an arm)
   // has one pose; a camera on an arm one per distinct recorded tip pose.
@@ -509,6 +573,12 @@ Calibration CalibrationProblem::Result() const {
     result.transforms.push_back({last.parent, last.child,
                                  BlockToPose(camera_pose_.data()),
                                  std::nullopt});
+    if (has_right_) {
+      const FramePair right = rig_.RightEyeFrames();
+      result.transforms.push_back({right.parent, right.child,
+                                   BlockToPose(left_right_pose_.data()),
+                                   std::nullopt});
+    }
     if (rig_.mount == Mount::kTargetOnArm)  // the file holds First's inverse
       result.transforms.push_back(
           {rig_.CarrierTip(), "board",
@@ -569,6 +639,7 @@ ResidualSet CalibrationProblem::Residuals() const {
                            e.kind == ResidualKind::kDepthNuisance ||
                            e.kind == ResidualKind::kDepthScale ||
                            e.kind == ResidualKind::kArmPose ||
+                           e.kind == ResidualKind::kStereoPrior ||
                            e.kind == ResidualKind::kTargetPose;
     ResidualGroup& g = group(e.kind, e.kind == ResidualKind::kTouch ? "mm"
                                      : pixel                        ? "px"
@@ -603,7 +674,9 @@ ResidualSet CalibrationProblem::Residuals() const {
       set.target_poses.push_back(t);
       if (norm > options_.outlier_threshold_sigmas)
         set.outliers.push_back({ResidualKindName(e.kind), e.what, norm});
-    } else if (pixel) {
+    } else if (pixel && !e.right_eye) {
+      // (Right-eye pixels are in the groups' statistics and outliers; the
+      // per-pixel list is the left image's, as the overlays draw it.)
       PixelResidual p;
       p.view = static_cast<size_t>(e.view);
       p.kind = ResidualKindName(e.kind);

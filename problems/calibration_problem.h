@@ -37,7 +37,8 @@ struct ResidualEntry {
   int view = -1;  // camera terms
   int index = 0;  // target point id or dot id
   Eigen::Vector2d detected = Eigen::Vector2d::Zero();  // pixel terms
-  const ArmObservations* arm = nullptr;                // touches
+  bool right_eye = false;  // pixel terms of a stereo camera's right image
+  const ArmObservations* arm = nullptr;  // touches
   int touch_index = -1;
   double* arm_block = nullptr;  // touches: the arm's T_board_<arm> block
 };
@@ -98,6 +99,10 @@ class CalibrationProblem {
  private:
   void AddTouches();
   void AddCamera();
+  // Seeds T_left_right (the seed's camera <- camera_right, else the
+  // session's stereo calibration) and adds its prior; false without right-eye
+  // observations.
+  bool AddRightEye();
   MountLink MountLinkOf(const ViewObservations& view) const;
   // The view's arm-pose error block (free with a prior) or the zero block.
   double* ArmPoseError(const ViewObservations& view);
@@ -124,6 +129,12 @@ class CalibrationProblem {
   // T_<arm>_camera.
   PoseBlock camera_pose_;
   PoseBlock identity_pose_;  // [0 0 0 0 0 0 1], constant
+  // A stereo camera's T_left_right (frames camera <- camera_right): fixed,
+  // or free under its stereo-calibration prior (pose_prior_cost.h). Used
+  // when some view has right-eye observations.
+  PoseBlock left_right_pose_;
+  bool has_right_ = false;
+  bool right_free_ = false;
   // Board carried by an arm (eye-to-hand): the chain's First block,
   // T_board_<arm>_tip.
   PoseBlock board_tip_pose_;

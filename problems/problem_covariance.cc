@@ -15,17 +15,21 @@ namespace touchcal {
 namespace {
 
 // Names a tangent direction of a pose block for rank messages.
-std::string DirectionName(const std::string& parent, const std::string& child, int k) {
+std::string DirectionName(const std::string& parent, const std::string& child,
+                          int k) {
   static const char* kAxes[] = {"x", "y", "z"};
   std::string frame = parent == "board" ? "the board" : parent;
-  if (k < 3) return "translation of " + child + " along " + frame + " " + kAxes[k];
-  if (parent == "board" && k == 5) return "rotation of " + child + " about the board normal";
+  if (k < 3)
+    return "translation of " + child + " along " + frame + " " + kAxes[k];
+  if (parent == "board" && k == 5)
+    return "rotation of " + child + " about the board normal";
   return "rotation of " + child + " about " + frame + " " + kAxes[k - 3];
 }
 
 }  // namespace
 
-bool CalibrationProblem::ComputeCovariance(Calibration* result, std::string* message) {
+bool CalibrationProblem::ComputeCovariance(Calibration* result,
+                                           std::string* message) {
   // Pose blocks in output order.
   struct Named {
     std::string parent, child;
@@ -33,7 +37,8 @@ bool CalibrationProblem::ComputeCovariance(Calibration* result, std::string* mes
   };
   std::vector<Named> poses;
   for (auto& [name, block] : arm_poses_)
-    if (problem_.HasParameterBlock(block.data())) poses.push_back({"board", name, block.data()});
+    if (problem_.HasParameterBlock(block.data()))
+      poses.push_back({"board", name, block.data()});
   if (has_camera_) {
     const FramePair last = rig_.CameraFrames();
     poses.push_back({last.parent, last.child, camera_pose_.data()});
@@ -42,6 +47,10 @@ bool CalibrationProblem::ComputeCovariance(Calibration* result, std::string* mes
   // T_<arm>_tip_board below.
   if (rig_.mount == Mount::kTargetOnArm && has_camera_)
     poses.push_back({"board", rig_.CarrierTip(), board_tip_pose_.data()});
+  if (has_right_ && right_free_) {
+    const FramePair right = rig_.RightEyeFrames();
+    poses.push_back({right.parent, right.child, left_right_pose_.data()});
+  }
   if (poses.empty()) return true;
 
   // Ceres' dense SVD (Eigen's JacobiSVD) does not survive NaN or infinite
@@ -70,7 +79,8 @@ bool CalibrationProblem::ComputeCovariance(Calibration* result, std::string* mes
   co.apply_loss_function = true;
   std::vector<std::pair<const double*, const double*>> pairs;
   for (size_t i = 0; i < poses.size(); ++i)
-    for (size_t j = i; j < poses.size(); ++j) pairs.push_back({poses[i].block, poses[j].block});
+    for (size_t j = i; j < poses.size(); ++j)
+      pairs.push_back({poses[i].block, poses[j].block});
   // The depth scale's marginal variance (its coupling to the camera pose is
   // in the pose covariances: s is a parameter of the same problem).
   if (scale_free_) pairs.push_back({depth_scale_.data(), depth_scale_.data()});
@@ -94,10 +104,12 @@ bool CalibrationProblem::ComputeCovariance(Calibration* result, std::string* mes
     ceres::Problem::EvaluateOptions eo;
     for (const auto& p : poses) eo.parameter_blocks.push_back(p.block);
     for (auto& [i, nu] : depth_nuisance_)
-      if (problem_.HasParameterBlock(nu.data()) && !problem_.IsParameterBlockConstant(nu.data()))
+      if (problem_.HasParameterBlock(nu.data()) &&
+          !problem_.IsParameterBlockConstant(nu.data()))
         eo.parameter_blocks.push_back(nu.data());
     for (auto& c : dot_corrections_)
-      if (problem_.HasParameterBlock(c.data()) && !problem_.IsParameterBlockConstant(c.data()))
+      if (problem_.HasParameterBlock(c.data()) &&
+          !problem_.IsParameterBlockConstant(c.data()))
         eo.parameter_blocks.push_back(c.data());
     for (auto& [g, nu] : static_nuisance_)
       eo.parameter_blocks.push_back(nu.data());
@@ -106,7 +118,8 @@ bool CalibrationProblem::ComputeCovariance(Calibration* result, std::string* mes
     problem_.Evaluate(eo, nullptr, nullptr, nullptr, &crs);
     Eigen::MatrixXd J = Eigen::MatrixXd::Zero(crs.num_rows, crs.num_cols);
     for (int r = 0; r < crs.num_rows; ++r)
-      for (int k = crs.rows[r]; k < crs.rows[r + 1]; ++k) J(r, crs.cols[k]) = crs.values[k];
+      for (int k = crs.rows[r]; k < crs.rows[r + 1]; ++k)
+        J(r, crs.cols[k]) = crs.values[k];
     Eigen::SelfAdjointEigenSolver<Eigen::MatrixXd> eig(J.transpose() * J);
     const Eigen::VectorXd v = eig.eigenvectors().col(0);
     int best = 0;
@@ -114,7 +127,8 @@ bool CalibrationProblem::ComputeCovariance(Calibration* result, std::string* mes
     std::ostringstream os;
     os << "covariance is rank-deficient: the data do not determine the "
        << DirectionName(poses[best / 6].parent, poses[best / 6].child, best % 6)
-       << " (smallest eigenvalue of the information " << eig.eigenvalues()[0] << ")";
+       << " (smallest eigenvalue of the information " << eig.eigenvalues()[0]
+       << ")";
     *message = os.str();
     return false;
   }
@@ -129,7 +143,8 @@ bool CalibrationProblem::ComputeCovariance(Calibration* result, std::string* mes
   for (size_t i = 0; i < poses.size(); ++i)
     for (size_t j = i; j < poses.size(); ++j) {
       Eigen::Matrix<double, 6, 6, Eigen::RowMajor> C;
-      covariance->GetCovarianceBlockInTangentSpace(poses[i].block, poses[j].block, C.data());
+      covariance->GetCovarianceBlockInTangentSpace(poses[i].block,
+                                                   poses[j].block, C.data());
       cov[i * poses.size() + j] = C;
       cov[j * poses.size() + i] = C.transpose();
     }
@@ -137,18 +152,21 @@ bool CalibrationProblem::ComputeCovariance(Calibration* result, std::string* mes
     for (auto& t : result->transforms) {
       if (t.parent == poses[i].parent && t.child == poses[i].child)
         t.covariance = cov[i * poses.size() + i];
-      if (t.parent == poses[i].child && t.child == poses[i].parent)  // inverted block
-        t.covariance =
-            InverseCovariance(BlockToPose(poses[i].block), cov[i * poses.size() + i]);
+      if (t.parent == poses[i].child &&
+          t.child == poses[i].parent)  // inverted block
+        t.covariance = InverseCovariance(BlockToPose(poses[i].block),
+                                         cov[i * poses.size() + i]);
     }
   }
-  if (rig_.mount == Mount::kTargetOnArm) return true;  // no board-parented tools to relate
+  if (rig_.mount == Mount::kTargetOnArm)
+    return true;  // no board-parented tools to relate
   // Relative transforms between every pair of board-parented tools:
   // T_a_b = T_board_a^-1 * T_board_b, with the cross-covariances.
   result->relative_transforms.clear();
   for (size_t i = 0; i < poses.size(); ++i)
     for (size_t j = 0; j < poses.size(); ++j) {
-      if (i == j || poses[i].parent != "board" || poses[j].parent != "board") continue;
+      if (i == j || poses[i].parent != "board" || poses[j].parent != "board")
+        continue;
       const Rigid3 T_board_a = BlockToPose(poses[i].block);
       const Rigid3 T_board_b = BlockToPose(poses[j].block);
       const Rigid3 T_a_board = T_board_a.inverse();

@@ -29,6 +29,7 @@ constexpr std::size_t kMaxYamlAliases = 100;
 // Session content.
 constexpr std::size_t kMaxViews = 10000;
 constexpr std::size_t kMaxArms = 32;
+constexpr std::size_t kMaxCameras = 16;
 constexpr std::size_t kMaxTouchesPerArm = 10000;
 constexpr std::size_t kMaxSamplesPerTouch = 1000;
 

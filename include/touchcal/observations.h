@@ -70,6 +70,11 @@ struct ViewObservations {
   // Targets other than the single marker: the detected points (the marker's
   // corners stay in corners_px).
   std::vector<TargetPoint> target_points;
+  // A stereo camera's right eye (Camera::right): the target points (marker
+  // corners, ids 0-3) and reference dot centres found in the right image,
+  // raw right-eye pixels. Empty without a right image.
+  std::vector<TargetPoint> right_points;
+  std::vector<std::pair<int, Eigen::Vector2d>> right_dots_px;
   // Target pose from solvePnP (IPPE_SQUARE for the marker, planar PnP for
   // other targets), before plane alignment.
   Rigid3 T_camera_board_pnp;
@@ -113,8 +118,9 @@ std::vector<TargetPoint> ImagePoints(const Board& board,
 // quantisation step, projected on the board normal (at least 0.2 of it at
 // grazing angles): the 1-sigma of each point's distance to the board plane.
 // The one formula of the joint problem and its residuals.
-std::vector<double> DepthPointSigmas(const Camera& camera, const Rigid3& T_board_camera,
-                                     const std::vector<Eigen::Vector3d>& points_in_camera);
+std::vector<double> DepthPointSigmas(
+    const Camera& camera, const Rigid3& T_board_camera,
+    const std::vector<Eigen::Vector3d>& points_in_camera);
 // One touch named on a command line: "ARM:DOT_ID" (a dot id of the board,
 // as in session.yaml) or "ARM:top".
 struct TouchSelector {

@@ -32,7 +32,8 @@ enum class ResidualKind {
   kBoard,
   kArmPose,
   kDepthScale,
-  kTargetPose
+  kTargetPose,
+  kStereoPrior  // a stereo camera's T_left_right against its calibration
 };
 const char* ResidualKindName(ResidualKind kind);
 
@@ -103,16 +104,19 @@ struct ResidualSet {
 // The refinement options under which a calibration's residuals hold: base,
 // with the noise model the calibration states (Calibration::noise: its
 // pixel and arm-pose sigmas); base unchanged when it states none.
-RefineOptions ResidualModel(const Observations& obs, const Calibration& calibration,
+RefineOptions ResidualModel(const Observations& obs,
+                            const Calibration& calibration,
                             const RefineOptions& base = {});
 
 // The residuals of calibration on obs under options (use ResidualModel()
 // to take the calibration's own noise model). Transforms, dot corrections
 // and arm-pose errors come from the calibration; the per-view blocks are
 // re-solved at them (a refined calibration's values are reproduced).
-ResidualSet EvaluateResiduals(const Observations& obs, const Calibration& calibration,
+ResidualSet EvaluateResiduals(const Observations& obs,
+                              const Calibration& calibration,
                               const RefineOptions& options);
 // With the calibration's own noise model.
-ResidualSet EvaluateResiduals(const Observations& obs, const Calibration& calibration);
+ResidualSet EvaluateResiduals(const Observations& obs,
+                              const Calibration& calibration);
 
 }  // namespace touchcal

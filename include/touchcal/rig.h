@@ -6,9 +6,10 @@
 //
 // The camera pose of view i is one chain in every mount:
 //     T_board_camera(i) = First * Link(i) * Last
-//   fixed camera:   First = I,                 Link = I,                 Last = T_board_camera
-//   camera on arm:  First = T_board_<arm>,     Link = T_<arm>_<arm>_tip(i), Last = T_<arm>_tip_camera
-//   target on arm:  First = T_board_<arm>_tip, Link = T_<arm>_<arm>_tip(i)^-1, Last = T_<arm>_camera
+//   fixed camera:   First = I,                 Link = I,                 Last =
+//   T_board_camera camera on arm:  First = T_board_<arm>,     Link =
+//   T_<arm>_<arm>_tip(i), Last = T_<arm>_tip_camera target on arm:  First =
+//   T_board_<arm>_tip, Link = T_<arm>_<arm>_tip(i)^-1, Last = T_<arm>_camera
 // where T_<arm>_<arm>_tip(i) is the recorded tip pose corrected by the view's
 // arm-pose error delta = [dt, r] (geometry.h convention, arm base frame:
 // R = Exp(r) R_recorded, t = t_recorded + dt).
@@ -46,7 +47,9 @@ struct Rig {
   std::string carrier;  // the arm that carries the camera or the board
 
   static Rig Of(const Board& board, const std::optional<Camera>& camera);
-  static Rig Of(const Session& session) { return Of(session.board, session.camera); }
+  static Rig Of(const Session& session) {
+    return Of(session.board, session.camera);
+  }
   static Rig Of(const Observations& obs) { return Of(obs.board, obs.camera); }
 
   bool HasCamera() const { return mount != Mount::kNoCamera; }
@@ -66,6 +69,8 @@ struct Rig {
   // board<-<arm> (camera on arm) or <arm>_tip<-board (target on arm, whose
   // inverse is First); none for a fixed camera.
   std::optional<FramePair> FirstFrames() const;
+  // A stereo camera's T_left_right: camera <- camera_right.
+  FramePair RightEyeFrames() const { return {"camera", "camera_right"}; }
 
   // First and Last from a calibration; empty when it lacks them.
   std::optional<Rigid3> First(const Calibration& calibration) const;
@@ -74,7 +79,8 @@ struct Rig {
   Rigid3 Link(const Rigid3& recorded_tip, const Vector6d& delta) const;
 
   // T_board_camera = First * Link * Last (recorded_tip unused when fixed).
-  Rigid3 CameraPose(const Rigid3& first, const std::optional<Rigid3>& recorded_tip,
+  Rigid3 CameraPose(const Rigid3& first,
+                    const std::optional<Rigid3>& recorded_tip,
                     const Vector6d& delta, const Rigid3& last) const;
   // T_board_camera of a view under a calibration, with the calibration's
   // solved arm-pose error of that view (Calibration::arm_pose_errors) unless

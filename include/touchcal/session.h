@@ -126,6 +126,24 @@ struct PoseSigma {
   double rotation = 0;
 };
 
+// The right eye of a stereo camera (cameras: list only): its intrinsics
+// and T_left_right, the right eye's optical frame in the left's (the camera's
+// own frame is the left eye's), from a stereo calibration. With a covariance
+// (file convention [dt, r], geometry.h) T_left_right is refined under that
+// prior; without one it is held fixed.
+struct StereoPartner {
+  ColorIntrinsics color;
+  Rigid3 T_left_right;
+  std::optional<Matrix6d> covariance;
+  double Baseline() const { return T_left_right.t.norm(); }
+};
+
+// Where a camera's depth comes from: a depth image recorded with each view
+// (a RealSense: "measured", the v1 camera), computed from the stereo pair
+// ("stereo", needs a right eye) or none at all ("none").
+enum class DepthSource { kMeasured, kStereo, kNone };
+const char* DepthSourceName(DepthSource source);
+
 struct Camera {
   std::string name = "camera";
   std::string mount = "fixed";  // or the name of the arm that carries it
@@ -137,9 +155,22 @@ struct Camera {
   // estimated (variance-component estimation, docs/refinement.md).
   std::optional<PoseSigma> target_pose_sigma;
   DepthModel depth;
+  DepthSource depth_source = DepthSource::kMeasured;
   double corner_sigma_px = 0.3;
+  // The right eye of a stereo pair (cameras: list only).
+  std::optional<StereoPartner> right;
 
   bool IsFixed() const { return mount == "fixed"; }
+  bool IsStereo() const { return right.has_value(); }
+};
+
+// The images one view holds of one camera (paths relative to the session
+// folder; empty = not in this view).
+struct ViewImages {
+  std::string color;  // the (left) colour image
+  std::string right;  // the right eye's image of a stereo camera
+  std::string depth;  // a measured depth image
+  bool Empty() const { return color.empty() && right.empty() && depth.empty(); }
 };
 
 struct View {
@@ -150,6 +181,13 @@ struct View {
   std::optional<Rigid3> target_pose;
   // T_<arm>_<arm>_tip of the arm that carries the camera or the board.
   std::optional<Rigid3> arm_pose;
+  // (Last, so that {color, depth, target_pose, arm_pose} still initialises
+  // a view.) The first camera's right-eye image (a stereo camera; may be
+  // empty).
+  std::string right;
+  // The images of Session::more_cameras[k] in more[k] (empty when the view
+  // does not hold that camera); more.size() == more_cameras.size().
+  std::vector<ViewImages> more;
 };
 
 struct Session {
@@ -157,7 +195,16 @@ struct Session {
   std::string name;
   Board board;
   std::vector<Arm> arms;
+  // The first (reference) camera: the single camera of a v1 file, or
+  // cameras[0] of a cameras: list. Every view holds its colour image.
   std::optional<Camera> camera;
+  // cameras[1..] of a cameras: list (each with its own pose).
+  std::vector<Camera> more_cameras;
+  // The file used the cameras: list (SessionToYaml writes that form back;
+  // it always does when a camera has a right eye or depth other than
+  // measured, or there are several cameras). The same session in either
+  // form is the same calibration problem.
+  bool cameras_list = false;
   std::vector<View> views;
 
   // Folder of session.yaml; image paths are relative to it. Empty for a
@@ -165,6 +212,11 @@ struct Session {
   std::filesystem::path dir;
 
   const Arm* FindArm(const std::string& name) const;
+  // Every camera, the first camera first (empty without a camera).
+  std::vector<const Camera*> Cameras() const;
+  // The session needs the cameras: form (several cameras, a stereo pair or
+  // depth other than measured).
+  bool NeedsCamerasList() const;
   // The arm that carries the camera or the board, or "" when both are fixed.
   std::string CarrierArm() const;
   bool TargetOnArm() const { return board.mount != "fixed"; }
@@ -228,6 +280,9 @@ void ValidateSessionImages(const Session& session);
 
 // Colour image of a view: 8-bit, 1 or 3 channels, returned as 8-bit grey.
 cv::Mat LoadColorImage(const Session& session, size_t view_index);
+// The first camera's right-eye image of a view (a stereo camera), 8-bit
+// grey, of the right eye's size.
+cv::Mat LoadRightImage(const Session& session, size_t view_index);
 // Depth image of a view: CV_16U of the colour size (0 = no reading).
 cv::Mat LoadDepthImage(const Session& session, size_t view_index);
 

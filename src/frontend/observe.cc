@@ -27,27 +27,70 @@ double DistanceToMarkerEdge(double x, double y, double s) {
   return std::hypot(dx, dy);
 }
 
+// Reference dots of an image with intrinsics k near where the pose
+// T_camera_board puts them; a warning names the image ("colour", "the right
+// image") when some are missing.
+std::vector<std::pair<int, Eigen::Vector2d>> FindDots(
+    const cv::Mat& grey, const Board& board, const ColorIntrinsics& k,
+    const Rigid3& T_camera_board, const ObserveOptions& options,
+    const std::string& image, ViewObservations* view) {
+  std::vector<Eigen::Vector3d> p;
+  std::vector<double> radius_px;
+  for (const auto& dot : board.dots) {
+    p.push_back(T_camera_board * dot.xyz);
+    radius_px.push_back(k.fx * options.dot_search_radius /
+                        std::max(p.back().z(), 1e-3));
+  }
+  for (const auto& q : p)
+    if (q.z() <= 0) return {};
+  const auto found = DetectDotCentres(grey, ProjectPoints(p, k), radius_px);
+  if (found.size() < board.dots.size()) {
+    view->warnings.push_back(std::to_string(board.dots.size() - found.size()) +
+                             " of " + std::to_string(board.dots.size()) +
+                             " reference dots not found in " + image);
+  }
+  return found;
+}
+
 // Reference dots near where the aligned pose puts them.
 void DetectViewDots(const cv::Mat& grey, const Board& board,
                     const Camera& camera, const ObserveOptions& options,
                     ViewObservations* view) {
-  std::vector<Eigen::Vector3d> p;
-  std::vector<double> radius_px;
-  for (const auto& dot : board.dots) {
-    p.push_back(view->T_camera_board_aligned * dot.xyz);
-    radius_px.push_back(camera.color.fx * options.dot_search_radius /
-                        std::max(p.back().z(), 1e-3));
+  view->dots_px =
+      FindDots(grey, board, camera.color, view->T_camera_board_aligned, options,
+               "colour", view);
+}
+
+// A stereo camera's right image: the marker's corners (right_points) and
+// the reference dots near where the left eye's aligned pose, carried
+// through T_left_right, puts them (or the right eye's own PnP pose when
+// the left eye did not find the marker).
+void ObserveRightEye(const Session& session, size_t i,
+                     const MarkerDetectionOptions& detection_options,
+                     const ObserveOptions& options, ViewObservations* view) {
+  const Camera& camera = *session.camera;
+  const StereoPartner& right = *camera.right;
+  const cv::Mat grey = LoadRightImage(session, i);
+  const MarkerDetection detection =
+      DetectMarker(grey, session.board.marker, right.color, detection_options);
+  for (const auto& w : detection.warnings)
+    view->warnings.push_back("right image: " + w);
+  if (!detection.found) {
+    view->warnings.push_back("marker not found in the right image");
+    return;
   }
-  for (const auto& q : p)
-    if (q.z() <= 0) return;
-  const auto found =
-      DetectDotCentres(grey, ProjectPoints(p, camera.color), radius_px);
-  view->dots_px = found;
-  if (found.size() < board.dots.size()) {
-    view->warnings.push_back(std::to_string(board.dots.size() - found.size()) +
-                             " of " + std::to_string(board.dots.size()) +
-                             " reference dots not found in colour");
-  }
+  const auto corners = MarkerCornersInBoard(session.board.marker.size);
+  for (int k = 0; k < 4; ++k)
+    view->right_points.push_back({k, corners[k], detection.corners_px[k]});
+  if (!options.detect_dots) return;
+  const Rigid3 T_right_board =
+      view->marker_found
+          ? right.T_left_right.inverse() * view->T_camera_board_aligned
+          : SolveMarkerPose(detection.corners_px, session.board.marker.size,
+                            right.color);
+  view->right_dots_px =
+      FindDots(grey, session.board, right.color, T_right_board, options,
+               "the right image", view);
 }
 
 std::string ViewLabel(const Session& session, size_t i) {
@@ -189,7 +232,10 @@ void CompleteViewGeometry(const Board& board, const Camera& camera,
 
   // A session without depth (or a target whose depth is not used) has
   // nothing to align to and nothing to warn about.
-  if (view->depth_points.empty() && !board.target.IsMarker()) return;
+  if (view->depth_points.empty() &&
+      (!board.target.IsMarker() ||
+       camera.depth_source != DepthSource::kMeasured))
+    return;
   if (view->depth_points.size() < kMinDepthPoints) {
     view->warnings.push_back(
         "only " + std::to_string(view->depth_points.size()) +
@@ -250,6 +296,23 @@ Observations Observe(const Session& session, const ObserveOptions& options) {
   obs.camera = session.camera;
   if (!session.camera) return obs;
   const Camera& camera = *session.camera;
+  // Said, not silently dropped: what this front end does not observe yet.
+  for (const Camera& other : session.more_cameras)
+    obs.warnings.push_back("camera " + other.name +
+                           ": not observed; only the first camera of a "
+                           "cameras: list (" +
+                           camera.name + ") is calibrated so far");
+  if (camera.depth_source == DepthSource::kStereo)
+    obs.warnings.push_back("camera " + camera.name +
+                           ": dense stereo depth (depth.source stereo) is "
+                           "not computed yet; the pair's corners and dots "
+                           "are used");
+  if (camera.right && !session.board.target.IsMarker())
+    obs.warnings.push_back("camera " + camera.name +
+                           ": the right eye is observed for the single "
+                           "marker board only; the left eye alone is "
+                           "calibrated with a " +
+                           session.board.target.type);
   MarkerDetectionOptions detection_options;
   detection_options.edge_line_refinement = options.edge_line_refinement;
 
@@ -288,7 +351,8 @@ Observations Observe(const Session& session, const ObserveOptions& options) {
       const Rigid3 T_pnp = SolveMarkerPose(
           view.corners_px, session.board.marker.size, camera.color);
       if (view_in.depth.empty()) {
-        view.warnings.push_back("no depth image");
+        if (camera.depth_source == DepthSource::kMeasured)
+          view.warnings.push_back("no depth image");
       } else {
         const cv::Mat depth = LoadDepthImage(session, i);
         view.depth_points = ExtractBoardDepthPoints(
@@ -298,6 +362,8 @@ Observations Observe(const Session& session, const ObserveOptions& options) {
       if (options.detect_dots)
         DetectViewDots(grey, session.board, camera, options, &view);
     }
+    if (camera.right && !view_in.right.empty())
+      ObserveRightEye(session, i, detection_options, options, &view);
     for (const auto& w : view.warnings)
       obs.warnings.push_back(ViewLabel(session, i) + ": " + w);
     obs.views.push_back(std::move(view));

@@ -31,9 +31,12 @@ class Fnv1a64 {
   uint64_t hash_ = 0xcbf29ce484222325ULL;
 };
 
-void AddFile(const std::filesystem::path& file, const std::string& field, Fnv1a64* h) {
+void AddFile(const std::filesystem::path& file, const std::string& field,
+             Fnv1a64* h) {
   std::ifstream in(file, std::ios::binary);
-  if (!in) throw InputError(file.string(), field, "cannot be read for the session fingerprint");
+  if (!in)
+    throw InputError(file.string(), field,
+                     "cannot be read for the session fingerprint");
   char buf[1 << 16];
   while (in) {
     in.read(buf, sizeof(buf));
@@ -46,18 +49,33 @@ void AddFile(const std::filesystem::path& file, const std::string& field, Fnv1a6
 std::string SessionFingerprint(const Session& session) {
   Session canonical = session;
   canonical.name.clear();
+  // The same session written as camera: or as a one-camera cameras: list
+  // is the same data.
+  canonical.cameras_list = false;
   Fnv1a64 h;
   h.Add(SessionToYaml(canonical));
   if (!session.dir.empty()) {
     for (size_t i = 0; i < session.views.size(); ++i) {
       const View& v = session.views[i];
       const std::string field = "views[" + std::to_string(i) + "]";
-      if (!v.color.empty()) AddFile(session.dir / v.color, field + ".color", &h);
-      if (!v.depth.empty()) AddFile(session.dir / v.depth, field + ".depth", &h);
+      if (!v.color.empty())
+        AddFile(session.dir / v.color, field + ".color", &h);
+      if (!v.depth.empty())
+        AddFile(session.dir / v.depth, field + ".depth", &h);
+      if (!v.right.empty())
+        AddFile(session.dir / v.right, field + ".right", &h);
+      for (size_t k = 0; k < v.more.size(); ++k) {
+        const std::string images =
+            field + ".images." + session.more_cameras[k].name;
+        for (const std::string* image :
+             {&v.more[k].color, &v.more[k].right, &v.more[k].depth})
+          if (!image->empty()) AddFile(session.dir / *image, images, &h);
+      }
     }
   }
   char out[32];
-  std::snprintf(out, sizeof(out), "fnv1a64:%016llx", static_cast<unsigned long long>(h.value()));
+  std::snprintf(out, sizeof(out), "fnv1a64:%016llx",
+                static_cast<unsigned long long>(h.value()));
   return out;
 }
 

@@ -9,6 +9,7 @@
 // line, and says what was expected.
 #include "touchcal/session.h"
 
+#include <Eigen/Cholesky>
 #include <algorithm>
 #include <cmath>
 #include <cstdint>
@@ -108,7 +109,7 @@ class SessionParser {
     CheckNotBothMoving(root, s.board);
     ParseArms(root, &s);
     CheckBoardMount(root, s);
-    if (Reader::Has(root, "camera")) s.camera = ParseCamera(root["camera"], s);
+    ParseCameras(root, &s);
     ParseViews(root, &s);
     return s;
   }
@@ -508,12 +509,12 @@ class SessionParser {
     AtMost(arms, "arms", limits::kMaxArms, "arms");
     // The arm that carries the camera may have no touches (hand-eye alone
     // places it); find it before checking touches.
-    std::string carrier = s->board.mount != "fixed" ? s->board.mount : "";
-    if (Reader::Has(root, "camera") && root["camera"].IsMap() &&
-        Reader::Has(root["camera"], "mount") &&
-        root["camera"]["mount"].IsScalar() &&
-        root["camera"]["mount"].Scalar() != "fixed") {
-      carrier = root["camera"]["mount"].Scalar();
+    std::set<std::string> carriers;
+    if (s->board.mount != "fixed") carriers.insert(s->board.mount);
+    for (const auto& [cam, field] : CameraNodes(root)) {
+      if (cam.IsMap() && Reader::Has(cam, "mount") && cam["mount"].IsScalar() &&
+          cam["mount"].Scalar() != "fixed")
+        carriers.insert(cam["mount"].Scalar());
     }
     std::map<std::string, size_t> names;
     for (size_t i = 0; i < arms.size(); ++i) {
@@ -544,7 +545,7 @@ class SessionParser {
             Length(a["touch_sigma"], Join(path, "touch_sigma"), 0.1,
                    "the 1-sigma per axis of one touch in metres, e.g. 1.0e-3");
       }
-      const bool carries_camera = arm.name == carrier;
+      const bool carries_camera = carriers.count(arm.name) > 0;
       const std::string tpath = Join(path, "touches");
       if (!Reader::Has(a, "touches") && !carries_camera) {
         r_.Fail(a, tpath,
@@ -580,19 +581,90 @@ class SessionParser {
     return names.empty() ? "none" : names;
   }
 
-  void CheckNotBothMoving(const YAML::Node& root, const Board& board) {
-    if (board.mount == "fixed" || !Reader::Has(root, "camera") ||
-        !root["camera"].IsMap() || !Reader::Has(root["camera"], "mount")) {
-      return;
+  // The camera blocks with their field paths: root.camera (v1) or the
+  // entries of root.cameras (checked to be a non-empty list, not both).
+  std::vector<std::pair<YAML::Node, std::string>> CameraNodes(
+      const YAML::Node& root) {
+    std::vector<std::pair<YAML::Node, std::string>> nodes;
+    const bool one = Reader::Has(root, "camera");
+    if (Reader::Has(root, "cameras")) {
+      const YAML::Node list = root["cameras"];
+      if (one)
+        r_.Fail(list, "cameras",
+                "the session has both camera and cameras; give one: camera "
+                "for a single camera, or cameras for a list of them");
+      r_.ExpectSequence(list, "cameras");
+      if (list.size() == 0)
+        r_.Fail(list, "cameras",
+                "is empty; list at least one camera, or remove cameras");
+      AtMost(list, "cameras", limits::kMaxCameras, "cameras");
+      for (size_t i = 0; i < list.size(); ++i)
+        nodes.emplace_back(list[i], Index("cameras", i));
+    } else if (one) {
+      nodes.emplace_back(root["camera"], "camera");
     }
-    const YAML::Node mount = root["camera"]["mount"];
-    const std::string name = r_.String(mount, "camera.mount");
-    if (name == "fixed") return;
-    r_.Fail(mount, "camera.mount",
-            "is '" + name + "' but the board is carried by " + board.mount +
-                "; touchcal calibrates a camera on an arm looking at a "
-                "fixed board, or a fixed camera looking at a board on an "
-                "arm, not both moving: set one mount to fixed");
+    return nodes;
+  }
+
+  void CheckNotBothMoving(const YAML::Node& root, const Board& board) {
+    if (board.mount == "fixed") return;
+    for (const auto& [cam, field] : CameraNodes(root)) {
+      if (!cam.IsMap() || !Reader::Has(cam, "mount")) continue;
+      const YAML::Node mount = cam["mount"];
+      const std::string name = r_.String(mount, Join(field, "mount"));
+      if (name == "fixed") continue;
+      r_.Fail(mount, Join(field, "mount"),
+              "is '" + name + "' but the board is carried by " + board.mount +
+                  "; touchcal calibrates a camera on an arm looking at a "
+                  "fixed board, or a fixed camera looking at a board on an "
+                  "arm, not both moving: set one mount to fixed");
+    }
+  }
+
+  void ParseCameras(const YAML::Node& root, Session* s) {
+    const auto nodes = CameraNodes(root);
+    s->cameras_list = Reader::Has(root, "cameras");
+    std::map<std::string, std::string> names;  // name -> field
+    for (const auto& [node, field] : nodes) {
+      Camera c = ParseCamera(node, *s, field, s->cameras_list);
+      if (s->cameras_list) {
+        // Camera names name frames and the views' images.
+        const YAML::Node name_node = Reader::Optional(node, "name");
+        if (!Reader::Has(node, "name"))
+          r_.Fail(node, Join(field, "name"),
+                  "missing required field; every camera of a cameras: list "
+                  "has a name (its views' images are listed under it)");
+        if (c.name.empty() || c.name == "board" || c.name == "fixed" ||
+            s->FindArm(c.name))
+          r_.Fail(name_node, Join(field, "name"),
+                  "'" + c.name +
+                      "' cannot name a camera (empty, a frame or an arm's "
+                      "name); rename the camera");
+        const auto [it, inserted] = names.emplace(c.name, field);
+        if (!inserted)
+          r_.Fail(name_node, Join(field, "name"),
+                  "camera '" + c.name + "' is also " + it->second +
+                      "; every camera needs its own name");
+        const Camera* first = s->camera ? &*s->camera : nullptr;
+        if (first && !c.IsFixed() && !first->IsFixed() &&
+            c.mount != first->mount)
+          r_.Fail(node["mount"], Join(field, "mount"),
+                  "is '" + c.mount + "' but " + first->name + " rides on " +
+                      first->mount +
+                      "; the cameras of one session ride on one arm at most "
+                      "(each view has one arm_pose)");
+        if (first && first->IsFixed() && !c.IsFixed())
+          r_.Fail(node["mount"], Join(field, "mount"),
+                  "is '" + c.mount +
+                      "' but the first camera is fixed; list the camera on "
+                      "the arm first (its views carry the arm's pose)");
+      }
+      if (!s->camera) {
+        s->camera = c;
+      } else {
+        s->more_cameras.push_back(c);
+      }
+    }
   }
 
   void CheckBoardMount(const YAML::Node& root, const Session& s) {
@@ -616,26 +688,30 @@ class SessionParser {
                     "in a separate session with board.mount: fixed");
       }
     }
-    if (!Reader::Has(root, "camera")) {
+    if (!Reader::Has(root, "camera") && !Reader::Has(root, "cameras")) {
       r_.Fail(mount, "board.mount",
               "the board is carried by an arm but the session has no "
               "camera; a moving board is calibrated through camera views");
     }
   }
 
-  Camera ParseCamera(const YAML::Node& node, const Session& s) {
-    r_.ExpectMap(node, "camera");
+  // One camera: the v1 `camera:` block (prefix "camera", list false) or an
+  // entry of the `cameras:` list (prefix "cameras[i]", list true: a right
+  // eye and depth.source are accepted).
+  Camera ParseCamera(const YAML::Node& node, const Session& s,
+                     const std::string& prefix, bool list) {
+    r_.ExpectMap(node, prefix);
     Camera c;
     if (Reader::Has(node, "name"))
-      c.name = r_.String(node["name"], "camera.name");
+      c.name = r_.String(node["name"], Join(prefix, "name"));
     if (Reader::Has(node, "mount")) {
       const YAML::Node mount = node["mount"];
-      c.mount = r_.String(mount, "camera.mount");
+      c.mount = r_.String(mount, Join(prefix, "mount"));
       if (c.mount != "fixed" && !s.FindArm(c.mount)) {
         std::string names;
         for (const Arm& a : s.arms)
           names += (names.empty() ? "" : ", ") + a.name;
-        r_.Fail(mount, "camera.mount",
+        r_.Fail(mount, Join(prefix, "mount"),
                 "'" + c.mount +
                     "' is neither 'fixed' nor the name of an arm (arms: " +
                     (names.empty() ? "none" : names) +
@@ -647,15 +723,41 @@ class SessionParser {
     // needs no intrinsics.
     if (s.board.target.IsExternal() && !Reader::Has(node, "color")) {
       c.has_color = false;
-      ParseCameraNoise(node, &c);
+      ParseCameraNoise(node, prefix, &c);
       return c;
     }
     const YAML::Node color = r_.Required(
-        node, "camera", "color",
+        node, prefix, "color",
         "the colour intrinsics {width, height, fx, fy, cx, cy, distortion}");
-    const std::string cp = "camera.color";
+    c.color = ParseIntrinsics(color, Join(prefix, "color"));
+    ParseDepth(node, prefix, list, &c);
+    if (Reader::Has(node, "corner_sigma_px")) {
+      c.corner_sigma_px =
+          Positive(node["corner_sigma_px"], Join(prefix, "corner_sigma_px"),
+                   "1-sigma of a marker corner in pixels, e.g. 0.3");
+    }
+    ParseCameraNoise(node, prefix, &c);
+    if (Reader::Has(node, "right")) {
+      if (!list)
+        r_.Fail(node["right"], Join(prefix, "right"),
+                "a stereo camera is described in the cameras: list, not in "
+                "camera: (docs/session-format.md, \"Several cameras and "
+                "stereo\"); write cameras: [{name: ..., right: {...}}]");
+      c.right = ParseRight(node["right"], Join(prefix, "right"));
+    }
+    if (c.depth_source == DepthSource::kStereo && !c.right) {
+      r_.Fail(node["depth"]["source"], Join(prefix, "depth.source"),
+              "is stereo but the camera has no right eye; add right: "
+              "{color: {...}, T_left_right: {...}} or use measured / none");
+    }
+    return c;
+  }
+
+  // Colour intrinsics {width, height, fx, fy, cx, cy, distortion} at cp.
+  ColorIntrinsics ParseIntrinsics(const YAML::Node& color,
+                                  const std::string& cp) {
     r_.ExpectMap(color, cp);
-    ColorIntrinsics& k = c.color;
+    ColorIntrinsics k;
     auto pixels = [&](const char* key) {
       const YAML::Node n =
           r_.Required(color, cp, key, "a positive integer (pixels)");
@@ -728,11 +830,50 @@ class SessionParser {
         }
       }
     }
+    return k;
+  }
+
+  // The camera's depth block: the measured-depth noise model, and in a
+  // cameras: list its source (measured, stereo or none).
+  void ParseDepth(const YAML::Node& node, const std::string& prefix, bool list,
+                  Camera* c) {
     if (Reader::Has(node, "depth")) {
       const YAML::Node depth = node["depth"];
-      const std::string dp = "camera.depth";
+      const std::string dp = Join(prefix, "depth");
       r_.ExpectMap(depth, dp);
-      DepthModel& m = c.depth;
+      if (Reader::Has(depth, "source")) {
+        const YAML::Node src = depth["source"];
+        if (!list)
+          r_.Fail(src, Join(dp, "source"),
+                  "depth sources are set in the cameras: list; the camera: "
+                  "block always has measured depth (remove source)");
+        const std::string name = r_.String(src, Join(dp, "source"));
+        if (name == "measured") {
+          c->depth_source = DepthSource::kMeasured;
+        } else if (name == "stereo") {
+          c->depth_source = DepthSource::kStereo;
+        } else if (name == "none") {
+          c->depth_source = DepthSource::kNone;
+        } else {
+          r_.Fail(src, Join(dp, "source"),
+                  "'" + name +
+                      "': expected measured (depth images, e.g. a "
+                      "RealSense), stereo (from the right eye) or none");
+        }
+        if (c->depth_source != DepthSource::kMeasured) {
+          for (const char* key : {"scale", "aligned_to_color", "baseline"}) {
+            if (Reader::Has(depth, key))
+              r_.Fail(depth[key], Join(dp, key),
+                      std::string("only measured depth has ") + key +
+                          " (the source is " + name + "); remove it");
+          }
+          if (c->depth_source == DepthSource::kNone &&
+              Reader::Has(depth, "subpixel"))
+            r_.Fail(depth["subpixel"], Join(dp, "subpixel"),
+                    "the camera has no depth (source none); remove subpixel");
+        }
+      }
+      DepthModel& m = c->depth;
       if (Reader::Has(depth, "scale")) {
         m.scale = Length(depth["scale"], Join(dp, "scale"), 0.1,
                          "metres per depth unit, e.g. 0.001");
@@ -757,19 +898,53 @@ class SessionParser {
                             "stereo baseline in metres, e.g. 0.050");
       }
     }
-    if (Reader::Has(node, "corner_sigma_px")) {
-      c.corner_sigma_px =
-          Positive(node["corner_sigma_px"], "camera.corner_sigma_px",
-                   "1-sigma of a marker corner in pixels, e.g. 0.3");
-    }
-    ParseCameraNoise(node, &c);
-    return c;
   }
 
-  // camera.target_pose_sigma: {translation: m, rotation: rad}.
-  void ParseCameraNoise(const YAML::Node& node, Camera* c) {
+  // right: {color: {intrinsics}, T_left_right: {xyz, quat_xyzw,
+  // covariance: [36]}} of a stereo camera.
+  StereoPartner ParseRight(const YAML::Node& node, const std::string& path) {
+    r_.ExpectMap(node, path);
+    StereoPartner right;
+    right.color = ParseIntrinsics(
+        r_.Required(node, path, "color",
+                    "the right eye's intrinsics {width, height, fx, fy, cx, "
+                    "cy, distortion}"),
+        Join(path, "color"));
+    const std::string tp = Join(path, "T_left_right");
+    const YAML::Node t = r_.Required(
+        node, path, "T_left_right",
+        "the right eye in the left eye's frame {xyz, quat_xyzw, optional "
+        "covariance}");
+    r_.ExpectMap(t, tp);
+    right.T_left_right = r_.Pose(t, tp);
+    const double baseline = right.Baseline();
+    if (!(baseline > 1e-4) || baseline > 1.0) {
+      r_.Fail(t["xyz"], Join(tp, "xyz"),
+              "gives a baseline of " + Num(baseline) +
+                  " m; a stereo pair's baseline is 0.1 mm to 1 m (the format "
+                  "uses metres)");
+    }
+    if (Reader::Has(t, "covariance")) {
+      const std::string cp = Join(tp, "covariance");
+      const std::vector<double> v = r_.Doubles(t["covariance"], cp, 36);
+      Matrix6d cov;
+      for (int i = 0; i < 36; ++i) cov(i / 6, i % 6) = v[i];
+      if (!cov.isApprox(cov.transpose(), 1e-9) ||
+          cov.llt().info() != Eigen::Success) {
+        r_.Fail(t["covariance"], cp,
+                "is not a symmetric positive definite 6x6 matrix (36 "
+                "numbers, row-major, order [tx, ty, tz, rx, ry, rz])");
+      }
+      right.covariance = cov;
+    }
+    return right;
+  }
+
+  // <prefix>.target_pose_sigma: {translation: m, rotation: rad}.
+  void ParseCameraNoise(const YAML::Node& node, const std::string& prefix,
+                        Camera* c) {
     if (!Reader::Has(node, "target_pose_sigma")) return;
-    const std::string p = "camera.target_pose_sigma";
+    const std::string p = Join(prefix, "target_pose_sigma");
     const YAML::Node n = node["target_pose_sigma"];
     r_.ExpectMap(n, p);
     PoseSigma sigma;
@@ -810,6 +985,80 @@ class SessionParser {
     return rel;
   }
 
+  // The images of a view of a cameras: session: images: {<camera>: {color,
+  // right, depth}}. The first camera's colour image is in every view; the
+  // other cameras' images are optional; right needs a stereo camera, depth
+  // a camera with measured depth.
+  void ParseViewImages(const YAML::Node& v, const std::string& path,
+                       const Session& s, View* view) {
+    for (const char* key : {"color", "depth", "right"}) {
+      if (Reader::Has(v, key))
+        r_.Fail(v[key], Join(path, key),
+                "a view of a cameras: session lists its images per camera: "
+                "images: {<camera name>: {color: ..., right: ..., depth: "
+                "...}}");
+    }
+    const std::string ip = Join(path, "images");
+    const YAML::Node images =
+        r_.Required(v, path, "images",
+                    "the view's images per camera, e.g. images: {" +
+                        s.camera->name + ": {color: color/000.png}}");
+    r_.ExpectMap(images, ip);
+    const std::vector<const Camera*> cameras = s.Cameras();
+    view->more.assign(s.more_cameras.size(), ViewImages());
+    for (const auto& entry : images) {
+      const std::string name = entry.first.Scalar();
+      const std::string cp = Join(ip, name);
+      size_t k = 0;
+      while (k < cameras.size() && cameras[k]->name != name) ++k;
+      if (k == cameras.size()) {
+        std::string names;
+        for (const Camera* c : cameras)
+          names += (names.empty() ? "" : ", ") + c->name;
+        r_.Fail(entry.first, cp,
+                "'" + name + "' is not a camera of this session (cameras: " +
+                    names + ")");
+      }
+      const Camera& cam = *cameras[k];
+      const YAML::Node m = entry.second;
+      r_.ExpectMap(m, cp);
+      ViewImages out;
+      out.color =
+          ImagePath(r_.Required(m, cp, "color",
+                                "the camera's (left) colour image path, e.g. "
+                                "color/000.png"),
+                    Join(cp, "color"));
+      if (Reader::Has(m, "right")) {
+        if (!cam.IsStereo())
+          r_.Fail(m["right"], Join(cp, "right"),
+                  "camera " + name +
+                      " has no right eye; describe it (right: {color, "
+                      "T_left_right}) or remove the right image");
+        out.right = ImagePath(m["right"], Join(cp, "right"));
+      }
+      if (Reader::Has(m, "depth")) {
+        if (cam.depth_source != DepthSource::kMeasured)
+          r_.Fail(m["depth"], Join(cp, "depth"),
+                  "camera " + name + " has depth source " +
+                      DepthSourceName(cam.depth_source) +
+                      ", not measured; depth images need depth: {source: "
+                      "measured}");
+        out.depth = ImagePath(m["depth"], Join(cp, "depth"));
+      }
+      if (k == 0) {
+        view->color = out.color;
+        view->right = out.right;
+        view->depth = out.depth;
+      } else {
+        view->more[k - 1] = out;
+      }
+    }
+    if (view->color.empty())
+      r_.Fail(images, Join(ip, s.camera->name),
+              "missing; every view holds the first camera's (" +
+                  s.camera->name + ") colour image");
+  }
+
   void ParseViews(const YAML::Node& root, Session* s) {
     const bool has_views = Reader::Has(root, "views");
     const YAML::Node views = Reader::Optional(root, "views");
@@ -842,6 +1091,11 @@ class SessionParser {
       r_.ExpectMap(v, path);
       View view;
       const bool external = s->board.target.IsExternal();
+      if (external && !s->more_cameras.empty())
+        r_.Fail(root["cameras"], "cameras",
+                "a pose-pair session (board.target external) has one "
+                "camera; list only the camera whose target poses the views "
+                "hold");
       if (external) {
         if (Reader::Has(v, "color") || Reader::Has(v, "depth"))
           r_.Fail(v, path,
@@ -852,6 +1106,11 @@ class SessionParser {
             r_.Required(v, path, "target_pose",
                         "the measured T_camera_target {xyz, quat_xyzw}"),
             Join(path, "target_pose"));
+      } else if (s->cameras_list) {
+        ParseViewImages(v, path, *s, &view);
+        if (Reader::Has(v, "target_pose"))
+          view.target_pose =
+              r_.Pose(v["target_pose"], Join(path, "target_pose"));
       } else {
         view.color =
             ImagePath(r_.Required(v, path, "color",
@@ -947,6 +1206,31 @@ bool ColorIntrinsics::HasDistortion() const {
     if (d != 0.0) return true;
   }
   return false;
+}
+
+const char* DepthSourceName(DepthSource source) {
+  switch (source) {
+    case DepthSource::kMeasured:
+      return "measured";
+    case DepthSource::kStereo:
+      return "stereo";
+    case DepthSource::kNone:
+      return "none";
+  }
+  return "measured";
+}
+
+std::vector<const Camera*> Session::Cameras() const {
+  std::vector<const Camera*> all;
+  if (camera) all.push_back(&*camera);
+  for (const Camera& c : more_cameras) all.push_back(&c);
+  return all;
+}
+
+bool Session::NeedsCamerasList() const {
+  if (!more_cameras.empty()) return true;
+  return camera &&
+         (camera->right || camera->depth_source != DepthSource::kMeasured);
 }
 
 std::string Session::CarrierArm() const {

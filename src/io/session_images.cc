@@ -108,8 +108,11 @@ void CheckHeaderKind(const Session& session, const std::string& rel,
   }
 }
 
+// k: the intrinsics whose size the image must have (the first camera's
+// colour, or its right eye's).
 cv::Mat ReadImage(const Session& session, const std::string& rel,
-                  const std::string& field, ImageKind kind) {
+                  const std::string& field, ImageKind kind,
+                  const ColorIntrinsics& k) {
   const std::string file = SessionFile(session);
   const fs::path full = ResolveInsideSession(session.dir, rel, file, field);
   std::error_code ec;
@@ -127,7 +130,6 @@ cv::Mat ReadImage(const Session& session, const std::string& rel,
             "; an image must be a regular PNG file (fix the path, relative to "
             "session.yaml)");
   }
-  const ColorIntrinsics& k = session.camera->color;
   // A PNG is at most a few bytes per pixel plus headers; far larger files
   // are not images of this camera.
   const uintmax_t size = fs::file_size(full, ec);
@@ -220,17 +222,17 @@ void ValidateSessionImages(const Session& session) {
   for (size_t i = 0; i < session.views.size(); ++i) {
     if (!session.views[i].color.empty()) LoadColorImage(session, i);
     if (!session.views[i].depth.empty()) LoadDepthImage(session, i);
+    if (!session.views[i].right.empty()) LoadRightImage(session, i);
   }
 }
 
-cv::Mat LoadColorImage(const Session& session, size_t view_index) {
-  const View& view = CheckedView(session, view_index);
-  const std::string field = Index("views", view_index) + ".color";
-  const cv::Mat image =
-      ReadImage(session, view.color, field, ImageKind::kColour);
+// A colour image at rel of the size of k, as 8-bit grey.
+static cv::Mat GreyImage(const Session& session, const std::string& rel,
+                         const std::string& field, const ColorIntrinsics& k) {
+  const cv::Mat image = ReadImage(session, rel, field, ImageKind::kColour, k);
   if (image.depth() != CV_8U) {
     throw InputError(SessionFile(session), field,
-                     "image '" + view.color + "' is " + BitDepth(image) +
+                     "image '" + rel + "' is " + BitDepth(image) +
                          "; colour images must be 8-bit grey or BGR PNGs");
   }
   if (image.channels() == 1) return image;
@@ -240,10 +242,26 @@ cv::Mat LoadColorImage(const Session& session, size_t view_index) {
     return grey;
   }
   throw InputError(SessionFile(session), field,
-                   "image '" + view.color + "' has " +
+                   "image '" + rel + "' has " +
                        std::to_string(image.channels()) +
                        " channels; colour images must be 8-bit grey (1 "
                        "channel) or BGR (3 channels), without alpha");
+}
+
+cv::Mat LoadColorImage(const Session& session, size_t view_index) {
+  const View& view = CheckedView(session, view_index);
+  return GreyImage(session, view.color, Index("views", view_index) + ".color",
+                   session.camera->color);
+}
+
+cv::Mat LoadRightImage(const Session& session, size_t view_index) {
+  const View& view = CheckedView(session, view_index);
+  const std::string field =
+      Index("views", view_index) + ".images." + session.camera->name + ".right";
+  if (!session.camera->right || view.right.empty())
+    throw InputError(SessionFile(session), field,
+                     "the view has no right-eye image");
+  return GreyImage(session, view.right, field, session.camera->right->color);
 }
 
 cv::Mat LoadDepthImage(const Session& session, size_t view_index) {
@@ -261,8 +279,8 @@ cv::Mat LoadDepthImage(const Session& session, size_t view_index) {
                      "colour image; record with alignment on and set "
                      "aligned_to_color: true");
   }
-  const cv::Mat image =
-      ReadImage(session, view.depth, field, ImageKind::kDepth);
+  const cv::Mat image = ReadImage(session, view.depth, field, ImageKind::kDepth,
+                                  session.camera->color);
   if (image.type() != CV_16UC1) {
     throw InputError(
         file, field,

@@ -10,6 +10,123 @@ namespace touchcal {
 
 namespace fs = std::filesystem;
 
+namespace {
+
+using yaml_io::FormatDouble;
+using yaml_io::FormatQuaternion;
+using yaml_io::FormatString;
+using yaml_io::FormatVector3;
+
+std::string PoseYaml(const Rigid3& T) {
+  return "{xyz: " + FormatVector3(T.t) +
+         ", quat_xyzw: " + FormatQuaternion(T.q) + "}";
+}
+
+// {width, ..., distortion}; continuation lines indented by cont spaces.
+std::string IntrinsicsYaml(const ColorIntrinsics& k, size_t cont) {
+  std::ostringstream out;
+  out << "{width: " << k.width << ", height: " << k.height
+      << ", fx: " << FormatDouble(k.fx) << ", fy: " << FormatDouble(k.fy)
+      << ", cx: " << FormatDouble(k.cx) << ", cy: " << FormatDouble(k.cy)
+      << ",\n"
+      << std::string(cont, ' ') << "distortion: [";
+  for (size_t i = 0; i < 5; ++i) {
+    out << (i ? ", " : "") << FormatDouble(k.distortion[i]);
+  }
+  out << "]}";
+  return out.str();
+}
+
+// One camera's keys: the first line after first ("  " in camera:, "  - "
+// in cameras:), the others after ind.
+void WriteCamera(const Camera& c, const std::string& first,
+                 const std::string& ind, std::ostringstream* o) {
+  std::ostringstream& out = *o;
+  out << first << "name: " << FormatString(c.name) << "\n";
+  out << ind << "mount: " << FormatString(c.mount) << "\n";
+  if (c.target_pose_sigma)
+    out << ind << "target_pose_sigma: {translation: "
+        << FormatDouble(c.target_pose_sigma->translation)
+        << ", rotation: " << FormatDouble(c.target_pose_sigma->rotation)
+        << "}\n";
+  if (!c.has_color) return;
+  const size_t cont = ind.size() + 8;  // under the first key of "color: {"
+  out << ind << "color: " << IntrinsicsYaml(c.color, cont) << "\n";
+  const DepthModel& d = c.depth;
+  switch (c.depth_source) {
+    case DepthSource::kMeasured:
+      out << ind << "depth: {scale: " << FormatDouble(d.scale)
+          << ", aligned_to_color: " << (d.aligned_to_color ? "true" : "false")
+          << ",\n"
+          << std::string(cont, ' ') << "subpixel: " << FormatDouble(d.subpixel)
+          << ", baseline: " << FormatDouble(d.baseline) << "}\n";
+      break;
+    case DepthSource::kStereo:
+      out << ind
+          << "depth: {source: stereo, subpixel: " << FormatDouble(d.subpixel)
+          << "}\n";
+      break;
+    case DepthSource::kNone:
+      out << ind << "depth: {source: none}\n";
+      break;
+  }
+  out << ind << "corner_sigma_px: " << FormatDouble(c.corner_sigma_px) << "\n";
+  if (c.right) {
+    const StereoPartner& r = *c.right;
+    out << ind << "right:\n";
+    out << ind << "  color: " << IntrinsicsYaml(r.color, cont + 2) << "\n";
+    out << ind << "  T_left_right: {xyz: " << FormatVector3(r.T_left_right.t)
+        << ", quat_xyzw: " << FormatQuaternion(r.T_left_right.q);
+    if (r.covariance) {
+      out << ",\n" << std::string(cont + 2, ' ') << "covariance: [";
+      for (int i = 0; i < 36; ++i) {
+        if (i && i % 6 == 0)
+          out << ",\n" << std::string(cont + 15, ' ');
+        else if (i)
+          out << ", ";
+        out << FormatDouble((*r.covariance)(i / 6, i % 6));
+      }
+      out << "]";
+    }
+    out << "}\n";
+  }
+}
+
+std::string ImagesYaml(const ViewImages& im) {
+  std::string out = "{color: " + FormatString(im.color);
+  if (!im.right.empty()) out += ", right: " + FormatString(im.right);
+  if (!im.depth.empty()) out += ", depth: " + FormatString(im.depth);
+  return out + "}";
+}
+
+// A view of a cameras: session: its images per camera, then its poses.
+void WriteListView(const Session& s, const View& v, std::ostringstream* o) {
+  std::ostringstream& out = *o;
+  const char* first = "  - ";
+  if (!v.color.empty()) {
+    out << first << "images:\n";
+    first = "    ";
+    out << "      " << FormatString(s.camera->name) << ": "
+        << ImagesYaml({v.color, v.right, v.depth}) << "\n";
+    for (size_t k = 0; k < s.more_cameras.size() && k < v.more.size(); ++k) {
+      if (v.more[k].Empty()) continue;
+      out << "      " << FormatString(s.more_cameras[k].name) << ": "
+          << ImagesYaml(v.more[k]) << "\n";
+    }
+  }
+  if (v.target_pose) {
+    out << first << "target_pose: " << PoseYaml(*v.target_pose) << "\n";
+    first = "    ";
+  }
+  if (v.arm_pose) {
+    out << first << "arm_pose: " << PoseYaml(*v.arm_pose) << "\n";
+    first = "    ";
+  }
+  if (std::string(first) == "  - ") out << "  - {}\n";
+}
+
+}  // namespace
+
 std::string BoardToYaml(const Board& b) {
   using yaml_io::FormatDouble;
   using yaml_io::FormatString;
@@ -61,10 +178,6 @@ std::string BoardToYaml(const Board& b) {
 }
 
 std::string SessionToYaml(const Session& s) {
-  using yaml_io::FormatDouble;
-  using yaml_io::FormatQuaternion;
-  using yaml_io::FormatString;
-  using yaml_io::FormatVector3;
   std::ostringstream out;
   out << "format: " << FormatString(s.format) << "\n";
   out << "name: " << FormatString(s.name) << "\n";
@@ -89,38 +202,21 @@ std::string SessionToYaml(const Session& s) {
       out << "}\n";
     }
   }
-  if (s.camera) {
-    const Camera& c = *s.camera;
+  const bool list = s.cameras_list || s.NeedsCamerasList();
+  if (s.camera && !list) {
     out << "camera:\n";
-    out << "  name: " << FormatString(c.name) << "\n";
-    out << "  mount: " << FormatString(c.mount) << "\n";
-    if (c.target_pose_sigma)
-      out << "  target_pose_sigma: {translation: "
-          << FormatDouble(c.target_pose_sigma->translation)
-          << ", rotation: " << FormatDouble(c.target_pose_sigma->rotation)
-          << "}\n";
-  }
-  if (s.camera && s.camera->has_color) {
-    const Camera& c = *s.camera;
-    const ColorIntrinsics& k = c.color;
-    out << "  color: {width: " << k.width << ", height: " << k.height
-        << ", fx: " << FormatDouble(k.fx) << ", fy: " << FormatDouble(k.fy)
-        << ", cx: " << FormatDouble(k.cx) << ", cy: " << FormatDouble(k.cy)
-        << ",\n          distortion: [";
-    for (size_t i = 0; i < 5; ++i) {
-      out << (i ? ", " : "") << FormatDouble(k.distortion[i]);
-    }
-    out << "]}\n";
-    const DepthModel& d = c.depth;
-    out << "  depth: {scale: " << FormatDouble(d.scale)
-        << ", aligned_to_color: " << (d.aligned_to_color ? "true" : "false")
-        << ",\n          subpixel: " << FormatDouble(d.subpixel)
-        << ", baseline: " << FormatDouble(d.baseline) << "}\n";
-    out << "  corner_sigma_px: " << FormatDouble(c.corner_sigma_px) << "\n";
+    WriteCamera(*s.camera, "  ", "  ", &out);
+  } else if (s.camera) {
+    out << "cameras:\n";
+    for (const Camera* c : s.Cameras()) WriteCamera(*c, "  - ", "    ", &out);
   }
   if (s.camera || !s.views.empty()) {
     out << "views:" << (s.views.empty() ? " []" : "") << "\n";
     for (const View& v : s.views) {
+      if (list) {
+        WriteListView(s, v, &out);
+        continue;
+      }
       const char* sep = "";
       out << "  - {";
       if (!v.color.empty()) {
@@ -129,14 +225,10 @@ std::string SessionToYaml(const Session& s) {
       }
       if (!v.depth.empty()) out << ", depth: " << FormatString(v.depth);
       if (v.target_pose) {
-        out << sep << "target_pose: {xyz: " << FormatVector3(v.target_pose->t)
-            << ", quat_xyzw: " << FormatQuaternion(v.target_pose->q) << "}";
+        out << sep << "target_pose: " << PoseYaml(*v.target_pose);
         sep = ",\n     ";
       }
-      if (v.arm_pose) {
-        out << sep << "arm_pose: {xyz: " << FormatVector3(v.arm_pose->t)
-            << ", quat_xyzw: " << FormatQuaternion(v.arm_pose->q) << "}";
-      }
+      if (v.arm_pose) out << sep << "arm_pose: " << PoseYaml(*v.arm_pose);
       out << "}\n";
     }
   }

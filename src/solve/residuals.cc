@@ -26,6 +26,8 @@ const char* ResidualKindName(ResidualKind kind) {
       return "depth-scale";
     case ResidualKind::kTargetPose:
       return "target-pose";
+    case ResidualKind::kStereoPrior:
+      return "stereo-prior";
   }
   return "?";
 }
@@ -36,12 +38,14 @@ const ResidualGroup* ResidualSet::Group(const std::string& name) const {
   return nullptr;
 }
 
-RefineOptions ResidualModel(const Observations& obs, const Calibration& calibration,
+RefineOptions ResidualModel(const Observations& obs,
+                            const Calibration& calibration,
                             const RefineOptions& base) {
   RefineOptions o = base;
   if (!calibration.noise) return o;
   const NoiseModel& m = *calibration.noise;
-  if (obs.camera && obs.camera->corner_sigma_px > 0 && m.model_corner_sigma_px > 0)
+  if (obs.camera && obs.camera->corner_sigma_px > 0 &&
+      m.model_corner_sigma_px > 0)
     o.pixel_sigma_scale = m.model_corner_sigma_px / obs.camera->corner_sigma_px;
   if (m.model_arm_pose_sigma_t > 0 && m.model_arm_pose_sigma_r > 0) {
     o.arm_pose_sigma_t = m.model_arm_pose_sigma_t;
@@ -54,7 +58,8 @@ RefineOptions ResidualModel(const Observations& obs, const Calibration& calibrat
   return o;
 }
 
-ResidualSet EvaluateResiduals(const Observations& obs, const Calibration& calibration,
+ResidualSet EvaluateResiduals(const Observations& obs,
+                              const Calibration& calibration,
                               const RefineOptions& options) {
   RefineOptions o = options;
   if (o.max_iterations <= 0) o.max_iterations = 100;
@@ -68,7 +73,8 @@ ResidualSet EvaluateResiduals(const Observations& obs, const Calibration& calibr
   return problem.Residuals();
 }
 
-ResidualSet EvaluateResiduals(const Observations& obs, const Calibration& calibration) {
+ResidualSet EvaluateResiduals(const Observations& obs,
+                              const Calibration& calibration) {
   return EvaluateResiduals(obs, calibration, ResidualModel(obs, calibration));
 }
 
