@@ -152,7 +152,8 @@ std::vector<std::string> ScenarioWarnings(const Scenario& scenario,
                                           const std::string& source);
 
 // Named scenarios: "paper-fixed-camera", "ecm-mounted", "hard",
-// "noise-free-fixed", "noise-free-ecm".
+// "noise-free-fixed", "noise-free-ecm", "endoscope-ecm" (a stereo endoscope
+// on the ECM, no depth).
 std::vector<std::string> BuiltinScenarioNames();
 Scenario BuiltinScenario(const std::string& name);
 // A scenario YAML: "base: <builtin>" plus overrides (docs/simulator.md).
@@ -190,7 +191,8 @@ struct SimulatedSession {
   Session session;  // session.dir empty until written
   SimTruth truth;
   std::vector<cv::Mat> color;  // CV_8UC3 per view
-  std::vector<cv::Mat> depth;  // CV_16U per view
+  std::vector<cv::Mat> depth;  // CV_16U per view (none: depth source none)
+  std::vector<cv::Mat> right;  // CV_8UC3 per view of a stereo camera
 };
 
 // Full rendering mode.
@@ -237,9 +239,9 @@ struct PosePairScenario {
   double translation_spread = 0.10;  // tip positions: +- this per axis, m
   // Rotations about one axis only (a degenerate set, OpenCV #24871).
   bool single_axis = false;
-  double target_sigma_t = 1.0e-3;    // detector, camera frame, m per axis
-  double target_sigma_r = 5.0e-3;    // rad per axis
-  double robot_sigma_t = 0.3e-3;     // recorded tip pose, base frame
+  double target_sigma_t = 1.0e-3;  // detector, camera frame, m per axis
+  double target_sigma_r = 5.0e-3;  // rad per axis
+  double robot_sigma_t = 0.3e-3;   // recorded tip pose, base frame
   double robot_sigma_r = 1.0e-3;
   // Write camera.target_pose_sigma (the true detector noise); else the
   // refinement estimates it.

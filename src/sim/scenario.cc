@@ -7,8 +7,8 @@
 #include <sstream>
 
 #include "src/core/text_util.h"
-#include "src/sim/sim_internal.h"
 #include "src/io/yaml_io.h"
+#include "src/sim/sim_internal.h"
 #include "touchcal/errors.h"
 #include "touchcal/simulator.h"
 
@@ -80,6 +80,64 @@ Scenario EcmMounted() {
   return s;
 }
 
+// The dVRK's stereo endoscope on the ECM (issue 14): two HD eyes 5 mm
+// apart with the focal length and barrel distortion of a 0-degree scope,
+// 60-120 mm from a small board (10 mm marker, 8 dots on a 15 mm radius),
+// no depth images; the ECM moves between views and records its tip pose
+// with kinematic noise. The session declares the pair's stereo calibration
+// with its covariance; its T_left_right is drawn from that covariance
+// around the truth.
+Scenario EndoscopeEcm() {
+  Scenario s = PaperFixedCamera();
+  s.name = "endoscope-ecm";
+  s.board = sim::CircleBoard(8, 0.015, 0.010);
+  s.board.tolerance.in_plane = 5.0e-5;
+  s.board.tolerance.flatness = 2.5e-5;
+  s.board_in_plane_error = 5.0e-5;
+  s.board_flatness_error = 2.5e-5;
+  s.board_half_size = 0.025;
+  s.dot_diameter = 0.0015;
+  s.printed_circle_radius = 0.015;
+  s.printed_line_width = 2.0e-4;
+  s.table_offset = 0.01;
+  s.camera.name = "endoscope";
+  s.camera.mount = "ECM";
+  ColorIntrinsics eye;
+  eye.width = 1280;
+  eye.height = 1024;
+  eye.fx = eye.fy = 1150.0;  // about 58 degrees horizontal field of view
+  eye.cx = 641.5;
+  eye.cy = 509.0;
+  eye.distortion = {-0.32, 0.14, 2.0e-4, -1.0e-4, -0.03};
+  s.camera.color = eye;
+  s.camera.depth_source = DepthSource::kNone;
+  s.camera.corner_sigma_px = 0.3;
+  StereoPartner right;
+  right.color = eye;
+  right.color.fx = right.color.fy = 1148.0;
+  right.color.cx = 636.0;
+  right.color.cy = 512.5;
+  right.color.distortion = {-0.31, 0.13, -1.0e-4, 2.0e-4, -0.03};
+  right.T_left_right = Pose(0.0050, 1.0e-4, -5.0e-5, 2.0e-3, -3.0e-3, 1.0e-3);
+  Matrix6d cov = Matrix6d::Zero();
+  // A stereo calibration's 1-sigma: 0.02 mm per axis, 0.3 mrad per axis.
+  cov.diagonal() << 4e-10, 4e-10, 4e-10, 9e-8, 9e-8, 9e-8;
+  right.covariance = cov;
+  s.camera.right = right;
+  // Hand-eye: the optical centre of the left eye 3 mm off the ECM tip
+  // axis, 8 mm behind the tip, rolled about the shaft.
+  s.T_tip_camera = Pose(-0.0025, 0.0008, 0.008, 0.01, -0.02, 0.6);
+  s.num_views = 10;
+  s.camera_distance = 0.085;
+  s.view_spread_deg = 25.0;
+  s.arm_pose_noise_t = 1.0e-4;
+  s.arm_pose_noise_r = 5.0e-4;
+  s.blur_sigma_px = 1.2;  // focus blur
+  s.image_noise = 2.0;
+  s.supersample = 2;
+  return s;
+}
+
 Scenario Hard() {
   Scenario s = PaperFixedCamera();
   s.name = "hard";
@@ -121,8 +179,8 @@ void MakeNoiseFree(Scenario* s) {
 }  // namespace
 
 std::vector<std::string> BuiltinScenarioNames() {
-  return {"paper-fixed-camera", "ecm-mounted", "hard", "noise-free-fixed",
-          "noise-free-ecm"};
+  return {"paper-fixed-camera", "ecm-mounted",    "hard",
+          "noise-free-fixed",   "noise-free-ecm", "endoscope-ecm"};
 }
 
 namespace {
@@ -138,6 +196,7 @@ Scenario BuiltinScenario(const std::string& name) {
   if (name == "paper-fixed-camera") return PaperFixedCamera();
   if (name == "ecm-mounted") return EcmMounted();
   if (name == "hard") return Hard();
+  if (name == "endoscope-ecm") return EndoscopeEcm();
   if (name == "noise-free-fixed") {
     Scenario s = PaperFixedCamera();
     s.name = name;

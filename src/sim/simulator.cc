@@ -12,23 +12,23 @@
 // noise), view by view.
 #include "touchcal/simulator.h"
 
-#include "src/core/text_util.h"
-#include "touchcal/rig.h"
-
+#include <Eigen/Cholesky>
 #include <algorithm>
 #include <cmath>
 #include <cstdio>
 #include <opencv2/calib3d.hpp>
 #include <sstream>
 
-#include "src/sim/sim_internal.h"
+#include "src/core/text_util.h"
 #include "src/io/yaml_io.h"
+#include "src/sim/sim_internal.h"
 #include "touchcal/board_alignment.h"
 #include "touchcal/errors.h"
 #include "touchcal/file_util.h"
 #include "touchcal/output_folder.h"
 #include "touchcal/plane_fit.h"
 #include "touchcal/png_io.h"
+#include "touchcal/rig.h"
 
 namespace touchcal {
 namespace {
@@ -56,9 +56,9 @@ std::array<Eigen::Vector3d, 4> MarkerCorners(double s) {
 
 // True when every marker corner and dot projects inside the image with a
 // margin (the view is usable).
-bool BoardVisible(const Scenario& sc, const Rigid3& T_camera_board,
-                  const std::vector<Eigen::Vector3d>& dots) {
-  const ColorIntrinsics& K = sc.camera.color;
+bool BoardVisibleIn(const Scenario& sc, const ColorIntrinsics& K,
+                    const Rigid3& T_camera_board,
+                    const std::vector<Eigen::Vector3d>& dots) {
   std::vector<Eigen::Vector3d> pts(dots.begin(), dots.end());
   for (const Eigen::Vector3d& c : MarkerCorners(sc.board.marker.size))
     pts.push_back(c);
@@ -73,6 +73,16 @@ bool BoardVisible(const Scenario& sc, const Rigid3& T_camera_board,
       return false;
   }
   return true;
+}
+
+// ... in the colour image, and in the right eye's of a stereo camera.
+bool BoardVisible(const Scenario& sc, const Rigid3& T_camera_board,
+                  const std::vector<Eigen::Vector3d>& dots) {
+  if (!BoardVisibleIn(sc, sc.camera.color, T_camera_board, dots)) return false;
+  if (!sc.camera.right) return true;
+  return BoardVisibleIn(
+      sc, sc.camera.right->color,
+      sc.camera.right->T_left_right.inverse() * T_camera_board, dots);
 }
 
 // Camera poses T_board_camera of an arm-mounted camera: views spread in
@@ -233,7 +243,9 @@ Drawn DrawTruth(const Scenario& sc, std::mt19937& rng) {
       truth.T_camera_board.push_back(T_board_cameras[i].inverse());
       View v;
       v.color = ViewFile("color", i);
-      v.depth = ViewFile("depth", i);
+      if (sc.camera.depth_source == DepthSource::kMeasured)
+        v.depth = ViewFile("depth", i);
+      if (sc.camera.right) v.right = ViewFile("right", i);
       if (mount_arm) {
         // T_arm_tip = T_board_arm^-1 T_board_camera T_tip_camera^-1.
         const Rigid3 T_arm_tip = mount_arm->T_board_arm.inverse() *
@@ -248,6 +260,16 @@ Drawn DrawTruth(const Scenario& sc, std::mt19937& rng) {
       }
       session.views.push_back(v);
     }
+  }
+
+  // 2b. A stereo camera's declared calibration: T_left_right drawn from its
+  // declared covariance around the truth (the scenario's).
+  if (sc.has_camera && sc.camera.right && sc.camera.right->covariance) {
+    const Eigen::LLT<Matrix6d> llt(*sc.camera.right->covariance);
+    Vector6d z;
+    for (int k = 0; k < 6; ++k) z[k] = n01(rng);
+    session.camera->right->T_left_right =
+        Perturb(sc.camera.right->T_left_right, llt.matrixL() * z);
   }
 
   // 3. Touches.
@@ -292,6 +314,11 @@ Drawn DrawTruth(const Scenario& sc, std::mt19937& rng) {
     e.child = frames.child;
     e.T_parent_child = mount_arm ? sc.T_tip_camera : sc.T_board_camera;
     cal.Set(e);
+    if (sc.camera.right) {
+      const FramePair right = Rig::Of(session).RightEyeFrames();
+      cal.Set({right.parent, right.child, sc.camera.right->T_left_right,
+               std::nullopt});
+    }
   }
   for (size_t i = 0; i < sc.board.dots.size(); ++i)
     cal.dot_corrections[sc.board.dots[i].id] =
@@ -326,13 +353,30 @@ SimulatedSession SimulateSession(const Scenario& scenario, std::mt19937& rng) {
   // The depth pixel (u, v) looks along colour pixel (u + du, v + dv).
   const cv::Mat pixel_grid = sim::NormalizedSampleGrid(
       scenario.camera.color, 1, scenario.depth_misregistration_px);
+  // The right eye: the same board and truth through T_left_right, with the
+  // right eye's intrinsics.
+  Scenario right_eye = scenario;
+  cv::Mat right_grid;
+  if (scenario.camera.right) {
+    right_eye.camera.color = scenario.camera.right->color;
+    right_grid =
+        sim::NormalizedSampleGrid(right_eye.camera.color, scenario.supersample);
+  }
+  const bool depth = scenario.camera.depth_source == DepthSource::kMeasured;
   for (size_t i = 0; i < sim.session.views.size(); ++i) {
     sim.color.push_back(sim::RenderColor(scenario, cells, sim.truth.true_dots,
                                          sim.truth.T_camera_board[i],
                                          sample_grid, rng));
-    sim.depth.push_back(sim::RenderDepth(scenario, sim.truth.T_camera_board[i],
-                                         sim.truth.depth_fields[i], pixel_grid,
-                                         rng));
+    if (depth)
+      sim.depth.push_back(
+          sim::RenderDepth(scenario, sim.truth.T_camera_board[i],
+                           sim.truth.depth_fields[i], pixel_grid, rng));
+    if (scenario.camera.right)
+      sim.right.push_back(
+          sim::RenderColor(right_eye, cells, sim.truth.true_dots,
+                           scenario.camera.right->T_left_right.inverse() *
+                               sim.truth.T_camera_board[i],
+                           right_grid, rng));
   }
   return sim;
 }
@@ -357,8 +401,7 @@ void WriteSimulatedSession(const SimulatedSession& sim, const fs::path& dir,
   if (fs::exists(fs::symlink_status(out, ec)) &&
       (fs::is_symlink(fs::symlink_status(out, ec)) ||
        !fs::is_directory(out, ec)))
-    throw OutputError("output " + out.string() +
-                      " exists and is not a folder");
+    throw OutputError("output " + out.string() + " exists and is not a folder");
   // The session folder is created, its parent is not.
   CheckOutputFolderExists(out);
   const bool existed = fs::exists(out, ec);
@@ -388,7 +431,8 @@ static void WriteSimulatedSessionFiles(const SimulatedSession& sim,
                                        const fs::path& dir) {
   std::error_code ec;
   fs::create_directories(dir / "color", ec);
-  if (!ec) fs::create_directories(dir / "depth", ec);
+  if (!ec && !sim.depth.empty()) fs::create_directories(dir / "depth", ec);
+  if (!ec && !sim.right.empty()) fs::create_directories(dir / "right", ec);
   if (ec) {
     throw OutputError("cannot create " + dir.string() + ": " + ec.message());
   }
@@ -397,7 +441,10 @@ static void WriteSimulatedSessionFiles(const SimulatedSession& sim,
   for (size_t i = 0; i < sim.color.size(); ++i) {
     const View& v = sim.session.views[i];
     WritePngFile(dir / v.color, sim.color[i], false, kPngLevel);
-    WritePngFile(dir / v.depth, sim.depth[i], false, kPngLevel);
+    if (i < sim.depth.size())
+      WritePngFile(dir / v.depth, sim.depth[i], false, kPngLevel);
+    if (i < sim.right.size())
+      WritePngFile(dir / v.right, sim.right[i], false, kPngLevel);
   }
   WriteFileAtomic(dir / "ground_truth.yaml", GroundTruthToYaml(sim.truth),
                   false);
@@ -470,13 +517,38 @@ Observations SimulateObservations(const Scenario& scenario, std::mt19937& rng,
               px + scenario.dot_noise_px * Eigen::Vector2d(nx, ny));
         }
       }
+      // A stereo camera's right eye: the same points through T_left_right.
+      if (scenario.camera.right) {
+        const ColorIntrinsics& KR = scenario.camera.right->color;
+        const Rigid3 T_right_board =
+            scenario.camera.right->T_left_right.inverse() * T_camera_board;
+        for (size_t k = 0; k < 4; ++k) {
+          const Eigen::Vector2d px =
+              sim::ProjectToPixel(KR, T_right_board * corners[k]);
+          const double nx = n01(rng), ny = n01(rng);
+          v.right_points.push_back(
+              {static_cast<int>(k), corners[k],
+               px + scenario.corner_noise_px * Eigen::Vector2d(nx, ny)});
+        }
+        for (size_t d = 0;
+             scenario.fast_dot_centres && d < truth.true_dots.size(); ++d) {
+          const Eigen::Vector2d px =
+              sim::ProjectToPixel(KR, T_right_board * truth.true_dots[d]);
+          const double nx = n01(rng), ny = n01(rng);
+          v.right_dots_px.emplace_back(
+              static_cast<int>(d),
+              px + scenario.dot_noise_px * Eigen::Vector2d(nx, ny));
+        }
+      }
 
       // Depth points: uniform on the board region the front end keeps, each
       // measured along its pixel ray.
       const double R = scenario.fast_depth_radius;
       const double keep_out = 0.5 * s + scenario.fast_depth_margin;
       const SimDepthField& field = truth.depth_fields[i];
-      const int wanted = scenario.fast_depth_points;
+      const int wanted = scenario.camera.depth_source == DepthSource::kMeasured
+                             ? scenario.fast_depth_points
+                             : 0;
       const Eigen::Vector2d& shift = scenario.depth_misregistration_px;
       const bool misregistered = !shift.isZero(0.0);
       const Eigen::Vector3d board_normal = T_camera_board.rotation().col(2);

@@ -1,0 +1,95 @@
+// Issue 14: the dVRK stereo endoscope on the ECM, end to end. The
+// endoscope-ecm scenario (src/sim/scenario.cc: 5 mm baseline, 1280x1024 per
+// eye, 60-120 mm from a 10 mm marker with dots on a 15 mm radius, focus
+// blur, noise, vignetting, ECM tip-pose noise, no depth) is rendered, both
+// eyes from the same truth, written as a cameras: session, and calibrated
+// by bin/refine-calibration; the refined hand-eye T_ECM_tip_camera and the
+// stereo extrinsics must lie within their predicted uncertainty of the
+// ground truth. Slow (rendering two HD images per view): in
+// TOUCHCAL_SLOW_TESTS.
+#include <gtest/gtest.h>
+
+#include <iostream>
+#include <random>
+
+#include "tests/test_util.h"
+#include "touchcal/calibration.h"
+#include "touchcal/session.h"
+#include "touchcal/simulator.h"
+
+namespace touchcal {
+namespace {
+
+namespace fs = std::filesystem;
+
+// e^T C^-1 e of the estimate's error against the truth (6 dof), with the
+// per-axis errors in sigmas printed.
+double Nees(const TransformEstimate& est, const TransformEstimate& truth) {
+  const Vector6d e = BoxMinus(truth.T_parent_child, est.T_parent_child);
+  const Matrix6d& C = *est.covariance;
+  std::cout << est.parent << " <- " << est.child << ": error "
+            << e.head<3>().norm() * 1e3 << " mm, "
+            << e.tail<3>().norm() * 180 / M_PI << " deg; sigma (mm, mrad)";
+  for (int k = 0; k < 6; ++k) std::cout << " " << std::sqrt(C(k, k)) * 1e3;
+  std::cout << "; error / sigma";
+  for (int k = 0; k < 6; ++k) std::cout << " " << e[k] / std::sqrt(C(k, k));
+  const double nees = e.dot(C.ldlt().solve(e));
+  std::cout << "; NEES " << nees << "\n";
+  return nees;
+}
+
+TEST(EndoscopeEcm, RefineCalibrationIsWithinThePredictedSigmaOfTheTruth) {
+  const Scenario sc = BuiltinScenario("endoscope-ecm");
+  ASSERT_TRUE(sc.camera.right);
+  std::mt19937 rng(14);
+  const SimulatedSession sim = SimulateSession(sc, rng);
+  ASSERT_EQ(sim.right.size(), sim.color.size());
+  EXPECT_TRUE(sim.depth.empty());
+  TempDir dir;
+  const fs::path session_dir = dir.path() / "endoscope";
+  WriteSimulatedSession(sim, session_dir, false);
+  const Session session = LoadSession(session_dir);
+  ASSERT_TRUE(session.cameras_list);
+  ASSERT_TRUE(session.camera->right);
+  EXPECT_EQ(session.camera->depth_source, DepthSource::kNone);
+
+  const fs::path out = dir.path() / "cal.yaml";
+  const RunResult r =
+      RunTool("refine-calibration",
+              {"--session", session_dir.string(), "--output", out.string()},
+              dir.path());
+  ASSERT_EQ(r.code, 0) << r.err;
+  EXPECT_EQ(r.err.find("not found in the right image"), std::string::npos)
+      << r.err;
+  const Calibration cal = LoadCalibration(out);
+  const Calibration truth = LoadCalibration(session_dir / "ground_truth.yaml");
+
+  const TransformEstimate* hand_eye = cal.Find("ECM_tip", "camera");
+  const TransformEstimate* hand_eye_true = truth.Find("ECM_tip", "camera");
+  ASSERT_NE(hand_eye, nullptr);
+  ASSERT_NE(hand_eye_true, nullptr);
+  ASSERT_TRUE(hand_eye->covariance);
+  const TransformEstimate* right = cal.Find("camera", "camera_right");
+  const TransformEstimate* right_true = truth.Find("camera", "camera_right");
+  ASSERT_NE(right, nullptr);
+  ASSERT_NE(right_true, nullptr);
+  ASSERT_TRUE(right->covariance);
+  // Both eyes' corners are in the problem.
+  const ResidualGroup* corner = nullptr;
+  for (const auto& g : cal.residuals)
+    if (g.name == "corner") corner = &g;
+  ASSERT_NE(corner, nullptr);
+  EXPECT_EQ(corner->count, static_cast<int>(session.views.size()) * 16);
+
+  // chi^2 with 6 dof: P(NEES > 22.46) = 0.001.
+  EXPECT_LT(Nees(*hand_eye, *hand_eye_true), 22.46);
+  EXPECT_LT(Nees(*right, *right_true), 22.46);
+  const Vector6d e =
+      BoxMinus(hand_eye_true->T_parent_child, hand_eye->T_parent_child);
+  for (int k = 0; k < 6; ++k)
+    EXPECT_LT(std::abs(e[k]), 4 * std::sqrt((*hand_eye->covariance)(k, k)))
+        << "axis " << k;
+}
+
+}  // namespace
+}  // namespace touchcal
