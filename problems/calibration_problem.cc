@@ -59,10 +59,15 @@ ceres::LossFunction* MakeLoss(const RefineOptions& options) {
 // the board-on-tip, the identity and T_left_right; a correction per dot and the
 // zero one; per view a depth nuisance, a static group and an arm-pose error,
 // and their zero blocks; the depth scale.
+// Every further camera adds its pose, T_left_right, per view a depth
+// nuisance and a static group, and its depth scale.
 size_t ArenaCapacity(const Observations& obs) {
   const size_t views = obs.views.size();
+  size_t more = 0;
+  for (const CameraObservations& c : obs.more_cameras)
+    more += 7 * 2 + 3 * 2 * c.views.size() + 1;
   return 7 * (obs.arms.size() + 4) + 3 * (obs.board.dots.size() + 1) +
-         3 * (2 * views + 1) + 6 * (views + 1) + 1;
+         3 * (2 * views + 1) + 6 * (views + 1) + 1 + more;
 }
 
 }  // namespace
@@ -75,7 +80,17 @@ CalibrationProblem::CalibrationProblem(const Observations& obs,
       options_(options),
       rig_(Rig::Of(obs)),
       arena_(ArenaCapacity(obs)) {
-  camera_pose_ = arena_.New<7>();
+  for (size_t k = 0; k < obs.more_cameras.size(); ++k)
+    slices_.push_back(obs.CameraSlice(k));
+  parts_.resize(1 + slices_.size());
+  parts_[0].obs = &obs_;
+  parts_[0].rig = rig_;
+  for (size_t k = 0; k < slices_.size(); ++k) {
+    parts_[k + 1].obs = &slices_[k];
+    parts_[k + 1].rig = Rig::Of(slices_[k]);
+  }
+  // The first camera's blocks first, in the order of a one-camera problem.
+  parts_[0].pose = arena_.New<7>();
   identity_pose_ = arena_.New<7>();
   identity_pose_[6] = 1;
   board_tip_pose_ = arena_.New<7>();
@@ -83,11 +98,16 @@ CalibrationProblem::CalibrationProblem(const Observations& obs,
   zero_correction_ = arena_.New<3>();
   zero_static_ = arena_.New<3>();
   zero_delta_ = arena_.New<6>();
-  depth_scale_ = arena_.New<1>();
+  parts_[0].depth_scale = arena_.New<1>();
+  for (size_t k = 1; k < parts_.size(); ++k) {
+    parts_[k].pose = arena_.New<7>();
+    parts_[k].depth_scale = arena_.New<1>();
+  }
 }
 
-MountLink CalibrationProblem::MountLinkOf(const ViewObservations& view) const {
-  if (!rig_.HasArmLink()) return MountLink{};
+MountLink CalibrationProblem::MountLinkOf(const Rig& rig,
+                                          const ViewObservations& view) const {
+  if (!rig.HasArmLink()) return MountLink{};
   if (!view.T_arm_tip)
     throw InputError(
         "session.yaml",
@@ -95,11 +115,12 @@ MountLink CalibrationProblem::MountLinkOf(const ViewObservations& view) const {
         "a camera or board on an arm needs the tip pose of every view");
   // Board on the arm: T_board_camera = T_board_tip * T_tip_arm(i) *
   // T_arm_camera.
-  return MountLink{*view.T_arm_tip, rig_.mount == Mount::kTargetOnArm};
+  return MountLink{*view.T_arm_tip, rig.mount == Mount::kTargetOnArm};
 }
 
-double* CalibrationProblem::ArmPoseError(const ViewObservations& view) {
-  if (!rig_.HasArmLink() || !view.T_arm_tip ||
+double* CalibrationProblem::ArmPoseError(const Rig& rig,
+                                         const ViewObservations& view) {
+  if (!rig.HasArmLink() || !view.T_arm_tip ||
       !(options_.arm_pose_sigma_t > 0 && options_.arm_pose_sigma_r > 0))
     return zero_delta_.data();
   auto it = arm_pose_errors_.find(view.view_index);
@@ -125,19 +146,19 @@ double* CalibrationProblem::ArmPoseError(const ViewObservations& view) {
   return delta.data();
 }
 
-const double* CalibrationProblem::CameraMountBlock() const {
-  return const_cast<CalibrationProblem*>(this)->CameraMountBlock();
+const double* CalibrationProblem::CameraMountBlock(const Rig& rig) const {
+  return const_cast<CalibrationProblem*>(this)->CameraMountBlock(rig);
 }
 
-double* CalibrationProblem::CameraMountBlock() {
-  switch (rig_.mount) {
+double* CalibrationProblem::CameraMountBlock(const Rig& rig) {
+  switch (rig.mount) {
     case Mount::kTargetOnArm:
       return board_tip_pose_.data();
     case Mount::kCameraOnArm: {
-      auto it = arm_poses_.find(rig_.carrier);
+      auto it = arm_poses_.find(rig.carrier);
       if (it == arm_poses_.end())
         throw CalibrationError(
-            "the camera rides on arm '" + rig_.carrier +
+            "the camera rides on arm '" + rig.carrier +
             "', but that arm has no calibrated base (it needs at least 3 "
             "touched dots)");
       return it->second.data();
@@ -166,7 +187,7 @@ void CalibrationProblem::Build() {
   }
 
   AddTouches();
-  AddCamera();
+  for (size_t k = 0; k < parts_.size(); ++k) AddCamera(k);
 
   // One manifold instance serves every pose block; the problem owns it.
   auto* pose_manifold = new PoseManifold();
@@ -177,8 +198,10 @@ void CalibrationProblem::Build() {
     used = true;
   };
   for (auto& [name, block] : arm_poses_) set_manifold(block.data());
-  if (has_camera_) set_manifold(camera_pose_.data());
-  if (has_right_) set_manifold(left_right_pose_.data());
+  for (CameraPart& part : parts_) {
+    if (part.has) set_manifold(part.pose.data());
+    if (part.has_right) set_manifold(part.left_right.data());
+  }
   if (rig_.mount == Mount::kTargetOnArm) set_manifold(board_tip_pose_.data());
   set_manifold(identity_pose_.data());
   if (!used) delete pose_manifold;
@@ -186,8 +209,9 @@ void CalibrationProblem::Build() {
                            zero_delta_.data(), zero_static_.data()})
     if (problem_.HasParameterBlock(constant))
       problem_.SetParameterBlockConstant(constant);
-  if (has_right_ && !right_free_)
-    problem_.SetParameterBlockConstant(left_right_pose_.data());
+  for (CameraPart& part : parts_)
+    if (part.has_right && !part.right_free)
+      problem_.SetParameterBlockConstant(part.left_right.data());
 
   // Board tolerance priors (and the gauge).
   for (size_t i = 0; i < dot_corrections_.size(); ++i) {
@@ -218,11 +242,13 @@ void CalibrationProblem::HoldSharedBlocksConstant() {
       problem_.SetParameterBlockConstant(block);
   };
   for (auto& [name, block] : arm_poses_) hold(block.data());
-  hold(camera_pose_.data());
   hold(board_tip_pose_.data());
-  if (has_right_) hold(left_right_pose_.data());
+  for (CameraPart& part : parts_) {
+    hold(part.pose.data());
+    if (part.has_right) hold(part.left_right.data());
+    hold(part.depth_scale.data());
+  }
   for (auto& c : dot_corrections_) hold(c.data());
-  hold(depth_scale_.data());
 }
 
 void CalibrationProblem::AddTouches() {
@@ -262,40 +288,48 @@ void CalibrationProblem::AddTouches() {
   }
 }
 
-void CalibrationProblem::AddCamera() {
-  if (!obs_.camera || !rig_.HasCamera()) return;
-  const Camera& camera = *obs_.camera;
-  const FramePair last = rig_.CameraFrames();
+void CalibrationProblem::AddCamera(size_t index) {
+  CameraPart& part = parts_[index];
+  const Observations& obs = *part.obs;
+  const Rig& rig = part.rig;
+  if (!obs.camera || !rig.HasCamera()) return;
+  const Camera& camera = *obs.camera;
+  const FramePair last = rig.CameraFrames();
   const TransformEstimate* est = seed_.Find(last.parent, last.child);
   if (!est) return;
-  if (obs_.NumViewsWithMarker() == 0) return;
-  if (rig_.mount == Mount::kTargetOnArm) {
-    const auto first = rig_.First(seed_);
+  if (obs.NumViewsWithMarker() == 0) return;
+  if (rig.mount == Mount::kTargetOnArm) {
+    const auto first = rig.First(seed_);
     if (!first) return;
     PoseToBlock(*first, board_tip_pose_.data());
   }
-  PoseToBlock(est->T_parent_child, camera_pose_.data());
-  has_camera_ = true;
-  double* mount_block = CameraMountBlock();
+  PoseToBlock(est->T_parent_child, part.pose.data());
+  part.has = true;
+  double* camera_pose = part.pose.data();
+  double* mount_block = CameraMountBlock(rig);
   const PinholeModel model = ModelOf(camera.color);
-  const bool right_eye = AddRightEye();
+  const bool right_eye = AddRightEye(part);
   const PinholeModel right_model =
       right_eye ? ModelOf(camera.right->color) : model;
-  const bool marker = obs_.board.target.IsMarker();
+  const bool marker = obs.board.target.IsMarker();
   const bool robust = options_.loss != Loss::kNone;
-  GroupDepthViewsByCameraPose();
+  GroupDepthViewsByCameraPose(part);
+  // Names of the further cameras' terms start with the camera's name.
+  const std::string prefix = index == 0 ? "" : camera.name + " ";
 
-  for (const auto& view : obs_.views) {
+  for (const auto& view : obs.views) {
     if (!view.marker_found) continue;
-    if (rig_.HasArmLink() && !view.T_arm_tip) continue;
-    const MountLink link = MountLinkOf(view);
-    double* delta = ArmPoseError(view);
+    if (rig.HasArmLink() && !view.T_arm_tip) continue;
+    const MountLink link = MountLinkOf(rig, view);
+    double* delta = ArmPoseError(rig, view);
     const double pixel_sigma =
         camera.corner_sigma_px * options_.pixel_sigma_scale;
-    const std::string vname = "view " + std::to_string(view.view_index);
+    const std::string vname = prefix + "view " + std::to_string(view.view_index);
     // A point seen by the left eye, or by the right eye through
     // T_left_right (right_eye).
-    auto add_pixel = [&](ResidualKind kind, const std::string& what, int index,
+    const size_t camera_index = index;
+    auto add_pixel = [&](ResidualKind kind, const std::string& what,
+                         int point_index,
                          const Eigen::Vector2d& u,
                          const Eigen::Vector3d& p_board, double* correction,
                          bool right_eye = false) {
@@ -306,19 +340,20 @@ void CalibrationProblem::AddCamera() {
       e.sigma = pixel_sigma;
       e.robust = robust;
       e.view = static_cast<int>(view.view_index);
-      e.index = index;
+      e.camera = static_cast<int>(camera_index);
+      e.index = point_index;
       e.detected = u;
       e.right_eye = right_eye;
       e.id = right_eye
                  ? problem_.AddResidualBlock(
                        StereoReprojectionCost::Create(u, p_board, right_model,
                                                       link, pixel_sigma),
-                       MakeLoss(options_), mount_block, camera_pose_.data(),
-                       left_right_pose_.data(), correction, delta)
+                       MakeLoss(options_), mount_block, camera_pose,
+                       part.left_right.data(), correction, delta)
                  : problem_.AddResidualBlock(
                        ReprojectionCost::Create(u, p_board, model, link,
                                                 pixel_sigma),
-                       MakeLoss(options_), mount_block, camera_pose_.data(),
+                       MakeLoss(options_), mount_block, camera_pose,
                        correction, delta);
       entries_.push_back(e);
     };
@@ -339,13 +374,14 @@ void CalibrationProblem::AddCamera() {
       e.sigma_r = sr;
       e.robust = robust;
       e.view = static_cast<int>(view.view_index);
+      e.camera = static_cast<int>(index);
       e.id = problem_.AddResidualBlock(
           TargetPoseCost::Create(*view.T_camera_board_measured, link, st, sr),
-          MakeLoss(options_), mount_block, camera_pose_.data(), delta);
+          MakeLoss(options_), mount_block, camera_pose, delta);
       entries_.push_back(e);
     }
     if (options_.use_corners)
-      for (const TargetPoint& point : ImagePoints(obs_.board, view))
+      for (const TargetPoint& point : ImagePoints(obs.board, view))
         add_pixel(ResidualKind::kCorner,
                   vname + (marker ? " corner " : " point ") +
                       std::to_string(point.id),
@@ -354,8 +390,8 @@ void CalibrationProblem::AddCamera() {
       for (const auto& [dot_index, u] : view.dots_px)
         add_pixel(
             ResidualKind::kDot,
-            vname + " dot " + std::to_string(obs_.board.dots[dot_index].id),
-            obs_.board.dots[dot_index].id, u, obs_.board.dots[dot_index].xyz,
+            vname + " dot " + std::to_string(obs.board.dots[dot_index].id),
+            obs.board.dots[dot_index].id, u, obs.board.dots[dot_index].xyz,
             dot_corrections_[dot_index].data());
     if (right_eye && options_.use_corners)
       for (const TargetPoint& point : view.right_points)
@@ -368,9 +404,9 @@ void CalibrationProblem::AddCamera() {
       for (const auto& [dot_index, u] : view.right_dots_px)
         add_pixel(ResidualKind::kDot,
                   vname + " right dot " +
-                      std::to_string(obs_.board.dots[dot_index].id),
-                  obs_.board.dots[dot_index].id, u,
-                  obs_.board.dots[dot_index].xyz,
+                      std::to_string(obs.board.dots[dot_index].id),
+                  obs.board.dots[dot_index].id, u,
+                  obs.board.dots[dot_index].xyz,
                   dot_corrections_[dot_index].data(), true);
     if (options_.use_depth && view.depth_points.size() >= 3) {
       // Whitening weights at the seed: the normal of the board in the camera.
@@ -379,7 +415,7 @@ void CalibrationProblem::AddCamera() {
       link.Evaluate(delta, &q_mt, &t_mt);
       const Rigid3 T_board_camera = BlockToPose(mount_block) *
                                     Rigid3(q_mt, t_mt) *
-                                    BlockToPose(camera_pose_.data());
+                                    BlockToPose(camera_pose);
       DepthViewData data;
       data.view = view.view_index;
       data.link = link;
@@ -397,21 +433,21 @@ void CalibrationProblem::AddCamera() {
       }
       // The view's nuisance: its own part plus its camera pose's static
       // part, splitting the prior variance by depth_static_fraction.
-      auto& nu = depth_nuisance_.emplace(view.view_index, arena_.New<3>())
+      auto& nu = part.depth_nuisance.emplace(view.view_index, arena_.New<3>())
                      .first->second;
       const double f = std::clamp(options_.depth_static_fraction, 0.0, 1.0);
-      const int group = static_group_.at(view.view_index);
-      const bool shared =
-          options_.depth_nuisance && f > 0 && static_group_views_[group] >= 2;
+      const int group = part.static_group.at(view.view_index);
+      const bool shared = options_.depth_nuisance && f > 0 &&
+                          part.static_group_views[group] >= 2;
       double* static_nu = zero_static_.data();
       if (shared) {
-        auto inserted = static_nuisance_.emplace(group, Block<3>());
+        auto inserted = part.static_nuisance.emplace(group, Block<3>());
         if (inserted.second) inserted.first->second = arena_.New<3>();
         static_nu = inserted.first->second.data();
         if (inserted.second) {
           ResidualEntry p;
           p.kind = ResidualKind::kDepthNuisance;
-          p.what = "camera pose " + std::to_string(group) +
+          p.what = prefix + "camera pose " + std::to_string(group) +
                    " static depth offset/tilt prior";
           p.size = 3;
           const double k = std::sqrt(f);
@@ -423,16 +459,17 @@ void CalibrationProblem::AddCamera() {
           entries_.push_back(p);
         }
       }
-      double* scale = depth_scale_.data();
+      double* scale = part.depth_scale.data();
       ResidualEntry e;
       e.kind = ResidualKind::kDepth;
       e.what = vname + " depth";
       e.size = 13;
       e.unit_scale = kMetresToMm;
       e.view = static_cast<int>(view.view_index);
+      e.camera = static_cast<int>(index);
       e.id = problem_.AddResidualBlock(
           DepthPlaneCost::Create(data.points, data.sigmas, link), nullptr,
-          mount_block, camera_pose_.data(), nu.data(), static_nu, scale, delta);
+          mount_block, camera_pose, nu.data(), static_nu, scale, delta);
       entries_.push_back(e);
       const double k = shared ? std::sqrt(1 - f) : 1.0;
       if (options_.depth_nuisance && k > 0) {
@@ -441,6 +478,7 @@ void CalibrationProblem::AddCamera() {
         p.what = vname + " depth offset/tilt prior";
         p.size = 3;
         p.view = static_cast<int>(view.view_index);
+        p.camera = static_cast<int>(index);
         p.id = problem_.AddResidualBlock(
             DiagonalPriorCost<3>::Create({k * options_.depth_offset_prior,
                                           k * options_.depth_tilt_prior,
@@ -452,66 +490,73 @@ void CalibrationProblem::AddCamera() {
       }
       data.nuisance = nu.data();
       data.static_nuisance = static_nu;
-      depth_views_.push_back(std::move(data));
+      part.depth_views.push_back(std::move(data));
     }
   }
-  if (depth_views_.empty()) return;
+  if (part.depth_views.empty()) return;
   // The camera's depth scale: free with its prior, or 0 and constant.
-  if (seed_.depth_scale) depth_scale_[0] = seed_.depth_scale->value;
+  const DepthScale* seeded = nullptr;
+  if (index == 0 && seed_.depth_scale) seeded = &*seed_.depth_scale;
+  if (index > 0) {
+    auto it = seed_.camera_depth_scales.find(camera.name);
+    if (it != seed_.camera_depth_scales.end()) seeded = &it->second;
+  }
+  if (seeded) part.depth_scale[0] = seeded->value;
   if (options_.estimate_depth_scale && options_.depth_scale_prior > 0) {
-    scale_free_ = true;
+    part.scale_free = true;
     ResidualEntry p;
     p.kind = ResidualKind::kDepthScale;
-    p.what = "depth scale prior";
+    p.what = prefix + "depth scale prior";
     p.size = 1;
+    p.camera = static_cast<int>(index);
     p.id = problem_.AddResidualBlock(
         DiagonalPriorCost<1>::Create({options_.depth_scale_prior}), nullptr,
-        depth_scale_.data());
+        part.depth_scale.data());
     entries_.push_back(p);
   } else {
-    depth_scale_[0] = 0;
-    problem_.SetParameterBlockConstant(depth_scale_.data());
+    part.depth_scale[0] = 0;
+    problem_.SetParameterBlockConstant(part.depth_scale.data());
   }
 }
 
-bool CalibrationProblem::AddRightEye() {
-  const Camera& camera = *obs_.camera;
+bool CalibrationProblem::AddRightEye(CameraPart& part) {
+  const Camera& camera = *part.obs->camera;
   if (!camera.right) return false;
   bool any = false;
-  for (const auto& view : obs_.views)
+  for (const auto& view : part.obs->views)
     any = any || !view.right_points.empty() || !view.right_dots_px.empty();
   if (!any) return false;
   const StereoPartner& right = *camera.right;
-  const FramePair frames = rig_.RightEyeFrames();
+  const FramePair frames = part.rig.RightEyeFrames();
   // Allocated here, only for a stereo camera: a single camera's blocks keep
   // their places in the arena.
-  left_right_pose_ = arena_.New<7>();
+  part.left_right = arena_.New<7>();
   const TransformEstimate* seeded = seed_.Find(frames.parent, frames.child);
   PoseToBlock(seeded ? seeded->T_parent_child : right.T_left_right,
-              left_right_pose_.data());
-  has_right_ = true;
-  right_free_ = right.covariance.has_value();
-  if (right_free_) {
+              part.left_right.data());
+  part.has_right = true;
+  part.right_free = right.covariance.has_value();
+  if (part.right_free) {
     ResidualEntry p;
     p.kind = ResidualKind::kStereoPrior;
     p.what = frames.parent + " <- " + frames.child + " stereo prior";
     p.size = 6;
     p.id = problem_.AddResidualBlock(
         PosePriorCost::Create(right.T_left_right, *right.covariance), nullptr,
-        left_right_pose_.data());
+        part.left_right.data());
     entries_.push_back(p);
   }
   return true;
 }
 
-void CalibrationProblem::GroupDepthViewsByCameraPose() {
+void CalibrationProblem::GroupDepthViewsByCameraPose(CameraPart& part) {
   // A camera that does not move (fixed, or looking at a board on an arm)
   // has one pose; a camera on an arm one per distinct recorded tip pose.
   std::vector<std::pair<Rigid3, int>> poses;
-  for (const auto& view : obs_.views) {
+  for (const auto& view : part.obs->views) {
     if (!view.marker_found || view.depth_points.size() < 3) continue;
     int group = 0;
-    if (rig_.mount == Mount::kCameraOnArm && view.T_arm_tip) {
+    if (part.rig.mount == Mount::kCameraOnArm && view.T_arm_tip) {
       group = -1;
       for (const auto& [pose, g] : poses)
         if (pose.t == view.T_arm_tip->t &&
@@ -522,8 +567,8 @@ void CalibrationProblem::GroupDepthViewsByCameraPose() {
         poses.push_back({*view.T_arm_tip, group});
       }
     }
-    static_group_[view.view_index] = group;
-    if (options_.use_depth) ++static_group_views_[group];
+    part.static_group[view.view_index] = group;
+    if (options_.use_depth) ++part.static_group_views[group];
   }
 }
 
@@ -568,18 +613,19 @@ Calibration CalibrationProblem::Result() const {
     result.transforms.push_back(
         {"board", name, BlockToPose(block.data()), std::nullopt});
   }
-  if (has_camera_) {
-    const FramePair last = rig_.CameraFrames();
-    result.transforms.push_back({last.parent, last.child,
-                                 BlockToPose(camera_pose_.data()),
-                                 std::nullopt});
-    if (has_right_) {
-      const FramePair right = rig_.RightEyeFrames();
+  for (const CameraPart& part : parts_) {
+    if (!part.has) continue;
+    const FramePair last = part.rig.CameraFrames();
+    result.transforms.push_back(
+        {last.parent, last.child, BlockToPose(part.pose.data()), std::nullopt});
+    if (part.has_right) {
+      const FramePair right = part.rig.RightEyeFrames();
       result.transforms.push_back({right.parent, right.child,
-                                   BlockToPose(left_right_pose_.data()),
+                                   BlockToPose(part.left_right.data()),
                                    std::nullopt});
     }
-    if (rig_.mount == Mount::kTargetOnArm)  // the file holds First's inverse
+    if (&part == &parts_[0] && rig_.mount == Mount::kTargetOnArm)
+      // The file holds First's inverse.
       result.transforms.push_back(
           {rig_.CarrierTip(), "board",
            BlockToPose(board_tip_pose_.data()).inverse(), std::nullopt});
@@ -591,7 +637,14 @@ Calibration CalibrationProblem::Result() const {
         result.dot_corrections[obs_.board.dots[i].id] =
             Eigen::Vector3d(dot_corrections_[i][0], dot_corrections_[i][1],
                             dot_corrections_[i][2]);
-  if (scale_free_) result.depth_scale = DepthScale{depth_scale_[0], 0};
+  for (size_t k = 0; k < parts_.size(); ++k) {
+    if (!parts_[k].scale_free) continue;
+    const DepthScale scale{parts_[k].depth_scale[0], 0};
+    if (k == 0)
+      result.depth_scale = scale;
+    else
+      result.camera_depth_scales[parts_[k].obs->camera->name] = scale;
+  }
   for (const auto& [view, d] : arm_pose_errors_) {
     Vector6d delta;
     for (int k = 0; k < 6; ++k) delta[k] = d[k];
@@ -610,8 +663,9 @@ ResidualSet CalibrationProblem::Residuals() const {
   int n_total = 0;
   for (const auto& e : entries_)
     n_total += e.kind == ResidualKind::kDepth ? 0 : e.size;
-  for (const auto& d : depth_views_)
-    n_total += static_cast<int>(d.points.size());
+  for (const CameraPart& part : parts_)
+    for (const auto& d : part.depth_views)
+      n_total += static_cast<int>(d.points.size());
   const int dof_total = std::max(1, n_total - model_parameters_);
   double chi2_total = 0;
   auto group = [&](ResidualKind kind, const char* unit) -> ResidualGroup& {
@@ -674,35 +728,38 @@ ResidualSet CalibrationProblem::Residuals() const {
       set.target_poses.push_back(t);
       if (norm > options_.outlier_threshold_sigmas)
         set.outliers.push_back({ResidualKindName(e.kind), e.what, norm});
-    } else if (pixel && !e.right_eye) {
-      // (Right-eye pixels are in the groups' statistics and outliers; the
-      // per-pixel list is the left image's, as the overlays draw it.)
+    } else if (pixel) {
       PixelResidual p;
       p.view = static_cast<size_t>(e.view);
+      p.camera = e.camera;
       p.kind = ResidualKindName(e.kind);
       p.index = e.index;
       p.detected = e.detected;
       p.predicted = e.detected + Eigen::Vector2d(r[0], r[1]) * e.sigma;
       p.sigma_px = e.sigma;
+      p.right_eye = e.right_eye;
       set.pixels.push_back(p);
     }
   }
   // Depth: point-to-plane distances after the view's nuisance.
-  const double* mount = CameraMountBlock();
-  for (const auto& d : depth_views_) {
+  for (size_t k = 0; k < parts_.size(); ++k)
+  for (const auto& d : parts_[k].depth_views) {
+    const CameraPart& part = parts_[k];
+    const double* mount = CameraMountBlock(part.rig);
     const double* nu = d.nuisance;
     const double* st = d.static_nuisance;
     const auto r = DepthPlaneCost::PointResiduals(
-        d.points, d.sigmas, mount, d.link, d.delta, camera_pose_.data(), nu, st,
-        depth_scale_.data());
+        d.points, d.sigmas, mount, d.link, d.delta, part.pose.data(), nu, st,
+        part.depth_scale.data());
     const double zero[3] = {0, 0, 0};
     const auto r_raw = DepthPlaneCost::PointResiduals(
-        d.points, d.sigmas, mount, d.link, d.delta, camera_pose_.data(), zero,
-        zero, depth_scale_.data());
+        d.points, d.sigmas, mount, d.link, d.delta, part.pose.data(), zero,
+        zero, part.depth_scale.data());
     DepthResiduals out;
     out.view = d.view;
+    out.camera = static_cast<int>(k);
     out.nuisance = Eigen::Vector3d(nu[0] + st[0], nu[1] + st[1], nu[2] + st[2]);
-    out.pixel = ProjectPoints(d.points, obs_.camera->color);
+    out.pixel = ProjectPoints(d.points, part.obs->camera->color);
     ResidualGroup& g = group(ResidualKind::kDepth, "mm");
     double raw2 = 0;
     for (size_t i = 0; i < r.size(); ++i) {

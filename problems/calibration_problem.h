@@ -34,7 +34,8 @@ struct ResidualEntry {
   double unit_scale = 1;  // m -> mm (1000) or px (1)
   bool robust = false;
   // What the residual is of (for the per-element ResidualSet).
-  int view = -1;  // camera terms
+  int view = -1;    // camera terms
+  int camera = 0;   // camera terms: 0 = the first camera, k = more_cameras[k-1]
   int index = 0;  // target point id or dot id
   Eigen::Vector2d detected = Eigen::Vector2d::Zero();  // pixel terms
   bool right_eye = false;  // pixel terms of a stereo camera's right image
@@ -93,25 +94,56 @@ class CalibrationProblem {
     return static_cast<int>(arm_pose_errors_.size());
   }
   const Rig& rig() const { return rig_; }
-  // The depth scale s is a free parameter of this problem.
-  bool EstimatesDepthScale() const { return scale_free_; }
+  // The depth scale s of some camera is a free parameter of this problem.
+  bool EstimatesDepthScale() const {
+    for (const CameraPart& p : parts_)
+      if (p.scale_free) return true;
+    return false;
+  }
 
  private:
+  // One camera of the problem: its observations (obs_ itself for the first
+  // camera, Observations::CameraSlice for the others), its rig and its own
+  // blocks. The arms, the board's dot corrections, the board on an arm and
+  // the views' arm-pose errors are shared by every camera.
+  struct CameraPart {
+    const Observations* obs = nullptr;
+    Rig rig;
+    // The chain's Last block (rig.h): T_board_camera, T_<arm>_tip_camera or
+    // T_<arm>_camera.
+    PoseBlock pose;
+    bool has = false;  // the camera's blocks are in the problem
+    // A stereo camera's T_left_right (frames camera <- camera_right):
+    // fixed, or free under its stereo-calibration prior
+    // (pose_prior_cost.h). Used when some view has right-eye observations.
+    PoseBlock left_right;
+    bool has_right = false;
+    bool right_free = false;
+    std::map<size_t, Block<3>> depth_nuisance;  // by view
+    // Static depth field per camera pose group (only groups of >= 2 views).
+    std::map<int, Block<3>> static_nuisance;
+    std::map<size_t, int> static_group;     // view -> camera pose group
+    std::map<int, int> static_group_views;  // group -> number of depth views
+    Block<1> depth_scale;
+    bool scale_free = false;
+    std::vector<DepthViewData> depth_views;
+  };
+
   void AddTouches();
-  void AddCamera();
+  void AddCamera(size_t index);
   // Seeds T_left_right (the seed's camera <- camera_right, else the
   // session's stereo calibration) and adds its prior; false without right-eye
   // observations.
-  bool AddRightEye();
-  MountLink MountLinkOf(const ViewObservations& view) const;
+  bool AddRightEye(CameraPart& part);
+  MountLink MountLinkOf(const Rig& rig, const ViewObservations& view) const;
   // The view's arm-pose error block (free with a prior) or the zero block.
-  double* ArmPoseError(const ViewObservations& view);
-  double* CameraMountBlock();
-  // Groups the depth views by camera pose (static_group_): a fixed camera
+  double* ArmPoseError(const Rig& rig, const ViewObservations& view);
+  double* CameraMountBlock(const Rig& rig);
+  const double* CameraMountBlock(const Rig& rig) const;
+  // Groups the depth views by camera pose (static_group): a fixed camera
   // is one pose; an arm-carried camera one pose per distinct recorded tip
   // pose.
-  void GroupDepthViewsByCameraPose();
-  const double* CameraMountBlock() const;
+  void GroupDepthViewsByCameraPose(CameraPart& part);
 
   const Observations& obs_;
   const Calibration& seed_;
@@ -125,33 +157,19 @@ class CalibrationProblem {
   ceres::Problem problem_;
 
   std::map<std::string, PoseBlock> arm_poses_;  // T_board_<arm>
-  // The chain's Last block (rig.h): T_board_camera, T_<arm>_tip_camera or
-  // T_<arm>_camera.
-  PoseBlock camera_pose_;
   PoseBlock identity_pose_;  // [0 0 0 0 0 0 1], constant
-  // A stereo camera's T_left_right (frames camera <- camera_right): fixed,
-  // or free under its stereo-calibration prior (pose_prior_cost.h). Used
-  // when some view has right-eye observations.
-  PoseBlock left_right_pose_;
-  bool has_right_ = false;
-  bool right_free_ = false;
   // Board carried by an arm (eye-to-hand): the chain's First block,
   // T_board_<arm>_tip.
   PoseBlock board_tip_pose_;
-  bool has_camera_ = false;
+  // The further cameras' observations (CameraSlice), then every camera's
+  // part, the first camera first; both sized once in the constructor.
+  std::vector<Observations> slices_;
+  std::vector<CameraPart> parts_;
   std::vector<Block<3>> dot_corrections_;
   Block<3> zero_correction_;
-  std::map<size_t, Block<3>> depth_nuisance_;
-  // Static depth field per camera pose group (only groups of >= 2 views).
-  std::map<int, Block<3>> static_nuisance_;
-  std::map<size_t, int> static_group_;     // view -> camera pose group
-  std::map<int, int> static_group_views_;  // group -> number of depth views
   Block<3> zero_static_;
-  Block<1> depth_scale_;
-  bool scale_free_ = false;
   std::map<size_t, Block<6>> arm_pose_errors_;  // by view
   Block<6> zero_delta_;
-  std::vector<DepthViewData> depth_views_;
   std::vector<ResidualEntry> entries_;
 };
 

@@ -39,17 +39,29 @@ bool CalibrationProblem::ComputeCovariance(Calibration* result,
   for (auto& [name, block] : arm_poses_)
     if (problem_.HasParameterBlock(block.data()))
       poses.push_back({"board", name, block.data()});
-  if (has_camera_) {
-    const FramePair last = rig_.CameraFrames();
-    poses.push_back({last.parent, last.child, camera_pose_.data()});
+  CameraPart& first = parts_[0];
+  if (first.has) {
+    const FramePair last = first.rig.CameraFrames();
+    poses.push_back({last.parent, last.child, first.pose.data()});
   }
   // The block is T_board_<arm>_tip; its covariance is converted to that of
   // T_<arm>_tip_board below.
-  if (rig_.mount == Mount::kTargetOnArm && has_camera_)
+  if (rig_.mount == Mount::kTargetOnArm && first.has)
     poses.push_back({"board", rig_.CarrierTip(), board_tip_pose_.data()});
-  if (has_right_ && right_free_) {
-    const FramePair right = rig_.RightEyeFrames();
-    poses.push_back({right.parent, right.child, left_right_pose_.data()});
+  if (first.has_right && first.right_free) {
+    const FramePair right = first.rig.RightEyeFrames();
+    poses.push_back({right.parent, right.child, first.left_right.data()});
+  }
+  // The further cameras' poses and stereo extrinsics.
+  for (size_t k = 1; k < parts_.size(); ++k) {
+    CameraPart& part = parts_[k];
+    if (!part.has) continue;
+    const FramePair last = part.rig.CameraFrames();
+    poses.push_back({last.parent, last.child, part.pose.data()});
+    if (part.has_right && part.right_free) {
+      const FramePair right = part.rig.RightEyeFrames();
+      poses.push_back({right.parent, right.child, part.left_right.data()});
+    }
   }
   if (poses.empty()) return true;
 
@@ -83,7 +95,9 @@ bool CalibrationProblem::ComputeCovariance(Calibration* result,
       pairs.push_back({poses[i].block, poses[j].block});
   // The depth scale's marginal variance (its coupling to the camera pose is
   // in the pose covariances: s is a parameter of the same problem).
-  if (scale_free_) pairs.push_back({depth_scale_.data(), depth_scale_.data()});
+  for (const CameraPart& part : parts_)
+    if (part.scale_free)
+      pairs.push_back({part.depth_scale.data(), part.depth_scale.data()});
   // Dense SVD (pseudo-inverse with a condition threshold) is cubic in the
   // number of parameters; with many views a sparse QR is tried first, and
   // the SVD, which also names a weak direction, decides when it fails.
@@ -103,17 +117,20 @@ bool CalibrationProblem::ComputeCovariance(Calibration* result,
     // Name the weak direction from the information matrix of the poses.
     ceres::Problem::EvaluateOptions eo;
     for (const auto& p : poses) eo.parameter_blocks.push_back(p.block);
-    for (auto& [i, nu] : depth_nuisance_)
-      if (problem_.HasParameterBlock(nu.data()) &&
-          !problem_.IsParameterBlockConstant(nu.data()))
-        eo.parameter_blocks.push_back(nu.data());
+    for (CameraPart& part : parts_)
+      for (auto& [i, nu] : part.depth_nuisance)
+        if (problem_.HasParameterBlock(nu.data()) &&
+            !problem_.IsParameterBlockConstant(nu.data()))
+          eo.parameter_blocks.push_back(nu.data());
     for (auto& c : dot_corrections_)
       if (problem_.HasParameterBlock(c.data()) &&
           !problem_.IsParameterBlockConstant(c.data()))
         eo.parameter_blocks.push_back(c.data());
-    for (auto& [g, nu] : static_nuisance_)
-      eo.parameter_blocks.push_back(nu.data());
-    if (scale_free_) eo.parameter_blocks.push_back(depth_scale_.data());
+    for (CameraPart& part : parts_) {
+      for (auto& [g, nu] : part.static_nuisance)
+        eo.parameter_blocks.push_back(nu.data());
+      if (part.scale_free) eo.parameter_blocks.push_back(part.depth_scale.data());
+    }
     ceres::CRSMatrix crs;
     problem_.Evaluate(eo, nullptr, nullptr, nullptr, &crs);
     Eigen::MatrixXd J = Eigen::MatrixXd::Zero(crs.num_rows, crs.num_cols);
@@ -132,12 +149,16 @@ bool CalibrationProblem::ComputeCovariance(Calibration* result,
     *message = os.str();
     return false;
   }
-  if (scale_free_) {
+  for (size_t k = 0; k < parts_.size(); ++k) {
+    if (!parts_[k].scale_free) continue;
+    const double* scale = parts_[k].depth_scale.data();
     double var = 0;
-    covariance->GetCovarianceBlock(depth_scale_.data(), depth_scale_.data(),
-                                   &var);
-    result->depth_scale =
-        DepthScale{depth_scale_[0], std::sqrt(std::max(var, 0.0))};
+    covariance->GetCovarianceBlock(scale, scale, &var);
+    const DepthScale d{scale[0], std::sqrt(std::max(var, 0.0))};
+    if (k == 0)
+      result->depth_scale = d;
+    else
+      result->camera_depth_scales[parts_[k].obs->camera->name] = d;
   }
   std::vector<Matrix6d> cov(poses.size() * poses.size());
   for (size_t i = 0; i < poses.size(); ++i)

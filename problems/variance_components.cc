@@ -54,8 +54,9 @@ CalibrationProblem::VarianceComponents() {
       view_block[b] = it->second;
     };
     for (const auto& [v, d] : arm_pose_errors_) add(v, d.data());
-    for (const auto& [v, nu] : depth_nuisance_)
-      if (!problem_.IsParameterBlockConstant(nu.data())) add(v, nu.data());
+    for (const CameraPart& part : parts_)
+      for (const auto& [v, nu] : part.depth_nuisance)
+        if (!problem_.IsParameterBlockConstant(nu.data())) add(v, nu.data());
     view_size.assign(slot, 0);
     int col = 0, globals = 0;
     for (double* b : eo.parameter_blocks) {

@@ -22,22 +22,6 @@ namespace {
 
 namespace fs = std::filesystem;
 
-// e^T C^-1 e of the estimate's error against the truth (6 dof), with the
-// per-axis errors in sigmas printed.
-double Nees(const TransformEstimate& est, const TransformEstimate& truth) {
-  const Vector6d e = BoxMinus(truth.T_parent_child, est.T_parent_child);
-  const Matrix6d& C = *est.covariance;
-  std::cout << est.parent << " <- " << est.child << ": error "
-            << e.head<3>().norm() * 1e3 << " mm, "
-            << e.tail<3>().norm() * 180 / M_PI << " deg; sigma (mm, mrad)";
-  for (int k = 0; k < 6; ++k) std::cout << " " << std::sqrt(C(k, k)) * 1e3;
-  std::cout << "; error / sigma";
-  for (int k = 0; k < 6; ++k) std::cout << " " << e[k] / std::sqrt(C(k, k));
-  const double nees = e.dot(C.ldlt().solve(e));
-  std::cout << "; NEES " << nees << "\n";
-  return nees;
-}
-
 TEST(EndoscopeEcm, RefineCalibrationIsWithinThePredictedSigmaOfTheTruth) {
   const Scenario sc = BuiltinScenario("endoscope-ecm");
   ASSERT_TRUE(sc.camera.right);
@@ -82,8 +66,8 @@ TEST(EndoscopeEcm, RefineCalibrationIsWithinThePredictedSigmaOfTheTruth) {
   EXPECT_EQ(corner->count, static_cast<int>(session.views.size()) * 16);
 
   // chi^2 with 6 dof: P(NEES > 22.46) = 0.001.
-  EXPECT_LT(Nees(*hand_eye, *hand_eye_true), 22.46);
-  EXPECT_LT(Nees(*right, *right_true), 22.46);
+  EXPECT_LT(PrintedNees(*hand_eye, *hand_eye_true), 22.46);
+  EXPECT_LT(PrintedNees(*right, *right_true), 22.46);
   const Vector6d e =
       BoxMinus(hand_eye_true->T_parent_child, hand_eye->T_parent_child);
   for (int k = 0; k < 6; ++k)

@@ -194,16 +194,23 @@ TEST(SessionCameras, ListFormIsWrittenWhenNeeded) {
   EXPECT_EQ(text.find("\ncamera:"), std::string::npos);
 }
 
-// Observe says what it does not use yet instead of dropping it silently.
-TEST(SessionCameras, ObserveWarnsAboutTheCamerasItDoesNotUse) {
+// Observe observes every camera of the list: the further ones in
+// Observations::more_cameras, each as the one camera of its slice.
+TEST(SessionCameras, ObserveObservesEveryCamera) {
   Session s = MakeStereoSession();
   s.views.clear();
-  Observations obs = Observe(s);
+  const Observations obs = Observe(s);
   std::string all;
   for (const std::string& w : obs.warnings) all += w + "\n";
-  EXPECT_NE(all.find("camera d435: not observed"), std::string::npos) << all;
-  // The right eye is observed (no warning about it).
+  EXPECT_EQ(all.find("not observed"), std::string::npos) << all;
   EXPECT_EQ(all.find("camera endoscope"), std::string::npos) << all;
+  ASSERT_EQ(obs.more_cameras.size(), 1u);
+  EXPECT_EQ(obs.more_cameras[0].camera.name, "d435");
+  const Observations slice = obs.CameraSlice(0);
+  EXPECT_EQ(slice.camera_frame, "d435");
+  EXPECT_EQ(slice.camera->name, "d435");
+  EXPECT_TRUE(slice.more_cameras.empty());
+  EXPECT_THROW(obs.CameraSlice(1), CalibrationError);
 }
 
 // A v1 file and the same session as a one-camera list: the same session

@@ -6,12 +6,17 @@
 #include <unistd.h>
 
 #include <atomic>
+#include <cmath>
+#include <iostream>
 #include <filesystem>
 #include <fstream>
 #include <sstream>
 #include <string>
 #include <system_error>
 #include <vector>
+
+#include "touchcal/calibration.h"
+#include "touchcal/geometry.h"
 
 namespace touchcal {
 
@@ -102,6 +107,25 @@ inline RunResult RunTool(const std::string& tool,
       (std::filesystem::path(TOUCHCAL_BINARY_DIR) / "bin" / tool).string()};
   argv.insert(argv.end(), args.begin(), args.end());
   return RunCommand(argv, scratch);
+}
+
+// NEES e^T C^-1 e of an estimate's error against the truth (6 dof; e =
+// BoxMinus(truth, estimate), the covariance convention of geometry.h), with
+// the error, the sigmas (mm, mrad) and the per-axis errors in sigmas
+// printed.
+inline double PrintedNees(const TransformEstimate& est,
+                          const TransformEstimate& truth) {
+  const Vector6d e = BoxMinus(truth.T_parent_child, est.T_parent_child);
+  const Matrix6d& C = *est.covariance;
+  std::cout << est.parent << " <- " << est.child << ": error "
+            << e.head<3>().norm() * 1e3 << " mm, "
+            << e.tail<3>().norm() * 180 / M_PI << " deg; sigma (mm, mrad)";
+  for (int k = 0; k < 6; ++k) std::cout << " " << std::sqrt(C(k, k)) * 1e3;
+  std::cout << "; error / sigma";
+  for (int k = 0; k < 6; ++k) std::cout << " " << e[k] / std::sqrt(C(k, k));
+  const double nees = e.dot(C.ldlt().solve(e));
+  std::cout << "; NEES " << nees << "\n";
+  return nees;
 }
 
 }  // namespace touchcal

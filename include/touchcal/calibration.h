@@ -124,6 +124,9 @@ struct Calibration {
   std::map<size_t, Vector6d> arm_pose_errors;
   // Depth scale of the session's camera (refinements with depth only).
   std::optional<DepthScale> depth_scale;
+  // The further cameras' depth scales, by camera name (several-camera
+  // sessions; written as camera_depth_scales).
+  std::map<std::string, DepthScale> camera_depth_scales;
   std::vector<ResidualGroup> residuals;
   std::vector<OutlierReport> outliers;
   std::vector<std::string> warnings;

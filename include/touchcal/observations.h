@@ -93,11 +93,25 @@ struct ViewObservations {
   std::vector<std::string> warnings;
 };
 
+// A further camera of a several-camera session (Session::more_cameras):
+// what it saw in every view (views[i] is the session's view i; marker_found
+// is false where the view holds no image of it).
+struct CameraObservations {
+  Camera camera;
+  std::vector<ViewObservations> views;
+};
+
 struct Observations {
   Board board;
   std::vector<ArmObservations> arms;
   std::optional<Camera> camera;
   std::vector<ViewObservations> views;
+  // The frame that names the camera in calibrations: "camera" for the first
+  // camera (a v1 session's), the camera's own name for the others (see
+  // CameraSlice).
+  std::string camera_frame = "camera";
+  // Session::more_cameras[k]'s observations in more_cameras[k].
+  std::vector<CameraObservations> more_cameras;
   std::vector<std::string> warnings;
   // Touches left out by ExcludeTouches, as selectors ("PSM1:3", "PSM1:top");
   // a calibration of these observations records them.
@@ -105,6 +119,11 @@ struct Observations {
 
   const ArmObservations* FindArm(const std::string& name) const;
   int NumViewsWithMarker() const;
+  // Camera k+1 (more_cameras[k]) as the one camera of observations with the
+  // same board and arms: camera_frame is its name, no further cameras.
+  // Every single-camera step (closed form, rig, residuals) reads it as it
+  // reads a one-camera session.
+  Observations CameraSlice(size_t k) const;
 };
 
 // The target points of a view with their board positions: the marker's 4

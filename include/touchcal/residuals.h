@@ -54,6 +54,10 @@ struct TouchResidual {
 // distorted image), through the view's corrected camera pose.
 struct PixelResidual {
   size_t view = 0;
+  // The camera (0 = the first, k = Session::more_cameras[k-1]) and, for a
+  // stereo camera, whether the pixel is in the right eye's image.
+  int camera = 0;
+  bool right_eye = false;
   std::string kind;  // "corner" or "dot"
   int index = 0;     // target point id or dot id
   Eigen::Vector2d detected = Eigen::Vector2d::Zero();
@@ -79,6 +83,7 @@ struct TargetPoseResidual {
 // offset/tilt nuisance (problems/depth_plane_cost.h).
 struct DepthResiduals {
   size_t view = 0;
+  int camera = 0;  // as PixelResidual::camera
   std::vector<Eigen::Vector2d> pixel;  // where each point is in the image
   std::vector<double> residual;        // m, signed distance to the plane
   std::vector<double> sigma;           // m, noise model (before the cap)

@@ -45,12 +45,19 @@ struct FramePair {
 struct Rig {
   Mount mount = Mount::kNoCamera;
   std::string carrier;  // the arm that carries the camera or the board
+  // The camera's frame in calibrations: "camera" for the first (or only)
+  // camera, its name for the further cameras of a session
+  // (Observations::camera_frame).
+  std::string camera_frame = "camera";
 
-  static Rig Of(const Board& board, const std::optional<Camera>& camera);
+  static Rig Of(const Board& board, const std::optional<Camera>& camera,
+                const std::string& camera_frame = "camera");
   static Rig Of(const Session& session) {
     return Of(session.board, session.camera);
   }
-  static Rig Of(const Observations& obs) { return Of(obs.board, obs.camera); }
+  static Rig Of(const Observations& obs) {
+    return Of(obs.board, obs.camera, obs.camera_frame);
+  }
 
   bool HasCamera() const { return mount != Mount::kNoCamera; }
   // Views carry the carrier's recorded tip pose (camera or board on an arm).
@@ -69,8 +76,11 @@ struct Rig {
   // board<-<arm> (camera on arm) or <arm>_tip<-board (target on arm, whose
   // inverse is First); none for a fixed camera.
   std::optional<FramePair> FirstFrames() const;
-  // A stereo camera's T_left_right: camera <- camera_right.
-  FramePair RightEyeFrames() const { return {"camera", "camera_right"}; }
+  // A stereo camera's T_left_right: camera <- camera_right (or <name> <-
+  // <name>_right for a further camera).
+  FramePair RightEyeFrames() const {
+    return {camera_frame, camera_frame + "_right"};
+  }
 
   // First and Last from a calibration; empty when it lacks them.
   std::optional<Rigid3> First(const Calibration& calibration) const;

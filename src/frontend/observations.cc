@@ -212,6 +212,21 @@ int Observations::NumViewsWithMarker() const {
   return n;
 }
 
+Observations Observations::CameraSlice(size_t k) const {
+  if (k >= more_cameras.size())
+    throw CalibrationError("camera " + std::to_string(k + 1) + " of " +
+                           std::to_string(more_cameras.size() + 1) +
+                           " does not exist");
+  Observations slice;
+  slice.board = board;
+  slice.arms = arms;
+  slice.camera = more_cameras[k].camera;
+  slice.views = more_cameras[k].views;
+  slice.camera_frame = more_cameras[k].camera.name;
+  slice.excluded_touches = excluded_touches;
+  return slice;
+}
+
 std::vector<double> DepthPointSigmas(const Camera& camera, const Rigid3& T_board_camera,
                                      const std::vector<Eigen::Vector3d>& points_in_camera) {
   const Eigen::Vector3d n_in_camera =

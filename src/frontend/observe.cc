@@ -289,19 +289,54 @@ void CompleteViewGeometry(const Board& board, const Camera& camera,
   }
 }
 
+namespace {
+
+// Session::more_cameras[k] as the one camera of the session: its images in
+// the views' colour / depth / right fields (empty where a view lacks it).
+Session CameraSession(const Session& session, size_t k) {
+  Session one = session;
+  one.camera = session.more_cameras[k];
+  one.more_cameras.clear();
+  for (View& v : one.views) {
+    const ViewImages images = k < v.more.size() ? v.more[k] : ViewImages();
+    v.color = images.color;
+    v.depth = images.depth;
+    v.right = images.right;
+    v.more.clear();
+  }
+  return one;
+}
+
+// The observations of the session's first camera (the only one of a v1
+// session).
+Observations ObserveFirstCamera(const Session& session,
+                                const ObserveOptions& options);
+
+}  // namespace
+
 Observations Observe(const Session& session, const ObserveOptions& options) {
+  Observations obs = ObserveFirstCamera(session, options);
+  // Every further camera through the same front end, its warnings named.
+  for (size_t k = 0; k < session.more_cameras.size(); ++k) {
+    Observations one = ObserveFirstCamera(CameraSession(session, k), options);
+    for (const std::string& w : one.warnings)
+      obs.warnings.push_back("camera " + session.more_cameras[k].name + ": " +
+                             w);
+    obs.more_cameras.push_back({*one.camera, std::move(one.views)});
+  }
+  return obs;
+}
+
+namespace {
+
+Observations ObserveFirstCamera(const Session& session,
+                                const ObserveOptions& options) {
   Observations obs;
   obs.board = session.board;
   obs.arms = ObserveArms(session);
   obs.camera = session.camera;
   if (!session.camera) return obs;
   const Camera& camera = *session.camera;
-  // Said, not silently dropped: what this front end does not observe yet.
-  for (const Camera& other : session.more_cameras)
-    obs.warnings.push_back("camera " + other.name +
-                           ": not observed; only the first camera of a "
-                           "cameras: list (" +
-                           camera.name + ") is calibrated so far");
   if (camera.depth_source == DepthSource::kStereo)
     obs.warnings.push_back("camera " + camera.name +
                            ": dense stereo depth (depth.source stereo) is "
@@ -327,6 +362,11 @@ Observations Observe(const Session& session, const ObserveOptions& options) {
       view.marker_found = true;
       view.T_camera_board_pnp = *view_in.target_pose;
       view.T_camera_board_aligned = *view_in.target_pose;
+      obs.views.push_back(std::move(view));
+      continue;
+    }
+    if (view_in.color.empty()) {
+      // A further camera that this view holds no image of.
       obs.views.push_back(std::move(view));
       continue;
     }
@@ -377,5 +417,7 @@ Observations Observe(const Session& session, const ObserveOptions& options) {
   }
   return obs;
 }
+
+}  // namespace
 
 }  // namespace touchcal

@@ -318,26 +318,40 @@ Calibration ParseCalibration(const Reader& r, const std::string& text) {
     number("model_target_pose_sigma_r", &m.model_target_pose_sigma_r, false);
     cal.noise = m;
   }
-  if (Reader::Has(root, "depth_scale")) {
-    const YAML::Node n = root["depth_scale"];
-    r.ExpectMap(n, "depth_scale");
+  // A depth scale {value, sigma} under field.
+  auto depth_scale = [&](const YAML::Node& n, const std::string& field) {
+    r.ExpectMap(n, field);
     DepthScale d;
     d.value = r.Double(
-        r.Required(n, "depth_scale", "value",
+        r.Required(n, field, "value",
                    "the relative depth scale error s (depth reads 1 + s times "
                    "the range)"),
-        "depth_scale.value");
+        field + ".value");
     if (!(d.value > -0.5 && d.value < 0.5))
-      r.Fail(n["value"], "depth_scale.value",
+      r.Fail(n["value"], field + ".value",
              "is " + Num(d.value) +
                  "; expected a relative scale error between -0.5 and 0.5");
     if (Reader::Has(n, "sigma")) {
-      d.sigma = r.Double(n["sigma"], "depth_scale.sigma");
+      d.sigma = r.Double(n["sigma"], field + ".sigma");
       if (d.sigma < 0)
-        r.Fail(n["sigma"], "depth_scale.sigma",
+        r.Fail(n["sigma"], field + ".sigma",
                "is " + Num(d.sigma) + "; expected a 1-sigma");
     }
-    cal.depth_scale = d;
+    return d;
+  };
+  if (Reader::Has(root, "depth_scale"))
+    cal.depth_scale = depth_scale(root["depth_scale"], "depth_scale");
+  if (Reader::Has(root, "camera_depth_scales")) {
+    const YAML::Node n = root["camera_depth_scales"];
+    r.ExpectMap(n, "camera_depth_scales");
+    for (const auto& kv : n) {
+      if (!kv.first.IsScalar() || kv.first.Scalar().empty())
+        r.Fail(kv.first, "camera_depth_scales",
+               "expected camera names as keys");
+      const std::string name = kv.first.Scalar();
+      cal.camera_depth_scales[name] =
+          depth_scale(kv.second, "camera_depth_scales." + name);
+    }
   }
   if (Reader::Has(root, "arm_pose_errors")) {
     const YAML::Node list = root["arm_pose_errors"];
@@ -595,6 +609,12 @@ std::string CalibrationToYaml(const Calibration& cal) {
   if (cal.depth_scale)
     out << "depth_scale: {value: " << FormatDouble(cal.depth_scale->value)
         << ", sigma: " << FormatDouble(cal.depth_scale->sigma) << "}\n";
+  if (!cal.camera_depth_scales.empty()) {
+    out << "camera_depth_scales:\n";
+    for (const auto& [name, d] : cal.camera_depth_scales)
+      out << "  " << FormatString(name) << ": {value: " << FormatDouble(d.value)
+          << ", sigma: " << FormatDouble(d.sigma) << "}\n";
+  }
   if (!cal.arm_pose_errors.empty()) {
     out << "arm_pose_errors:\n";
     for (const auto& [view, d] : cal.arm_pose_errors) {

@@ -670,6 +670,10 @@ class SessionParser {
                   "'" + c.name +
                       "' cannot name a camera (empty, a frame or an arm's "
                       "name); rename the camera");
+        if (s->camera && c.name == "camera")
+          r_.Fail(name_node, Join(field, "name"),
+                  "'camera' names the first camera's frame in calibrations; "
+                  "rename this camera");
         const auto [it, inserted] = names.emplace(c.name, field);
         if (!inserted)
           r_.Fail(name_node, Join(field, "name"),

@@ -368,7 +368,44 @@ Calibration SolveSeedMethod(const Observations& obs, const std::string& method) 
   return SolveSeedMethod(obs, *FindMethod(method));
 }
 
+namespace {
+
+Calibration SolveFirstCamera(const Observations& obs, Method method);
+
+}  // namespace
+
 Calibration SolveSeedMethod(const Observations& obs, Method method) {
+  Calibration cal = SolveFirstCamera(obs, method);
+  // A further camera: its own chain against the same board and arms (a
+  // hand-eye method only where the camera rides on an arm).
+  for (size_t k = 0; k < obs.more_cameras.size(); ++k) {
+    const Observations slice = obs.CameraSlice(k);
+    const Rig rig = Rig::Of(slice);
+    const bool applies = !IsHandEye(method) || rig.HasArmLink();
+    Calibration one;
+    try {
+      one = SolveFirstCamera(slice, applies ? method : Method::kClosedForm);
+    } catch (const CalibrationError& e) {
+      cal.warnings.push_back("camera " + slice.camera_frame +
+                             ": not calibrated (" + e.what() + ")");
+      continue;
+    }
+    if (!applies)
+      cal.warnings.push_back("camera " + slice.camera_frame +
+                             " is fixed: solved by the closed form, not " +
+                             MethodName(method));
+    for (const std::string& w : one.warnings)
+      cal.warnings.push_back("camera " + slice.camera_frame + ": " + w);
+    for (const FramePair& f : {rig.CameraFrames(), rig.RightEyeFrames()})
+      if (const TransformEstimate* t = one.Find(f.parent, f.child))
+        cal.Set(*t);
+  }
+  return cal;
+}
+
+namespace {
+
+Calibration SolveFirstCamera(const Observations& obs, Method method) {
   const Rig rig = Rig::Of(obs);
   if (method == Method::kRefined || (IsHandEye(method) && !rig.HasArmLink()))
     throw InputError("", "method",
@@ -474,5 +511,7 @@ Calibration SolveSeedMethod(const Observations& obs, Method method) {
   cal.Set({last.parent, last.child, X, std::nullopt});
   return cal;
 }
+
+}  // namespace
 
 }  // namespace touchcal

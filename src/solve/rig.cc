@@ -16,8 +16,10 @@ const char* MountName(Mount mount) {
   return "?";
 }
 
-Rig Rig::Of(const Board& board, const std::optional<Camera>& camera) {
+Rig Rig::Of(const Board& board, const std::optional<Camera>& camera,
+            const std::string& camera_frame) {
   Rig rig;
+  rig.camera_frame = camera_frame;
   if (!camera) return rig;
   // The session format allows one carrier at most (validated on load): the
   // board on an arm, or the camera on an arm.
@@ -40,11 +42,11 @@ std::string Rig::Reference() const {
 FramePair Rig::CameraFrames() const {
   switch (mount) {
     case Mount::kCameraOnArm:
-      return {CarrierTip(), "camera"};
+      return {CarrierTip(), camera_frame};
     case Mount::kTargetOnArm:
-      return {carrier, "camera"};
+      return {carrier, camera_frame};
     default:
-      return {"board", "camera"};
+      return {"board", camera_frame};
   }
 }
 
