@@ -65,6 +65,26 @@ struct SimDepthField {
                   const Eigen::Vector3d& p_in_camera) const;
 };
 
+// A further camera of the rig (Session::more_cameras), fixed above the
+// board: its own intrinsics, depth (measured, or none) or right eye, pose
+// and image formation. It sees the same truth (true dots, board) in every
+// view. Its measured depth has its own correlated fields drawn from the
+// scenario's depth_error (correlated_depth, depth_noise_factor and
+// depth_edge_holes apply too); depth_scale_bias and depth_misregistration_px
+// are the first camera's only.
+struct SimExtraCamera {
+  // name (folder and frame name), color, depth, depth_source (kMeasured or
+  // kNone), corner_sigma_px, right (a stereo pair; T_left_right drawn from
+  // its covariance when it has one). mount must stay "fixed".
+  Camera camera;
+  Rigid3 T_board_camera;  // ground truth
+  double blur_sigma_px = 0.8;
+  double image_noise = 2.0;  // grey levels, 1-sigma
+  int supersample = 4;
+  double depth_hole_fraction = 0.02;
+  int depth_border_px = 8;
+};
+
 struct Scenario {
   std::string name = "paper-fixed-camera";
   Board board;  // nominal board written into the session
@@ -135,6 +155,13 @@ struct Scenario {
   // N(0, dot_noise_px)).
   bool fast_dot_centres = false;
   double dot_noise_px = 0.3;
+
+  // Further fixed cameras (Session::more_cameras, in this order; needs the
+  // first camera). Scenario key more_cameras (docs/simulator.md). Their
+  // random draws come after every draw of the first camera (full mode: after
+  // its images), so that adding one changes nothing of the first camera's
+  // session and images.
+  std::vector<SimExtraCamera> more_cameras;
 };
 
 // Throws InputError (file = source, field = the scenario key) when the
@@ -153,7 +180,8 @@ std::vector<std::string> ScenarioWarnings(const Scenario& scenario,
 
 // Named scenarios: "paper-fixed-camera", "ecm-mounted", "hard",
 // "noise-free-fixed", "noise-free-ecm", "endoscope-ecm" (a stereo endoscope
-// on the ECM, no depth).
+// on the ECM, no depth), "d435-plus-endoscope" (that endoscope on the ECM
+// and a fixed D435 with depth, camera "d435", seeing a larger board).
 std::vector<std::string> BuiltinScenarioNames();
 Scenario BuiltinScenario(const std::string& name);
 // A scenario YAML: "base: <builtin>" plus overrides (docs/simulator.md).
@@ -185,6 +213,9 @@ struct SimTruth {
     Eigen::Vector3d displacement_in_board = Eigen::Vector3d::Zero();
   };
   std::vector<Outlier> outliers;
+  // Scenario::more_cameras[k]'s correlated depth field per view
+  // ([camera][view]; empty for a camera without measured depth).
+  std::vector<std::vector<SimDepthField>> more_depth_fields;
 };
 
 struct SimulatedSession {
@@ -193,11 +224,17 @@ struct SimulatedSession {
   std::vector<cv::Mat> color;  // CV_8UC3 per view
   std::vector<cv::Mat> depth;  // CV_16U per view (none: depth source none)
   std::vector<cv::Mat> right;  // CV_8UC3 per view of a stereo camera
+  // Scenario::more_cameras[k]'s images, [camera][view] (depth empty without
+  // measured depth, right without a right eye).
+  std::vector<std::vector<cv::Mat>> more_color, more_depth, more_right;
 };
 
-// Full rendering mode.
+// Full rendering mode. The truth's calibration also holds every extra
+// camera's T_board_<name> and a right eye's T_<name>_<name>_right.
 SimulatedSession SimulateSession(const Scenario& scenario, std::mt19937& rng);
-// Writes session.yaml, color/NNN.png, depth/NNN.png, ground_truth.yaml.
+// Writes session.yaml, color/NNN.png, depth/NNN.png, right/NNN.png,
+// <camera>/{color,depth,right}/NNN.png of every extra camera,
+// ground_truth.yaml.
 void WriteSimulatedSession(const SimulatedSession& sim,
                            const std::filesystem::path& dir, bool overwrite);
 
@@ -220,7 +257,8 @@ std::string GroundTruthToYaml(const SimTruth& truth);
 
 // Fast observation-level mode: the same truth draws, observations directly
 // (corners with pixel noise, depth points with the stereo noise model and the
-// correlated field, touches).
+// correlated field, touches). Of the first camera only: extra cameras are
+// not observed yet (their truth, drawn after every other draw, is in *truth).
 Observations SimulateObservations(const Scenario& scenario, std::mt19937& rng,
                                   SimTruth* truth);
 

@@ -58,7 +58,12 @@ void CheckReplaceableOutputFolder(const fs::path& folder) {
               SessionFromYaml(text.str(), folder, false, yaml.string());
           allowed_files.insert("session.yaml");
           for (const View& v : s.views) {
-            for (const std::string& rel : {v.color, v.depth}) {
+            // Every image of the view: the first camera's and the other
+            // cameras' (a right eye, <camera>/color/...).
+            std::vector<std::string> images = {v.color, v.depth, v.right};
+            for (const ViewImages& im : v.more)
+              images.insert(images.end(), {im.color, im.depth, im.right});
+            for (const std::string& rel : images) {
               if (rel.empty()) continue;
               fs::path p = fs::path(rel).lexically_normal();
               if (p.is_absolute() || p.empty() || *p.begin() == "..") continue;

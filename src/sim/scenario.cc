@@ -1,6 +1,7 @@
 // Built-in simulator scenarios and scenario files ("base: <builtin>" plus
 // overrides, docs/simulator.md).
 #include <algorithm>
+#include <cctype>
 #include <cmath>
 #include <fstream>
 #include <set>
@@ -138,6 +139,52 @@ Scenario EndoscopeEcm() {
   return s;
 }
 
+// The endoscope of EndoscopeEcm on the ECM (camera 0: its intrinsics,
+// 5 mm baseline, ECM motion and tip-pose noise) and a fixed D435 ("d435",
+// 1280x720 colour with measured depth, the depth model of
+// PaperFixedCamera's) about 0.30 m from the board, looking down at about 25
+// degrees from the normal. The board is larger (8 dots on a 25 mm radius, a
+// 15 mm marker) so that the D435 sees it well; the endoscope works from
+// 95-115 mm so that the board stays inside its view.
+Scenario D435PlusEndoscope() {
+  Scenario s = EndoscopeEcm();
+  s.name = "d435-plus-endoscope";
+  const Tolerance tolerance = s.board.tolerance;
+  s.board = sim::CircleBoard(8, 0.025, 0.015);
+  s.board.tolerance = tolerance;
+  s.board_half_size = 0.035;
+  s.dot_diameter = 0.0025;
+  s.printed_circle_radius = 0.025;
+  s.printed_line_width = 3.0e-4;
+  s.camera_distance = 0.105;
+  s.view_spread_deg = 20.0;
+
+  SimExtraCamera d435;
+  d435.camera.name = "d435";
+  d435.camera.mount = "fixed";
+  ColorIntrinsics k;
+  k.width = 1280;
+  k.height = 720;
+  k.fx = k.fy = 910.0;
+  k.cx = 643.0;
+  k.cy = 362.5;
+  d435.camera.color = k;
+  d435.camera.depth = PaperFixedCamera().camera.depth;
+  d435.camera.depth_source = DepthSource::kMeasured;
+  d435.camera.corner_sigma_px = 0.3;
+  // 0.29 m from the board centre, 25 degrees off its normal.
+  d435.T_board_camera =
+      sim::LookAtBoard(Eigen::Vector3d(0.055, -0.108, 0.262),
+                       Eigen::Vector3d(0.002, -0.003, 0.0), 4.0 * kDeg);
+  d435.blur_sigma_px = 0.8;
+  d435.image_noise = 2.0;
+  d435.supersample = 3;
+  d435.depth_hole_fraction = 0.02;
+  d435.depth_border_px = 8;
+  s.more_cameras.push_back(d435);
+  return s;
+}
+
 Scenario Hard() {
   Scenario s = PaperFixedCamera();
   s.name = "hard";
@@ -180,7 +227,8 @@ void MakeNoiseFree(Scenario* s) {
 
 std::vector<std::string> BuiltinScenarioNames() {
   return {"paper-fixed-camera", "ecm-mounted",    "hard",
-          "noise-free-fixed",   "noise-free-ecm", "endoscope-ecm"};
+          "noise-free-fixed",   "noise-free-ecm", "endoscope-ecm",
+          "d435-plus-endoscope"};
 }
 
 namespace {
@@ -197,6 +245,7 @@ Scenario BuiltinScenario(const std::string& name) {
   if (name == "ecm-mounted") return EcmMounted();
   if (name == "hard") return Hard();
   if (name == "endoscope-ecm") return EndoscopeEcm();
+  if (name == "d435-plus-endoscope") return D435PlusEndoscope();
   if (name == "noise-free-fixed") {
     Scenario s = PaperFixedCamera();
     s.name = name;
@@ -371,6 +420,105 @@ void ReadBoard(const Reader& rd, const YAML::Node& node, Board* board) {
   }
 }
 
+void ReadColor(const Reader& rd, const YAML::Node& c, const std::string& p,
+               ColorIntrinsics* color) {
+  CheckKeys(rd, c, p,
+            {"width", "height", "fx", "fy", "cx", "cy", "distortion"});
+  ReadInt(rd, c, p, "width", &color->width);
+  ReadInt(rd, c, p, "height", &color->height);
+  ReadDouble(rd, c, p, "fx", &color->fx);
+  ReadDouble(rd, c, p, "fy", &color->fy);
+  ReadDouble(rd, c, p, "cx", &color->cx);
+  ReadDouble(rd, c, p, "cy", &color->cy);
+  if (Reader::Has(c, "distortion")) {
+    const std::vector<double> k =
+        rd.Doubles(c["distortion"], Join(p, "distortion"), 5);
+    std::copy(k.begin(), k.end(), color->distortion.begin());
+  }
+}
+
+void ReadDepthModel(const Reader& rd, const YAML::Node& d, const std::string& p,
+                    DepthModel* depth) {
+  ReadDouble(rd, d, p, "scale", &depth->scale);
+  ReadDouble(rd, d, p, "subpixel", &depth->subpixel);
+  ReadDouble(rd, d, p, "baseline", &depth->baseline);
+}
+
+// One entry of more_cameras: an existing camera of the base (same name) gets
+// the given fields, a new one needs its pose.
+void ReadExtraCamera(const Reader& rd, const YAML::Node& node,
+                     const std::string& path, Scenario* s) {
+  CheckKeys(rd, node, path,
+            {"name", "mount", "color", "depth", "corner_sigma_px", "pose",
+             "right", "blur_sigma_px", "image_noise", "supersample",
+             "depth_hole_fraction", "depth_border_px"});
+  const std::string name = rd.String(
+      rd.Required(node, path, "name", "the camera's name"), Join(path, "name"));
+  auto it = std::find_if(
+      s->more_cameras.begin(), s->more_cameras.end(),
+      [&](const SimExtraCamera& x) { return x.camera.name == name; });
+  if (it == s->more_cameras.end()) {
+    rd.Required(node, path, "pose",
+                "{xyz, quat_xyzw} or {look_at: ...} for a camera that is not "
+                "in the base");
+    SimExtraCamera x;
+    x.camera.name = name;
+    s->more_cameras.push_back(x);
+    it = s->more_cameras.end() - 1;
+  }
+  SimExtraCamera& x = *it;
+  Camera& cam = x.camera;
+  ReadString(rd, node, path, "mount", &cam.mount);
+  ReadDouble(rd, node, path, "corner_sigma_px", &cam.corner_sigma_px);
+  if (Reader::Has(node, "color"))
+    ReadColor(rd, node["color"], Join(path, "color"), &cam.color);
+  if (Reader::Has(node, "depth")) {
+    const std::string p = Join(path, "depth");
+    const YAML::Node d = node["depth"];
+    CheckKeys(rd, d, p, {"source", "scale", "subpixel", "baseline"});
+    if (Reader::Has(d, "source")) {
+      const std::string source = rd.String(d["source"], Join(p, "source"));
+      if (source == "measured") {
+        cam.depth_source = DepthSource::kMeasured;
+      } else if (source == "none") {
+        cam.depth_source = DepthSource::kNone;
+      } else {
+        rd.Fail(d["source"], Join(p, "source"),
+                "expected measured or none (stereo depth is not simulated)");
+      }
+    }
+    ReadDepthModel(rd, d, p, &cam.depth);
+  }
+  if (Reader::Has(node, "pose"))
+    x.T_board_camera = ReadCameraPose(rd, node["pose"], Join(path, "pose"));
+  if (node["right"].IsDefined() && node["right"].IsNull()) {
+    cam.right.reset();
+  } else if (Reader::Has(node, "right")) {
+    const std::string p = Join(path, "right");
+    const YAML::Node r = node["right"];
+    CheckKeys(rd, r, p, {"color", "T_left_right"});
+    if (!cam.right) {
+      rd.Required(r, p, "T_left_right",
+                  "{xyz, quat_xyzw}: the right eye in the left eye's frame");
+      cam.right = StereoPartner();
+      cam.right->color = cam.color;  // unless given
+    }
+    if (Reader::Has(r, "color"))
+      ReadColor(rd, r["color"], Join(p, "color"), &cam.right->color);
+    if (Reader::Has(r, "T_left_right")) {
+      const std::string pt = Join(p, "T_left_right");
+      CheckKeys(rd, r["T_left_right"], pt, {"xyz", "quat_xyzw"});
+      cam.right->T_left_right = rd.Pose(r["T_left_right"], pt);
+      cam.right->covariance.reset();  // held fixed: no declared covariance
+    }
+  }
+  ReadDouble(rd, node, path, "blur_sigma_px", &x.blur_sigma_px);
+  ReadDouble(rd, node, path, "image_noise", &x.image_noise);
+  ReadInt(rd, node, path, "supersample", &x.supersample);
+  ReadDouble(rd, node, path, "depth_hole_fraction", &x.depth_hole_fraction);
+  ReadInt(rd, node, path, "depth_border_px", &x.depth_border_px);
+}
+
 void ReadCamera(const Reader& rd, const YAML::Node& node, Scenario* s) {
   const std::string path = "camera";
   if (node.IsNull()) {
@@ -385,30 +533,12 @@ void ReadCamera(const Reader& rd, const YAML::Node& node, Scenario* s) {
   ReadString(rd, node, path, "name", &cam.name);
   ReadString(rd, node, path, "mount", &cam.mount);
   ReadDouble(rd, node, path, "corner_sigma_px", &cam.corner_sigma_px);
-  if (Reader::Has(node, "color")) {
-    const std::string p = "camera.color";
-    const YAML::Node c = node["color"];
-    CheckKeys(rd, c, p,
-              {"width", "height", "fx", "fy", "cx", "cy", "distortion"});
-    ReadInt(rd, c, p, "width", &cam.color.width);
-    ReadInt(rd, c, p, "height", &cam.color.height);
-    ReadDouble(rd, c, p, "fx", &cam.color.fx);
-    ReadDouble(rd, c, p, "fy", &cam.color.fy);
-    ReadDouble(rd, c, p, "cx", &cam.color.cx);
-    ReadDouble(rd, c, p, "cy", &cam.color.cy);
-    if (Reader::Has(c, "distortion")) {
-      const std::vector<double> k =
-          rd.Doubles(c["distortion"], Join(p, "distortion"), 5);
-      std::copy(k.begin(), k.end(), cam.color.distortion.begin());
-    }
-  }
+  if (Reader::Has(node, "color"))
+    ReadColor(rd, node["color"], "camera.color", &cam.color);
   if (Reader::Has(node, "depth")) {
     const std::string p = "camera.depth";
-    const YAML::Node d = node["depth"];
-    CheckKeys(rd, d, p, {"scale", "subpixel", "baseline"});
-    ReadDouble(rd, d, p, "scale", &cam.depth.scale);
-    ReadDouble(rd, d, p, "subpixel", &cam.depth.subpixel);
-    ReadDouble(rd, d, p, "baseline", &cam.depth.baseline);
+    CheckKeys(rd, node["depth"], p, {"scale", "subpixel", "baseline"});
+    ReadDepthModel(rd, node["depth"], p, &cam.depth);
   }
   if (Reader::Has(node, "pose"))
     s->T_board_camera = ReadCameraPose(rd, node["pose"], "camera.pose");
@@ -468,6 +598,7 @@ Scenario LoadScenario(const std::filesystem::path& file) {
              "dot_noise_px",
              "board",
              "camera",
+             "more_cameras",
              "all_arms",
              "remove_arms",
              "arms"});
@@ -547,6 +678,14 @@ Scenario LoadScenario(const std::filesystem::path& file) {
   }
   if (Reader::Has(root, "board")) ReadBoard(rd, root["board"], &s.board);
   if (root["camera"].IsDefined()) ReadCamera(rd, root["camera"], &s);
+  if (root["more_cameras"].IsDefined() && root["more_cameras"].IsNull()) {
+    s.more_cameras.clear();  // more_cameras: null drops the base's
+  } else if (Reader::Has(root, "more_cameras")) {
+    rd.ExpectSequence(root["more_cameras"], "more_cameras");
+    for (size_t i = 0; i < root["more_cameras"].size(); ++i)
+      ReadExtraCamera(rd, root["more_cameras"][i],
+                      yaml_io::Index("more_cameras", i), &s);
+  }
 
   if (Reader::Has(root, "all_arms")) {
     std::vector<std::string> keys(kArmKeys.begin() + 2, kArmKeys.end());
@@ -670,32 +809,40 @@ void ValidateScenario(const Scenario& s, const std::string& source) {
       fail(p + ".outliers", "expected 0.." + std::to_string(touched) +
                                 " (the number of touched dots)");
   }
-  if (!s.has_camera) return;
-  const ColorIntrinsics& K = s.camera.color;
-  if (K.width < 16 || K.height < 16 || K.width > 8192 || K.height > 8192)
-    fail("camera.color", "expected an image size of 16..8192 pixels");
-  positive(K.fx, "camera.color.fx");
-  positive(K.fy, "camera.color.fy");
-  // The same plausibility bounds as a session's (src/io/session.cc).
-  if (K.fx > 1e5 || K.fy > 1e5)
-    fail(K.fx > 1e5 ? "camera.color.fx" : "camera.color.fy",
-         "not a plausible focal length (at most 1e5 pixels)");
-  if (!(K.cx > 0 && K.cx < K.width && K.cy > 0 && K.cy < K.height))
-    fail("camera.color",
-         "the principal point (cx, cy) must lie inside the image");
-  for (size_t i = 0; i < K.distortion.size(); ++i) {
-    const double k = K.distortion[i];
-    const std::string field =
-        "camera.color.distortion[" + std::to_string(i) + "]";
-    if (!std::isfinite(k)) fail(field, "must be finite");
-    if (std::abs(k) > 100)
-      fail(field,
-           "not a plausible distortion coefficient (|value| at most 100)");
+  if (!s.has_camera) {
+    if (!s.more_cameras.empty())
+      fail("more_cameras", "extra cameras need the first camera (camera)");
+    return;
   }
-  positive(s.camera.depth.scale, "camera.depth.scale");
-  positive(s.camera.depth.subpixel, "camera.depth.subpixel");
-  positive(s.camera.depth.baseline, "camera.depth.baseline");
-  positive(s.camera.corner_sigma_px, "camera.corner_sigma_px");
+  auto intrinsics = [&](const ColorIntrinsics& K, const std::string& p) {
+    if (K.width < 16 || K.height < 16 || K.width > 8192 || K.height > 8192)
+      fail(p, "expected an image size of 16..8192 pixels");
+    positive(K.fx, p + ".fx");
+    positive(K.fy, p + ".fy");
+    // The same plausibility bounds as a session's (src/io/session.cc).
+    if (K.fx > 1e5 || K.fy > 1e5)
+      fail(p + (K.fx > 1e5 ? ".fx" : ".fy"),
+           "not a plausible focal length (at most 1e5 pixels)");
+    if (!(K.cx > 0 && K.cx < K.width && K.cy > 0 && K.cy < K.height))
+      fail(p, "the principal point (cx, cy) must lie inside the image");
+    for (size_t i = 0; i < K.distortion.size(); ++i) {
+      const double k = K.distortion[i];
+      const std::string field = p + ".distortion[" + std::to_string(i) + "]";
+      if (!std::isfinite(k)) fail(field, "must be finite");
+      if (std::abs(k) > 100)
+        fail(field,
+             "not a plausible distortion coefficient (|value| at most 100)");
+    }
+  };
+  auto depth_model = [&](const Camera& c, const std::string& p) {
+    positive(c.depth.scale, p + ".depth.scale");
+    positive(c.depth.subpixel, p + ".depth.subpixel");
+    positive(c.depth.baseline, p + ".depth.baseline");
+    positive(c.corner_sigma_px, p + ".corner_sigma_px");
+  };
+  const ColorIntrinsics& K = s.camera.color;
+  intrinsics(K, "camera.color");
+  depth_model(s.camera, "camera");
   if (!s.camera.IsFixed() && !names.count(s.camera.mount))
     fail("camera.mount",
          "'" + s.camera.mount + "' is neither 'fixed' nor the name of an arm");
@@ -738,6 +885,70 @@ void ValidateScenario(const Scenario& s, const std::string& source) {
       0.5 * std::sqrt(2.0) * b.marker.size + s.fast_depth_margin)
     fail("fast_depth_radius",
          "must reach beyond the marker's corners plus fast_depth_margin");
+
+  // Extra cameras: names that are folder names and clash with no frame.
+  std::vector<Eigen::Vector3d> dots;
+  for (const Dot& d : b.dots) dots.push_back(d.xyz);
+  std::set<std::string> camera_names = {s.camera.name};
+  for (size_t k = 0; k < s.more_cameras.size(); ++k) {
+    const SimExtraCamera& x = s.more_cameras[k];
+    const Camera& c = x.camera;
+    const std::string p = "more_cameras[" + std::to_string(k) + "]";
+    const bool plain = !c.name.empty() && c.name[0] != '.' &&
+                       std::all_of(c.name.begin(), c.name.end(), [](char ch) {
+                         return std::isalnum(static_cast<unsigned char>(ch)) ||
+                                ch == '_' || ch == '-' || ch == '.';
+                       });
+    if (!plain)
+      fail(p + ".name",
+           "expected a name of letters, digits, '_', '-' and '.' (it names "
+           "the camera's image folder and frame)");
+    for (const char* reserved :
+         {"board", "camera", "camera_right", "color", "depth", "right"})
+      if (c.name == reserved)
+        fail(p + ".name", "'" + c.name +
+                              "' is reserved (a frame or image folder of the "
+                              "first camera)");
+    if (names.count(c.name))
+      fail(p + ".name", "'" + c.name + "' is also the name of an arm");
+    if (!camera_names.insert(c.name).second)
+      fail(p + ".name", "camera name '" + c.name + "' is repeated");
+    if (!c.IsFixed())
+      fail(p + ".mount",
+           "'" + c.mount + "': extra cameras are fixed (mount: fixed)");
+    intrinsics(c.color, p + ".color");
+    depth_model(c, p);
+    if (c.depth_source == DepthSource::kStereo)
+      fail(p + ".depth.source", "stereo depth is not simulated");
+    if (!x.T_board_camera.t.allFinite() ||
+        !x.T_board_camera.q.coeffs().allFinite())
+      fail(p + ".pose", "must be finite");
+    if (x.supersample < 1 || x.supersample > 16)
+      fail(p + ".supersample", "expected 1..16");
+    non_negative(x.blur_sigma_px, p + ".blur_sigma_px");
+    non_negative(x.image_noise, p + ".image_noise");
+    if (!(x.depth_hole_fraction >= 0 && x.depth_hole_fraction <= 0.5))
+      fail(p + ".depth_hole_fraction", "expected 0..0.5");
+    if (x.depth_border_px < 0 || x.depth_border_px >= c.color.width)
+      fail(p + ".depth_border_px", "expected 0..image width");
+    const Rigid3 T_camera_board = x.T_board_camera.inverse();
+    if (!sim::BoardVisibleIn(b.marker.size, x.depth_border_px, c.color,
+                             T_camera_board, dots))
+      fail(p + ".pose",
+           "the camera does not see the whole board (marker and dots)");
+    if (c.right) {
+      intrinsics(c.right->color, p + ".right.color");
+      const double baseline = c.right->Baseline();
+      if (!(baseline > 1e-4) || baseline > 1.0)
+        fail(p + ".right.T_left_right",
+             "a stereo pair's baseline is 0.1 mm to 1 m");
+      if (!sim::BoardVisibleIn(b.marker.size, x.depth_border_px, c.right->color,
+                               c.right->T_left_right.inverse() * T_camera_board,
+                               dots))
+        fail(p + ".right",
+             "the right eye does not see the whole board (marker and dots)");
+    }
+  }
 }
 
 std::vector<std::string> ScenarioWarnings(const Scenario& s,

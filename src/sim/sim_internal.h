@@ -1,5 +1,6 @@
-// Internals of the simulator shared by src/sim/simulator.cc, src/sim/scenario.cc and
-// src/sim/render.cc (not installed). Tests may include it as "src/sim/sim_internal.h".
+// Internals of the simulator shared by src/sim/simulator.cc,
+// src/sim/scenario.cc and src/sim/render.cc (not installed). Tests may include
+// it as "src/sim/sim_internal.h".
 #pragma once
 
 #include <Eigen/Core>
@@ -73,6 +74,19 @@ cv::Mat RenderColor(const Scenario& scenario, const cv::Mat& marker_cells,
 cv::Mat RenderDepth(const Scenario& scenario, const Rigid3& T_camera_board,
                     const SimDepthField& field, const cv::Mat& pixel_grid,
                     std::mt19937& rng);
+
+// True when every marker corner (of a marker of side marker_size at the
+// board origin) and every dot projects inside K's image, 15 px from its
+// edges and right of the depth image's invalid band of depth_border_px (the
+// view is usable).
+bool BoardVisibleIn(double marker_size, int depth_border_px,
+                    const ColorIntrinsics& K, const Rigid3& T_camera_board,
+                    const std::vector<Eigen::Vector3d>& dots);
+
+// The scenario that renders extra camera x like the first camera: a copy of
+// scenario with x's camera, pose and image formation, no depth scale bias or
+// misregistration, and no extra cameras.
+Scenario ExtraCameraScenario(const Scenario& scenario, const SimExtraCamera& x);
 
 // Nominal board: n dots on a circle (dot 0 at +x, counter-clockwise seen
 // from +z), top point and tolerance.

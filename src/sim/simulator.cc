@@ -33,6 +33,51 @@
 namespace touchcal {
 namespace {
 
+std::array<Eigen::Vector3d, 4> MarkerCorners(double s) {
+  return {Eigen::Vector3d(-s / 2, s / 2, 0), Eigen::Vector3d(s / 2, s / 2, 0),
+          Eigen::Vector3d(s / 2, -s / 2, 0),
+          Eigen::Vector3d(-s / 2, -s / 2, 0)};
+}
+
+}  // namespace
+
+bool sim::BoardVisibleIn(double marker_size, int depth_border_px,
+                         const ColorIntrinsics& K, const Rigid3& T_camera_board,
+                         const std::vector<Eigen::Vector3d>& dots) {
+  std::vector<Eigen::Vector3d> pts(dots.begin(), dots.end());
+  for (const Eigen::Vector3d& c : MarkerCorners(marker_size)) pts.push_back(c);
+  const double margin = 15.0;
+  for (const Eigen::Vector3d& p : pts) {
+    const Eigen::Vector3d pc = T_camera_board * p;
+    if (pc.z() <= 0.05) return false;
+    const Eigen::Vector2d px = sim::ProjectToPixel(K, pc);
+    if (px.x() < std::max<double>(margin, depth_border_px + margin) ||
+        px.y() < margin || px.x() > K.width - 1 - margin ||
+        px.y() > K.height - 1 - margin)
+      return false;
+  }
+  return true;
+}
+
+Scenario sim::ExtraCameraScenario(const Scenario& scenario,
+                                  const SimExtraCamera& x) {
+  Scenario out = scenario;
+  out.more_cameras.clear();
+  out.has_camera = true;
+  out.camera = x.camera;
+  out.T_board_camera = x.T_board_camera;
+  out.blur_sigma_px = x.blur_sigma_px;
+  out.image_noise = x.image_noise;
+  out.supersample = x.supersample;
+  out.depth_hole_fraction = x.depth_hole_fraction;
+  out.depth_border_px = x.depth_border_px;
+  out.depth_scale_bias = 0.0;
+  out.depth_misregistration_px = Eigen::Vector2d::Zero();
+  return out;
+}
+
+namespace {
+
 namespace fs = std::filesystem;
 
 constexpr double kDeg = kDegToRad;  // degrees -> radians
@@ -48,40 +93,17 @@ Eigen::Vector3d RoundNm(const Eigen::Vector3d& p) {
   return (p * 1e9).array().round() / 1e9;
 }
 
-std::array<Eigen::Vector3d, 4> MarkerCorners(double s) {
-  return {Eigen::Vector3d(-s / 2, s / 2, 0), Eigen::Vector3d(s / 2, s / 2, 0),
-          Eigen::Vector3d(s / 2, -s / 2, 0),
-          Eigen::Vector3d(-s / 2, -s / 2, 0)};
-}
-
-// True when every marker corner and dot projects inside the image with a
-// margin (the view is usable).
-bool BoardVisibleIn(const Scenario& sc, const ColorIntrinsics& K,
-                    const Rigid3& T_camera_board,
-                    const std::vector<Eigen::Vector3d>& dots) {
-  std::vector<Eigen::Vector3d> pts(dots.begin(), dots.end());
-  for (const Eigen::Vector3d& c : MarkerCorners(sc.board.marker.size))
-    pts.push_back(c);
-  const double margin = 15.0;
-  for (const Eigen::Vector3d& p : pts) {
-    const Eigen::Vector3d pc = T_camera_board * p;
-    if (pc.z() <= 0.05) return false;
-    const Eigen::Vector2d px = sim::ProjectToPixel(K, pc);
-    if (px.x() < std::max<double>(margin, sc.depth_border_px + margin) ||
-        px.y() < margin || px.x() > K.width - 1 - margin ||
-        px.y() > K.height - 1 - margin)
-      return false;
-  }
-  return true;
-}
-
-// ... in the colour image, and in the right eye's of a stereo camera.
+// The board is inside the colour image, and in the right eye's of a stereo
+// camera.
 bool BoardVisible(const Scenario& sc, const Rigid3& T_camera_board,
                   const std::vector<Eigen::Vector3d>& dots) {
-  if (!BoardVisibleIn(sc, sc.camera.color, T_camera_board, dots)) return false;
+  const double s = sc.board.marker.size;
+  const int band = sc.depth_border_px;
+  if (!sim::BoardVisibleIn(s, band, sc.camera.color, T_camera_board, dots))
+    return false;
   if (!sc.camera.right) return true;
-  return BoardVisibleIn(
-      sc, sc.camera.right->color,
+  return sim::BoardVisibleIn(
+      s, band, sc.camera.right->color,
       sc.camera.right->T_left_right.inverse() * T_camera_board, dots);
 }
 
@@ -339,45 +361,118 @@ Drawn DrawTruth(const Scenario& sc, std::mt19937& rng) {
   return out;
 }
 
+// 5. The extra cameras, after every other draw (full mode: after the first
+// camera's images): per camera a right eye's declared T_left_right (drawn
+// from its covariance around the truth), then its depth field of every view.
+void DrawExtraCameras(const Scenario& sc, std::mt19937& rng, Drawn* drawn) {
+  if (sc.more_cameras.empty()) return;
+  Session& session = drawn->session;
+  SimTruth& truth = drawn->truth;
+  std::normal_distribution<double> n01(0.0, 1.0);
+  session.cameras_list = true;
+  for (const SimExtraCamera& x : sc.more_cameras) {
+    Camera camera = x.camera;
+    if (camera.right && camera.right->covariance) {
+      const Eigen::LLT<Matrix6d> llt(*camera.right->covariance);
+      Vector6d z;
+      for (int k = 0; k < 6; ++k) z[k] = n01(rng);
+      camera.right->T_left_right =
+          Perturb(x.camera.right->T_left_right, llt.matrixL() * z);
+    }
+    const bool depth = camera.depth_source == DepthSource::kMeasured;
+    std::vector<SimDepthField> fields;
+    for (size_t i = 0; depth && i < session.views.size(); ++i)
+      fields.push_back(
+          sim::DrawDepthField(sc.depth_error, sc.correlated_depth, rng));
+    if (sc.depth_error.is_static)
+      for (size_t i = 1; i < fields.size(); ++i) fields[i] = fields[0];
+    truth.more_depth_fields.push_back(fields);
+
+    const std::string& name = camera.name;
+    for (size_t i = 0; i < session.views.size(); ++i) {
+      ViewImages images;
+      images.color = ViewFile(name + "/color", i);
+      if (depth) images.depth = ViewFile(name + "/depth", i);
+      if (camera.right) images.right = ViewFile(name + "/right", i);
+      session.views[i].more.push_back(images);
+    }
+    truth.truth.Set({"board", name, x.T_board_camera, std::nullopt});
+    if (camera.right)
+      truth.truth.Set(
+          {name, name + "_right", x.camera.right->T_left_right, std::nullopt});
+    session.more_cameras.push_back(camera);
+  }
+}
+
+// The images of one camera (sc.camera, sc's image formation) in every view:
+// per view its colour image, its depth image (measured depth) and its right
+// eye's image (a stereo camera), in this order of the draws.
+void RenderCamera(const Scenario& sc, const cv::Mat& cells,
+                  const std::vector<Eigen::Vector3d>& true_dots,
+                  const std::vector<Rigid3>& T_camera_board,
+                  const std::vector<SimDepthField>& depth_fields,
+                  std::mt19937& rng, std::vector<cv::Mat>* color,
+                  std::vector<cv::Mat>* depth_images,
+                  std::vector<cv::Mat>* right) {
+  const cv::Mat sample_grid =
+      sim::NormalizedSampleGrid(sc.camera.color, sc.supersample);
+  // The depth pixel (u, v) looks along colour pixel (u + du, v + dv).
+  const cv::Mat pixel_grid = sim::NormalizedSampleGrid(
+      sc.camera.color, 1, sc.depth_misregistration_px);
+  // The right eye: the same board and truth through T_left_right, with the
+  // right eye's intrinsics.
+  Scenario right_eye = sc;
+  cv::Mat right_grid;
+  if (sc.camera.right) {
+    right_eye.camera.color = sc.camera.right->color;
+    right_grid =
+        sim::NormalizedSampleGrid(right_eye.camera.color, sc.supersample);
+  }
+  const bool depth = sc.camera.depth_source == DepthSource::kMeasured;
+  for (size_t i = 0; i < T_camera_board.size(); ++i) {
+    color->push_back(sim::RenderColor(sc, cells, true_dots, T_camera_board[i],
+                                      sample_grid, rng));
+    if (depth)
+      depth_images->push_back(sim::RenderDepth(
+          sc, T_camera_board[i], depth_fields[i], pixel_grid, rng));
+    if (sc.camera.right)
+      right->push_back(sim::RenderColor(
+          right_eye, cells, true_dots,
+          sc.camera.right->T_left_right.inverse() * T_camera_board[i],
+          right_grid, rng));
+  }
+}
+
 }  // namespace
 
 SimulatedSession SimulateSession(const Scenario& scenario, std::mt19937& rng) {
   Drawn drawn = DrawTruth(scenario, rng);
+  if (!scenario.has_camera) {
+    SimulatedSession sim;
+    sim.session = std::move(drawn.session);
+    sim.truth = std::move(drawn.truth);
+    return sim;
+  }
+  const cv::Mat cells = sim::MarkerCells(scenario.board.marker, scenario.name);
   SimulatedSession sim;
+  RenderCamera(scenario, cells, drawn.truth.true_dots,
+               drawn.truth.T_camera_board, drawn.truth.depth_fields, rng,
+               &sim.color, &sim.depth, &sim.right);
+  DrawExtraCameras(scenario, rng, &drawn);
+  const size_t num_views = drawn.session.views.size();
+  for (size_t k = 0; k < scenario.more_cameras.size(); ++k) {
+    const SimExtraCamera& x = scenario.more_cameras[k];
+    sim.more_color.emplace_back();
+    sim.more_depth.emplace_back();
+    sim.more_right.emplace_back();
+    RenderCamera(sim::ExtraCameraScenario(scenario, x), cells,
+                 drawn.truth.true_dots,
+                 std::vector<Rigid3>(num_views, x.T_board_camera.inverse()),
+                 drawn.truth.more_depth_fields[k], rng, &sim.more_color.back(),
+                 &sim.more_depth.back(), &sim.more_right.back());
+  }
   sim.session = std::move(drawn.session);
   sim.truth = std::move(drawn.truth);
-  if (!scenario.has_camera) return sim;
-  const cv::Mat cells = sim::MarkerCells(scenario.board.marker, scenario.name);
-  const cv::Mat sample_grid =
-      sim::NormalizedSampleGrid(scenario.camera.color, scenario.supersample);
-  // The depth pixel (u, v) looks along colour pixel (u + du, v + dv).
-  const cv::Mat pixel_grid = sim::NormalizedSampleGrid(
-      scenario.camera.color, 1, scenario.depth_misregistration_px);
-  // The right eye: the same board and truth through T_left_right, with the
-  // right eye's intrinsics.
-  Scenario right_eye = scenario;
-  cv::Mat right_grid;
-  if (scenario.camera.right) {
-    right_eye.camera.color = scenario.camera.right->color;
-    right_grid =
-        sim::NormalizedSampleGrid(right_eye.camera.color, scenario.supersample);
-  }
-  const bool depth = scenario.camera.depth_source == DepthSource::kMeasured;
-  for (size_t i = 0; i < sim.session.views.size(); ++i) {
-    sim.color.push_back(sim::RenderColor(scenario, cells, sim.truth.true_dots,
-                                         sim.truth.T_camera_board[i],
-                                         sample_grid, rng));
-    if (depth)
-      sim.depth.push_back(
-          sim::RenderDepth(scenario, sim.truth.T_camera_board[i],
-                           sim.truth.depth_fields[i], pixel_grid, rng));
-    if (scenario.camera.right)
-      sim.right.push_back(
-          sim::RenderColor(right_eye, cells, sim.truth.true_dots,
-                           scenario.camera.right->T_left_right.inverse() *
-                               sim.truth.T_camera_board[i],
-                           right_grid, rng));
-  }
   return sim;
 }
 
@@ -445,6 +540,24 @@ static void WriteSimulatedSessionFiles(const SimulatedSession& sim,
       WritePngFile(dir / v.depth, sim.depth[i], false, kPngLevel);
     if (i < sim.right.size())
       WritePngFile(dir / v.right, sim.right[i], false, kPngLevel);
+  }
+  // The extra cameras: <name>/{color,depth,right}/NNN.png.
+  auto write = [&](const std::vector<std::vector<cv::Mat>>& images, size_t k,
+                   auto file_of) {
+    for (size_t i = 0; k < images.size() && i < images[k].size(); ++i) {
+      const fs::path file = dir / file_of(sim.session.views[i].more[k]);
+      fs::create_directories(file.parent_path(), ec);
+      if (ec) {
+        throw OutputError("cannot create " + file.parent_path().string() +
+                          ": " + ec.message());
+      }
+      WritePngFile(file, images[k][i], false, kPngLevel);
+    }
+  };
+  for (size_t k = 0; k < sim.session.more_cameras.size(); ++k) {
+    write(sim.more_color, k, [](const ViewImages& im) { return im.color; });
+    write(sim.more_depth, k, [](const ViewImages& im) { return im.depth; });
+    write(sim.more_right, k, [](const ViewImages& im) { return im.right; });
   }
   WriteFileAtomic(dir / "ground_truth.yaml", GroundTruthToYaml(sim.truth),
                   false);
@@ -600,7 +713,10 @@ Observations SimulateObservations(const Scenario& scenario, std::mt19937& rng,
       obs.views.push_back(v);
     }
   }
-  if (truth_out) *truth_out = truth;
+  // The extra cameras are not observed yet; their truth is drawn after
+  // every other draw, as in the full mode.
+  DrawExtraCameras(scenario, rng, &drawn);
+  if (truth_out) *truth_out = drawn.truth;
   return obs;
 }
 
