@@ -321,6 +321,14 @@ TEST(SimCameras, ValidationNamesTheField) {
   twice.more_cameras.push_back(SmallCamera());
   twice.more_cameras[1].T_board_camera = good.more_cameras[0].T_board_camera;
   EXPECT_EQ(ValidationError(twice).field(), "more_cameras[1].name");
+  // Plausibility warnings name the extra camera's field too.
+  EXPECT_TRUE(ScenarioWarnings(good, "rig.yaml").empty());
+  Scenario blurred = good;
+  blurred.more_cameras[0].blur_sigma_px = 40;
+  const auto warnings = ScenarioWarnings(blurred, "rig.yaml");
+  ASSERT_EQ(warnings.size(), 1u);
+  EXPECT_NE(warnings[0].find("more_cameras[0].blur_sigma_px"),
+            std::string::npos);
   Scenario no_first = good;
   no_first.has_camera = false;
   EXPECT_EQ(ValidationError(no_first).field(), "more_cameras");

@@ -1046,6 +1046,18 @@ std::vector<std::string> ScenarioWarnings(const Scenario& s,
                     "colour misregistration is 0.3..2 px); it is in pixels");
     }
   }
+  for (size_t k = 0; k < s.more_cameras.size(); ++k) {
+    const SimExtraCamera& x = s.more_cameras[k];
+    const std::string p = "more_cameras[" + std::to_string(k) + "].";
+    metres(x.T_board_camera.t.norm(), p + "pose", 0.05, 5.0,
+           "the camera's distance from the board");
+    pixels(x.camera.corner_sigma_px, p + "corner_sigma_px", 5);
+    pixels(x.blur_sigma_px, p + "blur_sigma_px", 10);
+    pixels(x.camera.depth.subpixel, p + "depth.subpixel", 1);
+    metres(x.camera.depth.scale, p + "depth.scale", 0, 0.01, "a depth unit");
+    metres(x.camera.depth.baseline, p + "depth.baseline", 0.005, 1.0,
+           "a stereo baseline");
+  }
   if (std::isfinite(s.view_spread_deg) && s.view_spread_deg > 90) {
     out.push_back(source + ": view_spread_deg: " + number(s.view_spread_deg) +
                   " deg is implausible (more than 90 deg); it is in "

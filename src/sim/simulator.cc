@@ -9,7 +9,12 @@
 //   3. touches, arm by arm (outlier choice, contact error, sample jitter),
 //   4. the correlated depth field of every view,
 // then the mode's own draws (image and depth noise, or corner and depth-point
-// noise), view by view.
+// noise), view by view, and last
+//   5. the extra cameras (Scenario::more_cameras): camera by camera a right
+//      eye's declared T_left_right, the depth field of every view, and (full
+//      mode) its images view by view,
+// so that a scenario without extra cameras draws exactly as before and
+// adding one changes nothing of the first camera's data.
 #include "touchcal/simulator.h"
 
 #include <Eigen/Cholesky>
