@@ -392,5 +392,23 @@ more_cameras:
             "more_cameras[0].mount");
 }
 
+// Bags hold one camera: simulate-session refuses to drop the others.
+TEST(SimCameras, BagFormatsRefuseExtraCameras) {
+  TempDir dir;
+  for (const std::string format : {"rosbag", "rosbag2"}) {
+    const std::string ext = format == "rosbag" ? "s.bag" : "s.db3";
+    const RunResult r =
+        RunTool("simulate-session",
+                {"--scenario", "d435-plus-endoscope", "--seed", "1", "--format",
+                 format, "--output", (dir.path() / ext).string()},
+                dir.path());
+    EXPECT_EQ(r.code, 2) << format << ": " << r.err;
+    EXPECT_TRUE(r.err.find("more_cameras") != std::string::npos ||
+                r.err.find("built without") != std::string::npos)
+        << r.err;
+    EXPECT_FALSE(fs::exists(dir.path() / ext)) << format;
+  }
+}
+
 }  // namespace
 }  // namespace touchcal

@@ -294,6 +294,12 @@ Scenario LoadScenarioWithFlags() {
   for (const std::string& w : ScenarioWarnings(scenario, FLAGS_scenario)) {
     std::cerr << "simulate-session: warning: " << w << "\n";
   }
+  // The bag writers know one camera: refused rather than silently dropped.
+  if (FLAGS_format != "session" && !scenario.more_cameras.empty())
+    throw UsageError("--format " + FLAGS_format + ": scenario '" +
+                     scenario.name +
+                     "' has extra cameras (more_cameras), which bags do not "
+                     "hold yet; use --format session");
   return scenario;
 }
 
