@@ -111,7 +111,7 @@ TEST(SimCameras, ExtraCameraLeavesTheFirstUnchanged) {
   ASSERT_EQ(b.more_color.size(), 1u);
   ASSERT_EQ(b.more_color[0].size(), 2u);
   ASSERT_EQ(b.more_right[0].size(), 2u);
-  EXPECT_TRUE(b.more_depth[0].size() == 2u);  // measured by default
+  EXPECT_EQ(b.more_depth[0].size(), 2u);  // measured by default
   for (size_t i = 0; i < 2; ++i) {
     EXPECT_EQ(b.more_color[0][i].cols, 320);
     EXPECT_EQ(b.more_color[0][i].rows, 240);
