@@ -108,6 +108,9 @@ struct Scenario {
   // Image formation.
   double blur_sigma_px = 0.8;
   double image_noise = 2.0;      // grey levels, 1-sigma
+  // Colour images as 8-bit grey PNGs (one noise draw per pixel): a third of
+  // the file size, for bundled datasets (the front end works on grey).
+  bool grey_images = false;
   double corner_noise_px = 0.3;  // fast mode: corner detection noise
   int supersample = 4;           // anti-aliasing factor
   double depth_hole_fraction = 0.02;
@@ -221,7 +224,7 @@ struct SimTruth {
 struct SimulatedSession {
   Session session;  // session.dir empty until written
   SimTruth truth;
-  std::vector<cv::Mat> color;  // CV_8UC3 per view
+  std::vector<cv::Mat> color;  // CV_8UC3 per view (CV_8U: grey_images)
   std::vector<cv::Mat> depth;  // CV_16U per view (none: depth source none)
   std::vector<cv::Mat> right;  // CV_8UC3 per view of a stereo camera
   // Scenario::more_cameras[k]'s images, [camera][view] (depth empty without

@@ -222,6 +222,19 @@ cv::Mat RenderColor(const Scenario& sc, const cv::Mat& marker_cells,
                      sc.blur_sigma_px, cv::BORDER_REPLICATE);
   }
   std::normal_distribution<double> noise(0.0, 1.0);
+  if (sc.grey_images) {
+    cv::Mat grey(K.height, K.width, CV_8U);
+    for (int r = 0; r < K.height; ++r) {
+      const cv::Vec3d* a = acc.ptr<cv::Vec3d>(r);
+      uint8_t* out = grey.ptr<uint8_t>(r);
+      for (int c = 0; c < K.width; ++c) {
+        const double value =
+            (a[c][0] + a[c][1] + a[c][2]) / 3 + sc.image_noise * noise(rng);
+        out[c] = cv::saturate_cast<uint8_t>(std::lround(value));
+      }
+    }
+    return grey;
+  }
   cv::Mat img(K.height, K.width, CV_8UC3);
   for (int r = 0; r < K.height; ++r) {
     const cv::Vec3d* a = acc.ptr<cv::Vec3d>(r);

@@ -572,6 +572,7 @@ Scenario LoadScenario(const std::filesystem::path& file) {
              "board_flatness_error",
              "blur_sigma_px",
              "image_noise",
+             "grey_images",
              "corner_noise_px",
              "supersample",
              "depth_hole_fraction",
@@ -622,6 +623,7 @@ Scenario LoadScenario(const std::filesystem::path& file) {
   ReadDouble(rd, root, "", "board_flatness_error", &s.board_flatness_error);
   ReadDouble(rd, root, "", "blur_sigma_px", &s.blur_sigma_px);
   ReadDouble(rd, root, "", "image_noise", &s.image_noise);
+  ReadBool(rd, root, "", "grey_images", &s.grey_images);
   ReadDouble(rd, root, "", "corner_noise_px", &s.corner_noise_px);
   ReadInt(rd, root, "", "supersample", &s.supersample);
   ReadDouble(rd, root, "", "depth_hole_fraction", &s.depth_hole_fraction);

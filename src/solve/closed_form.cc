@@ -471,7 +471,7 @@ Calibration SolveFirstCamera(const Observations& obs, Method method) {
       SolveTargetOnArm(obs, rig, method, views, T_board_camera, &cal);
       return cal;
     case Mount::kFixedCamera:
-      cal.Set({"board", "camera", AverageTransforms(T_board_camera), std::nullopt});
+      cal.Set({"board", rig.CameraFrames().child, AverageTransforms(T_board_camera), std::nullopt});
       return cal;
     default:
       break;
