@@ -148,6 +148,20 @@ bool CalibrationProblem::ComputeCovariance(Calibration* result,
       cov[i * poses.size() + j] = C;
       cov[j * poses.size() + i] = C.transpose();
     }
+  // The joint covariance of the blocks, with their cross-covariances (in
+  // memory only; e.g. the bound of a camera<->arm transfer through the
+  // hand-eye and the arm bases, src/analysis/study.cc).
+  {
+    PoseJointCovariance joint;
+    const size_t n = poses.size();
+    joint.covariance.resize(6 * n, 6 * n);
+    for (size_t i = 0; i < n; ++i) {
+      joint.poses.push_back({poses[i].parent, poses[i].child});
+      for (size_t j = 0; j < n; ++j)
+        joint.covariance.block<6, 6>(6 * i, 6 * j) = cov[i * n + j];
+    }
+    result->joint_covariance = std::move(joint);
+  }
   for (size_t i = 0; i < poses.size(); ++i) {
     for (auto& t : result->transforms) {
       if (t.parent == poses[i].parent && t.child == poses[i].child)

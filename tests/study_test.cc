@@ -7,9 +7,12 @@
 
 #include <algorithm>
 #include <cmath>
+#include <iostream>
 #include <sstream>
 
 #include "touchcal/errors.h"
+#include "touchcal/metrics.h"
+#include "touchcal/refine.h"
 
 namespace touchcal {
 namespace {
@@ -32,7 +35,8 @@ TEST(Study, MetricsOfTheBuiltinScenarios) {
   ASSERT_EQ(ecm.size(), 5u);
   EXPECT_EQ(ecm[3].name, "hand-eye translation");
   EXPECT_EQ(ecm[4].unit, "deg");
-  EXPECT_FALSE(ecm[1].has_crlb);  // per-view camera chain: no joint covariance
+  // The per-view camera chain's bound comes from the joint covariance.
+  EXPECT_TRUE(ecm[1].has_crlb);
 }
 
 void ExpectNoiseFreeExact(const std::string& scenario_name, size_t methods) {
@@ -365,6 +369,175 @@ TEST(Study, Formats) {
   EXPECT_NE(md.find("| 8 mm |"), std::string::npos);
   EXPECT_FALSE(FormatStudy(results, "table").empty());
   EXPECT_THROW(FormatStudy(results, "html"), InputError);
+  // The plot: the sweep's points only, a panel per metric.
+  const std::string svg = StudySweepSvg(results);
+  EXPECT_EQ(svg.rfind("<svg xmlns=\"http://www.w3.org/2000/svg\"", 0), 0u);
+  EXPECT_NE(svg.find("PSM1&lt;-&gt;PSM2 transfer (mm)"), std::string::npos);
+  EXPECT_NE(svg.find("camera&lt;-&gt;PSM2 transfer (mm)"), std::string::npos);
+  EXPECT_NE(svg.find("stroke-dasharray"), std::string::npos);  // the CRLB
+  EXPECT_NE(svg.find(">outlier (mm)<"), std::string::npos) << svg;
+  EXPECT_EQ(svg.substr(svg.size() - 7), "</svg>\n");
+  EXPECT_THROW(StudySweepSvg({results[0]}), InputError);  // no sweep
+}
+
+// The Jacobians of MountedCameraArmCovariance against central differences
+// of the chain T_camera_arm = (T_board_mount * tip * X)^-1 * T_board_arm on
+// the box-plus of each input (geometry.h), with a full (correlated) joint
+// covariance.
+TEST(Study, MountedCameraArmCovarianceMatchesNumericJacobian) {
+  const Rigid3 bm = Rigid3::FromRotationVector(
+      Eigen::Vector3d(0.3, -1.2, 0.4), Eigen::Vector3d(0.02, 0.21, 0.24));
+  const Rigid3 tip = Rigid3::FromRotationVector(
+      Eigen::Vector3d(-0.5, 0.2, 2.1), Eigen::Vector3d(0.05, -0.03, 0.18));
+  const Rigid3 x =
+      Rigid3::FromRotationVector(Eigen::Vector3d(0.01, -0.02, 0.6),
+                                 Eigen::Vector3d(-0.0025, 0.0008, 0.008));
+  const Rigid3 ba = Rigid3::FromRotationVector(
+      Eigen::Vector3d(0.35, -0.42, 2.05), Eigen::Vector3d(0.17, -0.11, 0.13));
+  auto chain = [&](const Rigid3& m, const Rigid3& e, const Rigid3& a) {
+    return (m * tip * e).inverse() * a;
+  };
+  const Rigid3 nominal = chain(bm, x, ba);
+  Eigen::Matrix<double, 6, 18> J;
+  const double h = 1e-6;
+  for (int k = 0; k < 18; ++k) {
+    Vector6d d = Vector6d::Zero();
+    d[k % 6] = h;
+    Rigid3 in[3] = {bm, x, ba}, lo[3] = {bm, x, ba};
+    in[k / 6] = Perturb(in[k / 6], d);
+    lo[k / 6] = Perturb(lo[k / 6], -d);
+    J.col(k) = (BoxMinus(chain(in[0], in[1], in[2]), nominal) -
+                BoxMinus(chain(lo[0], lo[1], lo[2]), nominal)) /
+               (2 * h);
+  }
+  std::mt19937 rng(7);
+  std::normal_distribution<double> n01;
+  Eigen::MatrixXd A(18, 18);
+  for (int i = 0; i < 18; ++i)
+    for (int j = 0; j < 18; ++j) A(i, j) = n01(rng);
+  Eigen::VectorXd scale(18);
+  for (int k = 0; k < 18; ++k) scale[k] = k % 6 < 3 ? 1e-4 : 1e-3;  // m, rad
+  const Eigen::MatrixXd joint =
+      scale.asDiagonal() * (A * A.transpose() / 18.0) * scale.asDiagonal();
+  const Matrix6d numeric = J * joint * J.transpose();
+  const Matrix6d analytic = MountedCameraArmCovariance(bm, tip, x, ba, joint);
+  EXPECT_LT((analytic - numeric).norm(), 1e-6 * numeric.norm())
+      << analytic << "\n\n"
+      << numeric;
+  EXPECT_THROW(
+      MountedCameraArmCovariance(bm, tip, x, ba, joint.topLeftCorner(12, 12)),
+      InputError);
+}
+
+// The refinement's joint covariance holds the transforms' own covariances on
+// its diagonal and the cross-covariances the relative transforms use.
+TEST(Study, JointCovarianceConsistentWithTheTransforms) {
+  std::mt19937 rng(11);
+  SimTruth truth;
+  const Scenario s = BuiltinScenario("ecm-mounted");
+  const Observations obs = SimulateObservations(s, rng, &truth);
+  const Calibration c = Refine(obs, truth.truth, RefineOptions{});
+  ASSERT_TRUE(c.joint_covariance);
+  const PoseJointCovariance& joint = *c.joint_covariance;
+  EXPECT_EQ(joint.covariance.rows(), 6 * static_cast<int>(joint.poses.size()));
+  for (const auto& [parent, child] :
+       {std::pair<std::string, std::string>{"board", "PSM1"},
+        {"board", "ECM"},
+        {"ECM_tip", "camera"}}) {
+    const TransformEstimate* t = c.Find(parent, child);
+    ASSERT_TRUE(t && t->covariance) << parent << "<-" << child;
+    const auto block = joint.Of({{parent, child}});
+    ASSERT_TRUE(block) << parent << "<-" << child;
+    EXPECT_LT((*block - *t->covariance).norm(), 1e-12 * t->covariance->norm());
+  }
+  EXPECT_FALSE(joint.Of({{"board", "camera"}}));
+  // PSM1 <- PSM2 = T_board_PSM1^-1 * T_board_PSM2 from the joint 12x12.
+  const auto both = joint.Of({{"board", "PSM1"}, {"board", "PSM2"}});
+  ASSERT_TRUE(both);
+  const Rigid3 b1 = c.Find("board", "PSM1")->T_parent_child;
+  const Rigid3 b2 = c.Find("board", "PSM2")->T_parent_child;
+  Matrix6d J1, J2;
+  ComposeJacobians(b1.inverse(), b2, &J1, &J2);
+  Eigen::Matrix<double, 6, 12> J;
+  J << J1 * InverseJacobian(b1), J2;
+  const Matrix6d rel = J * *both * J.transpose();
+  const TransformEstimate* r = nullptr;
+  for (const auto& t : c.relative_transforms)
+    if (t.parent == "PSM1" && t.child == "PSM2") r = &t;
+  ASSERT_TRUE(r && r->covariance);
+  EXPECT_LT((rel - *r->covariance).norm(), 1e-9 * r->covariance->norm());
+}
+
+// End to end: the camera<->PSM transfer of an arm-mounted camera now has a
+// bound, and the refined result attains it (200 seeds: 0.9-1.1,
+// docs/performance.md; 30 seeds know an RMS to ~13 %).
+TEST(Study, ArmMountedCameraArmTransferHasABound) {
+  StudyOptions options;
+  options.seeds = 30;
+  options.first_seed = 700;
+  options.methods = {"refined"};
+  options.threads = 2;
+  const StudyResult r = RunStudy(BuiltinScenario("ecm-mounted"), options);
+  EXPECT_EQ(r.crlb_unavailable, 0);
+  for (const std::string m :
+       {"camera<->PSM1 transfer", "camera<->PSM2 transfer"}) {
+    const MethodMetricResult* row = r.Find("refined", m);
+    ASSERT_TRUE(row) << m;
+    for (double b : r.crlb_per_seed.at(m)) EXPECT_TRUE(std::isfinite(b)) << m;
+    EXPECT_GT(row->crlb, 0.1) << m;  // mm
+    std::cout << m << ": refined " << row->rms << " mm, CRLB " << row->crlb
+              << " mm, efficiency " << row->efficiency << "\n";
+    EXPECT_GT(row->efficiency, 0.75) << m;
+    EXPECT_LT(row->efficiency, 1.3) << m;
+  }
+}
+
+TEST(Study, StereoBaselineSweep) {
+  const Scenario base = BuiltinScenario("endoscope-ecm");
+  const auto points = MakeSweep(base, "stereo-baseline");
+  ASSERT_EQ(points.size(), 6u);
+  EXPECT_EQ(points[0].label, "3 mm");
+  EXPECT_EQ(points[5].label, "50 mm");
+  const StereoPartner& declared = *base.camera.right;
+  for (const SweepPoint& p : points) {
+    const StereoPartner& right = *p.scenario.camera.right;
+    EXPECT_NEAR(right.T_left_right.t.norm(), p.value * 1e-3, 1e-12);
+    EXPECT_LT((right.T_left_right.t.normalized() -
+               declared.T_left_right.t.normalized())
+                  .norm(),
+              1e-12);
+    // Toed in by the change of the vergence angle; ~none at 5 mm (the base's
+    // baseline is 5.001 mm).
+    const double toe_in = std::atan(p.value * 1e-3 / base.camera_distance) -
+                          std::atan(declared.Baseline() / base.camera_distance);
+    EXPECT_NEAR(RotationError(right.T_left_right, declared.T_left_right),
+                std::abs(toe_in), 1e-9);
+    if (p.value == 5) {
+      EXPECT_LT(RotationError(right.T_left_right, declared.T_left_right), 2e-5);
+    }
+    // The right eye turns towards the left one's optical axis: its z axis
+    // gains a component against the baseline for b > b0.
+    const Eigen::Vector3d z = right.T_left_right.rotation().col(2);
+    const Eigen::Vector3d z0 = declared.T_left_right.rotation().col(2);
+    if (p.value > 5) {
+      EXPECT_LT((z - z0).dot(declared.T_left_right.t), 0);
+    }
+    EXPECT_EQ(*right.covariance, *declared.covariance);
+  }
+  auto field_of = [](const Scenario& s, const std::vector<double>& values) {
+    try {
+      MakeSweep(s, "stereo-baseline", values);
+    } catch (const InputError& e) {
+      return e.field();
+    }
+    return std::string("(no error)");
+  };
+  EXPECT_EQ(field_of(base, {0}), "sweep");
+  EXPECT_EQ(field_of(base, {-5}), "sweep");
+  EXPECT_EQ(field_of(base, {250}), "sweep");
+  EXPECT_EQ(field_of(base, {200}), "(no error)");
+  EXPECT_EQ(field_of(BuiltinScenario("ecm-mounted"), {}), "sweep");  // mono
+  EXPECT_EQ(field_of(BuiltinScenario("paper-fixed-camera"), {5}), "sweep");
 }
 
 }  // namespace

@@ -3,10 +3,11 @@
 //
 //   study-accuracy [--scenario NAME|FILE[,NAME|FILE...]] [--seeds 100]
 //                  [--first_seed 1] [--sweep none|touch-noise|dots|views|
-//                  outlier|depth-scale|misregistration]
+//                  outlier|depth-scale|misregistration|stereo-baseline]
 //                  [--values v1,v2,...] [--methods m1,m2,...]
 //                  [--format table|markdown|csv] [--output FILE [--force]]
-//                  [--csv FILE] [--raw FILE] [--threads 1] [--quiet]
+//                  [--csv FILE] [--raw FILE] [--plot FILE.svg] [--threads 1]
+//                  [--quiet]
 //
 // Deterministic: the same scenario, seeds and methods give the same numbers
 // (whatever --threads). A progress line goes to stderr on long runs.
@@ -37,12 +38,13 @@ DEFINE_string(scenario, "paper-fixed-camera",
 DEFINE_int32(seeds, 100, "simulated sessions per scenario (and sweep value)");
 DEFINE_uint64(first_seed, 1, "seed i uses std::mt19937(first_seed + i)");
 DEFINE_string(sweep, "none",
-              "none, touch-noise, dots, views, outlier, depth-scale or "
-              "misregistration");
+              "none, touch-noise, dots, views, outlier, depth-scale, "
+              "misregistration or stereo-baseline (a stereo camera's "
+              "baseline)");
 DEFINE_string(values, "",
-              "comma-separated sweep values (mm for touch-noise and outlier, "
-              "counts for dots and views, % for depth-scale, px for "
-              "misregistration); default: the built-in list");
+              "comma-separated sweep values (mm for touch-noise, outlier and "
+              "stereo-baseline, counts for dots and views, % for depth-scale, "
+              "px for misregistration); default: the built-in list");
 DEFINE_string(methods, "",
               "comma-separated: closed-form, kabsch, opencv-<name>, opencv, "
               "refined, all; default: every applicable method");
@@ -51,6 +53,10 @@ DEFINE_string(output, "", "file to write (default: stdout)");
 DEFINE_bool(force, false, "overwrite an existing --output / --raw file");
 DEFINE_string(csv, "", "also write the summary as CSV to this file");
 DEFINE_string(raw, "", "also write every seed's errors as CSV to this file");
+DEFINE_string(plot, "",
+              "with --sweep: also write an SVG plot to this file (RMS per "
+              "method and the CRLB against the sweep value, a panel per "
+              "metric)");
 DEFINE_int32(threads, 1, "seeds in parallel (the same numbers, bit for bit)");
 DEFINE_string(loss, "huber", "robust loss of the refinement");
 DEFINE_bool(estimate_depth_scale, true,
@@ -141,8 +147,8 @@ std::string RawCsv(const std::vector<StudyResult>& results) {
 int Run(int argc, char** argv) {
   ParseToolFlags(
       "study-accuracy --scenario NAME|FILE --seeds N --sweep none|touch-noise|"
-      "dots|views|outlier|depth-scale|misregistration --methods ... --format "
-      "table|csv|markdown --output F",
+      "dots|views|outlier|depth-scale|misregistration|stereo-baseline "
+      "--methods ... --format table|csv|markdown --output F --plot F.svg",
       &argc, &argv);
   // "-" is stdout, as no --output.
   if (IsStdoutOutput(FLAGS_output)) FLAGS_output.clear();
@@ -155,16 +161,20 @@ int Run(int argc, char** argv) {
   if (std::find(sweeps.begin(), sweeps.end(), FLAGS_sweep) == sweeps.end())
     throw UsageError(
         "--sweep: expected none, touch-noise, dots, views, outlier, "
-        "depth-scale or misregistration");
+        "depth-scale, misregistration or stereo-baseline");
   if (!FLAGS_values.empty() && FLAGS_sweep == "none")
     throw UsageError("--values needs a --sweep");
-  if (FLAGS_output.empty() && FLAGS_raw.empty() && FLAGS_csv.empty() &&
-      FLAGS_force)
+  if (!FLAGS_plot.empty() && FLAGS_sweep == "none")
     throw UsageError(
-        "--force without --output, --csv or --raw: nothing to "
+        "--plot needs a --sweep (it plots against the sweep value)");
+  if (FLAGS_output.empty() && FLAGS_raw.empty() && FLAGS_csv.empty() &&
+      FLAGS_plot.empty() && FLAGS_force)
+    throw UsageError(
+        "--force without --output, --csv, --raw or --plot: nothing to "
         "overwrite");
   // Refused outputs cost nothing: checked before the run.
-  for (const std::string& out : {FLAGS_output, FLAGS_raw, FLAGS_csv})
+  for (const std::string& out :
+       {FLAGS_output, FLAGS_raw, FLAGS_csv, FLAGS_plot})
     if (!out.empty()) CheckToolOutput(out, {}, FLAGS_force, false);
   const std::vector<std::string> scenarios = SplitFlagList(FLAGS_scenario);
   if (scenarios.empty())
@@ -239,6 +249,8 @@ int Run(int argc, char** argv) {
     WriteFileAtomic(FLAGS_csv, FormatStudy(results, "csv"), FLAGS_force);
   if (!FLAGS_raw.empty())
     WriteFileAtomic(FLAGS_raw, RawCsv(results), FLAGS_force);
+  if (!FLAGS_plot.empty())
+    WriteFileAtomic(FLAGS_plot, StudySweepSvg(results), FLAGS_force);
   return kExitOk;
 }
 

@@ -1,10 +1,12 @@
 // A calibration result or ground truth (touchcal-calibration/1).
 #pragma once
 
+#include <Eigen/Core>
 #include <filesystem>
 #include <map>
 #include <optional>
 #include <string>
+#include <utility>
 #include <vector>
 
 #include "touchcal/geometry.h"
@@ -22,16 +24,16 @@ struct TransformEstimate {
 // Statistics of one group of residuals (touches, corners, depth, ...).
 struct ResidualGroup {
   std::string name;
-  std::string unit;     // unit of rms: "mm" or "px"
-  int count = 0;        // number of scalar residuals
-  double rms = 0;       // in unit
-  double chi2 = 0;      // sum of squared whitened residuals
+  std::string unit;            // unit of rms: "mm" or "px"
+  int count = 0;               // number of scalar residuals
+  double rms = 0;              // in unit
+  double chi2 = 0;             // sum of squared whitened residuals
   double variance_factor = 0;  // chi2 / group's share of the dof
 };
 
 struct OutlierReport {
-  std::string group;  // e.g. "touch"
-  std::string what;   // e.g. "PSM1 dot 3"
+  std::string group;               // e.g. "touch"
+  std::string what;                // e.g. "PSM1 dot 3"
   double normalized_residual = 0;  // in sigmas
 };
 
@@ -65,7 +67,8 @@ struct NoiseModel {
   double corner_sigma_px = 0;
   double arm_pose_sigma_t = 0;
   double arm_pose_sigma_r = 0;
-  double depth_sigma_scale = 1;  // multiplies the depth noise model (not estimated)
+  double depth_sigma_scale =
+      1;  // multiplies the depth noise model (not estimated)
   // Redundancy of each estimated group (0 when not estimated).
   double redundancy_pixel = 0;
   double redundancy_arm_pose_t = 0;
@@ -104,6 +107,24 @@ struct ViewTruth {
   std::optional<Rigid3> T_arm_tip;
 };
 
+// The joint covariance of a refinement's pose blocks, with the
+// cross-covariances between them (in memory only: never written to files).
+// poses[k] = (parent, child) of block k as the problem holds it
+// (T_parent_child; for a target-on-arm session board<-<arm>_tip, the inverse of
+// the file's transform); covariance is 6n x 6n, block k at rows and columns
+// 6k..6k+5, each in the convention of geometry.h.
+struct PoseJointCovariance {
+  std::vector<std::pair<std::string, std::string>> poses;
+  Eigen::MatrixXd covariance;
+
+  // The index of pose parent<-child in poses, -1 when absent.
+  int IndexOf(const std::string& parent, const std::string& child) const;
+  // The joint covariance of the listed poses (6m x 6m, in that order); empty
+  // optional when one of them is absent.
+  std::optional<Eigen::MatrixXd> Of(
+      const std::vector<std::pair<std::string, std::string>>& wanted) const;
+};
+
 struct Calibration {
   std::string format = "touchcal-calibration/1";
   std::string method;
@@ -132,6 +153,9 @@ struct Calibration {
   // Derived transforms between tools (e.g. PSM2 <- PSM1) with covariances
   // from the joint cross-covariances; written under relative_transforms.
   std::vector<TransformEstimate> relative_transforms;
+  // The joint covariance of the pose blocks (refinements that computed a
+  // covariance; not written to files, absent after LoadCalibration).
+  std::optional<PoseJointCovariance> joint_covariance;
   int solver_iterations = 0;
   double solver_seconds = 0;  // build + solve + covariance, wall
   // Touches left out of the calibration (ExcludeTouches, --exclude), as

@@ -34,8 +34,9 @@ namespace touchcal {
 struct StudyMetric {
   std::string name;  // e.g. "PSM1<->PSM2 transfer", "hand-eye rotation"
   std::string unit;  // "mm" or "deg" (reports only)
-  // The bound is computed for this metric (false: the joint covariance it
-  // needs is not part of the refinement's result, see FormatStudy notes).
+  // The bound is computed for this metric (every metric of StudyMetrics
+  // today; an arm-mounted camera's camera<->arm transfer propagates the
+  // refinement's joint covariance, Calibration::joint_covariance).
   bool has_crlb = true;
 };
 
@@ -103,7 +104,9 @@ struct StudyResult {
 // The metrics of a scenario: the point transfer between the first two arms
 // that do not carry the camera ("PSM1<->PSM2 transfer"), the point transfer
 // between the camera and each of them ("camera<->PSM1 transfer"; for an
-// arm-mounted camera per view, with the true tip poses, RMS over the views),
+// arm-mounted camera per view, with the true tip poses, RMS over the views;
+// its bound is the same mean over the views of the predicted squared
+// transfer, MountedCameraArmCovariance),
 // and for an arm-mounted camera the hand-eye T_<arm>_tip_camera errors
 // ("hand-eye translation" in mm, "hand-eye rotation" in deg).
 std::vector<StudyMetric> StudyMetrics(const Scenario& scenario);
@@ -117,6 +120,17 @@ std::vector<StudyMetric> StudyMetrics(const Scenario& scenario);
 std::map<std::string, double> TransformNees(const Calibration& estimate,
                                             const Calibration& truth);
 
+// Arm-mounted camera: the covariance (geometry.h convention) of one view's
+// T_camera_arm = (T_board_mount * T_mount_tip * X)^-1 * T_board_arm, X the
+// hand-eye T_<mount>_tip_camera and T_mount_tip the view's tip pose (exact),
+// from the joint 18x18 covariance of [T_board_mount, X, T_board_arm] (the
+// refinement's PoseJointCovariance, blocks in that order). First order:
+// J joint J^T with the analytic Jacobians of geometry.h.
+Matrix6d MountedCameraArmCovariance(const Rigid3& T_board_mount,
+                                    const Rigid3& T_mount_tip, const Rigid3& X,
+                                    const Rigid3& T_board_arm,
+                                    const Eigen::MatrixXd& joint);
+
 // Runs the study. Throws InputError for an unknown method or seeds < 1.
 StudyResult RunStudy(const Scenario& scenario, const StudyOptions& options);
 
@@ -129,7 +143,7 @@ struct SweepPoint {
 };
 
 // "none", "touch-noise", "dots", "views", "outlier", "depth-scale",
-// "misregistration".
+// "misregistration", "stereo-baseline".
 std::vector<std::string> SweepNames();
 // The default values of a sweep:
 //   touch-noise: 0.3 0.5 1.0 1.5 2.0 mm, actual and declared, every arm;
@@ -142,11 +156,18 @@ std::vector<std::string> SweepNames();
 //                long by that much; values in percent, |v| <= 10);
 //   misregistration: a depth-to-colour shift of 0 0.5 1 2 px along the
 //                image diagonal (depth_misregistration_px = v [1, 1] /
-//                sqrt 2; 0..20 px).
+//                sqrt 2; 0..20 px);
+//   stereo-baseline: a stereo camera's baseline of 3 5 10 20 35 50 mm (the
+//                true T_left_right's translation scaled to that length, its
+//                direction and the declared stereo covariance kept; the
+//                right eye toed in by atan(b / camera_distance) - atan(b0 /
+//                camera_distance) about t x z, b0 the base's baseline, so
+//                that both eyes see the board; values in (0, 200] mm).
 std::vector<double> DefaultSweepValues(const std::string& sweep);
 // The scenarios of a sweep ("none": the base itself). Empty values = the
-// defaults. Throws InputError (field "sweep") for an unknown sweep or a value
-// out of range.
+// defaults. Throws InputError (field "sweep") for an unknown sweep, a
+// stereo-baseline sweep of a scenario without a right eye or a baseline out
+// of range, and (field "values") for other values out of range.
 std::vector<SweepPoint> MakeSweep(const Scenario& base,
                                   const std::string& sweep,
                                   const std::vector<double>& values = {});
@@ -163,5 +184,12 @@ std::pair<double, std::string> SplitSweepValue(const std::string& label);
 // value as a number (value) and its unit (value_unit: mm, dots, views).
 std::string FormatStudy(const std::vector<StudyResult>& results,
                         const std::string& format);
+
+// A self-contained SVG of the points of one sweep (the first sweep of
+// results, its scenario's points): one panel per metric, the RMS of every
+// method and the CRLB (dashed) against the sweep value, log y (log x when the
+// values are positive and span 8x or more). Throws InputError (field "plot")
+// without a sweep.
+std::string StudySweepSvg(const std::vector<StudyResult>& results);
 
 }  // namespace touchcal

@@ -1,10 +1,6 @@
 // The accuracy study engine (include/touchcal/study.h).
 #include "touchcal/study.h"
 
-#include "src/core/text_util.h"
-#include "touchcal/methods.h"
-#include "touchcal/rig.h"
-
 #include <algorithm>
 #include <atomic>
 #include <chrono>
@@ -18,9 +14,12 @@
 #include <sstream>
 #include <thread>
 
+#include "src/core/text_util.h"
 #include "touchcal/closed_form.h"
 #include "touchcal/errors.h"
+#include "touchcal/methods.h"
 #include "touchcal/metrics.h"
+#include "touchcal/rig.h"
 
 namespace touchcal {
 namespace {
@@ -62,7 +61,8 @@ std::string HandEyeParent(const std::string& carrier) {
 
 std::string MountOf(const Scenario& s) {
   // The arm that carries the camera (rig.h), "" otherwise.
-  const Rig rig = Rig::Of(s.board, s.has_camera ? std::optional<Camera>(s.camera) : std::nullopt);
+  const Rig rig = Rig::Of(
+      s.board, s.has_camera ? std::optional<Camera>(s.camera) : std::nullopt);
   return rig.mount == Mount::kCameraOnArm ? rig.carrier : "";
 }
 
@@ -86,9 +86,9 @@ std::vector<MetricPlan> PlanMetrics(const Scenario& s) {
       p.kind = MetricPlan::kCameraArm;
       p.a = arm;
       // Arm-mounted: the camera pose of a view chains T_board_<mount>, the
-      // tip pose and the hand-eye; its covariance needs the cross-covariance
-      // of the hand-eye with the arm bases, which Refine does not report.
-      p.metric = {"camera<->" + arm + " transfer", "mm", mount.empty()};
+      // tip pose and the hand-eye; its bound propagates the refinement's
+      // joint covariance of those blocks and the arm's base (MetricCrlb).
+      p.metric = {"camera<->" + arm + " transfer", "mm", true};
       plans.push_back(p);
     }
     if (!mount.empty()) {
@@ -117,7 +117,9 @@ std::vector<std::string> MethodsOf(const Scenario& s, bool applicable_only) {
   return methods;
 }
 
-std::vector<std::string> ApplicableMethods(const Scenario& s) { return MethodsOf(s, true); }
+std::vector<std::string> ApplicableMethods(const Scenario& s) {
+  return MethodsOf(s, true);
+}
 
 Plan MakePlan(const Scenario& s, const std::vector<std::string>& requested) {
   Plan plan;
@@ -170,26 +172,63 @@ Rigid3 TruthTransform(const TruthContext& ctx, const std::string& a,
   return RelativeTransform(ctx.truth->truth, a, b);
 }
 
+// The chain of an arm-mounted camera to another arm in one calibration:
+// T_camera_arm(tip) = (T_board_mount * tip * X)^-1 * T_board_arm.
+struct MountedChain {
+  Rigid3 board_mount, hand_eye, board_arm;
+
+  MountedChain(const Calibration& c, const std::string& mount,
+               const std::string& arm)
+      : board_mount(RelativeTransform(c, "board", mount)),
+        hand_eye(RelativeTransform(c, HandEyeParent(mount), "camera")),
+        board_arm(RelativeTransform(c, "board", arm)) {}
+  Rigid3 CameraArm(const Rigid3& tip) const {
+    return (board_mount * tip * hand_eye).inverse() * board_arm;
+  }
+};
+
 // Arm-mounted camera: mean squared transfer error of camera<->arm over the
 // views, each view's camera pose chained with its true tip pose (the
 // calibration's error only, not the kinematics').
 double MountedCameraArmMs(const Calibration& est, const TruthContext& ctx,
                           const std::string& arm) {
-  const Rigid3 bm_est = RelativeTransform(est, "board", ctx.mount);
-  const Rigid3 x_est = RelativeTransform(est, HandEyeParent(ctx.mount), "camera");
-  const Rigid3 ba_est = RelativeTransform(est, "board", arm);
-  const Rigid3 bm = TruthTransform(ctx, "board", ctx.mount);
-  const Rigid3 x = TruthTransform(ctx, HandEyeParent(ctx.mount), "camera");
-  const Rigid3 ba = TruthTransform(ctx, "board", arm);
-  const Rigid3 T_arm_board = ba.inverse();
+  const MountedChain chain_est(est, ctx.mount, arm);
+  const MountedChain chain(ctx.truth->truth, ctx.mount, arm);
+  const Rigid3 T_arm_board = chain.board_arm.inverse();
   double ms = 0;
   const auto& tips = ctx.truth->T_arm_tip;
   for (const Rigid3& tip : tips) {
-    const Rigid3 T_camera_arm_est = (bm_est * tip * x_est).inverse() * ba_est;
-    const Rigid3 T_camera_arm = (bm * tip * x).inverse() * ba;
-    const double rms = PointTransferError(T_camera_arm_est, T_camera_arm,
-                                          T_arm_board, *ctx.workspace)
-                           .rms;
+    const double rms =
+        PointTransferError(chain_est.CameraArm(tip), chain.CameraArm(tip),
+                           T_arm_board, *ctx.workspace)
+            .rms;
+    ms += rms * rms;
+  }
+  return tips.empty() ? kNaN : ms / tips.size();
+}
+
+// The bound of MountedCameraArmMs: the predicted mean squared transfer over
+// the same views (true tip poses), each view's T_camera_arm covariance
+// propagated from the joint covariance of T_board_<mount>, the hand-eye and
+// T_board_<arm> at the truth (MountedCameraArmCovariance). NaN without it.
+double MountedCameraArmPredictedMs(const Calibration& at_truth,
+                                   const TruthContext& ctx,
+                                   const std::string& arm) {
+  if (!at_truth.joint_covariance) return kNaN;
+  const std::optional<Eigen::MatrixXd> joint =
+      at_truth.joint_covariance->Of({{"board", ctx.mount},
+                                     {HandEyeParent(ctx.mount), "camera"},
+                                     {"board", arm}});
+  if (!joint) return kNaN;
+  const MountedChain chain(ctx.truth->truth, ctx.mount, arm);
+  const Rigid3 T_arm_board = chain.board_arm.inverse();
+  double ms = 0;
+  const auto& tips = ctx.truth->T_arm_tip;
+  for (const Rigid3& tip : tips) {
+    const Matrix6d C = MountedCameraArmCovariance(
+        chain.board_mount, tip, chain.hand_eye, chain.board_arm, *joint);
+    const double rms = PredictedTransferRms(chain.CameraArm(tip), C,
+                                            T_arm_board, *ctx.workspace);
     ms += rms * rms;
   }
   return tips.empty() ? kNaN : ms / tips.size();
@@ -219,7 +258,8 @@ double MetricError(const MetricPlan& m, const Calibration& est,
       case MetricPlan::kHandEyeRotation: {
         const Rigid3 x_est =
             RelativeTransform(est, HandEyeParent(ctx.mount), "camera");
-        const Rigid3 x = TruthTransform(ctx, HandEyeParent(ctx.mount), "camera");
+        const Rigid3 x =
+            TruthTransform(ctx, HandEyeParent(ctx.mount), "camera");
         return m.kind == MetricPlan::kHandEyeTranslation
                    ? kMm * TranslationError(x_est, x)
                    : kDeg * RotationError(x_est, x);
@@ -243,6 +283,13 @@ const TransformEstimate* FindRelative(const Calibration& c,
 double MetricCrlb(const MetricPlan& m, const Calibration& at_truth,
                   const TruthContext& ctx) {
   if (!m.metric.has_crlb) return kNaN;
+  if (m.kind == MetricPlan::kCameraArm && !ctx.mount.empty()) {
+    try {
+      return kMm * std::sqrt(MountedCameraArmPredictedMs(at_truth, ctx, m.a));
+    } catch (const CalibrationError&) {
+      return kNaN;
+    }
+  }
   switch (m.kind) {
     case MetricPlan::kArmPair:
     case MetricPlan::kCameraArm: {
@@ -257,7 +304,8 @@ double MetricCrlb(const MetricPlan& m, const Calibration& at_truth,
     }
     case MetricPlan::kHandEyeTranslation:
     case MetricPlan::kHandEyeRotation: {
-      const TransformEstimate* x = at_truth.Find(HandEyeParent(ctx.mount), "camera");
+      const TransformEstimate* x =
+          at_truth.Find(HandEyeParent(ctx.mount), "camera");
       if (!x || !x->covariance) return kNaN;
       // E|dt|^2 = trace Sigma_tt; the rotation error angle is |r|, E|r|^2 =
       // trace Sigma_rr (geometry.h convention).
@@ -290,8 +338,8 @@ struct SeedRecord {
   // errors[method index][metric index]
   std::vector<std::vector<double>> errors;
   std::map<std::string, double> refined_nees;  // TransformNees of "refined"
-  std::vector<double> crlb;     // per metric
-  std::vector<double> seconds;  // per method
+  std::vector<double> crlb;                    // per metric
+  std::vector<double> seconds;                 // per method
   bool refined_converged = true;
   bool crlb_ok = false;
 };
@@ -404,6 +452,28 @@ std::map<std::string, double> TransformNees(const Calibration& estimate,
     if (std::isfinite(nees)) out[e.parent + "<-" + e.child] = nees;
   }
   return out;
+}
+
+Matrix6d MountedCameraArmCovariance(const Rigid3& T_board_mount,
+                                    const Rigid3& T_mount_tip, const Rigid3& X,
+                                    const Rigid3& T_board_arm,
+                                    const Eigen::MatrixXd& joint) {
+  if (joint.rows() != 18 || joint.cols() != 18)
+    throw InputError("(joint covariance)", "covariance",
+                     "expected an 18x18 matrix over [T_board_mount, X, "
+                     "T_board_arm]");
+  // T_board_camera = T_board_mount * (tip * X) = (T_board_mount * tip) * X,
+  // T_camera_arm = T_board_camera^-1 * T_board_arm.
+  const Rigid3 T_board_camera = T_board_mount * T_mount_tip * X;
+  Matrix6d J_mount, J_unused, J_eye, J_camera_board, J_arm;
+  ComposeJacobians(T_board_mount, T_mount_tip * X, &J_mount, &J_unused);
+  ComposeJacobians(T_board_mount * T_mount_tip, X, &J_unused, &J_eye);
+  ComposeJacobians(T_board_camera.inverse(), T_board_arm, &J_camera_board,
+                   &J_arm);
+  const Matrix6d J_through = J_camera_board * InverseJacobian(T_board_camera);
+  Eigen::Matrix<double, 6, 18> J;
+  J << J_through * J_mount, J_through * J_eye, J_arm;
+  return J * joint * J.transpose();
 }
 
 StudyResult RunStudy(const Scenario& scenario, const StudyOptions& options) {
@@ -519,8 +589,9 @@ StudyResult RunStudy(const Scenario& scenario, const StudyOptions& options) {
 // ---- Sweeps ---------------------------------------------------------------
 
 std::vector<std::string> SweepNames() {
-  return {"none",    "touch-noise", "dots",           "views",
-          "outlier", "depth-scale", "misregistration"};
+  return {
+      "none",        "touch-noise",     "dots",           "views", "outlier",
+      "depth-scale", "misregistration", "stereo-baseline"};
 }
 
 std::vector<double> DefaultSweepValues(const std::string& sweep) {
@@ -530,6 +601,7 @@ std::vector<double> DefaultSweepValues(const std::string& sweep) {
   if (sweep == "outlier") return {0, 2, 5, 8, 12, 20};
   if (sweep == "depth-scale") return {0, 0.5, 1, 1.5, 2, 3};
   if (sweep == "misregistration") return {0, 0.5, 1, 2};
+  if (sweep == "stereo-baseline") return {3, 5, 10, 20, 35, 50};
   return {};
 }
 
@@ -559,8 +631,15 @@ std::vector<SweepPoint> MakeSweep(const Scenario& base,
     throw InputError("(command line)", "sweep",
                      "unknown sweep '" + sweep +
                          "'; expected none, touch-noise, dots, views, "
-                         "outlier, depth-scale or misregistration");
+                         "outlier, depth-scale, misregistration or "
+                         "stereo-baseline");
   if (sweep == "none") return {SweepPoint{"", 0, base}};
+  if (sweep == "stereo-baseline" &&
+      !(base.has_camera && base.camera.right &&
+        base.camera.right->T_left_right.t.norm() > 0))
+    throw InputError(base.name, "sweep",
+                     "the stereo-baseline sweep needs a stereo camera (a "
+                     "right eye with a baseline); this scenario has none");
   const std::vector<double> values =
       values_in.empty() ? DefaultSweepValues(sweep) : values_in;
   std::vector<SweepPoint> points;
@@ -611,6 +690,26 @@ std::vector<SweepPoint> MakeSweep(const Scenario& base,
             "misregistrations must be in [0, 20] px, got " + Number(v));
       s.depth_misregistration_px = v / std::sqrt(2.0) * Eigen::Vector2d(1, 1);
       p.label = Number(v) + " px";
+    } else if (sweep == "stereo-baseline") {
+      // The true T_left_right's translation scaled to v mm (its direction
+      // and the declared stereo covariance kept), the right eye toed in by
+      // the change of the vergence angle atan(b / camera_distance) about
+      // t x z, so that both eyes keep the board in view at every baseline
+      // (the base's own baseline gives the base scenario).
+      if (!(v > 0 && v <= 200))
+        throw InputError(
+            "(command line)", "sweep",
+            "stereo baselines must be in (0, 200] mm, got " + Number(v));
+      Rigid3& T_left_right = s.camera.right->T_left_right;
+      const Eigen::Vector3d dir = T_left_right.t.normalized();
+      const double b0 = T_left_right.t.norm(), b = v * 1e-3;
+      const double toe_in =
+          std::atan(b / s.camera_distance) - std::atan(b0 / s.camera_distance);
+      const Eigen::Vector3d axis = dir.cross(Eigen::Vector3d::UnitZ());
+      Eigen::Matrix3d R = T_left_right.rotation();
+      if (axis.norm() > 1e-9) R = ExpSO3(toe_in * axis.normalized()) * R;
+      T_left_right = Rigid3(R, b * dir);
+      p.label = Number(v) + " mm";
     } else {  // outlier
       if (!(v >= 0 && v <= 200))
         throw InputError(

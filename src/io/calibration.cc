@@ -470,6 +470,30 @@ void Calibration::Set(const TransformEstimate& estimate) {
   transforms.push_back(estimate);
 }
 
+int PoseJointCovariance::IndexOf(const std::string& parent,
+                                 const std::string& child) const {
+  for (size_t k = 0; k < poses.size(); ++k)
+    if (poses[k].first == parent && poses[k].second == child)
+      return static_cast<int>(k);
+  return -1;
+}
+
+std::optional<Eigen::MatrixXd> PoseJointCovariance::Of(
+    const std::vector<std::pair<std::string, std::string>>& wanted) const {
+  std::vector<int> index;
+  for (const auto& [parent, child] : wanted) {
+    index.push_back(IndexOf(parent, child));
+    if (index.back() < 0) return std::nullopt;
+  }
+  const int m = static_cast<int>(index.size());
+  Eigen::MatrixXd out(6 * m, 6 * m);
+  for (int i = 0; i < m; ++i)
+    for (int j = 0; j < m; ++j)
+      out.block<6, 6>(6 * i, 6 * j) =
+          covariance.block<6, 6>(6 * index[i], 6 * index[j]);
+  return out;
+}
+
 Calibration LoadCalibration(const fs::path& file) {
   const std::string text = yaml_io::ReadTextFile(
       file, "pass a calibration file (format: touchcal-calibration/1)");

@@ -44,6 +44,7 @@ void ScaleCovarianceIfInconsistent(const CalibrationProblem& problem,
     if (t.covariance) *t.covariance *= f;
   for (auto& t : result->relative_transforms)
     if (t.covariance) *t.covariance *= f;
+  if (result->joint_covariance) result->joint_covariance->covariance *= f;
   if (result->depth_scale) result->depth_scale->sigma *= std::sqrt(f);
   std::ostringstream os;
   os.precision(3);
