@@ -304,7 +304,8 @@ TEST(SeedMethodsTest, FixedCameraNoiseFreeEveryMethod) {
   for (bool distortion : {false, true}) {
     const Scene s = MakeScene(false, distortion);
     const auto methods = AvailableSeedMethods(s.obs);
-    EXPECT_EQ(methods, (std::vector<std::string>{"closed-form", "kabsch"}));
+    EXPECT_EQ(methods,
+              (std::vector<std::string>{"closed-form", "kabsch", "mono"}));
     for (const auto& m : methods) {
       const Calibration cal = SolveSeedMethod(s.obs, m);
       EXPECT_EQ(cal.method, m);
@@ -319,7 +320,7 @@ TEST(SeedMethodsTest, EcmMountedNoiseFreeEveryMethod) {
   for (bool distortion : {false, true}) {
     const Scene s = MakeScene(true, distortion);
     const auto methods = AvailableSeedMethods(s.obs);
-    EXPECT_EQ(methods.size(), 9u);  // closed-form, kabsch, 7 OpenCV
+    EXPECT_EQ(methods.size(), 10u);  // closed-form, kabsch, mono, 7 OpenCV
     for (const auto& m : methods) {
       const Calibration cal = SolveSeedMethod(s.obs, m);
       ExpectTransform(cal, "board", "PSM1", s.T_board_psm1, kTolT, kTolR);

@@ -23,13 +23,13 @@
 #include <string>
 #include <vector>
 
-#include "touchcal/pipeline.h"
 #include "touchcal/calibration.h"
 #include "touchcal/compare.h"
 #include "touchcal/errors.h"
 #include "touchcal/file_util.h"
 #include "touchcal/input_checks.h"
 #include "touchcal/observations.h"
+#include "touchcal/pipeline.h"
 #include "touchcal/session.h"
 #include "touchcal/tool_main.h"
 
@@ -37,6 +37,7 @@ DEFINE_string(session, "", "session folder (containing session.yaml)");
 DEFINE_string(truth, "", "ground-truth calibration file (optional)");
 DEFINE_string(methods, "",
               "comma-separated methods to run (default: closed-form, kabsch, "
+              "mono and stereo-triangulation with a stereo camera, "
               "opencv-park when it applies, refined; none: only the "
               "--calibrations files); methods that do not apply to the "
               "session are skipped with a note");
@@ -45,9 +46,10 @@ DEFINE_string(calibrations, "",
               "addition to --methods)");
 DEFINE_string(format, "table", "table, csv, json or markdown");
 DEFINE_string(output, "", "file to write (default: stdout)");
-DEFINE_bool(force, false,
-            "overwrite an existing output file; also compare --calibrations whose "
-            "session fingerprint is not this session's (with a warning)");
+DEFINE_bool(
+    force, false,
+    "overwrite an existing output file; also compare --calibrations whose "
+    "session fingerprint is not this session's (with a warning)");
 DEFINE_bool(allow_output_in_session, false,
             "allow writing the output inside the session folder");
 DEFINE_bool(cross_validation, true,
@@ -93,8 +95,9 @@ int Run(int argc, char** argv) {
   // "-" is stdout, as no --output.
   if (IsStdoutOutput(FLAGS_output)) FLAGS_output.clear();
   if (FLAGS_session.empty()) {
-    throw UsageError("--session is required: the session folder (or its "
-                     "session.yaml)");
+    throw UsageError(
+        "--session is required: the session folder (or its "
+        "session.yaml)");
   }
   if (FLAGS_format != "table" && FLAGS_format != "csv" &&
       FLAGS_format != "json" && FLAGS_format != "markdown") {
@@ -149,9 +152,12 @@ int Run(int argc, char** argv) {
   for (const auto& file : files) {
     Calibration cal = LoadCalibration(file);
     // Never judge a calibration against another session's data.
-    const std::string mismatch = CheckSessionFingerprint(session, cal, file, FLAGS_force);
-    if (!mismatch.empty()) std::cerr << "compare-calibrations: warning: " << mismatch << "\n";
-    options.calibrations.push_back({fs::path(file).filename().string(), std::move(cal)});
+    const std::string mismatch =
+        CheckSessionFingerprint(session, cal, file, FLAGS_force);
+    if (!mismatch.empty())
+      std::cerr << "compare-calibrations: warning: " << mismatch << "\n";
+    options.calibrations.push_back(
+        {fs::path(file).filename().string(), std::move(cal)});
   }
   if (!FLAGS_truth.empty()) options.truth = LoadCalibration(FLAGS_truth);
   options.cross_validation = FLAGS_cross_validation;
@@ -165,7 +171,8 @@ int Run(int argc, char** argv) {
   // The --calibrations files are compared as well as the methods: without
   // --methods, the default ones (CompareCalibrations itself would run none
   // next to files).
-  options.methods = FLAGS_methods.empty() ? DefaultCompareMethods(obs) : methods;
+  options.methods =
+      FLAGS_methods.empty() ? DefaultCompareMethods(obs) : methods;
   if (!exclude.empty()) {
     ExcludeTouches(&obs, exclude);
     std::string list;

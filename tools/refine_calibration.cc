@@ -1,6 +1,7 @@
 // refine-calibration: a recorded session in, a calibration file out.
 //
-//   refine-calibration --session DIR [--method refined|closed-form|kabsch|opencv-<name>]
+//   refine-calibration --session DIR [--method
+//   refined|closed-form|kabsch|opencv-<name>]
 //                      [--output FILE [--force]] [--allow_output_in_session]
 //                      [--loss huber|cauchy|soft-l1|none]
 //                      [--exclude ARM:DOT_ID|ARM:top[,...]]...
@@ -20,28 +21,30 @@
 #include <string>
 #include <vector>
 
-#include "touchcal/methods.h"
-#include "touchcal/rig.h"
 #include "touchcal/calibration.h"
 #include "touchcal/closed_form.h"
 #include "touchcal/errors.h"
 #include "touchcal/file_util.h"
+#include "touchcal/methods.h"
 #include "touchcal/observations.h"
 #include "touchcal/pipeline.h"
+#include "touchcal/rig.h"
 #include "touchcal/session.h"
 #include "touchcal/summary.h"
 #include "touchcal/tool_main.h"
 
 DEFINE_string(session, "", "session folder (containing session.yaml)");
 DEFINE_string(method, "refined",
-              "refined, closed-form, kabsch, or (arm-mounted camera) opencv-tsai, "
+              "refined, closed-form, kabsch, mono, (stereo camera) "
+              "stereo-triangulation, or (arm-mounted camera) opencv-tsai, "
               "opencv-park, opencv-horaud, opencv-andreff, opencv-daniilidis, "
               "opencv-shah, opencv-li");
 DEFINE_string(output, "", "calibration file to write (default: stdout)");
 DEFINE_bool(force, false, "overwrite an existing output file");
 DEFINE_bool(allow_output_in_session, false,
             "allow writing the output inside the session folder");
-DEFINE_string(loss, "huber", "robust loss of the refinement: huber, cauchy, soft-l1, none");
+DEFINE_string(loss, "huber",
+              "robust loss of the refinement: huber, cauchy, soft-l1, none");
 DEFINE_double(loss_scale, 3.0, "robust loss scale, in sigmas");
 DEFINE_double(outlier_threshold, 4.0, "flag residuals above this many sigmas");
 DEFINE_bool(use_depth, true, "use the depth points in the refinement");
@@ -79,13 +82,20 @@ void CheckFlagValues(const Session& session) {
   const bool carried = Rig::Of(session).HasArmLink();
   const auto method = FindMethod(FLAGS_method);
   if (!method)
-    throw UsageError("--method: '" + FLAGS_method + "' is not a method; expected one of " +
-                     MethodNameList());
+    throw UsageError("--method: '" + FLAGS_method +
+                     "' is not a method; expected one of " + MethodNameList());
   if (IsHandEye(*method) && !carried) {
     throw UsageError("--method " + FLAGS_method +
                      ": the OpenCV hand-eye methods need a camera or a board "
                      "carried by an arm, and this session's camera and board "
-                     "are fixed; use refined, closed-form or kabsch");
+                     "are fixed; use refined, closed-form, kabsch or mono");
+  }
+  if (*method == Method::kStereoTriangulation &&
+      !(session.camera && session.camera->IsStereo())) {
+    throw UsageError(
+        "--method stereo-triangulation needs a stereo camera (a "
+        "right eye: camera right: in session.yaml), and this "
+        "session's camera has one eye");
   }
   if (FLAGS_loss != "huber" && FLAGS_loss != "cauchy" &&
       FLAGS_loss != "soft-l1" && FLAGS_loss != "none") {
@@ -128,8 +138,9 @@ int Run(int argc, char** argv) {
   // "-" is stdout, as no --output.
   if (IsStdoutOutput(FLAGS_output)) FLAGS_output.clear();
   if (FLAGS_session.empty()) {
-    throw UsageError("--session is required: the session folder (or its "
-                     "session.yaml)");
+    throw UsageError(
+        "--session is required: the session folder (or its "
+        "session.yaml)");
   }
   if (FLAGS_output.empty() && FLAGS_force) {
     throw UsageError("--force without --output: nothing to overwrite");
@@ -155,14 +166,16 @@ int Run(int argc, char** argv) {
   options.refine.use_depth = FLAGS_use_depth;
   options.refine.compute_covariance = FLAGS_covariance;
   if (!(FLAGS_arm_pose_sigma_mm >= 0) || !(FLAGS_arm_pose_sigma_deg >= 0))
-    throw UsageError("--arm_pose_sigma_mm and --arm_pose_sigma_deg must be >= 0");
+    throw UsageError(
+        "--arm_pose_sigma_mm and --arm_pose_sigma_deg must be >= 0");
   options.refine.arm_pose_sigma_t = FLAGS_arm_pose_sigma_mm * 1e-3;
   options.refine.arm_pose_sigma_r = FLAGS_arm_pose_sigma_deg * M_PI / 180;
   options.refine.estimate_noise = FLAGS_estimate_noise;
   if (!(FLAGS_depth_scale_prior_percent > 0) ||
       !(FLAGS_depth_scale_prior_percent <= 50))
     throw UsageError("--depth_scale_prior_percent must be in (0, 50]");
-  if (!(FLAGS_depth_static_fraction >= 0) || !(FLAGS_depth_static_fraction <= 1))
+  if (!(FLAGS_depth_static_fraction >= 0) ||
+      !(FLAGS_depth_static_fraction <= 1))
     throw UsageError("--depth_static_fraction must be in [0, 1]");
   options.refine.estimate_depth_scale = FLAGS_estimate_depth_scale;
   options.refine.depth_scale_prior = FLAGS_depth_scale_prior_percent / 100;

@@ -29,6 +29,7 @@
 #include "touchcal/closed_form.h"
 #include "touchcal/errors.h"
 #include "touchcal/file_util.h"
+#include "touchcal/methods.h"
 #include "touchcal/study.h"
 #include "touchcal/tool_main.h"
 
@@ -44,8 +45,9 @@ DEFINE_string(values, "",
               "counts for dots and views, % for depth-scale, px for "
               "misregistration); default: the built-in list");
 DEFINE_string(methods, "",
-              "comma-separated: closed-form, kabsch, opencv-<name>, opencv, "
-              "refined, all; default: every applicable method");
+              "comma-separated: closed-form, kabsch, mono, "
+              "stereo-triangulation, opencv-<name>, opencv, refined, all; "
+              "default: every applicable method");
 DEFINE_string(format, "table", "table, markdown or csv");
 DEFINE_string(output, "", "file to write (default: stdout)");
 DEFINE_bool(force, false, "overwrite an existing --output / --raw file");
@@ -170,10 +172,8 @@ int Run(int argc, char** argv) {
   if (scenarios.empty())
     throw UsageError("--scenario: expected a name or a scenario file");
   const std::vector<double> values = ParseValues(FLAGS_values);
-  std::vector<std::string> known = {"closed-form", "kabsch", "opencv",
-                                    "refined", "all"};
-  for (const std::string& m : HandEyeMethodNames())
-    known.push_back("opencv-" + m);
+  std::vector<std::string> known = {"opencv", "all"};
+  for (const MethodInfo& m : MethodTable()) known.push_back(m.name);
   for (const std::string& m : SplitFlagList(FLAGS_methods))
     if (std::find(known.begin(), known.end(), m) == known.end()) {
       std::string list;

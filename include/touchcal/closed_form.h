@@ -2,6 +2,7 @@
 // calibration for robotic surgery", Algorithm 1) and the classic baselines.
 #pragma once
 
+#include <functional>
 #include <optional>
 #include <string>
 #include <vector>
@@ -41,8 +42,8 @@ void Fit2DRigid(const std::vector<Eigen::Vector2d>& a,
                 const std::vector<Eigen::Vector2d>& b, Eigen::Matrix2d* R,
                 Eigen::Vector2d* t);
 
-// Hand-eye baselines (src/solve/hand_eye.cc) for a camera carried by an arm. Per
-// view: T_arm_tip[i] = T_<arm>_<arm>_tip and T_camera_board[i]. method:
+// Hand-eye baselines (src/solve/hand_eye.cc) for a camera carried by an arm.
+// Per view: T_arm_tip[i] = T_<arm>_<arm>_tip and T_camera_board[i]. method:
 // "tsai", "park", "horaud", "andreff", "daniilidis" (cv::calibrateHandEye,
 // AX = XB; T_board_arm then follows from the chain averaged over views) or
 // "shah", "li" (cv::calibrateRobotWorldHandEye, AX = ZB, both unknowns).
@@ -57,15 +58,46 @@ HandEyeResult SolveHandEye(const std::vector<Rigid3>& T_arm_tip,
 // The method names SolveHandEye accepts.
 std::vector<std::string> HandEyeMethodNames();
 
-// Methods: "closed-form", "kabsch", and with an arm-mounted camera the
-// OpenCV hand-eye methods "opencv-tsai", "opencv-park", "opencv-horaud",
-// "opencv-andreff", "opencv-daniilidis", "opencv-shah", "opencv-li".
+// What the observations offer the methods (methods.h, MethodApplies).
+MethodContext MethodContextOf(const Observations& obs);
+
+// Methods: "closed-form", "kabsch", "mono" with colour images,
+// "stereo-triangulation" with a stereo camera, and with an arm-mounted
+// camera the OpenCV hand-eye methods "opencv-tsai", "opencv-park",
+// "opencv-horaud", "opencv-andreff", "opencv-daniilidis", "opencv-shah",
+// "opencv-li".
 std::vector<std::string> AvailableSeedMethods(const Observations& obs);
 
 // Runs one of the methods above. The result holds T_board_<arm> for every
 // arm with at least 3 touched dots, and T_board_camera (fixed camera) or
-// T_<arm>_tip_camera (arm-mounted camera).
+// T_<arm>_tip_camera (arm-mounted camera). A method that does not apply to
+// the session is an InputError saying what it needs.
 Calibration SolveSeedMethod(const Observations& obs, const std::string& method);
 Calibration SolveSeedMethod(const Observations& obs, Method method);
+
+// ---- The chain every seed method shares (also src/solve/baselines.cc) ----
+
+// One view's T_board_camera for a seed method, or nullopt to skip the view
+// (the reason appended to *why).
+using ViewPose = std::function<std::optional<Rigid3>(
+    const ViewObservations& view, std::vector<std::string>* why)>;
+
+struct SeedChain {
+  bool kabsch = false;  // the tools by Kabsch instead of Algorithm 1
+  // The OpenCV solver (SolveHandEye's name) that places an arm-carried
+  // camera or board from the views alone, the carrier's touches unused.
+  // Empty: the closed-form chain through the carrier's touches (OpenCV Park
+  // when it touched no dots, or when it carries the board).
+  std::string hand_eye;
+};
+
+// The Calibration of a seed method: T_board_<arm> of every arm with touches
+// (Algorithm 1 or Kabsch), view_pose on every view with the target found
+// (and an arm pose where the rig needs one), then the camera: fixed, the
+// average of the views' T_board_camera; on an arm or carrying the board,
+// chain. Throws CalibrationError when no view is usable (naming the reasons
+// view_pose gave).
+Calibration SolveSeedChain(const Observations& obs, Method method,
+                           const SeedChain& chain, const ViewPose& view_pose);
 
 }  // namespace touchcal

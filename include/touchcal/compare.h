@@ -91,14 +91,14 @@ struct CompareOptions {
   // Arms of check 3 (pairs of them). Empty: the arms named PSM* when there
   // are two or more (the paper's dual-arm test), else every arm.
   std::vector<std::string> circle_arms;
-  double same_point_height = 0.050;     // check (1)
+  double same_point_height = 0.050;  // check (1)
 };
 
 struct CompareResult {
   std::string session_name;
   std::vector<std::string> sources;  // column order
   std::vector<CompareRow> rows;
-  std::vector<std::string> notes;    // skipped methods, missing data, ...
+  std::vector<std::string> notes;  // skipped methods, missing data, ...
   std::vector<std::pair<std::string, Calibration>> calibrations;  // by source
   bool has_truth = false;
   const CompareRow* Find(const std::string& section, const std::string& source,
@@ -106,7 +106,8 @@ struct CompareResult {
                          const std::string& quantity) const;
 };
 
-// closed-form, kabsch, (opencv-park with an arm-mounted camera), refined.
+// closed-form, kabsch, (mono and stereo-triangulation with a stereo camera),
+// (opencv-park with an arm-mounted camera), refined.
 std::vector<std::string> DefaultCompareMethods(const Observations& obs);
 // Every method name compare accepts for these observations.
 std::vector<std::string> ApplicableMethods(const Observations& obs);

@@ -142,6 +142,11 @@ std::vector<std::string> DefaultCompareMethods(const Observations& obs) {
       obs.board.target.IsExternal()
           ? std::vector<const char*>{"opencv-tsai", "opencv-park",
                                      "opencv-daniilidis", "refined"}
+      : obs.camera && obs.camera->IsStereo()
+          // A stereo endoscope: also the classic baselines of its images.
+          ? std::vector<const char*>{"closed-form", "kabsch",
+                                     "mono",        "stereo-triangulation",
+                                     "opencv-park", "refined"}
           : std::vector<const char*>{"closed-form", "kabsch", "opencv-park",
                                      "refined"};
   for (const char* name : names)
@@ -656,9 +661,16 @@ CompareResult CompareCalibrations(const Observations& obs,
     }
     if (std::find(applicable.begin(), applicable.end(), m) ==
         applicable.end()) {
-      ctx.Note(m +
-               ": skipped, it does not apply to this session (the OpenCV "
-               "hand-eye methods need a camera or a board on an arm)");
+      const Method method = ParseMethod(m);
+      const std::string needs =
+          method == Method::kStereoTriangulation
+              ? "stereo-triangulation needs a stereo camera with a right eye"
+          : method == Method::kMono
+              ? "mono needs a camera with colour images"
+              : "the OpenCV hand-eye methods need a camera or a board on an "
+                "arm";
+      ctx.Note(m + ": skipped, it does not apply to this session (" + needs +
+               ")");
       continue;
     }
     if (std::find(result.sources.begin(), result.sources.end(), m) !=

@@ -105,13 +105,18 @@ std::vector<MetricPlan> PlanMetrics(const Scenario& s) {
   return plans;
 }
 
-// The methods of the table (methods.h), "refined" last; the hand-eye ones
-// only with an arm-carried camera when applicable_only.
+// The methods of the table (methods.h), "refined" last; when
+// applicable_only, those MethodApplies to the scenario (the hand-eye ones
+// only with an arm-carried camera, stereo-triangulation with a right eye).
 std::vector<std::string> MethodsOf(const Scenario& s, bool applicable_only) {
+  MethodContext context;
+  context.arm_link = !MountOf(s).empty();
+  context.color_camera = s.has_camera && s.camera.has_color;
+  context.stereo = context.color_camera && s.camera.right.has_value();
   std::vector<std::string> methods;
   for (const auto& m : MethodTable())
     if (m.method != Method::kRefined &&
-        (!applicable_only || !IsHandEye(m.method) || !MountOf(s).empty()))
+        (!applicable_only || MethodApplies(m.method, context)))
       methods.push_back(m.name);
   methods.push_back(MethodName(Method::kRefined));
   return methods;

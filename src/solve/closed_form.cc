@@ -2,18 +2,18 @@
 // assembly of a Calibration for every seed method.
 #include "touchcal/closed_form.h"
 
-#include "touchcal/methods.h"
-#include "touchcal/rig.h"
-
 #include <Eigen/Eigenvalues>
 #include <Eigen/SVD>
 #include <algorithm>
 #include <cmath>
 #include <string>
 
+#include "touchcal/baselines.h"
 #include "touchcal/errors.h"
 #include "touchcal/marker_detection.h"
+#include "touchcal/methods.h"
 #include "touchcal/plane_fit.h"
+#include "touchcal/rig.h"
 
 namespace touchcal {
 namespace {
@@ -158,8 +158,10 @@ Rigid3 SolveTool(const ToolPoints& points, bool kabsch) {
 // Per view T_board_camera(i) = T_board_tip * T_tip_m(i) * T_m_camera with
 // T_tip_m(i) = T_m_tip(i)^-1, the same form as a camera on an arm
 // (T_board_arm * T_arm_tip(i) * T_tip_camera) with the recorded poses
-// inverted, so the hand-eye solvers apply as they are.
-void SolveTargetOnArm(const Observations& obs, const Rig& rig, Method method,
+// inverted, so the hand-eye solvers apply as they are. hand_eye: the
+// method's OpenCV solver, or empty (the closed form has none: Park).
+void SolveTargetOnArm(const Observations& obs, const Rig& rig,
+                      const std::string& hand_eye,
                       const std::vector<size_t>& views,
                       const std::vector<Rigid3>& T_board_camera,
                       Calibration* cal) {
@@ -169,8 +171,7 @@ void SolveTargetOnArm(const Observations& obs, const Rig& rig, Method method,
     T_tip_arm.push_back(obs.views[views[k]].T_arm_tip->inverse());
     T_camera_board.push_back(T_board_camera[k].inverse());
   }
-  const bool hand_eye = IsHandEye(method);
-  const std::string he = hand_eye ? InfoOf(method).hand_eye : "park";
+  const std::string he = hand_eye.empty() ? "park" : hand_eye;
   const HandEyeResult r = SolveHandEye(T_tip_arm, T_camera_board, he);
   const Rigid3 T_arm_camera = r.T_tip_camera;
   const Rigid3 T_board_tip = r.T_board_arm;  // First of the rig's chain
@@ -179,13 +180,56 @@ void SolveTargetOnArm(const Observations& obs, const Rig& rig, Method method,
   const FramePair first = *rig.FirstFrames();
   cal->Set({last.parent, last.child, T_arm_camera, std::nullopt});
   cal->Set({first.parent, first.child, T_board_tip.inverse(), std::nullopt});
-  if (hand_eye)
-    cal->status_detail = "T_" + arm + "_camera and T_" + arm + "_tip_board by OpenCV (" + he + ")";
-  if (!hand_eye) {
+  if (!hand_eye.empty()) {
+    cal->status_detail = "T_" + arm + "_camera and T_" + arm +
+                         "_tip_board by OpenCV (" + he + ")";
+  } else {
     cal->warnings.push_back("the board rides on " + arm + ": T_" + arm +
                             "_camera and T_" + arm +
                             "_tip_board seeded by OpenCV's Park hand-eye");
   }
+}
+
+// Camera on an arm: T_board_mount * T_mount_tip(i) * X = T_board_camera(i).
+void SolveCameraOnArm(const Observations& obs, const Rig& rig,
+                      const std::string& hand_eye,
+                      const std::vector<size_t>& views,
+                      const std::vector<Rigid3>& T_board_camera,
+                      Calibration* cal) {
+  const std::string& mount = rig.carrier;
+  std::vector<Rigid3> T_arm_tip, T_camera_board;
+  for (size_t k = 0; k < views.size(); ++k) {
+    T_arm_tip.push_back(*obs.views[views[k]].T_arm_tip);
+    T_camera_board.push_back(T_board_camera[k].inverse());
+  }
+  const TransformEstimate* board_arm = cal->Find("board", mount);
+  Rigid3 X;
+  if (!hand_eye.empty() || !board_arm) {
+    const std::string he = hand_eye.empty() ? "park" : hand_eye;
+    const HandEyeResult r = SolveHandEye(T_arm_tip, T_camera_board, he);
+    X = r.T_tip_camera;
+    cal->Set({"board", mount, r.T_board_arm, std::nullopt});
+    if (!hand_eye.empty()) {
+      cal->status_detail = "T_" + mount + "_tip_camera and T_board_" + mount +
+                           " by OpenCV (" + he +
+                           "), the other arms by the closed form";
+    } else {
+      cal->warnings.push_back(
+          mount + " touched no dots: T_" + mount + "_tip_camera and T_board_" +
+          mount +
+          " from OpenCV's Park hand-eye instead of the closed-form chain");
+    }
+  } else {
+    // X(i) = (T_board_mount T_mount_tip(i))^-1 T_board_camera(i), averaged.
+    const Rigid3 T_board_mount = board_arm->T_parent_child;
+    std::vector<Rigid3> Xs;
+    for (size_t k = 0; k < views.size(); ++k)
+      Xs.push_back((T_board_mount * T_arm_tip[k]).inverse() *
+                   T_board_camera[k]);
+    X = AverageTransforms(Xs);
+  }
+  const FramePair last = rig.CameraFrames();
+  cal->Set({last.parent, last.child, X, std::nullopt});
 }
 
 }  // namespace
@@ -348,34 +392,87 @@ void Fit2DRigid(const std::vector<Eigen::Vector2d>& a,
   *t = cb - *R * ca;
 }
 
+MethodContext MethodContextOf(const Observations& obs) {
+  MethodContext context;
+  context.arm_link = Rig::Of(obs).HasArmLink();
+  context.color_camera = obs.camera && obs.camera->has_color;
+  context.stereo = context.color_camera && obs.camera->IsStereo();
+  return context;
+}
+
 std::vector<std::string> AvailableSeedMethods(const Observations& obs) {
   std::vector<std::string> methods;
-  const bool link = Rig::Of(obs).HasArmLink();
+  const MethodContext context = MethodContextOf(obs);
   for (const auto& m : MethodTable())
-    if (m.method != Method::kRefined && (link || !IsHandEye(m.method)))
+    if (m.method != Method::kRefined && MethodApplies(m.method, context))
       methods.push_back(m.name);
   return methods;
 }
 
-Calibration SolveSeedMethod(const Observations& obs, const std::string& method) {
-  const std::vector<std::string> available = AvailableSeedMethods(obs);
-  if (std::find(available.begin(), available.end(), method) == available.end()) {
-    std::string list;
-    for (const auto& m : available) list += (list.empty() ? "" : ", ") + m;
-    throw InputError("", "method",
-                     "unknown or inapplicable method '" + method + "'; expected one of: " + list);
-  }
-  return SolveSeedMethod(obs, *FindMethod(method));
+Calibration SolveSeedMethod(const Observations& obs,
+                            const std::string& method) {
+  // A known method explains itself when it does not apply.
+  if (const auto m = FindMethod(method)) return SolveSeedMethod(obs, *m);
+  std::string list;
+  for (const auto& m : AvailableSeedMethods(obs))
+    list += (list.empty() ? "" : ", ") + m;
+  throw InputError("", "method",
+                   "unknown method '" + method + "'; expected one of: " + list);
 }
 
 Calibration SolveSeedMethod(const Observations& obs, Method method) {
   const Rig rig = Rig::Of(obs);
-  if (method == Method::kRefined || (IsHandEye(method) && !rig.HasArmLink()))
+  if (method == Method::kRefined ||
+      !MethodApplies(method, MethodContextOf(obs))) {
+    std::string why = "is not a seed method for a " +
+                      std::string(MountName(rig.mount)) + " session";
+    if (method == Method::kMono)
+      why = "needs a camera with colour images, and this session has none";
+    if (method == Method::kStereoTriangulation)
+      why =
+          "needs a stereo camera (a right eye: camera right: in "
+          "session.yaml), and this session's camera has one eye";
     throw InputError("", "method",
-                     "method '" + MethodName(method) + "' is not a seed method for a " +
-                         MountName(rig.mount) + " session");
-  const bool kabsch = method == Method::kKabsch;
-  const bool hand_eye = IsHandEye(method);
+                     "method '" + MethodName(method) + "' " + why);
+  }
+  const Board& board = obs.board;
+  if (method == Method::kMono) {
+    SeedChain chain;
+    chain.hand_eye = kMonoHandEye;
+    return SolveSeedChain(
+        obs, method, chain,
+        [](const ViewObservations& view,
+           std::vector<std::string>*) -> std::optional<Rigid3> {
+          return view.T_camera_board_pnp.inverse();
+        });
+  }
+  if (method == Method::kStereoTriangulation) {
+    const Camera& camera = *obs.camera;
+    return SolveSeedChain(
+        obs, method, SeedChain{},
+        [&](const ViewObservations& view, std::vector<std::string>* why) {
+          return StereoTriangulatedPose(board, camera, view, why);
+        });
+  }
+  SeedChain chain;
+  chain.kabsch = method == Method::kKabsch;
+  if (IsHandEye(method)) chain.hand_eye = InfoOf(method).hand_eye;
+  const bool kabsch = chain.kabsch;
+  return SolveSeedChain(
+      obs, method, chain,
+      [&](const ViewObservations& view,
+          std::vector<std::string>*) -> std::optional<Rigid3> {
+        // Without dots the camera's generated points would be the target's
+        // own: the per-view closed form is then exactly the inverse PnP
+        // pose.
+        if (board.dots.size() < 3) return view.T_camera_board_aligned.inverse();
+        return SolveTool(CameraToolPoints(board, view), kabsch);
+      });
+}
+
+Calibration SolveSeedChain(const Observations& obs, Method method,
+                           const SeedChain& chain, const ViewPose& view_pose) {
+  const Rig rig = Rig::Of(obs);
   // The arm that carries the camera (its base may come from the hand-eye).
   const std::string mount = rig.mount == Mount::kCameraOnArm ? rig.carrier : "";
 
@@ -390,88 +487,70 @@ Calibration SolveSeedMethod(const Observations& obs, Method method) {
         cal.warnings.push_back(arm.name + ": no touches; not calibrated");
       continue;
     }
-    if (hand_eye && arm.name == mount) continue;  // the hand-eye method's own
-    const Rigid3 T_board_arm = SolveTool(ArmToolPoints(obs.board, arm), kabsch);
+    // The hand-eye's own.
+    if (!chain.hand_eye.empty() && arm.name == mount) continue;
+    const Rigid3 T_board_arm =
+        SolveTool(ArmToolPoints(obs.board, arm), chain.kabsch);
     cal.Set({"board", arm.name, T_board_arm, std::nullopt});
   }
 
   if (!rig.HasCamera()) return cal;
 
-  // Camera: one T_board_camera per view with the marker.
+  // Camera: one T_board_camera per usable view.
   std::vector<size_t> views;
   std::vector<Rigid3> T_board_camera;
+  std::vector<std::string> refused;  // views view_pose skipped
   for (const auto& view : obs.views) {
+    const std::string name = "view " + std::to_string(view.view_index);
     if (!view.marker_found) {
-      cal.warnings.push_back("view " + std::to_string(view.view_index) +
-                             ": marker not found; view skipped");
+      cal.warnings.push_back(name + ": marker not found; view skipped");
       continue;
     }
     if (rig.HasArmLink() && !view.T_arm_tip) {
-      cal.warnings.push_back("view " + std::to_string(view.view_index) +
-                             ": no arm pose; view skipped");
+      cal.warnings.push_back(name + ": no arm pose; view skipped");
+      continue;
+    }
+    std::vector<std::string> why;
+    const std::optional<Rigid3> pose = view_pose(view, &why);
+    if (!pose) {
+      std::string reason;
+      for (const auto& w : why) reason += (reason.empty() ? "" : "; ") + w;
+      refused.push_back(name + ": " + reason);
+      cal.warnings.push_back(refused.back() + "; view skipped");
       continue;
     }
     views.push_back(&view - obs.views.data());
-    // Without dots the camera's generated points would be the target's own:
-    // the per-view closed form is then exactly the inverse PnP pose.
-    T_board_camera.push_back(
-        obs.board.dots.size() >= 3
-            ? SolveTool(CameraToolPoints(obs.board, view), kabsch)
-            : view.T_camera_board_aligned.inverse());
+    T_board_camera.push_back(*pose);
+  }
+  if (views.empty() && !refused.empty()) {
+    std::string list;
+    for (const auto& r : refused) list += (list.empty() ? "" : "; ") + r;
+    throw CalibrationError(MethodName(method) + ": no usable view of " +
+                           std::to_string(obs.views.size()) + " (" + list +
+                           ")");
   }
   if (views.empty()) {
-    const std::string what =
-        obs.board.target.IsMarker()
-            ? "the marker (" + obs.board.marker.dictionary + " id " +
-                  std::to_string(obs.board.marker.id) + ")"
-            : "the " + obs.board.target.type;
+    const std::string what = obs.board.target.IsMarker()
+                                 ? "the marker (" +
+                                       obs.board.marker.dictionary + " id " +
+                                       std::to_string(obs.board.marker.id) + ")"
+                                 : "the " + obs.board.target.type;
     throw CalibrationError(what + " was found in no usable view of " +
                            std::to_string(obs.views.size()) +
                            "; check the target description and the images");
   }
   switch (rig.mount) {
     case Mount::kTargetOnArm:
-      SolveTargetOnArm(obs, rig, method, views, T_board_camera, &cal);
-      return cal;
-    case Mount::kFixedCamera:
-      cal.Set({"board", "camera", AverageTransforms(T_board_camera), std::nullopt});
-      return cal;
+      SolveTargetOnArm(obs, rig, chain.hand_eye, views, T_board_camera, &cal);
+      break;
+    case Mount::kCameraOnArm:
+      SolveCameraOnArm(obs, rig, chain.hand_eye, views, T_board_camera, &cal);
+      break;
     default:
+      cal.Set(
+          {"board", "camera", AverageTransforms(T_board_camera), std::nullopt});
       break;
   }
-
-  // Camera on an arm: T_board_mount * T_mount_tip(i) * X = T_board_camera(i).
-  std::vector<Rigid3> T_arm_tip, T_camera_board;
-  for (size_t k = 0; k < views.size(); ++k) {
-    T_arm_tip.push_back(*obs.views[views[k]].T_arm_tip);
-    T_camera_board.push_back(T_board_camera[k].inverse());
-  }
-  const TransformEstimate* board_arm = cal.Find("board", mount);
-  Rigid3 X, T_board_mount;
-  if (hand_eye || !board_arm) {
-    const std::string he = hand_eye ? InfoOf(method).hand_eye : "park";
-    const HandEyeResult r = SolveHandEye(T_arm_tip, T_camera_board, he);
-    X = r.T_tip_camera;
-    T_board_mount = r.T_board_arm;
-    cal.Set({"board", mount, T_board_mount, std::nullopt});
-    if (hand_eye) {
-      cal.status_detail = "T_" + mount + "_tip_camera and T_board_" + mount + " by OpenCV (" +
-                          he + "), the other arms by the closed form";
-    } else {
-      cal.warnings.push_back(mount + " touched no dots: T_" + mount + "_tip_camera and T_board_" +
-                             mount +
-                             " from OpenCV's Park hand-eye instead of the closed-form chain");
-    }
-  } else {
-    // X(i) = (T_board_mount T_mount_tip(i))^-1 T_board_camera(i), averaged.
-    T_board_mount = board_arm->T_parent_child;
-    std::vector<Rigid3> Xs;
-    for (size_t k = 0; k < views.size(); ++k)
-      Xs.push_back((T_board_mount * T_arm_tip[k]).inverse() * T_board_camera[k]);
-    X = AverageTransforms(Xs);
-  }
-  const FramePair last = rig.CameraFrames();
-  cal.Set({last.parent, last.child, X, std::nullopt});
   return cal;
 }
 

@@ -184,7 +184,7 @@ void CheckArm(const Board& board, const ArmObservations& arm,
 bool NeedsHandEye(const Observations& obs, const std::string& method,
                   const std::string& carrier) {
   if (Rig::Of(obs).mount == Mount::kTargetOnArm) return true;
-  if (const auto m = FindMethod(method); m && IsHandEye(*m)) return true;
+  if (const auto m = FindMethod(method); m && UsesViewsHandEye(*m)) return true;
   const ArmObservations* arm = obs.FindArm(carrier);
   return !arm || DistinctDots(*arm).size() < 3;
 }
@@ -221,7 +221,7 @@ std::vector<std::string> CheckArmPoses(const Observations& obs,
   const std::string why =
       board_on_arm ? "the board rides on " + carrier + ", so " + unknown +
                          " comes from the views alone"
-      : FindMethod(method) && IsHandEye(*FindMethod(method))
+      : FindMethod(method) && UsesViewsHandEye(*FindMethod(method))
           ? "the " + method + " hand-eye method uses the views alone"
           : carrier + " touched no dots, so " + unknown +
                 " comes from a hand-eye calibration on the views alone";
