@@ -28,14 +28,12 @@ const fs::path kBin = fs::path(TOUCHCAL_BINARY_DIR) / "bin";
 const fs::path kSource = fs::path(TOUCHCAL_SOURCE_DIR);
 const fs::path kDatasets = kSource / "datasets";
 
-
 std::vector<std::string> Lines(const std::string& text) {
   std::vector<std::string> lines;
   std::istringstream in(text);
   for (std::string line; std::getline(in, line);) lines.push_back(line);
   return lines;
 }
-
 
 // Every tool built in bin/.
 std::vector<std::string> Tools() {
@@ -181,6 +179,8 @@ TEST_F(ToolCliTest, FileOutputIntoAMissingFolderIsRefused) {
       {"study-accuracy", {"--seeds", "1", "--output", out}},
       {"study-accuracy", {"--seeds", "1", "--csv", out}},
       {"study-accuracy", {"--seeds", "1", "--raw", out}},
+      {"study-accuracy",
+       {"--seeds", "1", "--sweep", "outlier", "--values", "0", "--plot", out}},
   };
   for (const auto& [tool, args] : runs) {
     SCOPED_TRACE(tool + " " + args.back());
@@ -342,6 +342,38 @@ TEST_F(ToolCliTest, CompareCalibrationsAddsFilesToTheDefaultMethods) {
                                     cal.string(), "--methods", "none,kabsch"})
           .code,
       2);
+}
+
+// --plot: an SVG of a sweep, refused without one; the stereo-baseline sweep
+// needs a stereo camera (invalid input otherwise).
+TEST_F(ToolCliTest, StudyAccuracyPlotAndStereoBaselineSweep) {
+  const fs::path svg = Scratch() / "sweep.svg";
+  EXPECT_EQ(Tool("study-accuracy",
+                 {"--seeds", "1", "--quiet", "--plot", svg.string()})
+                .code,
+            2);
+  EXPECT_FALSE(fs::exists(svg));
+  const RunResult bad =
+      Tool("study-accuracy", {"--seeds", "1", "--quiet", "--sweep",
+                              "stereo-baseline", "--methods", "closed-form"});
+  EXPECT_EQ(bad.code, 3) << bad.err;
+  EXPECT_NE(bad.err.find("needs a stereo camera"), std::string::npos)
+      << bad.err;
+  const RunResult r =
+      Tool("study-accuracy",
+           {"--seeds", "1", "--quiet", "--sweep", "outlier", "--values", "0,5",
+            "--methods", "closed-form", "--plot", svg.string()});
+  ASSERT_EQ(r.code, 0) << r.err;
+  const std::string text = ReadText(svg);
+  EXPECT_EQ(text.rfind("<svg xmlns=", 0), 0u) << text;
+  EXPECT_NE(text.find("closed-form"), std::string::npos);
+  // An existing plot is kept without --force.
+  EXPECT_EQ(Tool("study-accuracy",
+                 {"--seeds", "1", "--quiet", "--sweep", "outlier", "--values",
+                  "0", "--methods", "closed-form", "--plot", svg.string()})
+                .code,
+            2);
+  EXPECT_EQ(ReadText(svg), text);
 }
 
 TEST_F(ToolCliTest, StudyAccuracyCsvValueIsANumberWithItsUnit) {
