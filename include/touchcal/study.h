@@ -10,7 +10,12 @@
 // seeded with the truth, max_iterations = 0, no robust loss), propagated to
 // the metric:
 //   transfer metrics: PredictedTransferRms (metrics.h) of the relative
-//                     transform's covariance over the workspace,
+//                     transform's covariance over the workspace (an
+//                     arm-mounted camera: per view, of T_camera_arm's
+//                     covariance propagated from the joint covariance of
+//                     the mount's base, the hand-eye and the arm's base,
+//                     MountedCameraArmCovariance; mean square over the
+//                     views),
 //   hand-eye translation: sqrt(trace Sigma_tt), rotation: sqrt(trace Sigma_rr)
 //                     (the error norms of the covariance convention).
 // Over the seeds: RMS = sqrt(mean e^2), CRLB = sqrt(mean predicted e^2),
