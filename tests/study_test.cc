@@ -54,11 +54,12 @@ void ExpectNoiseFreeExact(const std::string& scenario_name, size_t methods) {
 }
 
 TEST(Study, NoiseFreeFixedCameraEveryMethodExact) {
-  ExpectNoiseFreeExact("noise-free-fixed", 3);  // closed-form, kabsch, refined
+  // closed-form, kabsch, mono, refined
+  ExpectNoiseFreeExact("noise-free-fixed", 4);
 }
 
 TEST(Study, NoiseFreeArmMountedCameraEveryMethodExact) {
-  ExpectNoiseFreeExact("noise-free-ecm", 10);  // + 7 OpenCV hand-eye methods
+  ExpectNoiseFreeExact("noise-free-ecm", 11);  // + 7 OpenCV hand-eye methods
 }
 
 TEST(Study, PaperSetupSummariesConsistentAndBoundPositive) {
@@ -73,7 +74,7 @@ TEST(Study, PaperSetupSummariesConsistentAndBoundPositive) {
   options.refine.estimate_depth_scale = false;
   const StudyResult r =
       RunStudy(BuiltinScenario("paper-fixed-camera"), options);
-  ASSERT_EQ(r.rows.size(), 3u * 3u);
+  ASSERT_EQ(r.rows.size(), 4u * 3u);  // 4 methods x 3 metrics
   EXPECT_EQ(r.crlb_unavailable, 0);
   for (const StudyMetric& m : r.metrics) {
     const auto& crlb = r.crlb_per_seed.at(m.name);
@@ -351,7 +352,7 @@ TEST(Study, Formats) {
   std::istringstream is(csv);
   int lines = 0;
   for (std::string line; std::getline(is, line);) ++lines;
-  EXPECT_EQ(lines, 1 + 3 * 9);  // header + (3 methods x 3 metrics) per result
+  EXPECT_EQ(lines, 1 + 3 * 12);  // header + (4 methods x 3 metrics) per result
   // The sweep value is a number, its unit a column of its own.
   EXPECT_EQ(csv.rfind("scenario,sweep,value,value_unit,seeds,", 0), 0u) << csv;
   EXPECT_NE(csv.find(",mean_seconds,refined_mean_nees\n"), std::string::npos);
