@@ -78,7 +78,7 @@ TEST(Study, PaperSetupSummariesConsistentAndBoundPositive) {
   options.refine.estimate_depth_scale = false;
   const StudyResult r =
       RunStudy(BuiltinScenario("paper-fixed-camera"), options);
-  ASSERT_EQ(r.rows.size(), 4u * 3u);  // closed-form, kabsch, mono, refined
+  ASSERT_EQ(r.rows.size(), 4u * 3u);  // 4 methods x 3 metrics
   EXPECT_EQ(r.crlb_unavailable, 0);
   for (const StudyMetric& m : r.metrics) {
     const auto& crlb = r.crlb_per_seed.at(m.name);
@@ -356,8 +356,7 @@ TEST(Study, Formats) {
   std::istringstream is(csv);
   int lines = 0;
   for (std::string line; std::getline(is, line);) ++lines;
-  // header + (4 methods x 3 metrics) per result
-  EXPECT_EQ(lines, 1 + 3 * 12);
+  EXPECT_EQ(lines, 1 + 3 * 12);  // header + (4 methods x 3 metrics) per result
   // The sweep value is a number, its unit a column of its own.
   EXPECT_EQ(csv.rfind("scenario,sweep,value,value_unit,seeds,", 0), 0u) << csv;
   EXPECT_NE(csv.find(",mean_seconds,refined_mean_nees\n"), std::string::npos);
