@@ -507,6 +507,8 @@ Calibration SolveFirstCamera(const Observations& obs, Method method) {
       });
 }
 
+}  // namespace
+
 Calibration SolveSeedChain(const Observations& obs, Method method,
                            const SeedChain& chain, const ViewPose& view_pose) {
   const Rig rig = Rig::Of(obs);
@@ -590,7 +592,5 @@ Calibration SolveSeedChain(const Observations& obs, Method method,
   }
   return cal;
 }
-
-}  // namespace
 
 }  // namespace touchcal
