@@ -7,10 +7,15 @@
 //                      [--allow_output_in_session] [--advice=false]
 //                      [--overlay_view N] [--tolerance-mm 2]
 //
-// The overlay defaults to the report's name with .png. Both outputs are
-// checked before any work (an existing file needs --force, the session
-// folder needs --allow_output_in_session, an input is never replaced) and
-// written atomically, as one output: both land or neither. Exit codes: docs/tools.md, via RunToolMain.
+// The overlay defaults to the report's name with .png. A session with
+// several cameras or a stereo camera gets one more PNG per camera and eye
+// beside it: <overlay stem>-<camera>.png for a further camera's (left)
+// image and <overlay stem>-<camera>-right.png for a right eye (e.g.
+// report-endoscope-right.png, report-d435.png). Every output is checked
+// before any work (an existing file needs --force, the session folder needs
+// --allow_output_in_session, an input is never replaced) and written
+// atomically, as one output: all land or none. Exit codes: docs/tools.md, via
+// RunToolMain.
 #include <gflags/gflags.h>
 
 #include <cmath>
@@ -20,12 +25,12 @@
 #include <string>
 #include <vector>
 
-#include "touchcal/pipeline.h"
 #include "touchcal/calibration.h"
 #include "touchcal/errors.h"
 #include "touchcal/file_util.h"
 #include "touchcal/input_checks.h"
 #include "touchcal/observations.h"
+#include "touchcal/pipeline.h"
 #include "touchcal/png_io.h"
 #include "touchcal/report.h"
 #include "touchcal/session.h"
@@ -35,10 +40,13 @@ DEFINE_string(session, "", "session folder (containing session.yaml)");
 DEFINE_string(calibration, "", "calibration file (touchcal-calibration/1)");
 DEFINE_string(output, "", "HTML file to write");
 DEFINE_string(overlay, "",
-              "overlay PNG to write (default: the output with .png)");
-DEFINE_bool(force, false,
-            "overwrite existing outputs; also report on a calibration whose session "
-            "fingerprint is not this session's (with a warning)");
+              "overlay PNG to write (default: the output with .png); the "
+              "other cameras and eyes get <stem>-<camera>.png and "
+              "<stem>-<camera>-right.png beside it");
+DEFINE_bool(
+    force, false,
+    "overwrite existing outputs; also report on a calibration whose session "
+    "fingerprint is not this session's (with a warning)");
 DEFINE_bool(allow_output_in_session, false,
             "allow writing the outputs inside the session folder");
 DEFINE_bool(advice, true, "estimate which extra observations help most");
@@ -57,6 +65,13 @@ const char kUsage[] =
     "[--overlay overlay.png] [--force] [--allow_output_in_session] "
     "[--advice=false] [--overlay_view N] [--tolerance-mm 2]";
 
+// The overlay file of a camera and eye: the main overlay's stem with the
+// report's suffix (ReportOverlay::file_suffix).
+fs::path OverlayPath(const fs::path& main, const std::string& suffix) {
+  return main.parent_path() /
+         (main.stem().string() + suffix + main.extension().string());
+}
+
 fs::path Canonical(const fs::path& p) {
   std::error_code ec;
   const fs::path c = fs::weakly_canonical(fs::absolute(p, ec), ec);
@@ -66,8 +81,9 @@ fs::path Canonical(const fs::path& p) {
 int Run(int argc, char** argv) {
   ParseToolFlags(kUsage, &argc, &argv);
   if (FLAGS_session.empty())
-    throw UsageError("--session is required: the session folder (or its "
-                     "session.yaml)");
+    throw UsageError(
+        "--session is required: the session folder (or its "
+        "session.yaml)");
   if (FLAGS_calibration.empty())
     throw UsageError("--calibration is required: the calibration file");
   if (FLAGS_output.empty())
@@ -87,9 +103,22 @@ int Run(int argc, char** argv) {
   const Session session = LoadSession(FLAGS_session);
   std::vector<fs::path> inputs = SessionInputFiles(session);
   inputs.push_back(FLAGS_calibration);
-  for (const fs::path& p : {output, overlay})
-    CheckToolOutput(p, session.dir, FLAGS_force,
-                    FLAGS_allow_output_in_session, inputs);
+  // Every overlay the session can give (the report names the same files).
+  std::vector<fs::path> outputs = {output, overlay};
+  const std::vector<const Camera*> cameras = session.Cameras();
+  for (size_t c = 0; c < cameras.size(); ++c) {
+    if (c > 0) outputs.push_back(OverlayPath(overlay, "-" + cameras[c]->name));
+    if (cameras[c]->right)
+      outputs.push_back(
+          OverlayPath(overlay, "-" + cameras[c]->name + "-right"));
+  }
+  for (size_t i = 2; i < outputs.size(); ++i)
+    if (Canonical(outputs[i]) == Canonical(output))
+      throw UsageError("the overlay " + outputs[i].string() +
+                       " would replace --output");
+  for (const fs::path& p : outputs)
+    CheckToolOutput(p, session.dir, FLAGS_force, FLAGS_allow_output_in_session,
+                    inputs);
 
   if (FLAGS_overlay_view >= static_cast<int>(session.views.size()))
     throw UsageError("--overlay_view " + std::to_string(FLAGS_overlay_view) +
@@ -100,9 +129,10 @@ int Run(int argc, char** argv) {
                      ": must be a positive number of mm");
   const Calibration calibration = LoadCalibration(FLAGS_calibration);
   // Never judge a calibration against another session's data.
-  const std::string mismatch =
-      CheckSessionFingerprint(session, calibration, FLAGS_calibration, FLAGS_force);
-  if (!mismatch.empty()) std::cerr << "uncertainty-report: warning: " << mismatch << "\n";
+  const std::string mismatch = CheckSessionFingerprint(
+      session, calibration, FLAGS_calibration, FLAGS_force);
+  if (!mismatch.empty())
+    std::cerr << "uncertainty-report: warning: " << mismatch << "\n";
   const Observations obs = Observe(session);
   // Refused (exit 3) before the analysis: a camera behind the board has no
   // meaningful residuals or covariance.
@@ -119,16 +149,20 @@ int Run(int argc, char** argv) {
   // first and renamed in only when both are complete, so that a full disk
   // leaves neither (WriteFilesAtomic).
   std::vector<std::pair<fs::path, std::string>> files;
-  if (!report.overlay.empty()) {
-    const std::vector<unsigned char> png = EncodePng(report.overlay);
-    files.emplace_back(overlay, std::string(png.begin(), png.end()));
+  for (const ReportOverlay& o : report.overlays) {
+    const std::vector<unsigned char> png = EncodePng(o.image);
+    files.emplace_back(OverlayPath(overlay, o.file_suffix),
+                       std::string(png.begin(), png.end()));
   }
   files.emplace_back(output, report.html);
   WriteFilesAtomic(files, FLAGS_force);
-  if (!report.overlay.empty())
-    std::cerr << "wrote " << output.string() << " and " << overlay.string()
-              << "\n";
-  else
+  if (!report.overlays.empty()) {
+    std::cerr << "wrote " << output.string() << " and "
+              << files[0].first.string();
+    for (size_t i = 1; i + 1 < files.size(); ++i)
+      std::cerr << ", " << files[i].first.string();
+    std::cerr << "\n";
+  } else
     std::cerr << "wrote " << output.string() << " (no camera: no overlay)\n";
   for (const auto& t : report.tolerance) {
     char line[256];

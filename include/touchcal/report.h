@@ -30,12 +30,12 @@ namespace touchcal {
 // information in point-motion units, so a far-away tool origin does not
 // turn its rotation uncertainty into a "translation" direction.
 struct WeakDirection {
-  std::string transform;  // "board<-PSM1"
-  std::string name;       // e.g. "rotation about the board normal (z)"
-  double sigma = 0;       // m of point motion, 1-sigma
-  double information = 0; // 1 / sigma^2, 1/m^2
+  std::string transform;   // "board<-PSM1"
+  std::string name;        // e.g. "rotation about the board normal (z)"
+  double sigma = 0;        // m of point motion, 1-sigma
+  double information = 0;  // 1 / sigma^2, 1/m^2
   Vector6d direction = Vector6d::Zero();  // unit, [u, r * lever_arm]
-  double rotation_share = 0;  // |r part|^2 of the unit direction
+  double rotation_share = 0;              // |r part|^2 of the unit direction
 };
 std::vector<WeakDirection> WeakDirections(
     const TransformEstimate& t,
@@ -79,12 +79,12 @@ RefineOptions AdviceModel(const Observations& obs,
                           const RefineOptions& base, std::string* note);
 
 struct AdviceItem {
-  std::string what;           // e.g. "touch dot 3 again with ECM"
-  std::string largest_before; // transform with the largest sigma now
-  double before = 0;          // its sigma now, m
-  std::string largest_after;  // transform with the largest sigma after
-  double after = 0;           // the largest sigma after, m
-  double target_after = 0;    // largest_before's sigma after, m
+  std::string what;            // e.g. "touch dot 3 again with ECM"
+  std::string largest_before;  // transform with the largest sigma now
+  double before = 0;           // its sigma now, m
+  std::string largest_after;   // transform with the largest sigma after
+  double after = 0;            // the largest sigma after, m
+  double target_after = 0;     // largest_before's sigma after, m
   // Every transform's sigma before and after (m), by "parent<-child"; the
   // "before" values are the same model's at the calibration (they match
   // the file's covariance up to the depth nuisance, which Refine restarts
@@ -111,6 +111,35 @@ std::vector<AdviceItem> AdviseObservations(const Observations& obs,
 // camera pose for the view.
 cv::Mat RenderOverlay(const Session& session, const Observations& obs,
                       const Calibration& calibration, size_t view_index);
+// The overlay of any camera and eye: camera_index 0 is the first camera,
+// k > 0 Session::more_cameras[k-1] (read through Observations::CameraSlice);
+// right_eye the right image of a stereo camera. The image is the view's
+// colour or right-eye image of that camera, projected with that eye's
+// intrinsics at T_eye_board: T_camera_board from Rig::Of(slice).CameraPose,
+// for the right eye T_left_right^-1 * T_camera_board with T_left_right the
+// calibration's <camera> <- <camera>_right (else the session's). Detections
+// are the eye's own (right_points / right_dots_px for the right eye). The
+// four-argument form is camera 0's left eye. Throws InputError also when
+// the view holds no such image or the camera has no right eye.
+cv::Mat RenderOverlay(const Session& session, const Observations& obs,
+                      const Calibration& calibration, size_t view_index,
+                      int camera_index, bool right_eye);
+
+// One overlay of the report: a camera's eye in one view.
+struct ReportOverlay {
+  int camera = 0;  // as PixelResidual::camera
+  bool right_eye = false;
+  std::string camera_name;  // Camera::name
+  // "endoscope (left)", "endoscope (right)", "d435" (a camera without a
+  // right eye is named alone).
+  std::string title;
+  // What uncertainty-report appends to the overlay file's stem: "" for the
+  // first camera's left eye (the main overlay), else "-<camera>" and, for
+  // a right eye, "-right" (e.g. overlay-endoscope-right.png, overlay-d435.png).
+  std::string file_suffix;
+  size_t view = 0;
+  cv::Mat image;
+};
 
 // Spatial structure of one view's depth residuals against the noise model.
 // Moran's I of the whitened residuals z_i = residual_i / sigma_i with binary
@@ -126,6 +155,7 @@ cv::Mat RenderOverlay(const Session& session, const Observations& obs,
 // residuals alike (z >> 0); |z| <= z_limit passes.
 struct DepthPatternTest {
   size_t view = 0;
+  int camera = 0;              // as DepthResiduals::camera
   size_t points = 0;           // n
   double neighbour_pairs = 0;  // W / 2
   double radius_px = 0;
@@ -184,8 +214,8 @@ struct PoseSampleRow {
   size_t view = 0;
   double translation_mm = 0;  // |predicted - measured|, camera frame
   double rotation_deg = 0;
-  double sigmas = 0;          // whitened norm (6 dof)
-  bool flagged = false;       // above the outlier threshold
+  double sigmas = 0;     // whitened norm (6 dof)
+  bool flagged = false;  // above the outlier threshold
 };
 // The sample whose removal moves the hand-eye most, and by how much (the
 // calibration re-solved without it).
@@ -201,7 +231,10 @@ struct UncertaintyReport {
   std::string html;
   std::vector<PoseSampleRow> pose_samples;  // pose-pair sessions only
   std::optional<PoseSampleAdvice> pose_advice;
-  cv::Mat overlay;  // empty without camera
+  cv::Mat overlay;  // empty without camera (the first camera's left eye)
+  // Every camera and eye with an overlay, the first camera's left eye first
+  // (its image is overlay's).
+  std::vector<ReportOverlay> overlays;
   std::vector<std::string> verdicts;
   std::vector<ToleranceVerdict> tolerance;  // the verdict box, in its order
   std::vector<DepthPatternTest> depth_patterns;  // per view with depth

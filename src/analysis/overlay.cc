@@ -8,6 +8,7 @@
 #include "touchcal/marker_detection.h"
 #include "touchcal/png_io.h"
 #include "touchcal/report.h"
+#include "touchcal/rig.h"
 
 namespace touchcal {
 
@@ -36,8 +37,11 @@ cv::Mat ToBgr8(const cv::Mat& decoded) {
 
 cv::Scalar ArmColour(size_t k) {
   // BGR: azure, magenta, orange, yellow, violet.
-  static const cv::Scalar kColours[] = {
-      {255, 160, 0}, {255, 0, 255}, {0, 150, 255}, {0, 230, 230}, {200, 80, 120}};
+  static const cv::Scalar kColours[] = {{255, 160, 0},
+                                        {255, 0, 255},
+                                        {0, 150, 255},
+                                        {0, 230, 230},
+                                        {200, 80, 120}};
   return kColours[k % 5];
 }
 
@@ -58,45 +62,19 @@ void Cross(cv::Mat& img, const Eigen::Vector2d& u, const cv::Scalar& c,
            cv::LINE_AA);
 }
 
-}  // namespace
-
-cv::Mat RenderOverlay(const Session& session, const Observations& obs,
-                      const Calibration& cal, size_t view_index) {
-  if (view_index >= obs.views.size() || view_index >= session.views.size())
-    throw InputError("session.yaml", "views",
-                     "the overlay needs view " + std::to_string(view_index) +
-                         ", but the session has " +
-                         std::to_string(session.views.size()) + " views");
-  if (!obs.camera)
-    throw InputError("session.yaml", "camera",
-                     "the overlay needs a camera; this session has none");
-  const std::string yaml = (session.dir / "session.yaml").string();
-  const std::string field = "views[" + std::to_string(view_index) + "].color";
-  const auto path = ResolveInsideSession(
-      session.dir, session.views[view_index].color, yaml, field);
-  cv::Mat img;
-  try {
-    img = ToBgr8(ReadPngFile(path));
-  } catch (const InputError& e) {
-    throw InputError(yaml, field,
-                     "cannot read colour image '" + path.string() +
-                         "'; expected a PNG (" + e.what() + ")");
-  }
-  const ViewObservations& view = obs.views[view_index];
-  const auto pose = Rig::Of(obs).CameraPose(cal, view);
-  if (!pose)
-    throw CalibrationError(
-        "the calibration gives no camera pose for view " +
-        std::to_string(view_index) +
-        " (it needs the camera's transform and, for a camera on an arm, the "
-        "arm's base and the view's tip pose)");
-  const Rigid3 T_camera_board = pose->inverse();
-  const Camera& camera = *obs.camera;
+// Draws detections, reprojections and touches on img for one image: the
+// eye's intrinsics and T_eye_board.
+void DrawOverlay(const Observations& obs, const Calibration& cal,
+                 const ColorIntrinsics& intrinsics,
+                 const Rigid3& T_camera_board,
+                 const std::vector<TargetPoint>& detected,
+                 const std::vector<std::pair<int, Eigen::Vector2d>>& dots_px,
+                 cv::Mat* image) {
+  cv::Mat& img = *image;
   auto project = [&](const Eigen::Vector3d& p_board) {
     const Eigen::Vector3d p = T_camera_board * p_board;
-    if (p.z() <= 1e-6)
-      return Eigen::Vector2d(std::nan(""), std::nan(""));
-    return ProjectPoints({p}, camera.color)[0];
+    if (p.z() <= 1e-6) return Eigen::Vector2d(std::nan(""), std::nan(""));
+    return ProjectPoints({p}, intrinsics)[0];
   };
   const cv::Scalar green(0, 200, 0), red(0, 0, 255);
   auto dot_board = [&](int i) {
@@ -107,13 +85,13 @@ cv::Mat RenderOverlay(const Session& session, const Observations& obs,
   };
 
   // Detections.
-  for (const auto& tp : ImagePoints(obs.board, view))
+  for (const auto& tp : detected)
     cv::circle(img, P(tp.px), 6, green, 1, cv::LINE_AA);
-  for (const auto& [i, u] : view.dots_px)
+  for (const auto& [i, u] : dots_px)
     cv::circle(img, P(u), 5, green, 1, cv::LINE_AA);
 
   // Reprojections of the target and of every dot.
-  std::vector<TargetPoint> model = ImagePoints(obs.board, view);
+  std::vector<TargetPoint> model = detected;
   if (model.empty() && obs.board.target.IsMarker()) {
     const auto c = MarkerCornersInBoard(obs.board.marker.size);
     for (int k = 0; k < 4; ++k) model.push_back({k, c[k], {}});
@@ -166,8 +144,8 @@ cv::Mat RenderOverlay(const Session& session, const Observations& obs,
     cv::Scalar colour;
   };
   // Only what is drawn: the detected kinds of this view.
-  const bool target_seen = !ImagePoints(obs.board, view).empty();
-  const bool dots_seen = !view.dots_px.empty();
+  const bool target_seen = !detected.empty();
+  const bool dots_seen = !dots_px.empty();
   std::vector<Entry> lines;
   if (target_seen || dots_seen)
     lines.push_back({0,
@@ -195,6 +173,98 @@ cv::Mat RenderOverlay(const Session& session, const Observations& obs,
     cv::putText(img, lines[k].text, cv::Point(24, static_cast<int>(c.y) + 4),
                 cv::FONT_HERSHEY_SIMPLEX, 0.38, colour, 1, cv::LINE_AA);
   }
+}
+
+}  // namespace
+
+cv::Mat RenderOverlay(const Session& session, const Observations& obs,
+                      const Calibration& cal, size_t view_index) {
+  return RenderOverlay(session, obs, cal, view_index, 0, false);
+}
+
+cv::Mat RenderOverlay(const Session& session, const Observations& obs,
+                      const Calibration& cal, size_t view_index,
+                      int camera_index, bool right_eye) {
+  if (view_index >= obs.views.size() || view_index >= session.views.size())
+    throw InputError("session.yaml", "views",
+                     "the overlay needs view " + std::to_string(view_index) +
+                         ", but the session has " +
+                         std::to_string(session.views.size()) + " views");
+  if (!obs.camera)
+    throw InputError("session.yaml", "camera",
+                     "the overlay needs a camera; this session has none");
+  if (camera_index < 0 ||
+      static_cast<size_t>(camera_index) > obs.more_cameras.size())
+    throw InputError(
+        "session.yaml", "cameras",
+        "the overlay needs camera " + std::to_string(camera_index) +
+            ", but the session has " +
+            std::to_string(1 + obs.more_cameras.size()) + " cameras");
+  // Camera k > 0 is read through its slice: one camera, named frames.
+  const Observations slice =
+      camera_index == 0
+          ? Observations()
+          : obs.CameraSlice(static_cast<size_t>(camera_index - 1));
+  const Observations& cam_obs = camera_index == 0 ? obs : slice;
+  const Camera& camera = *cam_obs.camera;
+  if (right_eye && !camera.right)
+    throw InputError("session.yaml", "cameras",
+                     "the overlay of camera '" + camera.name +
+                         "''s right eye needs a stereo camera");
+  const View& session_view = session.views[view_index];
+  const std::string prefix = "views[" + std::to_string(view_index) + "]";
+  std::string rel, field;
+  if (camera_index == 0) {
+    rel = right_eye ? session_view.right : session_view.color;
+    field = prefix + (right_eye ? ".right" : ".color");
+  } else {
+    const size_t k = static_cast<size_t>(camera_index - 1);
+    if (k < session_view.more.size())
+      rel = right_eye ? session_view.more[k].right : session_view.more[k].color;
+    field =
+        prefix + ".images." + camera.name + (right_eye ? ".right" : ".color");
+  }
+  const std::string yaml = (session.dir / "session.yaml").string();
+  if (rel.empty())
+    throw InputError(yaml, field,
+                     "the overlay needs this image, but the view has none");
+  const auto path = ResolveInsideSession(session.dir, rel, yaml, field);
+  cv::Mat img;
+  try {
+    img = ToBgr8(ReadPngFile(path));
+  } catch (const InputError& e) {
+    throw InputError(yaml, field,
+                     std::string("cannot read ") +
+                         (right_eye ? "right-eye" : "colour") + " image '" +
+                         path.string() + "'; expected a PNG (" + e.what() +
+                         ")");
+  }
+  const ViewObservations& view = cam_obs.views[view_index];
+  const Rig rig = Rig::Of(cam_obs);
+  const auto pose = rig.CameraPose(cal, view);
+  if (!pose)
+    throw CalibrationError(
+        "the calibration gives no pose of camera '" + camera.name +
+        "' for view " + std::to_string(view_index) +
+        " (it needs the camera's transform and, for a camera on an arm, the "
+        "arm's base and the view's tip pose)");
+  // The right eye: T_right_board = T_left_right^-1 * T_left_board, with the
+  // calibration's T_left_right when it has one, else the session's.
+  Rigid3 T_camera_board = pose->inverse();
+  if (right_eye) {
+    const FramePair eye = rig.RightEyeFrames();
+    const auto* est = cal.Find(eye.parent, eye.child);
+    const Rigid3 T_left_right =
+        est ? est->T_parent_child : camera.right->T_left_right;
+    T_camera_board = T_left_right.inverse() * T_camera_board;
+  }
+  const ColorIntrinsics& intrinsics =
+      right_eye ? camera.right->color : camera.color;
+  const std::vector<TargetPoint> detected =
+      right_eye ? view.right_points : ImagePoints(obs.board, view);
+  const std::vector<std::pair<int, Eigen::Vector2d>>& dots_px =
+      right_eye ? view.right_dots_px : view.dots_px;
+  DrawOverlay(obs, cal, intrinsics, T_camera_board, detected, dots_px, &img);
   return img;
 }
 

@@ -82,6 +82,28 @@ Bounds TransferBounds(const Rigid3& T_ab, const Matrix6d& C,
   return b;
 }
 
+const Camera* CameraOf(const Observations& obs, int camera) {
+  if (camera == 0) return obs.camera ? &*obs.camera : nullptr;
+  if (camera < 0 || static_cast<size_t>(camera) > obs.more_cameras.size())
+    return nullptr;
+  return &obs.more_cameras[static_cast<size_t>(camera - 1)].camera;
+}
+
+std::string PixelWhere(const Observations& obs, int camera, bool right_eye,
+                       size_t view) {
+  std::string s;
+  if (camera != 0) {
+    const Camera* c = CameraOf(obs, camera);
+    s = (c ? c->name : "camera " + std::to_string(camera)) + " ";
+  }
+  return s + "view " + std::to_string(view) + (right_eye ? " right" : "");
+}
+
+std::string CameraEyeTitle(const Camera& camera, bool right_eye) {
+  return camera.name +
+         (camera.right ? (right_eye ? " (right)" : " (left)") : "");
+}
+
 }  // namespace report_internal
 
 using namespace report_internal;
@@ -420,6 +442,7 @@ DepthPatternTest TestDepthPattern(const DepthResiduals& d, double radius_px,
                                   double z_limit) {
   DepthPatternTest t;
   t.view = d.view;
+  t.camera = d.camera;
   t.radius_px = radius_px;
   t.z_limit = z_limit;
   std::vector<Eigen::Vector2d> px;
@@ -767,8 +790,8 @@ UncertaintyReport BuildUncertaintyReport(const Session& session,
     const double w = p.Error().norm() / p.sigma_px;
     if (w > options.outlier_threshold_sigmas)
       outliers.push_back({p.kind,
-                          "view " + std::to_string(p.view) + " " + p.kind +
-                              " " + std::to_string(p.index),
+                          PixelWhere(obs, p.camera, p.right_eye, p.view) + " " +
+                              p.kind + " " + std::to_string(p.index),
                           w, p.Error().norm(), "px"});
   }
   std::sort(
@@ -856,20 +879,63 @@ UncertaintyReport BuildUncertaintyReport(const Session& session,
     }
   }
 
-  // Overlay (not for pose-pair sessions: they have no images).
+  // Overlays (not for pose-pair sessions: they have no images): every
+  // camera and eye, in the chosen view (options.overlay_view) where that
+  // camera saw the target there, else its first view with the target found
+  // and a pose.
   if (obs.camera && !session.dir.empty() &&
       !session.board.target.IsExternal()) {
-    int v = options.overlay_view;
-    if (v < 0)
-      for (size_t k = 0; k < obs.views.size(); ++k)
-        if (obs.views[k].marker_found &&
-            Rig::Of(obs).CameraPose(cal, obs.views[k])) {
-          v = static_cast<int>(k);
-          break;
+    for (int c = 0; c <= static_cast<int>(obs.more_cameras.size()); ++c) {
+      const Observations slice =
+          c == 0 ? Observations() : obs.CameraSlice(static_cast<size_t>(c - 1));
+      const Observations& cam_obs = c == 0 ? obs : slice;
+      const Camera& camera = *cam_obs.camera;
+      const Rig rig = Rig::Of(cam_obs);
+      for (const bool right : {false, true}) {
+        if (right && !camera.right) continue;
+        auto usable = [&](int v) {
+          if (v < 0 || v >= static_cast<int>(cam_obs.views.size()) ||
+              v >= static_cast<int>(session.views.size()))
+            return false;
+          const ViewObservations& view = cam_obs.views[v];
+          const View& sv = session.views[v];
+          const size_t k = static_cast<size_t>(c - 1);
+          const std::string& image =
+              c == 0 ? (right ? sv.right : sv.color)
+                     : (k < sv.more.size()
+                            ? (right ? sv.more[k].right : sv.more[k].color)
+                            : std::string());
+          return !image.empty() && view.marker_found &&
+                 (!right || !view.right_points.empty()) &&
+                 rig.CameraPose(cal, view).has_value();
+        };
+        // The first camera's left eye keeps the requested view as it is.
+        int v = options.overlay_view;
+        if (!(c == 0 && !right && v >= 0) && !usable(v)) {
+          v = -1;
+          for (int k = 0; k < static_cast<int>(cam_obs.views.size()); ++k)
+            if (usable(k)) {
+              v = k;
+              break;
+            }
         }
-    if (v >= 0) {
-      rep.overlay = RenderOverlay(session, obs, cal, static_cast<size_t>(v));
-      analysis.overlay_view = v;
+        if (v < 0) continue;
+        ReportOverlay o;
+        o.camera = c;
+        o.right_eye = right;
+        o.camera_name = camera.name;
+        o.title = CameraEyeTitle(camera, right);
+        o.file_suffix = c == 0 && !right
+                            ? std::string()
+                            : "-" + camera.name + (right ? "-right" : "");
+        o.view = static_cast<size_t>(v);
+        o.image = RenderOverlay(session, obs, cal, o.view, c, right);
+        if (c == 0 && !right) {
+          rep.overlay = o.image;
+          analysis.overlay_view = v;
+        }
+        rep.overlays.push_back(o);
+      }
     }
   }
 

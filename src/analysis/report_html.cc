@@ -276,12 +276,58 @@ void WriteReportHtml(const Session& session, const Observations& obs,
     << Fix(res.variance_factor, 3) << "</td><td>"
     << (cal.variance_factor > 0 ? Fix(cal.variance_factor, 3) : "")
     << "</td></tr>\n";
-  h << "</table>\n<p class=\"cap\">Recomputed from the session and the "
+  h << "</table>\n";
+  // Pixels per camera and eye (the groups pool them).
+  {
+    struct Sums {
+      size_t corners = 0, dots = 0;
+      double corner2 = 0, dot2 = 0, white2 = 0, max_px = 0;
+    };
+    std::map<std::pair<int, bool>, Sums> by_eye;
+    for (const auto& p : res.pixels) {
+      Sums& s = by_eye[{p.camera, p.right_eye}];
+      const double e2 = p.Error().squaredNorm();
+      if (p.kind == "dot") {
+        ++s.dots;
+        s.dot2 += e2;
+      } else {
+        ++s.corners;
+        s.corner2 += e2;
+      }
+      s.white2 += e2 / (p.sigma_px * p.sigma_px);
+      s.max_px = std::max(s.max_px, std::sqrt(e2));
+    }
+    if (!by_eye.empty()) {
+      h << "<h3>Pixels per camera and eye</h3>\n<table class=\"eyes\"><tr>"
+           "<th class=\"l\">camera</th><th>corners</th><th>corner RMS "
+           "(px)</th><th>dots</th><th>dot RMS (px)</th><th>largest "
+           "(px)</th><th>mean square (sigma\u00b2)</th></tr>\n";
+      auto rms = [](double sum2, size_t n) {
+        return n ? Fix(std::sqrt(sum2 / (2.0 * n)), 3) : std::string();
+      };
+      for (const auto& [key, s] : by_eye) {
+        const Camera* camera = CameraOf(obs, key.first);
+        const std::string name = camera ? CameraEyeTitle(*camera, key.second)
+                                        : "camera " + std::to_string(key.first);
+        h << "<tr><td class=\"l\">" << Esc(name) << "</td><td>" << s.corners
+          << "</td><td>" << rms(s.corner2, s.corners) << "</td><td>" << s.dots
+          << "</td><td>" << rms(s.dot2, s.dots) << "</td><td>"
+          << Fix(s.max_px, 3) << "</td><td>"
+          << Fix(s.white2 / (2.0 * (s.corners + s.dots)), 3) << "</td></tr>\n";
+      }
+      h << "</table>\n";
+    }
+  }
+  h << "<p class=\"cap\">Recomputed from the session and the "
        "calibration: touches per component in the arm frame, corners and dots "
        "in pixels, depth as point-to-plane distance after the per-view "
        "offset/tilt fit; board and depth-nuisance are the priors, in sigmas. "
        "chi\u00b2/dof near 1 means the declared noise fits; the "
-       "dof are shared in proportion to each group's count.</p>\n";
+       "dof are shared in proportion to each group's count. Pixels per "
+       "camera and eye: RMS per axis of the raw (distorted) image's "
+       "reprojection minus detection, and the mean square of the residuals "
+       "divided by their sigma per axis (near 1 when the declared pixel "
+       "noise fits, before the dof correction).</p>\n";
 
   section("outliers", "Outliers");
   if (outliers.empty() && cal.outliers.empty()) {
@@ -512,8 +558,12 @@ void WriteReportHtml(const Session& session, const Observations& obs,
 
   section("depth-maps", "Depth residuals per view");
   h << "<div class=\"plots\">\n";
-  if (obs.camera)
-    for (const auto& d : res.depth) h << SvgDepthMap(*obs.camera, d);
+  // Each view's depth with the intrinsics of the camera it is of; with
+  // several cameras the title names the camera.
+  for (const auto& d : res.depth)
+    if (const Camera* camera = CameraOf(obs, d.camera))
+      h << SvgDepthMap(*camera, d,
+                       obs.more_cameras.empty() ? std::string() : camera->name);
   h << "</div>\n";
   if (res.depth.empty()) h << "<p>No depth points.</p>\n";
   if (!rep->depth_patterns.empty()) {
@@ -523,7 +573,9 @@ void WriteReportHtml(const Session& session, const Observations& obs,
          "I</th><th>E[I]</th><th>z</th>"
          "<th class=\"l\">finding</th></tr>\n";
     for (const auto& t : rep->depth_patterns)
-      h << "<tr class=\"" << (t.pass ? "pass" : "fail") << "\"><td>" << t.view
+      h << "<tr class=\"" << (t.pass ? "pass" : "fail") << "\"><td>"
+        << (t.camera == 0 ? std::to_string(t.view)
+                          : Esc(PixelWhere(obs, t.camera, false, t.view)))
         << "</td><td>" << t.points << "</td><td>" << Fix(t.neighbour_pairs, 0)
         << "</td><td>" << Fix(t.morans_i, 3) << "</td><td>"
         << Fix(t.expected, 5) << "</td><td>" << Fix(t.z, 1)
@@ -545,23 +597,27 @@ void WriteReportHtml(const Session& session, const Observations& obs,
        "near E[I] = -1/(n-1) and |z| &le; "
     << Fix(options.depth_pattern_z_limit, 1) << ".</p>\n";
 
-  // Overlay.
+  // Overlays: the first camera's left eye, then every other camera and eye.
   section("overlay", "Reprojection overlay");
   if (obs.camera && !session.dir.empty()) {
-    const int v = analysis.overlay_view;
-    if (v >= 0) {
-      const std::vector<uchar> png = EncodePng(rep->overlay);
-      h << "<p><img alt=\"overlay of view " << v << "\" width=\""
-        << rep->overlay.cols << "\" height=\"" << rep->overlay.rows
+    if (rep->overlays.empty())
+      h << "<p>No view with the target found and a camera pose.</p>\n";
+    const bool titled = rep->overlays.size() > 1;
+    for (const ReportOverlay& o : rep->overlays) {
+      const std::vector<uchar> png = EncodePng(o.image);
+      if (titled)
+        h << "<h3 class=\"overlay-title\">" << Esc(o.title) << "</h3>\n";
+      h << "<p><img alt=\"overlay of view " << o.view
+        << (titled ? " (" + Esc(o.title) + ")" : std::string()) << "\" width=\""
+        << o.image.cols << "\" height=\"" << o.image.rows
         << "\" src=\"data:image/png;base64," << Base64(png) << "\"></p>\n"
-        << "<p class=\"cap\">View " << v
+        << "<p class=\"cap\">View " << o.view
+        << (titled ? ", " + Esc(o.title) : std::string())
         << ". Green circles: detections; red "
            "crosses: the same points reprojected with the calibration; "
            "coloured squares: every arm's touches mapped board &larr; arm "
            "&larr; touch and projected, with their offset from the dot "
            "magnified 10x.</p>\n";
-    } else {
-      h << "<p>No view with the target found and a camera pose.</p>\n";
     }
   } else {
     h << "<p>No camera images.</p>\n";

@@ -1,5 +1,5 @@
-// Shared between src/analysis/report.cc, src/analysis/report_html.cc and src/analysis/report_svg.cc
-// (internal).
+// Shared between src/analysis/report.cc, src/analysis/report_html.cc and
+// src/analysis/report_svg.cc (internal).
 #pragma once
 
 #include <string>
@@ -13,11 +13,21 @@
 namespace touchcal {
 namespace report_internal {
 
-std::string Esc(const std::string& s);  // HTML/SVG text escape
+std::string Esc(const std::string& s);    // HTML/SVG text escape
 std::string Fix(double v, int decimals);  // "n/a" when not finite
 std::string Arrow(const std::string& parent, const std::string& child);
 std::string Display(const std::string& name);  // "a<-b" -> "a ← b"
 double Quantile(std::vector<double> v, double q);
+// Camera k of the observations (0: the first, k: more_cameras[k-1]);
+// nullptr when there is none.
+const Camera* CameraOf(const Observations& obs, int camera);
+// Where a pixel is, for names: "view 3", "view 3 right" (the first
+// camera's right eye), "d435 view 3", "d435 view 3 right".
+std::string PixelWhere(const Observations& obs, int camera, bool right_eye,
+                       size_t view);
+// A camera and eye in tables: "endoscope (left)", "endoscope (right)",
+// "d435" (a camera without a right eye).
+std::string CameraEyeTitle(const Camera& camera, bool right_eye);
 
 // Inline <svg> plots (no xmlns: inline SVG in HTML5 needs none).
 // Predicted 1-sigma of a point mapped b -> a over the board, at 0 and 50 mm.
@@ -34,7 +44,10 @@ std::string SvgTouchVectors(const Board& board, const Calibration& cal,
                             const std::vector<TouchResidual>& touches,
                             double max_xy);
 // Depth residual map of one view in image coordinates.
-std::string SvgDepthMap(const Camera& camera, const DepthResiduals& depth);
+// camera: the camera the depth is of (DepthResiduals::camera); its title
+// names camera_label before the view when non-empty.
+std::string SvgDepthMap(const Camera& camera, const DepthResiduals& depth,
+                        const std::string& camera_label = "");
 
 }  // namespace report_internal
 }  // namespace touchcal

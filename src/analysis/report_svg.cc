@@ -5,8 +5,8 @@
 #include <map>
 #include <sstream>
 
-#include "src/core/text_util.h"
 #include "src/analysis/report_internal.h"
+#include "src/core/text_util.h"
 
 namespace touchcal {
 namespace report_internal {
@@ -69,8 +69,8 @@ class Svg {
   }
   void Polyline(const std::vector<std::pair<double, double>>& p,
                 const std::string& stroke, double width = 1.5) {
-    os_ << "<polyline fill=\"none\" stroke=\"" << stroke
-        << "\" stroke-width=\"" << width << "\" points=\"";
+    os_ << "<polyline fill=\"none\" stroke=\"" << stroke << "\" stroke-width=\""
+        << width << "\" points=\"";
     char buf[64];
     for (const auto& [x, y] : p) {
       std::snprintf(buf, sizeof(buf), "%.1f,%.1f ", x, y);
@@ -92,7 +92,8 @@ class Svg {
     std::ostringstream out;
     out << "<svg class=\"" << css_class << "\" width=\"" << width_
         << "\" height=\"" << height_ << "\" viewBox=\"0 0 " << width_ << " "
-        << height_ << "\" role=\"img\" shape-rendering=\"" << shape_ << "\">" << os_.str() << "</svg>\n";
+        << height_ << "\" role=\"img\" shape-rendering=\"" << shape_ << "\">"
+        << os_.str() << "</svg>\n";
     return out.str();
   }
 
@@ -211,7 +212,8 @@ std::string SvgTransferHeatMap(const Board& board, const std::string& title,
         const Eigen::Vector3d x(-extent + (ix + 0.5) * cell,
                                 extent - (iy + 0.5) * cell, heights[k]);
         const auto J = TransformPointJacobian(T_ab, T_b_board * x);
-        const double s = std::sqrt(std::max(0.0, (J * C * J.transpose()).trace()));
+        const double s =
+            std::sqrt(std::max(0.0, (J * C * J.transpose()).trace()));
         sigma[k].push_back(s);
         lo = std::min(lo, s);
         hi = std::max(hi, s);
@@ -299,7 +301,9 @@ std::string SvgHistogram(const std::string& title,
   const double n = static_cast<double>(w.size());
   const double peak_normal = n * bin / std::sqrt(2 * M_PI);
   const double top =
-      std::max(peak_normal, static_cast<double>(*std::max_element(count.begin(), count.end()))) * 1.08;
+      std::max(peak_normal, static_cast<double>(*std::max_element(
+                                count.begin(), count.end()))) *
+      1.08;
   const double W = 330, H = 226, ml = 50, mt = 24, pw = W - ml - 10,
                ph = H - mt - 66;
   Svg svg(static_cast<int>(W), static_cast<int>(H));
@@ -321,11 +325,12 @@ std::string SvgHistogram(const std::string& title,
   const double step = std::max(1.0, std::round(NiceStep(top, 4)));
   YAxis(svg, ml, mt + ph, mt, 0, top, step, "count per 0.25-sigma bin");
   char buf[160];
-  std::snprintf(buf, sizeof(buf), "n = %zu, RMS %.2f sigma%s", w.size(),
-                n > 0 ? std::sqrt(s2 / n) : 0.0,
-                below + above > 0
-                    ? (", " + std::to_string(below + above) + " beyond 5 sigma").c_str()
-                    : "");
+  std::snprintf(
+      buf, sizeof(buf), "n = %zu, RMS %.2f sigma%s", w.size(),
+      n > 0 ? std::sqrt(s2 / n) : 0.0,
+      below + above > 0
+          ? (", " + std::to_string(below + above) + " beyond 5 sigma").c_str()
+          : "");
   svg.Text(ml, H - 6, buf, 10);
   // Legend (bars and curve are always drawn), stacked at the right where
   // the bars are low.
@@ -352,7 +357,8 @@ std::string SvgTouchVectors(const Board& board, const Calibration& cal,
   auto to_svg = [&](double x, double y) {
     return std::make_pair(margin + (x + extent) * px, top + (extent - y) * px);
   };
-  svg.Text(margin, 16, arm + ": touch residuals (arrows x" + Fix(magnify, 0) + ")", 13);
+  svg.Text(margin, 16,
+           arm + ": touch residuals (arrows x" + Fix(magnify, 0) + ")", 13);
   svg.Rect(margin, top, size, size, "#fafafa", "#ccc");
   const auto c = to_svg(0, 0);
   svg.Circle(c.first, c.second, 0.050 * px, "none", "#ddd");
@@ -376,17 +382,20 @@ std::string SvgTouchVectors(const Board& board, const Calibration& cal,
     const auto p0 = to_svg(ref.x(), ref.y());
     // error_in_arm is predicted - measured; the touch sits at -error.
     const Eigen::Vector3d off = -t.error_in_board;
-    const auto p1 = to_svg(ref.x() + magnify * off.x(), ref.y() + magnify * off.y());
+    const auto p1 =
+        to_svg(ref.x() + magnify * off.x(), ref.y() + magnify * off.y());
     const std::string colour = t.Whitened() > 4 ? "#c0392b" : "#1f5fbf";
     if (t.dot_index < 0)
-      svg.Polygon({{p0.first, p0.second - 5}, {p0.first - 4.5, p0.second + 3},
+      svg.Polygon({{p0.first, p0.second - 5},
+                   {p0.first - 4.5, p0.second + 3},
                    {p0.first + 4.5, p0.second + 3}},
                   "#888");
     svg.Line(p0.first, p0.second, p1.first, p1.second, colour, 1.6);
     svg.Circle(p1.first, p1.second, 2.2, colour);
     const int stack = seen[t.dot_index]++;
     svg.Text(p0.first + 6, p0.second + 12 + 10 * stack,
-             (off.z() >= 0 ? "+" : "") + Fix(off.z() * kMm, 2), 9, "start", colour);
+             (off.z() >= 0 ? "+" : "") + Fix(off.z() * kMm, 2), 9, "start",
+             colour);
   }
   svg.Text(margin, top + size + 16,
            "board x right, y up; numbers: height offset (mm)", 10);
@@ -414,7 +423,8 @@ std::string SvgTouchVectors(const Board& board, const Calibration& cal,
   return svg.str("plot touch");
 }
 
-std::string SvgDepthMap(const Camera& camera, const DepthResiduals& d) {
+std::string SvgDepthMap(const Camera& camera, const DepthResiduals& d,
+                        const std::string& camera_label) {
   // The image region of the points (plus a margin), in cells of 5 px.
   const int cell = 5;
   double u0 = camera.color.width, v0 = camera.color.height, u1 = 0, v1 = 0;
@@ -423,7 +433,8 @@ std::string SvgDepthMap(const Camera& camera, const DepthResiduals& d) {
     u0 = std::min(u0, p.x()), v0 = std::min(v0, p.y());
     u1 = std::max(u1, p.x()), v1 = std::max(v1, p.y());
   }
-  if (u1 <= u0 || v1 <= v0) u0 = 0, v0 = 0, u1 = camera.color.width, v1 = camera.color.height;
+  if (u1 <= u0 || v1 <= v0)
+    u0 = 0, v0 = 0, u1 = camera.color.width, v1 = camera.color.height;
   u0 = std::max(0.0, std::floor(u0 / cell) * cell - 2 * cell);
   v0 = std::max(0.0, std::floor(v0 / cell) * cell - 2 * cell);
   u1 = std::min<double>(camera.color.width, u1 + 2 * cell);
@@ -452,7 +463,10 @@ std::string SvgDepthMap(const Camera& camera, const DepthResiduals& d) {
   const double W = std::max(300.0, mw);
   Svg svg(static_cast<int>(ml + W + 12), static_cast<int>(H + 145));
   svg.shape_ = "crispEdges";
-  svg.Text(ml, 16, "view " + std::to_string(d.view) + ": depth residual", 13);
+  svg.Text(ml, 16,
+           (camera_label.empty() ? "" : camera_label + " ") + "view " +
+               std::to_string(d.view) + ": depth residual",
+           13);
   svg.Rect(ml, oy, mw, H, "#eee", "#999");
   for (int y = 0; y < ny; ++y)
     for (int x = 0; x < nx; ++x) {
