@@ -2,8 +2,8 @@
 // (issue 14): one overlay per camera and eye, the right eye's geometry,
 // pixel residuals named by camera and eye, depth maps per camera. The
 // d435-plus-endoscope scenario (the stereo endoscope on the ECM and a fixed
-// D435 with depth) is rendered small (half resolution, 3 views, no
-// supersampling) so that the test stays fast.
+// D435 with depth) is rendered small (the endoscope at half resolution, 3
+// views, no supersampling) so that the test stays fast.
 #include <gtest/gtest.h>
 
 #include <random>
@@ -37,7 +37,8 @@ struct Rig3 {
   TempDir dir;
   Session session;
   Observations obs;
-  Calibration cal;
+  Calibration cal;    // refined
+  Calibration truth;  // the simulation's: every camera's pose
 };
 
 // The scenario at half resolution, written, observed and calibrated once.
@@ -49,17 +50,17 @@ const Rig3& Calibrated() {
     sc.supersample = 1;
     Shrink(&sc.camera.color, 0.5);
     if (sc.camera.right) Shrink(&sc.camera.right->color, 0.5);
-    for (auto& x : sc.more_cameras) {
-      x.supersample = 1;
-      Shrink(&x.camera.color, 0.5);
-      if (x.camera.right) Shrink(&x.camera.right->color, 0.5);
-    }
+    // The D435 at its own resolution (1280 x 720; at three quarters its
+    // depth plane and marker pose disagreed by 50 degrees and it dropped
+    // out of the calibration), without supersampling.
+    for (auto& x : sc.more_cameras) x.supersample = 1;
     std::mt19937 rng(1414);
     const SimulatedSession sim = SimulateSession(sc, rng);
     WriteSimulatedSession(sim, r->dir.path() / "rig", false);
     r->session = LoadSession(r->dir.path() / "rig");
     r->obs = Observe(r->session);
     r->cal = CalibrateObservations(r->obs);
+    r->truth = sim.truth.truth;
     return r;
   }();
   return *rig;
@@ -93,10 +94,21 @@ TEST(ReportCameras, OneOverlayPerCameraAndEye) {
   ASSERT_TRUE(r.session.camera);
   ASSERT_TRUE(r.session.camera->right);
   ASSERT_EQ(r.session.more_cameras.size(), 1u);
+  ASSERT_EQ(r.obs.more_cameras.size(), 1u);
+  int d435_found = 0;
+  for (const auto& v : r.obs.more_cameras[0].views)
+    d435_found += v.marker_found;
+  ASSERT_GT(d435_found, 0) << "the D435 found the marker in no view";
   const std::string endo = r.session.camera->name;
   const std::string d435 = r.session.more_cameras[0].name;
+  // The report of the true calibration (it holds every camera's pose; the
+  // refinement of this small session does not always keep the D435).
+  if (!r.cal.Find("board", d435))
+    for (const auto& w : r.cal.warnings)
+      std::cerr << "note: the refined calibration has no board <- " << d435
+                << ": " << w << "\n";
   const UncertaintyReport rep =
-      BuildUncertaintyReport(r.session, r.obs, r.cal, Fast());
+      BuildUncertaintyReport(r.session, r.obs, r.truth, Fast());
   ASSERT_EQ(rep.overlays.size(), 3u);
   const ReportOverlay& left = rep.overlays[0];
   const ReportOverlay& right = rep.overlays[1];

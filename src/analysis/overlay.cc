@@ -94,7 +94,8 @@ void DrawOverlay(const Observations& obs, const Calibration& cal,
   std::vector<TargetPoint> model = detected;
   if (model.empty() && obs.board.target.IsMarker()) {
     const auto c = MarkerCornersInBoard(obs.board.marker.size);
-    for (int k = 0; k < 4; ++k) model.push_back({k, c[k], {}});
+    for (int k = 0; k < 4; ++k)
+      model.push_back({k, c[k], Eigen::Vector2d::Zero()});
   }
   for (const auto& tp : model) Cross(img, project(tp.p_board), red, 5);
   for (size_t i = 0; i < obs.board.dots.size(); ++i) {
