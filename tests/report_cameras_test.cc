@@ -102,11 +102,10 @@ TEST(ReportCameras, OneOverlayPerCameraAndEye) {
   const std::string endo = r.session.camera->name;
   const std::string d435 = r.session.more_cameras[0].name;
   // The report of the true calibration (it holds every camera's pose; the
-  // refinement of this small session does not always keep the D435).
+  // refinement of this small session leaves the D435 out).
   if (!r.cal.Find("board", d435))
-    for (const auto& w : r.cal.warnings)
-      std::cerr << "note: the refined calibration has no board <- " << d435
-                << ": " << w << "\n";
+    std::cerr << "note: the refined calibration has no board <- " << d435
+              << " (" << r.cal.warnings.size() << " warnings)\n";
   const UncertaintyReport rep =
       BuildUncertaintyReport(r.session, r.obs, r.truth, Fast());
   ASSERT_EQ(rep.overlays.size(), 3u);
