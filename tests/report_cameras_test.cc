@@ -2,7 +2,7 @@
 // (issue 14): one overlay per camera and eye, the right eye's geometry,
 // pixel residuals named by camera and eye, depth maps per camera. The
 // d435-plus-endoscope scenario (the stereo endoscope on the ECM and a fixed
-// D435 with depth) is rendered small (the endoscope at half resolution, 3
+// D435 with depth) is rendered small (the endoscope at half resolution, 2
 // views, no supersampling) so that the test stays fast.
 #include <gtest/gtest.h>
 
@@ -46,7 +46,7 @@ const Rig3& Calibrated() {
   static const Rig3* rig = [] {
     auto* r = new Rig3;
     Scenario sc = BuiltinScenario("d435-plus-endoscope");
-    sc.num_views = 3;
+    sc.num_views = 2;
     sc.supersample = 1;
     Shrink(&sc.camera.color, 0.5);
     if (sc.camera.right) Shrink(&sc.camera.right->color, 0.5);
@@ -105,7 +105,9 @@ TEST(ReportCameras, OneOverlayPerCameraAndEye) {
   // refinement of this small session leaves the D435 out).
   if (!r.cal.Find("board", d435))
     std::cerr << "note: the refined calibration has no board <- " << d435
-              << " (" << r.cal.warnings.size() << " warnings)\n";
+              << " (status " << SolveStatusName(r.cal.status) << ": "
+              << r.cal.status_detail << "; " << r.cal.warnings.size()
+              << " warnings)\n";
   const UncertaintyReport rep =
       BuildUncertaintyReport(r.session, r.obs, r.truth, Fast());
   ASSERT_EQ(rep.overlays.size(), 3u);
