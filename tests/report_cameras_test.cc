@@ -108,6 +108,9 @@ TEST(ReportCameras, OneOverlayPerCameraAndEye) {
               << " (status " << SolveStatusName(r.cal.status) << ": "
               << r.cal.status_detail << "; " << r.cal.warnings.size()
               << " warnings)\n";
+  if (!r.cal.Find("board", d435))
+    for (const auto& w : r.cal.warnings)
+      std::cerr << "  warning: " << w << "\n";
   const UncertaintyReport rep =
       BuildUncertaintyReport(r.session, r.obs, r.truth, Fast());
   ASSERT_EQ(rep.overlays.size(), 3u);
