@@ -63,14 +63,17 @@ const ReportRun& Report(const std::string& name) {
     slot->cal = CalibrateObservations(slot->obs);
     ReportOptions options;
     options.calibration_label = "refined.yaml";
-    slot->report = BuildUncertaintyReport(slot->session, slot->obs, slot->cal, options);
+    slot->report =
+        BuildUncertaintyReport(slot->session, slot->obs, slot->cal, options);
   }
   return *slot;
 }
 
 size_t Count(const std::string& text, const std::string& what) {
   size_t n = 0;
-  for (size_t k = text.find(what); k != std::string::npos; k = text.find(what, k + 1)) ++n;
+  for (size_t k = text.find(what); k != std::string::npos;
+       k = text.find(what, k + 1))
+    ++n;
   return n;
 }
 
@@ -79,7 +82,8 @@ std::string Section(const std::string& html, const std::string& id) {
   const size_t start = html.find("<h2 id=\"" + id + "\"");
   if (start == std::string::npos) return "";
   const size_t end = html.find("<h2 id=", start + 1);
-  return html.substr(start, end == std::string::npos ? std::string::npos : end - start);
+  return html.substr(
+      start, end == std::string::npos ? std::string::npos : end - start);
 }
 
 class ReportDatasets : public ::testing::TestWithParam<std::string> {};
@@ -87,13 +91,16 @@ class ReportDatasets : public ::testing::TestWithParam<std::string> {};
 TEST_P(ReportDatasets, EverySectionAndPlotIsThere) {
   const ReportRun& run = Report(GetParam());
   const std::string& html = run.report.html;
-  for (const char* id : {"verdict", "transforms", "relative", "residuals", "outliers",
-                         "weak", "advice", "heatmap", "histograms", "touch-vectors",
-                         "depth-maps", "overlay", "notes"}) {
-    EXPECT_NE(std::find(run.report.sections.begin(), run.report.sections.end(), id),
-              run.report.sections.end())
+  for (const char* id : {"verdict", "transforms", "relative", "residuals",
+                         "outliers", "weak", "advice", "heatmap", "histograms",
+                         "touch-vectors", "depth-maps", "overlay", "notes"}) {
+    EXPECT_NE(
+        std::find(run.report.sections.begin(), run.report.sections.end(), id),
+        run.report.sections.end())
         << id;
-    EXPECT_NE(html.find("<h2 id=\"" + std::string(id) + "\""), std::string::npos) << id;
+    EXPECT_NE(html.find("<h2 id=\"" + std::string(id) + "\""),
+              std::string::npos)
+        << id;
   }
   // One heat map per tool pair with a covariance (+ the hand-eye of a
   // carried camera), one histogram per residual kind, one touch panel per
@@ -101,7 +108,8 @@ TEST_P(ReportDatasets, EverySectionAndPlotIsThere) {
   size_t pairs = 0;
   for (const auto& r : run.cal.relative_transforms) pairs += r.parent < r.child;
   const bool carried = !run.obs.camera->IsFixed();
-  EXPECT_EQ(Count(html, "<svg class=\"plot heatmap\""), pairs + (carried ? 1 : 0));
+  EXPECT_EQ(Count(html, "<svg class=\"plot heatmap\""),
+            pairs + (carried ? 1 : 0));
   bool dots = false;
   for (const auto& v : run.obs.views) dots |= !v.dots_px.empty();
   EXPECT_EQ(Count(html, "<svg class=\"plot histogram\""), dots ? 4u : 3u);
@@ -113,7 +121,8 @@ TEST_P(ReportDatasets, EverySectionAndPlotIsThere) {
   // Plots have content: cells, bars, arrows.
   EXPECT_GT(Count(Section(html, "heatmap"), "<rect"), 500u * pairs);
   EXPECT_GT(Count(Section(html, "histograms"), "<polyline"), 2u);
-  EXPECT_GE(Count(Section(html, "touch-vectors"), "<line"), run.obs.arms.size() * 8);
+  EXPECT_GE(Count(Section(html, "touch-vectors"), "<line"),
+            run.obs.arms.size() * 8);
   EXPECT_EQ(Count(html, "src=\"data:image/png;base64,"), 1u);
 }
 
@@ -136,34 +145,43 @@ TEST_P(ReportDatasets, NumbersMatchTheCalibration) {
   const std::string transforms = Section(run.report.html, "transforms");
   for (const auto& t : run.cal.transforms) {
     ASSERT_TRUE(t.covariance.has_value());
-    const size_t row = transforms.find(">" + t.parent + " \u2190 " + t.child + "</td>");
+    const size_t row =
+        transforms.find(">" + t.parent + " \u2190 " + t.child + "</td>");
     ASSERT_NE(row, std::string::npos) << t.parent << "<-" << t.child;
-    const std::string line = transforms.substr(row, transforms.find("</tr>", row) - row);
+    const std::string line =
+        transforms.substr(row, transforms.find("</tr>", row) - row);
     const Matrix6d& C = *t.covariance;
-    EXPECT_NE(line.find(Fix(std::sqrt(C.topLeftCorner<3, 3>().trace()) * 1e3, 3)),
+    EXPECT_NE(
+        line.find(Fix(std::sqrt(C.topLeftCorner<3, 3>().trace()) * 1e3, 3)),
+        std::string::npos)
+        << line;
+    EXPECT_NE(
+        line.find(Fix(
+            std::sqrt(C.bottomRightCorner<3, 3>().trace()) * 180 / M_PI, 4)),
+        std::string::npos)
+        << line;
+    EXPECT_NE(line.find(Fix(t.T_parent_child.t.x() * 1e3, 2)),
               std::string::npos)
         << line;
-    EXPECT_NE(line.find(Fix(std::sqrt(C.bottomRightCorner<3, 3>().trace()) * 180 / M_PI, 4)),
-              std::string::npos)
-        << line;
-    EXPECT_NE(line.find(Fix(t.T_parent_child.t.x() * 1e3, 2)), std::string::npos) << line;
   }
   // chi2/dof of the file, as written.
   const std::string residuals = Section(run.report.html, "residuals");
   for (const auto& g : run.cal.residuals)
-    EXPECT_NE(residuals.find(Fix(g.variance_factor, 3)), std::string::npos) << g.name;
+    EXPECT_NE(residuals.find(Fix(g.variance_factor, 3)), std::string::npos)
+        << g.name;
   // The PSM1<->PSM2 verdict quotes the workspace transfer RMS of the file's
   // relative covariance.
   const TransformEstimate* rel = nullptr;
   for (const auto& r : run.cal.relative_transforms)
     if (r.parent == "PSM1" && r.child == "PSM2") rel = &r;
   ASSERT_NE(rel, nullptr);
-  const double rms = PredictedTransferRms(rel->T_parent_child, *rel->covariance,
-                                          RelativeTransform(run.cal, "PSM2", "board"),
-                                          WorkspacePoints());
+  const double rms = PredictedTransferRms(
+      rel->T_parent_child, *rel->covariance,
+      RelativeTransform(run.cal, "PSM2", "board"), WorkspacePoints());
   bool found = false;
   for (const auto& v : run.report.verdicts)
-    found |= v.find("PSM1\u2194PSM2 points agree to " + Fix(rms * 1e3, 2) + " mm (95%: ") == 0;
+    found |= v.find("PSM1\u2194PSM2 points agree to " + Fix(rms * 1e3, 2) +
+                    " mm (95%: ") == 0;
   EXPECT_TRUE(found);
   // A camera on an arm: the hand-eye's verdict quotes its transfer RMS for
   // the workspace seen from the first view.
@@ -173,12 +191,14 @@ TEST_P(ReportDatasets, NumbersMatchTheCalibration) {
     ASSERT_NE(eye, nullptr);
     const auto T_camera_board = FrameFromBoard(run.obs, run.cal, "camera");
     ASSERT_TRUE(T_camera_board.has_value());
-    const double eye_rms = PredictedTransferRms(eye->T_parent_child, *eye->covariance,
-                                                *T_camera_board, WorkspacePoints());
+    const double eye_rms =
+        PredictedTransferRms(eye->T_parent_child, *eye->covariance,
+                             *T_camera_board, WorkspacePoints());
     bool eye_found = false;
     for (const auto& v : run.report.verdicts)
-      eye_found |= v.find("Points seen by the camera are placed in " + mount +
-                          "_tip's frame to " + Fix(eye_rms * 1e3, 2) + " mm") == 0;
+      eye_found |=
+          v.find("Points seen by the camera are placed in " + mount +
+                 "_tip's frame to " + Fix(eye_rms * 1e3, 2) + " mm") == 0;
     EXPECT_TRUE(eye_found);
   }
 }
@@ -199,12 +219,14 @@ TEST_P(ReportDatasets, OverlayHasTheImageSizeAndShowsTheReprojections) {
   EXPECT_GT(cv::countNonZero(diff > 30), 250 * 60);
   // A marker corner's reprojection is a red cross: 4 px below its centre
   // the pixel is red.
-  const Rigid3 T_camera_board = Rig::Of(run.obs).CameraPose(run.cal, run.obs.views[0])->inverse();
+  const Rigid3 T_camera_board =
+      Rig::Of(run.obs).CameraPose(run.cal, run.obs.views[0])->inverse();
   const auto corners = MarkerCornersInBoard(run.obs.board.marker.size);
   const Eigen::Vector2d u =
       ProjectPoints({T_camera_board * corners[2]}, run.obs.camera->color)[0];
-  const cv::Vec3b px = overlay.at<cv::Vec3b>(static_cast<int>(std::lround(u.y())) + 4,
-                                             static_cast<int>(std::lround(u.x())));
+  const cv::Vec3b px =
+      overlay.at<cv::Vec3b>(static_cast<int>(std::lround(u.y())) + 4,
+                            static_cast<int>(std::lround(u.x())));
   EXPECT_GT(px[2], 150) << "red";
   EXPECT_LT(px[1], 120) << "not green";
 }
@@ -239,7 +261,8 @@ TEST_P(ReportDatasets, AdviceAgreesWithAFullResolve) {
   const RefineOptions model = AdviceModel(run.obs, run.cal, {}, &note);
   EXPECT_EQ(model.max_iterations, run.obs.camera->IsFixed() ? 0 : 100) << note;
   if (!run.obs.camera->IsFixed())
-    EXPECT_NE(note.find("the calibration's estimate"), std::string::npos) << note;
+    EXPECT_NE(note.find("the calibration's estimate"), std::string::npos)
+        << note;
   const std::regex touch("touch dot ([0-9]+) (again )?with (\\w+).*");
   for (const auto& a : advice) {
     std::smatch m;
@@ -259,14 +282,17 @@ TEST_P(ReportDatasets, AdviceAgreesWithAFullResolve) {
     options.max_iterations = 100;
     const Calibration re = Refine(o, run.cal, options);
     const size_t s = a.largest_before.find("<-");
-    const auto* target = re.Find(a.largest_before.substr(0, s), a.largest_before.substr(s + 2));
+    const auto* target =
+        re.Find(a.largest_before.substr(0, s), a.largest_before.substr(s + 2));
     ASSERT_NE(target, nullptr);
-    EXPECT_NEAR(WorkspaceSigma(o, re, *target) / a.target_after, 1.0, 0.05) << a.what;
+    EXPECT_NEAR(WorkspaceSigma(o, re, *target) / a.target_after, 1.0, 0.05)
+        << a.what;
     break;
   }
 }
 
-INSTANTIATE_TEST_SUITE_P(AllDatasets, ReportDatasets, ::testing::ValuesIn(kDatasets));
+INSTANTIATE_TEST_SUITE_P(AllDatasets, ReportDatasets,
+                         ::testing::ValuesIn(kDatasets));
 
 TEST(Report, HardDatasetNamesItsMisTouch) {
   const ReportRun& run = Report("hard");
@@ -274,10 +300,12 @@ TEST(Report, HardDatasetNamesItsMisTouch) {
   EXPECT_NE(outliers.find("PSM1 dot 3"), std::string::npos);
   bool verdict = false;
   for (const auto& v : run.report.verdicts)
-    verdict |= v.find("outlier") != std::string::npos && v.find("PSM1 dot 3") != std::string::npos;
+    verdict |= v.find("outlier") != std::string::npos &&
+               v.find("PSM1 dot 3") != std::string::npos;
   EXPECT_TRUE(verdict);
   // No outlier on the clean paper bench.
-  EXPECT_NE(Section(Report("paper-fixed-camera").report.html, "outliers").find("None above"),
+  EXPECT_NE(Section(Report("paper-fixed-camera").report.html, "outliers")
+                .find("None above"),
             std::string::npos);
 }
 
@@ -285,7 +313,8 @@ TEST(Report, WithoutCovarianceSaysSoAndStillShowsResiduals) {
   const ReportRun& run = Report("paper-fixed-camera");
   const Calibration closed = SolveSeedMethod(run.obs, "closed-form");
   ReportOptions options;
-  const UncertaintyReport r = BuildUncertaintyReport(run.session, run.obs, closed, options);
+  const UncertaintyReport r =
+      BuildUncertaintyReport(run.session, run.obs, closed, options);
   ASSERT_FALSE(r.verdicts.empty());
   EXPECT_NE(r.verdicts[0].find("has no covariance"), std::string::npos);
   EXPECT_EQ(Count(r.html, "<svg class=\"plot heatmap\""), 0u);
@@ -302,7 +331,8 @@ TEST(WeakDirections, NamedInWordsAndCentredOnTheWorkspace) {
   // A tool 300 mm above the board whose only uncertainty is a rotation
   // about the board normal (1 mrad): about its own origin that is a 0.3 mm
   // translation, but at the board it is a rotation (50 mm lever: 0.05 mm).
-  t.T_parent_child = Rigid3(Eigen::Matrix3d::Identity(), Eigen::Vector3d(0.1, 0, 0.3));
+  t.T_parent_child =
+      Rigid3(Eigen::Matrix3d::Identity(), Eigen::Vector3d(0.1, 0, 0.3));
   Matrix6d C = Matrix6d::Identity() * 1e-16;
   C(5, 5) = 1e-6;
   // The perturbation's translation part follows the rotation about the
@@ -340,7 +370,8 @@ TEST(WeakDirections, NamedInWordsAndCentredOnTheWorkspace) {
   for (size_t k = 1; k < w.size(); ++k) EXPECT_LE(w[k].sigma, w[k - 1].sigma);
 }
 
-// ---- The tool ------------------------------------------------------------------
+// ---- The tool
+// ------------------------------------------------------------------
 
 fs::path Tool(const std::string& name) {
   return fs::path(TOUCHCAL_BINARY_DIR) / "bin" / name;
@@ -371,16 +402,19 @@ TEST_P(ReportDatasets, ToolWritesThePageAndOverlayFromTheFile) {
   const fs::path html_path = dir.path() / "report.html";
   // --advice=false: the advice re-solves the problem once per candidate
   // (AdviceAgreesWithAFullResolve checks it through the library).
-  const std::string command = Tool("uncertainty-report").string() + " --session " +
-                              DatasetDir(GetParam()).string() + " --calibration " +
-                              (dir.path() / "cal.yaml").string() + " --output " +
-                              html_path.string() + " --advice=false";
+  const std::string command =
+      Tool("uncertainty-report").string() + " --session " +
+      DatasetDir(GetParam()).string() + " --calibration " +
+      (dir.path() / "cal.yaml").string() + " --output " + html_path.string() +
+      " --advice=false";
   ASSERT_EQ(Shell(command), 0) << command;
   const std::string html = ReadFile(html_path);
-  for (const char* id : {"verdict", "transforms", "relative", "residuals", "outliers",
-                         "weak", "advice", "heatmap", "histograms", "touch-vectors",
-                         "depth-maps", "overlay", "notes"})
-    EXPECT_NE(html.find("<h2 id=\"" + std::string(id) + "\""), std::string::npos) << id;
+  for (const char* id : {"verdict", "transforms", "relative", "residuals",
+                         "outliers", "weak", "advice", "heatmap", "histograms",
+                         "touch-vectors", "depth-maps", "overlay", "notes"})
+    EXPECT_NE(html.find("<h2 id=\"" + std::string(id) + "\""),
+              std::string::npos)
+        << id;
   EXPECT_NE(Section(html, "advice").find("Not computed"), std::string::npos);
   EXPECT_GT(Count(html, "<svg class=\"plot heatmap\""), 0u);
   EXPECT_EQ(Count(html, "<svg class=\"plot touch\""), run.obs.arms.size());
@@ -389,17 +423,69 @@ TEST_P(ReportDatasets, ToolWritesThePageAndOverlayFromTheFile) {
   EXPECT_EQ(Count(html, "src=\""), Count(html, "src=\"data:"));
   const std::string transforms = Section(html, "transforms");
   for (const auto& t : file.transforms) {
-    const size_t row = transforms.find(">" + t.parent + " \u2190 " + t.child + "</td>");
+    const size_t row =
+        transforms.find(">" + t.parent + " \u2190 " + t.child + "</td>");
     ASSERT_NE(row, std::string::npos) << t.parent << "<-" << t.child;
-    const std::string line = transforms.substr(row, transforms.find("</tr>", row) - row);
-    EXPECT_NE(line.find(Fix(std::sqrt(t.covariance->topLeftCorner<3, 3>().trace()) * 1e3, 3)),
-              std::string::npos)
+    const std::string line =
+        transforms.substr(row, transforms.find("</tr>", row) - row);
+    EXPECT_NE(
+        line.find(Fix(
+            std::sqrt(t.covariance->topLeftCorner<3, 3>().trace()) * 1e3, 3)),
+        std::string::npos)
         << line;
   }
-  const cv::Mat png = cv::imread((dir.path() / "report.png").string(), cv::IMREAD_COLOR);
+  const cv::Mat png =
+      cv::imread((dir.path() / "report.png").string(), cv::IMREAD_COLOR);
   ASSERT_FALSE(png.empty());
   EXPECT_EQ(png.cols, run.obs.camera->color.width);
   EXPECT_EQ(png.rows, run.obs.camera->color.height);
+}
+
+// A stereo camera and a second camera: one more PNG per camera and eye
+// beside the main overlay, named <stem>-<camera>[-right].png, each of its
+// image's size; an existing one is refused like the page.
+TEST(ReportTool, WritesOneOverlayPerCameraAndEye) {
+  if (!fs::exists(Tool("uncertainty-report")))
+    GTEST_SKIP() << "build uncertainty-report first";
+  Scenario sc = BuiltinScenario("d435-plus-endoscope");
+  sc.num_views = 3;
+  sc.supersample = 1;
+  for (auto& x : sc.more_cameras) x.supersample = 1;
+  std::mt19937 rng(1414);
+  const SimulatedSession sim = SimulateSession(sc, rng);
+  TempDir dir;
+  const fs::path session = dir.path() / "rig";
+  WriteSimulatedSession(sim, session, false);
+  fs::create_directory(dir.path() / "out");
+  const std::string endo = sim.session.camera->name;
+  const std::string d435 = sim.session.more_cameras[0].name;
+  const std::string cmd =
+      Tool("uncertainty-report").string() + " --session " + session.string() +
+      " --calibration " + (session / "ground_truth.yaml").string() +
+      " --advice=false --output " + (dir.path() / "out" / "r.html").string();
+  ASSERT_EQ(Shell(cmd), 0);
+  const std::vector<std::pair<std::string, const ColorIntrinsics*>> files = {
+      {"r.png", &sim.session.camera->color},
+      {"r-" + endo + "-right.png", &sim.session.camera->right->color},
+      {"r-" + d435 + ".png", &sim.session.more_cameras[0].color}};
+  for (const auto& [name, K] : files) {
+    const cv::Mat png = cv::imread((dir.path() / "out" / name).string());
+    ASSERT_FALSE(png.empty()) << name;
+    EXPECT_EQ(png.cols, K->width) << name;
+    EXPECT_EQ(png.rows, K->height) << name;
+  }
+  // Only the page and those three.
+  size_t count = 0;
+  for (const auto& e : fs::directory_iterator(dir.path() / "out")) {
+    (void)e;
+    ++count;
+  }
+  EXPECT_EQ(count, 4u);
+  // An existing further overlay is refused before any work, as the page is.
+  fs::remove(dir.path() / "out" / "r.html");
+  fs::remove(dir.path() / "out" / "r.png");
+  EXPECT_EQ(Shell(cmd), 2);
+  EXPECT_FALSE(fs::exists(dir.path() / "out" / "r.html"));
 }
 
 TEST(ReportTool, WritesHtmlAndOverlayAtomicallyAndRefusesOverwrites) {
@@ -409,8 +495,9 @@ TEST(ReportTool, WritesHtmlAndOverlayAtomicallyAndRefusesOverwrites) {
   TempDir dir;
   SaveCalibration(run.cal, dir.path() / "cal.yaml");
   const std::string session = DatasetDir("paper-fixed-camera").string();
-  const std::string base = Tool("uncertainty-report").string() + " --session " + session +
-                           " --calibration " + (dir.path() / "cal.yaml").string() +
+  const std::string base = Tool("uncertainty-report").string() + " --session " +
+                           session + " --calibration " +
+                           (dir.path() / "cal.yaml").string() +
                            " --advice=false";
   const fs::path html = dir.path() / "out" / "report.html";
   // The output folder must exist: touchcal creates none.
@@ -430,18 +517,21 @@ TEST(ReportTool, WritesHtmlAndOverlayAtomicallyAndRefusesOverwrites) {
   EXPECT_TRUE(fs::exists(dir.path() / "o.png"));
   // Never inside the session, neither the page nor the overlay.
   EXPECT_EQ(Shell(base + " --output " + session + "/r.html"), 2);
-  EXPECT_EQ(Shell(base + " --output " + (dir.path() / "x.html").string() + " --overlay " +
-                  session + "/o.png"),
+  EXPECT_EQ(Shell(base + " --output " + (dir.path() / "x.html").string() +
+                  " --overlay " + session + "/o.png"),
             2);
   EXPECT_FALSE(fs::exists(DatasetDir("paper-fixed-camera") / "r.html"));
   EXPECT_FALSE(fs::exists(DatasetDir("paper-fixed-camera") / "o.png"));
-  EXPECT_FALSE(fs::exists(dir.path() / "x.html")) << "nothing written on refusal";
+  EXPECT_FALSE(fs::exists(dir.path() / "x.html"))
+      << "nothing written on refusal";
   EXPECT_EQ(Shell(base), 2);  // no --output
   EXPECT_EQ(Shell(base + " --output " + (dir.path() / "y.html").string() +
                   " --calibration " + (dir.path() / "missing.yaml").string()),
             3);
   // Usage errors (RunToolMain / ParseToolFlags).
-  EXPECT_EQ(Shell(base + " --output " + (dir.path() / "y.html").string() + " stray"), 2);
+  EXPECT_EQ(
+      Shell(base + " --output " + (dir.path() / "y.html").string() + " stray"),
+      2);
   EXPECT_EQ(Shell(base + " --output " + (dir.path() / "y.html").string() +
                   " --overlay " + (dir.path() / "y.html").string()),
             2);
@@ -451,22 +541,26 @@ TEST(ReportTool, WritesHtmlAndOverlayAtomicallyAndRefusesOverwrites) {
   EXPECT_FALSE(fs::exists(dir.path() / "y.html"));
   const std::string err = (dir.path() / "err.txt").string();
   std::system((base + " 2>" + err).c_str());
-  EXPECT_EQ(ReadFile(err).rfind("uncertainty-report: error: --output is required", 0), 0u)
+  EXPECT_EQ(
+      ReadFile(err).rfind("uncertainty-report: error: --output is required", 0),
+      0u)
       << ReadFile(err);
   // The calibration file is an input: never overwritten, even with --force.
   const std::string cal_text = ReadFile(dir.path() / "cal.yaml");
-  EXPECT_EQ(Shell(base + " --output " + (dir.path() / "z.html").string() + " --overlay " +
-                  (dir.path() / "cal.yaml").string() + " --force"),
-            2);
+  EXPECT_EQ(
+      Shell(base + " --output " + (dir.path() / "z.html").string() +
+            " --overlay " + (dir.path() / "cal.yaml").string() + " --force"),
+      2);
   EXPECT_EQ(ReadFile(dir.path() / "cal.yaml"), cal_text);
 
   // Inside a session only with --allow_output_in_session (a copy of it:
   // the source tree stays as is).
   const fs::path copy = dir.path() / "session";
   fs::copy(DatasetDir("paper-fixed-camera"), copy, fs::copy_options::recursive);
-  const std::string in_copy = Tool("uncertainty-report").string() + " --session " +
-                              copy.string() + " --calibration " +
-                              (dir.path() / "cal.yaml").string() + " --advice=false";
+  const std::string in_copy =
+      Tool("uncertainty-report").string() + " --session " + copy.string() +
+      " --calibration " + (dir.path() / "cal.yaml").string() +
+      " --advice=false";
   EXPECT_EQ(Shell(in_copy + " --output " + (copy / "r.html").string()), 2);
   EXPECT_FALSE(fs::exists(copy / "r.html"));
   EXPECT_EQ(Shell(in_copy + " --output " + (copy / "r.html").string() +
@@ -477,8 +571,8 @@ TEST(ReportTool, WritesHtmlAndOverlayAtomicallyAndRefusesOverwrites) {
   // Never over the session's own images, even when both are allowed.
   const std::string color = copy.string() + "/" + run.session.views[0].color;
   const std::string image = ReadFile(color);
-  EXPECT_EQ(Shell(in_copy + " --output " + (copy / "s.html").string() + " --overlay " +
-                  color + " --allow_output_in_session --force"),
+  EXPECT_EQ(Shell(in_copy + " --output " + (copy / "s.html").string() +
+                  " --overlay " + color + " --allow_output_in_session --force"),
             2);
   EXPECT_EQ(ReadFile(color), image);
   EXPECT_FALSE(fs::exists(copy / "s.html"));
@@ -906,8 +1000,9 @@ TEST(ReportTool, ToleranceFlagDecidesTheBoxAndRejectsNonPositive) {
             std::string::npos);
   const std::string fingerprint =
       SessionFingerprint(LoadSession(DatasetDir("paper-fixed-camera")));
-  EXPECT_NE(ReadFile(html).find("session fingerprint <b>" + fingerprint + "</b>"),
-            std::string::npos);
+  EXPECT_NE(
+      ReadFile(html).find("session fingerprint <b>" + fingerprint + "</b>"),
+      std::string::npos);
   EXPECT_NE(ReadFile(log).find("PASS PSM1<->PSM2"), std::string::npos);
   EXPECT_EQ(run_logged("--tolerance-mm 0"), 2);
   EXPECT_NE(ReadFile(log).find("--tolerance-mm"), std::string::npos);
@@ -916,44 +1011,52 @@ TEST(ReportTool, ToleranceFlagDecidesTheBoxAndRejectsNonPositive) {
 // A calibration of another session is refused (exit 3, naming both), by
 // the report and by compare-calibrations, unless --force, which warns.
 TEST(ReportTool, AnotherSessionsCalibrationIsRefusedUnlessForced) {
-  if (!fs::exists(Tool("uncertainty-report")) || !fs::exists(Tool("compare-calibrations")))
+  if (!fs::exists(Tool("uncertainty-report")) ||
+      !fs::exists(Tool("compare-calibrations")))
     GTEST_SKIP() << "build uncertainty-report and compare-calibrations first";
   const ReportRun& run = Report("paper-fixed-camera");
   TempDir dir;
   Calibration other = run.cal;
-  other.session_fingerprint = SessionFingerprint(LoadSession(DatasetDir("ecm-mounted")));
+  other.session_fingerprint =
+      SessionFingerprint(LoadSession(DatasetDir("ecm-mounted")));
   const fs::path file = dir.path() / "other.yaml";
   SaveCalibration(other, file);
   Calibration mine = run.cal;
-  mine.session_fingerprint = SessionFingerprint(LoadSession(DatasetDir("paper-fixed-camera")));
+  mine.session_fingerprint =
+      SessionFingerprint(LoadSession(DatasetDir("paper-fixed-camera")));
   const fs::path mine_file = dir.path() / "mine.yaml";
   SaveCalibration(mine, mine_file);
   const fs::path log = dir.path() / "stderr.txt";
   const std::string session = DatasetDir("paper-fixed-camera").string();
   auto report = [&](const fs::path& cal, const std::string& flags) {
-    return Shell("{ " + Tool("uncertainty-report").string() + " --session " + session +
-                 " --calibration " + cal.string() + " --advice=false --output " +
-                 (dir.path() / "r.html").string() + " " + flags + " 2>" + log.string() + "; }");
+    return Shell("{ " + Tool("uncertainty-report").string() + " --session " +
+                 session + " --calibration " + cal.string() +
+                 " --advice=false --output " +
+                 (dir.path() / "r.html").string() + " " + flags + " 2>" +
+                 log.string() + "; }");
   };
   EXPECT_EQ(report(file, ""), 3);
   const std::string refused = ReadFile(log);
   EXPECT_NE(refused.find(file.string()), std::string::npos) << refused;
   EXPECT_NE(refused.find("another session"), std::string::npos) << refused;
   EXPECT_NE(refused.find(session), std::string::npos) << refused;
-  EXPECT_NE(refused.find(other.session_fingerprint), std::string::npos) << refused;
+  EXPECT_NE(refused.find(other.session_fingerprint), std::string::npos)
+      << refused;
   EXPECT_FALSE(fs::exists(dir.path() / "r.html"));
   EXPECT_EQ(report(file, "--force"), 0);
   EXPECT_NE(ReadFile(log).find("compared anyway"), std::string::npos);
   EXPECT_EQ(report(mine_file, "--force"), 0);
   EXPECT_EQ(ReadFile(log).find("another session"), std::string::npos);
   auto compare = [&](const std::string& flags) {
-    return Shell("{ " + Tool("compare-calibrations").string() + " --session " + session +
-                 " --calibrations " + file.string() +
-                 " --methods none --cross_validation=false --draws 50 --format csv " + flags +
-                 " >/dev/null 2>" + log.string() + "; }");
+    return Shell(
+        "{ " + Tool("compare-calibrations").string() + " --session " + session +
+        " --calibrations " + file.string() +
+        " --methods none --cross_validation=false --draws 50 --format csv " +
+        flags + " >/dev/null 2>" + log.string() + "; }");
   };
   EXPECT_EQ(compare(""), 3);
-  EXPECT_NE(ReadFile(log).find("another session"), std::string::npos) << ReadFile(log);
+  EXPECT_NE(ReadFile(log).find("another session"), std::string::npos)
+      << ReadFile(log);
   EXPECT_EQ(compare("--force"), 0) << ReadFile(log);
 }
 
