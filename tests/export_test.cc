@@ -798,6 +798,93 @@ TEST(SujFixedTest, EcmHeldCameraMatchesDvrkJsonOfTheEcm) {
   EXPECT_THROW(ExportCalibration(cal, options), InputError);
 }
 
+// dvrk-ecm-tooltip: the ECM tooltip offset that makes the ECM tip the
+// measured camera (dVRK convention), by hand, through the reader, and along
+// the console's chain: with it, a PSM's pose in the ECM tip (the SUJ's
+// T_ECMtip_ECMbase T_ECM_PSM) is the PSM in the dVRK camera frame.
+TEST(EcmTooltipTest, ByHandRoundTripAndTheConsoleChain) {
+  std::mt19937 rng(44);
+  Calibration cal;
+  for (const char* f : {"PSM1", "ECM"}) {
+    cal.transforms.push_back(Estimate("board", f, RandomPose(rng)));
+  }
+  cal.transforms.push_back(Estimate("ECM_tip", "camera", RandomPose(rng)));
+  const Rigid3 T_tip_camera = cal.Find("ECM_tip", "camera")->T_parent_child;
+  const Rigid3 current = RandomPose(rng);  // the scope's tooltip-offset
+  ExportOptions options;
+  options.format = "dvrk-ecm-tooltip";
+  options.current_tooltip_offset = current.matrix();
+  const std::string text = ExportCalibration(cal, options);
+  EXPECT_NE(text.find("\"tooltip-offset\": [["), std::string::npos) << text;
+  const Eigen::Matrix4d written = DvrkTooltipOffsetFromJson(text);
+  // By hand: tooltip-offset * T_ECMtip_camera * diag(-1, -1, 1, 1).
+  Eigen::Matrix4d flip = Eigen::Matrix4d::Identity();
+  flip(0, 0) = flip(1, 1) = -1;
+  const Eigen::Matrix4d expected =
+      current.matrix() * T_tip_camera.matrix() * flip;
+  EXPECT_LT(MaxDiff(written, expected), 1e-15) << text;
+  // The console's chain at some ECM pose: tip' = DH * tooltip-offset' =
+  // A * current^-1 * tooltip-offset', A = the recorded tip T_ECM_ECMtip.
+  const Rigid3 A = RandomPose(rng);
+  const Eigen::Matrix4d tip_new =
+      A.matrix() * current.inverse().matrix() * written;
+  const Rigid3 T_ECM_PSM = cal.Find("board", "ECM")->T_parent_child.inverse() *
+                           cal.Find("board", "PSM1")->T_parent_child;
+  const Rigid3 T_camera_PSM =
+      (A * T_tip_camera).inverse() * T_ECM_PSM;  // the truth, OpenCV frame
+  EXPECT_LT(MaxDiff(tip_new.inverse() * T_ECM_PSM.matrix(),
+                    flip * T_camera_PSM.matrix()),
+            1e-12);
+  // Without a current offset: T_ECMtip_camera R_flip, the dvrk-json export
+  // --parent ECM_tip --child camera.
+  options.current_tooltip_offset = Eigen::Matrix4d::Identity();
+  ExportOptions dvrk;
+  dvrk.format = "dvrk-json";
+  dvrk.parent = "ECM_tip";
+  dvrk.child = "camera";
+  EXPECT_EQ(
+      MaxDiff(DvrkTooltipOffsetFromJson(ExportCalibration(cal, options)),
+              DvrkBaseFrameFromJson(ExportCalibration(cal, dvrk)).transform),
+      0.0);
+  // A pasted member with a comment reads too.
+  EXPECT_EQ(
+      MaxDiff(DvrkTooltipOffsetFromJson(
+                  "// ECM\n" + text.substr(text.find('"'),
+                                           text.rfind('}') - text.find('"'))),
+              written),
+      0.0);
+}
+
+TEST(EcmTooltipTest, RefusesAFixedCameraAndBadFiles) {
+  std::mt19937 rng(45);
+  Calibration fixed;
+  fixed.transforms.push_back(Estimate("camera", "PSM1", RandomPose(rng)));
+  ExportOptions options;
+  options.format = "dvrk-ecm-tooltip";
+  try {
+    ExportCalibration(fixed, options, "fixed.yaml");
+    ADD_FAILURE() << "no error";
+  } catch (const InputError& e) {
+    EXPECT_NE(std::string(e.what()).find(
+                  "fixed.yaml: transforms: has no T_<arm>_tip_camera: the "
+                  "camera is not carried by an arm"),
+              std::string::npos)
+        << e.what();
+  }
+  Calibration ecm;
+  ecm.transforms.push_back(Estimate("ECM_tip", "camera", RandomPose(rng)));
+  options.child = "PSM1";
+  EXPECT_THROW(ExportCalibration(ecm, options), InputError);
+  options.child = "";
+  options.parent = "PSM1_tip";  // not in the calibration
+  EXPECT_THROW(ExportCalibration(ecm, options), InputError);
+  EXPECT_THROW(DvrkTooltipOffsetFromJson("{\"base-frame\": {}}"), InputError);
+  EXPECT_THROW(DvrkTooltipOffsetFromJson(
+                   "{\"tooltip-offset\": [[2, 0, 0, 0], [0, 1, 0, 0], "
+                   "[0, 0, 1, 0], [0, 0, 0, 1]]}"),
+               InputError);
+}
+
 TEST(SujFixedTest, FixedCameraIsFlippedLikeDvrkJson) {
   std::mt19937 rng(47);
   Calibration cal;

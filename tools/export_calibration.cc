@@ -4,19 +4,22 @@
 // (docs/exports.md).
 //
 //   export-calibration --calibration FILE --format dvrk-json|suj-fixed|
-//                      ros-launch|ros2-launch|urdf|urdf-xacro
+//                      dvrk-ecm-tooltip|ros-launch|ros2-launch|urdf|urdf-xacro
 //                      [--output FILE [--force]]
 //                      [--parent FRAME --child FRAME]
 //                      [--parent_name NAME] [--child_name NAME]
 //                      [--dvrk_keys console|system] [--node_name NAME]
 //                      [--robot_name NAME]
+//                      [--current_tooltip_offset FILE.json] (dvrk-ecm-tooltip)
 //
 // Without --output the export goes to stdout. Exit codes: docs/tools.md
 // (0 ok, 2 usage or refused output, 3 invalid input, 1 internal error), via
 // RunToolMain.
 #include <gflags/gflags.h>
 
+#include <fstream>
 #include <iostream>
+#include <sstream>
 #include <utility>
 
 #include "touchcal/calibration.h"
@@ -27,7 +30,8 @@
 
 DEFINE_string(calibration, "", "a touchcal-calibration/1 file");
 DEFINE_string(format, "",
-              "dvrk-json, suj-fixed (dVRK Fixed SUJ), ros-launch (ROS 1), "
+              "dvrk-json, suj-fixed (dVRK Fixed SUJ), dvrk-ecm-tooltip (the "
+              "ECM tooltip-offset of an ECM-held camera), ros-launch (ROS 1), "
               "ros2-launch (ROS 2 launch XML), urdf or urdf-xacro");
 DEFINE_string(output, "", "file to write (default: stdout)");
 DEFINE_bool(force, false, "overwrite an existing output file");
@@ -44,6 +48,10 @@ DEFINE_string(dvrk_keys, "console",
               "or system (base_frame, reference_frame)");
 DEFINE_string(node_name, "",
               "ROS node / URDF joint name (default <parent>_to_<child>)");
+DEFINE_string(current_tooltip_offset, "",
+              "dvrk-ecm-tooltip: a JSON file {\"tooltip-offset\": [[4x4]]} "
+              "with the scope's tooltip-offset the ECM tip was recorded with "
+              "(default: the identity)");
 DEFINE_string(robot_name, "",
               "urdf: the <robot> name; urdf-xacro: the macro name (default "
               "touchcal_<parent>_to_<child>)");
@@ -52,11 +60,19 @@ namespace {
 
 using namespace touchcal;
 
+std::string ReadWholeFile(const std::string& path) {
+  std::ifstream in(path, std::ios::binary);
+  if (!in) throw InputError(path, "", "cannot be read");
+  std::ostringstream text;
+  text << in.rdbuf();
+  return text.str();
+}
+
 int Run(int argc, char** argv) {
   ParseToolFlags(
       "export-calibration --calibration FILE --format "
-      "dvrk-json|suj-fixed|ros-launch|ros2-launch|urdf|urdf-xacro "
-      "[--output FILE [--force]] [--parent P --child C]",
+      "dvrk-json|suj-fixed|dvrk-ecm-tooltip|ros-launch|ros2-launch|urdf|"
+      "urdf-xacro [--output FILE [--force]] [--parent P --child C]",
       &argc, &argv);
   // "-" is stdout, as no --output.
   if (IsStdoutOutput(FLAGS_output)) FLAGS_output.clear();
@@ -67,19 +83,26 @@ int Run(int argc, char** argv) {
         "dvrk-json|suj-fixed|ros-launch|ros2-launch|urdf|urdf-xacro");
   }
   const bool suj = FLAGS_format == "suj-fixed";
-  if (FLAGS_format != "dvrk-json" && !suj && FLAGS_format != "ros-launch" &&
-      FLAGS_format != "ros2-launch" && FLAGS_format != "urdf" &&
-      FLAGS_format != "urdf-xacro") {
+  const bool tooltip = FLAGS_format == "dvrk-ecm-tooltip";
+  if (FLAGS_format != "dvrk-json" && !suj && !tooltip &&
+      FLAGS_format != "ros-launch" && FLAGS_format != "ros2-launch" &&
+      FLAGS_format != "urdf" && FLAGS_format != "urdf-xacro") {
     throw UsageError("--format: '" + FLAGS_format +
                      "' is not an export; expected dvrk-json, suj-fixed, "
-                     "ros-launch, ros2-launch, urdf or urdf-xacro");
+                     "dvrk-ecm-tooltip, ros-launch, ros2-launch, urdf or "
+                     "urdf-xacro");
   }
   if (FLAGS_dvrk_keys != "console" && FLAGS_dvrk_keys != "system") {
     throw UsageError("--dvrk_keys: '" + FLAGS_dvrk_keys +
                      "': expected console or system");
   }
-  // suj-fixed: --parent (ECM or camera) and --child are each optional.
-  if (!suj && FLAGS_parent.empty() != FLAGS_child.empty()) {
+  if (!tooltip && !FLAGS_current_tooltip_offset.empty()) {
+    throw UsageError(
+        "--current_tooltip_offset goes with --format "
+        "dvrk-ecm-tooltip");
+  }
+  // suj-fixed, dvrk-ecm-tooltip: --parent and --child are each optional.
+  if (!suj && !tooltip && FLAGS_parent.empty() != FLAGS_child.empty()) {
     throw UsageError("give both --parent and --child, or neither");
   }
   // A bad name is a bad option value (usage, exit 2), found before reading.
@@ -109,6 +132,11 @@ int Run(int argc, char** argv) {
       FLAGS_dvrk_keys == "system" ? DvrkKeys::kSystem : DvrkKeys::kConsole;
   options.node_name = FLAGS_node_name;
   options.robot_name = FLAGS_robot_name;
+  if (!FLAGS_current_tooltip_offset.empty()) {
+    options.current_tooltip_offset =
+        DvrkTooltipOffsetFromJson(ReadWholeFile(FLAGS_current_tooltip_offset),
+                                  FLAGS_current_tooltip_offset);
+  }
   const Calibration calibration = LoadCalibration(FLAGS_calibration);
   const std::string text =
       ExportCalibration(calibration, options, FLAGS_calibration);

@@ -13,6 +13,8 @@
 //                  --target_pose_sigma_deg Y] (docs/pose-pairs.md)
 //   import-session --format rosbag --input FILE.bag --plan PLAN.yaml
 //                  --output SESSION_DIR [--views N] [--name NAME] [--force]
+//                  [--stereo] [--color_topic T] [--camera_info_topic T]
+//                  [--right_topic T] [--right_camera_info_topic T]
 //                  (docs/recording.md)
 //   import-session --format rosbag2 --input BAG_DIR|FILE.db3|FILE.mcap
 //                  --plan PLAN.yaml --output SESSION_DIR [--views N]
@@ -54,6 +56,18 @@ DEFINE_double(target_pose_sigma_deg, 0,
 DEFINE_string(plan, "",
               "rosbag: the touchcal-plan/1 file (board, arms and their dots "
               "in touch order, camera mount, topics)");
+DEFINE_bool(stereo, false,
+            "rosbag: a stereo pair without depth, with the dVRK video "
+            "pipeline's topics (/jhu_daVinci/left/image_raw + camera_info and "
+            "the right equivalents); the --*_topic flags override them");
+DEFINE_string(color_topic, "",
+              "rosbag: the (left) colour image topic (default: the plan's)");
+DEFINE_string(camera_info_topic, "",
+              "rosbag: the (left) camera_info topic (default: the plan's)");
+DEFINE_string(right_topic, "",
+              "rosbag: the right eye's image topic of a stereo pair");
+DEFINE_string(right_camera_info_topic, "",
+              "rosbag: the right eye's camera_info topic of a stereo pair");
 DEFINE_int32(views, 3,
              "rosbag, fixed camera, no view-pedal press in the bag: the "
              "number of colour/depth pairs to take, evenly spread");
@@ -121,6 +135,31 @@ void AcceptDashedFlagNames(int argc, char** argv) {
   }
 }
 
+// --stereo and the topic flags over the plan's topics; the result is checked
+// as a plan file would be (ROS names, both right topics or neither).
+void ApplyTopicFlags(Plan* plan) {
+  PlanTopics& t = plan->topics;
+  if (FLAGS_stereo) t.UseDvrkStereo();
+  if (!FLAGS_color_topic.empty()) t.color = FLAGS_color_topic;
+  if (!FLAGS_camera_info_topic.empty()) t.camera_info = FLAGS_camera_info_topic;
+  if (!FLAGS_right_topic.empty()) t.right = FLAGS_right_topic;
+  if (!FLAGS_right_camera_info_topic.empty())
+    t.right_camera_info = FLAGS_right_camera_info_topic;
+  if (t.IsStereo() != !t.right_camera_info.empty())
+    throw UsageError(
+        "--right_topic and --right_camera_info_topic: a stereo pair needs "
+        "both (or --stereo for the dVRK defaults)");
+  if (t.IsStereo()) t.depth.clear();  // a stereo pair records no depth
+  if (t.IsStereo() && !FLAGS_stereo && FLAGS_right_topic.empty() &&
+      FLAGS_right_camera_info_topic.empty())
+    return;  // a stereo plan as written
+  try {
+    *plan = PlanFromYaml(PlanToYaml(*plan), "the plan with the topic flags");
+  } catch (const InputError& e) {
+    throw UsageError(std::string("a topic flag: ") + e.what());
+  }
+}
+
 // --format rosbag (ROS 1) and rosbag2 (a ROS 2 bag folder, .db3 or .mcap):
 // a bag + its plan -> a session with touches, views and depth, by the same
 // rules (docs/recording.md).
@@ -150,6 +189,11 @@ int RunBagImport() {
   }
   Plan plan = LoadPlan(FLAGS_plan);
   if (!FLAGS_name.empty()) plan.name = FLAGS_name;
+  ApplyTopicFlags(&plan);
+  if (ros2 && plan.topics.IsStereo())
+    throw UsageError(
+        "--format rosbag2: a stereo pair (--stereo, right topics) is read "
+        "from ROS 1 bags only so far; convert the bag or import the left eye");
   AcquireOptions options;
   options.views = FLAGS_views;
   // Everything is read and checked before anything is written.
@@ -175,8 +219,13 @@ int RunBagImport() {
               << session.views.size() << " views into " << FLAGS_output
               << "\n  camera " << c.color.width << "x" << c.color.height
               << ", fx " << c.color.fx << ", fy " << c.color.fy << ", cx "
-              << c.color.cx << ", cy " << c.color.cy << ", depth scale "
-              << c.depth.scale << " m; mount " << c.mount << "\n";
+              << c.color.cx << ", cy " << c.color.cy;
+    if (c.IsStereo())
+      std::cerr << ", stereo baseline " << c.right->Baseline() * 1000
+                << " mm, no depth";
+    else
+      std::cerr << ", depth scale " << c.depth.scale << " m";
+    std::cerr << "; mount " << c.mount << "\n";
     for (const std::string& n : acquired.notes) std::cerr << "  " << n << "\n";
   }
   return kExitOk;

@@ -13,8 +13,11 @@
 //   pose farther than max_pose_dt is an error.
 // - No view press: a fixed camera takes options.views frame pairs evenly
 //   spread; an arm-mounted camera is an error.
+// - Stereo (a plan with right topics, e.g. the dVRK endoscope): the right
+//   frame plays the depth frame's part in the pairing; no depth.
 #pragma once
 
+#include <array>
 #include <filesystem>
 #include <map>
 #include <opencv2/core.hpp>
@@ -53,6 +56,12 @@ struct RecordedStreams {
   std::vector<StampedImage> color, depth;
   double depth_scale = 0.001;  // metres per depth unit
   std::optional<ColorIntrinsics> intrinsics;
+  // A stereo recording (plan.topics.right set): the right eye's frames, its
+  // intrinsics and the right optical frame in the left's
+  // (StereoFromProjection).
+  std::vector<StampedImage> right;
+  std::optional<ColorIntrinsics> right_intrinsics;
+  std::optional<Rigid3> T_left_right;
   std::vector<std::string> notes;  // what the reader decided
 };
 
@@ -71,7 +80,35 @@ struct AcquiredSession {
   Session session;  // views name color/NNN.png and depth/NNN.png
   std::vector<cv::Mat> color, depth;
   std::vector<std::string> notes;
+  // A stereo camera: the right eye's image of each view (right/NNN.png).
+  std::vector<cv::Mat> right;
 };
+
+// The rectification and projection of one eye, as a camera_info holds them
+// (row-major R 3x3 and P 3x4).
+struct EyeRectification {
+  std::array<double, 9> R{1, 0, 0, 0, 1, 0, 0, 0, 1};
+  std::array<double, 12> P{};
+};
+
+// T_left_right of a stereo pair from its two camera_infos (ROS stereo
+// convention, image_pipeline's StereoCameraModel): the rectified right camera
+// sits at the left rectified one's x = B, y = By, with P_right[0][3] = -fx' B
+// and P_right[1][3] = -fy' By (0 for a horizontal pair); P_left has no
+// translation. The images touchcal stores are image_raw with the K and D of
+// camera_info, i.e. the unrectified optical frames, and R maps an eye's
+// unrectified frame into its rectified one (p_rect = R p_raw), so
+//     T_left_right = (R_left^T R_right, R_left^T [B, By, 0]),
+// which is the plain baseline (I, [B, 0, 0]) when both R are the identity
+// (already rectified images). InputError naming source and the field
+// (left_topic / right_topic ".P" or ".R"): a left P with a translation, a
+// zero or non-finite baseline, a projection with fx' <= 0, an R that is not
+// a rotation.
+Rigid3 StereoFromProjection(const EyeRectification& left,
+                            const EyeRectification& right,
+                            const std::string& source,
+                            const std::string& left_topic,
+                            const std::string& right_topic);
 
 // The press->release intervals of a pedal (repeated presses without a
 // release count once, a release without a press is ignored); a press never
@@ -92,9 +129,17 @@ std::optional<Rigid3> PoseAt(const std::vector<StampedPose>& poses, double t,
 
 // Index of the depth frame nearest t within max_dt, or -1.
 int NearestDepth(const RecordedStreams& streams, double t, double max_dt);
+// Index of the frame of frames nearest t within max_dt, or -1.
+int NearestFrame(const std::vector<StampedImage>& frames, double t,
+                 double max_dt);
 
 // The whole assembly; throws InputError naming streams.source and what is
 // wrong (press counts list each press with its time and planned touch).
+// A stereo plan (plan.topics.right set): each view pairs a left frame with
+// the right frame nearest its stamp within max_pair_dt (in place of a depth
+// frame); the camera gets the right eye (streams.right_intrinsics,
+// T_left_right) and depth source none; left frames without a right partner
+// are reported in the notes.
 AcquiredSession AssembleSession(const Plan& plan,
                                 const RecordedStreams& streams,
                                 const AcquireOptions& options = {});

@@ -149,6 +149,30 @@ std::vector<SujFixedArm> SujFixedFromJson(
     const std::string& text,
     const std::string& file_for_errors = "suj-fixed.json");
 
+// ----- dVRK ECM tooltip offset (an ECM-held camera) --------------------------
+//
+// The dVRK takes the ECM's tool-tip frame as the camera frame (in its
+// convention, see the flip above): the PSMs are reported "with respect to the
+// ECM tooltip (camera frame)", the ECM tip being `DH * tooltip-offset`, with
+// the `tooltip-offset` 4x4 of the scope's ecm-*.json (sawIntuitiveResearchKit
+// wiki, "Coordinate Systems": "`tooltip-offset` depends on type of scope").
+// The ECM->camera registration in that form is the tooltip offset that makes
+// the ECM tip the measured camera:
+//     tooltip-offset' = tooltip-offset * T_ECMtip_camera * R_flip,
+// T_ECMtip_camera from the calibration (its tip being the ECM's measured_cp
+// with the current tooltip-offset). The Fixed SUJ's PSM entries T_ECM_PSM
+// (suj-fixed) stay valid: they are in the ECM's base frame.
+//
+// {"tooltip-offset": [[4x4 row-major]]}, metres, numbers that read back
+// exactly.
+std::string DvrkTooltipOffsetToJson(const Eigen::Matrix4d& tooltip_offset);
+// Parses a JSON object with a "tooltip-offset" member (or the bare member as
+// pasted into an arm file; // and /* */ comments skipped); the matrix must be
+// rigid (the checks of DvrkBaseFrameFromJson).
+Eigen::Matrix4d DvrkTooltipOffsetFromJson(
+    const std::string& text,
+    const std::string& file_for_errors = "tooltip-offset.json");
+
 // Fixed-axis roll-pitch-yaw: R = Rz(yaw) Ry(pitch) Rx(roll); rpy = [roll,
 // pitch, yaw], pitch in [-pi/2, pi/2]. RotationToRpy stays exact near the
 // gimbal lock (|pitch| = pi/2), where only roll - yaw (or roll + yaw) is
@@ -161,7 +185,7 @@ Eigen::Matrix3d RpyToRotation(const Eigen::Vector3d& rpy);
 
 struct ExportOptions {
   // "dvrk-json", "ros-launch", "ros2-launch", "urdf", "urdf-xacro",
-  // "suj-fixed" (see ExportCalibration)
+  // "suj-fixed", "dvrk-ecm-tooltip" (see ExportCalibration)
   std::string format;
   // Frames of the calibration; both empty: its only transform.
   std::string parent;
@@ -174,6 +198,9 @@ struct ExportOptions {
   std::string node_name;   // ROS node / URDF joint name; default
                            // "<parent>_to_<child>"
   std::string robot_name;  // urdf: <robot name>; urdf-xacro: the macro name
+  // dvrk-ecm-tooltip: the scope's tooltip-offset the ECM tip was recorded
+  // with (identity: none).
+  Eigen::Matrix4d current_tooltip_offset = Eigen::Matrix4d::Identity();
 };
 
 // Why name cannot be a frame name in an export (empty, a space, a quote, a
@@ -184,6 +211,11 @@ std::string FrameNameProblem(const std::string& name);
 
 // The text of the export (InputError for a bad calibration or frame names,
 // naming file_for_errors).
+//
+// dvrk-ecm-tooltip: the ECM tooltip offset above. parent is the arm's tip
+// frame (default: the calibration's one <arm>_tip -> camera transform) and
+// child "camera"; a calibration without an arm-carried camera (no
+// T_<arm>_tip_camera) is an InputError.
 //
 // suj-fixed: parent is the SUJ reference, "ECM" or "camera" (default: ECM
 // when the calibration has that frame, else camera). Each PSM1..PSM3 entry

@@ -35,6 +35,20 @@ struct PlanTopics {
   std::string camera_info = "/camera/color/camera_info";
   std::string touch_pedal = "/footpedals/coag";
   std::string view_pedal = "/footpedals/camera";
+  // A stereo pair (the dVRK endoscope): the right eye's image and
+  // camera_info; both empty for a single camera. A stereo plan has no depth
+  // topic (depth empty).
+  std::string right;
+  std::string right_camera_info;
+  bool IsStereo() const { return !right.empty(); }
+  // The dVRK video pipeline's stereo endoscope, ROS 1 (jhu-dvrk/dvrk_video:
+  // one gscam per eye in the namespaces <rig>/left and <rig>/right, e.g.
+  // launch/jhu_daVinci_Si_video.launch views /<rig>/left/image_raw; rig
+  // jhu_daVinci by default in the JHU launch files):
+  // /jhu_daVinci/left/image_raw + /jhu_daVinci/left/camera_info and the
+  // right equivalents; no depth topic. (Its ROS 2 launch files add a
+  // camera/ level: /jhu_daVinci/left/camera/image_raw.)
+  void UseDvrkStereo();
   std::map<std::string, std::string>
       arms;  // overrides; default /<ARM>/measured_cp
   std::string Arm(const std::string& arm) const;

@@ -42,4 +42,18 @@ void WriteSessionBag(const Session& session, const std::vector<cv::Mat>& color,
                      const std::filesystem::path& plan_file,
                      const BagWriteOptions& options = {});
 
+// The same for a session whose camera is a stereo pair (Camera::right, no
+// depth): right holds each view's right-eye image, written on the plan's
+// right topic at the left frame's stamp + right_dt, with a camera_info per
+// eye (R = I, P_right[0][3] = -fx' B: the ROS stereo convention); the plan
+// gets the dVRK video pipeline's topics (PlanTopics::UseDvrkStereo).
+// InputError when T_left_right has a rotation (a rectified pair only).
+void WriteStereoSessionBag(const Session& session,
+                           const std::vector<cv::Mat>& color,
+                           const std::vector<cv::Mat>& right,
+                           const std::filesystem::path& bag,
+                           const std::filesystem::path& plan_file,
+                           const BagWriteOptions& options = {},
+                           double right_dt = 0.002);
+
 }  // namespace touchcal

@@ -585,6 +585,34 @@ DvrkBaseFrame DvrkBaseFrameFromJson(const std::string& text,
   return out;
 }
 
+// ----- dVRK ECM tooltip offset
+// ------------------------------------------------------------
+
+std::string DvrkTooltipOffsetToJson(const Eigen::Matrix4d& tooltip_offset) {
+  return "{\n  \"tooltip-offset\": " +
+         MatrixRows(tooltip_offset, std::string(20, ' ')) + "\n}\n";
+}
+
+Eigen::Matrix4d DvrkTooltipOffsetFromJson(const std::string& text,
+                                          const std::string& file) {
+  std::string body = Trim(StripJsonComments(text));
+  // A bare "tooltip-offset": [...] member, as pasted into an arm file.
+  if (!body.empty() && body[0] != '{') body = "{" + body + "}";
+  const yaml_io::Reader r(file);
+  YAML::Node root;
+  try {
+    root = r.Parse(body);
+  } catch (const InputError& e) {
+    throw InputError(file, "", std::string("is not valid JSON: ") + e.what());
+  }
+  if (!root.IsMap() || !yaml_io::Reader::Has(root, "tooltip-offset")) {
+    r.Fail(root, "tooltip-offset",
+           "missing; expected {\"tooltip-offset\": [[...], [...], [...], "
+           "[...]]}");
+  }
+  return RigidMatrix(r, root["tooltip-offset"], "tooltip-offset");
+}
+
 // ----- dVRK Fixed SUJ
 // ------------------------------------------------------------------
 
@@ -1020,11 +1048,59 @@ std::vector<std::string> SujFixedPlaceholders(const Calibration& calibration,
   return out;
 }
 
+namespace {
+
+// dvrk-ecm-tooltip (exports.h): tooltip-offset * T_<arm>tip_camera * R_flip.
+std::string EcmTooltipExport(const Calibration& calibration,
+                             const ExportOptions& options,
+                             const std::string& file) {
+  if (!options.child.empty() && options.child != "camera") {
+    throw InputError("--child", "",
+                     "'" + options.child +
+                         "': the ECM tooltip offset is the camera's pose in "
+                         "the ECM tip; expected camera (or no --child)");
+  }
+  std::string tip = options.parent;
+  if (tip.empty()) {
+    std::vector<std::string> tips;
+    for (const TransformEstimate& e : calibration.transforms) {
+      const std::string other = e.child == "camera"    ? e.parent
+                                : e.parent == "camera" ? e.child
+                                                       : "";
+      if (other.size() > 4 && other.compare(other.size() - 4, 4, "_tip") == 0)
+        tips.push_back(other);
+    }
+    if (tips.empty()) {
+      throw InputError(file, "transforms",
+                       "has no T_<arm>_tip_camera: the camera is not carried "
+                       "by an arm (a fixed camera has no ECM tooltip to "
+                       "register; export its PSMs with --format dvrk-json "
+                       "--parent camera)");
+    }
+    if (tips.size() > 1) {
+      throw InputError(file, "transforms",
+                       "has several arm-carried cameras (" + tips[0] + ", " +
+                           tips[1] + "); choose one with --parent ARM_tip");
+    }
+    tip = tips[0];
+  }
+  const Rigid3 T_tip_camera =
+      ResolveTransform(calibration, tip, "camera", file);
+  return DvrkTooltipOffsetToJson(
+      options.current_tooltip_offset *
+      ApplyDvrkCameraFlip(T_tip_camera, false, true).matrix());
+}
+
+}  // namespace
+
 std::string ExportCalibration(const Calibration& calibration,
                               const ExportOptions& options,
                               const std::string& file) {
   if (options.format == "suj-fixed") {
     return SujFixedToJson(SujFixedArms(calibration, options, file, nullptr));
+  }
+  if (options.format == "dvrk-ecm-tooltip") {
+    return EcmTooltipExport(calibration, options, file);
   }
   std::string parent = options.parent, child = options.child;
   if (parent.empty() != child.empty()) {
@@ -1074,8 +1150,8 @@ std::string ExportCalibration(const Calibration& calibration,
   throw InputError("--format", "",
                    "'" + options.format +
                        "' is not an export format; expected dvrk-json, "
-                       "ros-launch, ros2-launch, urdf, urdf-xacro or "
-                       "suj-fixed");
+                       "ros-launch, ros2-launch, urdf, urdf-xacro, "
+                       "suj-fixed or dvrk-ecm-tooltip");
 }
 
 }  // namespace touchcal

@@ -104,17 +104,77 @@ std::optional<Rigid3> PoseAt(const std::vector<StampedPose>& poses, double t,
   return std::nullopt;
 }
 
-int NearestDepth(const RecordedStreams& streams, double t, double max_dt) {
+int NearestFrame(const std::vector<StampedImage>& frames, double t,
+                 double max_dt) {
   int best = -1;
   double best_dt = max_dt;
-  for (size_t i = 0; i < streams.depth.size(); ++i) {
-    const double dt = std::abs(streams.depth[i].t - t);
+  for (size_t i = 0; i < frames.size(); ++i) {
+    const double dt = std::abs(frames[i].t - t);
     if (dt <= best_dt) {
       best_dt = dt;
       best = static_cast<int>(i);
     }
   }
   return best;
+}
+
+int NearestDepth(const RecordedStreams& streams, double t, double max_dt) {
+  return NearestFrame(streams.depth, t, max_dt);
+}
+
+Rigid3 StereoFromProjection(const EyeRectification& left,
+                            const EyeRectification& right,
+                            const std::string& source,
+                            const std::string& left_topic,
+                            const std::string& right_topic) {
+  auto rotation = [&](const EyeRectification& e, const std::string& topic) {
+    Eigen::Matrix3d R;
+    for (int r = 0; r < 3; ++r)
+      for (int c = 0; c < 3; ++c) R(r, c) = e.R[3 * r + c];
+    if (!R.allFinite() ||
+        (R.transpose() * R - Eigen::Matrix3d::Identity()).norm() > 1e-6 ||
+        R.determinant() < 0)
+      throw InputError(source, topic + ".R",
+                       "camera_info R is not a rotation (the rectification "
+                       "of a stereo eye)");
+    return R;
+  };
+  const Eigen::Matrix3d R_left = rotation(left, left_topic);
+  const Eigen::Matrix3d R_right = rotation(right, right_topic);
+  const auto& Pl = left.P;
+  const auto& Pr = right.P;
+  for (double v : Pl)
+    if (!std::isfinite(v))
+      throw InputError(source, left_topic + ".P",
+                       "camera_info P holds a non-finite number");
+  for (double v : Pr)
+    if (!std::isfinite(v))
+      throw InputError(source, right_topic + ".P",
+                       "camera_info P holds a non-finite number");
+  if (Pl[3] != 0 || Pl[7] != 0)
+    throw InputError(source, left_topic + ".P",
+                     "the left camera_info P has a translation (P[0][3] = " +
+                         std::to_string(Pl[3]) +
+                         ", P[1][3] = " + std::to_string(Pl[7]) +
+                         "); the left eye must be the stereo reference (are "
+                         "left and right swapped?)");
+  if (!(Pr[0] > 0) || !(Pr[5] > 0))
+    throw InputError(source, right_topic + ".P",
+                     "the right camera_info P has no focal length (fx' " +
+                         std::to_string(Pr[0]) + ", fy' " +
+                         std::to_string(Pr[5]) +
+                         "); is the stereo pair calibrated?");
+  // P_right[0][3] = -fx' B, P_right[1][3] = -fy' By.
+  const Eigen::Vector3d baseline(-Pr[3] / Pr[0], -Pr[7] / Pr[5], 0);
+  if (baseline.norm() < 1e-6)
+    throw InputError(source, right_topic + ".P",
+                     "the right camera_info P has a zero baseline (P[0][3] = " +
+                         std::to_string(Pr[3]) +
+                         "); a stereo calibration writes -fx' * baseline "
+                         "there");
+  const Eigen::Matrix3d R = R_left.transpose() * R_right;
+  return Rigid3(Eigen::Quaterniond(R).normalized(),
+                R_left.transpose() * baseline);
 }
 
 AcquiredSession AssembleSession(const Plan& plan,
@@ -193,6 +253,33 @@ AcquiredSession AssembleSession(const Plan& plan,
   camera.corner_sigma_px = plan.camera.corner_sigma_px;
   const bool carried = camera.mount != "fixed";
 
+  // The frame paired with each colour frame: depth, or the right eye.
+  const bool stereo = plan.topics.IsStereo();
+  const std::vector<StampedImage>& partner =
+      stereo ? streams.right : streams.depth;
+  const std::string& partner_topic =
+      stereo ? plan.topics.right : plan.topics.depth;
+  const std::string partner_word = stereo ? "right" : "depth";
+  const std::string partner_hint =
+      stereo ? "; record both eyes of the stereo pair"
+             : "; record aligned depth with the colour stream";
+  if (stereo) {
+    if (!streams.right_intrinsics || !streams.T_left_right)
+      Fail(streams, plan.topics.right_camera_info,
+           "no right camera_info message; the stereo pair's right intrinsics "
+           "and baseline come from the bag");
+    camera.right = StereoPartner{*streams.right_intrinsics,
+                                 *streams.T_left_right, std::nullopt};
+    camera.depth_source = DepthSource::kNone;
+    size_t unpaired = 0;
+    for (const auto& c : streams.color)
+      if (NearestFrame(streams.right, c.t, options.max_pair_dt) < 0) ++unpaired;
+    if (unpaired > 0)
+      out.notes.push_back(std::to_string(unpaired) + " of " +
+                          std::to_string(streams.color.size()) +
+                          " left frames have no right frame within " +
+                          Ms(options.max_pair_dt) + " (unpaired, not used)");
+  }
   std::vector<size_t> chosen;  // colour frame indices
   const std::vector<PedalPress> view_presses =
       PedalPresses(streams.view_pedal, streams, plan.topics.view_pedal);
@@ -203,24 +290,24 @@ AcquiredSession AssembleSession(const Plan& plan,
       double nearest = INFINITY;
       for (size_t i = 0; i < streams.color.size(); ++i) {
         if (streams.color[i].t < t) continue;
-        if (NearestDepth(streams, streams.color[i].t, options.max_pair_dt) >=
+        if (NearestFrame(partner, streams.color[i].t, options.max_pair_dt) >=
             0) {
           pick = i;
           break;
         }
-        for (const auto& d : streams.depth)
+        for (const auto& d : partner)
           nearest = std::min(nearest, std::abs(d.t - streams.color[i].t));
       }
       if (!pick)
-        Fail(streams, plan.topics.depth,
+        Fail(streams, partner_topic,
              "view press " + std::to_string(k + 1) + " (" +
                  RelativeTime(streams, t) +
-                 "): no colour frame at or after it has a depth frame within " +
-                 Ms(options.max_pair_dt) +
+                 "): no colour frame at or after it has a " + partner_word +
+                 " frame within " + Ms(options.max_pair_dt) +
                  (std::isfinite(nearest)
                       ? " (the closest pair is " + Ms(nearest) + " apart)"
-                      : std::string(" (no depth frame after it)")) +
-                 "; record aligned depth with the colour stream");
+                      : " (no " + partner_word + " frame after it)") +
+                 partner_hint);
       if (!chosen.empty() && *pick == chosen.back())
         Fail(streams, plan.topics.view_pedal,
              "view presses " + std::to_string(k) + " and " +
@@ -237,13 +324,12 @@ AcquiredSession AssembleSession(const Plan& plan,
   } else {
     std::vector<size_t> paired;
     for (size_t i = 0; i < streams.color.size(); ++i)
-      if (NearestDepth(streams, streams.color[i].t, options.max_pair_dt) >= 0)
+      if (NearestFrame(partner, streams.color[i].t, options.max_pair_dt) >= 0)
         paired.push_back(i);
     if (paired.empty())
-      Fail(streams, plan.topics.depth,
-           "no colour frame has a depth frame within " +
-               Ms(options.max_pair_dt) +
-               "; record aligned depth with the colour stream");
+      Fail(streams, partner_topic,
+           "no colour frame has a " + partner_word + " frame within " +
+               Ms(options.max_pair_dt) + partner_hint);
     const size_t n =
         std::min<size_t>(std::max(options.views, 1), paired.size());
     for (size_t k = 0; k < n; ++k) {
@@ -254,14 +340,14 @@ AcquiredSession AssembleSession(const Plan& plan,
       chosen.push_back(paired[j]);
     }
     out.notes.push_back("no view-pedal press: took " + std::to_string(n) +
-                        " of " + std::to_string(paired.size()) +
-                        " colour/depth pairs, evenly spread");
+                        " of " + std::to_string(paired.size()) + " colour/" +
+                        partner_word + " pairs, evenly spread");
   }
 
   for (size_t k = 0; k < chosen.size(); ++k) {
     const StampedImage& color = streams.color[chosen[k]];
-    const int d = NearestDepth(streams, color.t, options.max_pair_dt);
-    const StampedImage& depth = streams.depth[d];
+    const int d = NearestFrame(partner, color.t, options.max_pair_dt);
+    const StampedImage& other = partner[d];
     if (color.image.cols != camera.color.width ||
         color.image.rows != camera.color.height)
       Fail(streams, plan.topics.color,
@@ -270,11 +356,20 @@ AcquiredSession AssembleSession(const Plan& plan,
                std::to_string(color.image.rows) + ", camera_info says " +
                std::to_string(camera.color.width) + "x" +
                std::to_string(camera.color.height));
-    if (depth.image.size() != color.image.size())
+    if (stereo && (other.image.cols != camera.right->color.width ||
+                   other.image.rows != camera.right->color.height))
+      Fail(streams, partner_topic,
+           "the right frame at " + RelativeTime(streams, other.t) + " is " +
+               std::to_string(other.image.cols) + "x" +
+               std::to_string(other.image.rows) + ", " +
+               plan.topics.right_camera_info + " says " +
+               std::to_string(camera.right->color.width) + "x" +
+               std::to_string(camera.right->color.height));
+    if (!stereo && other.image.size() != color.image.size())
       Fail(streams, plan.topics.depth,
-           "the depth frame at " + RelativeTime(streams, depth.t) + " is " +
-               std::to_string(depth.image.cols) + "x" +
-               std::to_string(depth.image.rows) + ", the colour frame " +
+           "the depth frame at " + RelativeTime(streams, other.t) + " is " +
+               std::to_string(other.image.cols) + "x" +
+               std::to_string(other.image.rows) + ", the colour frame " +
                std::to_string(color.image.cols) + "x" +
                std::to_string(color.image.rows) +
                "; record the depth aligned to colour "
@@ -283,7 +378,10 @@ AcquiredSession AssembleSession(const Plan& plan,
     char name[32];
     std::snprintf(name, sizeof name, "%03zu.png", k);
     view.color = std::string("color/") + name;
-    view.depth = std::string("depth/") + name;
+    if (stereo)
+      view.right = std::string("right/") + name;
+    else
+      view.depth = std::string("depth/") + name;
     if (carried) {
       auto it = streams.arm_poses.find(camera.mount);
       static const std::vector<StampedPose> kEmpty;
@@ -299,7 +397,7 @@ AcquiredSession AssembleSession(const Plan& plan,
     }
     session.views.push_back(view);
     out.color.push_back(color.image);
-    out.depth.push_back(depth.image);
+    (stereo ? out.right : out.depth).push_back(other.image);
   }
   session.camera = camera;
   try {
@@ -337,13 +435,19 @@ Session WriteAcquiredSession(const AcquiredSession& acquired,
   const fs::path tmp = CreateTemporaryFolderBeside(out, "acquire");
   try {
     fs::create_directories(tmp / "color", ec);
-    if (!ec) fs::create_directories(tmp / "depth", ec);
+    if (!ec)
+      fs::create_directories(tmp / (acquired.right.empty() ? "depth" : "right"),
+                             ec);
     if (ec)
       throw OutputError("cannot create " + tmp.string() + ": " + ec.message());
     for (size_t i = 0; i < acquired.session.views.size(); ++i) {
       const View& v = acquired.session.views[i];
-      if (!v.color.empty()) WritePngFile(tmp / v.color, acquired.color[i], false);
-      if (!v.depth.empty()) WritePngFile(tmp / v.depth, acquired.depth[i], false);
+      if (!v.color.empty())
+        WritePngFile(tmp / v.color, acquired.color[i], false);
+      if (!v.depth.empty())
+        WritePngFile(tmp / v.depth, acquired.depth[i], false);
+      if (!v.right.empty())
+        WritePngFile(tmp / v.right, acquired.right[i], false);
     }
     SaveSession(acquired.session, tmp, false);
     if (existed) CheckReplaceableOutputFolder(out);

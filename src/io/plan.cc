@@ -229,18 +229,31 @@ class PlanParser {
         }
         continue;
       }
-      std::string* slot = key == "color"         ? &t.color
-                          : key == "depth"       ? &t.depth
-                          : key == "camera_info" ? &t.camera_info
-                          : key == "touch_pedal" ? &t.touch_pedal
-                          : key == "view_pedal"  ? &t.view_pedal
-                                                 : nullptr;
+      std::string* slot = key == "color"               ? &t.color
+                          : key == "depth"             ? &t.depth
+                          : key == "camera_info"       ? &t.camera_info
+                          : key == "touch_pedal"       ? &t.touch_pedal
+                          : key == "view_pedal"        ? &t.view_pedal
+                          : key == "right"             ? &t.right
+                          : key == "right_camera_info" ? &t.right_camera_info
+                                                       : nullptr;
       if (!slot)
         r_.Fail(kv.first, field,
-                "unknown key; topics has color, depth, camera_info, "
-                "touch_pedal, view_pedal and arms");
+                "unknown key; topics has color, depth, camera_info, right, "
+                "right_camera_info, touch_pedal, view_pedal and arms");
       *slot = Topic(kv.second, field);
     }
+    // A stereo pair (the endoscope) records no depth image.
+    if (t.IsStereo()) {
+      if (Reader::Has(node, "depth"))
+        r_.Fail(node["depth"], "topics.depth",
+                "a stereo pair (topics.right) has no depth topic");
+      t.depth.clear();
+    }
+    if (t.right.empty() != t.right_camera_info.empty())
+      r_.Fail(node,
+              t.right.empty() ? "topics.right" : "topics.right_camera_info",
+              "a stereo pair needs both right and right_camera_info");
   }
 
   std::string Topic(const YAML::Node& node, const std::string& field) {
@@ -304,8 +317,12 @@ std::string PlanToYaml(const Plan& plan) {
   const PlanTopics& t = plan.topics;
   os << "topics:\n";
   os << "  color: " << t.color << "\n";
-  os << "  depth: " << t.depth << "\n";
+  if (!t.depth.empty()) os << "  depth: " << t.depth << "\n";
   os << "  camera_info: " << t.camera_info << "\n";
+  if (t.IsStereo()) {
+    os << "  right: " << t.right << "\n";
+    os << "  right_camera_info: " << t.right_camera_info << "\n";
+  }
   os << "  touch_pedal: " << t.touch_pedal << "\n";
   os << "  view_pedal: " << t.view_pedal << "\n";
   if (!t.arms.empty()) {
@@ -314,6 +331,14 @@ std::string PlanToYaml(const Plan& plan) {
       os << "    " << arm << ": " << topic << "\n";
   }
   return os.str();
+}
+
+void PlanTopics::UseDvrkStereo() {
+  color = "/jhu_daVinci/left/image_raw";
+  camera_info = "/jhu_daVinci/left/camera_info";
+  right = "/jhu_daVinci/right/image_raw";
+  right_camera_info = "/jhu_daVinci/right/camera_info";
+  depth.clear();
 }
 
 Plan PlanForSession(const Session& session) {
@@ -326,6 +351,7 @@ Plan PlanForSession(const Session& session) {
     plan.camera.corner_sigma_px = session.camera->corner_sigma_px;
     plan.camera.subpixel = session.camera->depth.subpixel;
     plan.camera.baseline = session.camera->depth.baseline;
+    if (session.camera->IsStereo()) plan.topics.UseDvrkStereo();
   }
   for (const auto& a : session.arms) {
     PlanArm arm;

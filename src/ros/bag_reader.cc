@@ -6,6 +6,7 @@
 
 #include <algorithm>
 #include <map>
+#include <optional>
 #include <set>
 #include <sstream>
 #include <utility>
@@ -55,8 +56,13 @@ RecordedStreams ReadBag(const fs::path& path, const Plan& plan) {
     wanted[t.touch_pedal] = {"the touch pedal", {rosmsg::kJoy}};
     wanted[t.view_pedal] = {"the view pedal", {rosmsg::kJoy}};
     wanted[t.color] = {"colour images", {rosmsg::kImage}};
-    wanted[t.depth] = {"depth images", {rosmsg::kImage}};
+    if (!t.depth.empty()) wanted[t.depth] = {"depth images", {rosmsg::kImage}};
     wanted[t.camera_info] = {"the colour camera_info", {rosmsg::kCameraInfo}};
+    if (t.IsStereo()) {
+      wanted[t.right] = {"the right eye's images", {rosmsg::kImage}};
+      wanted[t.right_camera_info] = {"the right eye's camera_info",
+                                     {rosmsg::kCameraInfo}};
+    }
 
     rosbag::View all(bag);
     std::map<std::string, std::set<std::string>> in_bag;  // topic -> types
@@ -111,6 +117,7 @@ RecordedStreams ReadBag(const fs::path& path, const Plan& plan) {
     for (const auto& a : plan.arms) arm_of_topic[t.Arm(a.name)] = a.name;
     int invalid_depth = 0;
     bool depth_scale_set = false;
+    std::optional<EyeRectification> left_eye, right_eye;
     for (const rosbag::MessageInstance& m : view) {
       const std::string& topic = m.getTopic();
       const std::string& type = m.getDataType();
@@ -150,13 +157,14 @@ RecordedStreams ReadBag(const fs::path& path, const Plan& plan) {
                      state == rosmsg::PedalState::kPressed};
         (topic == t.touch_pedal ? s.touch_pedal : s.view_pedal).push_back(e);
       }
-      if (topic == t.color) {
+      if (topic == t.color || (t.IsStereo() && topic == t.right)) {
         auto msg = m.instantiate<sensor_msgs::Image>();
         need(msg);
-        s.color.push_back({rel(msg->header.stamp),
-                           rosmsg::ColorImageOf(*msg, source, topic)});
+        (topic == t.color ? s.color : s.right)
+            .push_back({rel(msg->header.stamp),
+                        rosmsg::ColorImageOf(*msg, source, topic)});
       }
-      if (topic == t.depth) {
+      if (!t.depth.empty() && topic == t.depth) {
         auto msg = m.instantiate<sensor_msgs::Image>();
         need(msg);
         double scale = 0;
@@ -171,21 +179,29 @@ RecordedStreams ReadBag(const fs::path& path, const Plan& plan) {
         invalid_depth += invalid;
         s.depth.push_back({rel(msg->header.stamp), d});
       }
-      if (topic == t.camera_info) {
+      const bool right_info = t.IsStereo() && topic == t.right_camera_info;
+      if (topic == t.camera_info || right_info) {
         auto msg = m.instantiate<sensor_msgs::CameraInfo>();
         need(msg);
         const ColorIntrinsics c = rosmsg::IntrinsicsOf(*msg, source, topic);
-        if (s.intrinsics &&
-            (s.intrinsics->width != c.width || s.intrinsics->fx != c.fx ||
-             s.intrinsics->fy != c.fy || s.intrinsics->cx != c.cx ||
-             s.intrinsics->cy != c.cy ||
-             s.intrinsics->distortion != c.distortion))
+        std::optional<ColorIntrinsics>& slot =
+            right_info ? s.right_intrinsics : s.intrinsics;
+        if (slot && (slot->width != c.width || slot->height != c.height ||
+                     slot->fx != c.fx || slot->fy != c.fy || slot->cx != c.cx ||
+                     slot->cy != c.cy || slot->distortion != c.distortion))
           throw InputError(source, topic,
                            "the intrinsics change within the bag; record one "
                            "camera setting per session");
-        s.intrinsics = c;
+        slot = c;
+        if (t.IsStereo())
+          (right_info ? right_eye : left_eye) = rosmsg::RectificationOf(*msg);
       }
     }
+    // The stereo extrinsics from the last camera_info of each eye (checked
+    // constant above through K and D; R and P come with them).
+    if (left_eye && right_eye)
+      s.T_left_right = StereoFromProjection(*left_eye, *right_eye, source,
+                                            t.camera_info, t.right_camera_info);
     if (invalid_depth > 0)
       s.notes.push_back(std::to_string(invalid_depth) +
                         " 32FC1 depth readings beyond 6.55 m stored as 0 (no "
@@ -213,6 +229,7 @@ RecordedStreams ReadBag(const fs::path& path, const Plan& plan) {
   std::stable_sort(s.view_pedal.begin(), s.view_pedal.end(), by_time);
   std::stable_sort(s.color.begin(), s.color.end(), by_time);
   std::stable_sort(s.depth.begin(), s.depth.end(), by_time);
+  std::stable_sort(s.right.begin(), s.right.end(), by_time);
   return s;
 }
 

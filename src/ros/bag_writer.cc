@@ -70,10 +70,12 @@ class Writer {
   }
 
   void Info(double t, const ColorIntrinsics& c) {
-    sensor_msgs::CameraInfo m = rosmsg::CameraInfoMsg(c);
+    Info(plan_.topics.camera_info, t, rosmsg::CameraInfoMsg(c));
+  }
+  void Info(const std::string& topic, double t, sensor_msgs::CameraInfo m) {
     m.header.stamp = Stamp(t);
     m.header.frame_id = "camera_color_optical_frame";
-    bag_->write(plan_.topics.camera_info, m.header.stamp, m);
+    bag_->write(topic, m.header.stamp, m);
   }
 
  private:
@@ -92,10 +94,14 @@ class Writer {
 
 }  // namespace
 
-void WriteSessionBag(const Session& session, const std::vector<cv::Mat>& color,
-                     const std::vector<cv::Mat>& depth,
-                     const fs::path& bag_path, const fs::path& plan_file,
-                     const BagWriteOptions& options) {
+namespace {
+
+// Both writers: depth for a measured-depth camera, right for a stereo pair.
+void WriteBag(const Session& session, const std::vector<cv::Mat>& color,
+              const std::vector<cv::Mat>& depth,
+              const std::vector<cv::Mat>& right, double right_dt,
+              const fs::path& bag_path, const fs::path& plan_file,
+              const BagWriteOptions& options) {
   if (options.pose_type != "pose" && options.pose_type != "transform" &&
       options.pose_type != "mixed")
     throw std::invalid_argument("pose type '" + options.pose_type +
@@ -104,14 +110,22 @@ void WriteSessionBag(const Session& session, const std::vector<cv::Mat>& color,
     throw InputError(session.dir.string(), "camera",
                      "a bag needs a camera session (the importer reads the "
                      "intrinsics from camera_info)");
-  if (session.camera->depth.scale != 0.001)
+  const bool stereo = session.camera->IsStereo();
+  if (!stereo && session.camera->depth.scale != 0.001)
     throw InputError(session.dir.string(), "camera.depth.scale",
                      "the bag writer stores 16UC1 depth in mm: scale must be "
                      "0.001");
+  if (stereo &&
+      !session.camera->right->T_left_right.q.toRotationMatrix().isIdentity(
+          1e-12))
+    throw InputError(session.dir.string(), "camera.right.T_left_right",
+                     "the bag writer writes a rectified stereo pair (R = I): "
+                     "T_left_right must have no rotation");
   if (color.size() != session.views.size() ||
-      depth.size() != session.views.size())
+      (stereo ? right : depth).size() != session.views.size())
     throw std::invalid_argument(
-        "WriteSessionBag: one colour and one depth image per view");
+        stereo ? "WriteStereoSessionBag: one left and one right image per view"
+               : "WriteSessionBag: one colour and one depth image per view");
   const Plan plan = PlanForSession(session);
   const std::string carrier =
       session.camera->IsFixed() ? std::string() : session.camera->mount;
@@ -124,7 +138,16 @@ void WriteSessionBag(const Session& session, const std::vector<cv::Mat>& color,
     bag.open(tmp_bag.string(), rosbag::bagmode::Write);
     Writer w(&bag, plan, options);
     double t = 0;
-    w.Info(t, session.camera->color);
+    auto infos = [&](double at) {
+      if (!stereo) return w.Info(at, session.camera->color);
+      const StereoPartner& r = *session.camera->right;
+      w.Info(plan.topics.camera_info, at,
+             rosmsg::StereoCameraInfoMsg(session.camera->color,
+                                         Eigen::Vector3d::Zero()));
+      w.Info(plan.topics.right_camera_info, at + right_dt,
+             rosmsg::StereoCameraInfoMsg(r.color, r.T_left_right.t));
+    };
+    infos(t);
     // Hover poses: each arm's first touch, 2 cm up.
     std::vector<Rigid3> hover(plan.arms.size());
     for (size_t a = 0; a < session.arms.size(); ++a)
@@ -166,8 +189,12 @@ void WriteSessionBag(const Session& session, const std::vector<cv::Mat>& color,
       }
       w.Image(plan.topics.color, tc,
               rosmsg::ColorMsg(color[v], options.color_encoding));
-      w.Image(plan.topics.depth, tc + 0.004, rosmsg::DepthMsg16(depth[v]));
-      w.Info(tc, session.camera->color);
+      if (stereo)
+        w.Image(plan.topics.right, tc + right_dt,
+                rosmsg::ColorMsg(right[v], options.color_encoding));
+      else
+        w.Image(plan.topics.depth, tc + 0.004, rosmsg::DepthMsg16(depth[v]));
+      infos(tc);
       t = press + 0.5;
     }
     bag.close();
@@ -183,6 +210,29 @@ void WriteSessionBag(const Session& session, const std::vector<cv::Mat>& color,
     fs::remove(tmp_bag, ec);
     throw;
   }
+}
+
+}  // namespace
+
+void WriteSessionBag(const Session& session, const std::vector<cv::Mat>& color,
+                     const std::vector<cv::Mat>& depth,
+                     const fs::path& bag_path, const fs::path& plan_file,
+                     const BagWriteOptions& options) {
+  if (session.camera && session.camera->IsStereo())
+    throw InputError(session.dir.string(), "camera.right",
+                     "a stereo camera: write it with WriteStereoSessionBag");
+  WriteBag(session, color, depth, {}, 0, bag_path, plan_file, options);
+}
+
+void WriteStereoSessionBag(const Session& session,
+                           const std::vector<cv::Mat>& color,
+                           const std::vector<cv::Mat>& right,
+                           const fs::path& bag_path, const fs::path& plan_file,
+                           const BagWriteOptions& options, double right_dt) {
+  if (!session.camera || !session.camera->IsStereo())
+    throw InputError(session.dir.string(), "camera.right",
+                     "not a stereo camera: write it with WriteSessionBag");
+  WriteBag(session, color, {}, right, right_dt, bag_path, plan_file, options);
 }
 
 }  // namespace touchcal

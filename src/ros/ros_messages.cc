@@ -264,6 +264,21 @@ sensor_msgs::CameraInfo CameraInfoMsg(const ColorIntrinsics& c) {
   return m;
 }
 
+sensor_msgs::CameraInfo StereoCameraInfoMsg(const ColorIntrinsics& c,
+                                            const Eigen::Vector3d& b) {
+  sensor_msgs::CameraInfo m = CameraInfoMsg(c);
+  m.P[3] = -c.fx * b.x();
+  m.P[7] = -c.fy * b.y();
+  return m;
+}
+
+EyeRectification RectificationOf(const sensor_msgs::CameraInfo& m) {
+  EyeRectification e;
+  for (size_t k = 0; k < 9; ++k) e.R[k] = m.R[k];
+  for (size_t k = 0; k < 12; ++k) e.P[k] = m.P[k];
+  return e;
+}
+
 sensor_msgs::Joy JoyMsg(bool pressed) {
   sensor_msgs::Joy m;
   m.buttons = {pressed ? 1 : 0};

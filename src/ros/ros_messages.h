@@ -13,6 +13,7 @@
 #include <opencv2/core.hpp>
 #include <string>
 
+#include "touchcal/acquisition.h"
 #include "touchcal/geometry.h"
 #include "touchcal/session.h"
 
@@ -49,6 +50,8 @@ cv::Mat DepthImageOf(const sensor_msgs::Image& m, const std::string& source,
 ColorIntrinsics IntrinsicsOf(const sensor_msgs::CameraInfo& m,
                              const std::string& source,
                              const std::string& topic);
+// R and P of a camera_info (for a stereo pair's extrinsics).
+EyeRectification RectificationOf(const sensor_msgs::CameraInfo& m);
 // buttons[0]: 1 pressed, 0 released; other values (-1 none, 2 the dVRK's
 // quick tap) are not a change of state.
 enum class PedalState { kPressed, kReleased, kOther };
@@ -61,6 +64,11 @@ geometry_msgs::Transform TransformMsg(const Rigid3& T);
 sensor_msgs::Image ColorMsg(const cv::Mat& image, const std::string& encoding);
 sensor_msgs::Image DepthMsg16(const cv::Mat& depth_mm);
 sensor_msgs::CameraInfo CameraInfoMsg(const ColorIntrinsics& c);
+// A stereo eye's camera_info: K and D of c, R = I, P = [K | p3] with
+// p3 = (-fx b.x, -fy b.y, 0), b the eye's baseline in the left eye
+// (zero for the left eye).
+sensor_msgs::CameraInfo StereoCameraInfoMsg(const ColorIntrinsics& c,
+                                            const Eigen::Vector3d& b);
 sensor_msgs::Joy JoyMsg(bool pressed);
 
 }  // namespace rosmsg
