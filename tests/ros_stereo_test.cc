@@ -9,6 +9,7 @@
 #include <rosbag/bag.h>
 #include <rosbag/view.h>
 
+#include <opencv2/imgcodecs.hpp>
 #include <random>
 
 #include "tests/test_util.h"
@@ -48,6 +49,8 @@ SimulatedSession SmallStereo() {
   return SimulateSession(s, rng);
 }
 
+// One simulated stereo bag for every test (simulating and writing it is the
+// slow part).
 struct StereoBag {
   TempDir dir;
   SimulatedSession sim = SmallStereo();
@@ -57,6 +60,11 @@ struct StereoBag {
     WriteStereoSessionBag(sim.session, sim.color, sim.right, bag, plan);
   }
 };
+
+const StereoBag& Shared() {
+  static const StereoBag* bag = new StereoBag();
+  return *bag;
+}
 
 // A copy of a bag with topics renamed (to "" = dropped).
 void CopyBag(const fs::path& from, const fs::path& to,
@@ -92,15 +100,16 @@ fs::path MonoPlan(const StereoBag& b) {
 }
 
 TEST(RosStereo, DvrkDefaultsImportAStereoSession) {
-  StereoBag b;
+  const StereoBag& b = Shared();
+  TempDir scratch;
   const Plan plan = LoadPlan(b.plan);
   EXPECT_EQ(plan.topics.color, "/jhu_daVinci/left/image_raw");
   EXPECT_EQ(plan.topics.right_camera_info, "/jhu_daVinci/right/camera_info");
   EXPECT_TRUE(plan.topics.depth.empty());
 
-  const fs::path out = b.dir.path() / "imported";
+  const fs::path out = scratch.path() / "imported";
   const RunResult r =
-      Import(b.bag, MonoPlan(b), out, b.dir.path(), {"--stereo"});
+      Import(b.bag, MonoPlan(b), out, scratch.path(), {"--stereo"});
   ASSERT_EQ(r.code, 0) << r.err;
   const Session s = LoadSession(out);
   ASSERT_TRUE(s.camera && s.camera->IsStereo());
@@ -124,7 +133,14 @@ TEST(RosStereo, DvrkDefaultsImportAStereoSession) {
     EXPECT_EQ(s.views[v].right, "right/00" + std::to_string(v) + ".png");
     EXPECT_TRUE(s.views[v].depth.empty());
     EXPECT_TRUE(fs::is_regular_file(out / s.views[v].right));
-    EXPECT_EQ(cv::norm(LoadColorImage(s, v), b.sim.color[v], cv::NORM_INF), 0);
+    EXPECT_EQ(cv::norm(cv::imread((out / s.views[v].color).string(),
+                                  cv::IMREAD_UNCHANGED),
+                       b.sim.color[v], cv::NORM_INF),
+              0);
+    EXPECT_EQ(cv::norm(cv::imread((out / s.views[v].right).string(),
+                                  cv::IMREAD_UNCHANGED),
+                       b.sim.right[v], cv::NORM_INF),
+              0);
     ASSERT_TRUE(s.views[v].arm_pose);
     EXPECT_LT(
         (s.views[v].arm_pose->t - b.sim.session.views[v].arm_pose->t).norm(),
@@ -136,16 +152,17 @@ TEST(RosStereo, DvrkDefaultsImportAStereoSession) {
 }
 
 TEST(RosStereo, EveryTopicCanBeOverridden) {
-  StereoBag b;
-  const fs::path renamed = b.dir.path() / "renamed.bag";
+  const StereoBag& b = Shared();
+  TempDir scratch;
+  const fs::path renamed = scratch.path() / "renamed.bag";
   CopyBag(b.bag, renamed,
           {{"/jhu_daVinci/left/image_raw", "/scope/l/image"},
            {"/jhu_daVinci/left/camera_info", "/scope/l/info"},
            {"/jhu_daVinci/right/image_raw", "/scope/r/image"},
            {"/jhu_daVinci/right/camera_info", "/scope/r/info"}});
-  const fs::path out = b.dir.path() / "imported";
+  const fs::path out = scratch.path() / "imported";
   const RunResult r =
-      Import(renamed, MonoPlan(b), out, b.dir.path(),
+      Import(renamed, MonoPlan(b), out, scratch.path(),
              {"--stereo", "--color_topic", "/scope/l/image",
               "--camera_info_topic", "/scope/l/info", "--right_topic",
               "/scope/r/image", "--right_camera_info_topic", "/scope/r/info"});
@@ -156,14 +173,14 @@ TEST(RosStereo, EveryTopicCanBeOverridden) {
 
   // Without --stereo, both right topics over a RealSense plan: stereo too,
   // and the plan's depth topic is dropped (a stereo pair records none).
-  const fs::path out2 = b.dir.path() / "imported2";
+  const fs::path out2 = scratch.path() / "imported2";
   Plan p = LoadPlan(b.plan);
   p.topics = PlanTopics{};
   p.topics.color = "/scope/l/image";
   p.topics.camera_info = "/scope/l/info";
-  WriteText(b.dir.path() / "p2.plan.yaml", PlanToYaml(p));
+  WriteText(scratch.path() / "p2.plan.yaml", PlanToYaml(p));
   const RunResult r2 =
-      Import(renamed, b.dir.path() / "p2.plan.yaml", out2, b.dir.path(),
+      Import(renamed, scratch.path() / "p2.plan.yaml", out2, scratch.path(),
              {"--right_topic", "/scope/r/image", "--right_camera_info_topic",
               "/scope/r/info"});
   ASSERT_EQ(r2.code, 0) << r2.err;
@@ -172,10 +189,10 @@ TEST(RosStereo, EveryTopicCanBeOverridden) {
   // A plan naming a depth topic beside the right eye is refused.
   std::string text = ReadText(b.plan);
   text.replace(text.find("  camera_info:"), 0, "  depth: /camera/depth\n");
-  WriteText(b.dir.path() / "p3.plan.yaml", text);
-  const fs::path out3 = b.dir.path() / "imported3";
+  WriteText(scratch.path() / "p3.plan.yaml", text);
+  const fs::path out3 = scratch.path() / "imported3";
   const RunResult r3 =
-      Import(renamed, b.dir.path() / "p3.plan.yaml", out3, b.dir.path());
+      Import(renamed, scratch.path() / "p3.plan.yaml", out3, scratch.path());
   EXPECT_EQ(r3.code, 3) << r3.err;
   EXPECT_NE(r3.err.find("topics.depth: a stereo pair (topics.right) has no "
                         "depth topic"),
@@ -184,23 +201,24 @@ TEST(RosStereo, EveryTopicCanBeOverridden) {
 
   // Only one of the two right topics: a usage error.
   const RunResult half =
-      Import(renamed, MonoPlan(b), b.dir.path() / "imported4", b.dir.path(),
+      Import(renamed, MonoPlan(b), scratch.path() / "imported4", scratch.path(),
              {"--right_topic", "/scope/r/image"});
   EXPECT_EQ(half.code, 2);
   EXPECT_NE(half.err.find("a stereo pair needs both"), std::string::npos)
       << half.err;
-  EXPECT_FALSE(fs::exists(b.dir.path() / "imported4"));
+  EXPECT_FALSE(fs::exists(scratch.path() / "imported4"));
 }
 
 TEST(RosStereo, MissingRightEyeIsRefusedByName) {
-  StereoBag b;
+  const StereoBag& b = Shared();
+  TempDir scratch;
   for (const std::string topic :
        {"/jhu_daVinci/right/camera_info", "/jhu_daVinci/right/image_raw"}) {
-    const fs::path dropped = b.dir.path() / "dropped.bag";
+    const fs::path dropped = scratch.path() / "dropped.bag";
     CopyBag(b.bag, dropped, {{topic, ""}});
-    const fs::path out = b.dir.path() / "out";
+    const fs::path out = scratch.path() / "out";
     const RunResult r =
-        Import(dropped, MonoPlan(b), out, b.dir.path(), {"--stereo"});
+        Import(dropped, MonoPlan(b), out, scratch.path(), {"--stereo"});
     EXPECT_EQ(r.code, 3) << r.err;
     EXPECT_NE(r.err.find(topic + ": missing: the plan needs the right eye's"),
               std::string::npos)

@@ -138,6 +138,10 @@ void AcceptDashedFlagNames(int argc, char** argv) {
 // --stereo and the topic flags over the plan's topics; the result is checked
 // as a plan file would be (ROS names, both right topics or neither).
 void ApplyTopicFlags(Plan* plan) {
+  if (!FLAGS_stereo && FLAGS_color_topic.empty() &&
+      FLAGS_camera_info_topic.empty() && FLAGS_right_topic.empty() &&
+      FLAGS_right_camera_info_topic.empty())
+    return;  // the plan as written
   PlanTopics& t = plan->topics;
   if (FLAGS_stereo) t.UseDvrkStereo();
   if (!FLAGS_color_topic.empty()) t.color = FLAGS_color_topic;
@@ -145,14 +149,11 @@ void ApplyTopicFlags(Plan* plan) {
   if (!FLAGS_right_topic.empty()) t.right = FLAGS_right_topic;
   if (!FLAGS_right_camera_info_topic.empty())
     t.right_camera_info = FLAGS_right_camera_info_topic;
-  if (t.IsStereo() != !t.right_camera_info.empty())
+  if (t.right.empty() != t.right_camera_info.empty())
     throw UsageError(
         "--right_topic and --right_camera_info_topic: a stereo pair needs "
         "both (or --stereo for the dVRK defaults)");
   if (t.IsStereo()) t.depth.clear();  // a stereo pair records no depth
-  if (t.IsStereo() && !FLAGS_stereo && FLAGS_right_topic.empty() &&
-      FLAGS_right_camera_info_topic.empty())
-    return;  // a stereo plan as written
   try {
     *plan = PlanFromYaml(PlanToYaml(*plan), "the plan with the topic flags");
   } catch (const InputError& e) {
