@@ -189,15 +189,16 @@ TEST(RosStereo, EveryTopicCanBeOverridden) {
   // A plan naming a depth topic beside the right eye is refused.
   std::string text = ReadText(b.plan);
   text.replace(text.find("  camera_info:"), 0, "  depth: /camera/depth\n");
-  WriteText(scratch.path() / "p3.plan.yaml", text);
-  const fs::path out3 = scratch.path() / "imported3";
-  const RunResult r3 =
-      Import(renamed, scratch.path() / "p3.plan.yaml", out3, scratch.path());
-  EXPECT_EQ(r3.code, 3) << r3.err;
-  EXPECT_NE(r3.err.find("topics.depth: a stereo pair (topics.right) has no "
-                        "depth topic"),
-            std::string::npos)
-      << r3.err;
+  try {
+    PlanFromYaml(text, "p3.plan.yaml");
+    ADD_FAILURE() << "no error";
+  } catch (const InputError& e) {
+    EXPECT_NE(std::string(e.what()).find("p3.plan.yaml: topics.depth: a stereo "
+                                         "pair (topics.right) has no depth "
+                                         "topic"),
+              std::string::npos)
+        << e.what();
+  }
 
   // Only one of the two right topics: a usage error.
   const RunResult half =

@@ -331,6 +331,11 @@ void InitRecorderNode(int* argc, char** argv) {
 int RunRecorder(const RecorderOptions& opt) {
   // ---- 1. Plan, output folder, journal.
   Plan plan = LoadPlan(opt.plan);
+  if (plan.topics.IsStereo())
+    throw InputError(opt.plan.string(), "topics.right",
+                     "a stereo plan: the live recorder records a colour + "
+                     "depth camera; record the endoscope with rosbag record "
+                     "and import it with import-session --format rosbag");
   const fs::path out = opt.output.lexically_normal();
   if (plan.name.empty()) plan.name = out.filename().string();
   const std::vector<Slot> slots = Slots(plan);
