@@ -208,6 +208,18 @@ TEST(RosStereo, EveryTopicCanBeOverridden) {
   EXPECT_NE(half.err.find("a stereo pair needs both"), std::string::npos)
       << half.err;
   EXPECT_FALSE(fs::exists(scratch.path() / "imported4"));
+
+  // ROS 2 bags do not read a stereo pair yet: refused before reading.
+  const RunResult ros2 =
+      RunTool("import-session",
+              {"--format", "rosbag2", "--input", renamed.string(), "--plan",
+               MonoPlan(b).string(), "--output",
+               (scratch.path() / "r2").string(), "--stereo"},
+              scratch.path());
+  EXPECT_EQ(ros2.code, 2) << ros2.err;
+  EXPECT_NE(ros2.err.find("is read from ROS 1 bags only so far"),
+            std::string::npos)
+      << ros2.err;
 }
 
 TEST(RosStereo, MissingRightEyeIsRefusedByName) {
