@@ -101,18 +101,10 @@ TEST(ReportCameras, OneOverlayPerCameraAndEye) {
   ASSERT_GT(d435_found, 0) << "the D435 found the marker in no view";
   const std::string endo = r.session.camera->name;
   const std::string d435 = r.session.more_cameras[0].name;
-  // The report of the true calibration (it holds every camera's pose; the
-  // refinement of this small session leaves the D435 out).
-  if (!r.cal.Find("board", d435))
-    std::cerr << "note: the refined calibration has no board <- " << d435
-              << " (status " << SolveStatusName(r.cal.status) << ": "
-              << r.cal.status_detail << "; " << r.cal.warnings.size()
-              << " warnings)\n";
-  if (!r.cal.Find("board", d435))
-    for (const auto& w : r.cal.warnings)
-      std::cerr << "  warning: " << w << "\n";
+  // The refined calibration holds every camera's pose.
+  ASSERT_NE(r.cal.Find("board", d435), nullptr);
   const UncertaintyReport rep =
-      BuildUncertaintyReport(r.session, r.obs, r.truth, Fast());
+      BuildUncertaintyReport(r.session, r.obs, r.cal, Fast());
   ASSERT_EQ(rep.overlays.size(), 3u);
   const ReportOverlay& left = rep.overlays[0];
   const ReportOverlay& right = rep.overlays[1];

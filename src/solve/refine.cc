@@ -124,6 +124,18 @@ Calibration RefineOnce(const Observations& obs, const Calibration& seed,
   Calibration result = problem.Result();
   result.status = options.max_iterations == 0 ? SolveStatus::kEvaluatedAtSeed
                                               : SolveStatus::kConverged;
+  // A further camera that saw the board but has no seed pose is said, not
+  // dropped silently.
+  for (size_t k = 0; k < obs.more_cameras.size(); ++k) {
+    const Observations slice = obs.CameraSlice(k);
+    const FramePair frames = Rig::Of(slice).CameraFrames();
+    if (slice.NumViewsWithMarker() > 0 &&
+        !result.Find(frames.parent, frames.child))
+      result.warnings.push_back("camera " + slice.camera_frame +
+                                ": not calibrated (the " + seed.method +
+                                " seed has no " + frames.parent + " <- " +
+                                frames.child + ")");
+  }
   result.noise = DeclaredNoise(obs, options);
   StoreResiduals(problem.Residuals(), &result);
   if (options.compute_covariance) {
