@@ -7,6 +7,6 @@
 # scenario, so that the bundled folder stays under 4 MB.
 base: endoscope-ecm
 name: endoscope-ecm
-num_views: 6
+num_views: 5
 grey_images: true
-image_noise: 1.0
+image_noise: 0.5

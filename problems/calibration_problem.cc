@@ -324,13 +324,13 @@ void CalibrationProblem::AddCamera(size_t index) {
     double* delta = ArmPoseError(rig, view);
     const double pixel_sigma =
         camera.corner_sigma_px * options_.pixel_sigma_scale;
-    const std::string vname = prefix + "view " + std::to_string(view.view_index);
+    const std::string vname =
+        prefix + "view " + std::to_string(view.view_index);
     // A point seen by the left eye, or by the right eye through
     // T_left_right (right_eye).
     const size_t camera_index = index;
     auto add_pixel = [&](ResidualKind kind, const std::string& what,
-                         int point_index,
-                         const Eigen::Vector2d& u,
+                         int point_index, const Eigen::Vector2d& u,
                          const Eigen::Vector3d& p_board, double* correction,
                          bool right_eye = false) {
       ResidualEntry e;
@@ -344,17 +344,16 @@ void CalibrationProblem::AddCamera(size_t index) {
       e.index = point_index;
       e.detected = u;
       e.right_eye = right_eye;
-      e.id = right_eye
-                 ? problem_.AddResidualBlock(
-                       StereoReprojectionCost::Create(u, p_board, right_model,
-                                                      link, pixel_sigma),
-                       MakeLoss(options_), mount_block, camera_pose,
-                       part.left_right.data(), correction, delta)
-                 : problem_.AddResidualBlock(
-                       ReprojectionCost::Create(u, p_board, model, link,
-                                                pixel_sigma),
-                       MakeLoss(options_), mount_block, camera_pose,
-                       correction, delta);
+      e.id = right_eye ? problem_.AddResidualBlock(
+                             StereoReprojectionCost::Create(
+                                 u, p_board, right_model, link, pixel_sigma),
+                             MakeLoss(options_), mount_block, camera_pose,
+                             part.left_right.data(), correction, delta)
+                       : problem_.AddResidualBlock(
+                             ReprojectionCost::Create(u, p_board, model, link,
+                                                      pixel_sigma),
+                             MakeLoss(options_), mount_block, camera_pose,
+                             correction, delta);
       entries_.push_back(e);
     };
     if (view.T_camera_board_measured) {
@@ -743,39 +742,40 @@ ResidualSet CalibrationProblem::Residuals() const {
   }
   // Depth: point-to-plane distances after the view's nuisance.
   for (size_t k = 0; k < parts_.size(); ++k)
-  for (const auto& d : parts_[k].depth_views) {
-    const CameraPart& part = parts_[k];
-    const double* mount = CameraMountBlock(part.rig);
-    const double* nu = d.nuisance;
-    const double* st = d.static_nuisance;
-    const auto r = DepthPlaneCost::PointResiduals(
-        d.points, d.sigmas, mount, d.link, d.delta, part.pose.data(), nu, st,
-        part.depth_scale.data());
-    const double zero[3] = {0, 0, 0};
-    const auto r_raw = DepthPlaneCost::PointResiduals(
-        d.points, d.sigmas, mount, d.link, d.delta, part.pose.data(), zero,
-        zero, part.depth_scale.data());
-    DepthResiduals out;
-    out.view = d.view;
-    out.camera = static_cast<int>(k);
-    out.nuisance = Eigen::Vector3d(nu[0] + st[0], nu[1] + st[1], nu[2] + st[2]);
-    out.pixel = ProjectPoints(d.points, part.obs->camera->color);
-    ResidualGroup& g = group(ResidualKind::kDepth, "mm");
-    double raw2 = 0;
-    for (size_t i = 0; i < r.size(); ++i) {
-      const double metres = r[i] * d.sigmas[i];
-      out.residual.push_back(metres);
-      out.sigma.push_back(d.sigmas[i] / d.inflation);
-      raw2 += std::pow(r_raw[i] * d.sigmas[i], 2);
-      g.rms += metres * metres * kMetresToMm * kMetresToMm;
-      const double whitened = r[i] * d.inflation;
-      g.chi2 += whitened * whitened;
-      chi2_total += whitened * whitened;
-      ++g.count;
+    for (const auto& d : parts_[k].depth_views) {
+      const CameraPart& part = parts_[k];
+      const double* mount = CameraMountBlock(part.rig);
+      const double* nu = d.nuisance;
+      const double* st = d.static_nuisance;
+      const auto r = DepthPlaneCost::PointResiduals(
+          d.points, d.sigmas, mount, d.link, d.delta, part.pose.data(), nu, st,
+          part.depth_scale.data());
+      const double zero[3] = {0, 0, 0};
+      const auto r_raw = DepthPlaneCost::PointResiduals(
+          d.points, d.sigmas, mount, d.link, d.delta, part.pose.data(), zero,
+          zero, part.depth_scale.data());
+      DepthResiduals out;
+      out.view = d.view;
+      out.camera = static_cast<int>(k);
+      out.nuisance =
+          Eigen::Vector3d(nu[0] + st[0], nu[1] + st[1], nu[2] + st[2]);
+      out.pixel = ProjectPoints(d.points, part.obs->camera->color);
+      ResidualGroup& g = group(ResidualKind::kDepth, "mm");
+      double raw2 = 0;
+      for (size_t i = 0; i < r.size(); ++i) {
+        const double metres = r[i] * d.sigmas[i];
+        out.residual.push_back(metres);
+        out.sigma.push_back(d.sigmas[i] / d.inflation);
+        raw2 += std::pow(r_raw[i] * d.sigmas[i], 2);
+        g.rms += metres * metres * kMetresToMm * kMetresToMm;
+        const double whitened = r[i] * d.inflation;
+        g.chi2 += whitened * whitened;
+        chi2_total += whitened * whitened;
+        ++g.count;
+      }
+      out.raw_rms = r.empty() ? 0 : std::sqrt(raw2 / r.size());
+      set.depth.push_back(std::move(out));
     }
-    out.raw_rms = r.empty() ? 0 : std::sqrt(raw2 / r.size());
-    set.depth.push_back(std::move(out));
-  }
   for (auto& [kind, g] : groups) {
     if (g.count > 0) g.rms = std::sqrt(g.rms / g.count);
     // The group's share of the redundancy, in proportion to its residuals.

@@ -34,9 +34,9 @@ struct ResidualEntry {
   double unit_scale = 1;  // m -> mm (1000) or px (1)
   bool robust = false;
   // What the residual is of (for the per-element ResidualSet).
-  int view = -1;    // camera terms
-  int camera = 0;   // camera terms: 0 = the first camera, k = more_cameras[k-1]
-  int index = 0;  // target point id or dot id
+  int view = -1;   // camera terms
+  int camera = 0;  // camera terms: 0 = the first camera, k = more_cameras[k-1]
+  int index = 0;   // target point id or dot id
   Eigen::Vector2d detected = Eigen::Vector2d::Zero();  // pixel terms
   bool right_eye = false;  // pixel terms of a stereo camera's right image
   const ArmObservations* arm = nullptr;  // touches
@@ -157,7 +157,7 @@ class CalibrationProblem {
   ceres::Problem problem_;
 
   std::map<std::string, PoseBlock> arm_poses_;  // T_board_<arm>
-  PoseBlock identity_pose_;  // [0 0 0 0 0 0 1], constant
+  PoseBlock identity_pose_;                     // [0 0 0 0 0 0 1], constant
   // Board carried by an arm (eye-to-hand): the chain's First block,
   // T_board_<arm>_tip.
   PoseBlock board_tip_pose_;

@@ -129,7 +129,8 @@ bool CalibrationProblem::ComputeCovariance(Calibration* result,
     for (CameraPart& part : parts_) {
       for (auto& [g, nu] : part.static_nuisance)
         eo.parameter_blocks.push_back(nu.data());
-      if (part.scale_free) eo.parameter_blocks.push_back(part.depth_scale.data());
+      if (part.scale_free)
+        eo.parameter_blocks.push_back(part.depth_scale.data());
     }
     ceres::CRSMatrix crs;
     problem_.Evaluate(eo, nullptr, nullptr, nullptr, &crs);

@@ -29,6 +29,8 @@ TEST(CamerasEquivalence, EveryBundledDatasetGivesTheSameCalibration) {
     SCOPED_TRACE(entry.path().string());
     const Session v1 = LoadSession(entry.path());
     if (!v1.camera) continue;
+    // A v1 file (a stereo dataset has no v1 form).
+    if (v1.NeedsCamerasList()) continue;
     ASSERT_FALSE(v1.cameras_list);
     Session list = v1;
     list.cameras_list = true;

@@ -1,21 +1,19 @@
-// Issue 14: the dVRK stereo endoscope on the ECM, end to end. The
-// endoscope-ecm scenario (src/sim/scenario.cc: 5 mm baseline, 1280x1024 per
-// eye, 60-120 mm from a 10 mm marker with dots on a 15 mm radius, focus
-// blur, noise, vignetting, ECM tip-pose noise, no depth) is rendered, both
-// eyes from the same truth, written as a cameras: session, and calibrated
-// by bin/refine-calibration; the refined hand-eye T_ECM_tip_camera and the
-// stereo extrinsics must lie within their predicted uncertainty of the
-// ground truth. Slow (rendering two HD images per view): in
-// TOUCHCAL_SLOW_TESTS.
+// Issue 14: the dVRK stereo endoscope on the ECM, end to end, on the
+// bundled dataset datasets/endoscope-ecm (scenario datasets/endoscope-ecm.yaml:
+// the built-in endoscope-ecm, 5 mm baseline, 1280x1024 per eye, 60-120 mm
+// from a 10 mm marker with dots on a 15 mm radius, focus blur, vignetting,
+// ECM tip-pose noise, no depth; both eyes rendered from the same truth,
+// stored as grey PNGs). bin/refine-calibration calibrates it; the refined
+// hand-eye T_ECM_tip_camera and the stereo extrinsics must lie within their
+// predicted uncertainty of the ground truth. (Rendering the scenario in full
+// is exercised by d435_plus_endoscope_test.) In TOUCHCAL_SLOW_TESTS.
 #include <gtest/gtest.h>
 
 #include <iostream>
-#include <random>
 
 #include "tests/test_util.h"
 #include "touchcal/calibration.h"
 #include "touchcal/session.h"
-#include "touchcal/simulator.h"
 
 namespace touchcal {
 namespace {
@@ -23,15 +21,9 @@ namespace {
 namespace fs = std::filesystem;
 
 TEST(EndoscopeEcm, RefineCalibrationIsWithinThePredictedSigmaOfTheTruth) {
-  const Scenario sc = BuiltinScenario("endoscope-ecm");
-  ASSERT_TRUE(sc.camera.right);
-  std::mt19937 rng(14);
-  const SimulatedSession sim = SimulateSession(sc, rng);
-  ASSERT_EQ(sim.right.size(), sim.color.size());
-  EXPECT_TRUE(sim.depth.empty());
   TempDir dir;
-  const fs::path session_dir = dir.path() / "endoscope";
-  WriteSimulatedSession(sim, session_dir, false);
+  const fs::path session_dir =
+      fs::path(TOUCHCAL_SOURCE_DIR) / "datasets" / "endoscope-ecm";
   const Session session = LoadSession(session_dir);
   ASSERT_TRUE(session.cameras_list);
   ASSERT_TRUE(session.camera->right);

@@ -79,8 +79,8 @@ TEST(MultiCamera, ATwinCameraComesOutAsTheFirstCamerasTwin) {
     }
     ASSERT_TRUE(cal.depth_scale);
     ASSERT_EQ(cal.camera_depth_scales.count("twin"), 1u);
-    EXPECT_NEAR(cal.camera_depth_scales.at("twin").value, cal.depth_scale->value,
-                1e-8);
+    EXPECT_NEAR(cal.camera_depth_scales.at("twin").value,
+                cal.depth_scale->value, 1e-8);
     EXPECT_GT(cal.camera_depth_scales.at("twin").sigma, 0);
     // The arms are shared: a fixed camera's pixels say nothing about
     // where an arm is on the board (its covariance stays what the touches
@@ -89,7 +89,8 @@ TEST(MultiCamera, ATwinCameraComesOutAsTheFirstCamerasTwin) {
     const std::string arm = rig.mount == Mount::kFixedCamera ? "PSM1" : "ECM";
     const TransformEstimate* arm_one = one.Find("board", arm);
     const TransformEstimate* arm_two = cal.Find("board", arm);
-    ASSERT_TRUE(arm_one && arm_two && arm_one->covariance && arm_two->covariance);
+    ASSERT_TRUE(arm_one && arm_two && arm_one->covariance &&
+                arm_two->covariance);
     if (rig.mount == Mount::kFixedCamera)
       EXPECT_NEAR(arm_two->covariance->trace(), arm_one->covariance->trace(),
                   1e-6 * arm_one->covariance->trace());

@@ -224,6 +224,8 @@ TEST(SessionCameras, EveryBundledDatasetAsAOneCameraList) {
     SCOPED_TRACE(yaml.string());
     const Session v1 = LoadSession(entry.path());
     if (!v1.camera) continue;
+    // A v1 file (a stereo dataset has no v1 form).
+    if (v1.NeedsCamerasList()) continue;
     EXPECT_FALSE(v1.cameras_list);
     Session list = v1;
     list.cameras_list = true;

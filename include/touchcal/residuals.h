@@ -83,7 +83,7 @@ struct TargetPoseResidual {
 // offset/tilt nuisance (problems/depth_plane_cost.h).
 struct DepthResiduals {
   size_t view = 0;
-  int camera = 0;  // as PixelResidual::camera
+  int camera = 0;                      // as PixelResidual::camera
   std::vector<Eigen::Vector2d> pixel;  // where each point is in the image
   std::vector<double> residual;        // m, signed distance to the plane
   std::vector<double> sigma;           // m, noise model (before the cap)

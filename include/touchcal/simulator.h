@@ -107,7 +107,7 @@ struct Scenario {
 
   // Image formation.
   double blur_sigma_px = 0.8;
-  double image_noise = 2.0;      // grey levels, 1-sigma
+  double image_noise = 2.0;  // grey levels, 1-sigma
   // Colour images as 8-bit grey PNGs (one noise draw per pixel): a third of
   // the file size, for bundled datasets (the front end works on grey).
   bool grey_images = false;

@@ -182,6 +182,9 @@ Scenario D435PlusEndoscope() {
   d435.depth_hole_fraction = 0.02;
   d435.depth_border_px = 8;
   s.more_cameras.push_back(d435);
+  // A fixed D435's correlated depth error is the same in every frame
+  // (issue 16; the endoscope has no depth, so this is the D435's).
+  s.depth_error.is_static = true;
   return s;
 }
 

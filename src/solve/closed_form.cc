@@ -449,8 +449,7 @@ Calibration SolveSeedMethod(const Observations& obs, Method method) {
     for (const std::string& w : one.warnings)
       cal.warnings.push_back("camera " + slice.camera_frame + ": " + w);
     for (const FramePair& f : {rig.CameraFrames(), rig.RightEyeFrames()})
-      if (const TransformEstimate* t = one.Find(f.parent, f.child))
-        cal.Set(*t);
+      if (const TransformEstimate* t = one.Find(f.parent, f.child)) cal.Set(*t);
   }
   return cal;
 }
