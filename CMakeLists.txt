@@ -404,6 +404,10 @@ if(TOUCHCAL_BUILD_TESTS)
     endif()
     if(test_name MATCHES "^rosbag2_" AND TARGET ${test_name})
       target_link_libraries(${test_name} PRIVATE touchcal::touchcal_rosbag2)
+      # rosbag2_stereo_test compares with the ROS 1 import when ROS 1 is here.
+      if(TOUCHCAL_HAVE_ROS)
+        target_link_libraries(${test_name} PRIVATE touchcal::touchcal_ros)
+      endif()
     endif()
   endforeach()
   # The executables the sanitizer suite runs, each as one process.

@@ -10,8 +10,8 @@
 #include <rosbag/view.h>
 
 #include <opencv2/imgcodecs.hpp>
-#include <random>
 
+#include "tests/stereo_test_util.h"
 #include "tests/test_util.h"
 #include "touchcal/acquisition.h"
 #include "touchcal/errors.h"
@@ -24,30 +24,6 @@ namespace touchcal {
 namespace {
 
 namespace fs = std::filesystem;
-
-// The endoscope-ecm scenario at 320x256 (a quarter of its eyes' size), three
-// views, a rectified pair (no rotation between the eyes: what a bag's R = I
-// says) 5 mm apart with a 0.1 mm vertical offset.
-SimulatedSession SmallStereo() {
-  Scenario s = BuiltinScenario("endoscope-ecm");
-  auto quarter = [](ColorIntrinsics* c) {
-    c->width = 320;
-    c->height = 256;
-    c->fx /= 4;
-    c->fy /= 4;
-    c->cx = (c->cx + 0.5) / 4 - 0.5;
-    c->cy = (c->cy + 0.5) / 4 - 0.5;
-  };
-  quarter(&s.camera.color);
-  quarter(&s.camera.right->color);
-  s.camera.right->T_left_right =
-      Rigid3(Eigen::Quaterniond::Identity(), Eigen::Vector3d(0.005, 1e-4, 0));
-  s.camera.right->covariance.reset();
-  s.num_views = 3;
-  s.supersample = 1;
-  std::mt19937 rng(14);
-  return SimulateSession(s, rng);
-}
 
 // One simulated stereo bag for every test (simulating and writing it is the
 // slow part).
@@ -208,18 +184,6 @@ TEST(RosStereo, EveryTopicCanBeOverridden) {
   EXPECT_NE(half.err.find("a stereo pair needs both"), std::string::npos)
       << half.err;
   EXPECT_FALSE(fs::exists(scratch.path() / "imported4"));
-
-  // ROS 2 bags do not read a stereo pair yet: refused before reading.
-  const RunResult ros2 =
-      RunTool("import-session",
-              {"--format", "rosbag2", "--input", renamed.string(), "--plan",
-               MonoPlan(b).string(), "--output",
-               (scratch.path() / "r2").string(), "--stereo"},
-              scratch.path());
-  EXPECT_EQ(ros2.code, 2) << ros2.err;
-  EXPECT_NE(ros2.err.find("is read from ROS 1 bags only so far"),
-            std::string::npos)
-      << ros2.err;
 }
 
 TEST(RosStereo, MissingRightEyeIsRefusedByName) {

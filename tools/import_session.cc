@@ -18,7 +18,9 @@
 //                  (docs/recording.md)
 //   import-session --format rosbag2 --input BAG_DIR|FILE.db3|FILE.mcap
 //                  --plan PLAN.yaml --output SESSION_DIR [--views N]
-//                  [--name NAME] [--force]   (ROS 2, docs/recording.md)
+//                  [--name NAME] [--force] [--stereo] [--color_topic T]
+//                  [--camera_info_topic T] [--right_topic T]
+//                  [--right_camera_info_topic T]   (ROS 2, docs/recording.md)
 //
 // Exit codes: docs/tools.md (0 ok, 2 usage or refused output, 3 invalid
 // input, 1 internal error), via RunToolMain.
@@ -57,17 +59,20 @@ DEFINE_string(plan, "",
               "rosbag: the touchcal-plan/1 file (board, arms and their dots "
               "in touch order, camera mount, topics)");
 DEFINE_bool(stereo, false,
-            "rosbag: a stereo pair without depth, with the dVRK video "
+            "rosbag, rosbag2: a stereo pair without depth, with the dVRK video "
             "pipeline's topics (/jhu_daVinci/left/image_raw + camera_info and "
             "the right equivalents); the --*_topic flags override them");
-DEFINE_string(color_topic, "",
-              "rosbag: the (left) colour image topic (default: the plan's)");
-DEFINE_string(camera_info_topic, "",
-              "rosbag: the (left) camera_info topic (default: the plan's)");
+DEFINE_string(
+    color_topic, "",
+    "rosbag, rosbag2: the (left) colour image topic (default: the plan's)");
+DEFINE_string(
+    camera_info_topic, "",
+    "rosbag, rosbag2: the (left) camera_info topic (default: the plan's)");
 DEFINE_string(right_topic, "",
-              "rosbag: the right eye's image topic of a stereo pair");
-DEFINE_string(right_camera_info_topic, "",
-              "rosbag: the right eye's camera_info topic of a stereo pair");
+              "rosbag, rosbag2: the right eye's image topic of a stereo pair");
+DEFINE_string(
+    right_camera_info_topic, "",
+    "rosbag, rosbag2: the right eye's camera_info topic of a stereo pair");
 DEFINE_int32(views, 3,
              "rosbag, fixed camera, no view-pedal press in the bag: the "
              "number of colour/depth pairs to take, evenly spread");
@@ -162,8 +167,8 @@ void ApplyTopicFlags(Plan* plan) {
 }
 
 // --format rosbag (ROS 1) and rosbag2 (a ROS 2 bag folder, .db3 or .mcap):
-// a bag + its plan -> a session with touches, views and depth, by the same
-// rules (docs/recording.md).
+// a bag + its plan -> a session with touches, views and depth (or the right
+// eye of a stereo pair), by the same rules (docs/recording.md).
 int RunBagImport() {
   const bool ros2 = FLAGS_format == "rosbag2";
   if (FLAGS_plan.empty())
@@ -191,10 +196,6 @@ int RunBagImport() {
   Plan plan = LoadPlan(FLAGS_plan);
   if (!FLAGS_name.empty()) plan.name = FLAGS_name;
   ApplyTopicFlags(&plan);
-  if (ros2 && plan.topics.IsStereo())
-    throw UsageError(
-        "--format rosbag2: a stereo pair (--stereo, right topics) is read "
-        "from ROS 1 bags only so far; convert the bag or import the left eye");
   AcquireOptions options;
   options.views = FLAGS_views;
   // Everything is read and checked before anything is written.

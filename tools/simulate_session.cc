@@ -8,7 +8,9 @@
 // observations.yaml (the observation-level mode) and ground_truth.yaml.
 // With --format rosbag, --output is FILE.bag: the session as a ROS 1 bag
 // in the documented topics, with FILE.plan.yaml and
-// FILE.ground_truth.yaml beside it (docs/recording.md). With --format
+// FILE.ground_truth.yaml beside it (docs/recording.md; a stereo camera,
+// e.g. --scenario endoscope-ecm, as a left/right pair with a camera_info
+// per eye on the dVRK video topics). With --format
 // rosbag2, --output is FILE.db3, FILE.mcap or a bag folder (--storage
 // sqlite3|mcap), with the plan and ground truth beside it the same way.
 // Scenarios and overrides: docs/simulator.md. Exit codes: docs/tools.md
@@ -225,7 +227,11 @@ int WriteBag(const std::filesystem::path& bag) {
     throw UsageError("--pose_type: '" + FLAGS_pose_type +
                      "': expected pose, transform or mixed");
   WriteFileAtomic(truth, GroundTruthToYaml(sim.truth), true);
-  WriteSessionBag(sim.session, sim.color, sim.depth, bag, plan, options);
+  if (sim.session.camera && sim.session.camera->IsStereo())
+    WriteStereoSessionBag(sim.session, sim.color, sim.right, bag, plan,
+                          options);
+  else
+    WriteSessionBag(sim.session, sim.color, sim.depth, bag, plan, options);
   std::cerr << "simulate-session: " << scenario.name << " (seed " << FLAGS_seed
             << "): " << sim.session.views.size() << " views, "
             << sim.session.arms.size() << " arms -> " << bag.string() << ", "
@@ -278,7 +284,10 @@ int WriteBag2(const std::filesystem::path& bag) {
   std::mt19937 rng(static_cast<std::mt19937::result_type>(FLAGS_seed));
   const SimulatedSession sim = SimulateSession(scenario, rng);
   WriteFileAtomic(truth, GroundTruthToYaml(sim.truth), true);
-  WriteRosbag2(sim.session, sim.color, sim.depth, bag, plan, options);
+  if (sim.session.camera && sim.session.camera->IsStereo())
+    WriteStereoRosbag2(sim.session, sim.color, sim.right, bag, plan, options);
+  else
+    WriteRosbag2(sim.session, sim.color, sim.depth, bag, plan, options);
   std::cerr << "simulate-session: " << scenario.name << " (seed " << FLAGS_seed
             << "): " << sim.session.views.size() << " views, "
             << sim.session.arms.size() << " arms -> " << bag.string() << ", "
@@ -294,12 +303,15 @@ Scenario LoadScenarioWithFlags() {
   for (const std::string& w : ScenarioWarnings(scenario, FLAGS_scenario)) {
     std::cerr << "simulate-session: warning: " << w << "\n";
   }
-  // The bag writers know one camera: refused rather than silently dropped.
+  // The bag writers know one camera (a stereo pair included): further
+  // cameras are refused rather than silently dropped.
   if (FLAGS_format != "session" && !scenario.more_cameras.empty())
     throw UsageError("--format " + FLAGS_format + ": scenario '" +
-                     scenario.name +
-                     "' has extra cameras (more_cameras), which bags do not "
-                     "hold yet; use --format session");
+                     scenario.name + "' has " +
+                     std::to_string(scenario.more_cameras.size()) +
+                     " extra camera(s) (more_cameras), which bags do not hold "
+                     "yet (one camera or one stereo pair only); use --format "
+                     "session");
   return scenario;
 }
 

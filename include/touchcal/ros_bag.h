@@ -45,9 +45,9 @@ void WriteSessionBag(const Session& session, const std::vector<cv::Mat>& color,
 // The same for a session whose camera is a stereo pair (Camera::right, no
 // depth): right holds each view's right-eye image, written on the plan's
 // right topic at the left frame's stamp + right_dt, with a camera_info per
-// eye (R = I, P_right[0][3] = -fx' B: the ROS stereo convention); the plan
-// gets the dVRK video pipeline's topics (PlanTopics::UseDvrkStereo).
-// InputError when T_left_right has a rotation (a rectified pair only).
+// eye (the ROS stereo convention: R of each eye and P_right[0][3] = -fx' B,
+// StereoEyesOf in src/io/bag_streams.h; R = I for a rectified pair); the
+// plan gets the dVRK video pipeline's topics (PlanTopics::UseDvrkStereo).
 void WriteStereoSessionBag(const Session& session,
                            const std::vector<cv::Mat>& color,
                            const std::vector<cv::Mat>& right,

@@ -21,7 +21,9 @@ namespace touchcal {
 // .db3 or .mcap file) or a .db3 / .mcap file. The same rules as ReadBag
 // (include/touchcal/ros_bag.h) with the ROS 2 type names
 // (geometry_msgs/msg/PoseStamped or TransformStamped, sensor_msgs/msg/Joy,
-// Image, CameraInfo): arm poses dispatch on the recorded type; times are
+// Image, CameraInfo; a stereo plan's right eye and its camera_info as
+// ReadBag reads them, src/io/bag_streams.h): arm poses dispatch on the
+// recorded type; times are
 // the header stamps (the bag's receive time when a stamp is zero) relative
 // to the bag's first message (streams.start = 0). Throws InputError naming
 // the file: a missing topic (listing the bag's topics and types), a wrong
@@ -55,5 +57,19 @@ void WriteRosbag2(const Session& session, const std::vector<cv::Mat>& color,
                   const std::filesystem::path& bag,
                   const std::filesystem::path& plan_file,
                   const Rosbag2WriteOptions& options = {});
+
+// The same for a stereo pair (Camera::right, no depth), as
+// WriteStereoSessionBag (include/touchcal/ros_bag.h): right holds each
+// view's right-eye image on the plan's right topic at the left frame's
+// stamp + right_dt, one camera_info per eye (sensor_msgs/msg/CameraInfo, r
+// and p from StereoEyesOf: the ROS stereo convention), the plan with the
+// dVRK video pipeline's topics (PlanTopics::UseDvrkStereo).
+void WriteStereoRosbag2(const Session& session,
+                        const std::vector<cv::Mat>& color,
+                        const std::vector<cv::Mat>& right,
+                        const std::filesystem::path& bag,
+                        const std::filesystem::path& plan_file,
+                        const Rosbag2WriteOptions& options = {},
+                        double right_dt = 0.002);
 
 }  // namespace touchcal

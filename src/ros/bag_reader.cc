@@ -4,13 +4,10 @@
 #include <rosbag/exceptions.h>
 #include <rosbag/view.h>
 
-#include <algorithm>
 #include <map>
-#include <optional>
 #include <set>
-#include <sstream>
-#include <utility>
 
+#include "src/io/bag_streams.h"
 #include "src/ros/ros_messages.h"
 #include "touchcal/errors.h"
 #include "touchcal/ros_bag.h"
@@ -21,15 +18,12 @@ namespace fs = std::filesystem;
 
 namespace {
 
-struct TopicUse {
-  std::string what;                // "PSM1 poses", "colour images", ...
-  std::vector<std::string> types;  // accepted
-};
-
-std::string Join(const std::vector<std::string>& v, const std::string& sep) {
-  std::string s;
-  for (size_t i = 0; i < v.size(); ++i) s += (i ? sep : "") + v[i];
-  return s;
+const BagMessageTypes& Ros1Types() {
+  static const BagMessageTypes types{
+      rosmsg::kPoseStamped, rosmsg::kTransformStamped,
+      rosmsg::kJoy,         rosmsg::kImage,
+      rosmsg::kCameraInfo,  "sensor_msgs/CompressedImage"};
+  return types;
 }
 
 }  // namespace
@@ -48,65 +42,15 @@ RecordedStreams ReadBag(const fs::path& path, const Plan& plan) {
     bag.open(path.string(), rosbag::bagmode::Read);
 
     // What the plan needs from the bag.
-    std::map<std::string, TopicUse> wanted;
     const PlanTopics& t = plan.topics;
-    for (const auto& a : plan.arms)
-      wanted[t.Arm(a.name)] = {
-          a.name + " poses", {rosmsg::kPoseStamped, rosmsg::kTransformStamped}};
-    wanted[t.touch_pedal] = {"the touch pedal", {rosmsg::kJoy}};
-    wanted[t.view_pedal] = {"the view pedal", {rosmsg::kJoy}};
-    wanted[t.color] = {"colour images", {rosmsg::kImage}};
-    if (!t.depth.empty()) wanted[t.depth] = {"depth images", {rosmsg::kImage}};
-    wanted[t.camera_info] = {"the colour camera_info", {rosmsg::kCameraInfo}};
-    if (t.IsStereo()) {
-      wanted[t.right] = {"the right eye's images", {rosmsg::kImage}};
-      wanted[t.right_camera_info] = {"the right eye's camera_info",
-                                     {rosmsg::kCameraInfo}};
-    }
+    const std::map<std::string, TopicUse> wanted =
+        PlanTopicUses(plan, Ros1Types());
 
     rosbag::View all(bag);
     std::map<std::string, std::set<std::string>> in_bag;  // topic -> types
     for (const rosbag::ConnectionInfo* c : all.getConnections())
       in_bag[c->topic].insert(c->datatype);
-    auto listing = [&] {
-      std::ostringstream os;
-      os << "the bag has " << in_bag.size() << " topics:";
-      bool first = true;
-      for (const auto& [topic, types] : in_bag)
-        os << (std::exchange(first, false) ? " " : ", ") << topic << " ("
-           << Join(std::vector<std::string>(types.begin(), types.end()), ", ")
-           << ")";
-      return os.str();
-    };
-    for (const auto& [topic, use] : wanted) {
-      auto it = in_bag.find(topic);
-      if (it == in_bag.end()) {
-        // An arm that touches nothing and does not carry the camera may be
-        // absent; the view pedal may be absent (fixed camera: --views).
-        const PlanArm* arm = nullptr;
-        for (const auto& a : plan.arms)
-          if (t.Arm(a.name) == topic) arm = &a;
-        if (topic == t.view_pedal) continue;
-        if (arm && arm->dots.empty() && plan.camera.mount != arm->name)
-          continue;
-        throw InputError(source, topic,
-                         "missing: the plan needs " + use.what + " (" +
-                             Join(use.types, " or ") + ") on " + topic + "; " +
-                             listing() +
-                             ". Name the topic in the plan's topics block if "
-                             "it was recorded under another name");
-      }
-      for (const auto& type : it->second)
-        if (std::find(use.types.begin(), use.types.end(), type) ==
-            use.types.end())
-          throw InputError(source, topic,
-                           "has messages of type " + type + "; " + use.what +
-                               " must be " + Join(use.types, " or ") +
-                               (type == "sensor_msgs/CompressedImage"
-                                    ? " (record the raw image topic, not "
-                                      "the compressed one)"
-                                    : ""));
-    }
+    CheckBagTopics(plan, wanted, in_bag, source, Ros1Types());
 
     std::vector<std::string> topics;
     for (const auto& [topic, use] : wanted) topics.push_back(topic);
@@ -117,7 +61,7 @@ RecordedStreams ReadBag(const fs::path& path, const Plan& plan) {
     for (const auto& a : plan.arms) arm_of_topic[t.Arm(a.name)] = a.name;
     int invalid_depth = 0;
     bool depth_scale_set = false;
-    std::optional<EyeRectification> left_eye, right_eye;
+    StereoEyes eyes;
     for (const rosbag::MessageInstance& m : view) {
       const std::string& topic = m.getTopic();
       const std::string& type = m.getDataType();
@@ -183,29 +127,12 @@ RecordedStreams ReadBag(const fs::path& path, const Plan& plan) {
       if (topic == t.camera_info || right_info) {
         auto msg = m.instantiate<sensor_msgs::CameraInfo>();
         need(msg);
-        const ColorIntrinsics c = rosmsg::IntrinsicsOf(*msg, source, topic);
-        std::optional<ColorIntrinsics>& slot =
-            right_info ? s.right_intrinsics : s.intrinsics;
-        if (slot && (slot->width != c.width || slot->height != c.height ||
-                     slot->fx != c.fx || slot->fy != c.fy || slot->cx != c.cx ||
-                     slot->cy != c.cy || slot->distortion != c.distortion))
-          throw InputError(source, topic,
-                           "the intrinsics change within the bag; record one "
-                           "camera setting per session");
-        slot = c;
-        if (t.IsStereo())
-          (right_info ? right_eye : left_eye) = rosmsg::RectificationOf(*msg);
+        AddCameraInfo(plan, source, topic,
+                      rosmsg::IntrinsicsOf(*msg, source, topic),
+                      rosmsg::RectificationOf(*msg), &s, &eyes);
       }
     }
-    // The stereo extrinsics from the last camera_info of each eye (checked
-    // constant above through K and D; R and P come with them).
-    if (left_eye && right_eye)
-      s.T_left_right = StereoFromProjection(*left_eye, *right_eye, source,
-                                            t.camera_info, t.right_camera_info);
-    if (invalid_depth > 0)
-      s.notes.push_back(std::to_string(invalid_depth) +
-                        " 32FC1 depth readings beyond 6.55 m stored as 0 (no "
-                        "reading)");
+    FinishBagStreams(plan, eyes, invalid_depth, &s);
     bag.close();
   } catch (const rosbag::BagUnindexedException&) {
     throw InputError(source, "",
@@ -222,14 +149,6 @@ RecordedStreams ReadBag(const fs::path& path, const Plan& plan) {
         source, "",
         std::string("cannot decode a message (truncated bag?): ") + e.what());
   }
-  auto by_time = [](const auto& a, const auto& b) { return a.t < b.t; };
-  for (auto& [arm, poses] : s.arm_poses)
-    std::stable_sort(poses.begin(), poses.end(), by_time);
-  std::stable_sort(s.touch_pedal.begin(), s.touch_pedal.end(), by_time);
-  std::stable_sort(s.view_pedal.begin(), s.view_pedal.end(), by_time);
-  std::stable_sort(s.color.begin(), s.color.end(), by_time);
-  std::stable_sort(s.depth.begin(), s.depth.end(), by_time);
-  std::stable_sort(s.right.begin(), s.right.end(), by_time);
   return s;
 }
 

@@ -18,6 +18,7 @@
 #include <map>
 #include <stdexcept>
 
+#include "src/io/bag_streams.h"
 #include "src/ros/ros_messages.h"
 #include "touchcal/errors.h"
 #include "touchcal/file_util.h"
@@ -102,30 +103,8 @@ void WriteBag(const Session& session, const std::vector<cv::Mat>& color,
               const std::vector<cv::Mat>& right, double right_dt,
               const fs::path& bag_path, const fs::path& plan_file,
               const BagWriteOptions& options) {
-  if (options.pose_type != "pose" && options.pose_type != "transform" &&
-      options.pose_type != "mixed")
-    throw std::invalid_argument("pose type '" + options.pose_type +
-                                "': expected pose, transform or mixed");
-  if (!session.camera)
-    throw InputError(session.dir.string(), "camera",
-                     "a bag needs a camera session (the importer reads the "
-                     "intrinsics from camera_info)");
+  // Checked by the callers (CheckBagSession).
   const bool stereo = session.camera->IsStereo();
-  if (!stereo && session.camera->depth.scale != 0.001)
-    throw InputError(session.dir.string(), "camera.depth.scale",
-                     "the bag writer stores 16UC1 depth in mm: scale must be "
-                     "0.001");
-  if (stereo &&
-      !session.camera->right->T_left_right.q.toRotationMatrix().isIdentity(
-          1e-12))
-    throw InputError(session.dir.string(), "camera.right.T_left_right",
-                     "the bag writer writes a rectified stereo pair (R = I): "
-                     "T_left_right must have no rotation");
-  if (color.size() != session.views.size() ||
-      (stereo ? right : depth).size() != session.views.size())
-    throw std::invalid_argument(
-        stereo ? "WriteStereoSessionBag: one left and one right image per view"
-               : "WriteSessionBag: one colour and one depth image per view");
   const Plan plan = PlanForSession(session);
   const std::string carrier =
       session.camera->IsFixed() ? std::string() : session.camera->mount;
@@ -140,12 +119,12 @@ void WriteBag(const Session& session, const std::vector<cv::Mat>& color,
     double t = 0;
     auto infos = [&](double at) {
       if (!stereo) return w.Info(at, session.camera->color);
-      const StereoPartner& r = *session.camera->right;
+      const StereoEyes eyes = StereoEyesOf(*session.camera);
       w.Info(plan.topics.camera_info, at,
-             rosmsg::StereoCameraInfoMsg(session.camera->color,
-                                         Eigen::Vector3d::Zero()));
+             rosmsg::StereoCameraInfoMsg(session.camera->color, *eyes.left));
       w.Info(plan.topics.right_camera_info, at + right_dt,
-             rosmsg::StereoCameraInfoMsg(r.color, r.T_left_right.t));
+             rosmsg::StereoCameraInfoMsg(session.camera->right->color,
+                                         *eyes.right));
     };
     infos(t);
     // Hover poses: each arm's first touch, 2 cm up.
@@ -218,9 +197,8 @@ void WriteSessionBag(const Session& session, const std::vector<cv::Mat>& color,
                      const std::vector<cv::Mat>& depth,
                      const fs::path& bag_path, const fs::path& plan_file,
                      const BagWriteOptions& options) {
-  if (session.camera && session.camera->IsStereo())
-    throw InputError(session.dir.string(), "camera.right",
-                     "a stereo camera: write it with WriteStereoSessionBag");
+  CheckBagSession(session, false, options.pose_type, color.size(), depth.size(),
+                  "WriteSessionBag", "WriteStereoSessionBag");
   WriteBag(session, color, depth, {}, 0, bag_path, plan_file, options);
 }
 
@@ -229,9 +207,8 @@ void WriteStereoSessionBag(const Session& session,
                            const std::vector<cv::Mat>& right,
                            const fs::path& bag_path, const fs::path& plan_file,
                            const BagWriteOptions& options, double right_dt) {
-  if (!session.camera || !session.camera->IsStereo())
-    throw InputError(session.dir.string(), "camera.right",
-                     "not a stereo camera: write it with WriteSessionBag");
+  CheckBagSession(session, true, options.pose_type, color.size(), right.size(),
+                  "WriteStereoSessionBag", "WriteSessionBag");
   WriteBag(session, color, {}, right, right_dt, bag_path, plan_file, options);
 }
 

@@ -1,6 +1,7 @@
 // ROS 1 messages <-> touchcal types (src/ros/ros_messages.h).
 #include "src/ros/ros_messages.h"
 
+#include <algorithm>
 #include <cmath>
 #include <cstring>
 #include <opencv2/imgproc.hpp>
@@ -265,10 +266,10 @@ sensor_msgs::CameraInfo CameraInfoMsg(const ColorIntrinsics& c) {
 }
 
 sensor_msgs::CameraInfo StereoCameraInfoMsg(const ColorIntrinsics& c,
-                                            const Eigen::Vector3d& b) {
+                                            const EyeRectification& e) {
   sensor_msgs::CameraInfo m = CameraInfoMsg(c);
-  m.P[3] = -c.fx * b.x();
-  m.P[7] = -c.fy * b.y();
+  std::copy(e.R.begin(), e.R.end(), m.R.begin());
+  std::copy(e.P.begin(), e.P.end(), m.P.begin());
   return m;
 }
 

@@ -64,11 +64,10 @@ geometry_msgs::Transform TransformMsg(const Rigid3& T);
 sensor_msgs::Image ColorMsg(const cv::Mat& image, const std::string& encoding);
 sensor_msgs::Image DepthMsg16(const cv::Mat& depth_mm);
 sensor_msgs::CameraInfo CameraInfoMsg(const ColorIntrinsics& c);
-// A stereo eye's camera_info: K and D of c, R = I, P = [K | p3] with
-// p3 = (-fx b.x, -fy b.y, 0), b the eye's baseline in the left eye
-// (zero for the left eye).
+// A stereo eye's camera_info: K and D of c, R and P of e
+// (StereoEyesOf, src/io/bag_streams.h).
 sensor_msgs::CameraInfo StereoCameraInfoMsg(const ColorIntrinsics& c,
-                                            const Eigen::Vector3d& b);
+                                            const EyeRectification& e);
 sensor_msgs::Joy JoyMsg(bool pressed);
 
 }  // namespace rosmsg

@@ -256,6 +256,21 @@ CameraInfo CameraInfoMsg(const ColorIntrinsics& c) {
   return m;
 }
 
+CameraInfo StereoCameraInfoMsg(const ColorIntrinsics& c,
+                               const EyeRectification& e) {
+  CameraInfo m = CameraInfoMsg(c);
+  m.r = e.R;
+  m.p = e.P;
+  return m;
+}
+
+EyeRectification RectificationOf(const CameraInfo& m) {
+  EyeRectification e;
+  e.R = m.r;
+  e.P = m.p;
+  return e;
+}
+
 Joy JoyMsg(bool pressed) {
   Joy m;
   m.buttons = {pressed ? 1 : 0};

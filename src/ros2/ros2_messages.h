@@ -8,6 +8,7 @@
 #include <string>
 
 #include "src/ros2/cdr.h"
+#include "touchcal/acquisition.h"
 #include "touchcal/geometry.h"
 #include "touchcal/session.h"
 
@@ -32,6 +33,8 @@ cv::Mat DepthImageOf(const Image& m, const std::string& source,
 // k, d (plumb_bob 5 or rational_polynomial 8 with k4..k6 = 0), size.
 ColorIntrinsics IntrinsicsOf(const CameraInfo& m, const std::string& source,
                              const std::string& topic);
+// r and p of a camera_info (for a stereo pair's extrinsics).
+EyeRectification RectificationOf(const CameraInfo& m);
 // buttons[0]: 1 pressed, 0 released, anything else no change.
 enum class PedalState { kPressed, kReleased, kOther };
 PedalState PedalOf(const Joy& m);
@@ -43,6 +46,10 @@ TransformStamped TransformMsg(const Rigid3& T);
 Image ColorMsg(const cv::Mat& image, const std::string& encoding);
 Image DepthMsg16(const cv::Mat& depth_mm);
 CameraInfo CameraInfoMsg(const ColorIntrinsics& c);
+// A stereo eye's camera_info: k and d of c, r and p of e (StereoEyesOf,
+// src/io/bag_streams.h).
+CameraInfo StereoCameraInfoMsg(const ColorIntrinsics& c,
+                               const EyeRectification& e);
 Joy JoyMsg(bool pressed);
 
 }  // namespace ros2

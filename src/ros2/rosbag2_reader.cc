@@ -12,6 +12,7 @@
 #include <sstream>
 #include <utility>
 
+#include "src/io/bag_streams.h"
 #include "src/ros2/cdr.h"
 #include "src/ros2/ros2_messages.h"
 #include "src/ros2/storage.h"
@@ -24,15 +25,12 @@ namespace fs = std::filesystem;
 
 namespace {
 
-struct TopicUse {
-  std::string what;                // "PSM1 poses", "colour images", ...
-  std::vector<std::string> types;  // accepted
-};
-
-std::string Join(const std::vector<std::string>& v, const std::string& sep) {
-  std::string s;
-  for (size_t i = 0; i < v.size(); ++i) s += (i ? sep : "") + v[i];
-  return s;
+const BagMessageTypes& Ros2Types() {
+  static const BagMessageTypes types{
+      ros2::kPoseStamped, ros2::kTransformStamped,
+      ros2::kJoy,         ros2::kImage,
+      ros2::kCameraInfo,  "sensor_msgs/msg/CompressedImage"};
+  return types;
 }
 
 enum class Kind { kDb3, kMcap };
@@ -165,16 +163,9 @@ RecordedStreams ReadRosbag2(const fs::path& path, const Plan& plan) {
   s.source = source;
 
   // What the plan needs from the bag.
-  std::map<std::string, TopicUse> wanted;
   const PlanTopics& t = plan.topics;
-  for (const auto& a : plan.arms)
-    wanted[t.Arm(a.name)] = {a.name + " poses",
-                             {ros2::kPoseStamped, ros2::kTransformStamped}};
-  wanted[t.touch_pedal] = {"the touch pedal", {ros2::kJoy}};
-  wanted[t.view_pedal] = {"the view pedal", {ros2::kJoy}};
-  wanted[t.color] = {"colour images", {ros2::kImage}};
-  wanted[t.depth] = {"depth images", {ros2::kImage}};
-  wanted[t.camera_info] = {"the colour camera_info", {ros2::kCameraInfo}};
+  const std::map<std::string, TopicUse> wanted =
+      PlanTopicUses(plan, Ros2Types());
 
   std::map<std::string, std::set<std::string>> in_bag;  // topic -> types
   for (size_t i = 0; i < readers.size(); ++i)
@@ -185,46 +176,7 @@ RecordedStreams ReadRosbag2(const fs::path& path, const Plan& plan) {
                          "is serialized as '" + topic.serialization_format +
                              "'; touchcal reads cdr (the ROS 2 default)");
     }
-  auto listing = [&] {
-    std::ostringstream os;
-    os << "the bag has " << in_bag.size() << " topics:";
-    bool first = true;
-    for (const auto& [topic, types] : in_bag)
-      os << (std::exchange(first, false) ? " " : ", ") << topic << " ("
-         << Join(std::vector<std::string>(types.begin(), types.end()), ", ")
-         << ")";
-    return os.str();
-  };
-  for (const auto& [topic, use] : wanted) {
-    auto it = in_bag.find(topic);
-    if (it == in_bag.end()) {
-      // An arm that touches nothing and does not carry the camera may be
-      // absent; the view pedal may be absent (fixed camera: --views).
-      const PlanArm* arm = nullptr;
-      for (const auto& a : plan.arms)
-        if (t.Arm(a.name) == topic) arm = &a;
-      if (topic == t.view_pedal) continue;
-      if (arm && arm->dots.empty() && plan.camera.mount != arm->name) continue;
-      throw InputError(source, topic,
-                       "missing: the plan needs " + use.what + " (" +
-                           Join(use.types, " or ") + ") on " + topic + "; " +
-                           listing() +
-                           ". Name the topic in the plan's topics block if "
-                           "it was recorded under another name");
-    }
-    for (const auto& type : it->second)
-      if (std::find(use.types.begin(), use.types.end(), type) ==
-          use.types.end())
-        throw InputError(
-            source, topic,
-            "has messages of type " +
-                (type.empty() ? std::string("(no schema)") : type) + "; " +
-                use.what + " must be " + Join(use.types, " or ") +
-                (type == "sensor_msgs/msg/CompressedImage"
-                     ? " (record the raw image topic, not "
-                       "the compressed one)"
-                     : ""));
-  }
+  CheckBagTopics(plan, wanted, in_bag, source, Ros2Types());
 
   std::set<std::string> topics;
   for (const auto& [topic, use] : wanted) topics.insert(topic);
@@ -234,7 +186,8 @@ RecordedStreams ReadRosbag2(const fs::path& path, const Plan& plan) {
   // Times in ns until the bag's first timestamp is known.
   std::map<std::string, std::vector<Timed<Rigid3>>> poses;
   std::vector<Timed<bool>> touch, view;
-  std::vector<Timed<cv::Mat>> color, depth;
+  std::vector<Timed<cv::Mat>> color, depth, right;
+  StereoEyes eyes;
   int64_t begin = std::numeric_limits<int64_t>::max();
   int invalid_depth = 0;
   bool depth_scale_set = false;
@@ -269,11 +222,12 @@ RecordedStreams ReadRosbag2(const fs::path& path, const Plan& plan) {
               .push_back(
                   {stamp(m.header), state == ros2::PedalState::kPressed});
       }
-      if (topic == t.color) {
+      if (topic == t.color || (t.IsStereo() && topic == t.right)) {
         const auto m = ros2::DecodeImage(data, size, ctx);
-        color.push_back({stamp(m.header), ros2::ColorImageOf(m, file, topic)});
+        (topic == t.color ? color : right)
+            .push_back({stamp(m.header), ros2::ColorImageOf(m, file, topic)});
       }
-      if (topic == t.depth) {
+      if (!t.depth.empty() && topic == t.depth) {
         const auto m = ros2::DecodeImage(data, size, ctx);
         double scale = 0;
         int invalid = 0;
@@ -287,25 +241,14 @@ RecordedStreams ReadRosbag2(const fs::path& path, const Plan& plan) {
         invalid_depth += invalid;
         depth.push_back({stamp(m.header), d});
       }
-      if (topic == t.camera_info) {
+      if (topic == t.camera_info ||
+          (t.IsStereo() && topic == t.right_camera_info)) {
         const auto m = ros2::DecodeCameraInfo(data, size, ctx);
-        const ColorIntrinsics c = ros2::IntrinsicsOf(m, file, topic);
-        if (s.intrinsics &&
-            (s.intrinsics->width != c.width || s.intrinsics->fx != c.fx ||
-             s.intrinsics->fy != c.fy || s.intrinsics->cx != c.cx ||
-             s.intrinsics->cy != c.cy ||
-             s.intrinsics->distortion != c.distortion))
-          throw InputError(file, topic,
-                           "the intrinsics change within the bag; record one "
-                           "camera setting per session");
-        s.intrinsics = c;
+        AddCameraInfo(plan, file, topic, ros2::IntrinsicsOf(m, file, topic),
+                      ros2::RectificationOf(m), &s, &eyes);
       }
     });
   }
-  if (invalid_depth > 0)
-    s.notes.push_back(std::to_string(invalid_depth) +
-                      " 32FC1 depth readings beyond 6.55 m stored as 0 (no "
-                      "reading)");
   s.start = 0;
   for (const auto& [arm, list] : poses)
     for (const auto& p : list)
@@ -316,14 +259,8 @@ RecordedStreams ReadRosbag2(const fs::path& path, const Plan& plan) {
     s.view_pedal.push_back({Seconds(e.t, begin), e.value});
   for (const auto& c : color) s.color.push_back({Seconds(c.t, begin), c.value});
   for (const auto& d : depth) s.depth.push_back({Seconds(d.t, begin), d.value});
-
-  auto by_time = [](const auto& a, const auto& b) { return a.t < b.t; };
-  for (auto& [arm, list] : s.arm_poses)
-    std::stable_sort(list.begin(), list.end(), by_time);
-  std::stable_sort(s.touch_pedal.begin(), s.touch_pedal.end(), by_time);
-  std::stable_sort(s.view_pedal.begin(), s.view_pedal.end(), by_time);
-  std::stable_sort(s.color.begin(), s.color.end(), by_time);
-  std::stable_sort(s.depth.begin(), s.depth.end(), by_time);
+  for (const auto& r : right) s.right.push_back({Seconds(r.t, begin), r.value});
+  FinishBagStreams(plan, eyes, invalid_depth, &s);
   return s;
 }
 

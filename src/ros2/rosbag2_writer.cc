@@ -13,6 +13,7 @@
 #include <sstream>
 #include <stdexcept>
 
+#include "src/io/bag_streams.h"
 #include "src/ros2/cdr.h"
 #include "src/ros2/ros2_messages.h"
 #include "src/ros2/storage.h"
@@ -62,10 +63,21 @@ class Writer {
     m.header = Header(t, "camera_color_optical_frame");
     Put(topic, ros2::kImage, t, ros2::Encode(m));
   }
-  void Info(double t, const ColorIntrinsics& c) {
-    ros2::CameraInfo m = ros2::CameraInfoMsg(c);
+  void Info(const std::string& topic, double t, ros2::CameraInfo m) {
     m.header = Header(t, "camera_color_optical_frame");
-    Put(plan_.topics.camera_info, ros2::kCameraInfo, t, ros2::Encode(m));
+    Put(topic, ros2::kCameraInfo, t, ros2::Encode(m));
+  }
+  // The camera_info of a single camera, or of both eyes of a stereo pair
+  // (the right one right_dt later).
+  void Infos(double t, const Camera& camera, double right_dt) {
+    if (!camera.IsStereo())
+      return Info(plan_.topics.camera_info, t,
+                  ros2::CameraInfoMsg(camera.color));
+    const StereoEyes eyes = StereoEyesOf(camera);
+    Info(plan_.topics.camera_info, t,
+         ros2::StereoCameraInfoMsg(camera.color, *eyes.left));
+    Info(plan_.topics.right_camera_info, t + right_dt,
+         ros2::StereoCameraInfoMsg(camera.right->color, *eyes.right));
   }
 
   const std::map<std::string, TopicCount>& counts() const { return counts_; }
@@ -103,9 +115,10 @@ class Writer {
 };
 
 // The touches; returns the time the views start at.
-double WriteTouches(Writer& w, const Session& session, const Plan& plan) {
+double WriteTouches(Writer& w, const Session& session, const Plan& plan,
+                    double right_dt) {
   double t = 0;
-  w.Info(t, session.camera->color);
+  w.Infos(t, *session.camera, right_dt);
   std::vector<Rigid3> hover(plan.arms.size());
   for (size_t a = 0; a < session.arms.size(); ++a)
     if (!session.arms[a].touches.empty())
@@ -136,7 +149,8 @@ double WriteTouches(Writer& w, const Session& session, const Plan& plan) {
 
 void WriteViews(Writer& w, const Session& session, const Plan& plan,
                 const std::vector<cv::Mat>& color,
-                const std::vector<cv::Mat>& depth, double t,
+                const std::vector<cv::Mat>& depth,
+                const std::vector<cv::Mat>& right, double right_dt, double t,
                 const Rosbag2WriteOptions& options) {
   const std::string carrier =
       session.camera->IsFixed() ? std::string() : session.camera->mount;
@@ -155,8 +169,12 @@ void WriteViews(Writer& w, const Session& session, const Plan& plan,
     }
     w.Image(plan.topics.color, tc,
             ros2::ColorMsg(color[v], options.color_encoding));
-    w.Image(plan.topics.depth, tc + 0.004, ros2::DepthMsg16(depth[v]));
-    w.Info(tc, session.camera->color);
+    if (session.camera->IsStereo())
+      w.Image(plan.topics.right, tc + right_dt,
+              ros2::ColorMsg(right[v], options.color_encoding));
+    else
+      w.Image(plan.topics.depth, tc + 0.004, ros2::DepthMsg16(depth[v]));
+    w.Infos(tc, *session.camera, right_dt);
     t = press + 0.5;
   }
 }
@@ -190,12 +208,13 @@ std::string MetadataYaml(const Writer& w, const std::string& storage,
   return os.str();
 }
 
-}  // namespace
-
-void WriteRosbag2(const Session& session, const std::vector<cv::Mat>& color,
-                  const std::vector<cv::Mat>& depth, const fs::path& bag,
-                  const fs::path& plan_file,
-                  const Rosbag2WriteOptions& options_in) {
+// Both writers: depth for a measured-depth camera, right for a stereo pair
+// (checked by the callers, CheckBagSession).
+void WriteBag2(const Session& session, const std::vector<cv::Mat>& color,
+               const std::vector<cv::Mat>& depth,
+               const std::vector<cv::Mat>& right, double right_dt,
+               const fs::path& bag, const fs::path& plan_file,
+               const Rosbag2WriteOptions& options_in) {
   Rosbag2WriteOptions options = options_in;
   const std::string ext = bag.extension().string();
   const bool single = ext == ".db3" || ext == ".mcap";
@@ -203,22 +222,6 @@ void WriteRosbag2(const Session& session, const std::vector<cv::Mat>& color,
   if (options.storage != "sqlite3" && options.storage != "mcap")
     throw std::invalid_argument("storage '" + options.storage +
                                 "': expected sqlite3 or mcap");
-  if (options.pose_type != "pose" && options.pose_type != "transform" &&
-      options.pose_type != "mixed")
-    throw std::invalid_argument("pose type '" + options.pose_type +
-                                "': expected pose, transform or mixed");
-  if (!session.camera)
-    throw InputError(session.dir.string(), "camera",
-                     "a bag needs a camera session (the importer reads the "
-                     "intrinsics from camera_info)");
-  if (session.camera->depth.scale != 0.001)
-    throw InputError(session.dir.string(), "camera.depth.scale",
-                     "the bag writer stores 16UC1 depth in mm: scale must be "
-                     "0.001");
-  if (color.size() != session.views.size() ||
-      depth.size() != session.views.size())
-    throw std::invalid_argument(
-        "WriteRosbag2: one colour and one depth image per view");
   const Plan plan = PlanForSession(session);
 
   std::error_code ec;
@@ -243,8 +246,8 @@ void WriteRosbag2(const Session& session, const std::vector<cv::Mat>& color,
             ? ros2::CreateMcap(storage_file, options.compression)
             : ros2::CreateDb3(storage_file);
     Writer w(out.get(), plan, options);
-    const double t = WriteTouches(w, session, plan);
-    WriteViews(w, session, plan, color, depth, t, options);
+    const double t = WriteTouches(w, session, plan, right_dt);
+    WriteViews(w, session, plan, color, depth, right, right_dt, t, options);
     out->Close();
     out.reset();
     if (!single)
@@ -260,6 +263,27 @@ void WriteRosbag2(const Session& session, const std::vector<cv::Mat>& color,
     fs::remove_all(tmp, ec);
     throw;
   }
+}
+
+}  // namespace
+
+void WriteRosbag2(const Session& session, const std::vector<cv::Mat>& color,
+                  const std::vector<cv::Mat>& depth, const fs::path& bag,
+                  const fs::path& plan_file,
+                  const Rosbag2WriteOptions& options) {
+  CheckBagSession(session, false, options.pose_type, color.size(), depth.size(),
+                  "WriteRosbag2", "WriteStereoRosbag2");
+  WriteBag2(session, color, depth, {}, 0, bag, plan_file, options);
+}
+
+void WriteStereoRosbag2(const Session& session,
+                        const std::vector<cv::Mat>& color,
+                        const std::vector<cv::Mat>& right, const fs::path& bag,
+                        const fs::path& plan_file,
+                        const Rosbag2WriteOptions& options, double right_dt) {
+  CheckBagSession(session, true, options.pose_type, color.size(), right.size(),
+                  "WriteStereoRosbag2", "WriteRosbag2");
+  WriteBag2(session, color, {}, right, right_dt, bag, plan_file, options);
 }
 
 }  // namespace touchcal

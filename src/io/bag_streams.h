@@ -1,0 +1,88 @@
+// What the ROS 1 and the ROS 2 bag readers and writers share
+// (src/ros/bag_reader.cc, bag_writer.cc, src/ros2/rosbag2_reader.cc,
+// rosbag2_writer.cc): the topics a plan needs and the checks of a bag's
+// topics against them, the camera_info handling of one camera or a stereo
+// pair, the end of reading (stereo extrinsics, time order), and the checks
+// of a session before it is written as a bag. No ROS here: the message type
+// names come from the caller. Private to the touchcal libraries.
+#pragma once
+
+#include <map>
+#include <optional>
+#include <set>
+#include <string>
+#include <vector>
+
+#include "touchcal/acquisition.h"
+#include "touchcal/plan.h"
+#include "touchcal/session.h"
+
+namespace touchcal {
+
+// The message type names of one ROS version.
+struct BagMessageTypes {
+  std::string pose_stamped, transform_stamped, joy, image, camera_info;
+  std::string compressed_image;  // refused with a hint
+};
+
+struct TopicUse {
+  std::string what;                // "PSM1 poses", "colour images", ...
+  std::vector<std::string> types;  // accepted
+};
+
+// The topics the plan reads (depth only when the plan names one, the right
+// eye's image and camera_info for a stereo plan).
+std::map<std::string, TopicUse> PlanTopicUses(const Plan& plan,
+                                              const BagMessageTypes& types);
+
+// Checks the bag's topics (topic -> the types recorded on it) against
+// wanted: InputError naming source and the topic for a missing one (listing
+// the bag's topics; an arm that touches nothing and does not carry the
+// camera, and the view pedal, may be absent) or a wrong type.
+void CheckBagTopics(const Plan& plan,
+                    const std::map<std::string, TopicUse>& wanted,
+                    const std::map<std::string, std::set<std::string>>& in_bag,
+                    const std::string& source, const BagMessageTypes& types);
+
+// Each eye's rectification (R, P) from its camera_info, for a stereo pair.
+struct StereoEyes {
+  std::optional<EyeRectification> left, right;
+};
+
+// One camera_info message of topic (the plan's camera_info or, for a stereo
+// plan, right_camera_info): its intrinsics into streams (the left or right
+// slot; InputError naming source and topic when they change within the
+// bag) and, for a stereo plan, its R and P into eyes.
+void AddCameraInfo(const Plan& plan, const std::string& source,
+                   const std::string& topic, const ColorIntrinsics& c,
+                   const EyeRectification& eye, RecordedStreams* streams,
+                   StereoEyes* eyes);
+
+// The end of reading: T_left_right of a stereo pair from the last
+// camera_info of each eye (StereoFromProjection, errors naming
+// streams->source and the camera_info topics), the note on 32FC1 depth
+// readings stored as no reading, every stream in time order.
+void FinishBagStreams(const Plan& plan, const StereoEyes& eyes,
+                      int invalid_depth, RecordedStreams* streams);
+
+// The checks of both bag writers before anything is written:
+// std::invalid_argument for a pose type other than pose, transform or mixed
+// and for a wrong number of images (writer names the function);
+// InputError naming the session for no camera, a depth scale other than
+// 0.001 (16UC1 in mm), a stereo camera written as a single one or the
+// other way round (naming other_writer, the function to use). frames is
+// the depth images of a single camera or the right images of a stereo pair.
+void CheckBagSession(const Session& session, bool stereo,
+                     const std::string& pose_type, size_t colors, size_t frames,
+                     const std::string& writer,
+                     const std::string& other_writer);
+
+// The camera_infos' R and P of a stereo pair (the inverse of
+// StereoFromProjection): R_left the smallest rotation that takes the
+// baseline t of T_left_right into the rectified x-y plane ([B, By, 0] =
+// R_left t; R_left = I when t_z = 0), R_right = R_left R_left_right, and
+// P = [K | p3] with each eye's K and p3 = (-fx B, -fy By, 0) for the right
+// eye, 0 for the left.
+StereoEyes StereoEyesOf(const Camera& camera);
+
+}  // namespace touchcal
