@@ -8,8 +8,6 @@
 // and the topic; simulate-session writes a stereo scenario as a bag.
 #include <gtest/gtest.h>
 
-#include <opencv2/imgcodecs.hpp>
-
 #include "src/ros2/storage.h"
 #include "tests/stereo_test_util.h"
 #include "tests/test_util.h"
@@ -84,61 +82,6 @@ RunResult Import(const fs::path& bag, const fs::path& plan, const fs::path& out,
                                    "--output",   out.string(), "--quiet"};
   args.insert(args.end(), extra.begin(), extra.end());
   return RunTool("import-session", args, scratch);
-}
-
-// An image file of a session as stored (grey stays grey).
-cv::Mat Stored(const Session& s, const std::string& file) {
-  return cv::imread((s.dir / file).string(), cv::IMREAD_UNCHANGED);
-}
-
-// The imported session is the simulated one: both eyes' intrinsics, the
-// baseline, the images byte for byte, the carrier's poses, the touches.
-void ExpectSimulatedSession(const Session& s, const SimulatedSession& sim) {
-  ASSERT_TRUE(s.camera && s.camera->IsStereo());
-  const Camera& c = *s.camera;
-  const Camera& truth = *sim.session.camera;
-  EXPECT_EQ(c.depth_source, DepthSource::kNone);
-  EXPECT_EQ(c.mount, "ECM");
-  EXPECT_EQ(c.color.width, truth.color.width);
-  EXPECT_EQ(c.color.height, truth.color.height);
-  EXPECT_EQ(c.color.fx, truth.color.fx);
-  EXPECT_EQ(c.color.fy, truth.color.fy);
-  EXPECT_EQ(c.color.cx, truth.color.cx);
-  EXPECT_EQ(c.color.cy, truth.color.cy);
-  EXPECT_EQ(c.color.distortion, truth.color.distortion);
-  EXPECT_EQ(c.right->color.fx, truth.right->color.fx);
-  EXPECT_EQ(c.right->color.fy, truth.right->color.fy);
-  EXPECT_EQ(c.right->color.cx, truth.right->color.cx);
-  EXPECT_EQ(c.right->color.cy, truth.right->color.cy);
-  EXPECT_EQ(c.right->color.distortion, truth.right->color.distortion);
-  EXPECT_LT((c.right->T_left_right.t - truth.right->T_left_right.t).norm(),
-            1e-9);
-  EXPECT_LT(
-      c.right->T_left_right.q.angularDistance(truth.right->T_left_right.q),
-      1e-9);
-  ASSERT_EQ(s.views.size(), sim.session.views.size());
-  for (size_t v = 0; v < s.views.size(); ++v) {
-    EXPECT_TRUE(s.views[v].depth.empty());
-    EXPECT_EQ(cv::norm(Stored(s, s.views[v].color), sim.color[v], cv::NORM_INF),
-              0);
-    EXPECT_EQ(cv::norm(Stored(s, s.views[v].right), sim.right[v], cv::NORM_INF),
-              0);
-    ASSERT_TRUE(s.views[v].arm_pose);
-    const Rigid3& T = *sim.session.views[v].arm_pose;
-    EXPECT_LT((s.views[v].arm_pose->t - T.t).norm(), 1e-9);
-    EXPECT_LT(s.views[v].arm_pose->q.angularDistance(T.q), 1e-9);
-  }
-  ASSERT_EQ(s.arms.size(), sim.session.arms.size());
-  for (size_t a = 0; a < s.arms.size(); ++a) {
-    ASSERT_EQ(s.arms[a].touches.size(), sim.session.arms[a].touches.size());
-    for (size_t k = 0; k < s.arms[a].touches.size(); ++k) {
-      const auto& got = s.arms[a].touches[k].samples;
-      const auto& want = sim.session.arms[a].touches[k].samples;
-      ASSERT_EQ(got.size(), want.size());
-      for (size_t i = 0; i < got.size(); ++i)
-        EXPECT_LT((got[i] - want[i]).norm(), 1e-12);
-    }
-  }
 }
 
 TEST(Rosbag2Stereo, Db3AndMcapImportTheStereoSession) {

@@ -1,9 +1,17 @@
 // The small simulated stereo session of the stereo bag tests
-// (ros_stereo_test, rosbag2_stereo_test).
+// (ros_stereo_test, rosbag2_stereo_test, rosbag2_simulate_stereo_test), and
+// the check that a bag imported to the simulated session.
 #pragma once
 
-#include <random>
+#include <gtest/gtest.h>
 
+#include <opencv2/imgcodecs.hpp>
+#include <random>
+#include <string>
+#include <tuple>
+#include <utility>
+
+#include "touchcal/session.h"
 #include "touchcal/simulator.h"
 
 namespace touchcal {
@@ -30,6 +38,59 @@ inline SimulatedSession SmallStereo() {
   s.supersample = 1;
   std::mt19937 rng(14);
   return SimulateSession(s, rng);
+}
+
+// An image file of a session as stored (grey stays grey).
+inline cv::Mat Stored(const Session& s, const std::string& file) {
+  return cv::imread((s.dir / file).string(), cv::IMREAD_UNCHANGED);
+}
+
+// The imported session is the simulated one: both eyes' intrinsics, the
+// baseline, the images byte for byte, the carrier's poses, the touches.
+inline void ExpectSimulatedSession(const Session& s,
+                                   const SimulatedSession& sim) {
+  ASSERT_TRUE(s.camera && s.camera->IsStereo());
+  const Camera& c = *s.camera;
+  const Camera& truth = *sim.session.camera;
+  EXPECT_EQ(c.depth_source, DepthSource::kNone);
+  EXPECT_EQ(c.mount, truth.mount);
+  // Each eye's intrinsics exactly (camera_info holds them as doubles).
+  for (const auto& [got, want] :
+       {std::pair(c.color, truth.color),
+        std::pair(c.right->color, truth.right->color)}) {
+    EXPECT_EQ(
+        std::tie(got.width, got.height, got.fx, got.fy, got.cx, got.cy),
+        std::tie(want.width, want.height, want.fx, want.fy, want.cx, want.cy));
+    EXPECT_EQ(got.distortion, want.distortion);
+  }
+  EXPECT_LT((c.right->T_left_right.t - truth.right->T_left_right.t).norm(),
+            1e-9);
+  EXPECT_LT(
+      c.right->T_left_right.q.angularDistance(truth.right->T_left_right.q),
+      1e-9);
+  ASSERT_EQ(s.views.size(), sim.session.views.size());
+  for (size_t v = 0; v < s.views.size(); ++v) {
+    EXPECT_TRUE(s.views[v].depth.empty());
+    EXPECT_EQ(cv::norm(Stored(s, s.views[v].color), sim.color[v], cv::NORM_INF),
+              0);
+    EXPECT_EQ(cv::norm(Stored(s, s.views[v].right), sim.right[v], cv::NORM_INF),
+              0);
+    ASSERT_TRUE(s.views[v].arm_pose);
+    const Rigid3& T = *sim.session.views[v].arm_pose;
+    EXPECT_LT((s.views[v].arm_pose->t - T.t).norm(), 1e-9);
+    EXPECT_LT(s.views[v].arm_pose->q.angularDistance(T.q), 1e-9);
+  }
+  ASSERT_EQ(s.arms.size(), sim.session.arms.size());
+  for (size_t a = 0; a < s.arms.size(); ++a) {
+    ASSERT_EQ(s.arms[a].touches.size(), sim.session.arms[a].touches.size());
+    for (size_t k = 0; k < s.arms[a].touches.size(); ++k) {
+      const auto& got = s.arms[a].touches[k].samples;
+      const auto& want = sim.session.arms[a].touches[k].samples;
+      ASSERT_EQ(got.size(), want.size());
+      for (size_t i = 0; i < got.size(); ++i)
+        EXPECT_LT((got[i] - want[i]).norm(), 1e-12);
+    }
+  }
 }
 
 }  // namespace touchcal
