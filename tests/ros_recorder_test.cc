@@ -1,8 +1,9 @@
 // record-session against a real ROS master on the loopback: a bundled
 // dataset is written as a bag (WriteSessionBag), played with `rosbag play`
 // to the recorder, and the session it writes must equal ImportBag's for the
-// same bag; the raw --bag must hold the same messages. A second test stops
-// the recorder with SIGINT midway and resumes it.
+// same bag; the raw --bag must hold the same messages (a RealSense-style
+// camera and the stereo endoscope). Another test stops the recorder with
+// SIGINT midway and resumes it.
 #include <gtest/gtest.h>
 #include <rosbag/bag.h>
 #include <rosbag/view.h>
@@ -15,6 +16,7 @@
 
 #include "src/ros/recorder.h"
 #include "tests/ros_test_util.h"
+#include "tests/stereo_test_util.h"
 #include "tests/test_util.h"
 #include "touchcal/acquisition.h"
 #include "touchcal/plan.h"
@@ -94,6 +96,19 @@ void ExpectSameSession(const AcquiredSession& expected, const fs::path& dir) {
   EXPECT_EQ(got.camera->mount, want.camera->mount);
   EXPECT_EQ(got.camera->color.fx, want.camera->color.fx);
   EXPECT_EQ(got.camera->depth.scale, want.camera->depth.scale);
+  // A stereo pair: the right eye in place of depth.
+  const bool stereo = want.camera->IsStereo();
+  ASSERT_EQ(got.camera->IsStereo(), stereo);
+  if (stereo) {
+    EXPECT_EQ(got.camera->depth_source, DepthSource::kNone);
+    EXPECT_EQ(got.camera->right->color.fx, want.camera->right->color.fx);
+    EXPECT_EQ(got.camera->right->color.distortion,
+              want.camera->right->color.distortion);
+    EXPECT_LE(
+        (got.camera->right->T_left_right.t - want.camera->right->T_left_right.t)
+            .norm(),
+        1e-12);
+  }
   ASSERT_EQ(got.views.size(), want.views.size());
   for (size_t v = 0; v < want.views.size(); ++v) {
     ASSERT_EQ(got.views[v].arm_pose.has_value(),
@@ -106,11 +121,13 @@ void ExpectSameSession(const AcquiredSession& expected, const fs::path& dir) {
           1e-12);
     }
     const cv::Mat c = ReadPngFile(dir / got.views[v].color);
-    const cv::Mat d = ReadPngFile(dir / got.views[v].depth);
+    const cv::Mat d =
+        ReadPngFile(dir / (stereo ? got.views[v].right : got.views[v].depth));
+    const cv::Mat& want_d = stereo ? expected.right[v] : expected.depth[v];
     ASSERT_EQ(c.type(), expected.color[v].type());
-    ASSERT_EQ(d.type(), expected.depth[v].type());
+    ASSERT_EQ(d.type(), want_d.type());
     EXPECT_EQ(cv::norm(c, expected.color[v], cv::NORM_INF), 0) << v;
-    EXPECT_EQ(cv::norm(d, expected.depth[v], cv::NORM_INF), 0) << v;
+    EXPECT_EQ(cv::norm(d, want_d, cv::NORM_INF), 0) << v;
   }
   EXPECT_FALSE(fs::exists(dir / ".record")) << "the journal is left";
 }
@@ -123,9 +140,8 @@ std::map<std::string, size_t> MessageCounts(const fs::path& bag_path) {
   return n;
 }
 
-void RecordWholeBag(const std::string& dataset, int views,
-                    const fs::path& dir) {
-  const BagFixture f = WriteDatasetBag(dataset, dir);
+// Records the whole bag of f; returns the recorder's log.
+std::string RecordBag(const BagFixture& f, int views, const fs::path& dir) {
   const fs::path out = dir / "recorded";
   const fs::path raw = dir / "raw.bag";
   const fs::path log = dir / "recorder.log";
@@ -136,15 +152,22 @@ void RecordWholeBag(const std::string& dataset, int views,
   const RunResult play = Play(f.bag, {}, dir);
   EXPECT_EQ(play.code, 0) << play.err;
   const int code = WaitFor(rec, 30);
-  ASSERT_EQ(code, 0) << Log(log);
   const std::string text = Log(log);
-  EXPECT_NE(text.find(": touch dot 3, press COAG"), std::string::npos) << text;
+  EXPECT_EQ(code, 0) << text;
+  if (code != 0) return text;
   EXPECT_NE(text.find("press CAMERA for view 1 of " + std::to_string(views)),
             std::string::npos);
-  EXPECT_NE(text.find("marker found at"), std::string::npos) << text;
   EXPECT_NE(text.find("closed-form residual"), std::string::npos);
   ExpectSameSession(f.imported, out);
   EXPECT_EQ(MessageCounts(raw), MessageCounts(f.bag));
+  return text;
+}
+
+void RecordWholeBag(const std::string& dataset, int views,
+                    const fs::path& dir) {
+  const std::string text = RecordBag(WriteDatasetBag(dataset, dir), views, dir);
+  EXPECT_NE(text.find(": touch dot 3, press COAG"), std::string::npos) << text;
+  EXPECT_NE(text.find("marker found at"), std::string::npos) << text;
 }
 
 TEST_F(RecorderTest, FixedCameraEqualsImport) {
@@ -155,6 +178,22 @@ TEST_F(RecorderTest, FixedCameraEqualsImport) {
 TEST_F(RecorderTest, ArmCarriedCameraEqualsImport) {
   TempDir dir;
   RecordWholeBag("ecm-mounted", 8, dir.path());
+}
+
+// The dVRK endoscope (a stereo plan, issue 14): left and right eye with a
+// camera_info each, the right eye's frames paired with the left's as in
+// the importer; the session equals ImportBag's (right eye, T_left_right).
+TEST_F(RecorderTest, StereoEndoscopeEqualsImport) {
+  TempDir dir;
+  const SimulatedSession sim = SmallStereo();
+  BagFixture f;
+  f.bag = dir.path() / "stereo.bag";
+  f.plan = dir.path() / "stereo-plan.yaml";
+  WriteStereoSessionBag(sim.session, sim.color, sim.right, f.bag, f.plan);
+  f.imported = ImportBag(f.bag, LoadPlan(f.plan));
+  ASSERT_TRUE(f.imported.session.camera->IsStereo());
+  const std::string text = RecordBag(f, 3, dir.path());
+  EXPECT_NE(text.find("view 3 of 3"), std::string::npos) << text;
 }
 
 // SIGINT after the 10th touch (the bag played up to midway between the

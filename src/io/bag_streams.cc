@@ -100,8 +100,9 @@ void AddCameraInfo(const Plan& plan, const std::string& source,
                slot->fx != c.fx || slot->fy != c.fy || slot->cx != c.cx ||
                slot->cy != c.cy || slot->distortion != c.distortion))
     throw InputError(source, topic,
-                     "the intrinsics change within the bag; record one "
-                     "camera setting per session");
+                     "the intrinsics change within the recording (a bag, or "
+                     "a live recording since its journal); record one camera "
+                     "setting per session");
   slot = c;
   if (t.IsStereo()) (right ? eyes->right : eyes->left) = eye;
 }

@@ -33,6 +33,7 @@
 #include <set>
 #include <sstream>
 
+#include "src/io/bag_streams.h"
 #include "src/ros/crtk.h"
 #include "src/ros/ros_messages.h"
 #include "touchcal/acquisition.h"
@@ -314,6 +315,7 @@ RecordJournal StartJournal(const fs::path& out, const std::string& plan_fp,
   }
   fs::create_directories(record / "color", ec);
   if (!ec) fs::create_directories(record / "depth", ec);
+  if (!ec) fs::create_directories(record / "right", ec);
   if (ec)
     throw OutputError("cannot create " + record.string() + ": " + ec.message());
   return journal;
@@ -331,11 +333,9 @@ void InitRecorderNode(int* argc, char** argv) {
 int RunRecorder(const RecorderOptions& opt) {
   // ---- 1. Plan, output folder, journal.
   Plan plan = LoadPlan(opt.plan);
-  if (plan.topics.IsStereo())
-    throw InputError(opt.plan.string(), "topics.right",
-                     "a stereo plan: the live recorder records a colour + "
-                     "depth camera; record the endoscope with rosbag record "
-                     "and import it with import-session --format rosbag");
+  // A stereo pair (the dVRK endoscope): the right eye takes the depth
+  // stream's part (pairing, journal, view files), as in AssembleSession.
+  const bool stereo = plan.topics.IsStereo();
   const fs::path out = opt.output.lexically_normal();
   if (plan.name.empty()) plan.name = out.filename().string();
   const std::vector<Slot> slots = Slots(plan);
@@ -344,7 +344,7 @@ int RunRecorder(const RecorderOptions& opt) {
   const fs::path record = out / ".record";
   const fs::path journal_file = record / "journal.yaml";
   const std::string plan_fp = PlanFingerprint(plan);
-  std::vector<cv::Mat> view_color, view_depth;
+  std::vector<cv::Mat> view_color, view_depth;  // depth: or the right eye
   std::error_code ec;
   RecordJournal journal =
       StartJournal(out, plan_fp, opt.plan, opt.resume, opt.force);
@@ -465,35 +465,48 @@ int RunRecorder(const RecorderOptions& opt) {
                rosmsg::ColorImageOf(*m, live.source, topics.color)});
         });
       }));
-  subs.push_back(nh.subscribe<sensor_msgs::Image>(
-      topics.depth, 30, [&](const sensor_msgs::Image::ConstPtr& m) {
-        guarded(topics.depth, [&] {
-          if (want_bag) bag.write(topics.depth, ros::Time::now(), *m);
-          double scale = 0;
-          int invalid = 0;
-          cv::Mat d = rosmsg::DepthImageOf(*m, live.source, topics.depth,
-                                           &scale, &invalid);
-          live.depth_scale = scale;
-          live.depth.push_back({stamp_of(m->header.stamp), d});
-        });
-      }));
-  subs.push_back(nh.subscribe<sensor_msgs::CameraInfo>(
-      topics.camera_info, 10, [&](const sensor_msgs::CameraInfo::ConstPtr& m) {
-        guarded(topics.camera_info, [&] {
-          if (want_bag) bag.write(topics.camera_info, ros::Time::now(), *m);
-          const ColorIntrinsics c =
-              rosmsg::IntrinsicsOf(*m, live.source, topics.camera_info);
-          const auto& k = live.intrinsics;
-          if (k && (k->width != c.width || k->height != c.height ||
-                    k->fx != c.fx || k->fy != c.fy || k->cx != c.cx ||
-                    k->cy != c.cy || k->distortion != c.distortion))
-            throw InputError(live.source, topics.camera_info,
-                             "the intrinsics changed during the recording "
-                             "(or since the journal); record one camera "
-                             "setting per session");
-          live.intrinsics = c;
-        });
-      }));
+  if (stereo)
+    subs.push_back(nh.subscribe<sensor_msgs::Image>(
+        topics.right, 30, [&](const sensor_msgs::Image::ConstPtr& m) {
+          guarded(topics.right, [&] {
+            if (want_bag) bag.write(topics.right, ros::Time::now(), *m);
+            live.right.push_back(
+                {stamp_of(m->header.stamp),
+                 rosmsg::ColorImageOf(*m, live.source, topics.right)});
+          });
+        }));
+  else
+    subs.push_back(nh.subscribe<sensor_msgs::Image>(
+        topics.depth, 30, [&](const sensor_msgs::Image::ConstPtr& m) {
+          guarded(topics.depth, [&] {
+            if (want_bag) bag.write(topics.depth, ros::Time::now(), *m);
+            double scale = 0;
+            int invalid = 0;
+            cv::Mat d = rosmsg::DepthImageOf(*m, live.source, topics.depth,
+                                             &scale, &invalid);
+            live.depth_scale = scale;
+            live.depth.push_back({stamp_of(m->header.stamp), d});
+          });
+        }));
+  // camera_info of the camera (or of each eye: the stereo extrinsics as
+  // soon as both eyes have sent one).
+  StereoEyes eyes;
+  std::vector<std::string> info_topics = {topics.camera_info};
+  if (stereo) info_topics.push_back(topics.right_camera_info);
+  for (const std::string& topic : info_topics)
+    subs.push_back(nh.subscribe<sensor_msgs::CameraInfo>(
+        topic, 10, [&, topic](const sensor_msgs::CameraInfo::ConstPtr& m) {
+          guarded(topic, [&] {
+            if (want_bag) bag.write(topic, ros::Time::now(), *m);
+            AddCameraInfo(plan, live.source, topic,
+                          rosmsg::IntrinsicsOf(*m, live.source, topic),
+                          rosmsg::RectificationOf(*m), &live, &eyes);
+            if (eyes.left && eyes.right && !live.T_left_right)
+              live.T_left_right = StereoFromProjection(
+                  *eyes.left, *eyes.right, live.source, topics.camera_info,
+                  topics.right_camera_info);
+          });
+        }));
   Say("record-session: subscribed to " + std::to_string(subs.size()) +
       " topics; waiting for messages");
 
@@ -525,10 +538,17 @@ int RunRecorder(const RecorderOptions& opt) {
 
   auto camera_now = [&]() -> std::optional<Camera> {
     if (!live.intrinsics) return std::nullopt;
+    if (stereo && (!live.right_intrinsics || !live.T_left_right))
+      return std::nullopt;
     Camera c;
     c.name = plan.camera.name;
     c.mount = plan.camera.mount;
     c.color = *live.intrinsics;
+    if (stereo) {
+      c.right = StereoPartner{*live.right_intrinsics, *live.T_left_right,
+                              std::nullopt};
+      c.depth_source = DepthSource::kNone;
+    }
     c.depth.scale = live.depth_scale;
     c.depth.aligned_to_color = true;
     c.depth.subpixel = plan.camera.subpixel;
@@ -701,7 +721,9 @@ int RunRecorder(const RecorderOptions& opt) {
       }
       if (!view_press_seen) view_press_seen = now;
       const bool late = (now - *view_press_seen).toSec() >= opt.grace;
-      const double depth_last = live.depth.empty() ? -1 : live.depth.back().t;
+      const std::vector<StampedImage>& partner =
+          stereo ? live.right : live.depth;
+      const double depth_last = partner.empty() ? -1 : partner.back().t;
       std::optional<size_t> pick;
       bool wait = false;
       for (size_t i = 0; i < live.color.size() && !pick && !wait; ++i) {
@@ -710,7 +732,7 @@ int RunRecorder(const RecorderOptions& opt) {
         const bool depth_complete = depth_last > tc + rules.max_pair_dt;
         if (!depth_complete && !late)
           wait = true;
-        else if (NearestDepth(live, tc, rules.max_pair_dt) >= 0)
+        else if (NearestFrame(partner, tc, rules.max_pair_dt) >= 0)
           pick = i;
       }
       if (pick && carried && !late) {
@@ -722,7 +744,7 @@ int RunRecorder(const RecorderOptions& opt) {
       view_press_seen.reset();
       const StampedImage& colour = live.color[*pick];
       const StampedImage& depth =
-          live.depth[NearestDepth(live, colour.t, rules.max_pair_dt)];
+          partner[NearestFrame(partner, colour.t, rules.max_pair_dt)];
       JournalView v;
       v.t = colour.t;
       if (carried) {
@@ -735,18 +757,24 @@ int RunRecorder(const RecorderOptions& opt) {
           continue;
         }
       }
-      if (live.intrinsics && (colour.image.cols != live.intrinsics->width ||
-                              colour.image.rows != live.intrinsics->height ||
-                              depth.image.size() != colour.image.size())) {
+      const std::optional<ColorIntrinsics>& partner_info =
+          stereo ? live.right_intrinsics : live.intrinsics;
+      if (live.intrinsics &&
+          (colour.image.cols != live.intrinsics->width ||
+           colour.image.rows != live.intrinsics->height ||
+           (partner_info && (depth.image.cols != partner_info->width ||
+                             depth.image.rows != partner_info->height)))) {
         Say("  view press at " + RelativeTime(live, t) +
-            ": the colour frame, depth frame and camera_info sizes differ; "
-            "record the depth aligned to colour");
+            (stereo ? ": a frame's size is not its camera_info's (left or "
+                      "right eye)"
+                    : ": the colour frame, depth frame and camera_info sizes "
+                      "differ; record the depth aligned to colour"));
         continue;
       }
       char name[32];
       std::snprintf(name, sizeof name, "%03zu.png", journal.views.size());
       v.color = std::string("color/") + name;
-      v.depth = std::string("depth/") + name;
+      v.depth = std::string(stereo ? "right/" : "depth/") + name;
       WritePngFile(record / v.color, colour.image, true);
       WritePngFile(record / v.depth, depth.image, true);
       journal.views.push_back(v);
@@ -756,7 +784,9 @@ int RunRecorder(const RecorderOptions& opt) {
       save_journal();
       std::string fb = "(no camera_info yet)";
       if (const auto cam = camera_now())
-        fb = EvaluateFrame(plan.board, *cam, colour.image, depth.image).Line();
+        fb = EvaluateFrame(plan.board, *cam, colour.image,
+                           stereo ? cv::Mat() : depth.image)
+                 .Line();
       Say("  view " + std::to_string(journal.views.size()) + " of " +
           std::to_string(views_wanted) + " at " + RelativeTime(live, colour.t) +
           ": " + fb);
@@ -768,10 +798,10 @@ int RunRecorder(const RecorderOptions& opt) {
     // marker appears or disappears).
     if (!live.color.empty() && live.color.back().t > feedback_t) {
       const StampedImage& c = live.color.back();
-      const int d = NearestDepth(live, c.t, rules.max_pair_dt);
-      const bool depth_done =
-          d >= 0 || (!live.depth.empty() &&
-                     live.depth.back().t > c.t + rules.max_pair_dt);
+      const int d = stereo ? -1 : NearestDepth(live, c.t, rules.max_pair_dt);
+      const bool depth_done = stereo || d >= 0 ||
+                              (!live.depth.empty() &&
+                               live.depth.back().t > c.t + rules.max_pair_dt);
       const auto cam = camera_now();
       if (cam && depth_done) {
         feedback_t = c.t;
@@ -797,11 +827,12 @@ int RunRecorder(const RecorderOptions& opt) {
     };
     prune(&live.color);
     prune(&live.depth);
+    prune(&live.right);
 
     if (question) continue;
     // Done, or the next prompt.
     const std::optional<size_t> slot = next_slot();
-    if (!slot && journal.views.size() >= views_wanted && live.intrinsics) break;
+    if (!slot && journal.views.size() >= views_wanted && camera_now()) break;
     std::string prompt;
     if (slot)
       prompt = plan.arms[slots[*slot].arm].name + ": touch " +
@@ -811,7 +842,8 @@ int RunRecorder(const RecorderOptions& opt) {
                std::to_string(journal.views.size() + 1) + " of " +
                std::to_string(views_wanted);
     else
-      prompt = "waiting for camera_info on " + topics.camera_info;
+      prompt = "waiting for camera_info on " + topics.camera_info +
+               (stereo ? " and " + topics.right_camera_info : std::string());
     if (prompt != last_prompt) {
       Say(prompt);
       last_prompt = prompt;
@@ -852,12 +884,13 @@ int RunRecorder(const RecorderOptions& opt) {
     char name[32];
     std::snprintf(name, sizeof name, "%03zu.png", k);
     view.color = std::string("color/") + name;
-    view.depth = std::string("depth/") + name;
+    (stereo ? view.right : view.depth) =
+        std::string(stereo ? "right/" : "depth/") + name;
     view.arm_pose = journal.views[k].arm_pose;
     session.views.push_back(view);
   }
   acquired.color = view_color;
-  acquired.depth = view_depth;
+  (stereo ? acquired.right : acquired.depth) = view_depth;
   ValidateSession(session);
   // Written beside DIR, then swapped in: DIR holds either the journal or
   // the whole session at every moment.

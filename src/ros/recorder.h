@@ -74,8 +74,11 @@ struct JournalTouch {
   bool kept_flagged = false;  // flagged and kept by the user
 };
 struct JournalView {
-  std::string color, depth;  // relative to DIR/.record/
-  double t = 0;              // colour stamp, s
+  // Relative to DIR/.record/; depth is a stereo pair's right frame
+  // (right/NNN.png). The right intrinsics and T_left_right are not kept: a
+  // resumed stereo recording takes them from the camera_infos again.
+  std::string color, depth;
+  double t = 0;  // colour stamp, s
   std::optional<Rigid3> arm_pose;
 };
 struct RecordJournal {
@@ -92,7 +95,7 @@ RecordJournal JournalFromYaml(const std::string& yaml,
 RecordJournal LoadJournal(const std::filesystem::path& journal_file);
 
 // The journal of a recording into out (out/.record/journal.yaml, with
-// .record/color/ and .record/depth/ created): with resume, the journal
+// .record/color/, depth/ and right/ created): with resume, the journal
 // loaded and checked to be of the plan (plan_fp, PlanFingerprint); else a
 // new one, out being absent, empty, or (with force) a session folder or an
 // unfinished recording to replace. Throws InputError (no journal, another
