@@ -176,17 +176,17 @@ TEST(Rosbag2Stereo, RotatedPairRoundTripsThroughR) {
   EXPECT_EQ(s.right_intrinsics->fx, session.camera->right->color.fx);
 }
 
-std::string ImportError(const fs::path& bag, const Plan& plan,
-                        std::string* file = nullptr,
-                        std::string* field = nullptr) {
+// Importing bag is an InputError naming the bag, field and saying what.
+void ExpectRefused(const fs::path& bag, const Plan& plan,
+                   const std::string& field, const std::string& what) {
   try {
     ImportRosbag2(bag, plan);
+    ADD_FAILURE() << "no error: " << what;
   } catch (const InputError& e) {
-    if (file) *file = e.file();
-    if (field) *field = e.field();
-    return e.what();
+    EXPECT_EQ(e.file(), bag.string()) << e.what();
+    EXPECT_EQ(e.field(), field) << e.what();
+    EXPECT_NE(std::string(e.what()).find(what), std::string::npos) << e.what();
   }
-  return "(no error)";
 }
 
 TEST(Rosbag2Stereo, RefusalsNameTheBagAndTheTopic) {
@@ -198,13 +198,8 @@ TEST(Rosbag2Stereo, RefusalsNameTheBagAndTheTopic) {
        {"/jhu_daVinci/right/camera_info", "/jhu_daVinci/right/image_raw"}) {
     const fs::path dropped = scratch.path() / "dropped.db3";
     CopyDb3(b.db3, dropped, {{topic, ""}});
-    std::string file, field;
-    const std::string e = ImportError(dropped, plan, &file, &field);
-    EXPECT_EQ(file, dropped.string()) << e;
-    EXPECT_EQ(field, topic) << e;
-    EXPECT_NE(e.find("missing: the plan needs the right eye's"),
-              std::string::npos)
-        << e;
+    ExpectRefused(dropped, plan, topic,
+                  "missing: the plan needs the right eye's");
     fs::remove(dropped);
   }
   // The tool: exit 3, nothing written.
@@ -228,13 +223,8 @@ TEST(Rosbag2Stereo, RefusalsNameTheBagAndTheTopic) {
     const fs::path bag = scratch.path() / "size.db3";
     WriteStereoRosbag2(b.sim.session, b.sim.color, right, bag,
                        scratch.path() / "size.plan.yaml");
-    std::string file, field;
-    const std::string e = ImportError(bag, plan, &file, &field);
-    EXPECT_EQ(file, bag.string()) << e;
-    EXPECT_EQ(field, "/jhu_daVinci/right/image_raw") << e;
-    EXPECT_NE(e.find("is 160x128, /jhu_daVinci/right/camera_info says 320x256"),
-              std::string::npos)
-        << e;
+    ExpectRefused(bag, plan, "/jhu_daVinci/right/image_raw",
+                  "is 160x128, /jhu_daVinci/right/camera_info says 320x256");
   }
   // A zero baseline (P_right[0][3] = 0): no stereo calibration.
   {
@@ -243,13 +233,8 @@ TEST(Rosbag2Stereo, RefusalsNameTheBagAndTheTopic) {
     const fs::path bag = scratch.path() / "zero.mcap";
     WriteStereoRosbag2(session, b.sim.color, b.sim.right, bag,
                        scratch.path() / "zero.plan.yaml");
-    std::string file, field;
-    const std::string e = ImportError(bag, plan, &file, &field);
-    EXPECT_EQ(file, bag.string()) << e;
-    EXPECT_EQ(field, "/jhu_daVinci/right/camera_info.P") << e;
-    EXPECT_NE(e.find("the right camera_info P has a zero baseline"),
-              std::string::npos)
-        << e;
+    ExpectRefused(bag, plan, "/jhu_daVinci/right/camera_info.P",
+                  "the right camera_info P has a zero baseline");
   }
   // The writers refuse the wrong kind of camera by name.
   Session mono = b.sim.session;
