@@ -4,8 +4,9 @@
 // press, one pose per reading 10 ms apart, the release 10 ms after the
 // last; hover poses (the arm's first touch 2 cm up) at 50 Hz between
 // touches; each view a view-pedal press, the colour frame 33 ms later, its
-// depth 4 ms after it, an arm-carried camera's pose at the colour stamp and
-// 10 ms either side.
+// depth 4 ms after it (a stereo pair: the right frame right_dt after it,
+// with a camera_info per eye), an arm-carried camera's pose at the colour
+// stamp and 10 ms either side.
 #include <algorithm>
 #include <cmath>
 #include <limits>
