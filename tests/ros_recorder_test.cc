@@ -183,17 +183,70 @@ TEST_F(RecorderTest, ArmCarriedCameraEqualsImport) {
 // The dVRK endoscope (a stereo plan, issue 14): left and right eye with a
 // camera_info each, the right eye's frames paired with the left's as in
 // the importer; the session equals ImportBag's (right eye, T_left_right).
-TEST_F(RecorderTest, StereoEndoscopeEqualsImport) {
-  TempDir dir;
+BagFixture WriteStereoBag(const fs::path& dir) {
   const SimulatedSession sim = SmallStereo();
   BagFixture f;
-  f.bag = dir.path() / "stereo.bag";
-  f.plan = dir.path() / "stereo-plan.yaml";
+  f.bag = dir / "stereo.bag";
+  f.plan = dir / "stereo-plan.yaml";
   WriteStereoSessionBag(sim.session, sim.color, sim.right, f.bag, f.plan);
   f.imported = ImportBag(f.bag, LoadPlan(f.plan));
+  return f;
+}
+
+TEST_F(RecorderTest, StereoEndoscopeEqualsImport) {
+  TempDir dir;
+  const BagFixture f = WriteStereoBag(dir.path());
   ASSERT_TRUE(f.imported.session.camera->IsStereo());
   const std::string text = RecordBag(f, 3, dir.path());
   EXPECT_NE(text.find("view 3 of 3"), std::string::npos) << text;
+}
+
+// A stereo recording stopped after its first view and resumed: the
+// journal's right frame (right/000.png) comes back, the right eye's
+// intrinsics and T_left_right come from the camera_infos again.
+TEST_F(RecorderTest, StereoInterruptAndResume) {
+  TempDir dir;
+  const BagFixture f = WriteStereoBag(dir.path());
+  const Plan plan = LoadPlan(f.plan);
+  const RecordedStreams streams = ReadBag(f.bag, plan);
+  const std::vector<PedalPress> views =
+      PedalPresses(streams.view_pedal, streams, plan.topics.view_pedal);
+  ASSERT_EQ(views.size(), 3u);
+  const double cut = (views[0].release + views[1].press) / 2;
+  const fs::path out = dir.path() / "recorded";
+  const fs::path log = dir.path() / "recorder.log";
+  const fs::path journal = out / ".record" / "journal.yaml";
+  const std::vector<std::string> args = {
+      "--plan", f.plan.string(), "--output", out.string(), "--timeout", "30"};
+  pid_t rec = StartRecorder(args, log);
+  RunResult play = Play(f.bag, {"-u", std::to_string(cut)}, dir.path());
+  EXPECT_EQ(play.code, 0) << play.err;
+  EXPECT_TRUE(WaitUntil(
+      [&] {
+        try {
+          return LoadJournal(journal).views.size() == 1;
+        } catch (...) {
+          return false;
+        }
+      },
+      10))
+      << Log(log);
+  ::kill(rec, SIGINT);
+  EXPECT_EQ(WaitFor(rec, 10), 128 + SIGINT) << Log(log);
+  const RecordJournal j = LoadJournal(journal);
+  ASSERT_EQ(j.views.size(), 1u);
+  EXPECT_EQ(j.views[0].depth, "right/000.png");
+  EXPECT_EQ(cv::norm(ReadPngFile(out / ".record" / j.views[0].depth),
+                     f.imported.right[0], cv::NORM_INF),
+            0);
+
+  std::vector<std::string> resume = args;
+  resume.push_back("--resume");
+  rec = StartRecorder(resume, log);
+  play = Play(f.bag, {"-s", std::to_string(cut)}, dir.path());
+  EXPECT_EQ(play.code, 0) << play.err;
+  ASSERT_EQ(WaitFor(rec, 30), 0) << Log(log);
+  ExpectSameSession(f.imported, out);
 }
 
 // SIGINT after the 10th touch (the bag played up to midway between the
