@@ -11,6 +11,7 @@
 
 #include <chrono>
 #include <cstdlib>
+#include <functional>
 #include <map>
 #include <thread>
 
@@ -201,6 +202,49 @@ TEST_F(RecorderTest, StereoEndoscopeEqualsImport) {
   EXPECT_NE(text.find("view 3 of 3"), std::string::npos) << text;
 }
 
+// A recording of f's bag interrupted at cut (s into the bag): the first
+// part is played, the recorder stopped with SIGINT once reached(journal)
+// holds; Resume() records the rest with --resume.
+struct Interrupted {
+  const BagFixture& f;
+  double cut;
+  fs::path dir;
+  fs::path out = dir / "recorded";
+  fs::path log = dir / "recorder.log";
+  fs::path journal = out / ".record" / "journal.yaml";
+  std::vector<std::string> args = {"--plan",     f.plan.string(), "--output",
+                                   out.string(), "--timeout",     "30"};
+
+  // Returns the recorder's log.
+  std::string Stop(const std::function<bool(const RecordJournal&)>& reached) {
+    const pid_t rec = StartRecorder(args, log);
+    const RunResult play = Play(f.bag, {"-u", std::to_string(cut)}, dir);
+    EXPECT_EQ(play.code, 0) << play.err;
+    EXPECT_TRUE(WaitUntil(
+        [&] {
+          try {
+            return reached(LoadJournal(journal));
+          } catch (...) {
+            return false;
+          }
+        },
+        10))
+        << Log(log);
+    ::kill(rec, SIGINT);
+    EXPECT_EQ(WaitFor(rec, 10), 128 + SIGINT) << Log(log);
+    return Log(log);
+  }
+  // Returns the exit code.
+  int Resume() {
+    std::vector<std::string> resume = args;
+    resume.push_back("--resume");
+    const pid_t rec = StartRecorder(resume, log);
+    const RunResult play = Play(f.bag, {"-s", std::to_string(cut)}, dir);
+    EXPECT_EQ(play.code, 0) << play.err;
+    return WaitFor(rec, 30);
+  }
+};
+
 // A stereo recording stopped after its first view and resumed: the
 // journal's right frame (right/000.png) comes back, the right eye's
 // intrinsics and T_left_right come from the camera_infos again.
@@ -212,41 +256,16 @@ TEST_F(RecorderTest, StereoInterruptAndResume) {
   const std::vector<PedalPress> views =
       PedalPresses(streams.view_pedal, streams, plan.topics.view_pedal);
   ASSERT_EQ(views.size(), 3u);
-  const double cut = (views[0].release + views[1].press) / 2;
-  const fs::path out = dir.path() / "recorded";
-  const fs::path log = dir.path() / "recorder.log";
-  const fs::path journal = out / ".record" / "journal.yaml";
-  const std::vector<std::string> args = {
-      "--plan", f.plan.string(), "--output", out.string(), "--timeout", "30"};
-  pid_t rec = StartRecorder(args, log);
-  RunResult play = Play(f.bag, {"-u", std::to_string(cut)}, dir.path());
-  EXPECT_EQ(play.code, 0) << play.err;
-  EXPECT_TRUE(WaitUntil(
-      [&] {
-        try {
-          return LoadJournal(journal).views.size() == 1;
-        } catch (...) {
-          return false;
-        }
-      },
-      10))
-      << Log(log);
-  ::kill(rec, SIGINT);
-  EXPECT_EQ(WaitFor(rec, 10), 128 + SIGINT) << Log(log);
-  const RecordJournal j = LoadJournal(journal);
+  Interrupted run{f, (views[0].release + views[1].press) / 2, dir.path()};
+  run.Stop([](const RecordJournal& j) { return j.views.size() == 1; });
+  const RecordJournal j = LoadJournal(run.journal);
   ASSERT_EQ(j.views.size(), 1u);
   EXPECT_EQ(j.views[0].depth, "right/000.png");
-  EXPECT_EQ(cv::norm(ReadPngFile(out / ".record" / j.views[0].depth),
+  EXPECT_EQ(cv::norm(ReadPngFile(run.out / ".record" / j.views[0].depth),
                      f.imported.right[0], cv::NORM_INF),
             0);
-
-  std::vector<std::string> resume = args;
-  resume.push_back("--resume");
-  rec = StartRecorder(resume, log);
-  play = Play(f.bag, {"-s", std::to_string(cut)}, dir.path());
-  EXPECT_EQ(play.code, 0) << play.err;
-  ASSERT_EQ(WaitFor(rec, 30), 0) << Log(log);
-  ExpectSameSession(f.imported, out);
+  ASSERT_EQ(run.Resume(), 0) << Log(run.log);
+  ExpectSameSession(f.imported, run.out);
 }
 
 // SIGINT after the 10th touch (the bag played up to midway between the
@@ -261,28 +280,9 @@ TEST_F(RecorderTest, InterruptAndResume) {
   const std::vector<PedalPress> presses =
       PedalPresses(streams.touch_pedal, streams, plan.topics.touch_pedal);
   ASSERT_GT(presses.size(), 11u);
-  const double cut = (presses[9].release + presses[10].press) / 2;
-  const fs::path out = dir.path() / "recorded";
-  const fs::path log = dir.path() / "recorder.log";
-  const fs::path journal = out / ".record" / "journal.yaml";
-  const std::vector<std::string> args = {
-      "--plan", f.plan.string(), "--output", out.string(), "--timeout", "30"};
-  pid_t rec = StartRecorder(args, log);
-  RunResult play = Play(f.bag, {"-u", std::to_string(cut)}, dir.path());
-  EXPECT_EQ(play.code, 0) << play.err;
-  EXPECT_TRUE(WaitUntil(
-      [&] {
-        try {
-          return LoadJournal(journal).touches.size() == 10;
-        } catch (...) {
-          return false;
-        }
-      },
-      10))
-      << Log(log);
-  ::kill(rec, SIGINT);
-  EXPECT_EQ(WaitFor(rec, 10), 128 + SIGINT) << Log(log);
-  const std::string text = Log(log);
+  Interrupted run{f, (presses[9].release + presses[10].press) / 2, dir.path()};
+  const std::string text =
+      run.Stop([](const RecordJournal& j) { return j.touches.size() == 10; });
   EXPECT_NE(text.find("10 of " + std::to_string(presses.size()) +
                       " touches and 0 views recorded; go on with: "
                       "record-session --plan "),
@@ -290,7 +290,7 @@ TEST_F(RecorderTest, InterruptAndResume) {
       << text;
   EXPECT_NE(text.find("--resume"), std::string::npos);
   // The journal holds the first 10 planned touches, exactly.
-  const RecordJournal j = LoadJournal(journal);
+  const RecordJournal j = LoadJournal(run.journal);
   ASSERT_EQ(j.touches.size(), 10u);
   const Arm& psm1 = f.imported.session.arms[0];
   ASSERT_GE(psm1.touches.size(), 9u);
@@ -301,17 +301,13 @@ TEST_F(RecorderTest, InterruptAndResume) {
   }
   EXPECT_EQ(j.touches[9].touch.samples,
             f.imported.session.arms[1].touches[0].samples);
-  EXPECT_FALSE(fs::exists(out / "session.yaml"));
+  EXPECT_FALSE(fs::exists(run.out / "session.yaml"));
 
   // Resume with the rest.
-  std::vector<std::string> resume = args;
-  resume.push_back("--resume");
-  rec = StartRecorder(resume, log);
-  play = Play(f.bag, {"-s", std::to_string(cut)}, dir.path());
-  EXPECT_EQ(play.code, 0) << play.err;
-  ASSERT_EQ(WaitFor(rec, 30), 0) << Log(log);
-  EXPECT_NE(Log(log).find("PSM2: touch dot 1, press COAG"), std::string::npos);
-  ExpectSameSession(f.imported, out);
+  ASSERT_EQ(run.Resume(), 0) << Log(run.log);
+  EXPECT_NE(Log(run.log).find("PSM2: touch dot 1, press COAG"),
+            std::string::npos);
+  ExpectSameSession(f.imported, run.out);
 }
 
 // Without --resume, an unfinished recording is refused (exit 2), and
