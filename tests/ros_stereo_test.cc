@@ -242,18 +242,17 @@ TEST(RosStereo, MissingRightEyeIsRefusedByName) {
 TEST(RosStereo, RotatedPairRoundTripsThroughR) {
   const StereoBag& b = Shared();
   TempDir scratch;
-  Session session = b.sim.session;
-  const Rigid3 T(Eigen::Quaterniond(Eigen::AngleAxisd(
-                     -0.003, Eigen::Vector3d(1, 0.4, -0.2).normalized())),
-                 Eigen::Vector3d(0.0048, -2.0e-4, 1.0e-4));
-  session.camera->right->T_left_right = T;
   const fs::path bag = scratch.path() / "rotated.bag";
-  WriteStereoSessionBag(session, b.sim.color, b.sim.right, bag,
-                        scratch.path() / "rotated.plan.yaml");
-  const RecordedStreams s = ReadBag(bag, LoadPlan(b.plan));
-  ASSERT_TRUE(s.T_left_right);
-  EXPECT_LT((s.T_left_right->t - T.t).norm(), 1e-12);
-  EXPECT_LT(s.T_left_right->q.angularDistance(T.q), 1e-12);
+  ExpectRotatedPairRoundTrips(
+      b.sim,
+      Rigid3(Eigen::Quaterniond(Eigen::AngleAxisd(
+                 -0.003, Eigen::Vector3d(1, 0.4, -0.2).normalized())),
+             Eigen::Vector3d(0.0048, -2.0e-4, 1.0e-4)),
+      [&](const Session& s) {
+        WriteStereoSessionBag(s, b.sim.color, b.sim.right, bag,
+                              scratch.path() / "rotated.plan.yaml");
+      },
+      [&] { return ReadBag(bag, LoadPlan(b.plan)); });
 }
 
 // StereoFromProjection, without a bag: the ROS convention, R of both eyes,

@@ -159,21 +159,17 @@ TEST(Rosbag2Stereo, SameSessionAsTheRos1Import) {
 TEST(Rosbag2Stereo, RotatedPairRoundTripsThroughR) {
   const StereoBags& b = Shared();
   TempDir scratch;
-  Session session = b.sim.session;
-  const Rigid3 T(Eigen::Quaterniond(Eigen::AngleAxisd(
-                     0.004, Eigen::Vector3d(0.3, -1, 0.2).normalized())),
-                 Eigen::Vector3d(0.0050, 1.0e-4, -5.0e-5));
-  session.camera->right->T_left_right = T;
   const fs::path bag = scratch.path() / "rotated.mcap";
-  WriteStereoRosbag2(session, b.sim.color, b.sim.right, bag,
-                     scratch.path() / "rotated.plan.yaml");
-  const RecordedStreams s = ReadRosbag2(bag, LoadPlan(b.plan));
-  ASSERT_TRUE(s.T_left_right);
-  EXPECT_LT((s.T_left_right->t - T.t).norm(), 1e-12);
-  EXPECT_LT(s.T_left_right->q.angularDistance(T.q), 1e-12);
-  ASSERT_EQ(s.right.size(), 3u);
-  ASSERT_TRUE(s.right_intrinsics);
-  EXPECT_EQ(s.right_intrinsics->fx, session.camera->right->color.fx);
+  ExpectRotatedPairRoundTrips(
+      b.sim,
+      Rigid3(Eigen::Quaterniond(Eigen::AngleAxisd(
+                 0.004, Eigen::Vector3d(0.3, -1, 0.2).normalized())),
+             Eigen::Vector3d(0.0050, 1.0e-4, -5.0e-5)),
+      [&](const Session& s) {
+        WriteStereoRosbag2(s, b.sim.color, b.sim.right, bag,
+                           scratch.path() / "rotated.plan.yaml");
+      },
+      [&] { return ReadRosbag2(bag, LoadPlan(b.plan)); });
 }
 
 // Importing bag is an InputError naming the bag, field and saying what.

@@ -5,12 +5,14 @@
 
 #include <gtest/gtest.h>
 
+#include <functional>
 #include <opencv2/imgcodecs.hpp>
 #include <random>
 #include <string>
 #include <tuple>
 #include <utility>
 
+#include "touchcal/acquisition.h"
 #include "touchcal/session.h"
 #include "touchcal/simulator.h"
 
@@ -91,6 +93,25 @@ inline void ExpectSimulatedSession(const Session& s,
         EXPECT_LT((got[i] - want[i]).norm(), 1e-12);
     }
   }
+}
+
+// sim's session with the stereo pair T (a rotation between the eyes, a
+// baseline out of the x-y plane), written by write(session) and read back
+// by read(): each eye's R carries T through the bag, to 1e-12.
+inline void ExpectRotatedPairRoundTrips(
+    const SimulatedSession& sim, const Rigid3& T,
+    const std::function<void(const Session&)>& write,
+    const std::function<RecordedStreams()>& read) {
+  Session session = sim.session;
+  session.camera->right->T_left_right = T;
+  write(session);
+  const RecordedStreams s = read();
+  ASSERT_TRUE(s.T_left_right);
+  EXPECT_LT((s.T_left_right->t - T.t).norm(), 1e-12);
+  EXPECT_LT(s.T_left_right->q.angularDistance(T.q), 1e-12);
+  ASSERT_EQ(s.right.size(), sim.right.size());
+  ASSERT_TRUE(s.right_intrinsics);
+  EXPECT_EQ(s.right_intrinsics->fx, session.camera->right->color.fx);
 }
 
 }  // namespace touchcal
