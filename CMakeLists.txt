@@ -352,7 +352,8 @@ if(TOUCHCAL_BUILD_TESTS)
       simulator_test target_test tool_cli_test realdata_test depth_scale_mc_test
       ros_bag_test ros_recorder_test pose_pair_test autotouch_study_test
       ros_autotouch_test cameras_equivalence_test endoscope_ecm_test
-      endoscope_study_test d435_plus_endoscope_test rosbag2_simulate_stereo_test)
+      endoscope_study_test d435_plus_endoscope_test rosbag2_simulate_stereo_test
+      stereo_depth_test)
   set(TOUCHCAL_FAST_TEST_BINARIES "")
   # touchcal_add_test(<name> <source>): one GoogleTest executable per file.
   function(touchcal_add_test name src)

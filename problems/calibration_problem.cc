@@ -38,6 +38,48 @@ PinholeModel ModelOf(const ColorIntrinsics& c) {
                       c.distortion[4]};
 }
 
+// 1-sigma prior of a view's depth nuisance [o, a, b] (dz = o + a x/z +
+// b y/z along the ray, problems/depth_plane_cost.h) for a camera that sees
+// the board at T_camera_board: the sensor's own field (depth_offset_prior,
+// depth_tilt_prior), and for stereo depth computed with a T_left_right known
+// only to its covariance, the field that calibration's error gives (added
+// in quadrature, each term on its own: a conservative diagonal). A rotation
+// error about the left eye's y axis (vergence, dtheta_y) shifts every
+// disparity by f dtheta_y, i.e. the depth by z^2 dtheta_y / b, where on the
+// board plane n . p = n . t, z = z0 / (1 + (n_x x + n_y y) / (n_z z)), so
+// z^2 ~ z0^2 (1 - 2 n_x/n_z x/z - 2 n_y/n_z y/z): o = k dtheta_y,
+// a = 2 k |n_x/n_z| dtheta_y, b = 2 k |n_y/n_z| dtheta_y with k = z0^2 / b.
+// One about the optical axis (dtheta_z) shifts disparities by f dtheta_z y/z:
+// b = k dtheta_z. (A baseline error scales depth: the depth scale's prior;
+// a rotation about x misaligns the rows: matching noise.)
+std::array<double, 3> DepthNuisanceSigma(const Camera& camera,
+                                         const Rigid3& T_camera_board,
+                                         const RefineOptions& options) {
+  std::array<double, 3> sigma{options.depth_offset_prior,
+                              options.depth_tilt_prior,
+                              options.depth_tilt_prior};
+  if (camera.depth_source != DepthSource::kStereo || !camera.right ||
+      !camera.right->covariance)
+    return sigma;
+  const Matrix6d& cov = *camera.right->covariance;  // [dt, r]
+  const Eigen::Vector3d n = T_camera_board.rotation().col(2);
+  const double nz = std::max(std::abs(n.z()), 0.2);
+  const double z0 = std::abs(n.dot(T_camera_board.t)) / nz;
+  const double k = z0 * z0 / camera.right->Baseline();
+  const double vergence = std::sqrt(cov(4, 4)), roll = std::sqrt(cov(5, 5));
+  sigma[0] = std::hypot(sigma[0], k * vergence);
+  sigma[1] = std::hypot(sigma[1], 2 * k * std::abs(n.x()) / nz * vergence);
+  sigma[2] = std::sqrt(sigma[2] * sigma[2] +
+                       std::pow(2 * k * std::abs(n.y()) / nz * vergence, 2) +
+                       std::pow(k * roll, 2));
+  return sigma;
+}
+
+std::array<double, 3> Scaled(std::array<double, 3> sigma, double k) {
+  for (double& s : sigma) s *= k;
+  return sigma;
+}
+
 ceres::LossFunction* MakeLoss(const RefineOptions& options) {
   // Whitened residuals: the scale is in sigmas. Ceres' losses act on the
   // squared norm of a residual block, so a is the block's norm threshold.
@@ -438,6 +480,8 @@ void CalibrationProblem::AddCamera(size_t index) {
       const int group = part.static_group.at(view.view_index);
       const bool shared = options_.depth_nuisance && f > 0 &&
                           part.static_group_views[group] >= 2;
+      const std::array<double, 3> nuisance_sigma =
+          DepthNuisanceSigma(camera, T_board_camera.inverse(), options_);
       double* static_nu = zero_static_.data();
       if (shared) {
         auto inserted = part.static_nuisance.emplace(group, Block<3>());
@@ -449,12 +493,9 @@ void CalibrationProblem::AddCamera(size_t index) {
           p.what = prefix + "camera pose " + std::to_string(group) +
                    " static depth offset/tilt prior";
           p.size = 3;
-          const double k = std::sqrt(f);
-          p.id = problem_.AddResidualBlock(
-              DiagonalPriorCost<3>::Create({k * options_.depth_offset_prior,
-                                            k * options_.depth_tilt_prior,
-                                            k * options_.depth_tilt_prior}),
-              nullptr, static_nu);
+          p.id = problem_.AddResidualBlock(DiagonalPriorCost<3>::Create(Scaled(
+                                               nuisance_sigma, std::sqrt(f))),
+                                           nullptr, static_nu);
           entries_.push_back(p);
         }
       }
@@ -479,15 +520,14 @@ void CalibrationProblem::AddCamera(size_t index) {
         p.view = static_cast<int>(view.view_index);
         p.camera = static_cast<int>(index);
         p.id = problem_.AddResidualBlock(
-            DiagonalPriorCost<3>::Create({k * options_.depth_offset_prior,
-                                          k * options_.depth_tilt_prior,
-                                          k * options_.depth_tilt_prior}),
-            nullptr, nu.data());
+            DiagonalPriorCost<3>::Create(Scaled(nuisance_sigma, k)), nullptr,
+            nu.data());
         entries_.push_back(p);
       } else {
         problem_.SetParameterBlockConstant(nu.data());
       }
       data.nuisance = nu.data();
+      data.nuisance_sigma = nuisance_sigma;
       data.static_nuisance = static_nu;
       part.depth_views.push_back(std::move(data));
     }
@@ -759,6 +799,8 @@ ResidualSet CalibrationProblem::Residuals() const {
       out.camera = static_cast<int>(k);
       out.nuisance =
           Eigen::Vector3d(nu[0] + st[0], nu[1] + st[1], nu[2] + st[2]);
+      out.nuisance_sigma = Eigen::Vector3d(
+          d.nuisance_sigma[0], d.nuisance_sigma[1], d.nuisance_sigma[2]);
       out.pixel = ProjectPoints(d.points, part.obs->camera->color);
       ResidualGroup& g = group(ResidualKind::kDepth, "mm");
       double raw2 = 0;

@@ -53,6 +53,8 @@ struct DepthViewData {
   double* nuisance = nullptr;         // the view's own [o, a, b]
   double* static_nuisance = nullptr;  // its camera pose's shared [o, a, b]
   double inflation = 1;               // sigmas = noise-model sigma * inflation
+  // 1-sigma of the nuisance's prior [o, a, b] (view part + static part).
+  std::array<double, 3> nuisance_sigma{0, 0, 0};
 };
 
 class CalibrationProblem {

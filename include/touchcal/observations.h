@@ -190,6 +190,11 @@ struct ObserveOptions {
   // this radius on the board (m).
   bool detect_dots = true;
   double dot_search_radius = 0.004;
+  // Dense stereo depth: StereoSGBM's block size (odd, px), and the least
+  // texture a matched pixel needs, as the mean |d/dx| of the left image
+  // over the block (grey levels per pixel, 8-bit).
+  int stereo_block_size = 5;
+  double stereo_min_texture = 4.0;
 };
 
 // Runs marker detection and depth extraction on every view of the session.
@@ -211,6 +216,59 @@ double BoardRegionRadius(const Board& board, const ObserveOptions& options);
 std::vector<Eigen::Vector3d> ExtractBoardDepthPoints(
     const cv::Mat& depth, const Camera& camera, const Board& board,
     const Rigid3& T_camera_board, const ObserveOptions& options);
+
+// The rim of the board region (BoardRegionRadius, 64 points) in the camera
+// frame at T_camera_board; empty when part of it is not in front of the
+// camera.
+std::vector<Eigen::Vector3d> BoardRegionRim(const Board& board,
+                                            const Rigid3& T_camera_board,
+                                            const ObserveOptions& options);
+
+// The points z_i (x_i, y_i, 1) of normalised rays (x_i, y_i) with ranges
+// z_i (camera frame) that ExtractBoardDepthPoints keeps: inside the board
+// region predicted by T_camera_board, away from the marker's edge and the
+// rim, near the predicted plane; at most options.max_depth_points of them
+// (uniform subsample).
+std::vector<Eigen::Vector3d> SelectBoardRegionPoints(
+    const std::vector<Eigen::Vector2d>& rays, const std::vector<double>& z,
+    const Board& board, const Rigid3& T_camera_board,
+    const ObserveOptions& options);
+
+// Dense stereo depth of the board region (depth.source stereo; implemented
+// in src/frontend/stereo_depth.cc). The pair (grey images of the left and
+// right eye) is rectified (cv::stereoRectify from both eyes' intrinsics and
+// T_left_right, with the left eye's fx as the rectified focal length, so
+// that z = fx b / disparity and DepthModel::SigmaZ(z, fx) with the pair's
+// baseline b is the disparity noise model), OpenCV StereoSGBM matches the
+// rectified board region over the disparity range the predicted
+// T_camera_board gives (with a margin), and every valid disparity is
+// back-projected into the left eye's frame and filtered by
+// SelectBoardRegionPoints. Pixels with less texture than
+// options.stereo_min_texture are dropped. matched_px (left, right pixels of
+// the corners and dots both eyes saw) corrects the rows: the median
+// vertical disparity of the matches after rectification (a stereo
+// calibration's error in the vertical translation or the rotation about x,
+// 0.3 px from 0.3 mrad, gives a row offset that biases the matching of
+// slanted edges) shifts the right eye's rectified image; fewer than 3
+// matches, no correction. Empty, with a reason in *warnings, when the pair
+// cannot be matched (a vertical pair, the right eye on the left, the board
+// out of the rectified images).
+std::vector<Eigen::Vector3d> StereoBoardDepthPoints(
+    const cv::Mat& left_grey, const cv::Mat& right_grey, const Camera& camera,
+    const Board& board, const Rigid3& T_camera_board,
+    const std::vector<std::pair<Eigen::Vector2d, Eigen::Vector2d>>& matched_px,
+    const ObserveOptions& options, std::vector<std::string>* warnings);
+
+// The left and right pixels of every marker corner and dot centre that
+// both eyes of a stereo view saw (corners_px / right_points, dots_px /
+// right_dots_px): StereoBoardDepthPoints' matched_px.
+std::vector<std::pair<Eigen::Vector2d, Eigen::Vector2d>> MatchedStereoPixels(
+    const ViewObservations& view);
+
+// The depth model of a camera with stereo depth: its DepthModel with the
+// pair's baseline (|T_left_right|) and no depth units (scale 0: depth is
+// computed, not quantised). Other cameras are returned as they are.
+Camera WithStereoDepthModel(const Camera& camera);
 
 // RANSAC threshold for the depth plane at distance z: ransac_sigmas times
 // the stereo sigma_z, and at least 2 depth quantisation steps.

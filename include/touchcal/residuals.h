@@ -89,6 +89,9 @@ struct DepthResiduals {
   std::vector<double> sigma;           // m, noise model (before the cap)
   // [o, a, b], m: the view's part plus the static part of its camera pose.
   Eigen::Vector3d nuisance = Eigen::Vector3d::Zero();
+  // Its prior's 1-sigma [o, a, b], m (the refinement's depth_offset_prior
+  // and depth_tilt_prior, with a stereo camera's calibration error).
+  Eigen::Vector3d nuisance_sigma = Eigen::Vector3d::Zero();
   double raw_rms = 0;  // m, without the nuisance (with the depth scale)
 };
 

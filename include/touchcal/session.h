@@ -121,6 +121,12 @@ struct ColorIntrinsics {
   bool HasDistortion() const;
 };
 
+// The default sub-pixel error of depth computed by touchcal from a stereo
+// pair (depth.source stereo, StereoSGBM; docs/session-format.md): 0.17 px
+// measured on the simulator's endoscope with its true stereo calibration,
+// rounded up for real images.
+constexpr double kStereoDepthSubpixel = 0.25;
+
 struct DepthModel {
   double scale = 0.001;  // metres per depth unit
   bool aligned_to_color = true;

@@ -65,12 +65,11 @@ void DetectViewDots(const cv::Mat& grey, const Board& board,
 // the reference dots near where the left eye's aligned pose, carried
 // through T_left_right, puts them (or the right eye's own PnP pose when
 // the left eye did not find the marker).
-void ObserveRightEye(const Session& session, size_t i,
+void ObserveRightEye(const Session& session, const cv::Mat& grey,
                      const MarkerDetectionOptions& detection_options,
                      const ObserveOptions& options, ViewObservations* view) {
   const Camera& camera = *session.camera;
   const StereoPartner& right = *camera.right;
-  const cv::Mat grey = LoadRightImage(session, i);
   const MarkerDetection detection =
       DetectMarker(grey, session.board.marker, right.color, detection_options);
   for (const auto& w : detection.warnings)
@@ -135,6 +134,20 @@ double BoardRegionRadius(const Board& board, const ObserveOptions& options) {
   return r + 0.010;
 }
 
+std::vector<Eigen::Vector3d> BoardRegionRim(const Board& board,
+                                            const Rigid3& T_camera_board,
+                                            const ObserveOptions& options) {
+  const double radius = BoardRegionRadius(board, options);
+  std::vector<Eigen::Vector3d> rim;
+  for (int k = 0; k < 64; ++k) {
+    const double a = 2 * M_PI * k / 64;
+    rim.push_back(T_camera_board * Eigen::Vector3d(radius * std::cos(a),
+                                                   radius * std::sin(a), 0));
+    if (rim.back().z() <= 0) return {};  // not in front of the camera
+  }
+  return rim;
+}
+
 double DepthPlaneThreshold(const Camera& camera, double z,
                            const ObserveOptions& options) {
   const double sigma = camera.depth.SigmaZ(z, camera.color.fx);
@@ -147,18 +160,10 @@ std::vector<Eigen::Vector3d> ExtractBoardDepthPoints(
   std::vector<Eigen::Vector3d> points;
   if (depth.empty() || depth.type() != CV_16UC1) return points;
   const ColorIntrinsics& K = camera.color;
-  const double radius = BoardRegionRadius(board, options);
-  const double keep_radius = radius - options.edge_margin;
-
-  // Bounding box of the region's projection (its rim sampled densely).
-  std::vector<Eigen::Vector3d> rim;
-  for (int k = 0; k < 64; ++k) {
-    const double a = 2 * M_PI * k / 64;
-    rim.push_back(T_camera_board * Eigen::Vector3d(radius * std::cos(a),
-                                                   radius * std::sin(a), 0));
-  }
-  for (const auto& p : rim)
-    if (p.z() <= 0) return points;  // region not in front of the camera
+  // Bounding box of the region's projection.
+  const std::vector<Eigen::Vector3d> rim =
+      BoardRegionRim(board, T_camera_board, options);
+  if (rim.empty()) return points;
   const std::vector<Eigen::Vector2d> rim_px = ProjectPoints(rim, K);
   double x0 = 1e300, y0 = 1e300, x1 = -1e300, y1 = -1e300;
   for (const auto& q : rim_px) {
@@ -181,7 +186,17 @@ std::vector<Eigen::Vector3d> ExtractBoardDepthPoints(
       z_measured.push_back(row[x] * camera.depth.scale);
     }
   }
-  const std::vector<Eigen::Vector2d> rays = UndistortToNormalized(pixels, K);
+  return SelectBoardRegionPoints(UndistortToNormalized(pixels, K), z_measured,
+                                 board, T_camera_board, options);
+}
+
+std::vector<Eigen::Vector3d> SelectBoardRegionPoints(
+    const std::vector<Eigen::Vector2d>& rays, const std::vector<double>& z,
+    const Board& board, const Rigid3& T_camera_board,
+    const ObserveOptions& options) {
+  std::vector<Eigen::Vector3d> points;
+  const double radius = BoardRegionRadius(board, options);
+  const double keep_radius = radius - options.edge_margin;
 
   // Board membership from the ray's intersection with the predicted plane:
   // n . (lambda r) + d = 0 with n = R e_z, d = -n . t.
@@ -200,8 +215,8 @@ std::vector<Eigen::Vector3d> ExtractBoardDepthPoints(
     if (p_board.head<2>().norm() > keep_radius) continue;
     if (DistanceToMarkerEdge(p_board.x(), p_board.y(), s) < options.edge_margin)
       continue;
-    if (std::abs(z_measured[i] - lambda) > 0.02 + 0.05 * lambda) continue;
-    points.push_back(z_measured[i] * r);
+    if (std::abs(z[i] - lambda) > 0.02 + 0.05 * lambda) continue;
+    points.push_back(z[i] * r);
   }
   if (options.max_depth_points > 0 &&
       points.size() > options.max_depth_points) {
@@ -216,6 +231,18 @@ std::vector<Eigen::Vector3d> ExtractBoardDepthPoints(
   }
   points.shrink_to_fit();  // kept per view for the whole run
   return points;
+}
+
+std::vector<std::pair<Eigen::Vector2d, Eigen::Vector2d>> MatchedStereoPixels(
+    const ViewObservations& view) {
+  std::vector<std::pair<Eigen::Vector2d, Eigen::Vector2d>> matched;
+  for (const TargetPoint& r : view.right_points)
+    if (r.id >= 0 && r.id < static_cast<int>(view.corners_px.size()))
+      matched.emplace_back(view.corners_px[r.id], r.px);
+  for (const auto& [dot, px] : view.right_dots_px)
+    for (const auto& [left_dot, left_px] : view.dots_px)
+      if (left_dot == dot) matched.emplace_back(left_px, px);
+  return matched;
 }
 
 void CompleteViewGeometry(const Board& board, const Camera& camera,
@@ -264,6 +291,15 @@ void CompleteViewGeometry(const Board& board, const Camera& camera,
   // Board +z points to the camera: the camera origin is on the +n side.
   OrientPlaneTowards(Eigen::Vector3d::Zero(), &fit.plane);
   view->plane_in_camera = fit.plane;
+  if (camera.depth_source == DepthSource::kStereo) {
+    // Computed depth has mismatches (repeated texture, little texture)
+    // that the joint problem's depth cost cannot down-weight point by
+    // point: only the plane's inliers are kept.
+    std::vector<Eigen::Vector3d> inliers;
+    inliers.reserve(fit.inliers.size());
+    for (size_t k : fit.inliers) inliers.push_back(view->depth_points[k]);
+    view->depth_points.swap(inliers);
+  }
   const double inlier_fraction =
       static_cast<double>(fit.inliers.size()) / view->depth_points.size();
   if (inlier_fraction < 0.5) {
@@ -334,14 +370,10 @@ Observations ObserveFirstCamera(const Session& session,
   Observations obs;
   obs.board = session.board;
   obs.arms = ObserveArms(session);
-  obs.camera = session.camera;
   if (!session.camera) return obs;
-  const Camera& camera = *session.camera;
-  if (camera.depth_source == DepthSource::kStereo)
-    obs.warnings.push_back("camera " + camera.name +
-                           ": dense stereo depth (depth.source stereo) is "
-                           "not computed yet; the pair's corners and dots "
-                           "are used");
+  // A camera with stereo depth observes with its pair's depth model.
+  obs.camera = WithStereoDepthModel(*session.camera);
+  const Camera& camera = *obs.camera;
   if (camera.right && !session.board.target.IsMarker())
     obs.warnings.push_back("camera " + camera.name +
                            ": the right eye is observed for the single "
@@ -380,6 +412,7 @@ Observations ObserveFirstCamera(const Session& session,
     }
     const MarkerDetection detection = DetectMarker(
         grey, session.board.marker, camera.color, detection_options);
+    cv::Mat right_grey;  // loaded once for stereo depth and the right eye
     for (const auto& w : detection.warnings) view.warnings.push_back(w);
     view.marker_found = detection.found;
     if (!detection.found) {
@@ -390,7 +423,9 @@ Observations ObserveFirstCamera(const Session& session,
       view.corners_px = detection.corners_px;
       const Rigid3 T_pnp = SolveMarkerPose(
           view.corners_px, session.board.marker.size, camera.color);
-      if (view_in.depth.empty()) {
+      if (camera.depth_source == DepthSource::kStereo) {
+        // Computed below, from both eyes' images and features.
+      } else if (view_in.depth.empty()) {
         if (camera.depth_source == DepthSource::kMeasured)
           view.warnings.push_back("no depth image");
       } else {
@@ -402,8 +437,22 @@ Observations ObserveFirstCamera(const Session& session,
       if (options.detect_dots)
         DetectViewDots(grey, session.board, camera, options, &view);
     }
-    if (camera.right && !view_in.right.empty())
-      ObserveRightEye(session, i, detection_options, options, &view);
+    if (camera.right && !view_in.right.empty()) {
+      right_grey = LoadRightImage(session, i);
+      ObserveRightEye(session, right_grey, detection_options, options, &view);
+    }
+    if (view.marker_found && camera.depth_source == DepthSource::kStereo) {
+      if (right_grey.empty()) {
+        view.warnings.push_back("no right image: no stereo depth");
+      } else {
+        // The dots were found with the PnP pose; the depth plane now aligns
+        // it (CompleteViewGeometry once more, with the points).
+        view.depth_points = StereoBoardDepthPoints(
+            grey, right_grey, camera, session.board, view.T_camera_board_pnp,
+            MatchedStereoPixels(view), options, &view.warnings);
+        CompleteViewGeometry(session.board, camera, options, &view);
+      }
+    }
     for (const auto& w : view.warnings)
       obs.warnings.push_back(ViewLabel(session, i) + ": " + w);
     obs.views.push_back(std::move(view));

@@ -923,6 +923,8 @@ class SessionParser {
                   "stream) and set aligned_to_color: true");
         }
       }
+      if (c->depth_source == DepthSource::kStereo)
+        m.subpixel = kStereoDepthSubpixel;
       if (Reader::Has(depth, "subpixel")) {
         m.subpixel = Positive(depth["subpixel"], Join(dp, "subpixel"),
                               "stereo matching error in pixels, e.g. 0.08");

@@ -440,6 +440,27 @@ void ReadColor(const Reader& rd, const YAML::Node& c, const std::string& p,
   }
 }
 
+// depth.source: measured (depth images rendered), stereo (computed by the
+// front end from the rendered pair; subpixel kStereoDepthSubpixel unless
+// given, read after) or none.
+void ReadDepthSource(const Reader& rd, const YAML::Node& d,
+                     const std::string& p, Camera* camera) {
+  DepthSource* source = &camera->depth_source;
+  if (!Reader::Has(d, "source")) return;
+  const std::string name = rd.String(d["source"], Join(p, "source"));
+  if (name == "measured") {
+    *source = DepthSource::kMeasured;
+  } else if (name == "stereo") {
+    *source = DepthSource::kStereo;
+    camera->depth.subpixel = kStereoDepthSubpixel;  // unless given
+  } else if (name == "none") {
+    *source = DepthSource::kNone;
+  } else {
+    rd.Fail(d["source"], Join(p, "source"),
+            "expected measured, stereo (needs a right eye) or none");
+  }
+}
+
 void ReadDepthModel(const Reader& rd, const YAML::Node& d, const std::string& p,
                     DepthModel* depth) {
   ReadDouble(rd, d, p, "scale", &depth->scale);
@@ -479,17 +500,7 @@ void ReadExtraCamera(const Reader& rd, const YAML::Node& node,
     const std::string p = Join(path, "depth");
     const YAML::Node d = node["depth"];
     CheckKeys(rd, d, p, {"source", "scale", "subpixel", "baseline"});
-    if (Reader::Has(d, "source")) {
-      const std::string source = rd.String(d["source"], Join(p, "source"));
-      if (source == "measured") {
-        cam.depth_source = DepthSource::kMeasured;
-      } else if (source == "none") {
-        cam.depth_source = DepthSource::kNone;
-      } else {
-        rd.Fail(d["source"], Join(p, "source"),
-                "expected measured or none (stereo depth is not simulated)");
-      }
-    }
+    ReadDepthSource(rd, d, p, &cam);
     ReadDepthModel(rd, d, p, &cam.depth);
   }
   if (Reader::Has(node, "pose"))
@@ -540,7 +551,9 @@ void ReadCamera(const Reader& rd, const YAML::Node& node, Scenario* s) {
     ReadColor(rd, node["color"], "camera.color", &cam.color);
   if (Reader::Has(node, "depth")) {
     const std::string p = "camera.depth";
-    CheckKeys(rd, node["depth"], p, {"scale", "subpixel", "baseline"});
+    CheckKeys(rd, node["depth"], p,
+              {"source", "scale", "subpixel", "baseline"});
+    ReadDepthSource(rd, node["depth"], p, &cam);
     ReadDepthModel(rd, node["depth"], p, &cam.depth);
   }
   if (Reader::Has(node, "pose"))
@@ -851,6 +864,8 @@ void ValidateScenario(const Scenario& s, const std::string& source) {
   if (!s.camera.IsFixed() && !names.count(s.camera.mount))
     fail("camera.mount",
          "'" + s.camera.mount + "' is neither 'fixed' nor the name of an arm");
+  if (s.camera.depth_source == DepthSource::kStereo && !s.camera.right)
+    fail("camera.depth.source", "is stereo but the camera has no right eye");
   if (s.num_views < 1 || s.num_views > 200)
     fail("num_views", "expected 1..200 views");
   if (s.supersample < 1 || s.supersample > 16)
@@ -923,8 +938,8 @@ void ValidateScenario(const Scenario& s, const std::string& source) {
            "'" + c.mount + "': extra cameras are fixed (mount: fixed)");
     intrinsics(c.color, p + ".color");
     depth_model(c, p);
-    if (c.depth_source == DepthSource::kStereo)
-      fail(p + ".depth.source", "stereo depth is not simulated");
+    if (c.depth_source == DepthSource::kStereo && !c.right)
+      fail(p + ".depth.source", "is stereo but the camera has no right eye");
     if (!x.T_board_camera.t.allFinite() ||
         !x.T_board_camera.q.coeffs().allFinite())
       fail(p + ".pose", "must be finite");

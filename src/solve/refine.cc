@@ -280,9 +280,7 @@ void WarnMisfits(const Observations& obs, const RefineOptions& options,
     const ResidualSet set =
         EvaluateResiduals(obs, *result, ResidualModel(obs, *result, options));
     for (const auto& d : set.depth) {
-      nuisance_chi2 += std::pow(d.nuisance[0] / options.depth_offset_prior, 2) +
-                       std::pow(d.nuisance[1] / options.depth_tilt_prior, 2) +
-                       std::pow(d.nuisance[2] / options.depth_tilt_prior, 2);
+      nuisance_chi2 += d.nuisance.cwiseQuotient(d.nuisance_sigma).squaredNorm();
       nuisance_dof += 3;
     }
   }
