@@ -91,6 +91,19 @@ struct PinholeModel {
     const T yd = y * radial + T(p1) * (r2 + T(2) * y * y) + T(2 * p2) * x * y;
     return Eigen::Matrix<T, 2, 1>(T(fx) * xd + T(cx), T(fy) * yd + T(cy));
   }
+
+  // The whitened reprojection residual (Project(p) - u_detected) *
+  // inv_sigma of a point p in this camera's frame; false behind it.
+  template <typename T>
+  bool Residual(const Eigen::Matrix<T, 3, 1>& p,
+                const Eigen::Vector2d& u_detected, double inv_sigma,
+                T* residual) const {
+    if (p[2] <= T(1e-6)) return false;
+    const Eigen::Matrix<T, 2, 1> u = Project(p);
+    residual[0] = (u[0] - T(u_detected[0])) * T(inv_sigma);
+    residual[1] = (u[1] - T(u_detected[1])) * T(inv_sigma);
+    return true;
+  }
 };
 
 }  // namespace touchcal

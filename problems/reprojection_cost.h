@@ -36,11 +36,7 @@ struct ReprojectionCost {
         point_in_board_.cast<T>() + Eigen::Map<const Eigen::Matrix<T, 3, 1>>(correction);
     const Eigen::Matrix<T, 3, 1> p_in_camera =
         BoardToCamera(pose_board_mount, link_, delta, pose_tip_camera, p_in_board);
-    if (p_in_camera[2] <= T(1e-6)) return false;  // behind the camera
-    const Eigen::Matrix<T, 2, 1> u = model_.Project(p_in_camera);
-    residual[0] = (u[0] - T(u_detected_[0])) * T(inv_sigma_);
-    residual[1] = (u[1] - T(u_detected_[1])) * T(inv_sigma_);
-    return true;
+    return model_.Residual(p_in_camera, u_detected_, inv_sigma_, residual);
   }
 
   static ceres::CostFunction* Create(const Eigen::Vector2d& u_detected,

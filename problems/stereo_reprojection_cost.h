@@ -43,11 +43,7 @@ struct StereoReprojectionCost {
         pose_board_mount, link_, delta, pose_tip_camera, p_in_board);
     const Eigen::Matrix<T, 3, 1> p_right =
         InverseTransformPoint(pose_left_right, p_left);
-    if (p_right[2] <= T(1e-6)) return false;  // behind the right eye
-    const Eigen::Matrix<T, 2, 1> u = model_.Project(p_right);
-    residual[0] = (u[0] - T(u_detected_[0])) * T(inv_sigma_);
-    residual[1] = (u[1] - T(u_detected_[1])) * T(inv_sigma_);
-    return true;
+    return model_.Residual(p_right, u_detected_, inv_sigma_, residual);
   }
 
   static ceres::CostFunction* Create(const Eigen::Vector2d& u_detected,

@@ -9,6 +9,7 @@
 #include <random>
 
 #include "src/analysis/report_internal.h"
+#include "tests/stereo_test_util.h"
 #include "tests/test_util.h"
 #include "touchcal/errors.h"
 #include "touchcal/observations.h"
@@ -22,16 +23,6 @@ namespace touchcal {
 namespace {
 
 namespace fs = std::filesystem;
-
-// The same field of view in fewer pixels.
-void Shrink(ColorIntrinsics* K, double f) {
-  K->width = static_cast<int>(K->width * f);
-  K->height = static_cast<int>(K->height * f);
-  K->fx *= f;
-  K->fy *= f;
-  K->cx *= f;
-  K->cy *= f;
-}
 
 struct Rig3 {
   TempDir dir;

@@ -11,6 +11,7 @@
 #include <string>
 
 #include "src/sim/sim_internal.h"
+#include "tests/stereo_test_util.h"
 #include "tests/test_util.h"
 #include "touchcal/calibration.h"
 #include "touchcal/errors.h"
@@ -65,16 +66,6 @@ Scenario SmallFixed() {
   K.cx = 160;
   K.cy = 120;
   return sc;
-}
-
-// Scales a camera's intrinsics (the same field of view in fewer pixels).
-void Shrink(ColorIntrinsics* K, double f) {
-  K->width = static_cast<int>(K->width * f);
-  K->height = static_cast<int>(K->height * f);
-  K->fx *= f;
-  K->fy *= f;
-  K->cx *= f;
-  K->cy *= f;
 }
 
 // Adding an extra camera changes nothing of the first camera's session,

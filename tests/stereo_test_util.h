@@ -1,6 +1,7 @@
 // The small simulated stereo session of the stereo bag tests
-// (ros_stereo_test, rosbag2_stereo_test, rosbag2_simulate_stereo_test), and
-// the check that a bag imported to the simulated session.
+// (ros_stereo_test, rosbag2_stereo_test, rosbag2_simulate_stereo_test), the
+// check that a bag imported to the simulated session, and Shrink (the
+// camera tests' smaller images).
 #pragma once
 
 #include <gtest/gtest.h>
@@ -17,6 +18,17 @@
 #include "touchcal/simulator.h"
 
 namespace touchcal {
+
+// Scales a camera's intrinsics by f: the same field of view in fewer
+// pixels (cx, cy scaled as they are).
+inline void Shrink(ColorIntrinsics* K, double f) {
+  K->width = static_cast<int>(K->width * f);
+  K->height = static_cast<int>(K->height * f);
+  K->fx *= f;
+  K->fy *= f;
+  K->cx *= f;
+  K->cy *= f;
+}
 
 // The endoscope-ecm scenario at 320x256 (a quarter of its eyes' size), three
 // views, a rectified pair (no rotation between the eyes: what a bag's R = I

@@ -513,6 +513,20 @@ Eigen::Matrix4d RigidMatrix(const yaml_io::Reader& r, const YAML::Node& m,
   return out;
 }
 
+// A dVRK JSON file (comments allowed), or a bare member of one as pasted
+// into a console or arm file ("base-frame": {...}, "tooltip-offset": [...]),
+// wrapped into an object.
+YAML::Node ParseDvrkJson(const yaml_io::Reader& r, const std::string& text,
+                         const std::string& file) {
+  std::string body = Trim(StripJsonComments(text));
+  if (!body.empty() && body[0] != '{') body = "{" + body + "}";
+  try {
+    return r.Parse(body);
+  } catch (const InputError& e) {
+    throw InputError(file, "", std::string("is not valid JSON: ") + e.what());
+  }
+}
+
 }  // namespace
 
 std::string DvrkBaseFrameToJson(const DvrkBaseFrame& frame, DvrkKeys keys) {
@@ -535,16 +549,8 @@ std::string DvrkBaseFrameToJson(const DvrkBaseFrame& frame, DvrkKeys keys) {
 
 DvrkBaseFrame DvrkBaseFrameFromJson(const std::string& text,
                                     const std::string& file) {
-  std::string body = Trim(StripJsonComments(text));
-  // A bare "base-frame": {...} member, as pasted into a console file.
-  if (!body.empty() && body[0] != '{') body = "{" + body + "}";
   const yaml_io::Reader r(file);
-  YAML::Node root;
-  try {
-    root = r.Parse(body);
-  } catch (const InputError& e) {
-    throw InputError(file, "", std::string("is not valid JSON: ") + e.what());
-  }
+  const YAML::Node root = ParseDvrkJson(r, text, file);
   if (!root.IsMap()) {
     r.Fail(root, "",
            "expected a JSON object with a \"base-frame\" member "
@@ -595,16 +601,8 @@ std::string DvrkTooltipOffsetToJson(const Eigen::Matrix4d& tooltip_offset) {
 
 Eigen::Matrix4d DvrkTooltipOffsetFromJson(const std::string& text,
                                           const std::string& file) {
-  std::string body = Trim(StripJsonComments(text));
-  // A bare "tooltip-offset": [...] member, as pasted into an arm file.
-  if (!body.empty() && body[0] != '{') body = "{" + body + "}";
   const yaml_io::Reader r(file);
-  YAML::Node root;
-  try {
-    root = r.Parse(body);
-  } catch (const InputError& e) {
-    throw InputError(file, "", std::string("is not valid JSON: ") + e.what());
-  }
+  const YAML::Node root = ParseDvrkJson(r, text, file);
   if (!root.IsMap() || !yaml_io::Reader::Has(root, "tooltip-offset")) {
     r.Fail(root, "tooltip-offset",
            "missing; expected {\"tooltip-offset\": [[...], [...], [...], "
