@@ -323,7 +323,7 @@ void CalibrationProblem::AddCamera(size_t index) {
     const MountLink link = MountLinkOf(rig, view);
     double* delta = ArmPoseError(rig, view);
     const double pixel_sigma =
-        camera.corner_sigma_px * options_.pixel_sigma_scale;
+        camera.corner_sigma_px * PixelSigmaScale(options_, index);
     const std::string vname =
         prefix + "view " + std::to_string(view.view_index);
     // A point seen by the left eye, or by the right eye through
@@ -421,12 +421,24 @@ void CalibrationProblem::AddCamera(size_t index) {
       data.delta = delta;
       data.points = view.depth_points;
       data.sigmas = DepthPointSigmas(camera, T_board_camera, view.depth_points);
+      const double f = std::clamp(options_.depth_static_fraction, 0.0, 1.0);
+      const int group = part.static_group.at(view.view_index);
+      const int group_views = part.static_group_views[group];
+      // The cap of a view's depth information. The unmodelled correlated
+      // errors repeat, like the static nuisance, in the frames of one camera
+      // pose (the field's waviness, and the staircase of the depth units
+      // when the stereo noise is below one unit: a fixed D435 at 1 mm
+      // units), with the same share f: N views of one pose with errors
+      // correlated by f from view to view carry N / (1 + (N - 1) f) views'
+      // information (the variance of their mean is (1 + (N - 1) f) / N of
+      // one view's), so each view is capped at cap / (1 + (N - 1) f)
+      // points.
+      const double cap = options_.depth_effective_points /
+                         (1.0 + (std::max(group_views, 1) - 1) * f);
       if (options_.depth_effective_points > 0 &&
-          data.points.size() >
-              static_cast<size_t>(options_.depth_effective_points)) {
+          static_cast<double>(data.points.size()) > cap) {
         const double inflate =
-            std::sqrt(static_cast<double>(data.points.size()) /
-                      options_.depth_effective_points);
+            std::sqrt(static_cast<double>(data.points.size()) / cap);
         for (double& s : data.sigmas) s *= inflate;
         data.inflation = inflate;
       }
@@ -434,10 +446,7 @@ void CalibrationProblem::AddCamera(size_t index) {
       // part, splitting the prior variance by depth_static_fraction.
       auto& nu = part.depth_nuisance.emplace(view.view_index, arena_.New<3>())
                      .first->second;
-      const double f = std::clamp(options_.depth_static_fraction, 0.0, 1.0);
-      const int group = part.static_group.at(view.view_index);
-      const bool shared = options_.depth_nuisance && f > 0 &&
-                          part.static_group_views[group] >= 2;
+      const bool shared = options_.depth_nuisance && f > 0 && group_views >= 2;
       double* static_nu = zero_static_.data();
       if (shared) {
         auto inserted = part.static_nuisance.emplace(group, Block<3>());

@@ -55,6 +55,20 @@ struct DepthViewData {
   double inflation = 1;               // sigmas = noise-model sigma * inflation
 };
 
+// The variance-component group of camera k's corners and dots (0 = the
+// first camera): "pixel", then "pixel-1", "pixel-2", ... (each camera's
+// pixel sigma is estimated on its own), and the factor on camera k's
+// corner_sigma_px (RefineOptions::pixel_sigma_scale and
+// more_pixel_sigma_scales).
+inline std::string PixelGroup(int camera) {
+  return camera <= 0 ? "pixel" : "pixel-" + std::to_string(camera);
+}
+inline double PixelSigmaScale(const RefineOptions& options, size_t camera) {
+  if (camera == 0 || camera > options.more_pixel_sigma_scales.size())
+    return options.pixel_sigma_scale;
+  return options.more_pixel_sigma_scales[camera - 1];
+}
+
 class CalibrationProblem {
  public:
   CalibrationProblem(const Observations& obs, const Calibration& seed,

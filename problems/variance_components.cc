@@ -21,8 +21,10 @@ CalibrationProblem::VarianceComponents() {
     eo.residual_blocks.push_back(e.id);
     for (int k = 0; k < e.size; ++k) {
       std::string g;
-      if (e.kind == ResidualKind::kCorner || e.kind == ResidualKind::kDot) g = "pixel";
-      if (e.kind == ResidualKind::kArmPose) g = k < 3 ? "arm-pose-t" : "arm-pose-r";
+      if (e.kind == ResidualKind::kCorner || e.kind == ResidualKind::kDot)
+        g = PixelGroup(e.camera);
+      if (e.kind == ResidualKind::kArmPose)
+        g = k < 3 ? "arm-pose-t" : "arm-pose-r";
       if (e.kind == ResidualKind::kTargetPose)
         g = k < 3 ? "target-pose-t" : "target-pose-r";
       row_group.push_back(g);
@@ -50,7 +52,8 @@ CalibrationProblem::VarianceComponents() {
     std::map<size_t, int> slot_of_view;
     auto add = [&](size_t view, const double* b) {
       auto it = slot_of_view.find(view);
-      if (it == slot_of_view.end()) it = slot_of_view.emplace(view, slot++).first;
+      if (it == slot_of_view.end())
+        it = slot_of_view.emplace(view, slot++).first;
       view_block[b] = it->second;
     };
     for (const auto& [v, d] : arm_pose_errors_) add(v, d.data());
@@ -88,7 +91,8 @@ CalibrationProblem::VarianceComponents() {
         const int cb = crs.cols[b];
         const double w = crs.values[a] * crs.values[b];
         if (view_of[ca] >= 0 && view_of[cb] >= 0) {
-          A[view_of[ca]](local_of[ca], local_of[cb]) += w;  // same view by construction
+          A[view_of[ca]](local_of[ca], local_of[cb]) +=
+              w;  // same view by construction
         } else if (view_of[ca] >= 0) {
           B[view_of[ca]](local_of[ca], global_of[cb]) += w;
         } else if (view_of[cb] < 0) {
@@ -116,26 +120,30 @@ CalibrationProblem::VarianceComponents() {
     S -= B[v].transpose() * A_inv_B[v];
   }
   const Eigen::MatrixXd G = pseudo_inverse(S);
-  std::vector<Eigen::MatrixXd> X(num_views), L(num_views);  // view-global, view-view
+  std::vector<Eigen::MatrixXd> X(num_views),
+      L(num_views);  // view-global, view-view
   for (int v = 0; v < num_views; ++v) {
     X[v] = -A_inv_B[v] * G;
     L[v] = A_inv[v] - X[v] * A_inv_B[v].transpose();
   }
   auto inverse_entry = [&](int ca, int cb) {
     const int va = view_of[ca], vb = view_of[cb];
-    if (va >= 0 && vb >= 0) return va == vb ? L[va](local_of[ca], local_of[cb]) : 0.0;
+    if (va >= 0 && vb >= 0)
+      return va == vb ? L[va](local_of[ca], local_of[cb]) : 0.0;
     if (va >= 0) return X[va](local_of[ca], global_of[cb]);
     if (vb >= 0) return X[vb](local_of[cb], global_of[ca]);
     return G(global_of[ca], global_of[cb]);
   };
   std::map<std::string, VarianceComponent> out;
-  for (int r = 0; r < crs.num_rows && r < static_cast<int>(row_group.size()); ++r) {
+  for (int r = 0; r < crs.num_rows && r < static_cast<int>(row_group.size());
+       ++r) {
     if (row_group[r].empty()) continue;
     VarianceComponent& c = out[row_group[r]];
     double h = 0;
     for (int a = crs.rows[r]; a < crs.rows[r + 1]; ++a)
       for (int b = crs.rows[r]; b < crs.rows[r + 1]; ++b)
-        h += crs.values[a] * crs.values[b] * inverse_entry(crs.cols[a], crs.cols[b]);
+        h += crs.values[a] * crs.values[b] *
+             inverse_entry(crs.cols[a], crs.cols[b]);
     c.chi2 += residuals[r] * residuals[r];
     c.redundancy += 1.0 - h;
     ++c.count;

@@ -53,14 +53,21 @@ TEST(D435PlusEndoscope, EveryCameraCalibratesInOneJointProblem) {
   EXPECT_EQ(cal.status, SolveStatus::kConverged) << cal.status_detail;
 
   // Every camera transform (and every arm), within its predicted sigma:
-  // chi^2 with 6 dof, P(NEES > 22.46) = 0.001.
+  // chi^2 with 6 dof, P(NEES > 22.46) = 0.001. The D435's was 24-28 here
+  // (28, 23, 36, 29 over seeds 1-4): the pixel sigma estimated from the
+  // endoscope's corners (0.09 px) was applied to the D435's too, and its
+  // 10 frames of one pose counted as 10 independent detections and 10
+  // views' depth information; now each camera has its own pixel variance
+  // component, a fixed camera keeps its declared sigma and the depth cap is
+  // shared by the frames of a pose (NEES 3.6 and 3.8 on seeds 1 and 4).
   for (const auto& [parent, child] :
        std::vector<std::pair<std::string, std::string>>{
            {"ECM_tip", "camera"},
            {"camera", "camera_right"},
            {"board", "ECM"},
            {"board", "PSM1"},
-           {"board", "PSM2"}}) {
+           {"board", "PSM2"},
+           {"board", d435}}) {
     SCOPED_TRACE(parent + " <- " + child);
     const TransformEstimate* est = cal.Find(parent, child);
     const TransformEstimate* t = truth.Find(parent, child);
@@ -69,19 +76,10 @@ TEST(D435PlusEndoscope, EveryCameraCalibratesInOneJointProblem) {
     ASSERT_TRUE(est->covariance);
     EXPECT_LT(PrintedNees(*est, *t), 22.46);
   }
-  // The D435: its pose is found to well under a millimetre, but its
-  // covariance is optimistic in this scenario (NEES about 24-28 here; the
-  // D435 alone as a v1 camera of the same images is also 3-4 sigma off
-  // along one axis, so it is the D435's depth model against the rendered
-  // depth, not the several-camera problem: an open item of issue 14). Its
-  // NEES is printed; the assertion is on the error itself.
+  // The D435's pose is found to well under a millimetre.
   {
     const TransformEstimate* est = cal.Find("board", d435);
     const TransformEstimate* t = truth.Find("board", d435);
-    ASSERT_NE(est, nullptr);
-    ASSERT_NE(t, nullptr);
-    ASSERT_TRUE(est->covariance);
-    PrintedNees(*est, *t);
     EXPECT_LT(TranslationError(est->T_parent_child, t->T_parent_child), 1.5e-3);
     EXPECT_LT(RotationError(est->T_parent_child, t->T_parent_child),
               0.5 * M_PI / 180);

@@ -3,6 +3,7 @@
 #pragma once
 
 #include <string>
+#include <vector>
 
 #include "touchcal/calibration.h"
 #include "touchcal/methods.h"
@@ -30,6 +31,10 @@ struct RefineOptions {
   // waviness) are correlated across pixels, so n pixels carry less than n
   // independent readings: a view's depth information is capped at that of
   // this many independent points (sigmas scaled by sqrt(n / cap)); 0 = no cap.
+  // They repeat in the frames of one camera pose with the share
+  // depth_static_fraction f (below): N views of one pose carry
+  // N / (1 + (N - 1) f) views' information, so each is capped at
+  // cap / (1 + (N - 1) f) points (docs/refinement.md).
   int depth_effective_points = 500;
   // The nuisance of a view is the sum of a part shared by every view of one
   // camera pose (a fixed camera, or an arm-carried camera at identical
@@ -39,9 +44,10 @@ struct RefineOptions {
   // the rest): 0 = independent per view (the model before issue 16),
   // 1 = one field per camera pose. With one view per pose it changes
   // nothing. The default 0.75 keeps board<-camera's NEES honest in both
-  // worlds of the paper setup (per-view field 5.7, static field 7.4; 0
+  // worlds of the paper setup (per-view field 4.8, static field 6.2; 0
   // gives 10 on a static field, 1 scales covariances on a per-view field:
-  // tests/depth_scale_mc_test.cc, docs/accuracy.md).
+  // tests/depth_scale_mc_test.cc, docs/accuracy.md) and in the 10 frames of
+  // the fixed D435 of d435-plus-endoscope (tests/fixed_camera_frames_test.cc).
   double depth_static_fraction = 0.75;
   // Depth scale error s of the camera: the depth reads (1 + s) times the
   // true range (RealSense D4xx: about +-2 % of distance out of the box).
@@ -73,6 +79,13 @@ struct RefineOptions {
   int min_views_for_noise_estimation = 4;
   // Multiplies camera.corner_sigma_px (set by the estimation).
   double pixel_sigma_scale = 1.0;
+  // The same for the further cameras (Observations::more_cameras[k]'s
+  // corner_sigma_px); a missing entry is pixel_sigma_scale. Each camera's
+  // scale is estimated from its own corner and dot residuals: their
+  // detectors' noise differs (resolution, blur, the board's size in
+  // pixels), and one scale pooled over an endoscope's many points would
+  // set a D435's sigma too.
+  std::vector<double> more_pixel_sigma_scales;
   bool compute_covariance = true;
   // When the residuals are clearly larger than the noise model says (overall
   // chi^2/dof above its 99.9 % quantile for the problem's redundancy), the

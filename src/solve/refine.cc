@@ -411,6 +411,19 @@ Calibration Refine(const Observations& obs, const Calibration& seed,
   const auto start = std::chrono::steady_clock::now();
   RefineOptions o = options;
   o.compute_covariance = false;
+  // Every further camera's pixel scale, estimated on its own when its
+  // views see the board from different poses (through an arm). The frames
+  // of a camera that sees the board from one pose (fixed camera, fixed
+  // board) repeat its detection errors, which the pose absorbs: their
+  // scatter is the image noise only, and an estimate from it would claim
+  // N independent detections; such a camera keeps its declared sigma, as
+  // it does as the first camera of a session (no estimation without arm
+  // poses).
+  o.more_pixel_sigma_scales.resize(obs.more_cameras.size(),
+                                   options.pixel_sigma_scale);
+  std::vector<bool> pixel_estimable(obs.more_cameras.size());
+  for (size_t k = 0; k < obs.more_cameras.size(); ++k)
+    pixel_estimable[k] = Rig::Of(obs.CameraSlice(k)).HasArmLink();
   Calibration current = seed;
   bool settled = false;
   int rounds = 0;
@@ -434,6 +447,10 @@ Calibration Refine(const Observations& obs, const Calibration& seed,
       if (std::abs(f - 1) > 0.05) settled = false;
     };
     update("pixel", &o.pixel_sigma_scale, 1e-3);
+    for (size_t k = 0; k < o.more_pixel_sigma_scales.size(); ++k)
+      if (pixel_estimable[k])
+        update(PixelGroup(static_cast<int>(k + 1)),
+               &o.more_pixel_sigma_scales[k], 1e-3);
     update("arm-pose-t", &o.arm_pose_sigma_t, 1e-7);
     update("arm-pose-r", &o.arm_pose_sigma_r, 1e-7);
     if (estimate_target_pose) {
@@ -457,6 +474,8 @@ Calibration Refine(const Observations& obs, const Calibration& seed,
   };
   const RefineOptions estimated = o;
   inflate("pixel", &o.pixel_sigma_scale);
+  for (size_t k = 0; k < o.more_pixel_sigma_scales.size(); ++k)
+    inflate(PixelGroup(static_cast<int>(k + 1)), &o.more_pixel_sigma_scales[k]);
   inflate("arm-pose-t", &o.arm_pose_sigma_t);
   inflate("arm-pose-r", &o.arm_pose_sigma_r);
   inflate("target-pose-t", &o.target_pose_sigma_t);

@@ -3,6 +3,7 @@
 #include "touchcal/residuals.h"
 
 #include "problems/calibration_problem.h"
+#include "touchcal/rig.h"
 
 namespace touchcal {
 
@@ -47,6 +48,13 @@ RefineOptions ResidualModel(const Observations& obs,
   if (obs.camera && obs.camera->corner_sigma_px > 0 &&
       m.model_corner_sigma_px > 0)
     o.pixel_sigma_scale = m.model_corner_sigma_px / obs.camera->corner_sigma_px;
+  // A further camera that sees the board from one pose kept its declared
+  // sigma (Refine); the file states no estimate of the others', which take
+  // the first camera's factor.
+  o.more_pixel_sigma_scales.clear();
+  for (size_t k = 0; k < obs.more_cameras.size(); ++k)
+    o.more_pixel_sigma_scales.push_back(
+        Rig::Of(obs.CameraSlice(k)).HasArmLink() ? o.pixel_sigma_scale : 1.0);
   if (m.model_arm_pose_sigma_t > 0 && m.model_arm_pose_sigma_r > 0) {
     o.arm_pose_sigma_t = m.model_arm_pose_sigma_t;
     o.arm_pose_sigma_r = m.model_arm_pose_sigma_r;
