@@ -10,9 +10,10 @@
 // the identity, and T_tip_camera is T_board_camera.
 #pragma once
 
+#include <ceres/rotation.h>
+
 #include <Eigen/Core>
 #include <Eigen/Geometry>
-#include <ceres/rotation.h>
 
 #include "problems/pose_manifold.h"
 #include "touchcal/geometry.h"
@@ -65,14 +66,14 @@ Eigen::Matrix<T, 3, 1> BoardToCamera(const T* pose_board_mount,
 
 // p_in_board = T_board_camera(view) * p_in_camera.
 template <typename T>
-Eigen::Matrix<T, 3, 1> CameraToBoard(const T* pose_board_mount,
-                                     const MountLink& link, const T* delta,
-                                     const T* pose_tip_camera,
-                                     const Eigen::Matrix<T, 3, 1>& p_in_camera) {
+Eigen::Matrix<T, 3, 1> CameraToBoard(
+    const T* pose_board_mount, const MountLink& link, const T* delta,
+    const T* pose_tip_camera, const Eigen::Matrix<T, 3, 1>& p_in_camera) {
   Eigen::Quaternion<T> q;
   Eigen::Matrix<T, 3, 1> t;
   link.Evaluate(delta, &q, &t);
-  const Eigen::Matrix<T, 3, 1> p_in_tip = TransformPoint(pose_tip_camera, p_in_camera);
+  const Eigen::Matrix<T, 3, 1> p_in_tip =
+      TransformPoint(pose_tip_camera, p_in_camera);
   const Eigen::Matrix<T, 3, 1> p_in_mount = q * p_in_tip + t;
   return TransformPoint(pose_board_mount, p_in_mount);
 }

@@ -33,9 +33,10 @@ struct ReprojectionCost {
   bool operator()(const T* pose_board_mount, const T* pose_tip_camera,
                   const T* correction, const T* delta, T* residual) const {
     const Eigen::Matrix<T, 3, 1> p_in_board =
-        point_in_board_.cast<T>() + Eigen::Map<const Eigen::Matrix<T, 3, 1>>(correction);
-    const Eigen::Matrix<T, 3, 1> p_in_camera =
-        BoardToCamera(pose_board_mount, link_, delta, pose_tip_camera, p_in_board);
+        point_in_board_.cast<T>() +
+        Eigen::Map<const Eigen::Matrix<T, 3, 1>>(correction);
+    const Eigen::Matrix<T, 3, 1> p_in_camera = BoardToCamera(
+        pose_board_mount, link_, delta, pose_tip_camera, p_in_board);
     return model_.Residual(p_in_camera, u_detected_, inv_sigma_, residual);
   }
 
@@ -44,7 +45,8 @@ struct ReprojectionCost {
                                      const PinholeModel& model,
                                      const MountLink& link, double sigma_px) {
     return new ceres::AutoDiffCostFunction<ReprojectionCost, 2, 7, 7, 3, 6>(
-        new ReprojectionCost(u_detected, point_in_board, model, link, sigma_px));
+        new ReprojectionCost(u_detected, point_in_board, model, link,
+                             sigma_px));
   }
 
   Eigen::Vector2d u_detected_;
