@@ -335,9 +335,19 @@ if(TOUCHCAL_HAVE_PYTHON)
 endif()
 
 # ---- tests -----------------------------------------------------------------
+# Without GoogleTest (scripts/run-default installs only the core packages)
+# there are no tests; scripts/test installs it and ctest refuses an empty
+# suite (--no-tests=error).
+if(TOUCHCAL_BUILD_TESTS)
+  find_package(GTest QUIET)
+  if(NOT GTest_FOUND)
+    message(STATUS "touchcal: GoogleTest not found: no tests "
+                   "(scripts/install-deps installs it)")
+    set(TOUCHCAL_BUILD_TESTS OFF)
+  endif()
+endif()
 if(TOUCHCAL_BUILD_TESTS)
   enable_testing()
-  find_package(GTest REQUIRED)
   include(GoogleTest)
   # Test executables whose tests share an expensive fixture (a whole dataset
   # calibrated once per process) run as one ctest test each, so that the
@@ -422,6 +432,11 @@ if(TOUCHCAL_BUILD_TESTS)
              COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/scripts/kill-loop --kills 12
                      --bin ${CMAKE_BINARY_DIR}/bin)
     set_tests_properties(kill_loop_short PROPERTIES LABELS slow TIMEOUT 600)
+    # scripts/run-default builds only the library and refine-calibration
+    # (issue 25, U1), into a scratch folder.
+    add_test(NAME run_default
+             COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/scripts/test-run-default)
+    set_tests_properties(run_default PROPERTIES LABELS slow TIMEOUT 900)
     # find_package(touchcal) from a temporary install prefix, with the
     # consumer project examples/cpp-consumer (scripts/test-install).
     add_test(NAME install_consumer

@@ -811,6 +811,7 @@ ResidualSet CalibrationProblem::Residuals() const {
       out.nuisance_sigma = Eigen::Vector3d(
           d.nuisance_sigma[0], d.nuisance_sigma[1], d.nuisance_sigma[2]);
       out.pixel = ProjectPoints(d.points, part.obs->camera->color);
+      out.inflation = d.inflation;
       ResidualGroup& g = group(ResidualKind::kDepth, "mm");
       double raw2 = 0;
       for (size_t i = 0; i < r.size(); ++i) {

@@ -31,6 +31,7 @@
 #include "touchcal/errors.h"
 #include "touchcal/geometry.h"
 #include "touchcal/input_checks.h"
+#include "touchcal/limits.h"
 #include "touchcal/methods.h"
 #include "touchcal/metrics.h"
 #include "touchcal/observations.h"
@@ -58,26 +59,48 @@ struct PySession {
   bool InMemory() const { return session.dir.empty(); }
 };
 
+// An image's array: exactly the dtype T (no silent casting: -5.0 must not
+// become 251), 2 or 3 dimensions as expected, not empty, within the
+// session's image limits.
+template <typename T>
+py::array_t<T, py::array::c_style> ImageArray(const py::array& a,
+                                              const std::string& what,
+                                              const std::string& expected) {
+  if (!a.dtype().is(py::dtype::of<T>()))
+    throw InputError("(session)", what,
+                     "expected " + expected + ", got dtype " +
+                         std::string(py::str(a.dtype())) +
+                         " (convert it explicitly, e.g. .astype(...))");
+  auto c = py::array_t<T, py::array::c_style | py::array::forcecast>::ensure(a);
+  if (!c || c.ndim() < 2 || c.shape(0) == 0 || c.shape(1) == 0)
+    throw InputError("(session)", what,
+                     "expected " + expected + " with at least one pixel");
+  const auto pixels = static_cast<uint64_t>(c.shape(0)) * c.shape(1);
+  if (c.shape(0) > limits::kMaxImageSide ||
+      c.shape(1) > limits::kMaxImageSide || pixels > limits::kMaxImagePixels)
+    throw InputError("(session)", what,
+                     "is larger than the image limits (docs/session-format.md, "
+                     "\"Limits\")");
+  return c;
+}
+
 cv::Mat ImageFromArray(const py::array& a, bool depth, size_t view) {
   const std::string what =
       "views[" + std::to_string(view) + "]." + (depth ? "depth" : "color");
   if (depth) {
-    auto d = py::array_t<uint16_t,
-                         py::array::c_style | py::array::forcecast>::ensure(a);
-    if (!d || d.ndim() != 2)
-      throw InputError("(session)", what,
-                       "expected an HxW uint16 array (depth units)");
+    const std::string expected = "an HxW uint16 array (depth units)";
+    auto d = ImageArray<uint16_t>(a, what, expected);
+    if (d.ndim() != 2)
+      throw InputError("(session)", what, "expected " + expected);
     cv::Mat m(static_cast<int>(d.shape(0)), static_cast<int>(d.shape(1)),
               CV_16U);
     std::copy(d.data(), d.data() + d.size(), m.ptr<uint16_t>());
     return m;
   }
-  auto c =
-      py::array_t<uint8_t, py::array::c_style | py::array::forcecast>::ensure(
-          a);
-  if (!c || !(c.ndim() == 2 || (c.ndim() == 3 && c.shape(2) == 3)))
-    throw InputError("(session)", what,
-                     "expected an HxW or HxWx3 (BGR) uint8 array");
+  const std::string expected = "an HxW or HxWx3 (BGR) uint8 array";
+  auto c = ImageArray<uint8_t>(a, what, expected);
+  if (!(c.ndim() == 2 || (c.ndim() == 3 && c.shape(2) == 3)))
+    throw InputError("(session)", what, "expected " + expected);
   cv::Mat m(static_cast<int>(c.shape(0)), static_cast<int>(c.shape(1)),
             c.ndim() == 2 ? CV_8UC1 : CV_8UC3);
   std::copy(c.data(), c.data() + c.size(), m.ptr<uint8_t>());
@@ -104,15 +127,50 @@ py::array ArrayFromImage(const cv::Mat& m) {
 
 template <typename T>
 T Get(const py::dict& d, const char* key, T fallback) {
-  return d.contains(key) ? d[key].cast<T>() : fallback;
+  if (!d.contains(key)) return fallback;
+  try {
+    return d[key].cast<T>();
+  } catch (const py::cast_error&) {
+    throw InputError("(session)", key,
+                     "has the wrong type (" +
+                         std::string(py::str(py::type::of(d[key]))) + ")");
+  }
 }
 
-Eigen::MatrixXd Rows3(const py::handle& h, const std::string& what) {
-  Eigen::MatrixXd m = h.cast<Eigen::MatrixXd>();
+// An Nx3 (or a 3-vector) of finite numbers, at least min_rows rows.
+Eigen::MatrixXd Rows3(const py::handle& h, const std::string& what,
+                      Eigen::Index min_rows = 1) {
+  Eigen::MatrixXd m;
+  try {
+    m = h.cast<Eigen::MatrixXd>();
+  } catch (const py::cast_error&) {
+    throw InputError("(session)", what,
+                     "expected an Nx3 array of numbers (metres)");
+  }
   if (m.cols() != 3 && m.rows() == 3 && m.cols() == 1) m.transposeInPlace();
-  if (m.cols() != 3)
-    throw InputError("(session)", what, "expected an Nx3 array (metres)");
+  if (m.cols() != 3 || m.rows() < min_rows)
+    throw InputError("(session)", what,
+                     "expected an Nx3 array (metres) with at least " +
+                         std::to_string(min_rows) + " row" +
+                         (min_rows == 1 ? "" : "s") + ", got " +
+                         std::to_string(m.rows()) + "x" +
+                         std::to_string(m.cols()));
+  if (!m.allFinite())
+    throw InputError("(session)", what, "has a non-finite value");
   return m;
+}
+
+// A rigid 4x4 (as the pose-pair importers require).
+Rigid3 RigidFromArray(const py::handle& h, const std::string& what) {
+  Eigen::Matrix4d T;
+  try {
+    T = h.cast<Eigen::Matrix4d>();
+  } catch (const py::cast_error&) {
+    throw InputError("(session)", what, "expected a 4x4 array of numbers");
+  }
+  const std::string problem = RigidMatrixProblem(T);
+  if (!problem.empty()) throw InputError("(session)", what, problem);
+  return Rigid3::FromMatrix(T);
 }
 
 Board BoardFromDict(const py::dict& d) {
@@ -238,10 +296,30 @@ std::string ViewFile(const char* folder, size_t i) {
   return name;
 }
 
+PySession SessionFromPythonUnchecked(const std::string& name,
+                                     const py::dict& board,
+                                     const py::list& arms,
+                                     const std::optional<py::dict>& camera,
+                                     const py::list& views);
+
+// Session(...): any value of the wrong Python type is an InputError too.
 PySession SessionFromPython(const std::string& name, const py::dict& board,
                             const py::list& arms,
                             const std::optional<py::dict>& camera,
                             const py::list& views) {
+  try {
+    return SessionFromPythonUnchecked(name, board, arms, camera, views);
+  } catch (const py::cast_error& e) {
+    throw InputError("(session)", "",
+                     std::string("a value has the wrong type: ") + e.what());
+  }
+}
+
+PySession SessionFromPythonUnchecked(const std::string& name,
+                                     const py::dict& board,
+                                     const py::list& arms,
+                                     const std::optional<py::dict>& camera,
+                                     const py::list& views) {
   PySession s;
   s.session.name = name;
   s.session.board = BoardFromDict(board);
@@ -252,6 +330,9 @@ PySession SessionFromPython(const std::string& name, const py::dict& board,
   k = 0;
   for (const py::handle h : views) {
     const py::dict v = h.cast<py::dict>();
+    if (!v.contains("color") || v["color"].is_none())
+      throw InputError("(session)", "views[" + std::to_string(k) + "].color",
+                       "missing: every view needs its colour image");
     View view;
     view.color = ViewFile("color", k);
     s.color.push_back(ImageFromArray(v["color"].cast<py::array>(), false, k));
@@ -262,7 +343,8 @@ PySession SessionFromPython(const std::string& name, const py::dict& board,
       s.depth.emplace_back();
     }
     if (v.contains("arm_pose") && !v["arm_pose"].is_none())
-      view.arm_pose = Rigid3::FromMatrix(v["arm_pose"].cast<Eigen::Matrix4d>());
+      view.arm_pose = RigidFromArray(
+          v["arm_pose"], "views[" + std::to_string(k) + "].arm_pose");
     s.session.views.push_back(view);
     ++k;
   }

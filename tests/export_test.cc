@@ -480,6 +480,55 @@ std::string ReadAll(const fs::path& file) {
   return s.str();
 }
 
+// Issue 25, U8: the dVRK camera flip changes numbers, so the tool says so
+// (one line on stderr), and only when it is applied.
+TEST(ExportToolTest, SaysWhenItAppliesTheCameraFlip) {
+  const std::string tool = TOUCHCAL_BINARY_DIR "/bin/export-calibration";
+  if (!fs::exists(tool)) GTEST_SKIP() << tool << " not built";
+  TempDir dir;
+  std::mt19937 rng(32);
+  Calibration cal;
+  cal.method = "refined";
+  cal.transforms.push_back(Estimate("board", "camera", RandomPose(rng)));
+  cal.transforms.push_back(Estimate("board", "PSM1", RandomPose(rng)));
+  cal.transforms.push_back(Estimate("board", "PSM2", RandomPose(rng)));
+  const fs::path cal_file = dir.path() / "cal.yaml";
+  SaveCalibration(cal, cal_file);
+  auto run = [&](const std::vector<std::string>& extra) {
+    std::vector<std::string> args = {"--calibration", cal_file.string()};
+    args.insert(args.end(), extra.begin(), extra.end());
+    return touchcal::RunTool("export-calibration", args, dir.path());
+  };
+  const RunResult flipped =
+      run({"--format", "dvrk-json", "--parent", "camera", "--child", "PSM1"});
+  ASSERT_EQ(flipped.code, 0) << flipped.err;
+  EXPECT_NE(flipped.err.find("note: dvrk-json: the parent frame, camera, is "
+                             "written in the dVRK's camera convention"),
+            std::string::npos)
+      << flipped.err;
+  EXPECT_NE(flipped.err.find("diag(-1, -1, 1)"), std::string::npos);
+  const RunResult child =
+      run({"--format", "dvrk-json", "--parent", "PSM1", "--child", "camera"});
+  ASSERT_EQ(child.code, 0) << child.err;
+  EXPECT_NE(child.err.find("the child frame, camera,"), std::string::npos)
+      << child.err;
+  // No camera end, no flip, no note.
+  const RunResult arms =
+      run({"--format", "dvrk-json", "--parent", "PSM2", "--child", "PSM1"});
+  ASSERT_EQ(arms.code, 0) << arms.err;
+  EXPECT_EQ(arms.err.find("camera convention"), std::string::npos) << arms.err;
+  const RunResult urdf =
+      run({"--format", "urdf", "--parent", "camera", "--child", "PSM1"});
+  ASSERT_EQ(urdf.code, 0) << urdf.err;
+  EXPECT_EQ(urdf.err.find("camera convention"), std::string::npos) << urdf.err;
+  // suj-fixed without an ECM frame is referenced to the camera: flipped.
+  const RunResult suj = run({"--format", "suj-fixed"});
+  ASSERT_EQ(suj.code, 0) << suj.err;
+  EXPECT_NE(suj.err.find("note: suj-fixed: the camera reference"),
+            std::string::npos)
+      << suj.err;
+}
+
 TEST(ExportToolTest, ExitCodesAndOutput) {
   const std::string tool = TOUCHCAL_BINARY_DIR "/bin/export-calibration";
   if (!fs::exists(tool)) GTEST_SKIP() << tool << " not built";
@@ -552,8 +601,9 @@ TEST(ExportToolTest, ExitCodesAndOutput) {
           .c_str());
   EXPECT_TRUE(WIFEXITED(status) && WEXITSTATUS(status) == 0);
   EXPECT_EQ(ReadAll(captured), ReadAll(dir.path() / "psm1.urdf"));
-  EXPECT_EQ(RunTool(base + " --format urdf"),
-            3);  // two transforms, no --parent
+  // Two transforms, no --parent: which one is the command line's choice, a
+  // usage error (issue 25, U10).
+  EXPECT_EQ(RunTool(base + " --format urdf"), 2);
   EXPECT_EQ(RunTool(base + " --format xml"), 2);
   EXPECT_EQ(RunTool(base + " --format urdf --bogus"), 2);
   // Never replaces its input, even with --force.

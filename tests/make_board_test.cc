@@ -262,13 +262,13 @@ TEST(MakeBoardTest, WritesTheBoardBlockBesideTheDrawing) {
       "make-board", {"--board", input.string(), "--output", svg.string()},
       dir.path());
   ASSERT_EQ(r.code, 0) << r.err;
-  const std::string yaml = ReadText(dir.path() / "bench.yaml");
-  EXPECT_EQ(yaml.rfind("# The board printed by make-board (bench.svg)", 0), 0u)
+  const std::string yaml = ReadText(dir.path() / "bench.board.yaml");
+  EXPECT_EQ(yaml.rfind("# The board printed by make-board (bench)", 0), 0u)
       << yaml;
   // The session writer's own board block, and it reads back as the board.
   const Board in = BoardFromYaml(kAsymmetricBoard, "x").board;
   EXPECT_NE(yaml.find(BoardToYaml(in)), std::string::npos);
-  const Board back = BoardFromYaml(yaml, "bench.yaml").board;
+  const Board back = BoardFromYaml(yaml, "bench.board.yaml").board;
   EXPECT_EQ(BoardToYaml(back), BoardToYaml(in));
   // --board_block puts it elsewhere.
   const fs::path other = dir.path() / "plan-board.yaml";
@@ -279,7 +279,7 @@ TEST(MakeBoardTest, WritesTheBoardBlockBesideTheDrawing) {
       dir.path());
   ASSERT_EQ(r2.code, 0) << r2.err;
   EXPECT_TRUE(fs::exists(other));
-  EXPECT_FALSE(fs::exists(dir.path() / "b2.yaml"));
+  EXPECT_FALSE(fs::exists(dir.path() / "b2.board.yaml"));
 }
 
 TEST(MakeBoardTest, WritesADivotBoardForPrinting) {
@@ -294,8 +294,9 @@ TEST(MakeBoardTest, WritesADivotBoardForPrinting) {
   ASSERT_EQ(r.code, 0) << r.err;
   // The block beside it is the divot board: apexes 2 mm down.
   const Board in = BoardFromYaml(kAsymmetricBoard, "x").board;
-  const Board back =
-      BoardFromYaml(ReadText(dir.path() / "bench.yaml"), "bench.yaml").board;
+  const Board back = BoardFromYaml(ReadText(dir.path() / "bench.board.yaml"),
+                                   "bench.board.yaml")
+                         .board;
   ASSERT_TRUE(back.divot.has_value());
   EXPECT_DOUBLE_EQ(back.divot->depth_m, 0.002);
   EXPECT_DOUBLE_EQ(back.divot->cone_angle_deg, 90.0);
@@ -351,7 +352,7 @@ TEST(MakeBoardTest, WritesAPdf) {
   const BoardLayout layout = LayoutBoard(block.board, options, "x");
   EXPECT_NEAR(w, layout.page_width_mm * 72 / 25.4, 0.01);
   EXPECT_NEAR(h, layout.page_height_mm * 72 / 25.4, 0.01);
-  EXPECT_TRUE(fs::exists(dir.path() / "board.yaml"));
+  EXPECT_TRUE(fs::exists(dir.path() / "board.board.yaml"));
 }
 
 TEST(MakeBoardTest, PdfWithoutRsvgConvertIsAClearError) {
@@ -369,7 +370,7 @@ TEST(MakeBoardTest, PdfWithoutRsvgConvertIsAClearError) {
       << r.err;
   EXPECT_NE(r.err.find("librsvg2-bin"), std::string::npos) << r.err;
   EXPECT_FALSE(fs::exists(dir.path() / "board.pdf"));
-  EXPECT_FALSE(fs::exists(dir.path() / "board.yaml"));
+  EXPECT_FALSE(fs::exists(dir.path() / "board.board.yaml"));
 }
 
 RunResult MakeBoard(const TempDir& dir, const std::string& board_yaml,
@@ -391,7 +392,7 @@ TEST(MakeBoardTest, UnknownDictionaryIsInvalidInput) {
   EXPECT_NE(r.err.find("board.marker.dictionary"), std::string::npos) << r.err;
   EXPECT_NE(r.err.find("DICT_9X9_7"), std::string::npos) << r.err;
   EXPECT_FALSE(fs::exists(dir.path() / "out.svg"));
-  EXPECT_FALSE(fs::exists(dir.path() / "out.yaml"));
+  EXPECT_FALSE(fs::exists(dir.path() / "out.board.yaml"));
 }
 
 TEST(MakeBoardTest, MissingBoardIsInvalidInput) {
@@ -450,14 +451,14 @@ TEST(MakeBoardTest, RefusesToOverwriteWithoutForce) {
   EXPECT_EQ(r.code, 2) << r.err;
   EXPECT_NE(r.err.find("--force"), std::string::npos) << r.err;
   EXPECT_EQ(ReadText(out), "keep");
-  EXPECT_FALSE(fs::exists(dir.path() / "out.yaml"));
+  EXPECT_FALSE(fs::exists(dir.path() / "out.board.yaml"));
   // An existing board block is refused too, before anything is written.
   fs::remove(out);
-  std::ofstream(dir.path() / "out.yaml") << "keep";
+  std::ofstream(dir.path() / "out.board.yaml") << "keep";
   r = MakeBoard(dir, kAsymmetricBoard);
   EXPECT_EQ(r.code, 2) << r.err;
   EXPECT_FALSE(fs::exists(out));
-  EXPECT_EQ(ReadText(dir.path() / "out.yaml"), "keep");
+  EXPECT_EQ(ReadText(dir.path() / "out.board.yaml"), "keep");
   r = MakeBoard(dir, kAsymmetricBoard, {"--force"});
   EXPECT_EQ(r.code, 0) << r.err;
   EXPECT_NE(ReadText(out).find("<svg"), std::string::npos);
@@ -467,15 +468,58 @@ TEST(MakeBoardTest, RefusesToOverwriteWithoutForce) {
       {"--force", "--board_block", (dir.path() / "in.yaml").string()});
   EXPECT_EQ(r.code, 2) << r.err;
   EXPECT_EQ(ReadText(dir.path() / "in.yaml"), kAsymmetricBoard);
-  // Nor by the default board block beside the output (in.svg -> in.yaml).
+  // Nor by the default board block beside the output (in.svg ->
+  // in.board.yaml).
+  std::ofstream(dir.path() / "in.board.yaml") << kAsymmetricBoard;
   r = RunTool("make-board",
-              {"--board", (dir.path() / "in.yaml").string(), "--output",
+              {"--board", (dir.path() / "in.board.yaml").string(), "--output",
                (dir.path() / "in.svg").string(), "--force"},
               dir.path());
   EXPECT_EQ(r.code, 2) << r.err;
   EXPECT_NE(r.err.find("--board_block"), std::string::npos) << r.err;
-  EXPECT_EQ(ReadText(dir.path() / "in.yaml"), kAsymmetricBoard);
+  EXPECT_EQ(ReadText(dir.path() / "in.board.yaml"), kAsymmetricBoard);
   EXPECT_FALSE(fs::exists(dir.path() / "in.svg"));
+}
+
+// Issue 25, U9: the block is <drawing stem>.board.yaml, so a board file
+// named board.yaml can be drawn beside itself, and the PDF and the SVG of
+// one board share their block; another board's block is still refused.
+TEST(MakeBoardTest, BlockNamesDoNotCollide) {
+  TempDir dir;
+  const fs::path board = dir.path() / "board.yaml";
+  std::ofstream(board) << kAsymmetricBoard;
+  RunResult r = RunTool("make-board",
+                        {"--board", board.string(), "--output",
+                         (dir.path() / "board.svg").string()},
+                        dir.path());
+  ASSERT_EQ(r.code, 0) << r.err;
+  EXPECT_EQ(ReadText(board), kAsymmetricBoard);
+  const fs::path block = dir.path() / "board.board.yaml";
+  const std::string text = ReadText(block);
+  EXPECT_NE(text.find("make-board (board)"), std::string::npos) << text;
+  r = RunTool("make-board",
+              {"--board", board.string(), "--output",
+               (dir.path() / "board.pdf").string()},
+              dir.path());
+  ASSERT_EQ(r.code, 0) << r.err;
+  EXPECT_EQ(ReadText(dir.path() / "board.pdf").rfind("%PDF-", 0), 0u);
+  EXPECT_EQ(ReadText(block), text);
+  // Another board drawn under the same stem would replace a different
+  // block: refused, nothing written.
+  const fs::path other = dir.path() / "other.yaml";
+  std::ofstream(other) << "board:\n  marker: {dictionary: DICT_4X4_50, id: 3, "
+                          "size: 0.03}\n  dots: [{id: 0, xyz: [0.05, 0, 0]}, "
+                          "{id: 1, xyz: [0, 0.05, 0]}, {id: 2, xyz: [-0.05, 0, "
+                          "0]}]\n";
+  fs::remove(dir.path() / "board.pdf");
+  r = RunTool("make-board",
+              {"--board", other.string(), "--output",
+               (dir.path() / "board.pdf").string()},
+              dir.path());
+  EXPECT_EQ(r.code, 2) << r.err;
+  EXPECT_NE(r.err.find("holds another board"), std::string::npos) << r.err;
+  EXPECT_EQ(ReadText(block), text);
+  EXPECT_FALSE(fs::exists(dir.path() / "board.pdf"));
 }
 
 TEST(MakeBoardTest, BadCommandLinesAreUsageErrors) {

@@ -839,6 +839,53 @@ TEST(DepthPattern, SinusoidalWavesFail) {
   }
 }
 
+// Issue 25, U7: correlation the depth cap allows for is "expected", not a
+// fail; the same correlation without the cap's allowance, or a stronger
+// one than the cap allows, still fails.
+TEST(DepthPattern, CorrelationWithinTheDepthCapIsExpected) {
+  // A mild 40 px wave: Moran's I about 0.1-0.2 within 2 px (k = 12 pairs).
+  auto mild = [](double u, double v) {
+    return 0.15e-3 * std::sin(2 * M_PI * (u + 0.5 * v) / 40);
+  };
+  DepthResiduals d = GridResiduals(4, mild);
+  const auto uncapped = TestDepthPattern(d);
+  ASSERT_TRUE(uncapped.tested);
+  EXPECT_FALSE(uncapped.pass);
+  EXPECT_FALSE(uncapped.accounted) << uncapped.finding;
+  EXPECT_NE(uncapped.finding.find("beyond what the noise model includes"),
+            std::string::npos)
+      << uncapped.finding;
+  ASSERT_GT(uncapped.design_effect, 1.5);
+  // 8000 points capped at 500: the model allows a design effect of 16.
+  d.inflation = std::sqrt(8000.0 / 500.0);
+  const auto capped = TestDepthPattern(d);
+  EXPECT_FALSE(capped.pass);
+  EXPECT_TRUE(capped.accounted) << capped.finding;
+  EXPECT_NE(capped.finding.find("expected; accounted for by the depth "
+                                "model's cap, which weighs the view as 500 "
+                                "independent points"),
+            std::string::npos)
+      << capped.finding;
+  EXPECT_DOUBLE_EQ(capped.design_effect, uncapped.design_effect);
+  // A cap barely below the point count allows too little.
+  d.inflation = std::sqrt(uncapped.design_effect * 0.9);
+  EXPECT_FALSE(TestDepthPattern(d).accounted);
+  // Noise-free terraces (design effect about 10) are correlated beyond a
+  // cap of 1000 points in 8000 (which allows 8).
+  DepthResiduals steps = GridResiduals(
+      7,
+      [](double u, double v) {
+        const double slope = 3e-3 * ((u - 250) / 100 + (v - 140) / 160);
+        return 1e-3 * std::round(slope / 1e-3) - slope;
+      },
+      0.0);
+  steps.inflation = std::sqrt(8000.0 / 1000.0);
+  const auto t = TestDepthPattern(steps);
+  EXPECT_GT(t.design_effect, 8) << t.finding;
+  EXPECT_FALSE(t.accounted) << t.finding;
+  EXPECT_FALSE(t.pass);
+}
+
 TEST(DepthPattern, QuantisedStepsFail) {
   // A gentle slope quantised to 1 mm steps (a depth unit), whitened by a
   // 0.4-0.6 mm sigma: flat terraces with jumps between them, no noise.
@@ -889,7 +936,11 @@ TEST(DepthPattern, CheckerboardIsAntiCorrelatedAndTooFewPointsAreNotTested) {
   EXPECT_FALSE(n.pass);
 }
 
-TEST(DepthPattern, BundledDatasetsShowTheirWavesAndQuantisation) {
+// The bundled datasets' D435 depth (the correlated field, the depth units)
+// is correlated between neighbours, as a real D435's is; the depth cap of
+// effective points is the model's allowance for it, and the correlation
+// seen stays within it: "expected", not a red fail (issue 25, U7).
+TEST(DepthPattern, BundledDatasetsShowTheirWavesWithinTheDepthCap) {
   for (const auto& name : kDatasets) {
     const ReportRun& run = Report(name);
     size_t depth_views = 0;
@@ -897,24 +948,26 @@ TEST(DepthPattern, BundledDatasetsShowTheirWavesAndQuantisation) {
       depth_views += v.depth_points.size() >= 3;
     ASSERT_EQ(run.report.depth_patterns.size(), depth_views) << name;
     for (const auto& t : run.report.depth_patterns) {
-      std::printf("%s view %zu: n %zu, pairs %.0f, I %.3f, z %.1f\n",
-                  name.c_str(), t.view, t.points, t.neighbour_pairs, t.morans_i,
-                  t.z);
+      std::printf(
+          "%s view %zu: n %zu, pairs %.0f, I %.3f, z %.1f, design effect "
+          "%.2f\n",
+          name.c_str(), t.view, t.points, t.neighbour_pairs, t.morans_i, t.z,
+          t.design_effect);
       EXPECT_TRUE(t.tested) << name;
       EXPECT_FALSE(t.pass) << name << " view " << t.view << ": " << t.finding;
+      EXPECT_TRUE(t.accounted)
+          << name << " view " << t.view << ": " << t.finding;
     }
-    // The verdict does not claim the depth matches the noise.
-    for (const auto& v : run.report.verdicts)
-      EXPECT_EQ(v.find("Depth residuals match the declared noise"),
-                std::string::npos)
-          << v;
     bool said = false;
     for (const auto& v : run.report.verdicts)
-      said |= v.find("Depth residuals are spatially correlated in") == 0;
+      said |= v.find(
+                  "within what the depth model's cap of effective points "
+                  "accounts for") != std::string::npos;
     EXPECT_TRUE(said) << name;
-    EXPECT_NE(Section(run.report.html, "depth-maps")
-                  .find("<b>fail</b>: spatially correlated"),
+    const std::string maps = Section(run.report.html, "depth-maps");
+    EXPECT_NE(maps.find("<b>expected</b>: spatially correlated"),
               std::string::npos);
+    EXPECT_EQ(maps.find("<b>fail</b>"), std::string::npos);
   }
 }
 
@@ -959,16 +1012,21 @@ TEST(DepthPattern, WhiteDepthNoiseSessionSaysItMatches) {
         v.find("no spatial structure in") != std::string::npos;
   }
   EXPECT_TRUE(small);
-  // The same session with the correlated field and quantisation does not.
+  // The same session with the correlated field and quantisation is
+  // spatially correlated, within what the depth cap allows for (20000
+  // points weighed as 200): "expected", not independent.
   scenario.correlated_depth = true;
   scenario.fast_quantize_depth = true;
   std::mt19937 rng2(11);
   const Observations obs2 = SimulateObservations(scenario, rng2, &truth);
   const UncertaintyReport r2 = BuildUncertaintyReport(
       Session{}, obs2, CalibrateObservations(obs2), options);
-  size_t failed = 0;
-  for (const auto& t : r2.depth_patterns) failed += !t.pass;
-  EXPECT_GT(failed, 0u);
+  size_t correlated = 0;
+  for (const auto& t : r2.depth_patterns) {
+    correlated += !t.pass;
+    EXPECT_TRUE(t.pass || t.accounted) << t.finding;
+  }
+  EXPECT_GT(correlated, 0u);
 }
 
 TEST(ReportTool, ToleranceFlagDecidesTheBoxAndRejectsNonPositive) {
@@ -988,7 +1046,10 @@ TEST(ReportTool, ToleranceFlagDecidesTheBoxAndRejectsNonPositive) {
     return Shell("{ " + base + " --output " + html.string() + " " + flags +
                  " 2>" + log.string() + "; }");
   };
-  ASSERT_EQ(run_logged("--tolerance-mm 0.1"), 0);
+  // A FAIL verdict writes the report and exits 6, so that a script can
+  // gate on it (issue 25, U7).
+  ASSERT_EQ(run_logged("--tolerance-mm 0.1"), 6);
+  EXPECT_NE(ReadFile(log).find("uncertainty-report: FAIL"), std::string::npos);
   const std::string box = Section(ReadFile(html), "tolerance");
   EXPECT_NE(box.find("Tolerance 0.10 mm"), std::string::npos);
   EXPECT_NE(box.find("<b>FAIL</b>"), std::string::npos);

@@ -5,7 +5,7 @@
 // by itself while the dead-man pedal is held, and writes the session.
 //
 //   autotouch --plan PLAN.yaml --arm PSM1 --output DIR [--calibration CAL]
-//             [--dry-run] [--pedal-topic TOPIC] [--resume] [--force]
+//             [--dry_run] [--pedal_topic TOPIC] [--resume] [--force]
 //             [--rate HZ] [--workspace-margin M] [--timeout S]
 //
 // Exit codes: 0 the session is written (or the dry run printed); 2 usage
@@ -47,7 +47,7 @@ int main(int argc, char** argv) {
     touchcal::InitAutotouchNode(&argc, argv);
     touchcal::ParseToolFlags(
         "autotouch --plan PLAN.yaml --arm PSM1 --output DIR [--calibration "
-        "CAL.yaml] [--dry-run] [--pedal-topic TOPIC] [--resume] [--force]",
+        "CAL.yaml] [--dry_run] [--pedal_topic TOPIC] [--resume] [--force]",
         &argc, &argv);
     if (FLAGS_plan.empty() || FLAGS_output.empty())
       throw touchcal::UsageError(

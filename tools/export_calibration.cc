@@ -26,6 +26,7 @@
 #include "touchcal/errors.h"
 #include "touchcal/exports.h"
 #include "touchcal/file_util.h"
+#include "touchcal/limits.h"
 #include "touchcal/tool_main.h"
 
 DEFINE_string(calibration, "", "a touchcal-calibration/1 file");
@@ -59,14 +60,6 @@ DEFINE_string(robot_name, "",
 namespace {
 
 using namespace touchcal;
-
-std::string ReadWholeFile(const std::string& path) {
-  std::ifstream in(path, std::ios::binary);
-  if (!in) throw InputError(path, "", "cannot be read");
-  std::ostringstream text;
-  text << in.rdbuf();
-  return text.str();
-}
 
 int Run(int argc, char** argv) {
   ParseToolFlags(
@@ -133,13 +126,30 @@ int Run(int argc, char** argv) {
   options.node_name = FLAGS_node_name;
   options.robot_name = FLAGS_robot_name;
   if (!FLAGS_current_tooltip_offset.empty()) {
-    options.current_tooltip_offset =
-        DvrkTooltipOffsetFromJson(ReadWholeFile(FLAGS_current_tooltip_offset),
-                                  FLAGS_current_tooltip_offset);
+    options.current_tooltip_offset = DvrkTooltipOffsetFromJson(
+        limits::ReadTextFile(FLAGS_current_tooltip_offset,
+                             "--current_tooltip_offset takes a JSON "
+                             "file {\"tooltip-offset\": [[4x4]]}"),
+        FLAGS_current_tooltip_offset);
   }
   const Calibration calibration = LoadCalibration(FLAGS_calibration);
+  // Which transform: without --parent/--child the calibration must hold
+  // exactly one; choosing is the command line's job (a usage error).
+  if (!suj && !tooltip && FLAGS_parent.empty() &&
+      calibration.transforms.size() != 1) {
+    std::string pairs;
+    for (const TransformEstimate& e : calibration.transforms)
+      pairs += (pairs.empty() ? "" : ", ") + e.parent + " -> " + e.child;
+    throw UsageError(FLAGS_calibration + " has " +
+                     std::to_string(calibration.transforms.size()) +
+                     " transforms (" + pairs +
+                     "); choose one with --parent and --child");
+  }
+  std::vector<std::string> notes;
   const std::string text =
-      ExportCalibration(calibration, options, FLAGS_calibration);
+      ExportCalibration(calibration, options, FLAGS_calibration, &notes);
+  for (const std::string& n : notes)
+    std::cerr << "export-calibration: note: " << n << "\n";
   if (suj) {
     for (const std::string& arm : SujFixedPlaceholders(calibration, options)) {
       std::cerr << "export-calibration: note: " << arm

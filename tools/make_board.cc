@@ -14,7 +14,7 @@
 //
 // BOARD.yaml: a file with a top-level board: map (a board file or a plan)
 // or a whole session.yaml. The board block goes beside the output
-// (board.svg -> board.yaml) unless --board_block names it. Exit codes:
+// (board.svg -> board.board.yaml) unless --board_block names it. Exit codes:
 // docs/tools.md (0 ok, 2 usage or refused output, 3 invalid input), via
 // RunToolMain.
 #include <gflags/gflags.h>
@@ -26,6 +26,7 @@
 #include "touchcal/board_print.h"
 #include "touchcal/errors.h"
 #include "touchcal/file_util.h"
+#include "touchcal/limits.h"
 #include "touchcal/session.h"
 #include "touchcal/tool_main.h"
 
@@ -46,13 +47,32 @@ DEFINE_double(divot_depth, 0.0025,
               "m");
 DEFINE_double(thickness, 0.005, ".scad: plate thickness, m");
 DEFINE_string(board_block, "",
-              "where to write the board block (default: the output with "
-              ".yaml)");
+              "where to write the board block (default: beside the output, "
+              "<output stem>.board.yaml)");
 
 namespace {
 
 using namespace touchcal;
 namespace fs = std::filesystem;
+
+// Writes the drawing and its board block together (WriteFilesAtomic). An
+// existing default block (<stem>.board.yaml, not refused up front) that
+// already holds this text is kept as it is, so that the SVG and the PDF of
+// one board share it; one that holds another board needs --force.
+void WriteDrawingAndBlock(const fs::path& output, const std::string& drawing,
+                          const fs::path& block, const std::string& yaml) {
+  std::error_code ec;
+  if (!FLAGS_force && FLAGS_board_block.empty() && fs::exists(block, ec)) {
+    if (limits::ReadTextFile(block) != yaml)
+      throw OutputError("the board block beside the output, '" +
+                        block.string() +
+                        "', exists and holds another board; use --force to "
+                        "replace it, or name another with --board_block PATH");
+    WriteFileAtomic(output, drawing, false);
+    return;
+  }
+  WriteFilesAtomic({{output, drawing}, {block, yaml}}, FLAGS_force);
+}
 
 int Run(int argc, char** argv) {
   ParseToolFlags(
@@ -81,9 +101,13 @@ int Run(int argc, char** argv) {
         "--dot_diameter: expected a diameter in metres in (0, 0.05], e.g. "
         "0.003 for 3 mm");
   }
-  const fs::path block_path = FLAGS_board_block.empty()
-                                  ? fs::path(output).replace_extension(".yaml")
-                                  : fs::path(FLAGS_board_block);
+  // The default block is <drawing stem>.board.yaml, the same for the SVG,
+  // the PDF and the SCAD of one board, so that they can share a folder.
+  const bool default_block = FLAGS_board_block.empty();
+  const fs::path block_path =
+      default_block
+          ? output.parent_path() / (output.stem().string() + ".board.yaml")
+          : fs::path(FLAGS_board_block);
   if (block_path.lexically_normal() == output.lexically_normal()) {
     throw UsageError("--board_block is the --output itself");
   }
@@ -97,7 +121,10 @@ int Run(int argc, char** argv) {
   }
   // Refuse bad outputs before reading anything; never replace the input.
   CheckToolOutput(output, {}, FLAGS_force, false, {FLAGS_board});
-  CheckToolOutput(block_path, {}, FLAGS_force, false, {FLAGS_board});
+  // An existing default block is checked once its text is known
+  // (WriteDrawingAndBlock): the same text is kept, another is refused.
+  CheckToolOutput(block_path, {}, FLAGS_force || default_block, false,
+                  {FLAGS_board});
   if (ext == ".pdf" && !HaveSvgConverter()) {
     throw OutputError(
         "cannot write a PDF: rsvg-convert is not installed (Debian package "
@@ -124,11 +151,11 @@ int Run(int argc, char** argv) {
     options.thickness = FLAGS_thickness;
     const std::string scad = BoardToScad(board, options, FLAGS_board);
     const std::string yaml =
-        "# The divot board of make-board (" + output.filename().string() +
+        "# The divot board of make-board (" + output.stem().string() +
         "): every dot's xyz is its divot's apex.\n# Paste the board block "
         "into a plan (touchcal-plan/1) or a session.\n" +
         BoardToYaml(board);
-    WriteFilesAtomic({{output, scad}, {block_path, yaml}}, FLAGS_force);
+    WriteDrawingAndBlock(output, scad, block_path, yaml);
     std::cerr << "make-board: wrote " << output.string()
               << " (OpenSCAD, mm; render and export an STL to print) and "
               << block_path.string() << "\n";
@@ -142,8 +169,8 @@ int Run(int argc, char** argv) {
   const std::string svg = BoardToSvg(block.board, options, FLAGS_board);
   const std::string drawing = ext == ".pdf" ? ConvertSvg(svg, "pdf") : svg;
   const std::string yaml =
-      PrintedBoardBlock(block.board, options, output.filename().string());
-  WriteFilesAtomic({{output, drawing}, {block_path, yaml}}, FLAGS_force);
+      PrintedBoardBlock(block.board, options, output.stem().string());
+  WriteDrawingAndBlock(output, drawing, block_path, yaml);
   std::cerr << "make-board: wrote " << output.string() << " ("
             << layout.page_width_mm << " x " << layout.page_height_mm
             << " mm; print at 100 %, check the 100 mm scale bar) and "

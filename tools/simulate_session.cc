@@ -1,7 +1,8 @@
 // simulate-session: a realistic recorded session with ground truth.
 //
-//   simulate-session --scenario NAME|FILE --seed N --output DIR [--force]
-//                    [--fast] [overrides...]
+//   simulate-session --scenario NAME|FILE --seed N --output DIR|FILE
+//                    [--format session|rosbag|rosbag2] [--force] [--fast]
+//                    [--list] [overrides...]
 //
 // Writes DIR/session.yaml, DIR/color/NNN.png, DIR/depth/NNN.png and
 // DIR/ground_truth.yaml. With --fast nothing is rendered: DIR gets
@@ -22,6 +23,7 @@
 #include <iostream>
 #include <random>
 #include <sstream>
+#include <string>
 
 #include "touchcal/errors.h"
 #include "touchcal/file_util.h"
@@ -35,9 +37,16 @@
 #include "touchcal/rosbag2.h"
 #endif
 
-DEFINE_string(scenario, "",
-              "built-in scenario (paper-fixed-camera, ecm-mounted, hard, "
-              "noise-free-fixed, noise-free-ecm) or a scenario YAML file");
+// The flag's help names every built-in scenario (what --list prints).
+static const std::string kScenarioHelp = [] {
+  std::string names;
+  for (const std::string& n : touchcal::BuiltinScenarioNames())
+    names += (names.empty() ? "" : ", ") + n;
+  return "built-in scenario (" + names +
+         "; --list prints them) or a "
+         "scenario YAML file";
+}();
+DEFINE_string(scenario, "", kScenarioHelp.c_str());
 DEFINE_uint64(seed, 1, "random seed; the same seed gives identical files");
 DEFINE_string(output, "", "output folder");
 DEFINE_bool(force, false,
@@ -317,8 +326,8 @@ Scenario LoadScenarioWithFlags() {
 
 int Run(int argc, char** argv) {
   ParseToolFlags(
-      "simulate-session --scenario NAME|FILE --seed N --output DIR [--force] "
-      "[--fast]",
+      "simulate-session --scenario NAME|FILE --seed N --output DIR|FILE "
+      "[--format session|rosbag|rosbag2] [--force] [--fast] [--list]",
       &argc, &argv);
   if (FLAGS_list) {
     for (const std::string& n : BuiltinScenarioNames()) std::cout << n << "\n";

@@ -173,6 +173,16 @@ int Run(int argc, char** argv) {
     std::cerr << line;
   }
   for (const auto& v : report.verdicts) std::cerr << "  " << v << "\n";
+  // A FAIL verdict is a result, not an error: the report is written, and
+  // the exit code says so (docs/tools.md).
+  for (const auto& t : report.tolerance)
+    if (!t.pass) {
+      std::cerr << "uncertainty-report: FAIL: a 95% bound exceeds "
+                   "--tolerance-mm "
+                << FLAGS_tolerance_mm << " (exit " << kExitToleranceFailed
+                << ")\n";
+      return kExitToleranceFailed;
+    }
   return kExitOk;
 }
 

@@ -9,10 +9,14 @@ namespace touchcal {
 // Exit codes of every tool (documented in docs/tools.md).
 enum ExitCode : int {
   kExitOk = 0,
-  kExitFailure = 1,        // unexpected internal error
-  kExitUsage = 2,          // bad command line
-  kExitInvalidInput = 3,   // invalid session / calibration / scenario file
+  kExitFailure = 1,            // unexpected internal error
+  kExitUsage = 2,              // bad command line
+  kExitInvalidInput = 3,       // invalid session / calibration / scenario file
   kExitCalibrationFailed = 4,  // degenerate data, solve failed
+  // 5: autotouch's safety abort (src/ros/autotouch_node.h).
+  // uncertainty-report: the report is written, and a pair's 95% bound
+  // exceeds --tolerance-mm (its verdict is FAIL), so that scripts can gate.
+  kExitToleranceFailed = 6,
 };
 
 // Text for one line of a message: control characters (a NUL byte, a

@@ -226,9 +226,15 @@ std::string FrameNameProblem(const std::string& name);
 // one arm; without it, every PSM1..PSM3 frame of the calibration. Arms
 // not exported are written as the identity (the file needs all four): see
 // SujFixedPlaceholders.
+//
+// notes (when given) receives one line per convention the export applied
+// that changes numbers, e.g. the dVRK camera flip of dvrk-json,
+// suj-fixed with the camera reference and dvrk-ecm-tooltip; the tool prints
+// them on stderr.
 std::string ExportCalibration(
     const Calibration& calibration, const ExportOptions& options,
-    const std::string& file_for_errors = "calibration");
+    const std::string& file_for_errors = "calibration",
+    std::vector<std::string>* notes = nullptr);
 
 // The SUJ arms that ExportCalibration(suj-fixed) writes as identity
 // placeholders for these options (for the tool's notes).

@@ -15,6 +15,7 @@
 
 #include <Eigen/Core>
 #include <Eigen/Geometry>
+#include <string>
 #include <vector>
 
 namespace touchcal {
@@ -32,13 +33,15 @@ struct Rigid3 {
   Eigen::Vector3d t = Eigen::Vector3d::Zero();
 
   Rigid3() = default;
-  Rigid3(const Eigen::Quaterniond& rotation, const Eigen::Vector3d& translation);
+  Rigid3(const Eigen::Quaterniond& rotation,
+         const Eigen::Vector3d& translation);
   Rigid3(const Eigen::Matrix3d& rotation, const Eigen::Vector3d& translation);
 
   static Rigid3 Identity() { return Rigid3(); }
   // From a rotation vector (axis * angle, rad) and a translation.
   static Rigid3 FromRotationVector(const Eigen::Vector3d& r,
                                    const Eigen::Vector3d& translation);
+  // T's rotation part as is (see RigidMatrixProblem to check T first).
   static Rigid3 FromMatrix(const Eigen::Matrix4d& T);
 
   Eigen::Matrix3d rotation() const { return q.toRotationMatrix(); }
@@ -47,8 +50,16 @@ struct Rigid3 {
 
   Rigid3 inverse() const;
   Rigid3 operator*(const Rigid3& other) const;
-  Eigen::Vector3d operator*(const Eigen::Vector3d& p) const { return q * p + t; }
+  Eigen::Vector3d operator*(const Eigen::Vector3d& p) const {
+    return q * p + t;
+  }
 };
+
+// Why a 4x4 is not a rigid transform, or "" when it is: every entry
+// finite, the last row [0, 0, 0, 1] (to 1e-9), the rotation part
+// orthonormal (|R^T R - I| <= ortho_tolerance) with determinant +1.
+std::string RigidMatrixProblem(const Eigen::Matrix4d& T,
+                               double ortho_tolerance = 1e-3);
 
 // The covariance convention above: apply a perturbation [dt, r].
 Rigid3 Perturb(const Rigid3& T_hat, const Vector6d& delta);

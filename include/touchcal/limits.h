@@ -61,6 +61,14 @@ std::string QuotePrefix(const std::string& value,
 void CheckFileSize(const std::filesystem::path& file, std::uintmax_t max_bytes,
                    const std::string& what);
 
+// The whole text file: an InputError naming it when it is missing, not a
+// regular file (a FIFO, /dev/zero, a folder), larger than
+// kMaxTextFileBytes or unreadable; how_to_fix ends the message of a missing
+// or non-regular file. Every reader of a text input goes through it.
+std::string ReadTextFile(
+    const std::filesystem::path& file,
+    const std::string& how_to_fix = "give a regular text file");
+
 // Scans YAML text before it is parsed: InputError(file_for_errors) naming
 // the line when a flow collection nests deeper than kMaxYamlDepth, when
 // the block indentation is deeper than kMaxYamlDepth levels could need,

@@ -165,6 +165,13 @@ struct DepthPatternTest {
   double z_limit = 3;
   bool tested = false;  // false: fewer than 10 points or no neighbour pair
   bool pass = false;    // tested and |z| <= z_limit
+  // Positive correlation within what the depth model's cap allows for: the
+  // design effect 1 + k I (k the mean number of neighbours; the variance
+  // of a mean of correlated residuals over that of independent ones) is at
+  // most the cap's inflation^2 = points / cap (DepthResiduals::inflation).
+  // Not a pass (the residuals are not independent), but expected.
+  bool accounted = false;
+  double design_effect = std::nan("");
   std::string finding;  // in words, e.g. "spatially correlated (Moran's ..."
 };
 DepthPatternTest TestDepthPattern(const DepthResiduals& depth,

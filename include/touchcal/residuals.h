@@ -93,6 +93,11 @@ struct DepthResiduals {
   // and depth_tilt_prior, with a stereo camera's calibration error).
   Eigen::Vector3d nuisance_sigma = Eigen::Vector3d::Zero();
   double raw_rms = 0;  // m, without the nuisance (with the depth scale)
+  // The depth cap's inflation of every sigma, sqrt(points / cap) (>= 1;
+  // 1 when the view has no more points than RefineOptions::
+  // depth_effective_points allows): the model's allowance for correlated
+  // depth errors, which TestDepthPattern weighs the correlation against.
+  double inflation = 1;
 };
 
 struct ResidualSet {

@@ -161,3 +161,45 @@ def test_examples_run(tmp_path):
                         str(tmp_path / "out")], capture_output=True, text=True)
     assert r.returncode == 0, r.stderr
     assert (tmp_path / "out" / "session.yaml").exists()
+
+
+# Issue 25, R1: every binding checks shapes and dtypes (an InputError, never
+# a crash or a silent cast).
+def test_empty_top_is_an_input_error_not_a_crash():
+    with pytest.raises(touchcal.InputError, match="board.top"):
+        touchcal.Session(board={"top": np.zeros((0, 3))}, arms=[])
+    with pytest.raises(touchcal.InputError, match="board.dot_xyz"):
+        touchcal.Session(board={"dot_xyz": np.zeros((4, 2))}, arms=[])
+    with pytest.raises(touchcal.InputError, match="non-finite"):
+        touchcal.Session(board={"dot_xyz": np.full((4, 3), np.nan)}, arms=[])
+    with pytest.raises(touchcal.InputError, match="samples"):
+        touchcal.Session(board={}, arms=[{"name": "PSM1", "touches": [
+            {"dot": 0, "samples": np.zeros((0, 3))}]}])
+
+
+def _one_view_session(**view):
+    b = {"dot_xyz": np.array([[0.05, 0, 0], [0, 0.05, 0], [-0.05, 0, 0], [0, -0.05, 0]])}
+    arm = {"name": "PSM1", "dots": [0, 1, 2, 3], "xyz": b["dot_xyz"]}
+    camera = {"name": "camera", "mount": "fixed", "width": 8, "height": 6,
+              "fx": 10.0, "fy": 10.0, "cx": 4.0, "cy": 3.0}
+    return touchcal.Session(board=b, arms=[arm], camera=camera, views=[view])
+
+
+def test_images_must_have_their_dtype_and_pixels():
+    good = np.zeros((6, 8, 3), np.uint8)
+    with pytest.raises(touchcal.InputError, match="dtype float64"):
+        _one_view_session(color=np.full((6, 8, 3), -5.0))
+    with pytest.raises(touchcal.InputError, match="dtype int64"):
+        _one_view_session(color=good, depth=np.zeros((6, 8), np.int64))
+    with pytest.raises(touchcal.InputError, match="at least one pixel"):
+        _one_view_session(color=np.zeros((0, 8, 3), np.uint8))
+    with pytest.raises(touchcal.InputError, match="views\\[0\\].color"):
+        _one_view_session(depth=np.zeros((6, 8), np.uint16))
+
+
+def test_arm_pose_must_be_rigid():
+    good = np.zeros((6, 8, 3), np.uint8)
+    for bad, why in [(np.zeros((4, 4)), "last row"), (np.diag([2.0, 2.0, 2.0, 1.0]), "not a rotation"),
+                     (np.diag([1.0, 1.0, -1.0, 1.0]), "not a rotation")]:
+        with pytest.raises(touchcal.InputError, match=why):
+            _one_view_session(color=good, arm_pose=bad)

@@ -521,11 +521,30 @@ DepthPatternTest TestDepthPattern(const DepthResiduals& d, double radius_px,
                   t.morans_i, t.z, n, radius_px);
     t.finding = buf;
   } else if (t.z > 0) {
-    std::snprintf(buf, sizeof(buf),
-                  "spatially correlated (Moran's I = %.2f, z = %.0f; %zu "
-                  "points, neighbours within %.1f px): waves or quantisation "
-                  "the noise model does not include",
-                  t.morans_i, t.z, n, radius_px);
+    // The variance of a mean of n residuals correlated by I between each
+    // point and its k neighbours (on average) is (1 + k I) / n of the
+    // independent one's; the depth cap allows for inflation^2.
+    const double k = W / N;
+    t.design_effect = 1 + k * t.morans_i;
+    const double allowed = d.inflation * d.inflation;
+    t.accounted = t.design_effect <= allowed;
+    if (t.accounted)
+      std::snprintf(buf, sizeof(buf),
+                    "spatially correlated (Moran's I = %.2f, z = %.0f; %zu "
+                    "points, neighbours within %.1f px): expected; accounted "
+                    "for by the depth model's cap, which weighs the view as "
+                    "%.0f independent points (the correlation within %.1f px "
+                    "leaves about %.0f)",
+                    t.morans_i, t.z, n, radius_px, N / allowed, radius_px,
+                    N / t.design_effect);
+    else
+      std::snprintf(buf, sizeof(buf),
+                    "spatially correlated (Moran's I = %.2f, z = %.0f; %zu "
+                    "points, neighbours within %.1f px): waves or "
+                    "quantisation beyond what the noise model includes (about "
+                    "%.0f independent points, the model counts %.0f)",
+                    t.morans_i, t.z, n, radius_px, N / t.design_effect,
+                    N / allowed);
     t.finding = buf;
   } else {
     std::snprintf(buf, sizeof(buf),
@@ -573,17 +592,31 @@ std::string GroupVerdict(const ResidualGroup& g,
 // declared noise" only when both hold in every tested view.
 std::string DepthVerdict(const ResidualGroup& g,
                          const std::vector<DepthPatternTest>& tests) {
-  std::vector<const DepthPatternTest*> tested, failed;
+  std::vector<const DepthPatternTest*> tested, failed, accounted;
   for (const auto& t : tests) {
     if (!t.tested) continue;
     tested.push_back(&t);
-    if (!t.pass) failed.push_back(&t);
+    if (t.accounted)
+      accounted.push_back(&t);
+    else if (!t.pass)
+      failed.push_back(&t);
   }
   const double f = g.variance_factor;
   const bool size_ok = f >= 0.5 && f <= 2.0;
   if (tested.empty())
     return GroupVerdict(g, "") + " (spatial structure not tested)";
   char buf[640];
+  if (failed.empty() && !accounted.empty()) {
+    std::snprintf(buf, sizeof(buf),
+                  "spatial correlation in %zu of %zu view%s within what the "
+                  "depth model's cap of effective points accounts for",
+                  accounted.size(), tested.size(),
+                  tested.size() > 1 ? "s" : "");
+    if (size_ok)
+      return "Depth residuals match the declared noise (chi\u00b2/dof " +
+             Fix(f, 2) + "; " + buf + ").";
+    return GroupVerdict(g, "") + " Depth residuals show " + buf + ".";
+  }
   if (failed.empty()) {
     double zmax = 0;
     for (const auto* t : tested) zmax = std::max(zmax, std::abs(t->z));

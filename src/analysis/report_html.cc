@@ -573,16 +573,18 @@ void WriteReportHtml(const Session& session, const Observations& obs,
          "I</th><th>E[I]</th><th>z</th>"
          "<th class=\"l\">finding</th></tr>\n";
     for (const auto& t : rep->depth_patterns)
-      h << "<tr class=\"" << (t.pass ? "pass" : "fail") << "\"><td>"
+      h << "<tr class=\"" << (t.pass || t.accounted ? "pass" : "fail")
+        << "\"><td>"
         << (t.camera == 0 ? std::to_string(t.view)
                           : Esc(PixelWhere(obs, t.camera, false, t.view)))
         << "</td><td>" << t.points << "</td><td>" << Fix(t.neighbour_pairs, 0)
         << "</td><td>" << Fix(t.morans_i, 3) << "</td><td>"
         << Fix(t.expected, 5) << "</td><td>" << Fix(t.z, 1)
         << "</td><td class=\"l wrap\">"
-        << (t.pass     ? "<b>pass</b>: "
-            : t.tested ? "<b>fail</b>: "
-                       : "")
+        << (t.pass        ? "<b>pass</b>: "
+            : t.accounted ? "<b>expected</b>: "
+            : t.tested    ? "<b>fail</b>: "
+                          : "")
         << Esc(t.finding) << "</td></tr>\n";
     h << "</table>\n";
   }

@@ -2,6 +2,7 @@
 
 #include <Eigen/SVD>
 #include <cmath>
+#include <cstdio>
 #include <stdexcept>
 
 namespace touchcal {
@@ -53,6 +54,24 @@ Rigid3 Rigid3::FromRotationVector(const Eigen::Vector3d& r,
 Rigid3 Rigid3::FromMatrix(const Eigen::Matrix4d& T) {
   return Rigid3(Eigen::Matrix3d(T.topLeftCorner<3, 3>()),
                 Eigen::Vector3d(T.topRightCorner<3, 1>()));
+}
+
+std::string RigidMatrixProblem(const Eigen::Matrix4d& T,
+                               double ortho_tolerance) {
+  if (!T.allFinite()) return "has a non-finite entry";
+  if ((T.row(3) - Eigen::RowVector4d(0, 0, 0, 1)).norm() > 1e-9)
+    return "the last row must be [0, 0, 0, 1]";
+  const Eigen::Matrix3d R = T.topLeftCorner<3, 3>();
+  const double ortho = (R.transpose() * R - Eigen::Matrix3d::Identity()).norm();
+  if (ortho > ortho_tolerance || R.determinant() < 0) {
+    char buf[96];
+    std::snprintf(buf, sizeof(buf),
+                  "the rotation part is not a rotation (|R^T R - I| = %.3g, "
+                  "det %.3g)",
+                  ortho, R.determinant());
+    return buf;
+  }
+  return "";
 }
 
 Eigen::Matrix4d Rigid3::matrix() const {
@@ -151,10 +170,11 @@ Eigen::Matrix3d AverageRotations(const std::vector<Eigen::Matrix3d>& rotations,
     M += w(i) * rotations[i];
     wsum += w(i);
   }
-  Eigen::JacobiSVD<Eigen::Matrix3d> svd(M, Eigen::ComputeFullU |
-                                               Eigen::ComputeFullV);
+  Eigen::JacobiSVD<Eigen::Matrix3d> svd(
+      M, Eigen::ComputeFullU | Eigen::ComputeFullV);
   Eigen::Matrix3d D = Eigen::Matrix3d::Identity();
-  D(2, 2) = (svd.matrixU() * svd.matrixV().transpose()).determinant() < 0 ? -1 : 1;
+  D(2, 2) =
+      (svd.matrixU() * svd.matrixV().transpose()).determinant() < 0 ? -1 : 1;
   Eigen::Matrix3d R = svd.matrixU() * D * svd.matrixV().transpose();
   // Karcher mean: Gauss-Newton on the geodesic distance.
   for (int it = 0; it < 50; ++it) {
@@ -170,7 +190,8 @@ Eigen::Matrix3d AverageRotations(const std::vector<Eigen::Matrix3d>& rotations,
 
 Rigid3 AverageTransforms(const std::vector<Rigid3>& transforms,
                          const std::vector<double>& weights) {
-  if (transforms.empty()) throw std::invalid_argument("AverageTransforms: empty");
+  if (transforms.empty())
+    throw std::invalid_argument("AverageTransforms: empty");
   std::vector<Eigen::Matrix3d> Rs;
   Eigen::Vector3d t = Eigen::Vector3d::Zero();
   double wsum = 0;

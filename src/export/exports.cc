@@ -1091,14 +1091,36 @@ std::string EcmTooltipExport(const Calibration& calibration,
 
 }  // namespace
 
+std::string CameraFlipNote(const std::string& format,
+                           const std::string& where) {
+  return format + ": " + where +
+         " is written in the dVRK's camera convention (x left, y up, z "
+         "forward): touchcal's camera frame (OpenCV: x right, y down) turned "
+         "by pi about z, its x and y negated (R_flip = diag(-1, -1, 1), as "
+         "dvrk_camera_registration writes; docs/exports.md, \"The "
+         "camera-frame flip\")";
+}
+
 std::string ExportCalibration(const Calibration& calibration,
                               const ExportOptions& options,
-                              const std::string& file) {
+                              const std::string& file,
+                              std::vector<std::string>* notes) {
+  auto note = [&](const std::string& where) {
+    if (notes) notes->push_back(CameraFlipNote(options.format, where));
+  };
   if (options.format == "suj-fixed") {
-    return SujFixedToJson(SujFixedArms(calibration, options, file, nullptr));
+    const std::string text =
+        SujFixedToJson(SujFixedArms(calibration, options, file, nullptr));
+    const bool to_camera =
+        options.parent == "camera" ||
+        (options.parent.empty() && !HasFrame(calibration, "ECM"));
+    if (to_camera) note("the camera reference of each PSM's measured_cp");
+    return text;
   }
   if (options.format == "dvrk-ecm-tooltip") {
-    return EcmTooltipExport(calibration, options, file);
+    const std::string text = EcmTooltipExport(calibration, options, file);
+    note("the camera end of the tooltip-offset");
+    return text;
   }
   std::string parent = options.parent, child = options.child;
   if (parent.empty() != child.empty()) {
@@ -1131,6 +1153,9 @@ std::string ExportCalibration(const Calibration& calibration,
     frame.reference_frame = named.parent;
     frame.transform =
         ApplyDvrkCameraFlip(T, parent == "camera", child == "camera").matrix();
+    if (parent == "camera" || child == "camera")
+      note(std::string("the ") + (parent == "camera" ? "parent" : "child") +
+           " frame, camera,");
     return DvrkBaseFrameToJson(frame, options.dvrk_keys);
   }
   if (options.format == "ros-launch") {

@@ -22,6 +22,7 @@
 #include "src/core/text_util.h"
 #include "touchcal/errors.h"
 #include "touchcal/importers.h"
+#include "touchcal/limits.h"
 #include "touchcal/session.h"
 
 namespace touchcal {
@@ -31,16 +32,7 @@ namespace fs = std::filesystem;
 namespace {
 
 std::string ReadAll(const fs::path& file) {
-  std::error_code ec;
-  if (!fs::is_regular_file(file, ec))
-    throw InputError(
-        file.string(), "",
-        fs::exists(file, ec) ? "is not a regular file" : "does not exist");
-  std::ifstream in(file, std::ios::binary);
-  std::stringstream ss;
-  ss << in.rdbuf();
-  if (!in && !in.eof()) throw InputError(file.string(), "", "cannot be read");
-  return ss.str();
+  return limits::ReadTextFile(file, "give the pose-pair file");
 }
 
 YAML::Node ParseText(const std::string& text, const std::string& file) {
@@ -74,15 +66,9 @@ Rigid3 Matrix4(const YAML::Node& m, const std::string& file,
     for (int c = 0; c < 4; ++c)
       T(r, c) = Number(m[r][c], file, rf + "[" + std::to_string(c) + "]");
   }
-  if ((T.row(3) - Eigen::RowVector4d(0, 0, 0, 1)).norm() > 1e-9)
-    throw InputError(file, field, "the last row must be [0, 0, 0, 1]");
-  const Eigen::Matrix3d R = T.topLeftCorner<3, 3>();
-  const double ortho = (R.transpose() * R - Eigen::Matrix3d::Identity()).norm();
-  if (ortho > 1e-3 || R.determinant() < 0)
-    throw InputError(file, field,
-                     "the rotation part is not a rotation (|R^T R - I| = " +
-                         text::Sig(ortho, 3) + ")");
-  Eigen::Quaterniond q(R);
+  const std::string problem = RigidMatrixProblem(T);
+  if (!problem.empty()) throw InputError(file, field, problem);
+  Eigen::Quaterniond q(Eigen::Matrix3d(T.topLeftCorner<3, 3>()));
   return Rigid3(q.normalized(), T.topRightCorner<3, 1>());
 }
 

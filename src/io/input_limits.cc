@@ -4,6 +4,7 @@
 #include <cstdio>
 #include <system_error>
 
+#include "src/io/yaml_io.h"
 #include "touchcal/errors.h"
 #include "touchcal/limits.h"
 
@@ -156,6 +157,11 @@ void CheckYamlText(const std::string& text, const std::string& file) {
     }
     grow(1);
   }
+}
+
+std::string ReadTextFile(const std::filesystem::path& file,
+                         const std::string& how_to_fix) {
+  return yaml_io::ReadTextFile(file, how_to_fix);
 }
 
 }  // namespace touchcal::limits

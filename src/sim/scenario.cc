@@ -11,6 +11,7 @@
 #include "src/io/yaml_io.h"
 #include "src/sim/sim_internal.h"
 #include "touchcal/errors.h"
+#include "touchcal/limits.h"
 #include "touchcal/simulator.h"
 
 namespace touchcal {
@@ -568,16 +569,11 @@ void ReadCamera(const Reader& rd, const YAML::Node& node, Scenario* s) {
 
 Scenario LoadScenario(const std::filesystem::path& file) {
   const std::string source = file.string();
-  std::ifstream in(file);
-  if (!in) {
-    throw InputError(source, "",
-                     "cannot read the scenario file; give a built-in name (" +
-                         BuiltinNameList() + ") or an existing YAML file");
-  }
-  std::stringstream text;
-  text << in.rdbuf();
+  const std::string text = limits::ReadTextFile(
+      file, "give a built-in scenario name (" + BuiltinNameList() +
+                ") or an existing YAML file");
   const Reader rd(source);
-  const YAML::Node root = rd.Parse(text.str());
+  const YAML::Node root = rd.Parse(text);
   CheckKeys(rd, root, "",
             {"base",
              "name",

@@ -31,9 +31,9 @@ std::string WithoutEmptyFile(const std::string& what) {
 // the environment): not validated here.
 bool IsGflagsSpecial(const std::string& name) {
   static const std::set<std::string> kSpecial = {
-      "help",      "helpfull", "helpshort",  "helpon",   "helpmatch",
-      "helppackage", "helpxml", "version",   "flagfile", "fromenv",
-      "tryfromenv", "undefok"};
+      "help",      "helpfull",    "helpshort",  "helpon",
+      "helpmatch", "helppackage", "helpxml",    "version",
+      "flagfile",  "fromenv",     "tryfromenv", "undefok"};
   return kSpecial.count(name) > 0;
 }
 
@@ -110,7 +110,8 @@ bool PrintToolHelpOrVersion(const std::string& usage, int argc, char** argv,
     }
   }
   out << "Usage: " << usage << "\n\n";
-  out << "Flags of " << tool << " (docs/tools.md):\n" << own << "\n";
+  out << "Flags of " << tool << " (docs/tools.md, section " << tool << "):\n"
+      << own << "\n";
   if (full) {
     out << "Flags of gflags, glog and the libraries:\n" << other;
   } else {
@@ -263,8 +264,8 @@ void ParseToolFlags(const std::string& usage, int* argc, char*** argv) {
       value = (*argv)[++i];
     }
     if (gflags::SetCommandLineOption(name.c_str(), value.c_str()).empty()) {
-      throw UsageError("flag --" + name + ": '" + value +
-                       "' is not a valid " + info.type + " value");
+      throw UsageError("flag --" + name + ": '" + value + "' is not a valid " +
+                       info.type + " value");
     }
   }
   gflags::ParseCommandLineFlags(argc, argv, /*remove_flags=*/true);
