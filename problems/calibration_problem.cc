@@ -432,7 +432,8 @@ void CalibrationProblem::AddCamera(size_t index) {
         add_pixel(
             ResidualKind::kDot,
             vname + " dot " + std::to_string(obs.board.dots[dot_index].id),
-            obs.board.dots[dot_index].id, u, obs.board.dots[dot_index].xyz,
+            obs.board.dots[dot_index].id, u,
+            obs.board.SeenPoint(obs.board.dots[dot_index].xyz),
             dot_corrections_[dot_index].data());
     if (right_eye && options_.use_corners)
       for (const TargetPoint& point : view.right_points)
@@ -447,7 +448,7 @@ void CalibrationProblem::AddCamera(size_t index) {
                   vname + " right dot " +
                       std::to_string(obs.board.dots[dot_index].id),
                   obs.board.dots[dot_index].id, u,
-                  obs.board.dots[dot_index].xyz,
+                  obs.board.SeenPoint(obs.board.dots[dot_index].xyz),
                   dot_corrections_[dot_index].data(), true);
     if (options_.use_depth && view.depth_points.size() >= 3) {
       // Whitening weights at the seed: the normal of the board in the camera.

@@ -93,6 +93,11 @@ struct Board {
 
   // Index into dots of the dot with this id, or -1.
   int DotIndex(int id) const;
+  // The point of a dot the camera sees, from the dot's reference point
+  // (nominal xyz, or xyz plus a correction): on a divot board the centre of
+  // the divot's mouth on the surface, depth_m above the apex (the nominal
+  // (x, y, 0)); on a flat board the printed dot, the point itself.
+  Eigen::Vector3d SeenPoint(const Eigen::Vector3d& dot_xyz) const;
 };
 
 // One contact of a tool tip with a dot (or the top point). Several readings

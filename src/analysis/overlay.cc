@@ -81,7 +81,7 @@ void DrawOverlay(const Observations& obs, const Calibration& cal,
     Eigen::Vector3d x = obs.board.dots[i].xyz;
     auto it = cal.dot_corrections.find(obs.board.dots[i].id);
     if (it != cal.dot_corrections.end()) x += it->second;
-    return x;
+    return obs.board.SeenPoint(x);
   };
 
   // Detections.

@@ -277,7 +277,7 @@ bool PredictView(const Observations& obs, const Calibration& cal,
     Eigen::Vector3d x = obs.board.dots[i].xyz;
     auto it = cal.dot_corrections.find(obs.board.dots[i].id);
     if (it != cal.dot_corrections.end()) x += it->second;
-    if (!project(x, &u)) return false;
+    if (!project(obs.board.SeenPoint(x), &u)) return false;
   }
   return true;
 }

@@ -37,7 +37,7 @@ std::vector<std::pair<int, Eigen::Vector2d>> FindDots(
   std::vector<Eigen::Vector3d> p;
   std::vector<double> radius_px;
   for (const auto& dot : board.dots) {
-    p.push_back(T_camera_board * dot.xyz);
+    p.push_back(T_camera_board * board.SeenPoint(dot.xyz));
     radius_px.push_back(k.fx * options.dot_search_radius /
                         std::max(p.back().z(), 1e-3));
   }

@@ -1217,6 +1217,11 @@ int Board::DotIndex(int id) const {
   return -1;
 }
 
+Eigen::Vector3d Board::SeenPoint(const Eigen::Vector3d& dot_xyz) const {
+  if (!divot) return dot_xyz;
+  return dot_xyz + Eigen::Vector3d(0.0, 0.0, divot->depth_m);
+}
+
 Eigen::Vector3d Touch::Mean() const {
   if (samples.empty()) {
     return Eigen::Vector3d::Constant(std::numeric_limits<double>::quiet_NaN());

@@ -144,6 +144,49 @@ struct BoardTexture {
   std::vector<Eigen::Vector2d> dots;
   double dot_r2;
 
+  // Reflectance seen along the ray o + l d (board frame) that meets the
+  // surface at l = surface_l: on a divot board a ray into a divot's mouth
+  // goes on to the cone's wall, dark (the divots are blackened so that the
+  // camera finds them, docs/session-format.md) and shaded by the wall's
+  // slant to the ray; every other ray sees the printed surface.
+  double Seen(const Eigen::Vector3d& o, const Eigen::Vector3d& d,
+              double surface_l) const {
+    const double x = o.x() + surface_l * d.x(), y = o.y() + surface_l * d.y();
+    if (!sc.board.divot) return At(x, y);
+    const double mouth = sc.board.divot->MouthRadius();
+    for (const Eigen::Vector2d& c : dots) {
+      if ((Eigen::Vector2d(x, y) - c).squaredNorm() < mouth * mouth)
+        return Wall(o, d, surface_l, c);
+    }
+    return At(x, y);
+  }
+
+  // The cone of the divot whose mouth is centred at c (apex depth_m below
+  // it), where the ray, inside the cone below the surface, meets its wall.
+  double Wall(const Eigen::Vector3d& o, const Eigen::Vector3d& d,
+              double surface_l, const Eigen::Vector2d& c) const {
+    const double half = 0.5 * sc.board.divot->cone_angle_deg * M_PI / 180.0;
+    const double k = std::pow(std::tan(half), 2);
+    const Eigen::Vector3d q =
+        o - Eigen::Vector3d(c.x(), c.y(), -sc.board.divot->depth_m);
+    // f(l) = |q_xy + l d_xy|^2 - k (q_z + l d_z)^2 is negative inside the
+    // cone; the wall is its first root after the surface.
+    const double a = d.head<2>().squaredNorm() - k * d.z() * d.z();
+    const double b = 2 * (q.head<2>().dot(d.head<2>()) - k * q.z() * d.z());
+    const double cc = q.head<2>().squaredNorm() - k * q.z() * q.z();
+    const double root = std::sqrt(std::max(0.0, b * b - 4 * a * cc));
+    double l = surface_l;
+    for (const double r : {(-b - root) / (2 * a), (-b + root) / (2 * a)})
+      if (std::isfinite(r) && r > surface_l && (l == surface_l || r < l)) l = r;
+    const Eigen::Vector3d p = q + l * d;  // from the apex
+    const double r = p.head<2>().norm();
+    const Eigen::Vector2d u =
+        r > 1e-12 ? Eigen::Vector2d(p.head<2>() / r) : Eigen::Vector2d::UnitX();
+    const Eigen::Vector3d normal(-std::cos(half) * u.x(),
+                                 -std::cos(half) * u.y(), std::sin(half));
+    return kInk * (0.6 + 0.4 * std::abs(normal.dot(d.normalized())));
+  }
+
   // Paper or ink at board point (x, y) (inside the board square).
   double At(double x, double y) const {
     const double s = sc.board.marker.size;
@@ -157,7 +200,7 @@ struct BoardTexture {
     }
     for (const Eigen::Vector2d& d : dots) {
       const double dx = x - d.x(), dy = y - d.y();
-      if (dx * dx + dy * dy <= dot_r2) return kInk;
+      if (!sc.board.divot && dx * dx + dy * dy <= dot_r2) return kInk;
     }
     if (sc.printed_circle_radius > 0) {
       const double r = std::sqrt(x * x + y * y);
@@ -204,7 +247,7 @@ cv::Mat RenderColor(const Scenario& sc, const cv::Mat& marker_cells,
         const double lambda = -o.z() / d.z();
         const double x = o.x() + lambda * d.x(), y = o.y() + lambda * d.y();
         if (lambda > 0 && std::abs(x) <= half && std::abs(y) <= half) {
-          const double a = tex.At(x, y);
+          const double a = tex.Seen(o, d, lambda);
           bgr = cv::Vec3d(a, a, a);
         } else {
           const double lt = (-sc.table_offset - o.z()) / d.z();

@@ -10,6 +10,7 @@
 #include "src/core/text_util.h"
 #include "src/io/yaml_io.h"
 #include "src/sim/sim_internal.h"
+#include "touchcal/board_print.h"
 #include "touchcal/errors.h"
 #include "touchcal/simulator.h"
 
@@ -361,10 +362,29 @@ void ReadArmFields(const Reader& rd, const YAML::Node& node,
   }
 }
 
+// board.divot: every dot becomes a divot, its xyz the apex (WithDivots).
+void ReadDivot(const Reader& rd, const YAML::Node& node, Board* board) {
+  const std::string p = "board.divot";
+  CheckKeys(rd, node, p, {"cone_angle_deg", "depth_m"});
+  Divot divot;
+  for (const char* key : {"cone_angle_deg", "depth_m"})
+    if (!Reader::Has(node, key))
+      rd.Fail(node, Join(p, key), "is required (docs/session-format.md)");
+  ReadDouble(rd, node, p, "cone_angle_deg", &divot.cone_angle_deg);
+  ReadDouble(rd, node, p, "depth_m", &divot.depth_m);
+  if (!(divot.cone_angle_deg >= 30 && divot.cone_angle_deg <= 150))
+    rd.Fail(node["cone_angle_deg"], Join(p, "cone_angle_deg"),
+            "expected a full cone angle in degrees in [30, 150]");
+  if (!(divot.depth_m > 0 && divot.depth_m <= 0.01))
+    rd.Fail(node["depth_m"], Join(p, "depth_m"),
+            "expected the apex depth below the surface in metres, (0, 0.01]");
+  *board = WithDivots(*board, divot, rd.file());
+}
+
 void ReadBoard(const Reader& rd, const YAML::Node& node, Board* board) {
   const std::string path = "board";
   CheckKeys(rd, node, path,
-            {"marker", "dots", "dot_circle", "top", "tolerance"});
+            {"marker", "dots", "dot_circle", "top", "tolerance", "divot"});
   if (Reader::Has(node, "marker")) {
     const std::string p = "board.marker";
     CheckKeys(rd, node["marker"], p, {"dictionary", "id", "size"});
@@ -421,6 +441,7 @@ void ReadBoard(const Reader& rd, const YAML::Node& node, Board* board) {
     ReadDouble(rd, node["tolerance"], p, "flatness",
                &board->tolerance.flatness);
   }
+  if (Reader::Has(node, "divot")) ReadDivot(rd, node["divot"], board);
 }
 
 void ReadColor(const Reader& rd, const YAML::Node& c, const std::string& p,

@@ -627,8 +627,8 @@ Observations SimulateObservations(const Scenario& scenario, std::mt19937& rng,
 
       if (scenario.fast_dot_centres) {
         for (size_t d = 0; d < truth.true_dots.size(); ++d) {
-          const Eigen::Vector2d px =
-              sim::ProjectToPixel(K, T_camera_board * truth.true_dots[d]);
+          const Eigen::Vector2d px = sim::ProjectToPixel(
+              K, T_camera_board * scenario.board.SeenPoint(truth.true_dots[d]));
           const double nx = n01(rng), ny = n01(rng);
           v.dots_px.emplace_back(
               static_cast<int>(d),
@@ -650,8 +650,8 @@ Observations SimulateObservations(const Scenario& scenario, std::mt19937& rng,
         }
         for (size_t d = 0;
              scenario.fast_dot_centres && d < truth.true_dots.size(); ++d) {
-          const Eigen::Vector2d px =
-              sim::ProjectToPixel(KR, T_right_board * truth.true_dots[d]);
+          const Eigen::Vector2d px = sim::ProjectToPixel(
+              KR, T_right_board * scenario.board.SeenPoint(truth.true_dots[d]));
           const double nx = n01(rng), ny = n01(rng);
           v.right_dots_px.emplace_back(
               static_cast<int>(d),

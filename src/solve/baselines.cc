@@ -65,7 +65,7 @@ std::vector<StereoPoint> TriangulateView(const Board& board,
         dot >= static_cast<int>(board.dots.size()))
       continue;
     labels.push_back("dot " + std::to_string(dot));
-    in_board.push_back(board.dots[dot].xyz);
+    in_board.push_back(board.SeenPoint(board.dots[dot].xyz));
     left_px.push_back(px);
     right_px.push_back(r->second);
   }

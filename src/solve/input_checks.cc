@@ -372,7 +372,7 @@ std::string CameraBehindBoard(const Observations& obs,
     for (const auto& tp : v.target_points) points.push_back(tp.p_board);
     for (const auto& [i, px] : v.dots_px) {
       if (i >= 0 && static_cast<size_t>(i) < obs.board.dots.size())
-        points.push_back(obs.board.dots[i].xyz);
+        points.push_back(obs.board.SeenPoint(obs.board.dots[i].xyz));
     }
     for (const Eigen::Vector3d& x : points) {
       const double z = (T_camera_board * x).z();

@@ -1,0 +1,106 @@
+// A divot board seen by a camera (issue 25, U13): the camera sees each
+// divot's mouth on the surface, the touches rest at the apexes, depth_m
+// below. The simulator renders the divots (the mouth and the cone's dark
+// interior) and the dot observation projects the mouth's centre. Before,
+// the dot observation projected the apex: on the paper's fixed D435 with a
+// 90-degree, 2.5 mm divot board the rendered sessions gave board<-camera
+// NEES far above its 6 dof.
+#include <gtest/gtest.h>
+
+#include <random>
+
+#include "tests/test_util.h"
+#include "touchcal/board_print.h"
+#include "touchcal/errors.h"
+#include "touchcal/marker_detection.h"
+#include "touchcal/metrics.h"
+#include "touchcal/observations.h"
+#include "touchcal/pipeline.h"
+#include "touchcal/simulator.h"
+
+namespace touchcal {
+namespace {
+
+Scenario DivotScenario() {
+  Scenario sc = BuiltinScenario("paper-fixed-camera");
+  sc.board = WithDivots(sc.board, Divot{90.0, 0.0025}, "paper");
+  sc.num_views = 2;
+  return sc;
+}
+
+TEST(DivotSession, TheCameraSeesTheMouthAndTheTouchIsTheApex) {
+  const Board b = DivotScenario().board;
+  const Eigen::Vector3d apex = b.dots[0].xyz;
+  EXPECT_DOUBLE_EQ(apex.z(), -0.0025);
+  EXPECT_EQ(b.SeenPoint(apex), Eigen::Vector3d(apex.x(), apex.y(), 0.0));
+  const Board flat = BuiltinScenario("paper-fixed-camera").board;
+  EXPECT_EQ(flat.SeenPoint(flat.dots[0].xyz), flat.dots[0].xyz);
+}
+
+// A scenario file's board.divot makes the base's board a divot board.
+TEST(DivotSession, ScenarioFilesGiveADivotBoard) {
+  TempDir dir;
+  const auto file = dir.path() / "divots.yaml";
+  WriteText(file,
+            "base: paper-fixed-camera\n"
+            "board: {divot: {cone_angle_deg: 90, depth_m: 0.0025}}\n");
+  const Scenario sc = LoadScenario(file);
+  ASSERT_TRUE(sc.board.divot.has_value());
+  EXPECT_DOUBLE_EQ(sc.board.divot->depth_m, 0.0025);
+  for (const Dot& d : sc.board.dots) EXPECT_DOUBLE_EQ(d.xyz.z(), -0.0025);
+  WriteText(file,
+            "base: paper-fixed-camera\n"
+            "board: {divot: {cone_angle_deg: 10, depth_m: 0.0025}}\n");
+  try {
+    LoadScenario(file);
+    ADD_FAILURE() << "a 10-degree cone was accepted";
+  } catch (const InputError& e) {
+    EXPECT_NE(std::string(e.what()).find("board.divot.cone_angle_deg"),
+              std::string::npos)
+        << e.what();
+  }
+}
+
+// Rendered sessions (images, the front end's marker, dot and depth
+// detection) calibrated end to end: board<-camera and board<-PSM1 within
+// their claimed covariance. 6 dof: a NEES above 22.5 has p < 1e-3.
+TEST(DivotSession, RenderedDivotSessionCalibratesWithinItsCovariance) {
+  const Scenario sc = DivotScenario();
+  std::mt19937 rng(3);
+  {
+    TempDir dir;
+    const SimulatedSession sim = SimulateSession(sc, rng);
+    WriteSimulatedSession(sim, dir.path(), false);
+    const Session session = LoadSession(dir.path());
+    ASSERT_TRUE(session.board.divot.has_value());
+    // The front end finds every divot's mouth where the truth puts it.
+    const Observations obs = Observe(session);
+    for (size_t v = 0; v < obs.views.size(); ++v) {
+      ASSERT_EQ(obs.views[v].dots_px.size(), sc.board.dots.size());
+      const Rigid3& T = sim.truth.T_camera_board[v];
+      for (const auto& [i, px] : obs.views[v].dots_px) {
+        const Eigen::Vector3d mouth =
+            T * sc.board.SeenPoint(sim.truth.true_dots[i]);
+        const Eigen::Vector2d expected =
+            ProjectPoints({mouth}, session.camera->color)[0];
+        EXPECT_LT((px - expected).norm(), 0.5) << "view " << v << " dot " << i;
+      }
+    }
+    const Calibration cal = CalibrateObservations(obs);
+    for (const char* arm : {"camera", "PSM1"}) {
+      const TransformEstimate* est = cal.Find("board", arm);
+      const TransformEstimate* t = sim.truth.truth.Find("board", arm);
+      ASSERT_TRUE(est && t && est->covariance) << arm;
+      const double nees = PrintedNees(*est, *t);
+      EXPECT_LT(nees, 22.5) << arm;
+      EXPECT_LT((est->T_parent_child.t - t->T_parent_child.t).norm(), 1.5e-3)
+          << arm;
+    }
+    for (const auto& g : cal.residuals)
+      if (g.name == "dot" || g.name == "corner")
+        EXPECT_LT(g.variance_factor, 3.0) << g.name;
+  }
+}
+
+}  // namespace
+}  // namespace touchcal
