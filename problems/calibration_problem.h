@@ -96,7 +96,8 @@ class CalibrationProblem {
   int NumResiduals() const;
 
   // Variance components at the current solution: per group ("pixel",
-  // "arm-pose-t", "arm-pose-r") the chi^2 of its whitened residuals and its
+  // "arm-pose-t", "arm-pose-r", "target-pose-t", "target-pose-r", "touch")
+  // the chi^2 of its whitened residuals and its
   // redundancy r_g = n_g - sum of the leverages of its rows (the diagonal of
   // J (J^T J)^-1 J^T), so that chi2_g / r_g estimates the factor by which
   // that group's sigma^2 is off. Robust weights are applied.

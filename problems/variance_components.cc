@@ -27,6 +27,7 @@ CalibrationProblem::VarianceComponents() {
         g = k < 3 ? "arm-pose-t" : "arm-pose-r";
       if (e.kind == ResidualKind::kTargetPose)
         g = k < 3 ? "target-pose-t" : "target-pose-r";
+      if (e.kind == ResidualKind::kTouch) g = "touch";
       row_group.push_back(g);
     }
   }

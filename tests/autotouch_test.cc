@@ -4,6 +4,7 @@
 
 #include <gtest/gtest.h>
 
+#include <cmath>
 #include <cstdio>
 
 #include "tests/autotouch_bench.h"
@@ -102,6 +103,44 @@ TEST(Autotouch, TouchesFitTheSessionTouchList) {
   ASSERT_TRUE(back.board.divot.has_value());
   EXPECT_EQ(back.arms[0].touches.size(), 8u);
   EXPECT_EQ(back.arms[0].touches[3].samples.size(), 6u);
+}
+
+// Issue 25 (U14): the divot centres the tip to a few hundredths of a mm,
+// and the session's touch_sigma is measured on the touches instead of
+// copying the plan's hand-guided 0.8 mm (a covariance ~100x too large).
+TEST(Autotouch, DivotTouchSigmaFitsTheContact) {
+  std::mt19937 rng(21);
+  Bench b = MakeBench(true, rng);
+  b.setup.retouch_seeds = true;
+  Controller ctrl(b.setup);
+  SimulatedArm arm(b.arm_options, rng);
+  ASSERT_TRUE(RunLoop(&ctrl, &arm, kDt, 300.0).finished);
+  const std::vector<Touch> touches = ctrl.touches();
+  ASSERT_EQ(touches.size(), 8u);
+  double sum = 0;
+  for (double e : TouchErrors(b, ctrl)) sum += e * e;
+  const double true_rms = std::sqrt(sum / (3.0 * touches.size()));
+  const auto fit = autotouch::FitDivotTouchSigma(b.board, touches, 0.8e-3);
+  ASSERT_TRUE(fit.has_value());
+  std::printf("true per-axis RMS %.4f mm; %s\n", 1e3 * true_rms,
+              fit->note.c_str());
+  EXPECT_EQ(fit->dof, 18);
+  EXPECT_GT(fit->sigma, 0.5 * true_rms);
+  EXPECT_LT(fit->sigma, 2.0 * true_rms);
+  EXPECT_LT(fit->sigma, 0.8e-3 / 5);
+  EXPECT_GE(fit->sigma, fit->reading_spread);
+  EXPECT_GT(fit->reading_spread, 0.0);
+  EXPECT_TRUE(Contains(fit->note, "in place of the plan's 0.800 mm"))
+      << fit->note;
+  // The plan's value stays on a flat board, on fewer than 4 dots, and when
+  // the touches scatter more than it says.
+  EXPECT_FALSE(autotouch::FitDivotTouchSigma(MakeBench(false, rng).board,
+                                             touches, 0.8e-3));
+  EXPECT_FALSE(autotouch::FitDivotTouchSigma(
+      b.board, {touches[0], touches[1], touches[2], touches[0]}, 0.8e-3));
+  EXPECT_DOUBLE_EQ(
+      autotouch::FitDivotTouchSigma(b.board, touches, 0.1 * true_rms)->sigma,
+      0.1 * true_rms);
 }
 
 TEST(Autotouch, GoalOutsideTheWorkspaceIsRefusedNamingTheDot) {

@@ -102,5 +102,49 @@ TEST(DivotSession, RenderedDivotSessionCalibratesWithinItsCovariance) {
   }
 }
 
+// U14: a divot centres the tip, so its touches scatter ~0.03 mm while a
+// plan's touch_sigma describes a hand-guided touch (0.8 mm). Observation-
+// level sessions of the same board with such touches: the touch group's
+// chi^2/dof is ~1e-3, and the refinement says the covariance is
+// pessimistic; with a touch_sigma that fits the touches it says nothing.
+Scenario TightTouches(double touch_sigma) {
+  Scenario sc = DivotScenario();
+  sc.fast_dot_centres = true;
+  for (SimArm& a : sc.arms) {
+    a.touch_noise = 3.0e-5;
+    a.touch_sigma = touch_sigma;
+  }
+  return sc;
+}
+
+int PessimisticTouchWarnings(const Calibration& cal) {
+  int n = 0;
+  for (const std::string& w : cal.warnings)
+    n += w.rfind("pessimistic noise model: touch residuals", 0) == 0;
+  return n;
+}
+
+TEST(DivotSession, TouchesFarInsideTouchSigmaAreWarned) {
+  std::mt19937 rng(11);
+  for (int trial = 0; trial < 3; ++trial) {
+    const Calibration cal = CalibrateObservations(
+        SimulateObservations(TightTouches(8e-4), rng, nullptr));
+    ASSERT_EQ(PessimisticTouchWarnings(cal), 1) << trial;
+    for (const std::string& w : cal.warnings)
+      if (w.rfind("pessimistic", 0) == 0) std::printf("%s\n", w.c_str());
+  }
+  for (int trial = 0; trial < 3; ++trial) {
+    const Calibration cal = CalibrateObservations(
+        SimulateObservations(TightTouches(3e-5), rng, nullptr));
+    EXPECT_EQ(PessimisticTouchWarnings(cal), 0) << trial;
+    // On its share of the dof the touch group looks pessimistic even here
+    // (0.57 to 0.66): the test takes its redundancy.
+    for (const auto& g : cal.residuals)
+      if (g.name == "touch")
+        std::printf("touch_sigma 0.03 mm: touch chi^2 / its dof share %.2f\n",
+                    g.variance_factor);
+  }
+}
+
 }  // namespace
 }  // namespace touchcal

@@ -170,6 +170,30 @@ struct Setup {
   Limits limits;
 };
 
+// The touch_sigma a divot board's touches support (docs/autotouch.md,
+// "touch_sigma on a divot board"). A divot centres the tip mechanically:
+// its touches are ~0.03-0.1 mm from the apex, where the plan's touch_sigma
+// describes a hand-guided touch (0.5-1 mm), and a session that kept the
+// plan's value would claim a covariance ~100 times too large. Measured on
+// the touches themselves: the board's apexes registered on the touch means
+// (Kabsch, as the controller's re-registration), their residuals' RMS per
+// axis with the fit's 6 dof removed, sqrt(sum |r|^2 / (3n - 6)); never
+// below the readings' spread about their own touch's mean (one reading's
+// noise, which touch_sigma describes), never above the plan's touch_sigma.
+struct TouchSigmaFit {
+  double sigma = 0;           // m per axis: what the session declares
+  double fit_rms = 0;         // m per axis, about the registered apexes
+  double reading_spread = 0;  // m per axis, readings about their touch mean
+  int dof = 0;                // 3n - 6
+  std::string note;           // for the operator (sigma, its source)
+};
+
+// nullopt (keep the plan's touch_sigma) for a flat board, or when the
+// touches are on fewer than 4 distinct dots (the fit's dof would be <= 6),
+// or when their dots are collinear. plan_sigma: the plan's touch_sigma, m.
+std::optional<TouchSigmaFit> FitDivotTouchSigma(
+    const Board& board, const std::vector<Touch>& touches, double plan_sigma);
+
 class Controller {
  public:
   // Throws InputError (field named) for a dot the board lacks, a limit out of

@@ -468,6 +468,13 @@ int RunAutotouch(const AutotouchOptions& opt) {
   for (size_t k = 0; k < dots.size(); ++k)
     for (const JournalTouch& jt : journal.touches)
       if (jt.slot == k) arm.touches.push_back(jt.touch);
+  // A divot centres the tip: the touches' own scatter, not the plan's
+  // hand-guided touch_sigma.
+  if (const auto fit = autotouch::FitDivotTouchSigma(session.board, arm.touches,
+                                                     pa->touch_sigma)) {
+    arm.touch_sigma = fit->sigma;
+    Say("autotouch: " + opt.arm + ": " + fit->note);
+  }
   session.arms.push_back(arm);
   ValidateSession(session);
   const fs::path staging = CreateTemporaryFolderBeside(out, "autotouch");

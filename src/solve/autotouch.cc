@@ -497,4 +497,64 @@ Command Controller::Step(const Inputs& in) {
   }
 }
 
+namespace {
+
+// Per-axis RMS of the readings about their touch's mean (k - 1 dof per
+// axis for a touch of k readings); 0 when no touch has two readings.
+double ReadingSpread(const std::vector<Touch>& touches) {
+  double sum = 0;
+  int dof = 0;
+  for (const Touch& t : touches) {
+    const Eigen::Vector3d m = t.Mean();
+    for (const Eigen::Vector3d& s : t.samples) sum += (s - m).squaredNorm();
+    dof += 3 * (static_cast<int>(t.samples.size()) - 1);
+  }
+  return dof > 0 ? std::sqrt(sum / dof) : 0.0;
+}
+
+}  // namespace
+
+std::optional<TouchSigmaFit> FitDivotTouchSigma(
+    const Board& board, const std::vector<Touch>& touches, double plan_sigma) {
+  if (!board.divot) return std::nullopt;
+  std::vector<Eigen::Vector3d> arm, apex;
+  std::vector<int> distinct;
+  for (const Touch& t : touches) {
+    const int i = t.is_top ? -1 : board.DotIndex(t.dot);
+    if (i < 0 || t.samples.empty()) continue;
+    arm.push_back(t.Mean());
+    apex.push_back(board.dots[i].xyz);
+    if (std::find(distinct.begin(), distinct.end(), i) == distinct.end())
+      distinct.push_back(i);
+  }
+  if (distinct.size() < 4) return std::nullopt;
+  Rigid3 T_board_arm;
+  try {
+    T_board_arm = KabschRegistration(arm, apex);
+  } catch (const CalibrationError&) {
+    return std::nullopt;  // collinear dots
+  }
+  TouchSigmaFit fit;
+  double sum = 0;
+  for (size_t k = 0; k < arm.size(); ++k)
+    sum += (T_board_arm * arm[k] - apex[k]).squaredNorm();
+  fit.dof = 3 * static_cast<int>(arm.size()) - 6;
+  fit.fit_rms = std::sqrt(sum / fit.dof);
+  fit.reading_spread = ReadingSpread(touches);
+  fit.sigma = std::min(plan_sigma, std::max(fit.fit_rms, fit.reading_spread));
+  std::ostringstream os;
+  os.setf(std::ios::fixed);
+  os.precision(3);
+  os << "touch_sigma " << 1e3 * fit.sigma << " mm, measured on the divot "
+     << "touches (RMS " << 1e3 * fit.fit_rms << " mm per axis about the "
+     << "registered apexes on " << fit.dof << " dof, readings' spread "
+     << 1e3 * fit.reading_spread << " mm";
+  if (fit.sigma < plan_sigma)
+    os << "), in place of the plan's " << 1e3 * plan_sigma << " mm";
+  else
+    os << "), capped at the plan's " << 1e3 * plan_sigma << " mm";
+  fit.note = os.str();
+  return fit;
+}
+
 }  // namespace touchcal::autotouch

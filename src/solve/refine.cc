@@ -213,11 +213,67 @@ void WarnImplausibleChain(const Observations& obs, const NoiseModel& noise,
 // Upper tail P(chi2_dof > x) by the Wilson-Hilferty cube-root normal
 // approximation (within a few per cent of the exact tail down to 1e-6 for
 // dof >= 3, which is all a warning threshold needs).
+double WilsonHilfertyZ(double x, double dof) {
+  const double v = 2.0 / (9.0 * dof);
+  return (std::cbrt(x / dof) - (1.0 - v)) / std::sqrt(v);
+}
 double ChiSquareUpperTail(double x, double dof) {
   if (!(dof > 0) || !(x > 0)) return 1.0;
-  const double v = 2.0 / (9.0 * dof);
-  const double z = (std::cbrt(x / dof) - (1.0 - v)) / std::sqrt(v);
-  return 0.5 * std::erfc(z / std::sqrt(2.0));
+  return 0.5 * std::erfc(WilsonHilfertyZ(x, dof) / std::sqrt(2.0));
+}
+
+// Lower tail P(chi2_dof < x), the same approximation: within a few per
+// cent of the exact 1e-3 quantile for dof >= 10 (at 3 dof it is 13 times
+// too small), hence kMinPessimisticDof.
+double ChiSquareLowerTail(double x, double dof) {
+  if (!(dof > 0) || !(x > 0)) return 0.0;
+  return 0.5 * std::erfc(-WilsonHilfertyZ(x, dof) / std::sqrt(2.0));
+}
+constexpr double kMinPessimisticDof = 10;
+
+// The symmetric test of WarnMisfits for the touches: chi^2 far below its
+// dof says touch_sigma is pessimistic (a divot board's touches are ~100x
+// tighter than a hand-guided touch_sigma), and the covariance with it.
+// Tested against the group's redundancy r = n - sum of its leverages, not
+// its share of the dof: the arm poses and the dot corrections absorb part
+// of every touch, so the share over-counts the touches' dof, and a correct
+// touch_sigma would look pessimistic. Warned when chi^2 is below its 1e-3
+// lower quantile (misfit_p_value) and chi^2/r below 1 / misfit_ratio, on at
+// least kMinPessimisticDof. Priors (board, depth-nuisance, depth-scale,
+// arm-pose) may fit better than their tolerance, and the depth points are
+// down-weighted on purpose (depth_effective_points): they are not tested.
+void WarnPessimisticTouches(const Observations& obs,
+                            const RefineOptions& options, Calibration* result) {
+  if (options.max_iterations == 0 || result->status != SolveStatus::kConverged)
+    return;
+  const bool touched = std::any_of(
+      result->residuals.begin(), result->residuals.end(),
+      [](const ResidualGroup& g) { return g.name == "touch" && g.chi2 > 0; });
+  if (!touched) return;
+  CalibrationProblem problem(obs, *result,
+                             ResidualModel(obs, *result, options));
+  problem.Build();
+  const auto vc = problem.VarianceComponents();
+  const auto it = vc.find("touch");
+  if (it == vc.end()) return;
+  const double chi2 = it->second.chi2, dof = it->second.redundancy;
+  if (!(dof >= kMinPessimisticDof) || !(chi2 > 0)) return;
+  const double ratio = chi2 / dof;
+  const double p = ChiSquareLowerTail(chi2, dof);
+  if (!(ratio < 1.0 / options.misfit_ratio && p < options.misfit_p_value))
+    return;
+  std::ostringstream os;
+  os << "pessimistic noise model: touch residuals are " << std::fixed
+     << std::setprecision(0) << 1.0 / std::sqrt(ratio)
+     << "x tighter than touch_sigma (chi^2/dof " << std::setprecision(4)
+     << ratio << " on " << std::setprecision(1) << dof << " dof, p "
+     << std::scientific << std::setprecision(1) << p
+     << " of a chi^2 this small): the covariance is pessimistic; a "
+        "touch_sigma "
+     << std::fixed << std::setprecision(3) << std::sqrt(ratio)
+     << " times the declared one fits the touches (a divot board's touches: "
+        "docs/autotouch.md)";
+  result->warnings.insert(result->warnings.begin(), os.str());
 }
 
 // What a group's misfit most likely means, for the warning.
@@ -401,6 +457,7 @@ Calibration Refine(const Observations& obs, const Calibration& seed,
       !(arm_noise || target_noise)) {
     Calibration result = RefineOnce(obs, seed, options);
     WarnMisfits(obs, options, result.depth_scale.has_value(), &result);
+    WarnPessimisticTouches(obs, options, &result);
     WarnUnestimatedDepthScale(obs, options, &result);
     if (result.noise) WarnImplausibleChain(obs, *result.noise, &result);
     return result;
@@ -519,6 +576,7 @@ Calibration Refine(const Observations& obs, const Calibration& seed,
                : std::string()) +
           "; covariances include the uncertainty of these estimates)");
   WarnMisfits(obs, options, result.depth_scale.has_value(), &result);
+  WarnPessimisticTouches(obs, options, &result);
   WarnUnestimatedDepthScale(obs, options, &result);
   WarnImplausibleChain(obs, noise, &result);
   result.solver_seconds =
