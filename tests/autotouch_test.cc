@@ -9,6 +9,7 @@
 
 #include "tests/autotouch_bench.h"
 #include "touchcal/errors.h"
+#include "touchcal/pipeline.h"
 
 namespace touchcal {
 namespace {
@@ -141,6 +142,49 @@ TEST(Autotouch, DivotTouchSigmaFitsTheContact) {
   EXPECT_DOUBLE_EQ(
       autotouch::FitDivotTouchSigma(b.board, touches, 0.1 * true_rms)->sigma,
       0.1 * true_rms);
+}
+
+// End to end: the autonomous divot touches as an arm-only session. With
+// the plan's 0.8 mm the refinement says the covariance is pessimistic; with
+// the measured touch_sigma it does not, and board<-PSM1 claims a far
+// smaller 1-sigma that still covers its error.
+TEST(Autotouch, DivotSessionWithTheMeasuredTouchSigmaIsHonest) {
+  std::mt19937 rng(22);
+  Bench b = MakeBench(true, rng);
+  b.setup.retouch_seeds = true;
+  Controller ctrl(b.setup);
+  SimulatedArm arm(b.arm_options, rng);
+  ASSERT_TRUE(RunLoop(&ctrl, &arm, kDt, 300.0).finished);
+  Session s;
+  s.name = "autotouch";
+  s.board = b.board;
+  Arm a;
+  a.name = "PSM1";
+  a.touches = ctrl.touches();
+  const auto fit = autotouch::FitDivotTouchSigma(b.board, a.touches, 0.8e-3);
+  ASSERT_TRUE(fit.has_value());
+  std::vector<double> claimed;
+  for (const double sigma : {0.8e-3, fit->sigma}) {
+    a.touch_sigma = sigma;
+    s.arms = {a};
+    const Calibration cal = CalibrateSession(s);
+    const TransformEstimate* est = cal.Find("board", "PSM1");
+    ASSERT_TRUE(est && est->covariance);
+    int pessimistic = 0;
+    for (const std::string& w : cal.warnings)
+      pessimistic += Contains(w, "pessimistic noise model: touch");
+    EXPECT_EQ(pessimistic, sigma == fit->sigma ? 0 : 1) << sigma;
+    const Matrix6d& C = *est->covariance;
+    claimed.push_back(std::sqrt(C(0, 0) + C(1, 1) + C(2, 2)));
+    const Vector6d e = BoxMinus(b.T_arm_board.inverse(), est->T_parent_child);
+    std::printf(
+        "touch_sigma %.3f mm: board<-PSM1 off by %.4f mm, claimed "
+        "1-sigma %.4f mm\n",
+        1e3 * sigma, 1e3 * e.head<3>().norm(), 1e3 * claimed.back());
+    for (int k = 0; k < 3; ++k)
+      EXPECT_LT(std::abs(e[k]), 3 * std::sqrt(C(k, k)));
+  }
+  EXPECT_LT(claimed[1], claimed[0] / 3);
 }
 
 TEST(Autotouch, GoalOutsideTheWorkspaceIsRefusedNamingTheDot) {

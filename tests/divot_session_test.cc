@@ -79,8 +79,9 @@ TEST(DivotSession, RenderedDivotSessionCalibratesWithinItsCovariance) {
       ASSERT_EQ(obs.views[v].dots_px.size(), sc.board.dots.size());
       const Rigid3& T = sim.truth.T_camera_board[v];
       for (const auto& [i, px] : obs.views[v].dots_px) {
+        // The mouth's centre: depth_m above the (true) apex.
         const Eigen::Vector3d mouth =
-            T * sc.board.SeenPoint(sim.truth.true_dots[i]);
+            T * (sim.truth.true_dots[i] + Eigen::Vector3d(0, 0, 0.0025));
         const Eigen::Vector2d expected =
             ProjectPoints({mouth}, session.camera->color)[0];
         EXPECT_LT((px - expected).norm(), 0.5) << "view " << v << " dot " << i;
