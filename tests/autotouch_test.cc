@@ -79,6 +79,20 @@ TEST(Autotouch, DivotBoardTouchesEveryDotAtTheApex) {
   ExpectFullRun(true, 0.25e-3);
 }
 
+// A session of PSM1's touches on the board.
+Session ArmSession(const Board& board, const std::vector<Touch>& touches,
+                   double touch_sigma) {
+  Session s;
+  s.name = "autotouch";
+  s.board = board;
+  Arm a;
+  a.name = "PSM1";
+  a.touch_sigma = touch_sigma;
+  a.touches = touches;
+  s.arms.push_back(a);
+  return s;
+}
+
 TEST(Autotouch, TouchesFitTheSessionTouchList) {
   // A divot board session with the seeds and the autonomous touches writes
   // and reads back exactly, and validates.
@@ -87,15 +101,9 @@ TEST(Autotouch, TouchesFitTheSessionTouchList) {
   Controller ctrl(b.setup);
   SimulatedArm arm(b.arm_options, rng);
   ASSERT_TRUE(RunLoop(&ctrl, &arm, kDt, 200.0).finished);
-  Session s;
-  s.name = "autotouch";
-  s.board = b.board;
-  Arm a;
-  a.name = "PSM1";
-  a.touch_sigma = 0.15e-3;
-  a.touches = b.setup.seed_touches;
-  for (const Touch& t : ctrl.touches()) a.touches.push_back(t);
-  s.arms.push_back(a);
+  std::vector<Touch> touches = b.setup.seed_touches;
+  for (const Touch& t : ctrl.touches()) touches.push_back(t);
+  const Session s = ArmSession(b.board, touches, 0.15e-3);
   ASSERT_EQ(s.arms[0].touches.size(), 8u);
   EXPECT_NO_THROW(ValidateSession(s));
   const std::string yaml = SessionToYaml(s);
@@ -155,19 +163,13 @@ TEST(Autotouch, DivotSessionWithTheMeasuredTouchSigmaIsHonest) {
   Controller ctrl(b.setup);
   SimulatedArm arm(b.arm_options, rng);
   ASSERT_TRUE(RunLoop(&ctrl, &arm, kDt, 300.0).finished);
-  Session s;
-  s.name = "autotouch";
-  s.board = b.board;
-  Arm a;
-  a.name = "PSM1";
-  a.touches = ctrl.touches();
-  const auto fit = autotouch::FitDivotTouchSigma(b.board, a.touches, 0.8e-3);
+  const auto fit =
+      autotouch::FitDivotTouchSigma(b.board, ctrl.touches(), 0.8e-3);
   ASSERT_TRUE(fit.has_value());
   std::vector<double> claimed;
   for (const double sigma : {0.8e-3, fit->sigma}) {
-    a.touch_sigma = sigma;
-    s.arms = {a};
-    const Calibration cal = CalibrateSession(s);
+    const Calibration cal =
+        CalibrateSession(ArmSession(b.board, ctrl.touches(), sigma));
     const TransformEstimate* est = cal.Find("board", "PSM1");
     ASSERT_TRUE(est && est->covariance);
     int pessimistic = 0;
