@@ -4,10 +4,12 @@
 
 #include <gtest/gtest.h>
 
+#include <cmath>
 #include <cstdio>
 
 #include "tests/autotouch_bench.h"
 #include "touchcal/errors.h"
+#include "touchcal/pipeline.h"
 
 namespace touchcal {
 namespace {
@@ -77,6 +79,20 @@ TEST(Autotouch, DivotBoardTouchesEveryDotAtTheApex) {
   ExpectFullRun(true, 0.25e-3);
 }
 
+// A session of PSM1's touches on the board.
+Session ArmSession(const Board& board, const std::vector<Touch>& touches,
+                   double touch_sigma) {
+  Session s;
+  s.name = "autotouch";
+  s.board = board;
+  Arm a;
+  a.name = "PSM1";
+  a.touch_sigma = touch_sigma;
+  a.touches = touches;
+  s.arms.push_back(a);
+  return s;
+}
+
 TEST(Autotouch, TouchesFitTheSessionTouchList) {
   // A divot board session with the seeds and the autonomous touches writes
   // and reads back exactly, and validates.
@@ -85,15 +101,9 @@ TEST(Autotouch, TouchesFitTheSessionTouchList) {
   Controller ctrl(b.setup);
   SimulatedArm arm(b.arm_options, rng);
   ASSERT_TRUE(RunLoop(&ctrl, &arm, kDt, 200.0).finished);
-  Session s;
-  s.name = "autotouch";
-  s.board = b.board;
-  Arm a;
-  a.name = "PSM1";
-  a.touch_sigma = 0.15e-3;
-  a.touches = b.setup.seed_touches;
-  for (const Touch& t : ctrl.touches()) a.touches.push_back(t);
-  s.arms.push_back(a);
+  std::vector<Touch> touches = b.setup.seed_touches;
+  for (const Touch& t : ctrl.touches()) touches.push_back(t);
+  const Session s = ArmSession(b.board, touches, 0.15e-3);
   ASSERT_EQ(s.arms[0].touches.size(), 8u);
   EXPECT_NO_THROW(ValidateSession(s));
   const std::string yaml = SessionToYaml(s);
@@ -102,6 +112,81 @@ TEST(Autotouch, TouchesFitTheSessionTouchList) {
   ASSERT_TRUE(back.board.divot.has_value());
   EXPECT_EQ(back.arms[0].touches.size(), 8u);
   EXPECT_EQ(back.arms[0].touches[3].samples.size(), 6u);
+}
+
+// Issue 25 (U14): the divot centres the tip to a few hundredths of a mm,
+// and the session's touch_sigma is measured on the touches instead of
+// copying the plan's hand-guided 0.8 mm (a covariance ~100x too large).
+TEST(Autotouch, DivotTouchSigmaFitsTheContact) {
+  std::mt19937 rng(21);
+  Bench b = MakeBench(true, rng);
+  b.setup.retouch_seeds = true;
+  Controller ctrl(b.setup);
+  SimulatedArm arm(b.arm_options, rng);
+  ASSERT_TRUE(RunLoop(&ctrl, &arm, kDt, 300.0).finished);
+  const std::vector<Touch> touches = ctrl.touches();
+  ASSERT_EQ(touches.size(), 8u);
+  double sum = 0;
+  for (double e : TouchErrors(b, ctrl)) sum += e * e;
+  const double true_rms = std::sqrt(sum / (3.0 * touches.size()));
+  const auto fit = autotouch::FitDivotTouchSigma(b.board, touches, 0.8e-3);
+  ASSERT_TRUE(fit.has_value());
+  std::printf("true per-axis RMS %.4f mm; %s\n", 1e3 * true_rms,
+              fit->note.c_str());
+  EXPECT_EQ(fit->dof, 18);
+  EXPECT_GT(fit->sigma, 0.5 * true_rms);
+  EXPECT_LT(fit->sigma, 2.0 * true_rms);
+  EXPECT_LT(fit->sigma, 0.8e-3 / 5);
+  EXPECT_GE(fit->sigma, fit->reading_spread);
+  EXPECT_GT(fit->reading_spread, 0.0);
+  EXPECT_TRUE(Contains(fit->note, "in place of the plan's 0.800 mm"))
+      << fit->note;
+  // The plan's value stays on a flat board, on fewer than 4 dots, and when
+  // the touches scatter more than it says.
+  EXPECT_FALSE(autotouch::FitDivotTouchSigma(MakeBench(false, rng).board,
+                                             touches, 0.8e-3));
+  EXPECT_FALSE(autotouch::FitDivotTouchSigma(
+      b.board, {touches[0], touches[1], touches[2], touches[0]}, 0.8e-3));
+  EXPECT_DOUBLE_EQ(
+      autotouch::FitDivotTouchSigma(b.board, touches, 0.1 * true_rms)->sigma,
+      0.1 * true_rms);
+}
+
+// End to end: the autonomous divot touches as an arm-only session. With
+// the plan's 0.8 mm the refinement says the covariance is pessimistic; with
+// the measured touch_sigma it does not, and board<-PSM1 claims a far
+// smaller 1-sigma that still covers its error.
+TEST(Autotouch, DivotSessionWithTheMeasuredTouchSigmaIsHonest) {
+  std::mt19937 rng(22);
+  Bench b = MakeBench(true, rng);
+  b.setup.retouch_seeds = true;
+  Controller ctrl(b.setup);
+  SimulatedArm arm(b.arm_options, rng);
+  ASSERT_TRUE(RunLoop(&ctrl, &arm, kDt, 300.0).finished);
+  const auto fit =
+      autotouch::FitDivotTouchSigma(b.board, ctrl.touches(), 0.8e-3);
+  ASSERT_TRUE(fit.has_value());
+  std::vector<double> claimed;
+  for (const double sigma : {0.8e-3, fit->sigma}) {
+    const Calibration cal =
+        CalibrateSession(ArmSession(b.board, ctrl.touches(), sigma));
+    const TransformEstimate* est = cal.Find("board", "PSM1");
+    ASSERT_TRUE(est && est->covariance);
+    int pessimistic = 0;
+    for (const std::string& w : cal.warnings)
+      pessimistic += Contains(w, "pessimistic noise model: touch");
+    EXPECT_EQ(pessimistic, sigma == fit->sigma ? 0 : 1) << sigma;
+    const Matrix6d& C = *est->covariance;
+    claimed.push_back(std::sqrt(C(0, 0) + C(1, 1) + C(2, 2)));
+    const Vector6d e = BoxMinus(b.T_arm_board.inverse(), est->T_parent_child);
+    std::printf(
+        "touch_sigma %.3f mm: board<-PSM1 off by %.4f mm, claimed "
+        "1-sigma %.4f mm\n",
+        1e3 * sigma, 1e3 * e.head<3>().norm(), 1e3 * claimed.back());
+    for (int k = 0; k < 3; ++k)
+      EXPECT_LT(std::abs(e[k]), 3 * std::sqrt(C(k, k)));
+  }
+  EXPECT_LT(claimed[1], claimed[0] / 3);
 }
 
 TEST(Autotouch, GoalOutsideTheWorkspaceIsRefusedNamingTheDot) {
