@@ -4,6 +4,7 @@
 
 #include <gtest/gtest.h>
 
+#include <cmath>
 #include <cstdio>
 
 #include "tests/autotouch_bench.h"
@@ -104,27 +105,67 @@ TEST(Autotouch, TouchesFitTheSessionTouchList) {
   EXPECT_EQ(back.arms[0].touches[3].samples.size(), 6u);
 }
 
-TEST(Autotouch, GoalOutsideTheWorkspaceIsRefusedNamingTheDot) {
+TEST(Autotouch, GoalOutsideTheWorkspaceIsRefusedNamingTheDotAndTheFlag) {
   std::mt19937 rng(6);
   Bench b = MakeBench(false, rng);
-  // Workspace only from the seeds (dots 0 at 0 deg, 3 at 135 deg, 5 at 225
-  // deg on the 50 mm circle): the box spans y in +-45 mm (35.4 + 10).
+  // A 1 mm margin: the lowest goal (3 mm below the dot) is below the box.
   b.setup.workspace_points.clear();
-  b.setup.dots = {0, 3, 5, 2};  // dot 2: (0, 50 mm), above the seeds' box
+  b.setup.limits.workspace_margin = 0.001;
+  b.setup.dots = {0, 3, 5, 2};
   Controller ctrl(b.setup);
   SimulatedArm arm(b.arm_options, rng);
   const Rigid3 start = arm.setpoint_cp();
   const RunLog log = RunLoop(&ctrl, &arm, kDt, 5.0);
   EXPECT_TRUE(log.aborted);
   EXPECT_EQ(log.moves, 0);  // nothing commanded
-  EXPECT_TRUE(Contains(log.message, "dot 2")) << log.message;
+  EXPECT_TRUE(Contains(log.message, "dot 2: the lowest goal")) << log.message;
   EXPECT_TRUE(Contains(log.message, "outside the workspace")) << log.message;
   EXPECT_LT((arm.setpoint_cp().t - start.t).norm(), 1e-3);
-  // The dry run flags it too.
-  bool flagged = false;
+  // The dry run flags it too, with the margin it needs, which the message
+  // names with its flag.
+  double need = 0;
   for (const autotouch::Goal& g : ctrl.PlannedGoals())
-    flagged |= g.dot == "dot 2" && !g.inside_workspace;
-  EXPECT_TRUE(flagged);
+    if (g.dot == "dot 2" && g.kind == "lowest") {
+      EXPECT_FALSE(g.inside_workspace);
+      need = g.needed_margin;
+    }
+  EXPECT_GT(need, 0.001);
+  EXPECT_LT(need, 0.004);
+  char flag[64];
+  std::snprintf(flag, sizeof flag, "needs --workspace-margin %.3f (now 0.001)",
+                std::ceil(need * 1e3) / 1e3);
+  EXPECT_TRUE(Contains(log.message, flag)) << flag << "\n" << log.message;
+  // That margin takes it.
+  b.setup.limits.workspace_margin = std::ceil(need * 1e3) / 1e3;
+  for (const autotouch::Goal& g : Controller(b.setup).PlannedGoals())
+    EXPECT_TRUE(g.inside_workspace) << g.dot << " " << g.kind;
+}
+
+// Issue 25 (U4): the box of three neighbouring seeds alone, with the
+// default margin, reached only the dots near them; the registered board's
+// dots now span the workspace.
+TEST(Autotouch, DefaultWorkspaceTakesEveryDotOfTheBoard) {
+  for (const std::vector<int>& seeds :
+       {std::vector<int>{0, 1, 2}, std::vector<int>{0, 3, 5}}) {
+    std::mt19937 rng(7);
+    Bench b = MakeBench(false, rng);
+    b.setup.workspace_points.clear();
+    b.setup.seed_touches.clear();
+    for (int id : seeds) {
+      Touch t;
+      t.dot = id;
+      t.samples.push_back(b.T_arm_board *
+                          b.board.dots[b.board.DotIndex(id)].xyz);
+      b.setup.seed_touches.push_back(t);
+    }
+    const Controller ctrl(b.setup);
+    const std::vector<autotouch::Goal> goals = ctrl.PlannedGoals();
+    ASSERT_EQ(goals.size(), 5u * 4u);
+    for (const autotouch::Goal& g : goals)
+      EXPECT_TRUE(g.inside_workspace)
+          << "seeds " << seeds[0] << seeds[1] << seeds[2] << ": " << g.dot
+          << " " << g.kind;
+  }
 }
 
 TEST(Autotouch, PedalReleaseHoldsOnTheNextStepAndStopsWithin50ms) {

@@ -7,6 +7,7 @@
 #include <fcntl.h>
 #include <gtest/gtest.h>
 #include <netinet/in.h>
+#include <ros/ros.h>
 #include <signal.h>
 #include <sys/prctl.h>
 #include <sys/socket.h>
@@ -84,6 +85,15 @@ inline bool WaitUntil(const std::function<bool()>& ok, double timeout_s,
     std::this_thread::sleep_for(std::chrono::duration<double>(poll_s));
   }
   return ok();
+}
+
+// The test process as a node of the master (once, after the master is up),
+// publishing and subscribing itself; ros::shutdown() in TearDownTestSuite.
+inline void StartTestNode(const std::string& name) {
+  ros::init(
+      ros::M_string(), name,
+      ros::init_options::NoSigintHandler | ros::init_options::AnonymousName);
+  ros::start();
 }
 
 // A real rosmaster on 127.0.0.1, for the whole test binary

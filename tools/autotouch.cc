@@ -13,6 +13,8 @@
 // master, no arm listening on move_cp, --timeout; 5 a safety abort (the
 // arm was told to hold; the journal is kept: --resume); 130 / 143 SIGINT /
 // SIGTERM (the arm was told to hold; the journal is kept).
+#include "touchcal/autotouch.h"
+
 #include <gflags/gflags.h>
 
 #include "src/ros/autotouch_node.h"
@@ -31,7 +33,8 @@ DEFINE_bool(resume, false, "go on with the unfinished run in DIR/.record/");
 DEFINE_bool(force, false, "replace a session or an unfinished run in DIR");
 DEFINE_double(rate, 200, "control rate, Hz");
 DEFINE_double(workspace_margin, 0.010,
-              "the workspace box around the seed touches grows by this, m");
+              "the workspace box around the board's dots and the seed "
+              "touches grows by this, m");
 DEFINE_int32(workspace_points, 0,
              "after the seeds, this many COAG presses at tip positions that "
              "widen the workspace (e.g. the board's corners)");
@@ -53,7 +56,8 @@ int main(int argc, char** argv) {
       throw touchcal::UsageError(
           "--plan and --output are required: autotouch --plan PLAN.yaml "
           "--arm PSM1 --output DIR");
-    if (!(FLAGS_workspace_margin >= 0 && FLAGS_workspace_margin <= 0.05))
+    if (!(FLAGS_workspace_margin >= 0 &&
+          FLAGS_workspace_margin <= touchcal::autotouch::kMaxWorkspaceMargin))
       throw touchcal::UsageError("--workspace_margin: 0 to 0.05 m");
     if (!(FLAGS_topic_timeout > 0 && FLAGS_topic_timeout <= 1))
       throw touchcal::UsageError("--topic_timeout: more than 0, at most 1 s");

@@ -4,7 +4,7 @@
 //
 //   sim-dvrk-arm --session SIMULATED_SESSION --arm PSM1 [--rate HZ]
 //                [--latency S] [--kinematic_noise M] [--cp_type TYPE]
-//                [--obstacle_dot ID] [--seed N]
+//                [--obstacle_dot ID] [--seed N] [--no_hold]
 //
 // Runs until SIGINT / SIGTERM (exit 0). Exit codes: 2 usage; 3 a bad
 // session or no master.
@@ -31,6 +31,9 @@ DEFINE_int32(obstacle_dot, -1,
 DEFINE_double(obstacle_height, 0.006, "the obstacle above the board, m");
 DEFINE_double(obstacle_radius, 0.004, "the obstacle's radius, m");
 DEFINE_int32(seed, 1, "random seed (noise, slip)");
+DEFINE_bool(no_hold, false,
+            "no /<ARM>/hold subscriber, like the dVRK 2.0 API, which lists "
+            "move_cp but no hold");
 
 int main(int argc, char** argv) {
   return touchcal::RunToolMain("sim-dvrk-arm", [&] {
@@ -56,6 +59,7 @@ int main(int argc, char** argv) {
     o.obstacle_height = FLAGS_obstacle_height;
     o.obstacle_radius = FLAGS_obstacle_radius;
     o.seed = static_cast<unsigned>(FLAGS_seed);
+    o.hold = !FLAGS_no_hold;
     return touchcal::RunSimArmNode(o);
   });
 }

@@ -35,14 +35,16 @@
 //
 // Safety (each a clear message):
 //   - workspace: an axis-aligned box in the board frame of the seed
-//     estimate around the seed touches and any extra workspace points,
-//     grown by workspace_margin in plane, and along n from
-//     workspace_margin below the lowest point to workspace_margin above
-//     max(highest point, approach_height, retract_height). Before a dot is
+//     estimate around the board's dots (the registered board says where
+//     they are), the seed touches and any extra workspace points, grown by
+//     workspace_margin in plane, and along n from workspace_margin below
+//     the lowest point to workspace_margin above max(highest point,
+//     approach_height, retract_height). Before a dot is
 //     started, its approach, contact, lowest (overtravel) and retract goals
 //     are checked; any outside aborts the run (kAborted, "dot 5: the
-//     approach goal ... is outside the workspace ...") before anything is
-//     sent for it. Every interpolated goal is checked again before it is
+//     approach goal ... is outside the workspace ...; it needs
+//     --workspace-margin 0.013 (now 0.010)") before anything is sent for
+//     it. Every interpolated goal is checked again before it is
 //     returned.
 //   - dead-man pedal: while !pedal_held no motion: the first Step() that
 //     sees the pedal released returns kHold at the current measured pose;
@@ -105,6 +107,9 @@ struct Limits {
   double workspace_margin = 0.010;
 };
 
+// The largest workspace_margin autotouch's --workspace-margin accepts, m.
+constexpr double kMaxWorkspaceMargin = 0.05;
+
 // What the arm reported, as last received (times in seconds, one clock).
 struct Inputs {
   double now = 0;
@@ -138,6 +143,9 @@ struct Goal {
   std::string kind;  // "approach", "contact" (expected), "lowest", "retract"
   Rigid3 pose;
   bool inside_workspace = true;
+  // The workspace_margin this goal needs to be inside, m (0: inside the
+  // box of the dots and touches itself).
+  double needed_margin = 0;
 };
 
 // One autonomous touch, for the session (touch) and the report.
@@ -200,6 +208,8 @@ class Controller {
 
   // The workspace test (arm frame).
   bool InsideWorkspace(const Eigen::Vector3d& p_arm) const;
+  // The margin the point needs to be inside the workspace, m.
+  double NeededMargin(const Eigen::Vector3d& p_arm) const;
 
  private:
   enum class Phase {
@@ -220,6 +230,8 @@ class Controller {
   Eigen::Vector3d Reference(int dot) const;  // arm frame: the touched point
   Eigen::Vector3d Surface(int dot) const;    // on the board surface
   std::vector<Goal> GoalsFor(int dot) const;
+  // "is outside the workspace (...); it needs --workspace-margin ..."
+  std::string Refusal(const Eigen::Vector3d& p_arm) const;
   Command Abort(const Inputs& in, const std::string& why);
   Command Move(const Inputs& in, const Eigen::Vector3d& p, const char* what);
   // By value: callers pass the segment's own end as the new start.
@@ -234,8 +246,8 @@ class Controller {
   Setup setup_;
   std::vector<int> dots_;  // dots to touch (seeds removed)
   Rigid3 T_arm_board_;
-  Rigid3 T_board_arm_seed_;  // the workspace box frame
-  Eigen::Vector3d box_min_, box_max_;
+  Rigid3 T_board_arm_seed_;            // the workspace box frame
+  Eigen::Vector3d box_min_, box_max_;  // before the margin
   Eigen::Quaterniond orientation_ = Eigen::Quaterniond::Identity();
   bool have_orientation_ = false;
 

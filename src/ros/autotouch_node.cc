@@ -17,6 +17,7 @@
 
 #include <algorithm>
 #include <atomic>
+#include <cmath>
 #include <csignal>
 #include <cstdio>
 #include <exception>
@@ -46,6 +47,10 @@ std::atomic<int> g_signal{0};
 void OnSignal(int sig) { g_signal = sig; }
 
 void Say(const std::string& line) { std::cerr << line << std::endl; }
+
+// After move_cp has a subscriber, how long hold may take to get one (the
+// arm's subscriptions connect one by one), s.
+constexpr double kHoldGrace = 0.5;
 
 std::string MmVec(const Eigen::Vector3d& p) {
   char buf[96];
@@ -87,8 +92,15 @@ int RunAutotouch(const AutotouchOptions& opt) {
     throw InputError(opt.plan.string(), "arms",
                      "has no arm " + opt.arm + " (--arm)");
   std::vector<int> dots;  // journal slots index this list
-  for (const PlannedTouch& t : pa->dots)
+  bool has_top = false;
+  for (const PlannedTouch& t : pa->dots) {
     if (!t.is_top) dots.push_back(t.dot);
+    has_top |= t.is_top;
+  }
+  if (has_top)
+    Say("autotouch: the plan's top touch of " + opt.arm +
+        " is skipped: autotouch touches board dots only (the top point is "
+        "not on the board's plane); record it with record-session");
   constexpr size_t kSeeds = 3;
   if (dots.size() < kSeeds + 1)
     throw InputError(opt.plan.string(), "arms." + opt.arm + ".dots",
@@ -111,8 +123,14 @@ int RunAutotouch(const AutotouchOptions& opt) {
   // ---- 2. The journal (record-session's, slots = indices into dots).
   const fs::path journal_file = out / ".record" / "journal.yaml";
   const std::string plan_fp = PlanFingerprint(plan) + " arm " + opt.arm;
-  RecordJournal journal =
-      StartJournal(out, plan_fp, opt.plan, opt.resume, opt.force);
+  // A dry run writes nothing: its journal stays in memory (--resume reads
+  // the one on disk).
+  RecordJournal journal;
+  journal.plan_fingerprint = plan_fp;
+  if (!opt.dry_run)
+    journal = StartJournal(out, plan_fp, opt.plan, opt.resume, opt.force);
+  else if (opt.resume)
+    journal = LoadResumedJournal(journal_file, plan_fp, opt.plan);
   std::vector<bool> done(dots.size(), false);
   for (const JournalTouch& t : journal.touches) {
     if (t.arm != opt.arm || t.slot >= dots.size() ||
@@ -122,7 +140,8 @@ int RunAutotouch(const AutotouchOptions& opt) {
     done[t.slot] = true;
   }
   auto save_journal = [&] {
-    WriteFileAtomic(journal_file, JournalToYaml(journal), true);
+    if (!opt.dry_run)
+      WriteFileAtomic(journal_file, JournalToYaml(journal), true);
   };
   save_journal();
 
@@ -330,10 +349,13 @@ int RunAutotouch(const AutotouchOptions& opt) {
     size_t refused = 0;
     for (const autotouch::Goal& g : controller.PlannedGoals()) {
       Say("  " + g.dot + " " + g.kind + ": " + MmVec(g.pose.t) +
-          (g.inside_workspace ? "" : "  OUTSIDE the workspace: refused"));
+          (g.inside_workspace
+               ? ""
+               : "  OUTSIDE the workspace: refused (needs --workspace-margin " +
+                     Fixed(std::ceil(g.needed_margin * 1e3) / 1e3, 3) + ")"));
       refused += !g.inside_workspace;
     }
-    Say("autotouch: dry run: nothing sent; " +
+    Say("autotouch: dry run: nothing sent, nothing written; " +
         (refused ? std::to_string(refused) +
                        " goals outside the workspace would be refused"
                  : std::string("every goal is inside the workspace")));
@@ -346,22 +368,32 @@ int RunAutotouch(const AutotouchOptions& opt) {
   if (g_signal) return stopped(g_signal);
   const crtk::CpPublisher move(nh, ns + "move_cp", *cp_type);
   ros::Publisher hold = nh.advertise<std_msgs::Empty>(ns + "hold", 10);
+  // move_cp is required; hold is optional (the dVRK 2.0 API does not list
+  // it): a stop is always a move_cp to the measured pose, plus a hold when
+  // the arm subscribes to one.
   const ros::WallTime wait_from = ros::WallTime::now();
-  while (move.Subscribers() == 0 || hold.getNumSubscribers() == 0) {
-    if ((ros::WallTime::now() - wait_from).toSec() > 3.0)
+  auto waited = [&] { return (ros::WallTime::now() - wait_from).toSec(); };
+  while (move.Subscribers() == 0 ||
+         (hold.getNumSubscribers() == 0 && waited() < kHoldGrace)) {
+    if (move.Subscribers() == 0 && waited() > 3.0)
       throw InputError("live", ns + "move_cp",
-                       "nobody subscribes to " + ns + "move_cp and " + ns +
-                           "hold after 3 s; is the arm's console running?");
+                       "nobody subscribes to " + ns +
+                           "move_cp after 3 s; is the arm's console running?");
     spin_for(0.02);
     if (g_signal) return stopped(g_signal);
   }
+  Say(hold.getNumSubscribers() > 0
+          ? "autotouch: a stop sends " + ns + "hold and " + ns +
+                "move_cp to the measured pose"
+          : "autotouch: nobody subscribes to " + ns + "hold: a stop sends " +
+                ns + "move_cp to the measured pose");
   auto send_hold = [&](const Rigid3& at) {
-    hold.publish(std_msgs::Empty());
+    if (hold.getNumSubscribers() > 0) hold.publish(std_msgs::Empty());
     move.Publish(at, ros::Time::now());
   };
   stop_now = [&](const char* why) {
     if (measured.value) send_hold(*measured.value);
-    Say(std::string("  ") + why + ": hold sent");
+    Say(std::string("  ") + why + ": stop sent");
   };
   Say("autotouch: " + std::to_string(dots.size() - kSeeds) +
       " dots to touch; hold the dead-man pedal (" + opt.pedal_topic +

@@ -21,7 +21,7 @@ struct AutotouchOptions {
   bool force = false;
   std::string pedal_topic = "/footpedals/clutch";  // the dead-man pedal
   double rate = 200;                               // control rate, Hz
-  double workspace_margin = 0.010;                 // m, around the seed touches
+  double workspace_margin = 0.010;  // m, around the board's dots and seeds
   // After the seeds, this many more COAG presses, each at a tip position
   // that widens the workspace (e.g. the board's corners); not journaled.
   int workspace_points = 0;

@@ -284,6 +284,18 @@ RecordJournal LoadJournal(const fs::path& file) {
   return JournalFromYaml(text.str(), file.string());
 }
 
+RecordJournal LoadResumedJournal(const fs::path& journal_file,
+                                 const std::string& plan_fp,
+                                 const fs::path& plan_file) {
+  RecordJournal journal = LoadJournal(journal_file);
+  if (journal.plan_fingerprint != plan_fp)
+    throw InputError(journal_file.string(), "plan_fingerprint",
+                     "the journal was recorded with another plan than " +
+                         plan_file.string() +
+                         "; resume with the same plan file");
+  return journal;
+}
+
 RecordJournal StartJournal(const fs::path& out, const std::string& plan_fp,
                            const fs::path& plan_file, bool resume, bool force) {
   const fs::path record = out / ".record";
@@ -291,12 +303,7 @@ RecordJournal StartJournal(const fs::path& out, const std::string& plan_fp,
   RecordJournal journal;
   std::error_code ec;
   if (resume) {
-    journal = LoadJournal(journal_file);
-    if (journal.plan_fingerprint != plan_fp)
-      throw InputError(journal_file.string(), "plan_fingerprint",
-                       "the journal was recorded with another plan than " +
-                           plan_file.string() +
-                           "; resume with the same plan file");
+    journal = LoadResumedJournal(journal_file, plan_fp, plan_file);
   } else {
     CheckOutputFolderExists(out);
     if (fs::exists(out, ec) && !fs::is_empty(out, ec)) {

@@ -94,6 +94,12 @@ RecordJournal JournalFromYaml(const std::string& yaml,
                               const std::string& file_for_errors);
 RecordJournal LoadJournal(const std::filesystem::path& journal_file);
 
+// The journal to resume (journal_file), checked to be of the plan (plan_fp,
+// PlanFingerprint; plan_file names it in the error). Writes nothing.
+RecordJournal LoadResumedJournal(const std::filesystem::path& journal_file,
+                                 const std::string& plan_fp,
+                                 const std::filesystem::path& plan_file);
+
 // The journal of a recording into out (out/.record/journal.yaml, with
 // .record/color/, depth/ and right/ created): with resume, the journal
 // loaded and checked to be of the plan (plan_fp, PlanFingerprint); else a

@@ -118,15 +118,17 @@ int RunSimArmNode(const SimArmNodeOptions& opt) {
         });
       },
       ros::VoidConstPtr(), ros::TransportHints().tcpNoDelay());
-  ros::Subscriber hold_sub = nh.subscribe<std_msgs::Empty>(
-      ns + "hold", 10,
-      [&](const std_msgs::Empty::ConstPtr&) {
-        if (stalled)
-          stalled_setpoint = sim.measured_cp();
-        else
-          sim.Hold();
-      },
-      ros::VoidConstPtr(), ros::TransportHints().tcpNoDelay());
+  ros::Subscriber hold_sub;
+  if (opt.hold)
+    hold_sub = nh.subscribe<std_msgs::Empty>(
+        ns + "hold", 10,
+        [&](const std_msgs::Empty::ConstPtr&) {
+          if (stalled)
+            stalled_setpoint = sim.measured_cp();
+          else
+            sim.Hold();
+        },
+        ros::VoidConstPtr(), ros::TransportHints().tcpNoDelay());
   ros::Subscriber fault_sub = nh.subscribe<std_msgs::String>(
       ns + "sim/fault", 10,
       [&](const std_msgs::String::ConstPtr& m) {
@@ -154,7 +156,7 @@ int RunSimArmNode(const SimArmNodeOptions& opt) {
   std::cerr << "sim-dvrk-arm: " << opt.arm << " at " << opt.rate
             << " Hz, board " << (so.divot ? "with divots" : "flat") << ", "
             << crtk::CpTypeName(type) << " on " << ns << "measured_cp"
-            << std::endl;
+            << (opt.hold ? "" : ", no hold topic") << std::endl;
 
   sensor_msgs::JointState jsm;
   for (const char* n : kJointNames) jsm.name.push_back(n);

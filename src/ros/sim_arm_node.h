@@ -8,7 +8,9 @@
 //   /<ARM>/measured_js  sensor_msgs/JointState (effort; position zeros)
 // Subscribes:
 //   /<ARM>/move_cp      either pose type: the new setpoint
-//   /<ARM>/hold         std_msgs/Empty: setpoint := measured pose
+//   /<ARM>/hold         std_msgs/Empty: setpoint := measured pose (not
+//                       with options.hold false: the dVRK 2.0 API lists no
+//                       hold)
 //   /<ARM>/sim/fault    std_msgs/String, simulation only (tests): "stall"
 //                       (the tip stops following: a tracking error),
 //                       "silence TOPIC" (stop publishing measured_cp,
@@ -42,6 +44,7 @@ struct SimArmNodeOptions {
   double obstacle_height = 0.006;
   double obstacle_radius = 0.004;
   unsigned seed = 1;
+  bool hold = true;  // subscribe to /<ARM>/hold (--no_hold: not)
 };
 
 void InitSimArmNode(int* argc, char** argv);

@@ -4,6 +4,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <cstdio>
 #include <sstream>
 
 #include "touchcal/closed_form.h"
@@ -118,32 +119,51 @@ Controller::Controller(const Setup& setup) : setup_(setup) {
     T_arm_board_ = KabschRegistration(seed_arm, seed_board).inverse();
   }
 
-  // The workspace box, in the board frame of the first estimate.
+  // The workspace box, in the board frame of the first estimate: the
+  // board's dots (once the board is registered, they say where it is), the
+  // seed touches and the workspace points.
   T_board_arm_seed_ = T_arm_board_.inverse();
-  std::vector<Eigen::Vector3d> span = seed_arm;
-  span.insert(span.end(), setup_.workspace_points.begin(),
-              setup_.workspace_points.end());
+  std::vector<Eigen::Vector3d> span;
+  for (const Dot& d : board.dots) span.push_back(d.xyz);
+  for (const Eigen::Vector3d& p : seed_arm)
+    span.push_back(T_board_arm_seed_ * p);
+  for (const Eigen::Vector3d& p : setup_.workspace_points)
+    span.push_back(T_board_arm_seed_ * p);
   if (span.empty())
     throw InputError("autotouch", "workspace_points",
                      "nothing spans the workspace: give the manual seed "
                      "touches or workspace points the operator visited");
-  box_min_ = box_max_ = T_board_arm_seed_ * span.front();
-  for (const Eigen::Vector3d& p : span) {
-    const Eigen::Vector3d b = T_board_arm_seed_ * p;
+  box_min_ = box_max_ = span.front();
+  for (const Eigen::Vector3d& b : span) {
     box_min_ = box_min_.cwiseMin(b);
     box_max_ = box_max_.cwiseMax(b);
   }
-  const double m = L.workspace_margin;
-  box_min_ -= Eigen::Vector3d::Constant(m);
-  box_max_.head<2>() += Eigen::Vector2d::Constant(m);
   box_max_.z() =
-      std::max(box_max_.z(), std::max(L.approach_height, L.retract_height)) + m;
+      std::max(box_max_.z(), std::max(L.approach_height, L.retract_height));
+}
+
+double Controller::NeededMargin(const Eigen::Vector3d& p_arm) const {
+  const Eigen::Vector3d b = T_board_arm_seed_ * p_arm;
+  const Eigen::Vector3d below = box_min_ - b, above = b - box_max_;
+  return std::max(0.0, below.cwiseMax(above).maxCoeff());
 }
 
 bool Controller::InsideWorkspace(const Eigen::Vector3d& p_arm) const {
-  const Eigen::Vector3d b = T_board_arm_seed_ * p_arm;
-  return (b.array() >= box_min_.array()).all() &&
-         (b.array() <= box_max_.array()).all();
+  return NeededMargin(p_arm) <= setup_.limits.workspace_margin;
+}
+
+std::string Controller::Refusal(const Eigen::Vector3d& p_arm) const {
+  const double need = NeededMargin(p_arm);
+  char flag[96];
+  std::snprintf(flag, sizeof flag, "needs --workspace-margin %.3f (now %.3f)",
+                std::ceil(need * 1e3) / 1e3, setup_.limits.workspace_margin);
+  std::string widen = flag;
+  if (need > kMaxWorkspaceMargin)
+    widen += ", more than its " + Mm(kMaxWorkspaceMargin) +
+             " limit: widen the box with --workspace-points at the goal";
+  return "is outside the workspace (the box of the board's dots and the "
+         "manual touches plus the margin); it " +
+         widen;
 }
 
 Eigen::Vector3d Controller::Normal() const {
@@ -178,6 +198,7 @@ std::vector<Goal> Controller::GoalsFor(int dot) const {
     g.kind = kind;
     g.pose = Rigid3(orientation_, p);
     g.inside_workspace = InsideWorkspace(p);
+    g.needed_margin = NeededMargin(p);
     goals.push_back(g);
   }
   return goals;
@@ -213,8 +234,8 @@ Command Controller::Move(const Inputs& in, const Eigen::Vector3d& p,
   if (!InsideWorkspace(p)) {
     const std::string name =
         current_ < dots_.size() ? DotName(dots_[current_]) : "the end";
-    return Abort(in, name + ": the " + what + " goal " + PointMm(p) +
-                         " is outside the workspace; refused");
+    return Abort(in, name + ": the " + what + " goal " + PointMm(p) + " " +
+                         Refusal(p) + "; refused");
   }
   Command c;
   c.kind = Command::Kind::kMoveCp;
@@ -255,11 +276,8 @@ Command Controller::StartDot(const Inputs& in) {
   for (const Goal& g : GoalsFor(dot)) {
     if (!g.inside_workspace)
       return Abort(in, g.dot + ": the " + g.kind + " goal " +
-                           PointMm(g.pose.t) +
-                           " is outside the workspace (the box of the "
-                           "manual touches plus " +
-                           Mm(setup_.limits.workspace_margin) +
-                           "); refused, nothing sent for it");
+                           PointMm(g.pose.t) + " " + Refusal(g.pose.t) +
+                           "; refused, nothing sent for it");
   }
   record_ = TouchRecord();
   record_.touch.dot = dot;
