@@ -12,6 +12,7 @@
 #include "src/ros2/cdr.h"
 #include "src/ros2/mcap.h"
 #include "src/ros2/ros2_messages.h"
+#include "tests/bag_press_util.h"
 #include "tests/test_util.h"
 #include "touchcal/acquisition.h"
 #include "touchcal/errors.h"
@@ -413,6 +414,22 @@ TEST_P(RoundTrip, Db3AndMcapGiveTheSameSessionAndCalibration) {
 INSTANTIATE_TEST_SUITE_P(Datasets, RoundTrip,
                          ::testing::Values("paper-fixed-camera",
                                            "ecm-mounted"));
+
+// Issue 25 (U12): each touch press lasts about 1 s (it lasted 20 ms, one
+// reading), and holds exactly the session's readings.
+TEST(Rosbag2Presses, LastASecondAndHoldTheSessionsReadings) {
+  TempDir dir;
+  for (const char* name : {"paper-fixed-camera", "ecm-mounted"}) {
+    SCOPED_TRACE(name);
+    const Loaded original = LoadWithImages(name);
+    const fs::path bag = dir.path() / (std::string(name) + ".db3");
+    const fs::path plan_file = dir.path() / (std::string(name) + ".plan.yaml");
+    WriteRosbag2(original.session, original.color, original.depth, bag,
+                 plan_file, Rosbag2WriteOptions());
+    const Plan plan = LoadPlan(plan_file);
+    ExpectOneSecondPresses(ReadRosbag2(bag, plan), plan, original.session);
+  }
+}
 
 // The tool: --format rosbag2 on a bag folder, the summary, exit 0.
 TEST(Rosbag2Tool, ImportsABagFolder) {

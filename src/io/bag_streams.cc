@@ -183,4 +183,15 @@ StereoEyes StereoEyesOf(const Camera& camera) {
   return out;
 }
 
+TouchPressTimes TouchPressAt(double press, size_t readings) {
+  TouchPressTimes out;
+  const double steps = static_cast<double>(readings + 1);
+  const double duration = std::max(kTouchPressSeconds, 0.010 * steps);
+  out.press = press;
+  out.release = press + duration;
+  for (size_t k = 1; k <= readings; ++k)
+    out.readings.push_back(press + duration * static_cast<double>(k) / steps);
+  return out;
+}
+
 }  // namespace touchcal

@@ -7,6 +7,7 @@
 // names come from the caller. Private to the touchcal libraries.
 #pragma once
 
+#include <cmath>
 #include <map>
 #include <optional>
 #include <set>
@@ -84,5 +85,48 @@ void CheckBagSession(const Session& session, bool stereo,
 // P = [K | p3] with each eye's K and p3 = (-fx B, -fy By, 0) for the right
 // eye, 0 for the left.
 StereoEyes StereoEyesOf(const Camera& camera);
+
+// One touch of the bag writers' timeline (docs/recording.md, section 4:
+// hold COAG about 1 s): the press, the release kTouchPressSeconds later (or
+// later, for so many readings that 10 ms steps do not fit), and the stamps
+// of the touch's readings, evenly spread between them.
+constexpr double kTouchPressSeconds = 1.0;
+struct TouchPressTimes {
+  double press = 0, release = 0;
+  std::vector<double> readings;
+};
+TouchPressTimes TouchPressAt(double press, size_t readings);
+
+// The touches of both writers' timelines, from t = 0.5 s: each touch a
+// touch-pedal press (TouchPressAt) with its readings' poses, then 0.5 s
+// of every arm's hover pose (its first touch, 2 cm up) at 50 Hz, outside
+// every press. W has Pose(arm_index, t, T) and Pedal(topic, t, pressed).
+// Returns the time after the last touch.
+template <typename W>
+double WriteTouchTimeline(W& w, const Session& session, const Plan& plan) {
+  std::vector<Rigid3> hover(plan.arms.size());
+  for (size_t a = 0; a < session.arms.size(); ++a)
+    if (!session.arms[a].touches.empty())
+      hover[a].t =
+          session.arms[a].touches[0].Mean() + Eigen::Vector3d(0, 0, 0.02);
+  auto hover_until = [&](double from, double to) {
+    for (double h = std::ceil(from / 0.02) * 0.02; h < to; h += 0.02)
+      for (size_t a = 0; a < plan.arms.size(); ++a) w.Pose(a, h, hover[a]);
+  };
+  double t = 0.5;
+  for (size_t a = 0; a < session.arms.size(); ++a) {
+    for (const Touch& touch : session.arms[a].touches) {
+      const TouchPressTimes p = TouchPressAt(t, touch.samples.size());
+      w.Pedal(plan.topics.touch_pedal, p.press, true);
+      for (size_t k = 0; k < touch.samples.size(); ++k)
+        w.Pose(a, p.readings[k],
+               Rigid3(Eigen::Quaterniond::Identity(), touch.samples[k]));
+      w.Pedal(plan.topics.touch_pedal, p.release, false);
+      t = p.release + 0.5;
+      hover_until(p.release + 0.001, t - 0.001);
+    }
+  }
+  return t;
+}
 
 }  // namespace touchcal

@@ -2,14 +2,14 @@
 // the topics and conventions of docs/recording.md.
 //
 // Timeline (header stamps = record times, from 1700000000 s): camera_info
-// first; then each touch in plan order: a touch-pedal press, one pose
-// message per reading 10 ms apart, the release 10 ms after the last;
-// between touches every arm publishes its hover pose (its first touch,
-// 2 cm up its z) at 50 Hz, which lies outside every press. Then each view:
-// a view-pedal press, the colour frame 33 ms later with its depth 4 ms
-// after it, and an arm-carried camera's pose at the colour stamp exactly
-// (and 10 ms either side), so that the importer's interpolation gives the
-// recorded pose.
+// first; then each touch in plan order: a touch-pedal press held 1 s (as
+// docs/recording.md asks of an operator; TouchPressAt), one pose message
+// per reading evenly spread inside it; between touches every arm publishes its
+// hover pose (its first touch, 2 cm up its z) at 50 Hz, which lies outside
+// every press. Then each view: a view-pedal press, the colour frame 33 ms later
+// with its depth 4 ms after it, and an arm-carried camera's pose at the colour
+// stamp exactly (and 10 ms either side), so that the importer's interpolation
+// gives the recorded pose.
 #include <rosbag/bag.h>
 #include <rosbag/exceptions.h>
 
@@ -127,32 +127,7 @@ void WriteBag(const Session& session, const std::vector<cv::Mat>& color,
                                          *eyes.right));
     };
     infos(t);
-    // Hover poses: each arm's first touch, 2 cm up.
-    std::vector<Rigid3> hover(plan.arms.size());
-    for (size_t a = 0; a < session.arms.size(); ++a)
-      if (!session.arms[a].touches.empty())
-        hover[a].t =
-            session.arms[a].touches[0].Mean() + Eigen::Vector3d(0, 0, 0.02);
-    auto hover_until = [&](double from, double to) {
-      for (double h = std::ceil(from / 0.02) * 0.02; h < to; h += 0.02)
-        for (size_t a = 0; a < plan.arms.size(); ++a) w.Pose(a, h, hover[a]);
-    };
-    t = 0.5;
-    for (size_t a = 0; a < session.arms.size(); ++a) {
-      for (const Touch& touch : session.arms[a].touches) {
-        const double press = t;
-        w.Pedal(plan.topics.touch_pedal, press, true);
-        double r = press;
-        for (const auto& sample : touch.samples) {
-          r += 0.010;
-          w.Pose(a, r, Rigid3(Eigen::Quaterniond::Identity(), sample));
-        }
-        const double release = r + 0.010;
-        w.Pedal(plan.topics.touch_pedal, release, false);
-        t = release + 0.5;
-        hover_until(release + 0.001, t - 0.001);
-      }
-    }
+    t = WriteTouchTimeline(w, session, plan);
     for (size_t v = 0; v < session.views.size(); ++v) {
       const double press = t;
       w.Pedal(plan.topics.view_pedal, press, true);

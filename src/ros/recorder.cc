@@ -53,6 +53,30 @@ namespace {
 std::atomic<int> g_signal{0};
 void OnSignal(int sig) { g_signal = sig; }
 
+// Times for the operator, from the recording's start (this run's start on
+// this computer's clock). Each topic's header stamps are mapped to this
+// clock by the offset of its first message (receipt time - stamp), so that
+// a bag played with its old stamps, zero stamps (receipt times) and another
+// computer's clock all read alike.
+class RecordingClock {
+ public:
+  explicit RecordingClock(double start) : start_(start) {}
+  void Saw(const std::string& topic, double stamp, double received) {
+    offsets_.emplace(topic, received - stamp);
+  }
+  std::string At(const std::string& topic, double stamp) const {
+    const auto it = offsets_.find(topic);
+    const double t = stamp + (it == offsets_.end() ? 0.0 : it->second) - start_;
+    char buf[64];
+    std::snprintf(buf, sizeof buf, "t = %.3f s", t);
+    return buf;
+  }
+
+ private:
+  double start_;
+  std::map<std::string, double> offsets_;
+};
+
 std::string Num(double v) {
   char buf[40];
   std::snprintf(buf, sizeof buf, "%.17g", v);
@@ -408,9 +432,12 @@ int RunRecorder(const RecorderOptions& opt) {
   std::signal(SIGTERM, OnSignal);
   std::exception_ptr failure;
   ros::WallTime last_message = ros::WallTime::now();
-  auto stamp_of = [&](const ros::Time& stamp) {
-    const double t = rosmsg::StampOr(stamp, ros::Time::now()).toSec();
+  RecordingClock times(ros::Time::now().toSec());
+  auto stamp_of = [&](const std::string& topic, const ros::Time& stamp) {
+    const ros::Time now = ros::Time::now();
+    const double t = rosmsg::StampOr(stamp, now).toSec();
     if (live.start == 0) live.start = t;  // for relative times in messages
+    times.Saw(topic, t, now.toSec());
     return t;
   };
   auto guarded = [&](const std::string& topic, auto body) {
@@ -458,7 +485,7 @@ int RunRecorder(const RecorderOptions& opt) {
             if (want_bag) bag.write(topic, ros::Time::now(), *m);
             const auto state = rosmsg::PedalOf(*m);
             if (state == rosmsg::PedalState::kOther) return;
-            events->push_back({stamp_of(m->header.stamp),
+            events->push_back({stamp_of(topic, m->header.stamp),
                                state == rosmsg::PedalState::kPressed});
           });
         }));
@@ -468,7 +495,7 @@ int RunRecorder(const RecorderOptions& opt) {
         guarded(topics.color, [&] {
           if (want_bag) bag.write(topics.color, ros::Time::now(), *m);
           live.color.push_back(
-              {stamp_of(m->header.stamp),
+              {stamp_of(topics.color, m->header.stamp),
                rosmsg::ColorImageOf(*m, live.source, topics.color)});
         });
       }));
@@ -478,7 +505,7 @@ int RunRecorder(const RecorderOptions& opt) {
           guarded(topics.right, [&] {
             if (want_bag) bag.write(topics.right, ros::Time::now(), *m);
             live.right.push_back(
-                {stamp_of(m->header.stamp),
+                {stamp_of(topics.right, m->header.stamp),
                  rosmsg::ColorImageOf(*m, live.source, topics.right)});
           });
         }));
@@ -492,7 +519,7 @@ int RunRecorder(const RecorderOptions& opt) {
             cv::Mat d = rosmsg::DepthImageOf(*m, live.source, topics.depth,
                                              &scale, &invalid);
             live.depth_scale = scale;
-            live.depth.push_back({stamp_of(m->header.stamp), d});
+            live.depth.push_back({stamp_of(topics.depth, m->header.stamp), d});
           });
         }));
   // camera_info of the camera (or of each eye: the stereo extrinsics as
@@ -675,7 +702,7 @@ int RunRecorder(const RecorderOptions& opt) {
       const PedalPress press = *pending;
       const std::optional<size_t> slot = next_slot();
       if (!slot) {
-        Say("  touch press at " + RelativeTime(live, press.press) +
+        Say("  touch press at " + times.At(topics.touch_pedal, press.press) +
             " ignored: every planned touch is recorded");
         touch_taker.Use();
         continue;
@@ -690,7 +717,7 @@ int RunRecorder(const RecorderOptions& opt) {
       touch.samples = ReadingsInside(poses, press);
       if (touch.samples.empty()) {
         Say("  no " + pa.name + " reading inside the press at " +
-            RelativeTime(live, press.press) +
+            times.At(topics.touch_pedal, press.press) +
             " (is measured_cp published?); press again");
         last_prompt.clear();
         continue;
@@ -718,7 +745,7 @@ int RunRecorder(const RecorderOptions& opt) {
            (!live.touch_pedal.empty() && live.touch_pedal.back().pressed)))
         break;
       if (journal.views.size() >= views_wanted || (carried && next_slot())) {
-        Say("  view press at " + RelativeTime(live, t) + " ignored: " +
+        Say("  view press at " + times.At(topics.view_pedal, t) + " ignored: " +
             (journal.views.size() >= views_wanted
                  ? std::string("every view is recorded")
                  : "the views of a camera on " + carrier +
@@ -758,8 +785,8 @@ int RunRecorder(const RecorderOptions& opt) {
         v.arm_pose =
             PoseAt(live.arm_poses[carrier], colour.t, rules.max_pose_dt);
         if (!v.arm_pose) {
-          Say("  view press at " + RelativeTime(live, t) + ": no " + carrier +
-              " pose within 20 ms of the colour frame; press again");
+          Say("  view press at " + times.At(topics.view_pedal, t) + ": no " +
+              carrier + " pose within 20 ms of the colour frame; press again");
           last_prompt.clear();
           continue;
         }
@@ -771,7 +798,7 @@ int RunRecorder(const RecorderOptions& opt) {
            colour.image.rows != live.intrinsics->height ||
            (partner_info && (depth.image.cols != partner_info->width ||
                              depth.image.rows != partner_info->height)))) {
-        Say("  view press at " + RelativeTime(live, t) +
+        Say("  view press at " + times.At(topics.view_pedal, t) +
             (stereo ? ": a frame's size is not its camera_info's (left or "
                       "right eye)"
                     : ": the colour frame, depth frame and camera_info sizes "
@@ -795,8 +822,8 @@ int RunRecorder(const RecorderOptions& opt) {
                            stereo ? cv::Mat() : depth.image)
                  .Line();
       Say("  view " + std::to_string(journal.views.size()) + " of " +
-          std::to_string(views_wanted) + " at " + RelativeTime(live, colour.t) +
-          ": " + fb);
+          std::to_string(views_wanted) + " at " +
+          times.At(topics.color, colour.t) + ": " + fb);
       last_prompt.clear();
     }
 

@@ -1,8 +1,8 @@
 // A session -> a rosbag2 bag and its plan (include/touchcal/rosbag2.h), on
 // the timeline of the ROS 1 writer (src/ros/bag_writer.cc): header stamps =
 // receive times from 1700000000 s; camera_info first; each touch a pedal
-// press, one pose per reading 10 ms apart, the release 10 ms after the
-// last; hover poses (the arm's first touch 2 cm up) at 50 Hz between
+// press held 1 s (TouchPressAt), its readings' poses evenly spread inside
+// it; hover poses (the arm's first touch 2 cm up) at 50 Hz between
 // touches; each view a view-pedal press, the colour frame 33 ms later, its
 // depth 4 ms after it (a stereo pair: the right frame right_dt after it,
 // with a camera_info per eye), an arm-carried camera's pose at the colour
@@ -118,34 +118,8 @@ class Writer {
 // The touches; returns the time the views start at.
 double WriteTouches(Writer& w, const Session& session, const Plan& plan,
                     double right_dt) {
-  double t = 0;
-  w.Infos(t, *session.camera, right_dt);
-  std::vector<Rigid3> hover(plan.arms.size());
-  for (size_t a = 0; a < session.arms.size(); ++a)
-    if (!session.arms[a].touches.empty())
-      hover[a].t =
-          session.arms[a].touches[0].Mean() + Eigen::Vector3d(0, 0, 0.02);
-  auto hover_until = [&](double from, double to) {
-    for (double h = std::ceil(from / 0.02) * 0.02; h < to; h += 0.02)
-      for (size_t a = 0; a < plan.arms.size(); ++a) w.Pose(a, h, hover[a]);
-  };
-  t = 0.5;
-  for (size_t a = 0; a < session.arms.size(); ++a) {
-    for (const Touch& touch : session.arms[a].touches) {
-      const double press = t;
-      w.Pedal(plan.topics.touch_pedal, press, true);
-      double r = press;
-      for (const auto& sample : touch.samples) {
-        r += 0.010;
-        w.Pose(a, r, Rigid3(Eigen::Quaterniond::Identity(), sample));
-      }
-      const double release = r + 0.010;
-      w.Pedal(plan.topics.touch_pedal, release, false);
-      t = release + 0.5;
-      hover_until(release + 0.001, t - 0.001);
-    }
-  }
-  return t;
+  w.Infos(0.0, *session.camera, right_dt);
+  return WriteTouchTimeline(w, session, plan);
 }
 
 void WriteViews(Writer& w, const Session& session, const Plan& plan,
