@@ -5,6 +5,7 @@
 //   sim-dvrk-arm --session SIMULATED_SESSION --arm PSM1 [--rate HZ]
 //                [--latency S] [--kinematic_noise M] [--cp_type TYPE]
 //                [--obstacle_dot ID] [--seed N] [--no_hold]
+//                [--operator_plan PLAN.yaml [--clutch_topic TOPIC]]
 //
 // Runs until SIGINT / SIGTERM (exit 0). Exit codes: 2 usage; 3 a bad
 // session or no master.
@@ -31,6 +32,13 @@ DEFINE_int32(obstacle_dot, -1,
 DEFINE_double(obstacle_height, 0.006, "the obstacle above the board, m");
 DEFINE_double(obstacle_radius, 0.004, "the obstacle's radius, m");
 DEFINE_int32(seed, 1, "random seed (noise, slip)");
+DEFINE_string(operator_plan, "",
+              "a plan (touchcal-plan/1): a simulated operator touches the "
+              "first 3 dots of its list for --arm by hand (COAG held 1 s "
+              "each) once autotouch listens, then holds the dead-man pedal");
+DEFINE_string(clutch_topic, "/footpedals/clutch",
+              "the simulated operator's dead-man pedal (autotouch's "
+              "--pedal-topic)");
 DEFINE_bool(no_hold, false,
             "no /<ARM>/hold subscriber, like the dVRK 2.0 API, which lists "
             "move_cp but no hold");
@@ -60,6 +68,8 @@ int main(int argc, char** argv) {
     o.obstacle_radius = FLAGS_obstacle_radius;
     o.seed = static_cast<unsigned>(FLAGS_seed);
     o.hold = !FLAGS_no_hold;
+    o.operator_plan = FLAGS_operator_plan;
+    o.clutch_topic = FLAGS_clutch_topic;
     return touchcal::RunSimArmNode(o);
   });
 }

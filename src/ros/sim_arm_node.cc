@@ -5,6 +5,7 @@
 #include <ros/callback_queue.h>
 #include <ros/ros.h>
 #include <sensor_msgs/JointState.h>
+#include <sensor_msgs/Joy.h>
 #include <std_msgs/Empty.h>
 #include <std_msgs/String.h>
 #include <topic_tools/shape_shifter.h>
@@ -13,12 +14,16 @@
 #include <csignal>
 #include <exception>
 #include <iostream>
+#include <optional>
 #include <random>
 #include <sstream>
 
+#include "src/io/bag_streams.h"
 #include "src/ros/crtk.h"
+#include "src/ros/ros_messages.h"
 #include "touchcal/calibration.h"
 #include "touchcal/errors.h"
+#include "touchcal/plan.h"
 #include "touchcal/session.h"
 #include "touchcal/sim_arm.h"
 
@@ -35,6 +40,40 @@ void OnSignal(int sig) { g_signal = sig; }
 const char* const kJointNames[] = {"outer_yaw",         "outer_pitch",
                                    "outer_insertion",   "outer_roll",
                                    "outer_wrist_pitch", "outer_wrist_yaw"};
+
+// One step of the simulated operator (--operator_plan): at `at` s from its
+// start, a teleoperated tip goal or a pedal change (COAG or the clutch).
+struct OperatorStep {
+  double at = 0;
+  std::optional<Rigid3> move;
+  enum class Pedal { kNone, kCoag, kClutch } pedal = Pedal::kNone;
+  bool pressed = false;
+};
+
+// The seed touches as docs/recording.md asks of an operator: above each
+// seed dot, pressed 0.5 mm into it, COAG held 1 s, lifted; then the
+// dead-man pedal held.
+std::vector<OperatorStep> OperatorScript(
+    const std::vector<Eigen::Vector3d>& seeds, const Eigen::Vector3d& n,
+    const Eigen::Quaterniond& q) {
+  using Pedal = OperatorStep::Pedal;
+  std::vector<OperatorStep> script;
+  double t = 0;
+  auto at = [&](double dt, OperatorStep step) {
+    step.at = t;
+    script.push_back(step);
+    t += dt;
+  };
+  for (const Eigen::Vector3d& p : seeds) {
+    at(0.6, {0, Rigid3(q, p + 0.005 * n)});
+    at(0.4, {0, Rigid3(q, p - 0.0005 * n)});
+    at(kTouchPressSeconds, {0, std::nullopt, Pedal::kCoag, true});
+    at(0.2, {0, std::nullopt, Pedal::kCoag, false});
+    at(0.4, {0, Rigid3(q, p + 0.005 * n)});
+  }
+  at(0, {0, std::nullopt, Pedal::kClutch, true});
+  return script;
+}
 
 }  // namespace
 
@@ -153,6 +192,59 @@ int RunSimArmNode(const SimArmNodeOptions& opt) {
         std::cerr << "sim-dvrk-arm: fault '" << m->data << "'" << std::endl;
       },
       ros::VoidConstPtr(), ros::TransportHints().tcpNoDelay());
+  // The simulated operator: the plan's first 3 dots of the arm by hand,
+  // once autotouch listens to the pedals.
+  std::vector<OperatorStep> script;
+  std::string coag_topic;
+  if (!opt.operator_plan.empty()) {
+    const Plan plan = LoadPlan(opt.operator_plan);
+    const PlanArm* pa = plan.FindArm(opt.arm);
+    if (!pa)
+      throw InputError(opt.operator_plan.string(), "arms",
+                       "has no arm " + opt.arm + " (--arm)");
+    std::vector<Eigen::Vector3d> seeds;
+    for (const PlannedTouch& t : pa->dots) {
+      const int k = t.is_top ? -1 : session.board.DotIndex(t.dot);
+      if (k >= 0 && seeds.size() < 3)
+        seeds.push_back(so.T_arm_board * so.dots[k]);
+    }
+    if (seeds.size() < 3)
+      throw InputError(opt.operator_plan.string(), "arms." + opt.arm + ".dots",
+                       "lists fewer than 3 dots of the session's board");
+    script = OperatorScript(seeds, so.T_arm_board.rotation().col(2),
+                            so.initial_pose.q);
+    coag_topic = plan.topics.touch_pedal;
+  }
+  ros::Publisher coag, clutch;
+  if (!script.empty()) {
+    coag = nh.advertise<sensor_msgs::Joy>(coag_topic, 10);
+    clutch = nh.advertise<sensor_msgs::Joy>(opt.clutch_topic, 10, true);
+  }
+  std::optional<ros::WallTime> operator_start;
+  size_t next_step = 0;
+  auto operate = [&](const ros::WallTime& now) {
+    if (next_step >= script.size()) return;
+    if (!operator_start) {
+      if (coag.getNumSubscribers() == 0 || clutch.getNumSubscribers() == 0)
+        return;
+      operator_start = now + ros::WallDuration(1.0);  // its arm topics too
+      std::cerr << "sim-dvrk-arm: operator: touching the 3 seed dots"
+                << std::endl;
+    }
+    for (; next_step < script.size() &&
+           (now - *operator_start).toSec() >= script[next_step].at;
+         ++next_step) {
+      const OperatorStep& step = script[next_step];
+      if (step.move) sim.MoveCp(*step.move);
+      if (step.pedal == OperatorStep::Pedal::kNone) continue;
+      sensor_msgs::Joy j = rosmsg::JoyMsg(step.pressed);
+      j.header.stamp = ros::Time::now();
+      (step.pedal == OperatorStep::Pedal::kCoag ? coag : clutch).publish(j);
+      if (step.pedal == OperatorStep::Pedal::kClutch)
+        std::cerr << "sim-dvrk-arm: operator: dead-man pedal held on "
+                  << opt.clutch_topic << std::endl;
+    }
+  };
   std::cerr << "sim-dvrk-arm: " << opt.arm << " at " << opt.rate
             << " Hz, board " << (so.divot ? "with divots" : "flat") << ", "
             << crtk::CpTypeName(type) << " on " << ns << "measured_cp"
@@ -177,6 +269,7 @@ int RunSimArmNode(const SimArmNodeOptions& opt) {
     // stall of this process).
     const double dt = std::min((now - last).toSec(), 0.05);
     last = now;
+    operate(now);
     if (!stalled) sim.Advance(dt);
     const ros::Time stamp = ros::Time::now();
     if (!silent_measured) measured.Publish(sim.measured_cp(), stamp);

@@ -6,6 +6,9 @@
 //   /<ARM>/measured_cp  PoseStamped or TransformStamped (options.cp_type)
 //   /<ARM>/setpoint_cp  the same type
 //   /<ARM>/measured_js  sensor_msgs/JointState (effort; position zeros)
+// With options.operator_plan (a simulated operator), also:
+//   the plan's touch pedal  sensor_msgs/Joy: COAG for the 3 seed touches
+//   options.clutch_topic    sensor_msgs/Joy (latched): the dead-man pedal
 // Subscribes:
 //   /<ARM>/move_cp      either pose type: the new setpoint
 //   /<ARM>/hold         std_msgs/Empty: setpoint := measured pose (not
@@ -45,6 +48,13 @@ struct SimArmNodeOptions {
   double obstacle_radius = 0.004;
   unsigned seed = 1;
   bool hold = true;  // subscribe to /<ARM>/hold (--no_hold: not)
+  // The simulated operator (--operator_plan PLAN.yaml): once someone
+  // (autotouch) subscribes to the plan's touch pedal and to clutch_topic, it
+  // touches the first 3 dots of the plan's list for the arm by hand (the tip 5
+  // mm above the true dot, pressed 0.5 mm into it, COAG held 1 s, lifted), then
+  // holds the dead-man pedal (latched on clutch_topic).
+  std::filesystem::path operator_plan;
+  std::string clutch_topic = "/footpedals/clutch";
 };
 
 void InitSimArmNode(int* argc, char** argv);
