@@ -75,6 +75,82 @@ std::vector<OperatorStep> OperatorScript(
   return script;
 }
 
+// The simulated operator (SimArmNodeOptions::operator_plan): its script
+// starts once someone subscribes to both pedals it presses.
+class SimOperator {
+ public:
+  SimOperator(const SimArmNodeOptions& opt, const Session& session,
+              const SimulatedArmOptions& so, ros::NodeHandle& nh)
+      : clutch_topic_(opt.clutch_topic) {
+    const Plan plan = LoadPlan(opt.operator_plan);
+    script_ =
+        OperatorScript(Seeds(plan, opt, session, so),
+                       so.T_arm_board.rotation().col(2), so.initial_pose.q);
+    coag_ = nh.advertise<sensor_msgs::Joy>(plan.topics.touch_pedal, 10);
+    clutch_ = nh.advertise<sensor_msgs::Joy>(opt.clutch_topic, 10, true);
+  }
+
+  void Step(const ros::WallTime& now, SimulatedArm* sim) {
+    if (next_ >= script_.size() || !Started(now)) return;
+    for (;
+         next_ < script_.size() && (now - *start_).toSec() >= script_[next_].at;
+         ++next_)
+      Do(script_[next_], sim);
+  }
+
+ private:
+  // The true arm-frame points of the first 3 dots of the arm's list.
+  static std::vector<Eigen::Vector3d> Seeds(const Plan& plan,
+                                            const SimArmNodeOptions& opt,
+                                            const Session& session,
+                                            const SimulatedArmOptions& so) {
+    const PlanArm* pa = plan.FindArm(opt.arm);
+    if (!pa)
+      throw InputError(opt.operator_plan.string(), "arms",
+                       "has no arm " + opt.arm + " (--arm)");
+    std::vector<Eigen::Vector3d> seeds;
+    for (const PlannedTouch& t : pa->dots) {
+      const int k = t.is_top ? -1 : session.board.DotIndex(t.dot);
+      if (k >= 0 && seeds.size() < 3)
+        seeds.push_back(so.T_arm_board * so.dots[k]);
+    }
+    if (seeds.size() < 3)
+      throw InputError(opt.operator_plan.string(), "arms." + opt.arm + ".dots",
+                       "lists fewer than 3 dots of the session's board");
+    return seeds;
+  }
+
+  bool Started(const ros::WallTime& now) {
+    if (start_) return true;
+    if (coag_.getNumSubscribers() == 0 || clutch_.getNumSubscribers() == 0)
+      return false;
+    start_ = now + ros::WallDuration(1.0);  // autotouch's arm topics too
+    std::cerr << "sim-dvrk-arm: operator: touching the 3 seed dots"
+              << std::endl;
+    return true;
+  }
+
+  void Do(const OperatorStep& step, SimulatedArm* sim) {
+    if (step.move) sim->MoveCp(*step.move);
+    if (step.pedal == OperatorStep::Pedal::kNone) return;
+    sensor_msgs::Joy j = rosmsg::JoyMsg(step.pressed);
+    j.header.stamp = ros::Time::now();
+    if (step.pedal == OperatorStep::Pedal::kCoag) {
+      coag_.publish(j);
+      return;
+    }
+    clutch_.publish(j);
+    std::cerr << "sim-dvrk-arm: operator: dead-man pedal held on "
+              << clutch_topic_ << std::endl;
+  }
+
+  std::string clutch_topic_;
+  std::vector<OperatorStep> script_;
+  ros::Publisher coag_, clutch_;
+  std::optional<ros::WallTime> start_;
+  size_t next_ = 0;
+};
+
 }  // namespace
 
 void InitSimArmNode(int* argc, char** argv) {
@@ -192,59 +268,8 @@ int RunSimArmNode(const SimArmNodeOptions& opt) {
         std::cerr << "sim-dvrk-arm: fault '" << m->data << "'" << std::endl;
       },
       ros::VoidConstPtr(), ros::TransportHints().tcpNoDelay());
-  // The simulated operator: the plan's first 3 dots of the arm by hand,
-  // once autotouch listens to the pedals.
-  std::vector<OperatorStep> script;
-  std::string coag_topic;
-  if (!opt.operator_plan.empty()) {
-    const Plan plan = LoadPlan(opt.operator_plan);
-    const PlanArm* pa = plan.FindArm(opt.arm);
-    if (!pa)
-      throw InputError(opt.operator_plan.string(), "arms",
-                       "has no arm " + opt.arm + " (--arm)");
-    std::vector<Eigen::Vector3d> seeds;
-    for (const PlannedTouch& t : pa->dots) {
-      const int k = t.is_top ? -1 : session.board.DotIndex(t.dot);
-      if (k >= 0 && seeds.size() < 3)
-        seeds.push_back(so.T_arm_board * so.dots[k]);
-    }
-    if (seeds.size() < 3)
-      throw InputError(opt.operator_plan.string(), "arms." + opt.arm + ".dots",
-                       "lists fewer than 3 dots of the session's board");
-    script = OperatorScript(seeds, so.T_arm_board.rotation().col(2),
-                            so.initial_pose.q);
-    coag_topic = plan.topics.touch_pedal;
-  }
-  ros::Publisher coag, clutch;
-  if (!script.empty()) {
-    coag = nh.advertise<sensor_msgs::Joy>(coag_topic, 10);
-    clutch = nh.advertise<sensor_msgs::Joy>(opt.clutch_topic, 10, true);
-  }
-  std::optional<ros::WallTime> operator_start;
-  size_t next_step = 0;
-  auto operate = [&](const ros::WallTime& now) {
-    if (next_step >= script.size()) return;
-    if (!operator_start) {
-      if (coag.getNumSubscribers() == 0 || clutch.getNumSubscribers() == 0)
-        return;
-      operator_start = now + ros::WallDuration(1.0);  // its arm topics too
-      std::cerr << "sim-dvrk-arm: operator: touching the 3 seed dots"
-                << std::endl;
-    }
-    for (; next_step < script.size() &&
-           (now - *operator_start).toSec() >= script[next_step].at;
-         ++next_step) {
-      const OperatorStep& step = script[next_step];
-      if (step.move) sim.MoveCp(*step.move);
-      if (step.pedal == OperatorStep::Pedal::kNone) continue;
-      sensor_msgs::Joy j = rosmsg::JoyMsg(step.pressed);
-      j.header.stamp = ros::Time::now();
-      (step.pedal == OperatorStep::Pedal::kCoag ? coag : clutch).publish(j);
-      if (step.pedal == OperatorStep::Pedal::kClutch)
-        std::cerr << "sim-dvrk-arm: operator: dead-man pedal held on "
-                  << opt.clutch_topic << std::endl;
-    }
-  };
+  std::optional<SimOperator> op;
+  if (!opt.operator_plan.empty()) op.emplace(opt, session, so, nh);
   std::cerr << "sim-dvrk-arm: " << opt.arm << " at " << opt.rate
             << " Hz, board " << (so.divot ? "with divots" : "flat") << ", "
             << crtk::CpTypeName(type) << " on " << ns << "measured_cp"
@@ -269,7 +294,7 @@ int RunSimArmNode(const SimArmNodeOptions& opt) {
     // stall of this process).
     const double dt = std::min((now - last).toSec(), 0.05);
     last = now;
-    operate(now);
+    if (op) op->Step(now, &sim);
     if (!stalled) sim.Advance(dt);
     const ros::Time stamp = ros::Time::now();
     if (!silent_measured) measured.Publish(sim.measured_cp(), stamp);
