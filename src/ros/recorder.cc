@@ -53,6 +53,30 @@ namespace {
 std::atomic<int> g_signal{0};
 void OnSignal(int sig) { g_signal = sig; }
 
+// Times for the operator, from the recording's start (this run's start on
+// this computer's clock). Each topic's header stamps are mapped to this
+// clock by the offset of its first message (receipt time - stamp), so that
+// a bag played with its old stamps, zero stamps (receipt times) and another
+// computer's clock all read alike.
+class RecordingClock {
+ public:
+  explicit RecordingClock(double start) : start_(start) {}
+  void Saw(const std::string& topic, double stamp, double received) {
+    offsets_.emplace(topic, received - stamp);
+  }
+  std::string At(const std::string& topic, double stamp) const {
+    const auto it = offsets_.find(topic);
+    const double t = stamp + (it == offsets_.end() ? 0.0 : it->second) - start_;
+    char buf[64];
+    std::snprintf(buf, sizeof buf, "t = %.3f s", t);
+    return buf;
+  }
+
+ private:
+  double start_;
+  std::map<std::string, double> offsets_;
+};
+
 std::string Num(double v) {
   char buf[40];
   std::snprintf(buf, sizeof buf, "%.17g", v);
@@ -284,6 +308,18 @@ RecordJournal LoadJournal(const fs::path& file) {
   return JournalFromYaml(text.str(), file.string());
 }
 
+RecordJournal LoadResumedJournal(const fs::path& journal_file,
+                                 const std::string& plan_fp,
+                                 const fs::path& plan_file) {
+  RecordJournal journal = LoadJournal(journal_file);
+  if (journal.plan_fingerprint != plan_fp)
+    throw InputError(journal_file.string(), "plan_fingerprint",
+                     "the journal was recorded with another plan than " +
+                         plan_file.string() +
+                         "; resume with the same plan file");
+  return journal;
+}
+
 RecordJournal StartJournal(const fs::path& out, const std::string& plan_fp,
                            const fs::path& plan_file, bool resume, bool force) {
   const fs::path record = out / ".record";
@@ -291,12 +327,7 @@ RecordJournal StartJournal(const fs::path& out, const std::string& plan_fp,
   RecordJournal journal;
   std::error_code ec;
   if (resume) {
-    journal = LoadJournal(journal_file);
-    if (journal.plan_fingerprint != plan_fp)
-      throw InputError(journal_file.string(), "plan_fingerprint",
-                       "the journal was recorded with another plan than " +
-                           plan_file.string() +
-                           "; resume with the same plan file");
+    journal = LoadResumedJournal(journal_file, plan_fp, plan_file);
   } else {
     CheckOutputFolderExists(out);
     if (fs::exists(out, ec) && !fs::is_empty(out, ec)) {
@@ -401,9 +432,12 @@ int RunRecorder(const RecorderOptions& opt) {
   std::signal(SIGTERM, OnSignal);
   std::exception_ptr failure;
   ros::WallTime last_message = ros::WallTime::now();
-  auto stamp_of = [&](const ros::Time& stamp) {
-    const double t = rosmsg::StampOr(stamp, ros::Time::now()).toSec();
+  RecordingClock times(ros::Time::now().toSec());
+  auto stamp_of = [&](const std::string& topic, const ros::Time& stamp) {
+    const ros::Time now = ros::Time::now();
+    const double t = rosmsg::StampOr(stamp, now).toSec();
     if (live.start == 0) live.start = t;  // for relative times in messages
+    times.Saw(topic, t, now.toSec());
     return t;
   };
   auto guarded = [&](const std::string& topic, auto body) {
@@ -451,7 +485,7 @@ int RunRecorder(const RecorderOptions& opt) {
             if (want_bag) bag.write(topic, ros::Time::now(), *m);
             const auto state = rosmsg::PedalOf(*m);
             if (state == rosmsg::PedalState::kOther) return;
-            events->push_back({stamp_of(m->header.stamp),
+            events->push_back({stamp_of(topic, m->header.stamp),
                                state == rosmsg::PedalState::kPressed});
           });
         }));
@@ -461,7 +495,7 @@ int RunRecorder(const RecorderOptions& opt) {
         guarded(topics.color, [&] {
           if (want_bag) bag.write(topics.color, ros::Time::now(), *m);
           live.color.push_back(
-              {stamp_of(m->header.stamp),
+              {stamp_of(topics.color, m->header.stamp),
                rosmsg::ColorImageOf(*m, live.source, topics.color)});
         });
       }));
@@ -471,7 +505,7 @@ int RunRecorder(const RecorderOptions& opt) {
           guarded(topics.right, [&] {
             if (want_bag) bag.write(topics.right, ros::Time::now(), *m);
             live.right.push_back(
-                {stamp_of(m->header.stamp),
+                {stamp_of(topics.right, m->header.stamp),
                  rosmsg::ColorImageOf(*m, live.source, topics.right)});
           });
         }));
@@ -485,7 +519,7 @@ int RunRecorder(const RecorderOptions& opt) {
             cv::Mat d = rosmsg::DepthImageOf(*m, live.source, topics.depth,
                                              &scale, &invalid);
             live.depth_scale = scale;
-            live.depth.push_back({stamp_of(m->header.stamp), d});
+            live.depth.push_back({stamp_of(topics.depth, m->header.stamp), d});
           });
         }));
   // camera_info of the camera (or of each eye: the stereo extrinsics as
@@ -668,7 +702,7 @@ int RunRecorder(const RecorderOptions& opt) {
       const PedalPress press = *pending;
       const std::optional<size_t> slot = next_slot();
       if (!slot) {
-        Say("  touch press at " + RelativeTime(live, press.press) +
+        Say("  touch press at " + times.At(topics.touch_pedal, press.press) +
             " ignored: every planned touch is recorded");
         touch_taker.Use();
         continue;
@@ -683,7 +717,7 @@ int RunRecorder(const RecorderOptions& opt) {
       touch.samples = ReadingsInside(poses, press);
       if (touch.samples.empty()) {
         Say("  no " + pa.name + " reading inside the press at " +
-            RelativeTime(live, press.press) +
+            times.At(topics.touch_pedal, press.press) +
             " (is measured_cp published?); press again");
         last_prompt.clear();
         continue;
@@ -711,7 +745,7 @@ int RunRecorder(const RecorderOptions& opt) {
            (!live.touch_pedal.empty() && live.touch_pedal.back().pressed)))
         break;
       if (journal.views.size() >= views_wanted || (carried && next_slot())) {
-        Say("  view press at " + RelativeTime(live, t) + " ignored: " +
+        Say("  view press at " + times.At(topics.view_pedal, t) + " ignored: " +
             (journal.views.size() >= views_wanted
                  ? std::string("every view is recorded")
                  : "the views of a camera on " + carrier +
@@ -751,8 +785,8 @@ int RunRecorder(const RecorderOptions& opt) {
         v.arm_pose =
             PoseAt(live.arm_poses[carrier], colour.t, rules.max_pose_dt);
         if (!v.arm_pose) {
-          Say("  view press at " + RelativeTime(live, t) + ": no " + carrier +
-              " pose within 20 ms of the colour frame; press again");
+          Say("  view press at " + times.At(topics.view_pedal, t) + ": no " +
+              carrier + " pose within 20 ms of the colour frame; press again");
           last_prompt.clear();
           continue;
         }
@@ -764,7 +798,7 @@ int RunRecorder(const RecorderOptions& opt) {
            colour.image.rows != live.intrinsics->height ||
            (partner_info && (depth.image.cols != partner_info->width ||
                              depth.image.rows != partner_info->height)))) {
-        Say("  view press at " + RelativeTime(live, t) +
+        Say("  view press at " + times.At(topics.view_pedal, t) +
             (stereo ? ": a frame's size is not its camera_info's (left or "
                       "right eye)"
                     : ": the colour frame, depth frame and camera_info sizes "
@@ -788,8 +822,8 @@ int RunRecorder(const RecorderOptions& opt) {
                            stereo ? cv::Mat() : depth.image)
                  .Line();
       Say("  view " + std::to_string(journal.views.size()) + " of " +
-          std::to_string(views_wanted) + " at " + RelativeTime(live, colour.t) +
-          ": " + fb);
+          std::to_string(views_wanted) + " at " +
+          times.At(topics.color, colour.t) + ": " + fb);
       last_prompt.clear();
     }
 

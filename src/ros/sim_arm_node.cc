@@ -5,6 +5,7 @@
 #include <ros/callback_queue.h>
 #include <ros/ros.h>
 #include <sensor_msgs/JointState.h>
+#include <sensor_msgs/Joy.h>
 #include <std_msgs/Empty.h>
 #include <std_msgs/String.h>
 #include <topic_tools/shape_shifter.h>
@@ -13,12 +14,16 @@
 #include <csignal>
 #include <exception>
 #include <iostream>
+#include <optional>
 #include <random>
 #include <sstream>
 
+#include "src/io/bag_streams.h"
 #include "src/ros/crtk.h"
+#include "src/ros/ros_messages.h"
 #include "touchcal/calibration.h"
 #include "touchcal/errors.h"
+#include "touchcal/plan.h"
 #include "touchcal/session.h"
 #include "touchcal/sim_arm.h"
 
@@ -35,6 +40,116 @@ void OnSignal(int sig) { g_signal = sig; }
 const char* const kJointNames[] = {"outer_yaw",         "outer_pitch",
                                    "outer_insertion",   "outer_roll",
                                    "outer_wrist_pitch", "outer_wrist_yaw"};
+
+// One step of the simulated operator (--operator_plan): at `at` s from its
+// start, a teleoperated tip goal or a pedal change (COAG or the clutch).
+struct OperatorStep {
+  double at = 0;
+  std::optional<Rigid3> move;
+  enum class Pedal { kNone, kCoag, kClutch } pedal = Pedal::kNone;
+  bool pressed = false;
+};
+
+// The seed touches as docs/recording.md asks of an operator: above each
+// seed dot, pressed 0.5 mm into it, COAG held 1 s, lifted; then the
+// dead-man pedal held.
+std::vector<OperatorStep> OperatorScript(
+    const std::vector<Eigen::Vector3d>& seeds, const Eigen::Vector3d& n,
+    const Eigen::Quaterniond& q) {
+  using Pedal = OperatorStep::Pedal;
+  std::vector<OperatorStep> script;
+  double t = 0;
+  auto at = [&](double dt, OperatorStep step) {
+    step.at = t;
+    script.push_back(step);
+    t += dt;
+  };
+  for (const Eigen::Vector3d& p : seeds) {
+    at(0.6, {0, Rigid3(q, p + 0.005 * n)});
+    at(0.4, {0, Rigid3(q, p - 0.0005 * n)});
+    at(kTouchPressSeconds, {0, std::nullopt, Pedal::kCoag, true});
+    at(0.2, {0, std::nullopt, Pedal::kCoag, false});
+    at(0.4, {0, Rigid3(q, p + 0.005 * n)});
+  }
+  at(0, {0, std::nullopt, Pedal::kClutch, true});
+  return script;
+}
+
+// The simulated operator (SimArmNodeOptions::operator_plan): its script
+// starts once someone subscribes to both pedals it presses.
+class SimOperator {
+ public:
+  SimOperator(const SimArmNodeOptions& opt, const Session& session,
+              const SimulatedArmOptions& so, ros::NodeHandle& nh)
+      : clutch_topic_(opt.clutch_topic) {
+    const Plan plan = LoadPlan(opt.operator_plan);
+    script_ =
+        OperatorScript(Seeds(plan, opt, session, so),
+                       so.T_arm_board.rotation().col(2), so.initial_pose.q);
+    coag_ = nh.advertise<sensor_msgs::Joy>(plan.topics.touch_pedal, 10);
+    clutch_ = nh.advertise<sensor_msgs::Joy>(opt.clutch_topic, 10, true);
+  }
+
+  void Step(const ros::WallTime& now, SimulatedArm* sim) {
+    if (next_ >= script_.size() || !Started(now)) return;
+    for (;
+         next_ < script_.size() && (now - *start_).toSec() >= script_[next_].at;
+         ++next_)
+      Do(script_[next_], sim);
+  }
+
+ private:
+  // The true arm-frame points of the first 3 dots of the arm's list.
+  static std::vector<Eigen::Vector3d> Seeds(const Plan& plan,
+                                            const SimArmNodeOptions& opt,
+                                            const Session& session,
+                                            const SimulatedArmOptions& so) {
+    const PlanArm* pa = plan.FindArm(opt.arm);
+    if (!pa)
+      throw InputError(opt.operator_plan.string(), "arms",
+                       "has no arm " + opt.arm + " (--arm)");
+    std::vector<Eigen::Vector3d> seeds;
+    for (const PlannedTouch& t : pa->dots) {
+      const int k = t.is_top ? -1 : session.board.DotIndex(t.dot);
+      if (k >= 0 && seeds.size() < 3)
+        seeds.push_back(so.T_arm_board * so.dots[k]);
+    }
+    if (seeds.size() < 3)
+      throw InputError(opt.operator_plan.string(), "arms." + opt.arm + ".dots",
+                       "lists fewer than 3 dots of the session's board");
+    return seeds;
+  }
+
+  bool Started(const ros::WallTime& now) {
+    if (start_) return true;
+    if (coag_.getNumSubscribers() == 0 || clutch_.getNumSubscribers() == 0)
+      return false;
+    start_ = now + ros::WallDuration(1.0);  // autotouch's arm topics too
+    std::cerr << "sim-dvrk-arm: operator: touching the 3 seed dots"
+              << std::endl;
+    return true;
+  }
+
+  void Do(const OperatorStep& step, SimulatedArm* sim) {
+    if (step.move) sim->MoveCp(*step.move);
+    if (step.pedal == OperatorStep::Pedal::kNone) return;
+    sensor_msgs::Joy j = rosmsg::JoyMsg(step.pressed);
+    j.header.stamp = ros::Time::now();
+    if (step.pedal == OperatorStep::Pedal::kCoag) {
+      coag_.publish(j);
+      return;
+    }
+    clutch_.publish(j);
+    std::cerr << "sim-dvrk-arm: operator: dead-man pedal held on "
+              << clutch_topic_ << std::endl;
+  }
+
+  std::string clutch_topic_;
+  std::vector<OperatorStep> script_;
+  ros::Publisher coag_, clutch_;
+  std::optional<ros::WallTime> start_;
+  size_t next_ = 0;
+};
 
 }  // namespace
 
@@ -118,15 +233,17 @@ int RunSimArmNode(const SimArmNodeOptions& opt) {
         });
       },
       ros::VoidConstPtr(), ros::TransportHints().tcpNoDelay());
-  ros::Subscriber hold_sub = nh.subscribe<std_msgs::Empty>(
-      ns + "hold", 10,
-      [&](const std_msgs::Empty::ConstPtr&) {
-        if (stalled)
-          stalled_setpoint = sim.measured_cp();
-        else
-          sim.Hold();
-      },
-      ros::VoidConstPtr(), ros::TransportHints().tcpNoDelay());
+  ros::Subscriber hold_sub;
+  if (opt.hold)
+    hold_sub = nh.subscribe<std_msgs::Empty>(
+        ns + "hold", 10,
+        [&](const std_msgs::Empty::ConstPtr&) {
+          if (stalled)
+            stalled_setpoint = sim.measured_cp();
+          else
+            sim.Hold();
+        },
+        ros::VoidConstPtr(), ros::TransportHints().tcpNoDelay());
   ros::Subscriber fault_sub = nh.subscribe<std_msgs::String>(
       ns + "sim/fault", 10,
       [&](const std_msgs::String::ConstPtr& m) {
@@ -151,10 +268,12 @@ int RunSimArmNode(const SimArmNodeOptions& opt) {
         std::cerr << "sim-dvrk-arm: fault '" << m->data << "'" << std::endl;
       },
       ros::VoidConstPtr(), ros::TransportHints().tcpNoDelay());
+  std::optional<SimOperator> op;
+  if (!opt.operator_plan.empty()) op.emplace(opt, session, so, nh);
   std::cerr << "sim-dvrk-arm: " << opt.arm << " at " << opt.rate
             << " Hz, board " << (so.divot ? "with divots" : "flat") << ", "
             << crtk::CpTypeName(type) << " on " << ns << "measured_cp"
-            << std::endl;
+            << (opt.hold ? "" : ", no hold topic") << std::endl;
 
   sensor_msgs::JointState jsm;
   for (const char* n : kJointNames) jsm.name.push_back(n);
@@ -175,6 +294,7 @@ int RunSimArmNode(const SimArmNodeOptions& opt) {
     // stall of this process).
     const double dt = std::min((now - last).toSec(), 0.05);
     last = now;
+    if (op) op->Step(now, &sim);
     if (!stalled) sim.Advance(dt);
     const ros::Time stamp = ros::Time::now();
     if (!silent_measured) measured.Publish(sim.measured_cp(), stamp);
