@@ -404,7 +404,8 @@ if(TOUCHCAL_BUILD_TESTS)
       target_link_libraries(${test_name} PRIVATE ${rosbag_LIBRARIES} ${roscpp_LIBRARIES})
     endif()
     if(test_name MATCHES "^rosbag2_" AND TARGET ${test_name})
-      target_link_libraries(${test_name} PRIVATE touchcal::touchcal_rosbag2)
+      # SQLite: the tests craft hostile .db3 files.
+      target_link_libraries(${test_name} PRIVATE touchcal::touchcal_rosbag2 SQLite::SQLite3)
       # rosbag2_stereo_test compares with the ROS 1 import when ROS 1 is here.
       if(TOUCHCAL_HAVE_ROS)
         target_link_libraries(${test_name} PRIVATE touchcal::touchcal_ros)

@@ -2,10 +2,10 @@
 //
 // Contract checked: any bytes either parse or throw InputError (never
 // another exception, a crash, UB, a leak; a chunk decompresses to at most
-// the limit); in a file that parses every message is on a defined channel
-// and its bytes lie inside the input or a decompressed chunk, and the
-// contents written again by McapWriter read back to the same channels and
-// messages.
+// the chunk limit, the chunks of a file to at most the file limit); in a file
+// that parses every message is on a defined channel and its bytes lie inside
+// the input or a decompressed chunk, and the contents written again by
+// McapWriter read back to the same channels and messages.
 #include <cstddef>
 #include <cstdint>
 #include <map>
@@ -28,6 +28,7 @@ extern "C" int LLVMFuzzerTestOneInput(const uint8_t* data, size_t size) {
   using namespace touchcal;
   ros2::McapLimits limits;
   limits.max_chunk_bytes = 1 << 24;
+  limits.max_file_bytes = 1 << 25;
   ros2::McapContents c;
   try {
     c = ros2::ReadMcap(data, size, "fuzz.mcap", limits);

@@ -4,7 +4,10 @@
 
 #include <gtest/gtest.h>
 
+#include <chrono>
 #include <cmath>
+#include <random>
+#include <set>
 
 #include "tests/test_util.h"
 #include "touchcal/errors.h"
@@ -170,6 +173,15 @@ RecordedStreams Streams(const Plan& plan) {
   return s;
 }
 
+// Streams without view presses and frames (a fixed camera's, to fill).
+RecordedStreams FixedCameraStreams(const Plan& plan) {
+  RecordedStreams s = Streams(plan);
+  s.view_pedal.clear();
+  s.color.clear();
+  s.depth.clear();
+  return s;
+}
+
 TEST(Acquisition, TouchesAndViewsFollowThePlan) {
   const Plan plan = PlanFromYaml(kPlan, "plan.yaml");
   const AcquiredSession a = AssembleSession(plan, Streams(plan));
@@ -265,10 +277,7 @@ TEST(Acquisition, BadRecordingsAreNamed) {
 
 TEST(Acquisition, WithoutViewPressesAFixedCameraTakesEvenlySpreadPairs) {
   const Plan plan = PlanFromYaml(kPlan, "plan.yaml");
-  RecordedStreams s = Streams(plan);
-  s.view_pedal.clear();
-  s.color.clear();
-  s.depth.clear();
+  RecordedStreams s = FixedCameraStreams(plan);
   for (int i = 0; i < 10; ++i) {
     s.color.push_back({20.0 + i, Grey(i)});
     if (i != 4) s.depth.push_back({20.0 + i + 0.005, Depth(i)});  // 4: none
@@ -372,6 +381,95 @@ TEST(Acquisition, WrittenAtomicallyAndLoadsBack) {
     ++entries;
   }
   EXPECT_EQ(entries, 1);
+}
+
+// Pairing colour and depth by nearest stamp: the binary search gives the
+// scan's answer (the last of equally near frames), ties and all.
+TEST(Acquisition, InOrderPairingAnswersAsTheScan) {
+  std::mt19937 rng(7);
+  std::uniform_int_distribution<int> ms(0, 400);
+  for (int trial = 0; trial < 50; ++trial) {
+    std::vector<StampedImage> frames;
+    const int n = trial % 10 == 0 ? trial / 10 : 40;  // 0 to 4, then 40
+    for (int i = 0; i < n; ++i) frames.push_back({1e-3 * ms(rng), {}});
+    std::sort(frames.begin(), frames.end(),
+              [](const auto& a, const auto& b) { return a.t < b.t; });
+    for (int q = 0; q < 200; ++q) {
+      const double t = 1e-3 * (ms(rng) - 20) + (q % 3 == 0 ? 5e-4 : 0);
+      for (double max_dt : {0.0, 0.002, 0.02, 1.0})
+        ASSERT_EQ(NearestFrameInOrder(frames, t, max_dt),
+                  NearestFrame(frames, t, max_dt))
+            << "t " << t << " max_dt " << max_dt;
+    }
+  }
+}
+
+// 60000 colour and depth frames pair in O(N log N) (the scan of every
+// depth frame per colour frame took minutes for 200k).
+TEST(Acquisition, PairingManyFramesIsFast) {
+  const Plan plan = PlanFromYaml(kPlan, "plan.yaml");
+  RecordedStreams s = FixedCameraStreams(plan);
+  const int n = 60000;
+  const cv::Mat grey = Grey(0), depth = Depth(0);
+  std::set<int> chosen;  // where AssembleSession must take the 4 views
+  for (int k = 0; k < 4; ++k)
+    chosen.insert(static_cast<int>(std::llround(k * (n - 1) / 3.0)));
+  for (int i = 0; i < n; ++i) {
+    const bool c = chosen.count(i) > 0;
+    s.color.push_back({20.0 + 1e-3 * i, c ? Grey(1 + i % 250) : grey});
+    s.depth.push_back({20.0 + 1e-3 * i + 4e-4, c ? Depth(1 + i) : depth});
+  }
+  AcquireOptions o;
+  o.views = 4;
+  const auto start = std::chrono::steady_clock::now();
+  const AcquiredSession a = AssembleSession(plan, s, o);
+  const double seconds =
+      std::chrono::duration<double>(std::chrono::steady_clock::now() - start)
+          .count();
+  EXPECT_LT(seconds, 1.0);
+  ASSERT_EQ(a.color.size(), 4u);
+  int k = 0;
+  for (int i : chosen) {
+    EXPECT_EQ(a.color[k].at<uint8_t>(0, 0), 1 + i % 250);
+    EXPECT_EQ(a.depth[k].at<uint16_t>(0, 0), 1 + i);
+    ++k;
+  }
+  // A view press followed by many colour frames without depth: the
+  // message names the closest pair, found as fast.
+  s.view_pedal = {{50.0495, true}, {50.1, false}};
+  s.depth.resize(30000);  // up to t = 49.9994 s
+  const std::string e = ErrorOf([&] { AssembleSession(plan, s, o); });
+  EXPECT_NE(e.find("view press 1 (t = 50.0"), std::string::npos) << e;
+  EXPECT_NE(e.find("no colour frame at or after it has a depth frame within "
+                   "20.0 ms (the closest pair is 50.6 ms apart)"),
+            std::string::npos)
+      << e;
+  EXPECT_LT(
+      std::chrono::duration<double>(std::chrono::steady_clock::now() - start)
+          .count(),
+      2.0);
+}
+
+// A right camera_info P with P[0][3] > 0 puts the right eye to the left.
+TEST(Acquisition, ANegativeStereoBaselineIsRefused) {
+  EyeRectification left, right;
+  left.P = {500, 0, 320, 0, 0, 500, 240, 0, 0, 0, 1, 0};
+  right.P = left.P;
+  right.P[3] = -500 * 0.005;
+  const Rigid3 T = StereoFromProjection(left, right, "b.bag", "/l", "/r");
+  EXPECT_NEAR(T.t.x(), 0.005, 1e-15);
+  right.P[3] = 500 * 0.005;
+  try {
+    StereoFromProjection(left, right, "b.bag", "/l", "/r");
+    ADD_FAILURE() << "accepted";
+  } catch (const InputError& e) {
+    EXPECT_EQ(e.file(), "b.bag");
+    EXPECT_EQ(e.field(), "/r.P");
+    EXPECT_NE(std::string(e.what()).find("P[0][3] = 2.500000 > 0, a negative "
+                                         "baseline"),
+              std::string::npos)
+        << e.what();
+  }
 }
 
 }  // namespace

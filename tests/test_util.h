@@ -2,13 +2,18 @@
 #pragma once
 
 #include <fcntl.h>
+#include <signal.h>
+#include <sys/resource.h>
 #include <sys/wait.h>
 #include <unistd.h>
 
 #include <atomic>
+#include <chrono>
 #include <cmath>
+#include <cstdio>
 #include <filesystem>
 #include <fstream>
+#include <functional>
 #include <iostream>
 #include <sstream>
 #include <string>
@@ -97,6 +102,65 @@ inline RunResult RunCommand(std::vector<std::string> argv_s,
   std::filesystem::remove(out_file);
   std::filesystem::remove(err_file);
   return r;
+}
+
+// Runs f in a child process whose address space may grow by at most
+// extra_bytes over what it has at the start, for at most timeout_s: f's
+// return value, 128 + signal when it died (an allocation past the limit
+// that was not caught), or -1 when it ran out of time (then killed). A
+// regression that allocates without bound or runs away fails the test
+// instead of exhausting the machine.
+inline int RunBounded(const std::function<int()>& f, std::size_t extra_bytes,
+                      double timeout_s) {
+  const pid_t pid = ::fork();
+  if (pid == 0) {
+    long pages = 0;
+    std::ifstream statm("/proc/self/statm");
+    statm >> pages;
+    const rlim_t limit =
+        static_cast<rlim_t>(pages) * ::sysconf(_SC_PAGESIZE) + extra_bytes;
+    const rlimit r{limit, limit};
+    ::setrlimit(RLIMIT_AS, &r);
+    int code = 125;
+    try {
+      code = f();
+    } catch (...) {
+      code = 124;  // anything f let through (std::bad_alloc, ...)
+    }
+    std::fflush(nullptr);
+    ::_exit(code);
+  }
+  if (pid < 0) return -2;
+  const auto end = std::chrono::steady_clock::now() +
+                   std::chrono::duration<double>(timeout_s);
+  int status = 0;
+  while (std::chrono::steady_clock::now() < end) {
+    if (::waitpid(pid, &status, WNOHANG) == pid)
+      return WIFEXITED(status) ? WEXITSTATUS(status) : 128 + WTERMSIG(status);
+    ::usleep(10000);
+  }
+  ::kill(pid, SIGKILL);
+  ::waitpid(pid, &status, 0);
+  return -1;
+}
+
+// For RunBounded: 0 when f throws an InputError whose message holds every
+// one of expect, 1 otherwise (the message, or "no InputError", on stderr).
+template <typename Error>
+int ThrowsWith(const std::function<void()>& f,
+               const std::vector<std::string>& expect) {
+  try {
+    f();
+  } catch (const Error& e) {
+    for (const auto& x : expect)
+      if (std::string(e.what()).find(x) == std::string::npos) {
+        std::fprintf(stderr, "%s\n", e.what());
+        return 1;
+      }
+    return 0;
+  }
+  std::fprintf(stderr, "no error\n");
+  return 1;
 }
 
 // Runs bin/<tool> args... (RunCommand).

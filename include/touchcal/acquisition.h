@@ -129,9 +129,14 @@ std::optional<Rigid3> PoseAt(const std::vector<StampedPose>& poses, double t,
 
 // Index of the depth frame nearest t within max_dt, or -1.
 int NearestDepth(const RecordedStreams& streams, double t, double max_dt);
-// Index of the frame of frames nearest t within max_dt, or -1.
+// Index of the frame of frames nearest t within max_dt, or -1 (the last
+// of equally near frames).
 int NearestFrame(const std::vector<StampedImage>& frames, double t,
                  double max_dt);
+// The same for frames in time order (as the bag readers leave them), in
+// O(log n): AssembleSession pairs frames with it when they are in order.
+int NearestFrameInOrder(const std::vector<StampedImage>& frames, double t,
+                        double max_dt);
 
 // The whole assembly; throws InputError naming streams.source and what is
 // wrong (press counts list each press with its time and planned touch).

@@ -26,6 +26,10 @@ constexpr int kMaxYamlDepth = 64;
 // YAML aliases (*name) in one file; touchcal never writes any.
 constexpr std::size_t kMaxYamlAliases = 100;
 
+// Storage files of one rosbag2 bag folder (metadata.yaml's
+// relative_file_paths; a split recording has one per --max-bag-size).
+constexpr std::size_t kMaxBagStorageFiles = 1000;
+
 // Session content.
 constexpr std::size_t kMaxViews = 10000;
 constexpr std::size_t kMaxArms = 32;

@@ -118,6 +118,69 @@ int NearestFrame(const std::vector<StampedImage>& frames, double t,
   return best;
 }
 
+namespace {
+
+// The first frame at or after t (frames in time order).
+size_t FirstAtOrAfter(const std::vector<StampedImage>& f, double t) {
+  return static_cast<size_t>(
+      std::lower_bound(
+          f.begin(), f.end(), t,
+          [](const StampedImage& s, double v) { return s.t < v; }) -
+      f.begin());
+}
+
+// The frames of one stream for nearest-stamp queries: a binary search when
+// they are in time order, NearestFrame's scan otherwise.
+class FrameTimes {
+ public:
+  explicit FrameTimes(const std::vector<StampedImage>& frames)
+      : f_(frames),
+        sorted_(std::is_sorted(
+            frames.begin(), frames.end(),
+            [](const auto& a, const auto& b) { return a.t < b.t; })) {}
+
+  int Nearest(double t, double max_dt) const {
+    return sorted_ ? NearestFrameInOrder(f_, t, max_dt)
+                   : NearestFrame(f_, t, max_dt);
+  }
+  // The distance to the nearest frame; INFINITY without frames.
+  double Gap(double t) const {
+    double gap = INFINITY;
+    if (!sorted_) {
+      for (const auto& f : f_) gap = std::min(gap, std::abs(f.t - t));
+      return gap;
+    }
+    const size_t i = FirstAtOrAfter(f_, t);
+    if (i > 0) gap = std::abs(f_[i - 1].t - t);
+    if (i < f_.size()) gap = std::min(gap, std::abs(f_[i].t - t));
+    return gap;
+  }
+  // Where the frames at or after t may start.
+  size_t From(double t) const { return sorted_ ? FirstAtOrAfter(f_, t) : 0; }
+
+ private:
+  const std::vector<StampedImage>& f_;
+  bool sorted_;
+};
+
+}  // namespace
+
+int NearestFrameInOrder(const std::vector<StampedImage>& f, double t,
+                        double max_dt) {
+  // |f - t| does not grow towards t from either side, so the nearest frame
+  // is the last one before t or the first at or after it.
+  const size_t i = FirstAtOrAfter(f, t);
+  const double below = i > 0 ? std::abs(f[i - 1].t - t) : INFINITY;
+  const double above = i < f.size() ? std::abs(f[i].t - t) : INFINITY;
+  if (!(std::min(below, above) <= max_dt)) return -1;
+  if (below < above) return static_cast<int>(i - 1);
+  // The last frame as near as f[i] (NearestFrame's choice among ties).
+  const auto end = std::partition_point(
+      f.begin() + i, f.end(),
+      [&](const StampedImage& s) { return std::abs(s.t - t) <= above; });
+  return static_cast<int>(end - f.begin()) - 1;
+}
+
 int NearestDepth(const RecordedStreams& streams, double t, double max_dt) {
   return NearestFrame(streams.depth, t, max_dt);
 }
@@ -165,6 +228,13 @@ Rigid3 StereoFromProjection(const EyeRectification& left,
                          std::to_string(Pr[5]) +
                          "); is the stereo pair calibrated?");
   // P_right[0][3] = -fx' B, P_right[1][3] = -fy' By.
+  if (Pr[3] > 0)
+    throw InputError(
+        source, right_topic + ".P",
+        "the right camera_info P has P[0][3] = " + std::to_string(Pr[3]) +
+            " > 0, a negative baseline (the right eye to the "
+            "left of the left one): are left and right swapped? "
+            "A stereo calibration writes -fx' * baseline there");
   const Eigen::Vector3d baseline(-Pr[3] / Pr[0], -Pr[7] / Pr[5], 0);
   if (baseline.norm() < 1e-6)
     throw InputError(source, right_topic + ".P",
@@ -263,6 +333,7 @@ AcquiredSession AssembleSession(const Plan& plan,
   const std::string partner_hint =
       stereo ? "; record both eyes of the stereo pair"
              : "; record aligned depth with the colour stream";
+  const FrameTimes partner_times(partner), color_times(streams.color);
   if (stereo) {
     if (!streams.right_intrinsics || !streams.T_left_right)
       Fail(streams, plan.topics.right_camera_info,
@@ -273,7 +344,7 @@ AcquiredSession AssembleSession(const Plan& plan,
     camera.depth_source = DepthSource::kNone;
     size_t unpaired = 0;
     for (const auto& c : streams.color)
-      if (NearestFrame(streams.right, c.t, options.max_pair_dt) < 0) ++unpaired;
+      if (partner_times.Nearest(c.t, options.max_pair_dt) < 0) ++unpaired;
     if (unpaired > 0)
       out.notes.push_back(std::to_string(unpaired) + " of " +
                           std::to_string(streams.color.size()) +
@@ -288,15 +359,15 @@ AcquiredSession AssembleSession(const Plan& plan,
       const double t = view_presses[k].press;
       std::optional<size_t> pick;
       double nearest = INFINITY;
-      for (size_t i = 0; i < streams.color.size(); ++i) {
+      const size_t from = color_times.From(t);
+      for (size_t i = from; i < streams.color.size(); ++i) {
         if (streams.color[i].t < t) continue;
-        if (NearestFrame(partner, streams.color[i].t, options.max_pair_dt) >=
+        if (partner_times.Nearest(streams.color[i].t, options.max_pair_dt) >=
             0) {
           pick = i;
           break;
         }
-        for (const auto& d : partner)
-          nearest = std::min(nearest, std::abs(d.t - streams.color[i].t));
+        nearest = std::min(nearest, partner_times.Gap(streams.color[i].t));
       }
       if (!pick)
         Fail(streams, partner_topic,
@@ -324,7 +395,7 @@ AcquiredSession AssembleSession(const Plan& plan,
   } else {
     std::vector<size_t> paired;
     for (size_t i = 0; i < streams.color.size(); ++i)
-      if (NearestFrame(partner, streams.color[i].t, options.max_pair_dt) >= 0)
+      if (partner_times.Nearest(streams.color[i].t, options.max_pair_dt) >= 0)
         paired.push_back(i);
     if (paired.empty())
       Fail(streams, partner_topic,
@@ -346,7 +417,7 @@ AcquiredSession AssembleSession(const Plan& plan,
 
   for (size_t k = 0; k < chosen.size(); ++k) {
     const StampedImage& color = streams.color[chosen[k]];
-    const int d = NearestFrame(partner, color.t, options.max_pair_dt);
+    const int d = partner_times.Nearest(color.t, options.max_pair_dt);
     const StampedImage& other = partner[d];
     if (color.image.cols != camera.color.width ||
         color.image.rows != camera.color.height)

@@ -2,6 +2,8 @@
 #include "src/io/bag_streams.h"
 
 #include <algorithm>
+#include <array>
+#include <cmath>
 #include <sstream>
 #include <stdexcept>
 #include <utility>
@@ -16,6 +18,15 @@ std::string Join(const std::vector<std::string>& v, const std::string& sep) {
   std::string s;
   for (size_t i = 0; i < v.size(); ++i) s += (i ? sep : "") + v[i];
   return s;
+}
+
+// Equal numbers, a NaN equal to a NaN (it is refused later, by name).
+template <size_t N>
+bool SameNumbers(const std::array<double, N>& a,
+                 const std::array<double, N>& b) {
+  for (size_t i = 0; i < N; ++i)
+    if (a[i] != b[i] && !(std::isnan(a[i]) && std::isnan(b[i]))) return false;
+  return true;
 }
 
 }  // namespace
@@ -88,6 +99,17 @@ void CheckBagTopics(const Plan& plan,
   }
 }
 
+double SecondsBetween(int64_t t, int64_t begin) {
+  const __int128 d = static_cast<__int128>(t) - begin;
+  int64_t sec = static_cast<int64_t>(d / 1000000000),
+          nsec = static_cast<int64_t>(d % 1000000000);
+  if (nsec < 0) {
+    nsec += 1000000000;
+    --sec;
+  }
+  return static_cast<double>(sec) + 1e-9 * static_cast<double>(nsec);
+}
+
 void AddCameraInfo(const Plan& plan, const std::string& source,
                    const std::string& topic, const ColorIntrinsics& c,
                    const EyeRectification& eye, RecordedStreams* streams,
@@ -104,13 +126,22 @@ void AddCameraInfo(const Plan& plan, const std::string& source,
                      "a live recording since its journal); record one camera "
                      "setting per session");
   slot = c;
-  if (t.IsStereo()) (right ? eyes->right : eyes->left) = eye;
+  if (!t.IsStereo()) return;
+  std::optional<EyeRectification>& e = right ? eyes->right : eyes->left;
+  if (e && (!SameNumbers(e->R, eye.R) || !SameNumbers(e->P, eye.P)))
+    throw InputError(source, topic,
+                     std::string("the stereo rectification (camera_info ") +
+                         (!SameNumbers(e->R, eye.R) ? "R" : "P") +
+                         ") changes within the recording, and with it the "
+                         "stereo extrinsics; record one stereo calibration "
+                         "per session");
+  e = eye;
 }
 
 void FinishBagStreams(const Plan& plan, const StereoEyes& eyes,
                       int invalid_depth, RecordedStreams* s) {
-  // The stereo extrinsics from the last camera_info of each eye (checked
-  // constant through K and D; R and P come with them).
+  // The stereo extrinsics from the camera_infos of each eye (K, D, R and P
+  // checked constant).
   if (eyes.left && eyes.right)
     s->T_left_right = StereoFromProjection(*eyes.left, *eyes.right, s->source,
                                            plan.topics.camera_info,

@@ -7,6 +7,7 @@
 // names come from the caller. Private to the touchcal libraries.
 #pragma once
 
+#include <cstdint>
 #include <map>
 #include <optional>
 #include <set>
@@ -44,6 +45,11 @@ void CheckBagTopics(const Plan& plan,
                     const std::map<std::string, std::set<std::string>>& in_bag,
                     const std::string& source, const BagMessageTypes& types);
 
+// Seconds from begin to t (both ns), as ros::Duration::toSec of their
+// difference would be, for any two values (no overflow, no 32-bit range:
+// a stamp far from the bag's start is a time like any other).
+double SecondsBetween(int64_t t, int64_t begin);
+
 // Each eye's rectification (R, P) from its camera_info, for a stereo pair.
 struct StereoEyes {
   std::optional<EyeRectification> left, right;
@@ -52,14 +58,15 @@ struct StereoEyes {
 // One camera_info message of topic (the plan's camera_info or, for a stereo
 // plan, right_camera_info): its intrinsics into streams (the left or right
 // slot; InputError naming source and topic when they change within the
-// bag) and, for a stereo plan, its R and P into eyes.
+// bag) and, for a stereo plan, its R and P into eyes (InputError naming
+// source and topic when they change: the extrinsics would change).
 void AddCameraInfo(const Plan& plan, const std::string& source,
                    const std::string& topic, const ColorIntrinsics& c,
                    const EyeRectification& eye, RecordedStreams* streams,
                    StereoEyes* eyes);
 
-// The end of reading: T_left_right of a stereo pair from the last
-// camera_info of each eye (StereoFromProjection, errors naming
+// The end of reading: T_left_right of a stereo pair from the camera_info
+// of each eye (StereoFromProjection, errors naming
 // streams->source and the camera_info topics), the note on 32FC1 depth
 // readings stored as no reading, every stream in time order.
 void FinishBagStreams(const Plan& plan, const StereoEyes& eyes,

@@ -4,6 +4,7 @@
 #include <rosbag/exceptions.h>
 #include <rosbag/view.h>
 
+#include <boost/make_shared.hpp>
 #include <map>
 #include <set>
 
@@ -24,6 +25,26 @@ const BagMessageTypes& Ros1Types() {
       rosmsg::kJoy,         rosmsg::kImage,
       rosmsg::kCameraInfo,  "sensor_msgs/CompressedImage"};
   return types;
+}
+
+// m as a T: null when it was recorded as another type (another MD5 sum);
+// its bytes checked (rosmsg::CheckSerialized) before they are deserialized,
+// so that no length field is trusted.
+template <typename T>
+boost::shared_ptr<T> Decode(const rosbag::MessageInstance& m,
+                            const std::string& source) {
+  if (!m.isType<T>()) return nullptr;
+  std::vector<uint8_t> bytes(m.size());
+  ros::serialization::OStream out(bytes.data(),
+                                  static_cast<uint32_t>(bytes.size()));
+  m.write(out);
+  rosmsg::CheckSerialized(ros::message_traits::datatype<T>(), bytes.data(),
+                          bytes.size(), source, m.getTopic());
+  auto msg = boost::make_shared<T>();
+  ros::serialization::IStream in(bytes.data(),
+                                 static_cast<uint32_t>(bytes.size()));
+  ros::serialization::deserialize(in, *msg);
+  return msg;
 }
 
 }  // namespace
@@ -74,18 +95,20 @@ RecordedStreams ReadBag(const fs::path& path, const Plan& plan) {
                   "recorded type (a different message definition?)");
       };
       auto rel = [&](const ros::Time& stamp) {
-        return (rosmsg::StampOr(stamp, m.getTime()) - begin).toSec();
+        return SecondsBetween(
+            static_cast<int64_t>(rosmsg::StampOr(stamp, m.getTime()).toNSec()),
+            static_cast<int64_t>(begin.toNSec()));
       };
       auto arm = arm_of_topic.find(topic);
       if (arm != arm_of_topic.end()) {
         StampedPose p;
         if (type == rosmsg::kPoseStamped) {
-          auto msg = m.instantiate<geometry_msgs::PoseStamped>();
+          auto msg = Decode<geometry_msgs::PoseStamped>(m, source);
           need(msg);
           p.t = rel(msg->header.stamp);
           p.T = rosmsg::PoseOf(msg->pose, source, topic);
         } else {
-          auto msg = m.instantiate<geometry_msgs::TransformStamped>();
+          auto msg = Decode<geometry_msgs::TransformStamped>(m, source);
           need(msg);
           p.t = rel(msg->header.stamp);
           p.T = rosmsg::PoseOf(msg->transform, source, topic);
@@ -93,7 +116,7 @@ RecordedStreams ReadBag(const fs::path& path, const Plan& plan) {
         s.arm_poses[arm->second].push_back(p);
       }
       if (topic == t.touch_pedal || topic == t.view_pedal) {
-        auto msg = m.instantiate<sensor_msgs::Joy>();
+        auto msg = Decode<sensor_msgs::Joy>(m, source);
         need(msg);
         const auto state = rosmsg::PedalOf(*msg);
         if (state == rosmsg::PedalState::kOther) continue;
@@ -102,14 +125,14 @@ RecordedStreams ReadBag(const fs::path& path, const Plan& plan) {
         (topic == t.touch_pedal ? s.touch_pedal : s.view_pedal).push_back(e);
       }
       if (topic == t.color || (t.IsStereo() && topic == t.right)) {
-        auto msg = m.instantiate<sensor_msgs::Image>();
+        auto msg = Decode<sensor_msgs::Image>(m, source);
         need(msg);
         (topic == t.color ? s.color : s.right)
             .push_back({rel(msg->header.stamp),
                         rosmsg::ColorImageOf(*msg, source, topic)});
       }
       if (!t.depth.empty() && topic == t.depth) {
-        auto msg = m.instantiate<sensor_msgs::Image>();
+        auto msg = Decode<sensor_msgs::Image>(m, source);
         need(msg);
         double scale = 0;
         int invalid = 0;
@@ -125,7 +148,7 @@ RecordedStreams ReadBag(const fs::path& path, const Plan& plan) {
       }
       const bool right_info = t.IsStereo() && topic == t.right_camera_info;
       if (topic == t.camera_info || right_info) {
-        auto msg = m.instantiate<sensor_msgs::CameraInfo>();
+        auto msg = Decode<sensor_msgs::CameraInfo>(m, source);
         need(msg);
         AddCameraInfo(plan, source, topic,
                       rosmsg::IntrinsicsOf(*msg, source, topic),

@@ -5,6 +5,7 @@
 #include <cmath>
 #include <cstring>
 #include <opencv2/imgproc.hpp>
+#include <stdexcept>
 
 #include "touchcal/errors.h"
 
@@ -48,7 +49,93 @@ void CheckImage(const sensor_msgs::Image& m, int bytes_per_pixel,
                          std::to_string(m.height) + " " + m.encoding);
 }
 
+// The fields of a ROS 1 serialized message (little endian, no padding),
+// each length checked against the bytes left.
+class Walker {
+ public:
+  Walker(const uint8_t* data, size_t size, const std::string& type,
+         const std::string& source, const std::string& topic)
+      : data_(data), size_(size), type_(type), source_(source), topic_(topic) {}
+
+  void Skip(size_t n, const char* field) {
+    if (n > size_ - pos_)
+      Fail(field, "needs " + std::to_string(n) + " bytes, but only " +
+                      std::to_string(size_ - pos_) + " are left");
+    pos_ += n;
+  }
+  uint32_t U32(const char* field) {
+    const size_t at = pos_;
+    Skip(4, field);
+    uint32_t v = 0;
+    for (size_t i = 0; i < 4; ++i) v |= uint32_t{data_[at + i]} << 8 * i;
+    return v;
+  }
+  // A string or a variable-length array: a uint32 count of elements.
+  void Array(const char* field, size_t element_size) {
+    const uint32_t n = U32(field);
+    const size_t left = size_ - pos_;
+    if (left / element_size < n)
+      Fail(field, "is an array of " + std::to_string(n) + " elements of " +
+                      std::to_string(element_size) + " bytes, but only " +
+                      std::to_string(left) + " bytes are left");
+    pos_ += static_cast<size_t>(n) * element_size;
+  }
+  void Header() {
+    Skip(12, "header (seq, stamp)");
+    Array("header.frame_id", 1);
+  }
+  void End() {
+    if (pos_ != size_)
+      Fail("its last field", "ends at byte " + std::to_string(pos_) + " of " +
+                                 std::to_string(size_));
+  }
+
+ private:
+  [[noreturn]] void Fail(const char* field, const std::string& what) const {
+    throw InputError(source_, topic_,
+                     "a " + type_ + " message does not decode: " + field + " " +
+                         what +
+                         " (a damaged bag, or another message type recorded "
+                         "under this one?)");
+  }
+  const uint8_t* data_;
+  size_t size_;
+  size_t pos_ = 0;
+  const std::string& type_;
+  const std::string& source_;
+  const std::string& topic_;
+};
+
 }  // namespace
+
+void CheckSerialized(const std::string& type, const uint8_t* data, size_t size,
+                     const std::string& source, const std::string& topic) {
+  Walker w(data, size, type, source, topic);
+  w.Header();
+  if (type == kPoseStamped) {
+    w.Skip(7 * 8, "pose");
+  } else if (type == kTransformStamped) {
+    w.Array("child_frame_id", 1);
+    w.Skip(7 * 8, "transform");
+  } else if (type == kJoy) {
+    w.Array("axes", 4);
+    w.Array("buttons", 4);
+  } else if (type == kImage) {
+    w.Skip(8, "height, width");
+    w.Array("encoding", 1);
+    w.Skip(5, "is_bigendian, step");
+    w.Array("data", 1);
+  } else if (type == kCameraInfo) {
+    w.Skip(8, "height, width");
+    w.Array("distortion_model", 1);
+    w.Array("D", 8);
+    w.Skip((9 + 9 + 12) * 8, "K, R, P");
+    w.Skip(2 * 4 + 4 * 4 + 1, "binning, roi");
+  } else {
+    throw std::invalid_argument("CheckSerialized: type " + type);
+  }
+  w.End();
+}
 
 Rigid3 PoseOf(const geometry_msgs::Pose& p, const std::string& source,
               const std::string& topic) {

@@ -32,6 +32,15 @@ constexpr double kFloatDepthScale = 1e-4;
 // The message's stamp, or fallback (the bag's record time) when it is zero.
 ros::Time StampOr(const ros::Time& stamp, const ros::Time& fallback);
 
+// Checks the serialized bytes of a message of type (one of the five types
+// above) before it is deserialized: every length field (strings, D, axes,
+// buttons, image data) against the bytes left, and that the message ends
+// where its last field does. InputError(source, field=topic) naming the
+// type and the field, so that a hostile length is refused before anything
+// is allocated for it.
+void CheckSerialized(const std::string& type, const uint8_t* data, size_t size,
+                     const std::string& source, const std::string& topic);
+
 // Throws InputError(source, field=topic, ...) for a malformed message.
 Rigid3 PoseOf(const geometry_msgs::Pose& p, const std::string& source,
               const std::string& topic);

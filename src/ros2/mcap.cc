@@ -39,12 +39,24 @@ std::string Hex(unsigned v) {
   return buf;
 }
 
+// Where a record is, for messages: built only when one is needed (a file
+// may hold millions of records).
+struct Where {
+  const std::string* prefix;  // "" or "the chunk at byte N: "
+  size_t at;                  // the record's offset
+  int op;                     // -1 before the opcode is read
+  std::string Text() const {
+    return *prefix + "the record at byte " + std::to_string(at) +
+           (op >= 0 ? " (opcode " + Hex(static_cast<unsigned>(op)) + ")" : "");
+  }
+};
+
 // Little-endian fields of one record's content, bounded by its length.
 class Cursor {
  public:
   Cursor(const uint8_t* data, size_t size, const std::string& source,
-         std::string where)
-      : data_(data), size_(size), source_(source), where_(std::move(where)) {}
+         Where where)
+      : data_(data), size_(size), source_(source), where_(where) {}
 
   uint64_t Uint(size_t bytes, const char* field) {
     Need(bytes, field);
@@ -76,10 +88,11 @@ class Cursor {
     return std::string(reinterpret_cast<const char*>(p), n);
   }
   size_t Left() const { return size_ - pos_; }
+  void SetOp(uint8_t op) { where_.op = op; }
   [[noreturn]] void Fail(const std::string& what) const {
     throw InputError(source_, "",
                      "cannot read the bag (truncated or not an MCAP file?): " +
-                         where_ + ": " + what);
+                         where_.Text() + ": " + what);
   }
 
  private:
@@ -92,30 +105,98 @@ class Cursor {
   size_t size_;
   size_t pos_ = 0;
   const std::string& source_;
-  std::string where_;
+  Where where_;
 };
+
+std::string Zstd(const uint8_t* src, uint64_t n, std::vector<uint8_t>* dst) {
+  const size_t r = ZSTD_decompress(dst->data(), dst->size(), src, n);
+  if (ZSTD_isError(r)) return ZSTD_getErrorName(r);
+  if (r != dst->size()) return "it holds " + std::to_string(r) + " bytes";
+  return "";
+}
+
+std::string Lz4(const uint8_t* src, uint64_t n, std::vector<uint8_t>* dst) {
+  LZ4F_dctx* raw = nullptr;
+  if (LZ4F_isError(LZ4F_createDecompressionContext(&raw, LZ4F_VERSION)))
+    return "no lz4 context";
+  std::unique_ptr<LZ4F_dctx, decltype(&LZ4F_freeDecompressionContext)> ctx(
+      raw, &LZ4F_freeDecompressionContext);
+  size_t in = 0, out = 0;
+  while (true) {
+    size_t in_size = static_cast<size_t>(n) - in;
+    size_t out_size = dst->size() - out;
+    const size_t r = LZ4F_decompress(ctx.get(), dst->data() + out, &out_size,
+                                     src + in, &in_size, nullptr);
+    if (LZ4F_isError(r)) return LZ4F_getErrorName(r);
+    in += in_size;
+    out += out_size;
+    if (r == 0) {  // a frame ended; another may follow
+      if (in == n) break;
+      continue;
+    }
+    if (in == n) return "the lz4 frame is cut short";
+    if (in_size == 0 && out_size == 0)
+      return "it holds more than the declared size";
+  }
+  if (out != dst->size()) return "it holds " + std::to_string(out) + " bytes";
+  return "";
+}
+
+[[noreturn]] void ChunkFails(const McapChunkRef& c, const std::string& source,
+                             const std::string& what) {
+  throw InputError(source, "",
+                   "cannot read the bag (truncated or not an MCAP file?): "
+                   "the record at byte " +
+                       std::to_string(c.at) + " (opcode " + Hex(kChunk) +
+                       "): " + what);
+}
+
+void CheckCrc(const uint8_t* plain, const McapChunkRef& c,
+              const std::string& source) {
+  if (c.crc != 0 && Crc32(plain, static_cast<size_t>(c.size)) != c.crc)
+    ChunkFails(c, source,
+               "the chunk's CRC does not match its records (corrupt file?)");
+}
+
+// The records of a compressed chunk c (whose compression is known and whose
+// size is within the limits), decompressed and checked against its CRC.
+std::vector<uint8_t> Decompress(const uint8_t* file, const McapChunkRef& c,
+                                const std::string& source) {
+  std::vector<uint8_t> dst(static_cast<size_t>(c.size));
+  const std::string bad = c.compression == "zstd"
+                              ? Zstd(file + c.records, c.n, &dst)
+                              : Lz4(file + c.records, c.n, &dst);
+  if (!bad.empty())
+    ChunkFails(c, source,
+               "the " + c.compression + " chunk does not decompress to its " +
+                   std::to_string(c.size) + " bytes: " + bad);
+  CheckCrc(dst.data(), c, source);
+  return dst;
+}
 
 class Parser {
  public:
-  Parser(McapContents* out, const std::string& source, const McapLimits& limits)
-      : out_(out), source_(source), limits_(limits) {}
+  Parser(McapIndex* out, const uint8_t* file, const std::string& source,
+         const McapLimits& limits, const std::function<bool(uint16_t)>& keep)
+      : out_(out), file_(file), source_(source), limits_(limits), keep_(keep) {}
 
-  // The records in [data, data + size); in_chunk: the records of a chunk
-  // (offsets relative to it, where names the chunk). Returns the position
-  // after the Footer, or size when the end is reached without one.
+  // The records in [data, data + size); chunk: the index of the chunk they
+  // are the records of, or kInFile (then data is the file + base, and
+  // prefix is ""). Returns the position after the Footer, or size when the
+  // end is reached without one.
   size_t Records(const uint8_t* data, size_t size, size_t base,
-                 const std::string& where, bool in_chunk) {
+                 const std::string& prefix, size_t chunk) {
+    const bool in_chunk = chunk != McapMessageRef::kInFile;
     size_t pos = 0;
     while (pos < size) {
-      const std::string here =
-          where + "the record at byte " + std::to_string(base + pos);
-      Cursor head(data + pos, size - pos, source_, here);
+      Cursor head(data + pos, size - pos, source_, {&prefix, base + pos, -1});
       const uint8_t op = static_cast<uint8_t>(head.Uint(1, "its opcode"));
+      head.SetOp(op);
       const uint64_t length = head.U64("its length");
-      const uint8_t* content =
-          head.Take(length, ("its content (opcode " + Hex(op) + ")").c_str());
+      const uint8_t* content = head.Take(length, "its content");
       Cursor c(content, static_cast<size_t>(length), source_,
-               here + " (opcode " + Hex(op) + ")");
+               {&prefix, base + pos, op});
+      const size_t at = base + pos;
       pos += 9 + static_cast<size_t>(length);
       switch (op) {
         case kSchema:
@@ -125,10 +206,10 @@ class Parser {
           Channel(&c);
           break;
         case kMessage:
-          Message(&c);
+          Message(&c, static_cast<size_t>(content - data) + base, chunk);
           break;
         case kChunk:
-          if (!in_chunk) Chunk(&c, base + pos - 9 - length);
+          if (!in_chunk) Chunk(&c, at);
           break;
         case kFooter:
           if (!in_chunk) return pos;
@@ -170,96 +251,74 @@ class Parser {
       c->Fail("channel " + std::to_string(ch.id) + " is defined twice, as " +
               it->second.topic + " and as " + ch.topic);
   }
-  void Message(Cursor* c) {
-    McapMessage m;
+  // start: the offset of the message's content in the file or the chunk
+  // (its data follows a 22-byte header).
+  void Message(Cursor* c, size_t start, size_t chunk) {
+    McapMessageRef m;
     m.channel_id = c->U16("the message's channel id");
     c->U32("the message sequence");
     m.log_time = c->Time("the message log time");
     c->Time("the message publish time");
     m.size = c->Left();
-    m.data = c->Take(m.size, "the message data");
+    m.chunk = chunk;
+    m.offset = start + 22;
     if (!out_->channels.count(m.channel_id))
       c->Fail("a message on channel " + std::to_string(m.channel_id) +
               ", which no Channel record before it defines");
-    out_->messages.push_back(m);
+    if (keep_ && keep_(m.channel_id)) out_->messages.push_back(m);
   }
-  void Chunk(Cursor* c, size_t offset) {
+  void Chunk(Cursor* c, size_t at) {
+    McapChunkRef ref;
+    ref.at = at;
     c->Time("the chunk's message start time");
     c->Time("the chunk's message end time");
-    const uint64_t size = c->U64("the chunk's uncompressed size");
-    const uint32_t crc = c->U32("the chunk's uncompressed CRC");
-    const std::string compression = c->String("the chunk's compression");
-    const uint64_t n = c->U64("the chunk's records length");
-    const uint8_t* records = c->Take(n, "the chunk's records");
-    if (size > limits_.max_chunk_bytes)
-      c->Fail("the chunk declares " + std::to_string(size) +
+    ref.size = c->U64("the chunk's uncompressed size");
+    ref.crc = c->U32("the chunk's uncompressed CRC");
+    ref.compression = c->String("the chunk's compression");
+    ref.n = static_cast<size_t>(c->U64("the chunk's records length"));
+    ref.records =
+        static_cast<size_t>(c->Take(ref.n, "the chunk's records") - file_);
+    if (ref.size > limits_.max_chunk_bytes)
+      c->Fail("the chunk declares " + std::to_string(ref.size) +
               " uncompressed bytes, more than the limit of " +
-              std::to_string(limits_.max_chunk_bytes));
-    const uint8_t* plain = records;
-    if (compression.empty()) {
-      if (n != size)
-        c->Fail("an uncompressed chunk of " + std::to_string(n) +
-                " bytes declares " + std::to_string(size));
-    } else if (compression == "zstd" || compression == "lz4") {
-      out_->chunks.emplace_back(static_cast<size_t>(size));
-      std::vector<uint8_t>& dst = out_->chunks.back();
-      const std::string bad = compression == "zstd" ? Zstd(records, n, &dst)
-                                                    : Lz4(records, n, &dst);
-      if (!bad.empty())
-        c->Fail("the " + compression + " chunk does not decompress to its " +
-                std::to_string(size) + " bytes: " + bad);
-      plain = dst.data();
-    } else {
+              std::to_string(limits_.max_chunk_bytes) +
+              " for one chunk (docs/robustness.md, \"Limits\")");
+    total_ += ref.size;
+    if (total_ > limits_.max_file_bytes)
+      c->Fail("the chunks up to this one declare " + std::to_string(total_) +
+              " uncompressed bytes, more than the limit of " +
+              std::to_string(limits_.max_file_bytes) +
+              " for one file (docs/robustness.md, \"Limits\"); split the "
+              "recording (ros2 bag record --max-bag-size)");
+    if (ref.compression.empty()) {
+      if (ref.n != ref.size)
+        c->Fail("an uncompressed chunk of " + std::to_string(ref.n) +
+                " bytes declares " + std::to_string(ref.size));
+    } else if (ref.compression != "zstd" && ref.compression != "lz4") {
       throw InputError(
           source_, "",
-          "a chunk at byte " + std::to_string(offset) +
-              " is compressed with '" + compression +
+          "a chunk at byte " + std::to_string(at) + " is compressed with '" +
+              ref.compression +
               "'; touchcal reads uncompressed, zstd and lz4 chunks");
     }
-    if (crc != 0 && Crc32(plain, static_cast<size_t>(size)) != crc)
-      c->Fail("the chunk's CRC does not match its records (corrupt file?)");
-    Records(plain, static_cast<size_t>(size), 0,
-            "the chunk at byte " + std::to_string(offset) + ": ", true);
-  }
-
-  static std::string Zstd(const uint8_t* src, uint64_t n,
-                          std::vector<uint8_t>* dst) {
-    const size_t r = ZSTD_decompress(dst->data(), dst->size(), src, n);
-    if (ZSTD_isError(r)) return ZSTD_getErrorName(r);
-    if (r != dst->size()) return "it holds " + std::to_string(r) + " bytes";
-    return "";
-  }
-  static std::string Lz4(const uint8_t* src, uint64_t n,
-                         std::vector<uint8_t>* dst) {
-    LZ4F_dctx* raw = nullptr;
-    if (LZ4F_isError(LZ4F_createDecompressionContext(&raw, LZ4F_VERSION)))
-      return "no lz4 context";
-    std::unique_ptr<LZ4F_dctx, decltype(&LZ4F_freeDecompressionContext)> ctx(
-        raw, &LZ4F_freeDecompressionContext);
-    size_t in = 0, out = 0;
-    while (true) {
-      size_t in_size = static_cast<size_t>(n) - in;
-      size_t out_size = dst->size() - out;
-      const size_t r = LZ4F_decompress(ctx.get(), dst->data() + out, &out_size,
-                                       src + in, &in_size, nullptr);
-      if (LZ4F_isError(r)) return LZ4F_getErrorName(r);
-      in += in_size;
-      out += out_size;
-      if (r == 0) {  // a frame ended; another may follow
-        if (in == n) break;
-        continue;
-      }
-      if (in == n) return "the lz4 frame is cut short";
-      if (in_size == 0 && out_size == 0)
-        return "it holds more than the declared size";
+    const size_t index = out_->chunks.size();
+    out_->chunks.push_back(ref);
+    const std::string prefix = "the chunk at byte " + std::to_string(at) + ": ";
+    if (ref.compression.empty()) {
+      CheckCrc(file_ + ref.records, ref, source_);
+      Records(file_ + ref.records, ref.n, 0, prefix, index);
+    } else {
+      const std::vector<uint8_t> plain = Decompress(file_, ref, source_);
+      Records(plain.data(), plain.size(), 0, prefix, index);
     }
-    if (out != dst->size()) return "it holds " + std::to_string(out) + " bytes";
-    return "";
   }
 
-  McapContents* out_;
+  McapIndex* out_;
+  const uint8_t* file_;
   const std::string& source_;
   const McapLimits& limits_;
+  const std::function<bool(uint16_t)>& keep_;
+  uint64_t total_ = 0;
 };
 
 void Put(std::vector<uint8_t>* out, uint64_t v, size_t bytes) {
@@ -284,6 +343,11 @@ std::string McapContents::TypeOf(const McapChannel& c) const {
   return it == schemas.end() ? std::string() : it->second.name;
 }
 
+std::string McapIndex::TypeOf(const McapChannel& c) const {
+  auto it = schemas.find(c.schema_id);
+  return it == schemas.end() ? std::string() : it->second.name;
+}
+
 uint32_t Crc32(const uint8_t* data, size_t size, uint32_t crc) {
   static const auto table = [] {
     std::array<uint32_t, 256> t{};
@@ -300,15 +364,17 @@ uint32_t Crc32(const uint8_t* data, size_t size, uint32_t crc) {
   return ~crc;
 }
 
-McapContents ReadMcap(const uint8_t* data, size_t size,
-                      const std::string& source, const McapLimits& limits) {
+McapIndex IndexMcap(const uint8_t* data, size_t size, const std::string& source,
+                    const McapLimits& limits,
+                    const std::function<bool(uint16_t)>& keep) {
   if (size < 8 || std::memcmp(data, kMagic, 8) != 0)
     throw InputError(source, "",
                      "cannot read the bag (truncated or not an MCAP file?): "
                      "it does not start with the MCAP magic");
-  McapContents out;
-  Parser parser(&out, source, limits);
-  const size_t end = 8 + parser.Records(data + 8, size - 8, 8, "", false);
+  McapIndex out;
+  Parser parser(&out, data, source, limits, keep);
+  const size_t end =
+      8 + parser.Records(data + 8, size - 8, 8, "", McapMessageRef::kInFile);
   if (end >= size || size - end < 8 || std::memcmp(data + end, kMagic, 8) != 0)
     throw InputError(source, "",
                      "cannot read the bag (truncated or not an MCAP file?): "
@@ -320,6 +386,35 @@ McapContents ReadMcap(const uint8_t* data, size_t size,
                        "channel " + std::to_string(id) + " names schema " +
                            std::to_string(c.schema_id) +
                            ", which the file does not define");
+  return out;
+}
+
+std::vector<uint8_t> DecompressChunk(const uint8_t* data,
+                                     const McapIndex& index, size_t i,
+                                     const std::string& source) {
+  const McapChunkRef& c = index.chunks.at(i);
+  if (c.compression.empty())
+    return std::vector<uint8_t>(data + c.records, data + c.records + c.n);
+  return Decompress(data, c, source);
+}
+
+McapContents ReadMcap(const uint8_t* data, size_t size,
+                      const std::string& source, const McapLimits& limits) {
+  McapIndex index =
+      IndexMcap(data, size, source, limits, [](uint16_t) { return true; });
+  McapContents out;
+  out.schemas = std::move(index.schemas);
+  out.channels = std::move(index.channels);
+  std::vector<const uint8_t*> base;
+  for (size_t i = 0; i < index.chunks.size(); ++i) {
+    out.chunks.push_back(DecompressChunk(data, index, i, source));
+    base.push_back(out.chunks.back().data());
+  }
+  for (const McapMessageRef& r : index.messages) {
+    const uint8_t* b =
+        r.chunk == McapMessageRef::kInFile ? data : base[r.chunk];
+    out.messages.push_back({r.channel_id, r.log_time, b + r.offset, r.size});
+  }
   return out;
 }
 

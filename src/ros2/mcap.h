@@ -13,6 +13,7 @@
 #include <cstddef>
 #include <cstdint>
 #include <deque>
+#include <functional>
 #include <map>
 #include <string>
 #include <vector>
@@ -50,15 +51,65 @@ struct McapContents {
   std::string TypeOf(const McapChannel& c) const;
 };
 
+// The decompressed bytes one file may hold (docs/robustness.md, "Limits"):
+// a chunk's declared uncompressed size is checked against them before it is
+// decompressed, so that a small file cannot claim gigabytes.
+constexpr uint64_t kMaxMcapChunkBytes = uint64_t{256} << 20;  // 256 MiB
+constexpr uint64_t kMaxMcapFileBytes = uint64_t{4} << 30;     // 4 GiB
+
 struct McapLimits {
-  uint64_t max_chunk_bytes = uint64_t{1} << 31;  // one decompressed chunk
+  uint64_t max_chunk_bytes = kMaxMcapChunkBytes;  // one decompressed chunk
+  uint64_t max_file_bytes = kMaxMcapFileBytes;    // all chunks of a file
 };
 
-// Parses an MCAP file held in memory (data must outlive the result).
-// Throws InputError naming source: not an MCAP file, a record that runs past
-// the end (truncated), a chunk that does not decompress to its declared size
-// or CRC, an unknown compression, a schema or channel defined twice
+// Where a message's bytes are: in the file (chunk == kInFile, offset from
+// the start of the file) or in a chunk (its index in McapIndex::chunks,
+// offset into its decompressed records).
+struct McapMessageRef {
+  static constexpr size_t kInFile = static_cast<size_t>(-1);
+  uint16_t channel_id = 0;
+  int64_t log_time = 0;  // ns
+  size_t chunk = kInFile;
+  size_t offset = 0, size = 0;
+};
+
+// A Chunk record: its compressed records in the file and what they
+// decompress to.
+struct McapChunkRef {
+  size_t at = 0;              // the record's offset in the file
+  size_t records = 0, n = 0;  // the compressed records: offset, length
+  uint64_t size = 0;          // uncompressed
+  uint32_t crc = 0;
+  std::string compression;
+};
+
+// The schemas and channels of a file, and where the messages of the
+// channels asked for are; decompresses each chunk once and keeps none.
+struct McapIndex {
+  std::map<uint16_t, McapSchema> schemas;
+  std::map<uint16_t, McapChannel> channels;
+  std::vector<McapMessageRef> messages;  // in file order
+  std::vector<McapChunkRef> chunks;
+  std::string TypeOf(const McapChannel& c) const;
+};
+
+// Parses an MCAP file held in memory. Throws InputError naming source: not
+// an MCAP file, a record that runs past the end (truncated), a chunk that
+// declares more than the limits or does not decompress to its declared
+// size or CRC, an unknown compression, a schema or channel defined twice
 // differently, a message on a channel that the file does not define.
+// keep(channel_id): index the messages of that channel (none when empty).
+McapIndex IndexMcap(const uint8_t* data, size_t size, const std::string& source,
+                    const McapLimits& limits = {},
+                    const std::function<bool(uint16_t)>& keep = {});
+// The decompressed records of chunk i of index (checked as IndexMcap did).
+std::vector<uint8_t> DecompressChunk(const uint8_t* data,
+                                     const McapIndex& index, size_t i,
+                                     const std::string& source);
+
+// The whole file at once (IndexMcap of every channel, then every chunk
+// decompressed and kept; data must outlive the result), for the tests and
+// the fuzzer.
 McapContents ReadMcap(const uint8_t* data, size_t size,
                       const std::string& source, const McapLimits& limits = {});
 

@@ -2,6 +2,7 @@
 // checks, rules and messages as the ROS 1 reader (src/ros/bag_reader.cc),
 // on the storage files (src/ros2/storage.h) and the CDR decoder
 // (src/ros2/cdr.h).
+#include <sys/stat.h>
 #include <yaml-cpp/yaml.h>
 
 #include <algorithm>
@@ -13,10 +14,12 @@
 #include <utility>
 
 #include "src/io/bag_streams.h"
+#include "src/io/yaml_io.h"
 #include "src/ros2/cdr.h"
 #include "src/ros2/ros2_messages.h"
 #include "src/ros2/storage.h"
 #include "touchcal/errors.h"
+#include "touchcal/limits.h"
 #include "touchcal/rosbag2.h"
 
 namespace touchcal {
@@ -55,16 +58,76 @@ Kind KindOf(const fs::path& file) {
                    "is neither a rosbag2 .db3 (SQLite 3) nor an MCAP file");
 }
 
-// The storage files of a bag folder, from its metadata.yaml.
+// One storage for the whole bag: the kinds of the files agree with each
+// other (a .db3 and an .mcap are two copies of a recording, not two parts)
+// and with storage_identifier when it is given.
+void CheckOneStorage(const std::vector<StorageFile>& files,
+                     const YAML::Node& id, const std::string& source,
+                     const std::string& key) {
+  auto name = [](Kind k) { return k == Kind::kDb3 ? "sqlite3" : "mcap"; };
+  for (const StorageFile& f : files)
+    if (f.kind != files[0].kind)
+      throw InputError(source, key + ".relative_file_paths",
+                       "names files of two storages, " +
+                           std::string(name(files[0].kind)) + " (" +
+                           files[0].path.filename().string() + ") and " +
+                           name(f.kind) + " (" + f.path.filename().string() +
+                           "): a bag is stored in one format (are they two "
+                           "copies of one recording?)");
+  if (!id) return;
+  const std::string declared = id.as<std::string>();
+  if (!declared.empty() && declared != name(files[0].kind))
+    throw InputError(source, key + ".storage_identifier",
+                     "is " + declared + ", but " +
+                         files[0].path.filename().string() + " is stored as " +
+                         name(files[0].kind));
+}
+
+// The storage file rel of the bag folder dir: inside it (also through
+// links), a regular file, not one named before (also through another name
+// or a link: seen holds device and inode).
+StorageFile BagFile(const fs::path& dir, const fs::path& rel,
+                    const std::string& source, const std::string& field,
+                    std::set<std::pair<dev_t, ino_t>>* seen) {
+  bool outside = rel.is_absolute() || rel.empty();
+  for (const auto& part : rel)
+    if (part == "..") outside = true;
+  const fs::path p = dir / rel;
+  std::error_code ec;
+  const fs::path real = fs::canonical(p, ec);
+  const fs::path real_dir = fs::canonical(dir);
+  if (!ec && !outside) {
+    const auto rel_real = real.lexically_relative(real_dir);
+    outside = rel_real.empty() || *rel_real.begin() == "..";
+  }
+  if (outside)
+    throw InputError(source, field,
+                     "'" + rel.string() +
+                         "' is not a path inside the bag folder (or it links "
+                         "out of it)");
+  if (!fs::is_regular_file(p, ec))
+    throw InputError(
+        source, field,
+        "names " + rel.string() + ", which the bag folder does not have");
+  struct stat st {};
+  if (::stat(p.c_str(), &st) != 0)
+    throw InputError(source, field,
+                     "names " + rel.string() + ", which cannot be read");
+  if (!seen->insert({st.st_dev, st.st_ino}).second)
+    throw InputError(source, field,
+                     "names the storage file " + rel.string() +
+                         " a second time (also through another name or a "
+                         "link): each file of a bag is read once");
+  return {p, KindOf(p)};
+}
+
+// The storage files of a bag folder, from its metadata.yaml (a text input:
+// the limits of docs/session-format.md, "Limits").
 std::vector<StorageFile> FromMetadata(const fs::path& dir) {
   const fs::path meta = dir / "metadata.yaml";
   const std::string source = meta.string();
-  YAML::Node root;
-  try {
-    root = YAML::LoadFile(source);
-  } catch (const YAML::Exception& e) {
-    throw InputError(source, "", std::string("is not YAML: ") + e.what());
-  }
+  const YAML::Node root = yaml_io::Reader(source).Parse(
+      yaml_io::ReadTextFile(meta, "a rosbag2 bag folder has a metadata.yaml"));
   const std::string key = "rosbag2_bagfile_information";
   const YAML::Node info = root.IsMap() ? root[key] : YAML::Node();
   if (!info || !info.IsMap())
@@ -83,28 +146,22 @@ std::vector<StorageFile> FromMetadata(const fs::path& dir) {
               "); touchcal reads bags without file or message compression "
               "(MCAP chunk compression is fine): convert it with `ros2 bag "
               "convert`");
+    const std::string field = key + ".relative_file_paths";
     const YAML::Node files = info["relative_file_paths"];
     if (!files || !files.IsSequence() || files.size() == 0)
-      throw InputError(source, key + ".relative_file_paths",
+      throw InputError(source, field,
                        "missing or empty: the bag names no storage file");
+    if (files.size() > limits::kMaxBagStorageFiles)
+      throw InputError(source, field,
+                       "names " + std::to_string(files.size()) +
+                           " storage files, more than the limit of " +
+                           std::to_string(limits::kMaxBagStorageFiles) +
+                           " (docs/robustness.md, \"Limits\")");
     std::vector<StorageFile> out;
-    for (const YAML::Node& f : files) {
-      const fs::path rel = f.as<std::string>();
-      bool outside = rel.is_absolute() || rel.empty();
-      for (const auto& part : rel)
-        if (part == "..") outside = true;
-      if (outside)
-        throw InputError(
-            source, key + ".relative_file_paths",
-            "'" + rel.string() + "' is not a path inside the bag folder");
-      const fs::path p = dir / rel;
-      std::error_code ec;
-      if (!fs::is_regular_file(p, ec))
-        throw InputError(
-            source, key + ".relative_file_paths",
-            "names " + rel.string() + ", which the bag folder does not have");
-      out.push_back({p, KindOf(p)});
-    }
+    std::set<std::pair<dev_t, ino_t>> seen;
+    for (const YAML::Node& f : files)
+      out.push_back(BagFile(dir, f.as<std::string>(), source, field, &seen));
+    CheckOneStorage(out, info["storage_identifier"], source, key);
     return out;
   } catch (const YAML::Exception& e) {
     throw InputError(source, key, std::string("malformed: ") + e.what());
@@ -131,17 +188,6 @@ std::vector<StorageFile> StorageFiles(const fs::path& path) {
                          " .db3 / .mcap files; expected a rosbag2 bag "
                          "folder or one storage file");
   return {{found[0], KindOf(found[0])}};
-}
-
-// Seconds from begin to t (ns), as ros::Duration::toSec would.
-double Seconds(int64_t t, int64_t begin) {
-  const int64_t d = t - begin;
-  int64_t sec = d / 1000000000, nsec = d % 1000000000;
-  if (nsec < 0) {
-    nsec += 1000000000;
-    --sec;
-  }
-  return static_cast<double>(sec) + 1e-9 * static_cast<double>(nsec);
 }
 
 template <typename T>
@@ -252,14 +298,17 @@ RecordedStreams ReadRosbag2(const fs::path& path, const Plan& plan) {
   s.start = 0;
   for (const auto& [arm, list] : poses)
     for (const auto& p : list)
-      s.arm_poses[arm].push_back({Seconds(p.t, begin), p.value});
+      s.arm_poses[arm].push_back({SecondsBetween(p.t, begin), p.value});
   for (const auto& e : touch)
-    s.touch_pedal.push_back({Seconds(e.t, begin), e.value});
+    s.touch_pedal.push_back({SecondsBetween(e.t, begin), e.value});
   for (const auto& e : view)
-    s.view_pedal.push_back({Seconds(e.t, begin), e.value});
-  for (const auto& c : color) s.color.push_back({Seconds(c.t, begin), c.value});
-  for (const auto& d : depth) s.depth.push_back({Seconds(d.t, begin), d.value});
-  for (const auto& r : right) s.right.push_back({Seconds(r.t, begin), r.value});
+    s.view_pedal.push_back({SecondsBetween(e.t, begin), e.value});
+  for (const auto& c : color)
+    s.color.push_back({SecondsBetween(c.t, begin), c.value});
+  for (const auto& d : depth)
+    s.depth.push_back({SecondsBetween(d.t, begin), d.value});
+  for (const auto& r : right)
+    s.right.push_back({SecondsBetween(r.t, begin), r.value});
   FinishBagStreams(plan, eyes, invalid_depth, &s);
   return s;
 }

@@ -2,9 +2,14 @@
 // src/ros2/mcap.h (src/ros2/storage.h).
 #include "src/ros2/storage.h"
 
+#include <fcntl.h>
 #include <sqlite3.h>
+#include <sys/mman.h>
+#include <sys/stat.h>
+#include <unistd.h>
 
 #include <algorithm>
+#include <cctype>
 #include <fstream>
 #include <iterator>
 #include <map>
@@ -43,14 +48,45 @@ std::string Text(sqlite3_stmt* s, int column) {
 
 using Db = std::unique_ptr<sqlite3, int (*)(sqlite3*)>;
 
+// file:PATH?immutable=1 with PATH percent-encoded.
+std::string ImmutableUri(const fs::path& file) {
+  static const char* hex = "0123456789ABCDEF";
+  std::string uri = "file:";
+  for (const unsigned char c : file.string()) {
+    if (std::isalnum(c) || c == '/' || c == '-' || c == '_' || c == '.' ||
+        c == '~') {
+      uri += static_cast<char>(c);
+    } else {
+      uri += '%';
+      uri += hex[c >> 4];
+      uri += hex[c & 15];
+    }
+  }
+  return uri + "?immutable=1";
+}
+
 class Db3Reader : public StorageReader {
  public:
   explicit Db3Reader(const fs::path& file) : source_(file.string()) {
+    std::error_code ec;
+    fs::path wal = file;
+    wal += "-wal";
+    if (fs::file_size(wal, ec) > 0 && !ec)
+      throw InputError(source_, "",
+                       "has a write-ahead log (" + wal.filename().string() +
+                           ") that is not merged into it (a recording that "
+                           "did not close?); merge it with `sqlite3 " +
+                           source_ +
+                           " 'PRAGMA wal_checkpoint;'` and import again");
+    // Read-only and immutable: no lock, no -shm or -wal file beside it.
     sqlite3* db = nullptr;
     const int rc_open =
-        sqlite3_open_v2(source_.c_str(), &db, SQLITE_OPEN_READONLY, nullptr);
+        sqlite3_open_v2(ImmutableUri(fs::absolute(file, ec)).c_str(), &db,
+                        SQLITE_OPEN_READONLY | SQLITE_OPEN_URI, nullptr);
     db_.reset(db);
     if (rc_open != SQLITE_OK) Fail();
+    RequireTable("topics");
+    RequireTable("messages");
     Statement s(db_.get(),
                 "SELECT id, name, type, serialization_format FROM topics "
                 "ORDER BY id");
@@ -82,6 +118,10 @@ class Db3Reader : public StorageReader {
       const StorageTopic& topic = topics_[it->second];
       if (!topics.count(topic.name)) continue;
       const int64_t t = sqlite3_column_int64(s.get(), 1);
+      if (t < 0)
+        throw InputError(source_, topic.name,
+                         "a message's timestamp is " + std::to_string(t) +
+                             " ns, before 1970 (a damaged .db3?)");
       const void* blob = sqlite3_column_blob(s.get(), 2);
       const int n = sqlite3_column_bytes(s.get(), 2);
       visit(topic, t, static_cast<const uint8_t*>(blob),
@@ -91,6 +131,24 @@ class Db3Reader : public StorageReader {
   }
 
  private:
+  // A view (possibly recursive, and slow) or a missing table is refused
+  // before any query runs on it.
+  void RequireTable(const char* name) {
+    Statement s(db_.get(), "SELECT type FROM sqlite_master WHERE name = ?");
+    if (!s.ok()) Fail();
+    sqlite3_bind_text(s.get(), 1, name, -1, SQLITE_STATIC);
+    const int rc = sqlite3_step(s.get());
+    if (rc != SQLITE_ROW && rc != SQLITE_DONE) Fail();
+    const std::string type = rc == SQLITE_ROW ? Text(s.get(), 0) : "";
+    if (type != "table")
+      throw InputError(source_, name,
+                       type.empty() ? std::string("missing: a rosbag2 .db3 "
+                                                  "has a topics and a "
+                                                  "messages table")
+                                    : "is a " + type +
+                                          ", not a table; a rosbag2 .db3 "
+                                          "stores its messages in tables");
+  }
   [[noreturn]] void Fail() {
     throw InputError(source_, "",
                      std::string("cannot read the bag (truncated or not a "
@@ -176,41 +234,111 @@ class Db3Writer : public StorageWriter {
 
 // ---- MCAP ------------------------------------------------------------------
 
+// The file mapped read-only (its pages are the page cache's, not the
+// process's).
+class MappedFile {
+ public:
+  explicit MappedFile(const fs::path& file) {
+    const std::string source = file.string();
+    const int fd = ::open(source.c_str(), O_RDONLY | O_CLOEXEC);
+    if (fd < 0) throw InputError(source, "", "cannot be opened");
+    struct stat st {};
+    if (::fstat(fd, &st) != 0) {
+      ::close(fd);
+      throw InputError(source, "", "cannot be read");
+    }
+    size_ = static_cast<size_t>(st.st_size);
+    if (size_ > 0) {
+      void* p = ::mmap(nullptr, size_, PROT_READ, MAP_PRIVATE, fd, 0);
+      if (p == MAP_FAILED) {
+        ::close(fd);
+        throw InputError(source, "", "cannot be read (mmap failed)");
+      }
+      data_ = static_cast<const uint8_t*>(p);
+    }
+    ::close(fd);
+  }
+  ~MappedFile() {
+    if (data_) ::munmap(const_cast<uint8_t*>(data_), size_);
+  }
+  MappedFile(const MappedFile&) = delete;
+  MappedFile& operator=(const MappedFile&) = delete;
+  const uint8_t* data() const { return data_ ? data_ : &empty_; }
+  size_t size() const { return size_; }
+
+ private:
+  const uint8_t* data_ = nullptr;
+  size_t size_ = 0;
+  uint8_t empty_ = 0;
+};
+
+// Reads the file twice: for its channels (here), then for the messages of
+// the topics asked for (Visit), decompressing one chunk at a time.
 class McapReader : public StorageReader {
  public:
-  McapReader(const fs::path& file, const McapLimits& limits) {
-    const std::string source = file.string();
-    std::ifstream in(file, std::ios::binary);
-    if (!in) throw InputError(source, "", "cannot be opened");
-    data_.assign(std::istreambuf_iterator<char>(in),
-                 std::istreambuf_iterator<char>());
-    if (in.bad()) throw InputError(source, "", "cannot be read");
-    contents_ = ReadMcap(reinterpret_cast<const uint8_t*>(data_.data()),
-                         data_.size(), source, limits);
-    for (const auto& [id, c] : contents_.channels) {
-      index_[id] = topics_.size();
-      topics_.push_back({c.topic, contents_.TypeOf(c), c.message_encoding});
+  McapReader(const fs::path& file, const McapLimits& limits)
+      : source_(file.string()), file_(file), limits_(limits) {
+    const McapIndex index =
+        IndexMcap(file_.data(), file_.size(), source_, limits_);
+    for (const auto& [id, c] : index.channels) {
+      slot_[id] = topics_.size();
+      topics_.push_back({c.topic, index.TypeOf(c), c.message_encoding});
     }
   }
   const std::vector<StorageTopic>& Topics() const override { return topics_; }
   void Visit(const std::set<std::string>& topics,
              const MessageVisitor& visit) override {
-    std::vector<const McapMessage*> order;
-    for (const McapMessage& m : contents_.messages) order.push_back(&m);
-    std::stable_sort(order.begin(), order.end(), [](auto* a, auto* b) {
-      return a->log_time < b->log_time;
-    });
-    for (const McapMessage* m : order) {
-      const StorageTopic& t = topics_[index_.at(m->channel_id)];
-      if (topics.count(t.name)) visit(t, m->log_time, m->data, m->size);
+    McapIndex index = IndexMcap(
+        file_.data(), file_.size(), source_, limits_, [&](uint16_t id) {
+          return topics.count(topics_[slot_.at(id)].name) > 0;
+        });
+    std::stable_sort(
+        index.messages.begin(), index.messages.end(),
+        [](const auto& a, const auto& b) { return a.log_time < b.log_time; });
+    // Chunks whose messages interleave in time are decompressed again; at
+    // most max_file_bytes more than once each.
+    uint64_t budget = limits_.max_file_bytes;
+    for (const McapChunkRef& c : index.chunks) budget += c.size;
+    size_t cached = McapMessageRef::kInFile;
+    std::vector<uint8_t> chunk;
+    for (const McapMessageRef& m : index.messages) {
+      const uint8_t* base = file_.data();
+      if (m.chunk != McapMessageRef::kInFile) {
+        const McapChunkRef& c = index.chunks[m.chunk];
+        if (c.compression.empty()) {
+          base = file_.data() + c.records;
+        } else {
+          if (m.chunk != cached) {
+            if (c.size > budget) Interleaved();
+            budget -= c.size;
+            chunk = std::vector<uint8_t>();
+            chunk = DecompressChunk(file_.data(), index, m.chunk, source_);
+            cached = m.chunk;
+          }
+          base = chunk.data();
+        }
+      }
+      visit(topics_[slot_.at(m.channel_id)], m.log_time, base + m.offset,
+            m.size);
     }
   }
 
  private:
-  std::string data_;
-  McapContents contents_;
+  [[noreturn]] void Interleaved() const {
+    throw InputError(
+        source_, "",
+        "the messages of its chunks interleave in time so much "
+        "that reading them in time order would decompress more "
+        "than " +
+            std::to_string(limits_.max_file_bytes) +
+            " bytes again (docs/robustness.md, \"Limits\"); "
+            "rewrite it in time order (e.g. with ros2 bag convert)");
+  }
+  std::string source_;
+  MappedFile file_;
+  McapLimits limits_;
   std::vector<StorageTopic> topics_;
-  std::map<uint16_t, size_t> index_;
+  std::map<uint16_t, size_t> slot_;
 };
 
 class McapFileWriter : public StorageWriter {
