@@ -225,6 +225,37 @@ TEST(McapLimits, ChunksAreDecompressedOneAtATime) {
   EXPECT_EQ(code, 0);
 }
 
+TEST(McapLimits, InterleavedChunksAreReadInTimeOrderWithinABudget) {
+  // Two chunks of 1 MiB whose messages alternate in time: read in time
+  // order, each chunk is decompressed again at each switch.
+  TempDir dir;
+  const fs::path bag = dir.path() / "interleaved.mcap";
+  const Bytes joy = ros2::Encode(ros2::JoyMsg(true));
+  std::vector<Bytes> records = {Definitions()};
+  for (int c = 0; c < 2; ++c) {
+    Bytes messages;
+    for (int k = 0; k < 3; ++k)
+      Append(&messages, MessageRecord(2 * k + c, joy));
+    records.push_back(Chunk(kMiB, "zstd", PaddedChunkRecords(messages, kMiB)));
+  }
+  WriteBytes(bag, Mcap(records));
+  auto times = [&](const ros2::McapLimits& limits) {
+    std::vector<int64_t> t;
+    ros2::OpenMcap(bag, limits)
+        ->Visit({"/t"}, [&](const ros2::StorageTopic&, int64_t time,
+                            const uint8_t*, size_t) { t.push_back(time); });
+    return t;
+  };
+  ros2::McapLimits limits;
+  EXPECT_EQ(times(limits), (std::vector<int64_t>{0, 1, 2, 3, 4, 5}));
+  // Six decompressions of 1 MiB: more than 2 MiB + 3 MiB again.
+  limits.max_file_bytes = 3 * kMiB;
+  EXPECT_EQ(Refuses([&] { times(limits); },
+                    {bag.string() + ": the messages of its chunks interleave "
+                                    "in time so much"}),
+            0);
+}
+
 // ---- metadata.yaml
 // -----------------------------------------------------------
 
