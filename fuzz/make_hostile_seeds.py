@@ -52,8 +52,13 @@ def string(s):
 
 
 def zstd_zeros(n, declared=None):
-    """A zstd frame of n zero bytes in RLE blocks of 128 KiB."""
+    """A zstd frame of n bytes: a raw block with one record of an unknown
+    opcode (skipped by readers), then its zero content in RLE blocks of
+    128 KiB."""
+    head = b"\x80" + u64(n - 9)
     f = b"\x28\xb5\x2f\xfd\xc0\x38" + u64(n if declared is None else declared)
+    f += struct.pack("<I", (len(head) << 3) | 0)[:3] + head
+    n -= len(head)
     done = 0
     while done < n:
         k = min(128 << 10, n - done)
