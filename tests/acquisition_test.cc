@@ -426,7 +426,7 @@ TEST(Acquisition, PairingManyFramesIsFast) {
   const double seconds =
       std::chrono::duration<double>(std::chrono::steady_clock::now() - start)
           .count();
-  EXPECT_LT(seconds, 1.0);
+  EXPECT_LT(seconds, 3.0);  // about 0.1 s (Release), 8.7 s before
   ASSERT_EQ(a.color.size(), 4u);
   int k = 0;
   for (int i : chosen) {
@@ -447,7 +447,7 @@ TEST(Acquisition, PairingManyFramesIsFast) {
   EXPECT_LT(
       std::chrono::duration<double>(std::chrono::steady_clock::now() - start)
           .count(),
-      2.0);
+      6.0);  // about 0.2 s (Release), 18 s before
 }
 
 // A right camera_info P with P[0][3] > 0 puts the right eye to the left.

@@ -104,6 +104,18 @@ inline RunResult RunCommand(std::vector<std::string> argv_s,
   return r;
 }
 
+// AddressSanitizer reserves and quarantines memory of its own (freed blocks
+// are kept, up to 256 MB), so an address-space limit measures it rather
+// than the code: under ASan, RunBounded bounds the time only (the Release
+// suite checks the memory).
+#if defined(__SANITIZE_ADDRESS__)
+#define TOUCHCAL_TEST_ASAN 1
+#elif defined(__has_feature)
+#if __has_feature(address_sanitizer)
+#define TOUCHCAL_TEST_ASAN 1
+#endif
+#endif
+
 // Runs f in a child process whose address space may grow by at most
 // extra_bytes over what it has at the start, for at most timeout_s: f's
 // return value, 128 + signal when it died (an allocation past the limit
@@ -114,6 +126,7 @@ inline int RunBounded(const std::function<int()>& f, std::size_t extra_bytes,
                       double timeout_s) {
   const pid_t pid = ::fork();
   if (pid == 0) {
+#ifndef TOUCHCAL_TEST_ASAN
     long pages = 0;
     std::ifstream statm("/proc/self/statm");
     statm >> pages;
@@ -121,6 +134,9 @@ inline int RunBounded(const std::function<int()>& f, std::size_t extra_bytes,
         static_cast<rlim_t>(pages) * ::sysconf(_SC_PAGESIZE) + extra_bytes;
     const rlimit r{limit, limit};
     ::setrlimit(RLIMIT_AS, &r);
+#else
+    (void)extra_bytes;
+#endif
     int code = 125;
     try {
       code = f();
