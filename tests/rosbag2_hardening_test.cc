@@ -158,10 +158,11 @@ TEST(McapLimits, AZstdBombIsRefusedBeforeItIsDecompressed) {
   const auto start = std::chrono::steady_clock::now();
   const int code = RunBounded(
       [&] {
-        return Refuses([&] { ros2::OpenMcap(bag); },
-                       {bag.string() + ": ",
-                        "the chunk declares 2147483648 uncompressed bytes, "
-                        "more than the limit of 268435456 for one chunk"});
+        return Refuses(
+            [&] { ros2::OpenMcap(bag); },
+            {bag.string() + ": ",
+             "the chunk at byte 112 declares 2147483648 uncompressed bytes, "
+             "more than the limit of 268435456 for one chunk"});
       },
       256 * kMiB, 30);
   EXPECT_EQ(code, 0);
@@ -185,7 +186,7 @@ TEST(McapLimits, TheChunksOfAFileAreBoundedTogether) {
       Refuses(
           [&] { ros2::IndexMcap(file.data(), file.size(), "f.mcap", limits); },
           {"f.mcap: ",
-           "the chunks up to this one declare 3145728 "
+           "declare 3145728 "
            "uncompressed bytes, more than the limit of "
            "2097153 for one file"}),
       0);

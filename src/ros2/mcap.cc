@@ -278,14 +278,18 @@ class Parser {
     ref.n = static_cast<size_t>(c->U64("the chunk's records length"));
     ref.records =
         static_cast<size_t>(c->Take(ref.n, "the chunk's records") - file_);
+    const std::string chunk = "the chunk at byte " + std::to_string(at);
     if (ref.size > limits_.max_chunk_bytes)
-      c->Fail("the chunk declares " + std::to_string(ref.size) +
-              " uncompressed bytes, more than the limit of " +
-              std::to_string(limits_.max_chunk_bytes) +
-              " for one chunk (docs/robustness.md, \"Limits\")");
+      throw InputError(source_, "",
+                       chunk + " declares " + std::to_string(ref.size) +
+                           " uncompressed bytes, more than the limit of " +
+                           std::to_string(limits_.max_chunk_bytes) +
+                           " for one chunk (docs/robustness.md, \"Limits\")");
     total_ += ref.size;
     if (total_ > limits_.max_file_bytes)
-      c->Fail("the chunks up to this one declare " + std::to_string(total_) +
+      throw InputError(
+          source_, "",
+          "the chunks up to " + chunk + " declare " + std::to_string(total_) +
               " uncompressed bytes, more than the limit of " +
               std::to_string(limits_.max_file_bytes) +
               " for one file (docs/robustness.md, \"Limits\"); split the "
