@@ -216,7 +216,7 @@ TEST(Autotouch, GoalOutsideTheWorkspaceIsRefusedNamingTheDotAndTheFlag) {
   EXPECT_GT(need, 0.001);
   EXPECT_LT(need, 0.004);
   char flag[64];
-  std::snprintf(flag, sizeof flag, "needs --workspace-margin %.3f (now 0.001)",
+  std::snprintf(flag, sizeof flag, "needs --workspace_margin %.3f (now 0.001)",
                 std::ceil(need * 1e3) / 1e3);
   EXPECT_TRUE(Contains(log.message, flag)) << flag << "\n" << log.message;
   // That margin takes it.

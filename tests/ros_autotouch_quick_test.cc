@@ -64,7 +64,7 @@ TEST_F(AutotouchQuickTest, DryRunOnNeighbourSeedsWritesNothing) {
   spec.arm = "DRY";
   spec.order = {0, 1, 2, 3, 4, 5, 6, 7};  // seeds: neighbours on the circle
   spec.top = true;
-  spec.at_args = {"--dry-run"};
+  spec.at_args = {"--dry_run"};
   auto r = StartRig(spec, dir.path());
   r->Seeds(spec.order);
   EXPECT_EQ(WaitFor(r->at, 10), 0) << r->AtLog();

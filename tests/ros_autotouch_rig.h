@@ -275,9 +275,9 @@ class AutotouchRigTest : public RosMasterTest {
                                    spec.arm,
                                    "--output",
                                    r.out.string(),
-                                   "--pedal-topic",
+                                   "--pedal_topic",
                                    ns + "test/clutch",
-                                   "--topic-timeout",
+                                   "--topic_timeout",
                                    spec.topic_timeout};
     at.insert(at.end(), spec.at_args.begin(), spec.at_args.end());
     r.at_log = r.dir / "autotouch.log";

@@ -13,7 +13,7 @@
 // - while these two move, SafetyStops, seven more rigs side by side: an
 //   obstacle, no contact, a silent topic, a tracking error (each an abort,
 //   exit 5, the arm told to hold), a goal outside the workspace (refused
-//   naming the dot, the arm not moved), --dry-run (every goal printed,
+//   naming the dot, the arm not moved), --dry_run (every goal printed,
 //   nothing on move_cp), and the dead-man pedal: the hold (and move_cp to
 //   the measured pose) follows the release message within 50 ms and the
 //   arm stays put; then SIGINT, and --resume finishes that arm from the
@@ -131,14 +131,14 @@ void AutotouchTest::SafetyStops(const fs::path& dir) {
   specs[2].arm = "SILENT";     // measured_js stops
   specs[2].topic_timeout = "0.1";
   specs[3].arm = "TRACKING";  // the tip stops following
-  for (int k = 0; k < 4; ++k) specs[k].at_args = {"--workspace-margin", "0.02"};
+  for (int k = 0; k < 4; ++k) specs[k].at_args = {"--workspace_margin", "0.02"};
   specs[4].arm = "OUTSIDE";  // a 2 mm margin: dot 4's lowest goal is out
   specs[4].order = {0, 1, 2, 4, 3};
-  specs[4].at_args = {"--workspace-margin", "0.002"};
+  specs[4].at_args = {"--workspace_margin", "0.002"};
   specs[5].arm = "DRYRUN";
-  specs[5].at_args = {"--dry-run"};
+  specs[5].at_args = {"--dry_run"};
   specs[6].arm = "PEDAL";  // five releases of the dead-man pedal
-  specs[6].at_args = {"--workspace-margin", "0.02"};
+  specs[6].at_args = {"--workspace_margin", "0.02"};
   std::vector<std::unique_ptr<Rig>> rigs;
   for (const RigSpec& s : specs) rigs.push_back(StartRig(s, dir));
   std::vector<std::thread> ops;
@@ -198,7 +198,7 @@ void AutotouchTest::SafetyStops(const fs::path& dir) {
     EXPECT_NE(log.find("the arm was told to hold"), std::string::npos) << log;
     if (k == 4) {
       EXPECT_NE(log.find("outside the workspace"), std::string::npos) << log;
-      EXPECT_NE(log.find("needs --workspace-margin 0.00"), std::string::npos)
+      EXPECT_NE(log.find("needs --workspace_margin 0.00"), std::string::npos)
           << log;
       // Nothing but the stop at the measured pose was sent.
       std::lock_guard<std::mutex> lock(r.m);
@@ -227,13 +227,13 @@ TEST_F(AutotouchTest, FullRunsAndSafetyStops) {
   flat.order = {0, 3, 5, 6, 7, 1, 2, 4};
   // The operator widens the workspace with two presses at the board's
   // corners; the divot rig uses a 20 mm margin instead.
-  flat.at_args = {"--workspace-points", "2"};
+  flat.at_args = {"--workspace_points", "2"};
   RigSpec divot;
   divot.arm = "PSM2";
   divot.truth_arm = "PSM2";
   divot.board = "divot";
   divot.order = flat.order;
-  divot.at_args = {"--workspace-margin", "0.02"};
+  divot.at_args = {"--workspace_margin", "0.02"};
   auto a = StartRig(flat, dir.path());
   auto b = StartRig(divot, dir.path());
   a->Seeds(flat.order);

@@ -6,7 +6,7 @@
 //
 //   autotouch --plan PLAN.yaml --arm PSM1 --output DIR [--calibration CAL]
 //             [--dry_run] [--pedal_topic TOPIC] [--resume] [--force]
-//             [--rate HZ] [--workspace-margin M] [--timeout S]
+//             [--rate HZ] [--workspace_margin M] [--timeout S]
 //
 // Exit codes: 0 the session is written (or the dry run printed); 2 usage
 // or a refused output; 3 an invalid plan, calibration or journal, no

@@ -38,7 +38,7 @@ DEFINE_string(operator_plan, "",
               "each) once autotouch listens, then holds the dead-man pedal");
 DEFINE_string(clutch_topic, "/footpedals/clutch",
               "the simulated operator's dead-man pedal (autotouch's "
-              "--pedal-topic)");
+              "--pedal_topic)");
 DEFINE_bool(no_hold, false,
             "no /<ARM>/hold subscriber, like the dVRK 2.0 API, which lists "
             "move_cp but no hold");

@@ -5,7 +5,7 @@
 //   uncertainty-report --session DIR --calibration FILE --output report.html
 //                      [--overlay overlay.png] [--force]
 //                      [--allow_output_in_session] [--advice=false]
-//                      [--overlay_view N] [--tolerance-mm 2]
+//                      [--overlay_view N] [--tolerance_mm 2]
 //
 // The overlay defaults to the report's name with .png. A session with
 // several cameras or a stereo camera gets one more PNG per camera and eye
@@ -63,7 +63,7 @@ namespace fs = std::filesystem;
 const char kUsage[] =
     "uncertainty-report --session DIR --calibration FILE --output report.html "
     "[--overlay overlay.png] [--force] [--allow_output_in_session] "
-    "[--advice=false] [--overlay_view N] [--tolerance-mm 2]";
+    "[--advice=false] [--overlay_view N] [--tolerance_mm 2]";
 
 // The overlay file of a camera and eye: the main overlay's stem with the
 // report's suffix (ReportOverlay::file_suffix).

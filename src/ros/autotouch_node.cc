@@ -351,7 +351,7 @@ int RunAutotouch(const AutotouchOptions& opt) {
       Say("  " + g.dot + " " + g.kind + ": " + MmVec(g.pose.t) +
           (g.inside_workspace
                ? ""
-               : "  OUTSIDE the workspace: refused (needs --workspace-margin " +
+               : "  OUTSIDE the workspace: refused (needs --workspace_margin " +
                      Fixed(std::ceil(g.needed_margin * 1e3) / 1e3, 3) + ")"));
       refused += !g.inside_workspace;
     }

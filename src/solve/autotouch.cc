@@ -155,12 +155,12 @@ bool Controller::InsideWorkspace(const Eigen::Vector3d& p_arm) const {
 std::string Controller::Refusal(const Eigen::Vector3d& p_arm) const {
   const double need = NeededMargin(p_arm);
   char flag[96];
-  std::snprintf(flag, sizeof flag, "needs --workspace-margin %.3f (now %.3f)",
+  std::snprintf(flag, sizeof flag, "needs --workspace_margin %.3f (now %.3f)",
                 std::ceil(need * 1e3) / 1e3, setup_.limits.workspace_margin);
   std::string widen = flag;
   if (need > kMaxWorkspaceMargin)
     widen += ", more than its " + Mm(kMaxWorkspaceMargin) +
-             " limit: widen the box with --workspace-points at the goal";
+             " limit: widen the box with --workspace_points at the goal";
   return "is outside the workspace (the box of the board's dots and the "
          "manual touches plus the margin); it " +
          widen;
