@@ -88,7 +88,36 @@ TEST(Plan, ErrorsNameTheFileAndField) {
        "camera.mount: 'ECM' is not one of the plan's arms"},
       {with("touchcal-plan/1", "touchcal-plan/2"),
        "format: 'touchcal-plan/2': this touchcal reads touchcal-plan/1"},
-      {with("name: bench", "nme: bench"), "nme: unknown key"},
+      {with("name: bench", "nme: bench"),
+       "nme: unknown key; did you mean name?"},
+      // Issue 25: did-you-mean everywhere, the board's divot block, a typo
+      // of top, one pedal for both, a second document, sigma ranges.
+      {with("touch_sigma: 0.0005", "touch_sigam: 0.0005"),
+       "plan.yaml: arms[0].touch_sigam: unknown key; did you mean "
+       "touch_sigma? (an arm has name, touch_sigma and dots) (line 13)"},
+      {with("  top: {xyz: [0.0, 0.0, 0.05]}\n",
+            "  top: {xyz: [0.0, 0.0, 0.05]}\n"
+            "  divot: {cone_angle_deg: 90, depht_m: 0.0025}\n"),
+       "board.divot.depht_m: unknown key; did you mean depth_m?"},
+      {with("dots: [0, 1, 2, top]", "dots: [0, 1, 2, tpo]"),
+       "arms[0].dots[3]: 'tpo' is not a dot: expected a dot id (an integer) "
+       "or top; did you mean top?"},
+      {kPlan + std::string("topics: {view_pedal: /footpedals/coag}\n"),
+       "topics.view_pedal: is the touch pedal's topic too (/footpedals/coag)"},
+      {kPlan + std::string("topics: {touch_pedal: /pedal, view_pedal: "
+                           "/pedal}\n"),
+       "topics.view_pedal: is the touch pedal's topic too (/pedal)"},
+      {kPlan + std::string("topics: {view_pedl: /footpedals/cam}\n"),
+       "topics.view_pedl: unknown key; did you mean view_pedal?"},
+      {kPlan + std::string("---\nformat: touchcal-plan/1\n"),
+       "plan.yaml: holds a second YAML document (after a '---' line)"},
+      {with("touch_sigma: 0.0005", "touch_sigma: 1e-300"),
+       "arms[0].touch_sigma: is 1e-300 m, outside the plausible range of a "
+       "1-sigma"},
+      {with("subpixel: 0.1", "subpixel: 1e300"),
+       "camera.depth.subpixel: is 1e+300 px, outside the plausible range"},
+      {with("corner_sigma_px: 0.4", "corner_sgima_px: 0.4"),
+       "camera.corner_sgima_px: unknown key; did you mean corner_sigma_px?"},
       {with("touch_sigma: 0.0005", "touch_sigma: -1"),
        "arms[0].touch_sigma: must be positive"},
       {with("dots: [1, 2, 3]", "dots: [1, 2, 2, top]"),
@@ -113,6 +142,47 @@ TEST(Plan, ErrorsNameTheFileAndField) {
   const std::string e = ErrorOf(
       [&] { PlanFromYaml(with("size: 0.03", "size: -0.03"), "plan.yaml"); });
   EXPECT_NE(e.find("plan.yaml: board.marker.size"), std::string::npos) << e;
+}
+
+// A plan is held to the session's limits (issue 25, R9): a million dots
+// are refused before they are parsed into touches, with a short message.
+TEST(Plan, HeldToTheSessionLimits) {
+  std::string dots = "[0, 1, 2";
+  for (int k = 0; k < 10001; ++k) dots += ", 3";
+  std::string yaml = kPlan;
+  yaml.replace(yaml.find("[1, 2, 3]"), 9, dots + "]");
+  const std::string e = ErrorOf([&] { PlanFromYaml(yaml, "plan.yaml"); });
+  EXPECT_NE(e.find("plan.yaml: arms[1].dots: has 10004 entries, more than "
+                   "the limit of 10000 touches per arm"),
+            std::string::npos)
+      << e.substr(0, 300);
+  EXPECT_LT(e.size(), 300u);
+  std::string arms = "arms:\n";
+  for (int a = 0; a < 33; ++a)
+    arms += "  - {name: A" + std::to_string(a) + ", dots: []}\n";
+  yaml = kPlan;
+  yaml.replace(yaml.find("arms:\n"), std::string::npos, arms);
+  EXPECT_NE(ErrorOf([&] {
+              PlanFromYaml(yaml, "plan.yaml");
+            }).find("arms: has 33 entries, more than the limit of 32 arms"),
+            std::string::npos);
+}
+
+// A newer minor version of the plan format: unknown keys are warnings.
+TEST(Plan, NewerMinorVersionWarns) {
+  std::string yaml = kPlan;
+  yaml.replace(yaml.find("touchcal-plan/1"), 15, "touchcal-plan/1.2");
+  yaml += "operator: someone\n";
+  WarningCollector collect;
+  const std::vector<std::string>& warnings = collect.warnings;
+  Plan p;
+  EXPECT_NO_THROW(p = PlanFromYaml(yaml, "plan.yaml"));
+  ASSERT_EQ(warnings.size(), 1u);
+  EXPECT_NE(warnings[0].find("plan.yaml: operator: unknown key"),
+            std::string::npos)
+      << warnings[0];
+  EXPECT_EQ(p.format, "touchcal-plan/1");
+  EXPECT_EQ(PlanToYaml(p), PlanToYaml(PlanFromYaml(kPlan, "plan.yaml")));
 }
 
 // The plans of the fuzz corpus (two written by scripts/session-to-bag, the
@@ -210,6 +280,26 @@ TEST(Acquisition, PressCountMismatchListsEveryPress) {
             std::string::npos)
       << e;
   EXPECT_NE(e.find("(8) pressed t = 100.000 s for 500.0 ms -> not in the plan"),
+            std::string::npos)
+      << e;
+}
+
+// A long plan lists its first 10 presses and says how many more (issue 25,
+// U10: one missing press of 27 listed all 27).
+TEST(Acquisition, PressCountMismatchListsTheFirstTen) {
+  std::string yaml = kPlan;
+  yaml.replace(yaml.find("[1, 2, 3]"), 9,
+               "[1, 2, 3, 0, 1, 2, 3, 0, 1, 2, 3, 0, 1, 2, 3, 0, 1, 2, 3, 0]");
+  const Plan plan = PlanFromYaml(yaml, "plan.yaml");
+  RecordedStreams s = Streams(plan);
+  s.touch_pedal.resize(s.touch_pedal.size() - 2);  // the last press missing
+  const std::string e = ErrorOf([&] { AssembleSession(plan, s); });
+  EXPECT_NE(e.find("23 touch presses, but the plan has 24 touches"),
+            std::string::npos)
+      << e;
+  EXPECT_NE(e.find("(10) pressed"), std::string::npos) << e;
+  EXPECT_EQ(e.find("(11)"), std::string::npos) << e;
+  EXPECT_NE(e.find("; and 14 more. Record one press per planned touch"),
             std::string::npos)
       << e;
 }

@@ -23,7 +23,6 @@ namespace {
 
 namespace fs = std::filesystem;
 
-
 std::vector<std::string> Listing(const fs::path& dir) {
   std::vector<std::string> names;
   for (const auto& e : fs::directory_iterator(dir)) {
@@ -271,7 +270,26 @@ TEST(CalibrationLoad, UnknownKeysAreIgnored) {
             "     quat_xyzw: [0, 0, 0, 1], frame_rate: 30, note: {a: b}}\n"
             "residuals:\n"
             "  - {name: touch, rms: 0.5, histogram: [1, 2, 3]}\n");
+  // Ignored with a word (issue 25, U2): each names the key, and a typo its
+  // closest known key.
+  WarningCollector collect;
+  const std::vector<std::string>& warnings = collect.warnings;
   const Calibration c = LoadCalibration(file);
+  EXPECT_NO_THROW(CalibrationFromYaml(
+      "format: touchcal-calibration/1\ntransforms: []\nvariance_fator: 2\n",
+      "typo.yaml"));
+  ASSERT_EQ(warnings.size(), 3u);
+  EXPECT_NE(warnings[0].find("future.yaml: solver_version: unknown key"),
+            std::string::npos)
+      << warnings[0];
+  EXPECT_NE(warnings[0].find("ignored"), std::string::npos) << warnings[0];
+  EXPECT_NE(warnings[1].find("future_transforms: unknown key"),
+            std::string::npos)
+      << warnings[1];
+  EXPECT_NE(warnings[2].find("typo.yaml: variance_fator: unknown key; did "
+                             "you mean variance_factor?"),
+            std::string::npos)
+      << warnings[2];
   EXPECT_EQ(c.method, "kabsch");
   EXPECT_EQ(c.reference, "board");  // default
   ASSERT_EQ(c.transforms.size(), 1u);
@@ -444,7 +462,34 @@ INSTANTIATE_TEST_SUITE_P(
                        {"views[0].T_board_camera.xyz", "millimetres"}},
         BadCalibration{"TransformsNotAList",
                        "format: touchcal-calibration/1\ntransforms: 3\n",
-                       {"transforms", "expected a list"}}),
+                       {"transforms", "expected a list"}},
+        // Issue 25, R11: numbers no result can hold.
+        BadCalibration{"VarianceFactorNaN",
+                       One("xyz: [0, 0, 0], quat_xyzw: [0, 0, 0, 1]") +
+                           "variance_factor: .nan\n",
+                       {"variance_factor", "'.nan', not a number", "(line 4)"}},
+        BadCalibration{"VarianceFactorNegative",
+                       One("xyz: [0, 0, 0], quat_xyzw: [0, 0, 0, 1]") +
+                           "variance_factor: -2\n",
+                       {"variance_factor", "is -2", ">= 0"}},
+        BadCalibration{
+            "CovarianceOf1e300",
+            One("xyz: [0, 0, 0], quat_xyzw: [0, 0, 0, 1], covariance: [" +
+                [] {
+                  std::string c;
+                  for (int i = 0; i < 36; ++i)
+                    c += std::string(i ? ", " : "") + (i % 7 ? "0" : "1e300");
+                  return c;
+                }() +
+                "]"),
+            {"transforms[0].covariance", "diagonal entry 0 is 1e+300",
+             "not a plausible variance", "at most 100"}},
+        BadCalibration{"SecondDocument",
+                       One("xyz: [0, 0, 0], quat_xyzw: [0, 0, 0, 1]") +
+                           "---\n" +
+                           One("xyz: [1, 0, 0], quat_xyzw: [0, 0, "
+                               "0, 1]"),
+                       {"second YAML document", "(line 5)"}}),
     [](const ::testing::TestParamInfo<BadCalibration>& info) {
       return info.param.name;
     });
@@ -519,23 +564,27 @@ TEST(CalibrationRoundTrip, EveryBundledGroundTruth) {
 TEST(CalibrationRoundTrip, RelativeTransformsAndSolverStatistics) {
   Calibration cal;
   cal.method = "refined";
-  cal.transforms.push_back({"board", "PSM1",
-                            Rigid3::FromRotationVector(Eigen::Vector3d(0.1, 0.2, 0.3),
-                                                       Eigen::Vector3d(0.1, -0.2, 0.15)),
-                            std::nullopt});
+  cal.transforms.push_back(
+      {"board", "PSM1",
+       Rigid3::FromRotationVector(Eigen::Vector3d(0.1, 0.2, 0.3),
+                                  Eigen::Vector3d(0.1, -0.2, 0.15)),
+       std::nullopt});
   Matrix6d cov = Matrix6d::Identity() * 1e-6;
   cov(0, 3) = cov(3, 0) = 2e-7;
   cal.relative_transforms.push_back(
       {"PSM1", "PSM2",
-       Rigid3::FromRotationVector(Eigen::Vector3d(-0.4, 0.1, 2.0), Eigen::Vector3d(0.3, 0.1, 0)),
+       Rigid3::FromRotationVector(Eigen::Vector3d(-0.4, 0.1, 2.0),
+                                  Eigen::Vector3d(0.3, 0.1, 0)),
        cov});
   cal.solver_iterations = 7;
   cal.solver_seconds = 0.125;
-  const Calibration back = CalibrationFromYaml(CalibrationToYaml(cal), "mem.yaml");
+  const Calibration back =
+      CalibrationFromYaml(CalibrationToYaml(cal), "mem.yaml");
   ASSERT_EQ(back.relative_transforms.size(), 1u);
   EXPECT_EQ(back.relative_transforms[0].parent, "PSM1");
   EXPECT_EQ(back.relative_transforms[0].child, "PSM2");
-  EXPECT_EQ(back.relative_transforms[0].T_parent_child.t, cal.relative_transforms[0].T_parent_child.t);
+  EXPECT_EQ(back.relative_transforms[0].T_parent_child.t,
+            cal.relative_transforms[0].T_parent_child.t);
   ASSERT_TRUE(back.relative_transforms[0].covariance.has_value());
   EXPECT_EQ(*back.relative_transforms[0].covariance, cov);
   EXPECT_EQ(back.solver_iterations, 7);

@@ -56,6 +56,29 @@ TEST(DivotBoard, ParsesAndRoundTrips) {
   EXPECT_EQ(BoardToYaml(back), yaml);
 }
 
+// Unknown keys of a board file and its divot block (issue 25, U2, R13).
+TEST(DivotBoard, UnknownKeysNameTheClosestKnownKey) {
+  std::string typo = kDivotBoard;
+  typo.replace(typo.find("depth_m"), 7, "depth");
+  std::string e = ErrorOf(typo);
+  EXPECT_NE(e.find("b.yaml: board.divot.depth: unknown key; did you mean "
+                   "depth_m? (board.divot has cone_angle_deg and depth_m) "
+                   "(line 8)"),
+            std::string::npos)
+      << e;
+  e = ErrorOf(std::string(kDivotBoard) + "bord_notes: x\n");
+  EXPECT_NE(e.find("b.yaml: bord_notes: unknown key (a board file has name "
+                   "and board)"),
+            std::string::npos)
+      << e;
+  typo = kDivotBoard;
+  typo.replace(typo.find("  divot"), 7, "  divots");
+  e = ErrorOf(typo);
+  EXPECT_NE(e.find("board.divots: unknown key; did you mean divot?"),
+            std::string::npos)
+      << e;
+}
+
 TEST(DivotBoard, RejectsDotsOffTheApexAndBadCones) {
   std::string off = kDivotBoard;
   off.replace(off.find("[0.05, 0, -0.0015]"), 18, "[0.05, 0, 0]");

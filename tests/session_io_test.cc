@@ -646,17 +646,92 @@ std::vector<BadCase> BadCases() {
   c.push_back({"MissingImageFile",
                [](N& r) { r["views"][1]["color"] = "color/009.png"; },
                {"views[1].color", "color/009.png", "not found"}});
+  // Unknown keys (issue 25, U2): every map, with the closest known key.
+  const auto unknown = [&](const std::string& name, std::function<N(N&)> map,
+                           const std::string& key, const std::string& field,
+                           const std::string& meant) {
+    c.push_back(
+        {name,
+         [=](N& r) { map(r)[key] = 1; },
+         {field, "unknown key", "did you mean " + meant + "?", "(line "}});
+  };
+  unknown(
+      "UnknownArmKey", [](N& r) { return r["arms"][0]; }, "touch_sigam",
+      "arms[0].touch_sigam", "touch_sigma");
+  unknown(
+      "UnknownTopLevelKey", [](N& r) { return r; }, "viewz", "viewz", "views");
+  unknown(
+      "UnknownBoardKey", [](N& r) { return r["board"]; }, "tolerence",
+      "board.tolerence", "tolerance");
+  unknown(
+      "UnknownMarkerKey", [](N& r) { return r["board"]["marker"]; }, "ID",
+      "board.marker.ID", "id");
+  unknown(
+      "UnknownDotKey", [](N& r) { return r["board"]["dots"][2]; }, "xzy",
+      "board.dots[2].xzy", "xyz");
+  unknown(
+      "UnknownTopKey", [](N& r) { return r["board"]["top"]; }, "xyzz",
+      "board.top.xyzz", "xyz");
+  unknown(
+      "UnknownToleranceKey", [](N& r) { return r["board"]["tolerance"]; },
+      "inplane", "board.tolerance.inplane", "in_plane");
+  unknown(
+      "UnknownTouchKey", [](N& r) { return r["arms"][1]["touches"][0]; },
+      "smaples", "arms[1].touches[0].smaples", "samples");
+  unknown(
+      "UnknownCameraKey", [](N& r) { return r["camera"]; }, "corner_sigma",
+      "camera.corner_sigma", "corner_sigma_px");
+  unknown(
+      "UnknownIntrinsicsKey", [](N& r) { return r["camera"]["color"]; },
+      "distorsion", "camera.color.distorsion", "distortion");
+  unknown(
+      "UnknownDepthKey", [](N& r) { return r["camera"]["depth"]; }, "subpixels",
+      "camera.depth.subpixels", "subpixel");
+  unknown(
+      "UnknownViewKey", [](N& r) { return r["views"][1]; }, "colour",
+      "views[1].colour", "color");
+  c.push_back(
+      {"UnknownDivotKey",
+       [](N& r) {
+         r["board"]["divot"] =
+             YAML::Load("{cone_angle_deg: 90, depht_m: 0.0025}");
+       },
+       {"board.divot.depht_m", "unknown key", "did you mean depth_m?"}});
+  c.push_back({"UnknownKeyFarFromAll",
+               [](N& r) { r["arms"][0]["colour_of_the_arm"] = "red"; },
+               {"arms[0].colour_of_the_arm", "unknown key",
+                "an arm has name, touch_sigma, touches"}});
+  // Sigmas outside their plausible range (R10): 1e-300 weighs a touch
+  // 1e600 and the result is NaN.
+  c.push_back({"TouchSigmaTiny",
+               [](N& r) { r["arms"][0]["touch_sigma"] = 1e-300; },
+               {"arms[0].touch_sigma", "plausible range of a 1-sigma",
+                "1e-06 to 0.1 m"}});
+  c.push_back({"SubpixelHuge",
+               [](N& r) { r["camera"]["depth"]["subpixel"] = 1e300; },
+               {"camera.depth.subpixel", "plausible range", "px"}});
+  c.push_back({"CornerSigmaTiny",
+               [](N& r) { r["camera"]["corner_sigma_px"] = 1e-12; },
+               {"camera.corner_sigma_px", "plausible range"}});
+  c.push_back({"ToleranceTiny",
+               [](N& r) { r["board"]["tolerance"]["flatness"] = 1e-200; },
+               {"board.tolerance.flatness", "plausible range"}});
   return c;
 }
 
 class InvalidSessionTest : public ::testing::TestWithParam<BadCase> {};
 
-TEST_P(InvalidSessionTest, ThrowsInputErrorNamingTheFieldAndWritesNothing) {
+// The in-test session (seed 21) with its images in dir, as a YAML tree.
+YAML::Node ValidSessionIn(const fs::path& dir) {
   std::mt19937 rng(21);
   const Session valid = MakeSession(rng);
+  WriteImages(valid, dir);
+  return YAML::Load(SessionToYaml(valid));
+}
+
+TEST_P(InvalidSessionTest, ThrowsInputErrorNamingTheFieldAndWritesNothing) {
   TempDir dir;
-  WriteImages(valid, dir.path());
-  YAML::Node root = YAML::Load(SessionToYaml(valid));
+  YAML::Node root = ValidSessionIn(dir.path());
   GetParam().mutate(root);
   YAML::Emitter emitter;
   emitter << root;
@@ -734,6 +809,14 @@ INSTANTIATE_TEST_SUITE_P(
                  "    - {id: 1, xyz: [0, 0.05, bad]}\n"
                  "arms: []\n",
                  {"board.dots[1].xyz[2]", "line 6"}},
+        TextCase{"SecondYamlDocument",
+                 "format: touchcal-session/1\n"
+                 "board:\n"
+                 "  marker: {dictionary: DICT_4X4_50, id: 0, size: 0.03}\n"
+                 "arms: []\n"
+                 "---\n"
+                 "format: touchcal-session/1\n",
+                 {"second YAML document", "line 6"}},
         TextCase{"NothingToCalibrate",
                  "format: touchcal-session/1\n"
                  "board:\n"
@@ -744,6 +827,78 @@ INSTANTIATE_TEST_SUITE_P(
     [](const ::testing::TestParamInfo<TextCase>& info) {
       return info.param.name;
     });
+
+// A newer minor version of the format (touchcal-session/1.N) may hold keys
+// this reader does not know: they are warnings, and the session is the
+// same as without them. Version 1 and 1.0 refuse them (the cases above).
+TEST(SessionLoad, NewerMinorVersionWarnsAboutUnknownKeys) {
+  TempDir dir;
+  YAML::Node root = ValidSessionIn(dir.path());
+  root["format"] = "touchcal-session/1.3";
+  root["arms"][0]["kinematcs_v2"] = 1;
+  root["recorded_by"] = "rig 2";
+  YAML::Emitter emitter;
+  emitter << root;
+  WriteText(dir.path() / "session.yaml", emitter.c_str());
+  WarningCollector collect;
+  const std::vector<std::string>& warnings = collect.warnings;
+  Session loaded;
+  EXPECT_NO_THROW(loaded = LoadSession(dir.path()));
+  ASSERT_EQ(warnings.size(), 2u);
+  EXPECT_NE(warnings[0].find("recorded_by: unknown key"), std::string::npos)
+      << warnings[0];
+  EXPECT_NE(warnings[0].find("touchcal-session/1.3"), std::string::npos)
+      << warnings[0];
+  EXPECT_NE(warnings[1].find("arms[0].kinematcs_v2: unknown key; did you "
+                             "mean kinematics?"),
+            std::string::npos)
+      << warnings[1];
+  EXPECT_EQ(loaded.format, "touchcal-session/1");
+  std::mt19937 rng(21);
+  ExpectSessionsEqual(loaded, MakeSession(rng));
+  // 1.0 is version 1: the same keys are refused.
+  root["format"] = "touchcal-session/1.0";
+  YAML::Emitter v10;
+  v10 << root;
+  EXPECT_THROW(SessionFromYaml(v10.c_str(), dir.path(), false), InputError);
+  root.remove("recorded_by");
+  root["arms"][0].remove("kinematcs_v2");
+  YAML::Emitter clean;
+  clean << root;
+  EXPECT_NO_THROW(SessionFromYaml(clean.c_str(), dir.path(), false));
+}
+
+// A ROS bag passed where a session goes is named as one (issue 25, U10),
+// not parsed as YAML ("line 339: nesting deeper than 64 levels").
+TEST(SessionLoad, RosBagIsNamedAsABag) {
+  TempDir dir;
+  const auto message = [](const fs::path& path) {
+    try {
+      LoadSession(path);
+    } catch (const InputError& e) {
+      return std::string(e.what());
+    }
+    return std::string("no error");
+  };
+  WriteText(dir.path() / "x.bag",
+            "#ROSBAG V2.0\n" + std::string(400, '[') + "\x01\x02");
+  std::string m = message(dir.path() / "x.bag");
+  EXPECT_NE(m.find("not a session; it looks like a ROS 1 bag (#ROSBAG V2.0)"),
+            std::string::npos)
+      << m;
+  EXPECT_NE(m.find("import-session --format rosbag "), std::string::npos) << m;
+  WriteText(dir.path() / "y.mcap", std::string("\x89MCAP0\r\n", 8) + "[[[[");
+  m = message(dir.path() / "y.mcap");
+  EXPECT_NE(m.find("an MCAP bag"), std::string::npos) << m;
+  EXPECT_NE(m.find("--format rosbag2"), std::string::npos) << m;
+  WriteText(dir.path() / "z.db3", std::string("SQLite format 3\0", 16));
+  EXPECT_NE(message(dir.path() / "z.db3").find(".db3"), std::string::npos);
+  fs::create_directories(dir.path() / "bag2");
+  WriteText(dir.path() / "bag2" / "metadata.yaml",
+            "rosbag2_bagfile_information: {}\n");
+  m = message(dir.path() / "bag2");
+  EXPECT_NE(m.find("a rosbag2 folder"), std::string::npos) << m;
+}
 
 TEST(SessionLoad, MissingFileAndFolderWithoutSession) {
   TempDir dir;

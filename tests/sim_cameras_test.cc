@@ -325,6 +325,34 @@ TEST(SimCameras, ValidationNamesTheField) {
   EXPECT_EQ(ValidationError(no_first).field(), "more_cameras");
 }
 
+// A misspelt scenario key names the key it meant (issue 25, U2).
+TEST(SimCameras, ScenarioUnknownKeySaysDidYouMean) {
+  TempDir dir;
+  const fs::path file = dir.path() / "rig.yaml";
+  auto message_of = [&](const std::string& yaml) {
+    WriteText(file, yaml);
+    try {
+      LoadScenario(file);
+    } catch (const InputError& e) {
+      return std::string(e.what());
+    }
+    return std::string("(no error)");
+  };
+  std::string m =
+      message_of("base: d435-plus-endoscope\nnum_veiws: 5\nname: x\n");
+  EXPECT_NE(m.find("rig.yaml: num_veiws: unknown key; did you mean "
+                   "num_views? (line 2)"),
+            std::string::npos)
+      << m;
+  m = message_of(
+      "base: d435-plus-endoscope\n"
+      "more_cameras:\n  - {name: d435, imgae_noise: 1}\n");
+  EXPECT_NE(m.find("more_cameras[0].imgae_noise: unknown key; did you mean "
+                   "image_noise?"),
+            std::string::npos)
+      << m;
+}
+
 TEST(SimCameras, ScenarioFileMoreCameras) {
   TempDir dir;
   const fs::path file = dir.path() / "rig.yaml";

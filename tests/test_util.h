@@ -17,6 +17,7 @@
 
 #include "touchcal/calibration.h"
 #include "touchcal/geometry.h"
+#include "touchcal/messages.h"
 
 namespace touchcal {
 
@@ -42,6 +43,22 @@ class TempDir {
 
  private:
   std::filesystem::path path_;
+};
+
+// The library's warnings (touchcal::Warn) while in scope, instead of on
+// stderr.
+class WarningCollector {
+ public:
+  WarningCollector()
+      : previous_(SetWarningHandler(
+            [this](const std::string& w) { warnings.push_back(w); })) {}
+  ~WarningCollector() { SetWarningHandler(previous_); }
+  WarningCollector(const WarningCollector&) = delete;
+  WarningCollector& operator=(const WarningCollector&) = delete;
+  std::vector<std::string> warnings;
+
+ private:
+  WarningHandler previous_;
 };
 
 // The whole content of a file ("" when it cannot be read).

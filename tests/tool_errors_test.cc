@@ -39,7 +39,6 @@ namespace fs = std::filesystem;
 const fs::path kBin = fs::path(TOUCHCAL_BINARY_DIR) / "bin";
 const fs::path kDatasets = fs::path(TOUCHCAL_SOURCE_DIR) / "datasets";
 
-
 void WriteText(const fs::path& file, const std::string& text) {
   std::ofstream out(file, std::ios::binary | std::ios::trunc);
   out << text;
@@ -76,7 +75,6 @@ std::vector<std::string> FilesIn(const fs::path& dir) {
   return files;
 }
 
-
 // One dataset copied into a temp folder, an empty output folder beside it,
 // and a scratch folder for the tools' stdout and stderr.
 class ToolErrorsTest : public ::testing::Test {
@@ -111,8 +109,8 @@ class ToolErrorsTest : public ::testing::Test {
 
   std::vector<std::string> RefineArgs(
       const std::vector<std::string>& extra = {}) const {
-    std::vector<std::string> args = {"--session", session_.string(),
-                                     "--output", output_.string(), "--quiet"};
+    std::vector<std::string> args = {"--session", session_.string(), "--output",
+                                     output_.string(), "--quiet"};
     args.insert(args.end(), extra.begin(), extra.end());
     return args;
   }
@@ -124,8 +122,8 @@ class ToolErrorsTest : public ::testing::Test {
                           const std::vector<std::string>& args, int code,
                           const std::vector<std::string>& expected) {
     const bool has_session = fs::exists(session_);
-    const auto before = has_session ? HashTree(session_)
-                                    : std::map<std::string, uint64_t>{};
+    const auto before =
+        has_session ? HashTree(session_) : std::map<std::string, uint64_t>{};
     const auto out_before = FilesIn(out_);
     const RunResult r = RunTool(tool, args, scratch_);
     EXPECT_EQ(r.code, code) << r.err;
@@ -220,9 +218,9 @@ TEST_F(ToolErrorsTest, WrongTypeInteger) {
 TEST_F(ToolErrorsTest, WrongTypeListForNumber) {
   UseDataset("paper-fixed-camera");
   Edit("fx: 615.0", "fx: [615.0]");
-  ExpectRefineFailure(kExitInvalidInput, {SessionYaml().string(),
-                                          "camera.color.fx",
-                                          "expected a number, found a list"});
+  ExpectRefineFailure(kExitInvalidInput,
+                      {SessionYaml().string(), "camera.color.fx",
+                       "expected a number, found a list"});
 }
 
 TEST_F(ToolErrorsTest, UnknownDotId) {
@@ -235,7 +233,8 @@ TEST_F(ToolErrorsTest, UnknownDotId) {
 
 TEST_F(ToolErrorsTest, DuplicateDotId) {
   UseDataset("paper-fixed-camera");
-  Edit("{id: 3, xyz: [-0.035355, 0.035355", "{id: 2, xyz: [-0.035355, 0.035355");
+  Edit("{id: 3, xyz: [-0.035355, 0.035355",
+       "{id: 2, xyz: [-0.035355, 0.035355");
   ExpectRefineFailure(kExitInvalidInput,
                       {SessionYaml().string(), "board.dots[3].id",
                        "also used by board.dots[2]"});
@@ -244,9 +243,9 @@ TEST_F(ToolErrorsTest, DuplicateDotId) {
 TEST_F(ToolErrorsTest, NaN) {
   UseDataset("paper-fixed-camera");
   Edit("[0.152724186, 0.093656592", "[.nan, 0.093656592");
-  ExpectRefineFailure(kExitInvalidInput,
-                      {SessionYaml().string(), "arms[0].touches[2].xyz[0]",
-                       "finite"});
+  ExpectRefineFailure(
+      kExitInvalidInput,
+      {SessionYaml().string(), "arms[0].touches[2].xyz[0]", "finite"});
 }
 
 TEST_F(ToolErrorsTest, Infinity) {
@@ -254,6 +253,44 @@ TEST_F(ToolErrorsTest, Infinity) {
   Edit("fy: 615.0", "fy: -.inf");
   ExpectRefineFailure(kExitInvalidInput,
                       {SessionYaml().string(), "camera.color.fy", "finite"});
+}
+
+// Issue 25 (U2): a renamed key is not ignored (it used to calibrate with
+// exit 0 and the 1 mm default, doubling that arm's covariance).
+TEST_F(ToolErrorsTest, MisspelledKey) {
+  UseDataset("paper-fixed-camera");
+  Edit("    touch_sigma: 0.001", "    touch_sigam: 0.001");
+  ExpectRefineFailure(kExitInvalidInput,
+                      {SessionYaml().string(), "arms[2].touch_sigam",
+                       "unknown key; did you mean touch_sigma?", "(line 42)"});
+}
+
+// Issue 25 (R10): sigmas that make the result NaN are refused at load.
+TEST_F(ToolErrorsTest, ImplausibleSigmas) {
+  UseDataset("paper-fixed-camera");
+  Edit("    touch_sigma: 0.001", "    touch_sigma: 1e-300");
+  ExpectRefineFailure(kExitInvalidInput,
+                      {SessionYaml().string(), "arms[2].touch_sigma",
+                       "outside the plausible range of a 1-sigma"});
+  Edit("    touch_sigma: 1e-300", "    touch_sigma: 0.001");
+  Edit("subpixel: 0.08", "subpixel: 1e300");
+  ExpectRefineFailure(kExitInvalidInput,
+                      {SessionYaml().string(), "camera.depth.subpixel",
+                       "outside the plausible range of a 1-sigma"});
+}
+
+// Issue 25 (U10): a ROS bag given as the session is named as one.
+TEST_F(ToolErrorsTest, RosBagGivenAsSession) {
+  fs::create_directories(session_);
+  const fs::path bag = session_ / "x.bag";
+  std::string text = "#ROSBAG V2.0\n";
+  for (int i = 0; i < 400; ++i) text += std::string(i, ' ') + "- \n";
+  WriteText(bag, text);
+  ExpectFailure("refine-calibration",
+                {"--session", bag.string(), "--output", output_.string()},
+                kExitInvalidInput,
+                {bag.string(), "not a session; it looks like a ROS 1 bag",
+                 "import-session --format rosbag"});
 }
 
 // A touch written in millimetres: [89.7, 72.8, -172.9] is 207.9 m from the
@@ -264,8 +301,8 @@ TEST_F(ToolErrorsTest, TouchInMillimetres) {
        "{dot: 0, xyz: [89.723171, 72.780292, -172.871964]}");
   ExpectRefineFailure(
       kExitInvalidInput,
-      {SessionYaml().string(), "arms[0].touches[0].xyz",
-       "207.9", "m from the arm's base", "looks like millimetres"});
+      {SessionYaml().string(), "arms[0].touches[0].xyz", "207.9",
+       "m from the arm's base", "looks like millimetres"});
 }
 
 TEST_F(ToolErrorsTest, ArmPoseInMillimetres) {
@@ -330,8 +367,8 @@ TEST_F(ToolErrorsTest, ImageNotPng) {
   std::vector<uchar> jpeg;
   ASSERT_TRUE(cv::imencode(".jpg", color, jpeg));
   WriteText(image, std::string(jpeg.begin(), jpeg.end()));
-  ExpectRefineFailure(kExitInvalidInput, {SessionYaml().string(),
-                                          "views[1].color", "not a PNG"});
+  ExpectRefineFailure(kExitInvalidInput,
+                      {SessionYaml().string(), "views[1].color", "not a PNG"});
 }
 
 // A PNG cut short (a copy interrupted in the lab): unreadable even as root,
@@ -342,9 +379,9 @@ TEST_F(ToolErrorsTest, TruncatedPng) {
   const std::string bytes = ReadText(image);
   ASSERT_GT(bytes.size(), 1000u);
   WriteText(image, bytes.substr(0, bytes.size() / 2));
-  ExpectRefineFailure(kExitInvalidInput,
-                      {SessionYaml().string(), "views[0].color",
-                       "damaged or truncated PNG"});
+  ExpectRefineFailure(
+      kExitInvalidInput,
+      {SessionYaml().string(), "views[0].color", "damaged or truncated PNG"});
 }
 
 // ---------------------------------------------------------------------------
@@ -355,9 +392,9 @@ TEST_F(ToolErrorsTest, PathLeavingSessionFolder) {
   // The file exists outside: the path itself is the error.
   fs::copy_file(session_ / "color/000.png", tmp_.path() / "000.png");
   Edit("{color: color/000.png,", "{color: ../000.png,");
-  ExpectRefineFailure(kExitInvalidInput,
-                      {SessionYaml().string(), "views[0].color",
-                       "leaves the session folder"});
+  ExpectRefineFailure(
+      kExitInvalidInput,
+      {SessionYaml().string(), "views[0].color", "leaves the session folder"});
 }
 
 TEST_F(ToolErrorsTest, AbsolutePath) {
@@ -425,11 +462,10 @@ void MakePosesAboutOneAxis(Session* s, bool drop_ecm_touches) {
   const Rigid3 first = *s->views[0].arm_pose;
   for (size_t i = 0; i < s->views.size(); ++i) {
     const double angle = 0.15 * static_cast<double>(i);  // rad
-    const Rigid3 spin = Rigid3::FromRotationVector(
-        Eigen::Vector3d(0, 0, angle), Eigen::Vector3d::Zero());
-    s->views[i].arm_pose =
-        Rigid3(first.q * spin.q,
-               first.t + Eigen::Vector3d(0.002 * i, -0.001 * i, 0));
+    const Rigid3 spin = Rigid3::FromRotationVector(Eigen::Vector3d(0, 0, angle),
+                                                   Eigen::Vector3d::Zero());
+    s->views[i].arm_pose = Rigid3(
+        first.q * spin.q, first.t + Eigen::Vector3d(0.002 * i, -0.001 * i, 0));
   }
 }
 
@@ -459,9 +495,9 @@ TEST_F(ToolErrorsTest, FewerThanThreeDistinctArmPoses) {
     }
     for (View& v : s->views) v.arm_pose = s->views[0].arm_pose;
   });
-  ExpectRefineFailure(kExitCalibrationFailed,
-                      {"arm_pose", "1 distinct ECM tip pose(s)",
-                       "needs at least 3"});
+  ExpectRefineFailure(
+      kExitCalibrationFailed,
+      {"arm_pose", "1 distinct ECM tip pose(s)", "needs at least 3"});
 }
 
 TEST_F(ToolErrorsTest, MarkerIdInNoView) {
@@ -640,9 +676,9 @@ TEST_F(ToolErrorsTest, OutputRulesOfEveryWritingTool) {
 // import-session writes a session folder: the same rules for a folder.
 TEST_F(ToolErrorsTest, OutputRulesOfImportSession) {
   UseDataset("paper-fixed-camera");  // any folder serves as the input
-  const std::vector<std::string> base = {"--format", "csv", "--input",
-                                         session_.string(), "--mount",
-                                         "camera-on-arm", "--output"};
+  const std::vector<std::string> base = {
+      "--format", "csv",           "--input", session_.string(),
+      "--mount",  "camera-on-arm", "--output"};
   auto with = [&](const fs::path& out, std::vector<std::string> flags) {
     std::vector<std::string> args = base;
     args.push_back(out.string());
@@ -695,8 +731,8 @@ TEST_F(ToolErrorsTest, SimulateSessionErrors) {
                 kExitInvalidInput, {scenario.string(), "num_veiws"});
   // Bad flags: exit 2.
   ExpectFailure("simulate-session",
-                {"--scenario", "paper-fixed-camera", "--seed", "x",
-                 "--output", out_.string()},
+                {"--scenario", "paper-fixed-camera", "--seed", "x", "--output",
+                 out_.string()},
                 kExitUsage, {"--seed", "'x'"});
   ExpectFailure("simulate-session",
                 {"--scenario", "paper-fixed-camera", "--output", out_.string(),
@@ -706,17 +742,17 @@ TEST_F(ToolErrorsTest, SimulateSessionErrors) {
                 kExitUsage, {"--output is required"});
   // A non-empty output folder is refused before any work, and kept.
   WriteText(out_ / "notes.txt", "mine\n");
-  ExpectFailure("simulate-session",
-                {"--scenario", "paper-fixed-camera", "--fast", "--output",
-                 out_.string()},
-                kExitUsage, {out_.string(), "not empty", "--force"});
+  ExpectFailure(
+      "simulate-session",
+      {"--scenario", "paper-fixed-camera", "--fast", "--output", out_.string()},
+      kExitUsage, {out_.string(), "not empty", "--force"});
   EXPECT_EQ(ReadText(out_ / "notes.txt"), "mine\n");
   // And a good run works.
   const fs::path fresh = tmp_.path() / "fresh";
-  const RunResult ok = RunTool(
-      "simulate-session",
-      {"--scenario", "paper-fixed-camera", "--fast", "--output", fresh.string()},
-      scratch_);
+  const RunResult ok = RunTool("simulate-session",
+                               {"--scenario", "paper-fixed-camera", "--fast",
+                                "--output", fresh.string()},
+                               scratch_);
   EXPECT_EQ(ok.code, kExitOk) << ok.err;
   EXPECT_TRUE(fs::exists(fresh / "ground_truth.yaml"));
 }

@@ -5,10 +5,10 @@
 #include <cmath>
 #include <system_error>
 
+#include "src/io/yaml_io.h"
 #include "touchcal/dictionaries.h"
 #include "touchcal/errors.h"
 #include "touchcal/importers.h"
-#include "src/io/yaml_io.h"
 
 namespace touchcal {
 
@@ -18,6 +18,12 @@ using yaml_io::Join;
 using yaml_io::Reader;
 
 namespace {
+
+// Their files are another project's format: a key touchcal does not know
+// in a map it reads whole is a warning (a typo of a required key also
+// fails as missing, naming the typo).
+constexpr char kOtherFormat[] =
+    "industrial_calibration's format; touchcal reads only the keys listed";
 
 // Their dictionary is the integer value of cv::aruco::PREDEFINED_DICTIONARY_
 // NAME (cal_data.yaml: "dictionary: 10  # DICT_6X6_250").
@@ -120,13 +126,15 @@ Rigid3 ReadPoseFile(const fs::path& file, const std::string& referenced_by) {
   const std::string name = file.string();
   const std::string text = yaml_io::ReadTextFile(
       file, "it is named by " + referenced_by + "; add it or fix the path");
-  const Reader r(name);
+  Reader r(name);
+  r.WarnOnUnknownKeys(kOtherFormat);
   const YAML::Node root = r.Parse(text);
   const std::string expected =
       "a pose {x, y, z, qx, qy, qz, qw}: the flange in the robot base, "
       "metres and a unit quaternion";
   if (!root.IsMap()) r.Fail(root, "", "expected " + expected);
   r.ExpectMap(root, "");
+  r.CheckKeys(root, "", {"x", "y", "z", "qx", "qy", "qz", "qw"}, "a pose");
   double v[7];
   const char* keys[] = {"x", "y", "z", "qx", "qy", "qz", "qw"};
   for (int i = 0; i < 7; ++i) {
@@ -168,7 +176,8 @@ RecordingParts ReadIndustrialCalibrationParts(const ImportOptions& options) {
       file,
       "--input names the folder of industrial_calibration's "
       "cal_data.yaml (or the file itself)");
-  const Reader r(name);
+  Reader r(name);
+  r.WarnOnUnknownKeys(kOtherFormat);
   const YAML::Node root = r.Parse(text);
   if (!root.IsMap()) {
     r.Fail(root, "",
@@ -204,6 +213,7 @@ RecordingParts ReadIndustrialCalibrationParts(const ImportOptions& options) {
   const YAML::Node intr = r.Required(root, "", "intrinsics",
                                      "the camera intrinsics {fx, fy, cx, cy}");
   r.ExpectMap(intr, "intrinsics");
+  r.CheckKeys(intr, "intrinsics", {"fx", "fy", "cx", "cy"}, "intrinsics");
   ColorIntrinsics& k = parts.intrinsics;
   k.width = 0;
   k.height = 0;
@@ -243,6 +253,7 @@ RecordingParts ReadIndustrialCalibrationParts(const ImportOptions& options) {
     const std::string path = Index("data", i);
     const YAML::Node e = data[i];
     r.ExpectMap(e, path);
+    r.CheckKeys(e, path, {"image", "pose"}, "a data entry");
     const std::string image = r.String(
         r.Required(e, path, "image", "the image path, e.g. images/0.png"),
         Join(path, "image"));

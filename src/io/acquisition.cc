@@ -194,7 +194,11 @@ AcquiredSession AssembleSession(const Plan& plan,
     std::ostringstream os;
     os << presses.size() << " touch presses, but the plan has " << slots.size()
        << " touches, in the plan's order:";
-    for (size_t k = 0; k < std::max(presses.size(), slots.size()); ++k) {
+    // The first kListed pairs: enough to see where they part; a plan of
+    // hundreds of touches would otherwise give a message of as many lines.
+    constexpr size_t kListed = 10;
+    const size_t n = std::max(presses.size(), slots.size());
+    for (size_t k = 0; k < std::min(n, kListed); ++k) {
       os << (k ? ";" : "") << " (" << k + 1 << ") ";
       if (k < presses.size())
         os << "pressed " << RelativeTime(streams, presses[k].press) << " for "
@@ -207,6 +211,7 @@ AcquiredSession AssembleSession(const Plan& plan,
       else
         os << " -> not in the plan";
     }
+    if (n > kListed) os << "; and " << n - kListed << " more";
     os << ". Record one press per planned touch, or fix the plan's dots "
           "lists";
     Fail(streams, plan.topics.touch_pedal, os.str());

@@ -1,7 +1,8 @@
 // Reading and writing touchcal-calibration/1 (docs/session-format.md).
 // Results add extra keys (status, residuals, outliers, warnings,
 // variance_factor, dot_corrections); they are read back, and keys this
-// version does not know are ignored, as the format asks.
+// version does not know are ignored, as the format asks, with a warning
+// that names the closest known key (a typo would otherwise go unseen).
 #include "touchcal/calibration.h"
 
 #include <Eigen/Eigenvalues>
@@ -29,6 +30,35 @@ namespace {
 
 constexpr char kCalibrationFormat[] = "touchcal-calibration/1";
 constexpr double kMaxDistance = 10.0;  // m; farther is millimetres
+// The largest variance of a covariance entry's diagonal (m^2, rad^2): a
+// 1-sigma of 10 m or 10 rad says nothing; more is a unit or file error.
+constexpr double kMaxVariance = 100.0;
+
+// The top-level keys of a calibration file (docs/session-format.md);
+// simulated_depth is the simulator's addition to ground_truth.yaml.
+const std::vector<std::string> kCalibrationKeys = {"format",
+                                                   "method",
+                                                   "reference",
+                                                   "status",
+                                                   "status_detail",
+                                                   "touchcal_version",
+                                                   "session_fingerprint",
+                                                   "variance_factor",
+                                                   "transforms",
+                                                   "relative_transforms",
+                                                   "solver_iterations",
+                                                   "solver_seconds",
+                                                   "residuals",
+                                                   "outliers",
+                                                   "warnings",
+                                                   "dot_corrections",
+                                                   "noise",
+                                                   "depth_scale",
+                                                   "camera_depth_scales",
+                                                   "arm_pose_errors",
+                                                   "excluded_touches",
+                                                   "views",
+                                                   "simulated_depth"};
 
 using text::Num;
 
@@ -50,6 +80,13 @@ Matrix6d ParseCovariance(const Reader& r, const YAML::Node& node,
   }
   const double scale = cov.diagonal().cwiseAbs().maxCoeff();
   for (int i = 0; i < 6; ++i) {
+    if (cov(i, i) > kMaxVariance) {
+      r.Fail(node, field,
+             "diagonal entry " + std::to_string(i) + " is " + Num(cov(i, i)) +
+                 ", not a plausible variance (at most " + Num(kMaxVariance) +
+                 ": a 1-sigma of 10 m or 10 rad; order [tx, ty, tz, rx, ry, "
+                 "rz], m^2 and rad^2)");
+    }
     if (cov(i, i) < 0) {
       r.Fail(node, field,
              "diagonal entry " + std::to_string(i) + " is " + Num(cov(i, i)) +
@@ -125,7 +162,9 @@ Calibration ParseCalibration(const Reader& r, const std::string& text) {
            "'format: touchcal-calibration/1'");
   }
   cal.format = r.String(root["format"], "format");
-  if (cal.format != kCalibrationFormat) {
+  if (yaml_io::FormatMinorVersion(cal.format, "touchcal-calibration") >= 0) {
+    cal.format = kCalibrationFormat;  // as read: version 1
+  } else {
     std::string why = "expected 'touchcal-calibration/1'";
     if (cal.format.rfind("touchcal-session/", 0) == 0) {
       why = "this is a session file, not a calibration";
@@ -135,6 +174,7 @@ Calibration ParseCalibration(const Reader& r, const std::string& text) {
     }
     r.Fail(root["format"], "format", "'" + cal.format + "': " + why);
   }
+  r.CheckKeys(root, "", kCalibrationKeys, "a calibration");
   if (Reader::Has(root, "method"))
     cal.method = r.String(root["method"], "method");
   if (Reader::Has(root, "reference")) {
@@ -144,14 +184,15 @@ Calibration ParseCalibration(const Reader& r, const std::string& text) {
   // One parser for transforms and relative_transforms (same entry form).
   auto parse_list = [&](const YAML::Node& transforms, const std::string& key,
                         std::vector<TransformEstimate>* out) {
-  r.ExpectSequence(transforms, key);
+    r.ExpectSequence(transforms, key);
     std::set<std::pair<std::string, std::string>> seen;
     for (size_t i = 0; i < transforms.size(); ++i) {
       const std::string path = Index(key, i);
       const YAML::Node t = transforms[i];
       r.ExpectMap(t, path);
       TransformEstimate e;
-      e.parent = NonEmptyString(r, t, path, "parent", "a frame name, e.g. board");
+      e.parent =
+          NonEmptyString(r, t, path, "parent", "a frame name, e.g. board");
       e.child = NonEmptyString(r, t, path, "child", "a frame name, e.g. PSM1");
       if (e.parent == e.child) {
         r.Fail(t, path,
@@ -174,13 +215,15 @@ Calibration ParseCalibration(const Reader& r, const std::string& text) {
       }
       out->push_back(e);
     }
-
   };
-  parse_list(r.Required(root, "", "transforms",
-                        "a list of {parent, child, xyz, quat_xyzw, covariance (optional)}"),
-             "transforms", &cal.transforms);
+  parse_list(
+      r.Required(
+          root, "", "transforms",
+          "a list of {parent, child, xyz, quat_xyzw, covariance (optional)}"),
+      "transforms", &cal.transforms);
   if (Reader::Has(root, "relative_transforms"))
-    parse_list(root["relative_transforms"], "relative_transforms", &cal.relative_transforms);
+    parse_list(root["relative_transforms"], "relative_transforms",
+               &cal.relative_transforms);
   if (Reader::Has(root, "solver_iterations")) {
     // An integer: casting an arbitrary double (.nan, 1e300) to int is
     // undefined behaviour.
@@ -192,23 +235,33 @@ Calibration ParseCalibration(const Reader& r, const std::string& text) {
     }
   }
   if (Reader::Has(root, "solver_seconds"))
-    cal.solver_seconds = r.DoubleOrNan(root["solver_seconds"], "solver_seconds");
+    cal.solver_seconds =
+        r.DoubleOrNan(root["solver_seconds"], "solver_seconds");
 
   // Extras.
   if (Reader::Has(root, "status")) {
     const std::string text = r.String(root["status"], "status");
     cal.status = ParseSolveStatus(text);
-    if (text != SolveStatusName(cal.status)) cal.status_detail = text;  // an older file's words
+    if (text != SolveStatusName(cal.status))
+      cal.status_detail = text;  // an older file's words
   }
   if (Reader::Has(root, "status_detail"))
     cal.status_detail = r.String(root["status_detail"], "status_detail");
   if (Reader::Has(root, "touchcal_version"))
-    cal.touchcal_version = r.String(root["touchcal_version"], "touchcal_version");
+    cal.touchcal_version =
+        r.String(root["touchcal_version"], "touchcal_version");
   if (Reader::Has(root, "session_fingerprint"))
-    cal.session_fingerprint = r.String(root["session_fingerprint"], "session_fingerprint");
+    cal.session_fingerprint =
+        r.String(root["session_fingerprint"], "session_fingerprint");
   if (Reader::Has(root, "variance_factor")) {
-    cal.variance_factor =
-        r.DoubleOrNan(root["variance_factor"], "variance_factor");
+    // Defined whenever written (0 when not computed): the covariances are
+    // scaled by it.
+    const YAML::Node n = root["variance_factor"];
+    cal.variance_factor = r.Double(n, "variance_factor");
+    if (cal.variance_factor < 0)
+      r.Fail(n, "variance_factor",
+             "is " + Num(cal.variance_factor) +
+                 "; a variance factor (chi^2 / degrees of freedom) is >= 0");
   }
   if (Reader::Has(root, "residuals")) {
     const YAML::Node list = root["residuals"];
@@ -290,10 +343,13 @@ Calibration ParseCalibration(const Reader& r, const std::string& text) {
       const std::string field = Join("noise", key);
       *out = r.Double(n[key], field);
       if (*out < 0 || (positive && *out == 0))
-        r.Fail(n[key], field, "is " + Num(*out) + "; expected a positive 1-sigma");
+        r.Fail(n[key], field,
+               "is " + Num(*out) + "; expected a positive 1-sigma");
     };
-    if (Reader::Has(n, "estimated")) m.estimated = r.Bool(n["estimated"], "noise.estimated");
-    if (Reader::Has(n, "settled")) m.settled = r.Bool(n["settled"], "noise.settled");
+    if (Reader::Has(n, "estimated"))
+      m.estimated = r.Bool(n["estimated"], "noise.estimated");
+    if (Reader::Has(n, "settled"))
+      m.settled = r.Bool(n["settled"], "noise.settled");
     if (Reader::Has(n, "rounds")) m.rounds = r.Int(n["rounds"], "noise.rounds");
     number("corner_sigma_px", &m.corner_sigma_px, false);
     number("arm_pose_sigma_t", &m.arm_pose_sigma_t, false);
@@ -362,15 +418,17 @@ Calibration ParseCalibration(const Reader& r, const std::string& text) {
       r.ExpectMap(n, path);
       const YAML::Node view = r.Required(n, path, "view", "a view index");
       const int v = r.Int(view, Join(path, "view"));
-      if (v < 0) r.Fail(view, Join(path, "view"), "is negative; expected a view index");
-      const std::vector<double> d =
-          r.Doubles(r.Required(n, path, "delta", "[dx, dy, dz, rx, ry, rz] in m and rad"),
-                    Join(path, "delta"), 6);
+      if (v < 0)
+        r.Fail(view, Join(path, "view"), "is negative; expected a view index");
+      const std::vector<double> d = r.Doubles(
+          r.Required(n, path, "delta", "[dx, dy, dz, rx, ry, rz] in m and rad"),
+          Join(path, "delta"), 6);
       Vector6d delta;
       for (int k = 0; k < 6; ++k) delta[k] = d[k];
       if (!cal.arm_pose_errors.emplace(static_cast<size_t>(v), delta).second)
         r.Fail(view, Join(path, "view"),
-               "view " + std::to_string(v) + " has two arm-pose errors; keep one per view");
+               "view " + std::to_string(v) +
+                   " has two arm-pose errors; keep one per view");
     }
   }
   if (Reader::Has(root, "excluded_touches")) {
@@ -461,7 +519,8 @@ SolveStatus ParseSolveStatus(const std::string& text) {
   if (text.empty()) return SolveStatus::kNone;
   // Free-text statuses of files written before the status was typed.
   if (text == "evaluated at the seed") return SolveStatus::kEvaluatedAtSeed;
-  if (text.find("did not converge") != std::string::npos) return SolveStatus::kSeedFallback;
+  if (text.find("did not converge") != std::string::npos)
+    return SolveStatus::kSeedFallback;
   if (text.rfind("simulated", 0) == 0) return SolveStatus::kSimulated;
   return SolveStatus::kDirect;
 }
@@ -516,7 +575,11 @@ Calibration LoadCalibration(const fs::path& file) {
 
 Calibration CalibrationFromYaml(const std::string& yaml,
                                 const std::string& file_for_errors) {
-  const Reader reader(file_for_errors);
+  Reader reader(file_for_errors);
+  // The format lets results add keys: an unknown one is a warning.
+  reader.WarnOnUnknownKeys(
+      "a calibration may carry keys of other touchcal versions "
+      "(docs/session-format.md)");
   try {
     return ParseCalibration(reader, yaml);
   } catch (const YAML::Exception& e) {
@@ -541,13 +604,15 @@ std::string CalibrationToYaml(const Calibration& cal) {
   if (!cal.touchcal_version.empty())
     out << "touchcal_version: " << FormatString(cal.touchcal_version) << "\n";
   if (!cal.session_fingerprint.empty())
-    out << "session_fingerprint: " << FormatString(cal.session_fingerprint) << "\n";
+    out << "session_fingerprint: " << FormatString(cal.session_fingerprint)
+        << "\n";
   if (cal.variance_factor != 0) {
     out << "variance_factor: " << FormatDouble(cal.variance_factor) << "\n";
   }
-  auto write_list = [&](const char* key, const std::vector<TransformEstimate>& list) {
+  auto write_list = [&](const char* key,
+                        const std::vector<TransformEstimate>& list) {
     out << key << ":" << (list.empty() ? " []" : "") << "\n";
-  for (const TransformEstimate& e : list) {
+    for (const TransformEstimate& e : list) {
       out << "  - {parent: " << FormatString(e.parent)
           << ", child: " << FormatString(e.child)
           << ", xyz: " << FormatVector3(e.T_parent_child.t)
@@ -567,8 +632,10 @@ std::string CalibrationToYaml(const Calibration& cal) {
     }
   };
   write_list("transforms", cal.transforms);
-  if (!cal.relative_transforms.empty()) write_list("relative_transforms", cal.relative_transforms);
-  if (cal.solver_iterations != 0) out << "solver_iterations: " << cal.solver_iterations << "\n";
+  if (!cal.relative_transforms.empty())
+    write_list("relative_transforms", cal.relative_transforms);
+  if (cal.solver_iterations != 0)
+    out << "solver_iterations: " << cal.solver_iterations << "\n";
   if (cal.solver_seconds != 0)
     out << "solver_seconds: " << FormatDouble(cal.solver_seconds) << "\n";
   if (!cal.residuals.empty()) {
@@ -613,18 +680,25 @@ std::string CalibrationToYaml(const Calibration& cal) {
         << "  arm_pose_sigma_r: " << FormatDouble(m.arm_pose_sigma_r) << "\n"
         << "  depth_sigma_scale: " << FormatDouble(m.depth_sigma_scale) << "\n"
         << "  redundancy_pixel: " << FormatDouble(m.redundancy_pixel) << "\n"
-        << "  redundancy_arm_pose_t: " << FormatDouble(m.redundancy_arm_pose_t) << "\n"
-        << "  redundancy_arm_pose_r: " << FormatDouble(m.redundancy_arm_pose_r) << "\n"
-        << "  model_corner_sigma_px: " << FormatDouble(m.model_corner_sigma_px) << "\n"
-        << "  model_arm_pose_sigma_t: " << FormatDouble(m.model_arm_pose_sigma_t) << "\n"
-        << "  model_arm_pose_sigma_r: " << FormatDouble(m.model_arm_pose_sigma_r) << "\n";
+        << "  redundancy_arm_pose_t: " << FormatDouble(m.redundancy_arm_pose_t)
+        << "\n"
+        << "  redundancy_arm_pose_r: " << FormatDouble(m.redundancy_arm_pose_r)
+        << "\n"
+        << "  model_corner_sigma_px: " << FormatDouble(m.model_corner_sigma_px)
+        << "\n"
+        << "  model_arm_pose_sigma_t: "
+        << FormatDouble(m.model_arm_pose_sigma_t) << "\n"
+        << "  model_arm_pose_sigma_r: "
+        << FormatDouble(m.model_arm_pose_sigma_r) << "\n";
     if (m.target_pose_sigma_t > 0)
-      out << "  target_pose_sigma_t: " << FormatDouble(m.target_pose_sigma_t) << "\n"
-          << "  target_pose_sigma_r: " << FormatDouble(m.target_pose_sigma_r) << "\n"
-          << "  redundancy_target_pose_t: " << FormatDouble(m.redundancy_target_pose_t)
+      out << "  target_pose_sigma_t: " << FormatDouble(m.target_pose_sigma_t)
           << "\n"
-          << "  redundancy_target_pose_r: " << FormatDouble(m.redundancy_target_pose_r)
+          << "  target_pose_sigma_r: " << FormatDouble(m.target_pose_sigma_r)
           << "\n"
+          << "  redundancy_target_pose_t: "
+          << FormatDouble(m.redundancy_target_pose_t) << "\n"
+          << "  redundancy_target_pose_r: "
+          << FormatDouble(m.redundancy_target_pose_r) << "\n"
           << "  model_target_pose_sigma_t: "
           << FormatDouble(m.model_target_pose_sigma_t) << "\n"
           << "  model_target_pose_sigma_r: "

@@ -6,8 +6,10 @@
 #include <set>
 #include <sstream>
 
+#include "src/io/session_internal.h"
 #include "src/io/yaml_io.h"
 #include "touchcal/errors.h"
+#include "touchcal/limits.h"
 
 namespace touchcal {
 
@@ -74,18 +76,18 @@ class PlanParser {
     const YAML::Node format =
         r_.Required(root, "", "format", "touchcal-plan/1");
     plan.format = r_.String(format, "format");
-    if (plan.format != "touchcal-plan/1")
+    const int minor = yaml_io::FormatMinorVersion(plan.format, "touchcal-plan");
+    if (minor < 0)
       r_.Fail(format, "format",
               "'" + plan.format + "': this touchcal reads touchcal-plan/1");
-    for (const auto& kv : root) {
-      const std::string key = kv.first.as<std::string>();
-      static const std::set<std::string> kKeys = {"format", "name", "board",
-                                                  "camera", "arms", "topics"};
-      if (!kKeys.count(key))
-        r_.Fail(kv.first, key,
-                "unknown key; a plan has format, name, board, camera, arms "
-                "and topics");
-    }
+    if (minor > 0)
+      r_.WarnOnUnknownKeys("the file is " + plan.format +
+                           ", newer than the touchcal-plan/1.0 that this "
+                           "touchcal reads");
+    plan.format = "touchcal-plan/1";
+    r_.CheckKeys(root, "",
+                 {"format", "name", "board", "camera", "arms", "topics"},
+                 "a plan");
     // The board block through the session parser: the same checks and
     // messages as in a session.
     const BoardBlock block = BoardFromYaml(text, r_.file());
@@ -109,6 +111,8 @@ class PlanParser {
  private:
   void ParseCamera(const YAML::Node& node, Plan* plan) {
     r_.ExpectMap(node, "camera");
+    r_.CheckKeys(node, "camera", {"name", "mount", "corner_sigma_px", "depth"},
+                 "camera (the intrinsics come from the bag's camera_info)");
     PlanCamera& c = plan->camera;
     for (const auto& kv : node) {
       const std::string key = kv.first.as<std::string>();
@@ -120,31 +124,28 @@ class PlanParser {
         if (c.mount.empty())
           r_.Fail(kv.second, field, "is empty; say fixed or an arm's name");
       } else if (key == "corner_sigma_px") {
-        c.corner_sigma_px = Positive(kv.second, field);
+        c.corner_sigma_px =
+            Sigma(kv.second, field, session_internal::kCornerSigma);
       } else if (key == "depth") {
         r_.ExpectMap(kv.second, field);
+        r_.CheckKeys(kv.second, field, {"subpixel", "baseline"},
+                     "camera.depth (the depth scale comes from the bag)");
         for (const auto& d : kv.second) {
           const std::string k = d.first.as<std::string>();
           if (k == "subpixel") {
-            c.subpixel = Positive(d.second, field + ".subpixel");
+            c.subpixel = Sigma(d.second, field + ".subpixel",
+                               session_internal::kSubpixelSigma);
           } else if (k == "baseline") {
             c.baseline = Positive(d.second, field + ".baseline");
-          } else {
-            r_.Fail(d.first, field + "." + k,
-                    "unknown key; camera.depth has subpixel and baseline (the "
-                    "depth scale comes from the bag)");
           }
         }
-      } else {
-        r_.Fail(kv.first, field,
-                "unknown key; camera has name, mount, corner_sigma_px and "
-                "depth (the intrinsics come from the bag's camera_info)");
       }
     }
   }
 
   void ParseArms(const YAML::Node& node, Plan* plan) {
     r_.ExpectSequence(node, "arms");
+    r_.AtMost(node, "arms", limits::kMaxArms, "arms");
     if (node.size() == 0)
       r_.Fail(node, "arms", "is empty; list the arms in the order they touch");
     std::set<std::string> names;
@@ -153,12 +154,7 @@ class PlanParser {
       const YAML::Node a = node[i];
       r_.ExpectMap(a, path);
       PlanArm arm;
-      for (const auto& kv : a) {
-        const std::string key = kv.first.as<std::string>();
-        if (key != "name" && key != "touch_sigma" && key != "dots")
-          r_.Fail(kv.first, path + "." + key,
-                  "unknown key; an arm has name, touch_sigma and dots");
-      }
+      r_.CheckKeys(a, path, {"name", "touch_sigma", "dots"}, "an arm");
       arm.name =
           r_.String(r_.Required(a, path, "name", "the arm's name, e.g. PSM1"),
                     path + ".name");
@@ -173,10 +169,13 @@ class PlanParser {
                 "'" + arm.name +
                     "' is listed twice; each arm once, with all its dots");
       if (Reader::Has(a, "touch_sigma"))
-        arm.touch_sigma = Positive(a["touch_sigma"], path + ".touch_sigma");
+        arm.touch_sigma = Sigma(a["touch_sigma"], path + ".touch_sigma",
+                                session_internal::kTouchSigma);
       const YAML::Node dots = r_.Required(
           a, path, "dots", "a list of dot ids and 'top' ([] for none)");
       r_.ExpectSequence(dots, path + ".dots");
+      r_.AtMost(dots, path + ".dots", limits::kMaxTouchesPerArm,
+                "touches per arm");
       std::set<std::string> seen;
       for (size_t k = 0; k < dots.size(); ++k) {
         const std::string field = yaml_io::Index(path + ".dots", k);
@@ -187,7 +186,7 @@ class PlanParser {
             r_.Fail(dots[k], field,
                     "'top', but the board has no top point; add board.top");
         } else {
-          t.dot = r_.Int(dots[k], field);
+          t.dot = DotId(dots[k], field);
           if (plan->board.DotIndex(t.dot) < 0) {
             std::ostringstream ids;
             for (size_t d = 0; d < plan->board.dots.size(); ++d)
@@ -214,6 +213,10 @@ class PlanParser {
 
   void ParseTopics(const YAML::Node& node, Plan* plan) {
     r_.ExpectMap(node, "topics");
+    r_.CheckKeys(node, "topics",
+                 {"color", "depth", "camera_info", "right", "right_camera_info",
+                  "touch_pedal", "view_pedal", "arms"},
+                 "topics");
     PlanTopics& t = plan->topics;
     for (const auto& kv : node) {
       const std::string key = kv.first.as<std::string>();
@@ -237,12 +240,15 @@ class PlanParser {
                           : key == "right"             ? &t.right
                           : key == "right_camera_info" ? &t.right_camera_info
                                                        : nullptr;
-      if (!slot)
-        r_.Fail(kv.first, field,
-                "unknown key; topics has color, depth, camera_info, right, "
-                "right_camera_info, touch_pedal, view_pedal and arms");
-      *slot = Topic(kv.second, field);
+      if (slot) *slot = Topic(kv.second, field);
     }
+    // One pedal for both would make every press a touch and a view.
+    if (t.view_pedal == t.touch_pedal)
+      r_.Fail(Reader::Has(node, "view_pedal") ? node["view_pedal"] : node,
+              "topics.view_pedal",
+              "is the touch pedal's topic too (" + t.touch_pedal +
+                  "); give the view pedal its own topic (the dVRK's "
+                  "camera pedal, /footpedals/camera)");
     // A stereo pair (the endoscope) records no depth image.
     if (t.IsStereo()) {
       if (Reader::Has(node, "depth"))
@@ -256,6 +262,17 @@ class PlanParser {
               "a stereo pair needs both right and right_camera_info");
   }
 
+  // A dot id (an integer); a word is a typo of top or not a dot at all.
+  int DotId(const YAML::Node& node, const std::string& field) {
+    if (node.IsScalar() &&
+        node.Scalar().find_first_not_of("+-0123456789") != std::string::npos)
+      r_.Fail(node, field,
+              "'" + node.Scalar() +
+                  "' is not a dot: expected a dot id (an integer) or top" +
+                  yaml_io::DidYouMean(node.Scalar(), {"top"}));
+    return r_.Int(node, field);
+  }
+
   std::string Topic(const YAML::Node& node, const std::string& field) {
     const std::string s = r_.String(node, field);
     if (!IsRosName(s))
@@ -267,6 +284,13 @@ class PlanParser {
   double Positive(const YAML::Node& node, const std::string& field) {
     const double v = r_.Double(node, field);
     if (!(v > 0)) r_.Fail(node, field, "must be positive");
+    return v;
+  }
+
+  double Sigma(const YAML::Node& node, const std::string& field,
+               const session_internal::SigmaRange& range) {
+    const double v = Positive(node, field);
+    session_internal::CheckSigma(r_, node, field, v, range);
     return v;
   }
 

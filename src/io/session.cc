@@ -29,6 +29,7 @@
 #include "touchcal/errors.h"
 #include "touchcal/file_util.h"
 #include "touchcal/limits.h"
+#include "touchcal/messages.h"
 #include "touchcal/png_io.h"
 
 namespace touchcal {
@@ -87,6 +88,40 @@ std::string JoinIds(const std::vector<int>& ids) {
 // ---------------------------------------------------------------------------
 // Parser.
 
+// The keys of each map of touchcal-session/1 (docs/session-format.md).
+using Keys = std::vector<std::string>;
+const Keys kRootKeys = {"format", "name",    "board", "arms",
+                        "camera", "cameras", "views"};
+const Keys kBoardKeys = {"marker", "target",    "mount", "dots",
+                         "top",    "tolerance", "divot"};
+const Keys kMarkerKeys = {"dictionary", "id", "size"};
+const Keys kTargetKeys = {"type",       "inner_corners", "squares",
+                          "markers",    "square",        "marker",
+                          "separation", "dictionary",    "first_id"};
+const Keys kDotKeys = {"id", "xyz"};
+const Keys kTopKeys = {"xyz"};
+const Keys kToleranceKeys = {"in_plane", "flatness"};
+const Keys kDivotKeys = {"cone_angle_deg", "depth_m"};
+// kinematics (per arm) and a touch's quat_xyzw and joints are part of the
+// format's design (dVRK kinematics, /work/shared/design) that this touchcal
+// reads but does not use yet.
+const Keys kArmKeys = {"name", "touch_sigma", "touches", "kinematics"};
+const Keys kTouchKeys = {"dot", "xyz", "samples", "quat_xyzw", "joints"};
+const Keys kCameraKeys = {"name",  "mount",           "color",
+                          "depth", "corner_sigma_px", "target_pose_sigma",
+                          "right"};
+const Keys kIntrinsicsKeys = {"width", "height", "fx",        "fy",
+                              "cx",    "cy",     "distortion"};
+const Keys kDepthKeys = {"source", "scale", "aligned_to_color", "subpixel",
+                         "baseline"};
+const Keys kRightKeys = {"color", "T_left_right"};
+const Keys kStereoPoseKeys = {"xyz", "quat_xyzw", "covariance"};
+const Keys kPoseSigmaKeys = {"translation", "rotation"};
+const Keys kViewKeys = {"color",  "depth",       "right",
+                        "images", "target_pose", "arm_pose"};
+const Keys kViewImageKeys = {"color", "right", "depth"};
+const Keys kPoseKeys = {"xyz", "quat_xyzw"};
+
 class SessionParser {
  public:
   SessionParser(std::string file, fs::path dir, bool check_files)
@@ -103,6 +138,7 @@ class SessionParser {
     Session s;
     s.dir = dir_;
     s.format = ParseFormat(root);
+    r_.CheckKeys(root, "", kRootKeys, "a session");
     if (Reader::Has(root, "name")) s.name = r_.String(root["name"], "name");
     s.board = ParseBoard(r_.Required(
         root, "", "board", "a map with marker, dots and optional top"));
@@ -137,6 +173,9 @@ class SessionParser {
                     "(touchcal-session/1)");
       }
     }
+    // A plan's other keys are the plan parser's; a board file has two.
+    if (!Reader::Has(root, "format"))
+      r_.CheckKeys(root, "", {"name", "board"}, "a board file");
     BoardBlock block;
     if (Reader::Has(root, "name")) {
       block.name = r_.String(root["name"], "name");
@@ -149,19 +188,6 @@ class SessionParser {
   }
 
  private:
-  // A sequence of at most max entries, checked before any is parsed.
-  void AtMost(const YAML::Node& seq, const std::string& field, size_t max,
-              const std::string& what) {
-    if (seq.size() > max) {
-      r_.Fail(seq, field,
-              "has " + std::to_string(seq.size()) +
-                  " entries, more than the "
-                  "limit of " +
-                  std::to_string(max) + " " + what +
-                  " (docs/session-format.md, \"Limits\")");
-    }
-  }
-
   std::string ParseFormat(const YAML::Node& root) {
     if (!Reader::Has(root, "format")) {
       r_.Fail(root, "format",
@@ -169,7 +195,13 @@ class SessionParser {
               "'format: touchcal-session/1'");
     }
     const std::string format = r_.String(root["format"], "format");
-    if (format == kSessionFormat) return format;
+    const int minor = yaml_io::FormatMinorVersion(format, "touchcal-session");
+    if (minor > 0)
+      r_.WarnOnUnknownKeys("the file is " + format +
+                           ", newer than the touchcal-session/1.0 that this "
+                           "touchcal reads");
+    // The session as read is version 1 (keys of a newer minor are dropped).
+    if (minor >= 0) return kSessionFormat;
     std::string why;
     if (format.rfind("touchcal-calibration/", 0) == 0) {
       why =
@@ -218,6 +250,26 @@ class SessionParser {
     return v;
   }
 
+  // A key of the format's design that this touchcal accepts but does not
+  // use: one warning per key and file.
+  void NotUsedYet(const YAML::Node& map, const std::string& path,
+                  const std::string& key) {
+    if (!Reader::Has(map, key) || !not_used_.insert(key).second) return;
+    Warn(r_.file() + ": " + Join(path, key) + " (line " +
+         std::to_string(map[key].Mark().line + 1) +
+         "): the dVRK kinematics model is not used by this touchcal "
+         "version; ignored");
+  }
+
+  // A positive 1-sigma within range.
+  double Sigma(const YAML::Node& node, const std::string& field,
+               const session_internal::SigmaRange& range,
+               const std::string& hint) {
+    const double v = Positive(node, field, hint);
+    session_internal::CheckSigma(r_, node, field, v, range);
+    return v;
+  }
+
   Eigen::Vector3d Point(const YAML::Node& node, const std::string& field,
                         const std::string& origin) {
     const Eigen::Vector3d p = r_.Vector3(node, field);
@@ -229,6 +281,7 @@ class SessionParser {
   Marker ParseMarker(const YAML::Node& node) {
     const std::string path = "board.marker";
     r_.ExpectMap(node, path);
+    r_.CheckKeys(node, path, kMarkerKeys, "board.marker");
     Marker m;
     const YAML::Node dict =
         r_.Required(node, path, "dictionary",
@@ -285,6 +338,7 @@ class SessionParser {
   Target ParseTarget(const YAML::Node& node) {
     const std::string path = "board.target";
     r_.ExpectMap(node, path);
+    r_.CheckKeys(node, path, kTargetKeys, "board.target");
     Target t;
     const YAML::Node type = r_.Required(
         node, path, "type", "one of chessboard, charuco, aruco-grid");
@@ -363,6 +417,7 @@ class SessionParser {
 
   Board ParseBoard(const YAML::Node& node) {
     r_.ExpectMap(node, "board");
+    r_.CheckKeys(node, "board", kBoardKeys, "board");
     Board b;
     const bool has_marker = Reader::Has(node, "marker");
     const bool has_target = Reader::Has(node, "target");
@@ -394,6 +449,7 @@ class SessionParser {
       const std::string path = Index("board.dots", i);
       const YAML::Node d = dots[i];
       r_.ExpectMap(d, path);
+      r_.CheckKeys(d, path, kDotKeys, "a dot");
       Dot dot;
       const YAML::Node id = r_.Required(d, path, "id", "an integer dot id");
       dot.id = r_.Int(id, Join(path, "id"));
@@ -413,6 +469,7 @@ class SessionParser {
     if (Reader::Has(node, "top")) {
       const YAML::Node top = node["top"];
       r_.ExpectMap(top, "board.top");
+      r_.CheckKeys(top, "board.top", kTopKeys, "board.top");
       TopPoint t;
       if (Reader::Has(top, "xyz")) {
         const YAML::Node xyz = top["xyz"];
@@ -429,14 +486,17 @@ class SessionParser {
     if (Reader::Has(node, "tolerance")) {
       const YAML::Node tol = node["tolerance"];
       r_.ExpectMap(tol, "board.tolerance");
+      r_.CheckKeys(tol, "board.tolerance", kToleranceKeys, "board.tolerance");
       const std::string hint = "a 1-sigma manufacturing error in metres";
       if (Reader::Has(tol, "in_plane")) {
         b.tolerance.in_plane =
-            Length(tol["in_plane"], "board.tolerance.in_plane", 0.01, hint);
+            Sigma(tol["in_plane"], "board.tolerance.in_plane",
+                  session_internal::kToleranceSigma, hint);
       }
       if (Reader::Has(tol, "flatness")) {
         b.tolerance.flatness =
-            Length(tol["flatness"], "board.tolerance.flatness", 0.01, hint);
+            Sigma(tol["flatness"], "board.tolerance.flatness",
+                  session_internal::kToleranceSigma, hint);
       }
     }
     if (Reader::Has(node, "divot")) b.divot = ParseDivot(node["divot"], b);
@@ -446,6 +506,7 @@ class SessionParser {
   Divot ParseDivot(const YAML::Node& node, const Board& b) {
     const std::string path = "board.divot";
     r_.ExpectMap(node, path);
+    r_.CheckKeys(node, path, kDivotKeys, "board.divot");
     Divot d;
     const YAML::Node angle =
         r_.Required(node, path, "cone_angle_deg",
@@ -475,6 +536,9 @@ class SessionParser {
   Touch ParseTouch(const YAML::Node& node, const std::string& path,
                    const Board& board) {
     r_.ExpectMap(node, path);
+    r_.CheckKeys(node, path, kTouchKeys, "a touch");
+    NotUsedYet(node, path, "quat_xyzw");
+    NotUsedYet(node, path, "joints");
     Touch t;
     const YAML::Node dot =
         r_.Required(node, path, "dot", "the id of the touched dot, or 'top'");
@@ -518,7 +582,8 @@ class SessionParser {
       const YAML::Node samples = node["samples"];
       const std::string spath = Join(path, "samples");
       r_.ExpectSequence(samples, spath);
-      AtMost(samples, spath, limits::kMaxSamplesPerTouch, "samples per touch");
+      r_.AtMost(samples, spath, limits::kMaxSamplesPerTouch,
+                "samples per touch");
       if (samples.size() == 0) {
         r_.Fail(samples, spath,
                 "is empty; give at least one reading [x, y, z]");
@@ -536,7 +601,7 @@ class SessionParser {
         "a list of arms, each {name: PSM1, touches: [...]} (may be [] when "
         "only the camera is calibrated)");
     r_.ExpectSequence(arms, "arms");
-    AtMost(arms, "arms", limits::kMaxArms, "arms");
+    r_.AtMost(arms, "arms", limits::kMaxArms, "arms");
     // The arm that carries the camera may have no touches (hand-eye alone
     // places it); find it before checking touches.
     std::set<std::string> carriers;
@@ -551,6 +616,8 @@ class SessionParser {
       const std::string path = Index("arms", i);
       const YAML::Node a = arms[i];
       r_.ExpectMap(a, path);
+      r_.CheckKeys(a, path, kArmKeys, "an arm");
+      NotUsedYet(a, path, "kinematics");
       Arm arm;
       const YAML::Node name =
           r_.Required(a, path, "name", "the arm's name, e.g. PSM1");
@@ -572,8 +639,9 @@ class SessionParser {
       }
       if (Reader::Has(a, "touch_sigma")) {
         arm.touch_sigma =
-            Length(a["touch_sigma"], Join(path, "touch_sigma"), 0.1,
-                   "the 1-sigma per axis of one touch in metres, e.g. 1.0e-3");
+            Sigma(a["touch_sigma"], Join(path, "touch_sigma"),
+                  session_internal::kTouchSigma,
+                  "the 1-sigma per axis of one touch in metres, e.g. 1.0e-3");
       }
       const bool carries_camera = carriers.count(arm.name) > 0;
       const std::string tpath = Join(path, "touches");
@@ -585,7 +653,7 @@ class SessionParser {
       const YAML::Node touches = Reader::Optional(a, "touches");
       if (touches.IsDefined() && !touches.IsNull()) {
         r_.ExpectSequence(touches, tpath);
-        AtMost(touches, tpath, limits::kMaxTouchesPerArm, "touches per arm");
+        r_.AtMost(touches, tpath, limits::kMaxTouchesPerArm, "touches per arm");
         std::set<int> distinct;
         for (size_t k = 0; k < touches.size(); ++k) {
           arm.touches.push_back(
@@ -627,7 +695,7 @@ class SessionParser {
       if (list.size() == 0)
         r_.Fail(list, "cameras",
                 "is empty; list at least one camera, or remove cameras");
-      AtMost(list, "cameras", limits::kMaxCameras, "cameras");
+      r_.AtMost(list, "cameras", limits::kMaxCameras, "cameras");
       for (size_t i = 0; i < list.size(); ++i)
         nodes.emplace_back(list[i], Index("cameras", i));
     } else if (one) {
@@ -735,6 +803,7 @@ class SessionParser {
   Camera ParseCamera(const YAML::Node& node, const Session& s,
                      const std::string& prefix, bool list) {
     r_.ExpectMap(node, prefix);
+    r_.CheckKeys(node, prefix, kCameraKeys, "a camera");
     Camera c;
     if (Reader::Has(node, "name"))
       c.name = r_.String(node["name"], Join(prefix, "name"));
@@ -767,8 +836,9 @@ class SessionParser {
     ParseDepth(node, prefix, list, &c);
     if (Reader::Has(node, "corner_sigma_px")) {
       c.corner_sigma_px =
-          Positive(node["corner_sigma_px"], Join(prefix, "corner_sigma_px"),
-                   "1-sigma of a marker corner in pixels, e.g. 0.3");
+          Sigma(node["corner_sigma_px"], Join(prefix, "corner_sigma_px"),
+                session_internal::kCornerSigma,
+                "1-sigma of a marker corner in pixels, e.g. 0.3");
     }
     ParseCameraNoise(node, prefix, &c);
     if (Reader::Has(node, "right")) {
@@ -791,6 +861,7 @@ class SessionParser {
   ColorIntrinsics ParseIntrinsics(const YAML::Node& color,
                                   const std::string& cp) {
     r_.ExpectMap(color, cp);
+    r_.CheckKeys(color, cp, kIntrinsicsKeys, "the intrinsics");
     ColorIntrinsics k;
     auto pixels = [&](const char* key) {
       const YAML::Node n =
@@ -875,6 +946,7 @@ class SessionParser {
       const YAML::Node depth = node["depth"];
       const std::string dp = Join(prefix, "depth");
       r_.ExpectMap(depth, dp);
+      r_.CheckKeys(depth, dp, kDepthKeys, "depth");
       if (Reader::Has(depth, "source")) {
         const YAML::Node src = depth["source"];
         if (!list)
@@ -926,8 +998,9 @@ class SessionParser {
       if (c->depth_source == DepthSource::kStereo)
         m.subpixel = kStereoDepthSubpixel;
       if (Reader::Has(depth, "subpixel")) {
-        m.subpixel = Positive(depth["subpixel"], Join(dp, "subpixel"),
-                              "stereo matching error in pixels, e.g. 0.08");
+        m.subpixel = Sigma(depth["subpixel"], Join(dp, "subpixel"),
+                           session_internal::kSubpixelSigma,
+                           "stereo matching error in pixels, e.g. 0.08");
       }
       if (Reader::Has(depth, "baseline")) {
         m.baseline = Length(depth["baseline"], Join(dp, "baseline"), 1.0,
@@ -940,6 +1013,7 @@ class SessionParser {
   // covariance: [36]}} of a stereo camera.
   StereoPartner ParseRight(const YAML::Node& node, const std::string& path) {
     r_.ExpectMap(node, path);
+    r_.CheckKeys(node, path, kRightKeys, "right");
     StereoPartner right;
     right.color = ParseIntrinsics(
         r_.Required(node, path, "color",
@@ -952,6 +1026,7 @@ class SessionParser {
         "the right eye in the left eye's frame {xyz, quat_xyzw, optional "
         "covariance}");
     r_.ExpectMap(t, tp);
+    r_.CheckKeys(t, tp, kStereoPoseKeys, "T_left_right");
     right.T_left_right = r_.Pose(t, tp);
     const double baseline = right.Baseline();
     if (!(baseline > 1e-4) || baseline > 1.0) {
@@ -983,17 +1058,16 @@ class SessionParser {
     const std::string p = Join(prefix, "target_pose_sigma");
     const YAML::Node n = node["target_pose_sigma"];
     r_.ExpectMap(n, p);
+    r_.CheckKeys(n, p, kPoseSigmaKeys, "target_pose_sigma");
     PoseSigma sigma;
-    sigma.translation = Length(
-        r_.Required(n, p, "translation", "1-sigma per axis in metres"),
-        Join(p, "translation"), 1.0, "1-sigma per axis in metres, e.g. 0.002");
+    sigma.translation =
+        Sigma(r_.Required(n, p, "translation", "1-sigma per axis in metres"),
+              Join(p, "translation"), session_internal::kPoseSigmaTranslation,
+              "1-sigma per axis in metres, e.g. 0.002");
     sigma.rotation =
-        Positive(r_.Required(n, p, "rotation", "1-sigma per axis in radians"),
-                 Join(p, "rotation"), "1-sigma per axis in radians, e.g. 0.01");
-    if (sigma.rotation > 1.0)
-      r_.Fail(n["rotation"], Join(p, "rotation"),
-              "is " + Num(sigma.rotation) +
-                  " rad; expected a 1-sigma in radians (below 1)");
+        Sigma(r_.Required(n, p, "rotation", "1-sigma per axis in radians"),
+              Join(p, "rotation"), session_internal::kPoseSigmaRotation,
+              "1-sigma per axis in radians, e.g. 0.01");
     c->target_pose_sigma = sigma;
   }
 
@@ -1058,6 +1132,7 @@ class SessionParser {
       const Camera& cam = *cameras[k];
       const YAML::Node m = entry.second;
       r_.ExpectMap(m, cp);
+      r_.CheckKeys(m, cp, kViewImageKeys, "a camera's images");
       ViewImages out;
       out.color =
           ImagePath(r_.Required(m, cp, "color",
@@ -1099,7 +1174,7 @@ class SessionParser {
     const bool has_views = Reader::Has(root, "views");
     const YAML::Node views = Reader::Optional(root, "views");
     if (has_views) r_.ExpectSequence(views, "views");
-    if (has_views) AtMost(views, "views", limits::kMaxViews, "views");
+    if (has_views) r_.AtMost(views, "views", limits::kMaxViews, "views");
     const size_t n = has_views ? views.size() : 0;
     if (!s->camera) {
       if (n > 0) {
@@ -1125,6 +1200,11 @@ class SessionParser {
       const std::string path = Index("views", i);
       const YAML::Node v = views[i];
       r_.ExpectMap(v, path);
+      r_.CheckKeys(v, path, kViewKeys, "a view");
+      for (const char* key : {"target_pose", "arm_pose"}) {
+        if (Reader::Has(v, key) && v[key].IsMap())
+          r_.CheckKeys(v[key], Join(path, key), kPoseKeys, "a pose");
+      }
       View view;
       const bool external = s->board.target.IsExternal();
       if (external && !s->more_cameras.empty())
@@ -1194,9 +1274,50 @@ class SessionParser {
   Reader r_;
   fs::path dir_;
   bool check_files_;
+  std::set<std::string> not_used_;  // keys warned about by NotUsedYet
 };
 
+// What a ROS bag passed as a session is ("a ROS 1 bag (#ROSBAG V2.0)"),
+// with the import-session --format that reads it; empty for anything else.
+std::string BagKind(const fs::path& path, std::string* format) {
+  std::error_code ec;
+  *format = "rosbag2";
+  if (fs::is_directory(path, ec))
+    return fs::exists(path / "metadata.yaml", ec) &&
+                   !fs::exists(path / "session.yaml", ec)
+               ? "a rosbag2 folder (metadata.yaml)"
+               : "";
+  std::ifstream in(path, std::ios::binary);
+  char head[16] = {};
+  in.read(head, sizeof head);
+  const std::string magic(head, static_cast<size_t>(in.gcount()));
+  const std::string ext = path.extension().string();
+  if (magic.rfind("#ROSBAG V", 0) == 0) {
+    *format = "rosbag";
+    return "a ROS 1 bag (" + magic.substr(0, 12) + ")";
+  }
+  if (magic.rfind("\x89MCAP", 0) == 0 || ext == ".mcap")
+    return "an MCAP bag (rosbag2)";
+  if (magic.rfind(std::string("SQLite format 3\0", 16), 0) == 0 ||
+      ext == ".db3")
+    return "a rosbag2 SQLite bag (.db3)";
+  return "";
+}
+
 }  // namespace
+
+void session_internal::CheckSigma(const Reader& r, const YAML::Node& node,
+                                  const std::string& field, double value,
+                                  const SigmaRange& range) {
+  if (value >= range.min && value <= range.max) return;
+  const std::string unit = range.unit;
+  std::string why = "outside the plausible range of a 1-sigma, " +
+                    Num(range.min) + " to " + Num(range.max) + " " + unit +
+                    " (docs/session-format.md, \"Numbers\")";
+  if (unit == "m" && value > range.max && value <= 1000 * range.max)
+    why += "; looks like millimetres; the format uses metres (divide by 1000)";
+  r.Fail(node, field, "is " + Num(value) + " " + unit + ", " + why);
+}
 
 std::string session_internal::SessionFile(const Session& session) {
   return session.dir.empty() ? std::string("<in-memory session>")
@@ -1290,6 +1411,15 @@ const Arm* Session::FindArm(const std::string& arm_name) const {
 // Load, validate, save.
 
 Session LoadSession(const fs::path& path) {
+  std::string bag_format;
+  const std::string bag = BagKind(path, &bag_format);
+  if (!bag.empty())
+    throw InputError(path.string(), "",
+                     "not a session; it looks like " + bag +
+                         ": make a session of it with import-session "
+                         "--format " +
+                         bag_format +
+                         " --input BAG --plan PLAN.yaml (docs/recording.md)");
   std::error_code ec;
   fs::path file = path;
   if (fs::is_directory(path, ec)) {

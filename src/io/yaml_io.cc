@@ -14,6 +14,7 @@
 
 #include "touchcal/errors.h"
 #include "touchcal/limits.h"
+#include "touchcal/messages.h"
 
 namespace touchcal::yaml_io {
 
@@ -137,7 +138,14 @@ std::string Index(const std::string& path, size_t i) {
 YAML::Node Reader::Parse(const std::string& text) const {
   limits::CheckYamlText(text, file_);
   try {
-    return YAML::Load(text);
+    const std::vector<YAML::Node> documents = YAML::LoadAll(text);
+    for (size_t i = 1; i < documents.size(); ++i) {
+      if (documents[i].IsDefined() && !documents[i].IsNull())
+        Fail(documents[i], "",
+             "holds a second YAML document (after a '---' line); a file is "
+             "one document: merge them or split the file");
+    }
+    return documents.empty() ? YAML::Node(YAML::NodeType::Null) : documents[0];
   } catch (const YAML::ParserException& e) {
     const std::string where =
         e.mark.is_null() ? ""
@@ -185,10 +193,110 @@ void Reader::ExpectMap(const YAML::Node& node, const std::string& field) const {
   }
 }
 
+size_t EditDistance(const std::string& a, const std::string& b) {
+  // d[i][j]: the distance between a's first i and b's first j characters.
+  std::vector<std::vector<size_t>> d(a.size() + 1,
+                                     std::vector<size_t>(b.size() + 1));
+  for (size_t i = 0; i <= a.size(); ++i) d[i][0] = i;
+  for (size_t j = 0; j <= b.size(); ++j) d[0][j] = j;
+  for (size_t i = 1; i <= a.size(); ++i) {
+    for (size_t j = 1; j <= b.size(); ++j) {
+      d[i][j] = std::min({d[i - 1][j] + 1, d[i][j - 1] + 1,
+                          d[i - 1][j - 1] + (a[i - 1] == b[j - 1] ? 0 : 1)});
+      if (i > 1 && j > 1 && a[i - 1] == b[j - 2] && a[i - 2] == b[j - 1])
+        d[i][j] = std::min(d[i][j], d[i - 2][j - 2] + 1);  // a swap
+    }
+  }
+  return d[a.size()][b.size()];
+}
+
+namespace {
+
+std::string Lower(const std::string& s) {
+  std::string out;
+  for (const char c : s)
+    out += static_cast<char>(std::tolower(static_cast<unsigned char>(c)));
+  return out;
+}
+
+}  // namespace
+
+std::string DidYouMean(const std::string& key,
+                       const std::vector<std::string>& known) {
+  // Keys are short names; a long key is not a typo of one.
+  if (key.size() > 64) return "";
+  const std::string lower = Lower(key);
+  std::string best;
+  size_t best_distance = std::numeric_limits<size_t>::max();
+  for (const std::string& k : known) {
+    const size_t d = EditDistance(lower, Lower(k));
+    const size_t allowed =
+        std::max<size_t>(1, std::max(key.size(), k.size()) / 3);
+    if (d <= allowed && d < best_distance) {
+      best = k;
+      best_distance = d;
+    }
+  }
+  return best.empty() ? "" : "; did you mean " + best + "?";
+}
+
+std::string JoinAnd(const std::vector<std::string>& names) {
+  std::string out;
+  for (size_t i = 0; i < names.size(); ++i) {
+    if (i) out += i + 1 == names.size() ? " and " : ", ";
+    out += names[i];
+  }
+  return out;
+}
+
+int FormatMinorVersion(const std::string& format, const std::string& name) {
+  const std::string major = name + "/1";
+  if (format == major) return 0;
+  if (format.rfind(major + ".", 0) != 0) return -1;
+  const std::string minor = format.substr(major.size() + 1);
+  if (minor.empty() || minor.size() > 4 ||
+      minor.find_first_not_of("0123456789") != std::string::npos)
+    return -1;
+  return std::stoi(minor);
+}
+
+void Reader::CheckKeys(const YAML::Node& map, const std::string& path,
+                       const std::vector<std::string>& known,
+                       const std::string& what) const {
+  if (!map.IsMap()) return;
+  for (const auto& kv : map) {
+    if (!kv.first.IsScalar()) continue;  // ExpectMap names it
+    const std::string& key = kv.first.Scalar();
+    if (std::find(known.begin(), known.end(), key) != known.end()) continue;
+    // The known keys when they are few enough to read in one line.
+    const std::string message =
+        "unknown key" + DidYouMean(key, known) +
+        (known.size() <= 12 ? " (" + what + " has " + JoinAnd(known) + ")"
+                            : "");
+    if (lenient_why_.empty()) Fail(kv.first, Join(path, key), message);
+    std::string line;
+    if (!kv.first.Mark().is_null())
+      line = " (line " + std::to_string(kv.first.Mark().line + 1) + ")";
+    Warn(InputError(file_, Join(path, key),
+                    message + ", ignored: " + lenient_why_ + line)
+             .what());
+  }
+}
+
 void Reader::ExpectSequence(const YAML::Node& node,
                             const std::string& field) const {
   if (!node.IsSequence()) {
     Fail(node, field, "expected a list, found " + Describe(node));
+  }
+}
+
+void Reader::AtMost(const YAML::Node& seq, const std::string& field, size_t max,
+                    const std::string& what) const {
+  if (seq.size() > max) {
+    Fail(seq, field,
+         "has " + std::to_string(seq.size()) + " entries, more than the " +
+             "limit of " + std::to_string(max) + " " + what +
+             " (docs/session-format.md, \"Limits\")");
   }
 }
 
@@ -207,7 +315,18 @@ YAML::Node Reader::Required(const YAML::Node& map, const std::string& path,
                             const std::string& key,
                             const std::string& expected) const {
   if (!Has(map, key)) {
-    Fail(map, Join(path, key), "missing required field; expected " + expected);
+    // A present key that is a typo of the missing one says what happened.
+    std::string typo;
+    if (map.IsMap()) {
+      for (const auto& kv : map) {
+        if (kv.first.IsScalar() &&
+            !DidYouMean(kv.first.Scalar(), {key}).empty())
+          typo = "; the map has '" + kv.first.Scalar() +
+                 "': a misspelling of " + key + "?";
+      }
+    }
+    Fail(map, Join(path, key),
+         "missing required field; expected " + expected + typo);
   }
   return map[key];
 }

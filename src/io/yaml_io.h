@@ -29,12 +29,41 @@ std::string ReadTextFile(const std::filesystem::path& file,
 std::string Join(const std::string& path, const std::string& key);
 std::string Index(const std::string& path, size_t i);
 
+// Edit distance: insertions, deletions, substitutions and swaps of two
+// neighbouring characters ("xzy" is 1 from "xyz").
+size_t EditDistance(const std::string& a, const std::string& b);
+
+// "; did you mean touch_sigma?" for the known key closest to key (edit
+// distance at most a third of the longer name, at least 1; a key that
+// differs only by case always matches); empty when none is close.
+std::string DidYouMean(const std::string& key,
+                       const std::vector<std::string>& known);
+
+// "a, b and c"
+std::string JoinAnd(const std::vector<std::string>& names);
+
+// The minor version of a format line "<name>/1" (0) or "<name>/1.N" (N);
+// -1 for anything else (another name, another major version).
+int FormatMinorVersion(const std::string& format, const std::string& name);
+
 // Reads typed values out of a parsed document; every failure is an
 // InputError naming file_, the field path and the line of the node.
 class Reader {
  public:
   explicit Reader(std::string file) : file_(std::move(file)) {}
   const std::string& file() const { return file_; }
+
+  // Unknown keys are warnings (touchcal::Warn) instead of errors: set for a
+  // file of a newer minor version of its format, whose new keys this
+  // reader does not know (docs/session-format.md, "Versions").
+  void WarnOnUnknownKeys(const std::string& why) { lenient_why_ = why; }
+
+  // Every key of map (checked with ExpectMap) is one of known; what names
+  // the map for the message ("an arm"). An unknown key is an InputError
+  // naming the key, its line and the closest known key (did you mean ...?).
+  void CheckKeys(const YAML::Node& map, const std::string& path,
+                 const std::vector<std::string>& known,
+                 const std::string& what) const;
 
   // Parses text; malformed YAML is an InputError with the line number.
   YAML::Node Parse(const std::string& text) const;
@@ -46,6 +75,10 @@ class Reader {
   // disagree on which one wins).
   void ExpectMap(const YAML::Node& node, const std::string& field) const;
   void ExpectSequence(const YAML::Node& node, const std::string& field) const;
+  // A sequence of at most max entries (what: "touches per arm"), checked
+  // before any is parsed (touchcal/limits.h).
+  void AtMost(const YAML::Node& seq, const std::string& field, size_t max,
+              const std::string& what) const;
 
   // map[key], which must be present and not null; expected describes the
   // value for the error message.
@@ -74,6 +107,7 @@ class Reader {
 
  private:
   std::string file_;
+  std::string lenient_why_;
 };
 
 // A number read as 0 whose text has a non-zero digit (1e-400 underflows to

@@ -277,15 +277,7 @@ using yaml_io::Reader;
 void CheckKeys(const Reader& rd, const YAML::Node& map, const std::string& path,
                const std::vector<std::string>& allowed) {
   rd.ExpectMap(map, path.empty() ? "(top level)" : path);
-  for (const auto& kv : map) {
-    const std::string key = kv.first.Scalar();
-    if (std::find(allowed.begin(), allowed.end(), key) != allowed.end())
-      continue;
-    std::string list;
-    for (const std::string& a : allowed) list += (list.empty() ? "" : ", ") + a;
-    rd.Fail(kv.first, Join(path, key),
-            "unknown key '" + key + "'; expected one of: " + list);
-  }
+  rd.CheckKeys(map, path, allowed, path.empty() ? "a scenario" : path);
 }
 
 void ReadDouble(const Reader& rd, const YAML::Node& map,

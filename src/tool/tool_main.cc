@@ -11,6 +11,7 @@
 
 #include "src/core/text_util.h"
 #include "touchcal/file_util.h"
+#include "touchcal/messages.h"
 #include "touchcal/version.h"
 
 namespace touchcal {
@@ -31,9 +32,9 @@ std::string WithoutEmptyFile(const std::string& what) {
 // the environment): not validated here.
 bool IsGflagsSpecial(const std::string& name) {
   static const std::set<std::string> kSpecial = {
-      "help",      "helpfull", "helpshort",  "helpon",   "helpmatch",
-      "helppackage", "helpxml", "version",   "flagfile", "fromenv",
-      "tryfromenv", "undefok"};
+      "help",      "helpfull",    "helpshort",  "helpon",
+      "helpmatch", "helppackage", "helpxml",    "version",
+      "flagfile",  "fromenv",     "tryfromenv", "undefok"};
   return kSpecial.count(name) > 0;
 }
 
@@ -152,7 +153,7 @@ std::string ToolErrorMessage(const std::string& tool,
     default:
       break;
   }
-  return tool + ": error: " + what;
+  return tool + ": error: " + CapMessageLength(what);
 }
 
 int RunToolMain(const std::string& tool, const std::function<int()>& body) {
@@ -263,8 +264,8 @@ void ParseToolFlags(const std::string& usage, int* argc, char*** argv) {
       value = (*argv)[++i];
     }
     if (gflags::SetCommandLineOption(name.c_str(), value.c_str()).empty()) {
-      throw UsageError("flag --" + name + ": '" + value +
-                       "' is not a valid " + info.type + " value");
+      throw UsageError("flag --" + name + ": '" + value + "' is not a valid " +
+                       info.type + " value");
     }
   }
   gflags::ParseCommandLineFlags(argc, argv, /*remove_flags=*/true);
