@@ -30,8 +30,18 @@ Calibration CalibrateSession(const Session& session,
 // (exit 3) unless force, when it comes back as a warning; a calibration that
 // states no fingerprint (written by an older touchcal or by hand) comes back
 // as a warning too. Empty when they match.
-std::string CheckSessionFingerprint(const Session& session, const Calibration& calibration,
-                                    const std::string& calibration_file, bool force);
+std::string CheckSessionFingerprint(const Session& session,
+                                    const Calibration& calibration,
+                                    const std::string& calibration_file,
+                                    bool force);
+
+// CalibrationError naming the first quantity of a result that is not a
+// finite number (a transform, a covariance, a depth scale, the variance
+// factor, a residual group's rms or chi^2, a dot correction, an arm-pose
+// error) or a covariance its reader would refuse (a variance above 100 m^2
+// or rad^2): such a result is never written (exit 4; docs/tools.md).
+// CalibrateObservations checks every result it returns.
+void CheckResultFinite(const Calibration& calibration);
 
 Calibration CalibrateObservations(const Observations& obs,
                                   const PipelineOptions& options = {});

@@ -18,6 +18,7 @@
 #include "touchcal/errors.h"
 #include "touchcal/file_util.h"
 #include "touchcal/observations.h"
+#include "touchcal/pipeline.h"
 
 namespace touchcal {
 
@@ -741,6 +742,67 @@ std::string CalibrationToYaml(const Calibration& cal) {
     }
   }
   return out.str();
+}
+
+namespace {
+
+// Throws naming what when any value is not finite.
+template <typename Matrix>
+void ExpectFinite(const Matrix& values, const std::string& what) {
+  if (!values.allFinite())
+    throw CalibrationError(
+        "the result's " + what +
+        " is not a finite number (NaN or infinity): the data and the "
+        "session's sigmas do not give a usable value; check the sigmas "
+        "(touch_sigma, corner_sigma_px, depth.subpixel) and the data; "
+        "nothing was written");
+}
+
+void ExpectFinite(double value, const std::string& what) {
+  ExpectFinite(Eigen::Matrix<double, 1, 1>::Constant(value), what);
+}
+
+void CheckTransforms(const std::vector<TransformEstimate>& list,
+                     const std::string& key) {
+  for (const TransformEstimate& e : list) {
+    const std::string what = key + " " + e.parent + " -> " + e.child;
+    ExpectFinite(e.T_parent_child.t, what + " translation");
+    ExpectFinite(e.T_parent_child.q.coeffs(), what + " rotation");
+    if (!e.covariance) continue;
+    ExpectFinite(*e.covariance, what + " covariance");
+    if (e.covariance->diagonal().maxCoeff() > kMaxVariance)
+      throw CalibrationError(
+          "the result's " + what + " covariance has a variance of " +
+          Num(e.covariance->diagonal().maxCoeff()) +
+          " (a 1-sigma above 10 m "
+          "or 10 rad): the data do not determine this transform; check the "
+          "sigmas and record more touches or views; nothing was written");
+  }
+}
+
+}  // namespace
+
+void CheckResultFinite(const Calibration& cal) {
+  CheckTransforms(cal.transforms, "transform");
+  CheckTransforms(cal.relative_transforms, "relative transform");
+  ExpectFinite(cal.variance_factor, "variance_factor");
+  for (const ResidualGroup& g : cal.residuals) {
+    if (g.count == 0) continue;  // no residuals: statistics undefined
+    ExpectFinite(g.rms, g.name + " residual rms");
+    ExpectFinite(g.chi2, g.name + " residual chi^2");
+  }
+  if (cal.depth_scale) {
+    ExpectFinite(cal.depth_scale->value, "depth_scale value");
+    ExpectFinite(cal.depth_scale->sigma, "depth_scale sigma");
+  }
+  for (const auto& [name, d] : cal.camera_depth_scales) {
+    ExpectFinite(d.value, "camera_depth_scales." + name + " value");
+    ExpectFinite(d.sigma, "camera_depth_scales." + name + " sigma");
+  }
+  for (const auto& [id, xyz] : cal.dot_corrections)
+    ExpectFinite(xyz, "dot correction of dot " + std::to_string(id));
+  for (const auto& [view, error] : cal.arm_pose_errors)
+    ExpectFinite(error, "arm-pose error of view " + std::to_string(view));
 }
 
 void SaveCalibration(const Calibration& calibration, const fs::path& file,

@@ -41,24 +41,33 @@ Calibration CalibrateObservations(const Observations& obs,
   AddWarnings(warnings, &result);
   result.touchcal_version = VersionString();
   result.excluded_touches = obs.excluded_touches;
+  CheckResultFinite(result);  // never a result its readers refuse
   return result;
 }
 
-std::string CheckSessionFingerprint(const Session& session, const Calibration& calibration,
-                                    const std::string& calibration_file, bool force) {
-  const std::string session_path = session.dir.empty() ? "(session)" : session.dir.string();
+std::string CheckSessionFingerprint(const Session& session,
+                                    const Calibration& calibration,
+                                    const std::string& calibration_file,
+                                    bool force) {
+  const std::string session_path =
+      session.dir.empty() ? "(session)" : session.dir.string();
   if (calibration.session_fingerprint.empty())
-    return calibration_file + " states no session fingerprint (an older or hand-written file): "
-           "it cannot be checked that it was computed from " + session_path;
+    return calibration_file +
+           " states no session fingerprint (an older or hand-written file): "
+           "it cannot be checked that it was computed from " +
+           session_path;
   const std::string mine = SessionFingerprint(session);
   if (calibration.session_fingerprint == mine) return "";
-  const std::string what = calibration_file + " was computed from another session (fingerprint " +
-                           calibration.session_fingerprint + "), not from " + session_path +
-                           " (fingerprint " + mine + ")";
+  const std::string what = calibration_file +
+                           " was computed from another session (fingerprint " +
+                           calibration.session_fingerprint + "), not from " +
+                           session_path + " (fingerprint " + mine + ")";
   if (!force)
-    throw InputError(calibration_file, "session_fingerprint",
-                     what + "; judge a calibration on its own session, or pass --force to "
-                            "compare it anyway");
+    throw InputError(
+        calibration_file, "session_fingerprint",
+        what +
+            "; judge a calibration on its own session, or pass --force to "
+            "compare it anyway");
   return what + "; compared anyway (--force)";
 }
 
