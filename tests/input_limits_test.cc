@@ -18,9 +18,12 @@
 #include "tests/test_util.h"
 #include "touchcal/errors.h"
 #include "touchcal/limits.h"
+#include "touchcal/messages.h"
 #include "touchcal/observations.h"
+#include "touchcal/plan.h"
 #include "touchcal/png_io.h"
 #include "touchcal/session.h"
+#include "touchcal/tool_main.h"
 
 namespace touchcal {
 namespace {
@@ -305,6 +308,81 @@ TEST(YamlLimitsTest, ViewCountLimited) {
   EXPECT_NE(err.find("has 10001 entries, more than the limit of 10000 views"),
             std::string::npos)
       << err;
+}
+
+// Issue 25, R9: no error message is longer than kMaxErrorMessageBytes (a
+// plan of 10^6 touches gave a 35 MB message). A board of 5000 dots listed
+// every id when a touch named another.
+TEST(YamlLimitsTest, ErrorMessagesAreCapped) {
+  std::string plan =
+      "format: touchcal-plan/1\n"
+      "board:\n  marker: {dictionary: DICT_4X4_50, id: 0, size: 0.03}\n"
+      "  dots:\n";
+  for (int i = 0; i < 5000; ++i)
+    plan += "    - {id: " + std::to_string(i) + ", xyz: [0.01, 0.02, 0]}\n";
+  plan += "arms:\n  - {name: PSM1, dots: [0, 1, 2, 123456789]}\n";
+  std::string err;
+  try {
+    PlanFromYaml(plan, "plan.yaml");
+  } catch (const InputError& e) {
+    err = e.what();
+  }
+  EXPECT_EQ(err.rfind("plan.yaml: arms[0].dots[3]: dot 123456789 is not on "
+                      "the board (its dots: 0, 1, 2, ",
+                      0),
+            0u)
+      << err.substr(0, 200);
+  EXPECT_LE(err.size(), kMaxErrorMessageBytes + 60);
+  EXPECT_NE(err.find("... (message cut: "), std::string::npos)
+      << err.substr(err.size() > 100 ? err.size() - 100 : 0);
+  // Every message, wherever it comes from, as a tool prints it; a cut
+  // never splits a UTF-8 character.
+  std::string utf8;
+  for (int i = 0; i < 2000; ++i) utf8 += "\xc3\xa9";  // e-acute
+  const std::string printed =
+      ToolErrorMessage("refine-calibration", CalibrationError("x" + utf8));
+  EXPECT_LE(printed.size(), kMaxErrorMessageBytes + 100);  // + the prefix
+  const size_t cut = printed.find("... (message cut");
+  ASSERT_NE(cut, std::string::npos);
+  EXPECT_EQ(static_cast<unsigned char>(printed[cut - 1]), 0xa9);
+  EXPECT_EQ(CapMessageLength("short"), "short");
+}
+
+// R9: a list of 10^6 entries is refused on the text, before the parser
+// builds a node for each (1 GB), in flow and block style.
+TEST(YamlLimitsTest, ListEntriesLimitedBeforeParsing) {
+  std::string flow = "format: touchcal-plan/1\narms:\n  - {name: A, dots: [0";
+  for (size_t i = 0; i < limits::kMaxYamlEntries; ++i) flow += ", 1";
+  flow += "]}\n";
+  std::string err;
+  try {
+    limits::CheckYamlText(flow, "plan.yaml");
+  } catch (const InputError& e) {
+    err = e.what();
+  }
+  EXPECT_EQ(err,
+            "plan.yaml: line 3: a list or map of more than 100000 entries "
+            "(docs/session-format.md, \"Limits\")");
+  std::string block = "views:\n";
+  for (size_t i = 0; i <= limits::kMaxYamlEntries; ++i)
+    block += "  - {color: c.png}\n    # a comment\n";
+  err.clear();
+  try {
+    limits::CheckYamlText(block, "s.yaml");
+  } catch (const InputError& e) {
+    err = e.what();
+  }
+  EXPECT_NE(err.find("s.yaml: line 2: a list or map of more than 100000"),
+            std::string::npos)
+      << err;
+  // As many entries in separate lists, and nested lists, are fine.
+  std::string many = "arms:\n";
+  for (int a = 0; a < 3; ++a) {
+    many += "  - name: A\n    touches:\n";
+    for (size_t i = 0; i < limits::kMaxYamlEntries / 2; ++i)
+      many += "      - {dot: 1, xyz: [0, 0, 0]}\n";
+  }
+  EXPECT_NO_THROW(limits::CheckYamlText(many, "ok.yaml"));
 }
 
 TEST(YamlLimitsTest, QuotePrefix) {

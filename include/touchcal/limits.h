@@ -25,6 +25,11 @@ constexpr std::size_t kMaxStringBytes = 4096;
 constexpr int kMaxYamlDepth = 64;
 // YAML aliases (*name) in one file; touchcal never writes any.
 constexpr std::size_t kMaxYamlAliases = 100;
+// Entries of one YAML list or map, counted on the text before parsing: the
+// parser's nodes take ~1 kB each (a plan of 10^6 dots took 1 GB before its
+// limit of 10000 touches per arm could be checked). Ten times the largest
+// list limit below.
+constexpr std::size_t kMaxYamlEntries = 100000;
 
 // Session content.
 constexpr std::size_t kMaxViews = 10000;
@@ -64,8 +69,10 @@ void CheckFileSize(const std::filesystem::path& file, std::uintmax_t max_bytes,
 // Scans YAML text before it is parsed: InputError(file_for_errors) naming
 // the line when a flow collection nests deeper than kMaxYamlDepth, when
 // the block indentation is deeper than kMaxYamlDepth levels could need,
-// when there are more than kMaxYamlAliases aliases, or when a line is so
-// long that a scalar on it exceeds kMaxStringBytes.
+// when there are more than kMaxYamlAliases aliases, when one list or map
+// has more than kMaxYamlEntries entries (flow entries between commas, block
+// list entries "- "), or when a line is so long that a scalar on it exceeds
+// kMaxStringBytes.
 void CheckYamlText(const std::string& text, const std::string& file_for_errors);
 
 }  // namespace touchcal::limits

@@ -3,6 +3,7 @@
 // what the file claims.
 #include <cstdio>
 #include <system_error>
+#include <vector>
 
 #include "touchcal/errors.h"
 #include "touchcal/limits.h"
@@ -52,6 +53,50 @@ namespace {
 
 bool Space(char c) { return c == ' ' || c == '\t' || c == '\r' || c == '\n'; }
 
+// Counts the entries of the open collections: flow ones by their commas,
+// block lists by their "- " at one column; refuses more than
+// kMaxYamlEntries in any one.
+class EntryCounter {
+ public:
+  explicit EntryCounter(const std::string& file) : file_(file) {}
+
+  void FlowOpen(std::size_t line) { flow_.push_back({line, 1}); }
+  void FlowClose() {
+    if (!flow_.empty()) flow_.pop_back();
+  }
+  void FlowComma() {
+    if (!flow_.empty()) Count(&flow_.back());
+  }
+  // A line whose content starts at column; dash: it is a "- " entry.
+  void BlockLine(std::size_t column, bool dash, std::size_t line) {
+    while (!block_.empty() && (block_.back().column > column ||
+                               (!dash && block_.back().column == column)))
+      block_.pop_back();
+    if (!dash) return;
+    if (!block_.empty() && block_.back().column == column) {
+      Count(&block_.back());
+    } else {
+      block_.push_back({line, 1, column});
+    }
+  }
+
+ private:
+  struct Open {
+    std::size_t line;
+    std::size_t entries;
+    std::size_t column = 0;
+  };
+  void Count(Open* open) {
+    if (++open->entries > kMaxYamlEntries)
+      Refuse(file_, open->line,
+             "a list or map of more than " + std::to_string(kMaxYamlEntries) +
+                 " entries");
+  }
+  const std::string& file_;
+  std::vector<Open> flow_;
+  std::vector<Open> block_;
+};
+
 }  // namespace
 
 void CheckYamlText(const std::string& text, const std::string& file) {
@@ -67,6 +112,9 @@ void CheckYamlText(const std::string& text, const std::string& file) {
   std::size_t run_line = 1;  // where it started
   bool at_line_start = true;
   std::size_t indent = 0;
+  std::size_t column = 0;  // of the line's content
+  bool dash = false;       // the line's content starts with "- "
+  EntryCounter entries(file);
   auto grow = [&](std::size_t n) {
     if (run == 0) run_line = line;
     run += n;
@@ -100,8 +148,14 @@ void CheckYamlText(const std::string& text, const std::string& file) {
     if (at_line_start) {
       // Indentation, counting block sequence entries ("- ") and explicit
       // keys ("? ") on the same line as levels.
-      if (c == ' ' ||
-          ((c == '-' || c == '?') && i + 1 < size && Space(text[i + 1]))) {
+      const bool entry = c == '-' && i + 1 < size && Space(text[i + 1]);
+      if (c == ' ' || entry ||
+          (c == '?' && i + 1 < size && Space(text[i + 1]))) {
+        if (entry && !dash) {
+          dash = true;
+          entries.BlockLine(column, true, line);
+        }
+        if (!dash) ++column;
         ++indent;
         if (indent > max_indent)
           Refuse(file, line,
@@ -110,10 +164,16 @@ void CheckYamlText(const std::string& text, const std::string& file) {
         continue;
       }
       at_line_start = false;
+      // Blank and comment lines end nothing; flow continuation lines are
+      // inside a flow collection, not block entries.
+      if (!dash && c != '\n' && c != '\r' && c != '#' && flow_depth == 0)
+        entries.BlockLine(column, false, line);
     }
     if (c == '\n') {
       at_line_start = true;
       indent = 0;
+      column = 0;
+      dash = false;
       run = 0;
       continue;
     }
@@ -136,14 +196,17 @@ void CheckYamlText(const std::string& text, const std::string& file) {
         Refuse(
             file, line,
             "nesting deeper than " + std::to_string(kMaxYamlDepth) + " levels");
+      entries.FlowOpen(line);
       run = 0;
       continue;
     }
     if (c == ']' || c == '}') {
       if (flow_depth > 0) --flow_depth;
+      entries.FlowClose();
       run = 0;
       continue;
     }
+    if (c == ',' && flow_depth > 0) entries.FlowComma();
     if (c == '*' && after_space && i + 1 < size && !Space(text[i + 1])) {
       if (++aliases > kMaxYamlAliases)
         Refuse(file, line,
