@@ -327,6 +327,13 @@ std::vector<BadCase> BadCases() {
          cov[0] = -1e-8;
        },
        {"cameras[0].right.T_left_right.covariance", "positive definite"}});
+  c.push_back({"CovarianceOf1e300",  // issue 25, R10: a sigma of 1e150 m
+               [](N& r) {
+                 N cov = r["cameras"][0]["right"]["T_left_right"]["covariance"];
+                 for (int i = 0; i < 36; i += 7) cov[i] = 1e300;
+               },
+               {"cameras[0].right.T_left_right.covariance",
+                "variance of 1e+300", "at most 100"}});
   c.push_back({"CovarianceTooShort",
                [](N& r) {
                  r["cameras"][0]["right"]["T_left_right"]["covariance"] =

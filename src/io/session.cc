@@ -53,6 +53,9 @@ constexpr double kMaxDistance = 10.0;  // m
 // at most (|k| > 100 maps every pixel off the image).
 constexpr double kMaxFocalPx = 1e5;
 constexpr double kMaxDistortion = 100.0;
+// The largest variance of a prior covariance (m^2, rad^2), the calibration
+// reader's limit.
+constexpr double kMaxPriorVariance = 100.0;
 
 // The message for a point or translation farther than max_m: a length in
 // millimetres when within 1000 times the limit, else not a distance at all
@@ -1046,6 +1049,15 @@ class SessionParser {
                 "is not a symmetric positive definite 6x6 matrix (36 "
                 "numbers, row-major, order [tx, ty, tz, rx, ry, rz])");
       }
+      // As in a calibration file: a prior of 1e300 weighs nothing and
+      // makes the result's covariance overflow.
+      if (cov.diagonal().maxCoeff() > kMaxPriorVariance)
+        r_.Fail(t["covariance"], cp,
+                "has a variance of " + Num(cov.diagonal().maxCoeff()) +
+                    "; a prior's variances are at most " +
+                    Num(kMaxPriorVariance) +
+                    " (m^2, rad^2: a 1-sigma of 10 m or 10 rad); leave the "
+                    "covariance out to hold T_left_right fixed");
       right.covariance = cov;
     }
     return right;
