@@ -868,6 +868,37 @@ TEST(SessionLoad, NewerMinorVersionWarnsAboutUnknownKeys) {
   EXPECT_NO_THROW(SessionFromYaml(clean.c_str(), dir.path(), false));
 }
 
+// The dVRK kinematics keys of the format's design (arms[i].kinematics, a
+// touch's quat_xyzw and joints) keep loading: accepted, with one warning
+// each that they are not used yet.
+TEST(SessionLoad, DesignedKinematicsKeysLoadWithAWarning) {
+  TempDir dir;
+  YAML::Node root = ValidSessionIn(dir.path());
+  root["arms"][0]["kinematics"] =
+      YAML::Load("{rcm: [0, 0, 0], insertion_offset_sigma: 0.005}");
+  for (int k = 0; k < 2; ++k) {
+    root["arms"][0]["touches"][k]["quat_xyzw"] = YAML::Load("[0, 0, 0, 1]");
+    root["arms"][0]["touches"][k]["joints"] = YAML::Load("[0.1, 0.2]");
+  }
+  YAML::Emitter emitter;
+  emitter << root;
+  WriteText(dir.path() / "session.yaml", emitter.c_str());
+  WarningCollector collect;
+  Session loaded;
+  EXPECT_NO_THROW(loaded = LoadSession(dir.path()));
+  ASSERT_EQ(collect.warnings.size(), 3u);
+  EXPECT_NE(collect.warnings[0].find("arms[0].kinematics: the dVRK "
+                                     "kinematics model is not used"),
+            std::string::npos)
+      << collect.warnings[0];
+  EXPECT_NE(collect.warnings[1].find("arms[0].touches[0].quat_xyzw"),
+            std::string::npos);
+  EXPECT_NE(collect.warnings[2].find("arms[0].touches[0].joints"),
+            std::string::npos);
+  std::mt19937 rng(21);
+  ExpectSessionsEqual(loaded, MakeSession(rng));
+}
+
 // A ROS bag passed where a session goes is named as one (issue 25, U10),
 // not parsed as YAML ("line 339: nesting deeper than 64 levels").
 TEST(SessionLoad, RosBagIsNamedAsABag) {

@@ -29,7 +29,6 @@
 #include "touchcal/errors.h"
 #include "touchcal/file_util.h"
 #include "touchcal/limits.h"
-#include "touchcal/messages.h"
 #include "touchcal/png_io.h"
 
 namespace touchcal {
@@ -258,10 +257,9 @@ class SessionParser {
   void NotUsedYet(const YAML::Node& map, const std::string& path,
                   const std::string& key) {
     if (!Reader::Has(map, key) || !not_used_.insert(key).second) return;
-    Warn(r_.file() + ": " + Join(path, key) + " (line " +
-         std::to_string(map[key].Mark().line + 1) +
-         "): the dVRK kinematics model is not used by this touchcal "
-         "version; ignored");
+    r_.Warn(map[key], Join(path, key),
+            "the dVRK kinematics model is not used by this touchcal "
+            "version; ignored");
   }
 
   // A positive 1-sigma within range.

@@ -162,17 +162,29 @@ YAML::Node Reader::Parse(const std::string& text) const {
   }
 }
 
-void Reader::Fail(const YAML::Node& node, const std::string& field,
-                  const std::string& message) const {
-  std::string line;
+namespace {
+
+// " (line N)", or empty for a node without a position.
+std::string LineOf(const YAML::Node& node) {
   try {
-    if (node.IsDefined() && !node.Mark().is_null()) {
-      line = " (line " + std::to_string(node.Mark().line + 1) + ")";
-    }
+    if (node.IsDefined() && !node.Mark().is_null())
+      return " (line " + std::to_string(node.Mark().line + 1) + ")";
   } catch (const YAML::Exception&) {
     // An invalid node has no position; the field path still names it.
   }
-  throw InputError(file_, field, message + line);
+  return "";
+}
+
+}  // namespace
+
+void Reader::Fail(const YAML::Node& node, const std::string& field,
+                  const std::string& message) const {
+  throw InputError(file_, field, message + LineOf(node));
+}
+
+void Reader::Warn(const YAML::Node& node, const std::string& field,
+                  const std::string& message) const {
+  touchcal::Warn(InputError(file_, field, message + LineOf(node)).what());
 }
 
 void Reader::ExpectMap(const YAML::Node& node, const std::string& field) const {
@@ -274,12 +286,7 @@ void Reader::CheckKeys(const YAML::Node& map, const std::string& path,
         (known.size() <= 12 ? " (" + what + " has " + JoinAnd(known) + ")"
                             : "");
     if (lenient_why_.empty()) Fail(kv.first, Join(path, key), message);
-    std::string line;
-    if (!kv.first.Mark().is_null())
-      line = " (line " + std::to_string(kv.first.Mark().line + 1) + ")";
-    Warn(InputError(file_, Join(path, key),
-                    message + ", ignored: " + lenient_why_ + line)
-             .what());
+    Warn(kv.first, Join(path, key), message + ", ignored: " + lenient_why_);
   }
 }
 

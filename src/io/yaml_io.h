@@ -70,6 +70,9 @@ class Reader {
 
   [[noreturn]] void Fail(const YAML::Node& node, const std::string& field,
                          const std::string& message) const;
+  // The same message as a warning (touchcal::Warn), and the work goes on.
+  void Warn(const YAML::Node& node, const std::string& field,
+            const std::string& message) const;
 
   // A map with unique scalar keys (a repeated key is an error: YAML readers
   // disagree on which one wins).
