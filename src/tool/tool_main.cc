@@ -11,6 +11,7 @@
 
 #include "src/core/text_util.h"
 #include "touchcal/file_util.h"
+#include "touchcal/messages.h"
 #include "touchcal/version.h"
 
 namespace touchcal {
@@ -153,7 +154,7 @@ std::string ToolErrorMessage(const std::string& tool,
     default:
       break;
   }
-  return tool + ": error: " + what;
+  return tool + ": error: " + CapMessageLength(what);
 }
 
 int RunToolMain(const std::string& tool, const std::function<int()>& body) {
