@@ -19,10 +19,12 @@
 
 #include <array>
 #include <filesystem>
+#include <functional>
 #include <map>
 #include <opencv2/core.hpp>
 #include <optional>
 #include <string>
+#include <utility>
 #include <vector>
 
 #include "touchcal/geometry.h"
@@ -42,8 +44,17 @@ struct PedalEvent {
 };
 
 struct StampedImage {
+  StampedImage() = default;
+  StampedImage(double t_, cv::Mat image_, std::function<cv::Mat()> load_ = {})
+      : t(t_), image(std::move(image_)), load(std::move(load_)) {}
   double t = 0;
   cv::Mat image;  // colour: CV_8UC3 BGR or CV_8UC1; depth: CV_16UC1
+  // A bag reader's frame holds no pixels: load decodes them from the bag
+  // (only for the frames that become views, so that the import's memory
+  // does not grow with the bag's length; docs/robustness.md).
+  std::function<cv::Mat()> load;
+  // image, or what load decodes when image is empty.
+  cv::Mat Pixels() const { return image.empty() && load ? load() : image; }
 };
 
 // Everything a recording holds, in time order within each stream. Topic

@@ -416,9 +416,11 @@ AcquiredSession AssembleSession(const Plan& plan,
   }
 
   for (size_t k = 0; k < chosen.size(); ++k) {
-    const StampedImage& color = streams.color[chosen[k]];
-    const int d = partner_times.Nearest(color.t, options.max_pair_dt);
-    const StampedImage& other = partner[d];
+    const StampedImage& color_frame = streams.color[chosen[k]];
+    const int d = partner_times.Nearest(color_frame.t, options.max_pair_dt);
+    const StampedImage& other_frame = partner[d];
+    const StampedImage color{color_frame.t, color_frame.Pixels()};
+    const StampedImage other{other_frame.t, other_frame.Pixels()};
     if (color.image.cols != camera.color.width ||
         color.image.rows != camera.color.height)
       Fail(streams, plan.topics.color,

@@ -151,7 +151,7 @@ Rigid3 PoseOf(const geometry_msgs::Transform& p, const std::string& source,
                   source, topic);
 }
 
-cv::Mat ColorImageOf(const sensor_msgs::Image& m, const std::string& source,
+void CheckColorImage(const sensor_msgs::Image& m, const std::string& source,
                      const std::string& topic) {
   const bool rgb = m.encoding == "rgb8", bgr = m.encoding == "bgr8",
              mono = m.encoding == "mono8";
@@ -160,8 +160,13 @@ cv::Mat ColorImageOf(const sensor_msgs::Image& m, const std::string& source,
                      "colour encoding '" + m.encoding +
                          "' is not supported; record rgb8, bgr8 or mono8 (the "
                          "RealSense wrapper's default is rgb8)");
-  const int channels = mono ? 1 : 3;
-  CheckImage(m, channels, source, topic);
+  CheckImage(m, mono ? 1 : 3, source, topic);
+}
+
+cv::Mat ColorImageOf(const sensor_msgs::Image& m, const std::string& source,
+                     const std::string& topic) {
+  CheckColorImage(m, source, topic);
+  const bool rgb = m.encoding == "rgb8", mono = m.encoding == "mono8";
   const cv::Mat wrapped(m.height, m.width, mono ? CV_8UC1 : CV_8UC3,
                         const_cast<unsigned char*>(m.data.data()), m.step);
   cv::Mat out;
@@ -172,8 +177,13 @@ cv::Mat ColorImageOf(const sensor_msgs::Image& m, const std::string& source,
   return out;
 }
 
-cv::Mat DepthImageOf(const sensor_msgs::Image& m, const std::string& source,
-                     const std::string& topic, double* scale, int* invalid) {
+namespace {
+
+// DepthImageOf; without keep, the checks, *scale and *invalid only (the
+// rows converted into one scratch row, and 16UC1 not at all).
+cv::Mat DepthPixels(const sensor_msgs::Image& m, const std::string& source,
+                    const std::string& topic, double* scale, int* invalid,
+                    bool keep) {
   *invalid = 0;
   const bool u16 = m.encoding == "16UC1" || m.encoding == "mono16";
   const bool f32 = m.encoding == "32FC1";
@@ -182,12 +192,14 @@ cv::Mat DepthImageOf(const sensor_msgs::Image& m, const std::string& source,
                      "depth encoding '" + m.encoding +
                          "' is not supported; record 16UC1 (mm) or 32FC1 (m)");
   CheckImage(m, u16 ? 2 : 4, source, topic);
-  cv::Mat out(m.height, m.width, CV_16UC1);
+  *scale = u16 ? 0.001 : kFloatDepthScale;
+  if (!keep && u16) return cv::Mat();
+  cv::Mat out(keep ? m.height : 1, m.width, CV_16UC1);
   // Host byte order is little-endian here; a big-endian message is swapped.
   const bool swap = m.is_bigendian != 0;
   for (uint32_t r = 0; r < m.height; ++r) {
     const unsigned char* row = m.data.data() + static_cast<size_t>(r) * m.step;
-    uint16_t* dst = out.ptr<uint16_t>(r);
+    uint16_t* dst = out.ptr<uint16_t>(keep ? r : 0);
     for (uint32_t c = 0; c < m.width; ++c) {
       if (u16) {
         unsigned char b[2] = {row[2 * c], row[2 * c + 1]};
@@ -215,8 +227,19 @@ cv::Mat DepthImageOf(const sensor_msgs::Image& m, const std::string& source,
       }
     }
   }
-  *scale = u16 ? 0.001 : kFloatDepthScale;
-  return out;
+  return keep ? out : cv::Mat();
+}
+
+}  // namespace
+
+cv::Mat DepthImageOf(const sensor_msgs::Image& m, const std::string& source,
+                     const std::string& topic, double* scale, int* invalid) {
+  return DepthPixels(m, source, topic, scale, invalid, true);
+}
+
+void CheckDepthImage(const sensor_msgs::Image& m, const std::string& source,
+                     const std::string& topic, double* scale, int* invalid) {
+  DepthPixels(m, source, topic, scale, invalid, false);
 }
 
 ColorIntrinsics IntrinsicsOf(const sensor_msgs::CameraInfo& m,

@@ -55,6 +55,12 @@ cv::Mat ColorImageOf(const sensor_msgs::Image& m, const std::string& source,
 // units; NaN, inf, <= 0 and too far become 0 and are counted in *invalid).
 cv::Mat DepthImageOf(const sensor_msgs::Image& m, const std::string& source,
                      const std::string& topic, double* scale, int* invalid);
+// The checks of ColorImageOf and DepthImageOf (and the latter's *scale and
+// *invalid) without the pixels, for a frame that may not become a view.
+void CheckColorImage(const sensor_msgs::Image& m, const std::string& source,
+                     const std::string& topic);
+void CheckDepthImage(const sensor_msgs::Image& m, const std::string& source,
+                     const std::string& topic, double* scale, int* invalid);
 // K, D (plumb_bob 5 or rational_polynomial 8 with k4..k6 = 0), size.
 ColorIntrinsics IntrinsicsOf(const sensor_msgs::CameraInfo& m,
                              const std::string& source,
