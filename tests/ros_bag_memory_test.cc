@@ -1,18 +1,17 @@
 // The import's memory does not grow with the bag's length (issue 25, R7;
-// docs/robustness.md, "Memory"): a bag with 2000 colour + depth frames
+// docs/robustness.md, "Input limits"): a bag with 2000 colour + depth frames
 // beyond its views imports in a child process (import-session) whose peak
 // resident memory (getrusage, RUSAGE_CHILDREN) stays under the documented
-// ceiling, where holding every frame would take 3 GB. And a chunk that does
+// ceiling, where holding every frame would take 768 MB. And a chunk that does
 // not decompress is reported as such, naming the bag.
 #include <gtest/gtest.h>
 #include <rosbag/bag.h>
 #include <rosbag/view.h>
-#include <sys/resource.h>
 
 #include <fstream>
-#include <random>
 
 #include "src/ros/ros_messages.h"
+#include "tests/bag_memory_util.h"
 #include "tests/test_util.h"
 #include "touchcal/errors.h"
 #include "touchcal/plan.h"
@@ -25,10 +24,6 @@ namespace {
 
 namespace fs = std::filesystem;
 
-// docs/robustness.md, "Memory": the import holds the views' images (each
-// decoded, and PNG-encoded when written) plus at most this much.
-constexpr double kCeilingMB = 150;
-
 struct LongBag {
   SimulatedSession sim;
   fs::path bag, plan;
@@ -39,8 +34,7 @@ struct LongBag {
 // (constant images: the bag stays small, the frames do not).
 LongBag WriteLongBag(const fs::path& dir, int extra) {
   LongBag b;
-  std::mt19937 rng(7);
-  b.sim = SimulateSession(BuiltinScenario("paper-fixed-camera"), rng);
+  b.sim = MemoryTestSession();
   b.bag = dir / "long.bag";
   b.plan = dir / "long.plan.yaml";
   WriteSessionBag(b.sim.session, b.sim.color, b.sim.depth, b.bag, b.plan);
@@ -50,11 +44,10 @@ LongBag WriteLongBag(const fs::path& dir, int extra) {
     rosbag::Bag in(b.bag.string(), rosbag::bagmode::Read);
     end = rosbag::View(in).getEndTime();
   }
-  const ColorIntrinsics& c = b.sim.session.camera->color;
   sensor_msgs::Image color = rosmsg::ColorMsg(
-      cv::Mat(c.height, c.width, CV_8UC3, cv::Scalar(0, 0, 0)), "rgb8");
-  sensor_msgs::Image depth =
-      rosmsg::DepthMsg16(cv::Mat(c.height, c.width, CV_16UC1, cv::Scalar(0)));
+      cv::Mat(kExtraHeight, kExtraWidth, CV_8UC3, cv::Scalar(0, 0, 0)), "rgb8");
+  sensor_msgs::Image depth = rosmsg::DepthMsg16(
+      cv::Mat(kExtraHeight, kExtraWidth, CV_16UC1, cv::Scalar(0)));
   rosbag::Bag out(b.bag.string(), rosbag::bagmode::Append);
   out.setCompression(rosbag::compression::LZ4);
   for (int k = 0; k < extra; ++k) {
@@ -68,64 +61,10 @@ LongBag WriteLongBag(const fs::path& dir, int extra) {
   return b;
 }
 
-// Peak resident memory of the children waited for so far, MB.
-double ChildrenPeakMB() {
-  rusage u{};
-  getrusage(RUSAGE_CHILDREN, &u);
-  return static_cast<double>(u.ru_maxrss) / 1024.0;  // ru_maxrss is in kB
-}
-
 TEST(RosBagMemory, TwoThousandExtraFramesImportUnderTheCeiling) {
   TempDir dir;
-  constexpr int kExtra = 2000;
-  const LongBag b = WriteLongBag(dir.path(), kExtra);
-  const ColorIntrinsics& c = b.sim.session.camera->color;
-  const double frame_mb = c.width * c.height * (3 + 2) / 1048576.0;
-  const double views_mb = frame_mb * b.sim.session.views.size();
-  const double ceiling_mb = 2 * views_mb + kCeilingMB;
-  // Holding every frame would take over 4 times the ceiling.
-  ASSERT_GT(frame_mb * kExtra, 4 * ceiling_mb);
-  ASSERT_LT(ChildrenPeakMB(), ceiling_mb);  // no child so far over it
-
-  // The old import held every frame (3 GB here): the child's address space
-  // is bounded (soft limit, restored) so that it fails instead of taking
-  // the machine's memory.
-  rlimit before{};
-  getrlimit(RLIMIT_AS, &before);
-  rlimit bounded = before;
-  bounded.rlim_cur = std::min<rlim_t>(before.rlim_cur, rlim_t{4} << 30);
-  setrlimit(RLIMIT_AS, &bounded);
-  const fs::path out = dir.path() / "imported";
-  const RunResult r =
-      RunTool("import-session",
-              {"--format", "rosbag", "--input", b.bag.string(), "--plan",
-               b.plan.string(), "--output", out.string()},
-              dir.path());
-  setrlimit(RLIMIT_AS, &before);
-  const double peak_mb = ChildrenPeakMB();
-  std::printf("import of %d extra frames: peak RSS %.0f MB (ceiling %.0f MB)\n",
-              kExtra, peak_mb, ceiling_mb);
-  ASSERT_EQ(r.code, 0) << r.err;
-  EXPECT_LT(peak_mb, ceiling_mb);
-
-  // The session of the bag's views, as the simulator writes it: the same
-  // YAML (but the name) and the same pixels.
-  WriteSimulatedSession(b.sim, dir.path() / "direct", false);
-  Session direct = LoadSession(dir.path() / "direct");
-  Session imported = LoadSession(out);
-  ASSERT_EQ(imported.views.size(), direct.views.size());
-  for (size_t v = 0; v < imported.views.size(); ++v) {
-    EXPECT_EQ(cv::norm(LoadColorImage(imported, v), LoadColorImage(direct, v),
-                       cv::NORM_INF),
-              0)
-        << v;
-    EXPECT_EQ(cv::norm(LoadDepthImage(imported, v), LoadDepthImage(direct, v),
-                       cv::NORM_INF),
-              0)
-        << v;
-  }
-  imported.name = direct.name = "";
-  EXPECT_EQ(SessionToYaml(imported), SessionToYaml(direct));
+  const LongBag b = WriteLongBag(dir.path(), kExtraFrames);
+  ExpectBoundedImport("rosbag", b.bag, b.plan, b.sim, dir.path());
 }
 
 // Every lz4 chunk of the extra frames damaged in the middle of its

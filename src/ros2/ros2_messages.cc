@@ -61,7 +61,7 @@ Rigid3 PoseOf(const TransformStamped& m, const std::string& source,
   return MakePose(m.translation, m.rotation, source, topic);
 }
 
-cv::Mat ColorImageOf(const Image& m, const std::string& source,
+void CheckColorImage(const Image& m, const std::string& source,
                      const std::string& topic) {
   const bool rgb = m.encoding == "rgb8", bgr = m.encoding == "bgr8",
              mono = m.encoding == "mono8";
@@ -70,8 +70,13 @@ cv::Mat ColorImageOf(const Image& m, const std::string& source,
                      "colour encoding '" + m.encoding +
                          "' is not supported; record rgb8, bgr8 or mono8 (the "
                          "RealSense wrapper's default is rgb8)");
-  const int channels = mono ? 1 : 3;
-  CheckImage(m, channels, source, topic);
+  CheckImage(m, mono ? 1 : 3, source, topic);
+}
+
+cv::Mat ColorImageOf(const Image& m, const std::string& source,
+                     const std::string& topic) {
+  CheckColorImage(m, source, topic);
+  const bool rgb = m.encoding == "rgb8", mono = m.encoding == "mono8";
   const cv::Mat wrapped(static_cast<int>(m.height), static_cast<int>(m.width),
                         mono ? CV_8UC1 : CV_8UC3,
                         const_cast<unsigned char*>(m.data.data()), m.step);
@@ -83,8 +88,13 @@ cv::Mat ColorImageOf(const Image& m, const std::string& source,
   return out;
 }
 
-cv::Mat DepthImageOf(const Image& m, const std::string& source,
-                     const std::string& topic, double* scale, int* invalid) {
+namespace {
+
+// DepthImageOf; without keep, the checks, *scale and *invalid only (the
+// rows converted into one scratch row, and 16UC1 not at all).
+cv::Mat DepthPixels(const Image& m, const std::string& source,
+                    const std::string& topic, double* scale, int* invalid,
+                    bool keep) {
   *invalid = 0;
   const bool u16 = m.encoding == "16UC1" || m.encoding == "mono16";
   const bool f32 = m.encoding == "32FC1";
@@ -93,12 +103,15 @@ cv::Mat DepthImageOf(const Image& m, const std::string& source,
                      "depth encoding '" + m.encoding +
                          "' is not supported; record 16UC1 (mm) or 32FC1 (m)");
   CheckImage(m, u16 ? 2 : 4, source, topic);
-  cv::Mat out(static_cast<int>(m.height), static_cast<int>(m.width), CV_16UC1);
+  *scale = u16 ? 0.001 : kFloatDepthScale;
+  if (!keep && u16) return cv::Mat();
+  cv::Mat out(keep ? static_cast<int>(m.height) : 1, static_cast<int>(m.width),
+              CV_16UC1);
   // Host byte order is little-endian here; a big-endian image is swapped.
   const bool swap = m.is_bigendian != 0;
   for (uint32_t r = 0; r < m.height; ++r) {
     const unsigned char* row = m.data.data() + static_cast<size_t>(r) * m.step;
-    uint16_t* dst = out.ptr<uint16_t>(static_cast<int>(r));
+    uint16_t* dst = out.ptr<uint16_t>(keep ? static_cast<int>(r) : 0);
     for (uint32_t c = 0; c < m.width; ++c) {
       if (u16) {
         unsigned char b[2] = {row[2 * c], row[2 * c + 1]};
@@ -126,8 +139,19 @@ cv::Mat DepthImageOf(const Image& m, const std::string& source,
       }
     }
   }
-  *scale = u16 ? 0.001 : kFloatDepthScale;
-  return out;
+  return keep ? out : cv::Mat();
+}
+
+}  // namespace
+
+cv::Mat DepthImageOf(const Image& m, const std::string& source,
+                     const std::string& topic, double* scale, int* invalid) {
+  return DepthPixels(m, source, topic, scale, invalid, true);
+}
+
+void CheckDepthImage(const Image& m, const std::string& source,
+                     const std::string& topic, double* scale, int* invalid) {
+  DepthPixels(m, source, topic, scale, invalid, false);
 }
 
 ColorIntrinsics IntrinsicsOf(const CameraInfo& m, const std::string& source,

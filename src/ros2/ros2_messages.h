@@ -30,6 +30,12 @@ cv::Mat ColorImageOf(const Image& m, const std::string& source,
 // inf, <= 0 and too far become 0, the too far counted in *invalid).
 cv::Mat DepthImageOf(const Image& m, const std::string& source,
                      const std::string& topic, double* scale, int* invalid);
+// The checks of ColorImageOf and DepthImageOf (and the latter's *scale and
+// *invalid) without the pixels, for a frame that may not become a view.
+void CheckColorImage(const Image& m, const std::string& source,
+                     const std::string& topic);
+void CheckDepthImage(const Image& m, const std::string& source,
+                     const std::string& topic, double* scale, int* invalid);
 // k, d (plumb_bob 5 or rational_polynomial 8 with k4..k6 = 0), size.
 ColorIntrinsics IntrinsicsOf(const CameraInfo& m, const std::string& source,
                              const std::string& topic);

@@ -8,6 +8,7 @@
 #include <algorithm>
 #include <cstring>
 #include <fstream>
+#include <functional>
 #include <map>
 #include <set>
 #include <sstream>
@@ -196,12 +197,33 @@ struct Timed {
   T value;
 };
 
+// The pixels of the image message that reader's visit is called with,
+// decoded from the bag when the frame becomes a view (the message fetched
+// again; reader keeps the file open).
+std::function<cv::Mat()> LazyImage(
+    const std::shared_ptr<ros2::StorageReader>& reader, const std::string& file,
+    bool depth) {
+  const ros2::MessageRef ref = reader->Current();
+  return [reader, ref, file, depth] {
+    cv::Mat out;
+    reader->Fetch(ref, [&](const ros2::StorageTopic& st, int64_t,
+                           const uint8_t* data, size_t size) {
+      const auto m = ros2::DecodeImage(data, size, {file, st.name});
+      double scale = 0;
+      int invalid = 0;
+      out = depth ? ros2::DepthImageOf(m, file, st.name, &scale, &invalid)
+                  : ros2::ColorImageOf(m, file, st.name);
+    });
+    return out;
+  };
+}
+
 }  // namespace
 
 RecordedStreams ReadRosbag2(const fs::path& path, const Plan& plan) {
   const std::string source = path.string();
   const std::vector<StorageFile> files = StorageFiles(path);
-  std::vector<std::unique_ptr<ros2::StorageReader>> readers;
+  std::vector<std::shared_ptr<ros2::StorageReader>> readers;
   for (const StorageFile& f : files)
     readers.push_back(f.kind == Kind::kDb3 ? ros2::OpenDb3(f.path)
                                            : ros2::OpenMcap(f.path));
@@ -232,7 +254,7 @@ RecordedStreams ReadRosbag2(const fs::path& path, const Plan& plan) {
   // Times in ns until the bag's first timestamp is known.
   std::map<std::string, std::vector<Timed<Rigid3>>> poses;
   std::vector<Timed<bool>> touch, view;
-  std::vector<Timed<cv::Mat>> color, depth, right;
+  std::vector<Timed<std::function<cv::Mat()>>> color, depth, right;
   StereoEyes eyes;
   int64_t begin = std::numeric_limits<int64_t>::max();
   int invalid_depth = 0;
@@ -270,14 +292,15 @@ RecordedStreams ReadRosbag2(const fs::path& path, const Plan& plan) {
       }
       if (topic == t.color || (t.IsStereo() && topic == t.right)) {
         const auto m = ros2::DecodeImage(data, size, ctx);
+        ros2::CheckColorImage(m, file, topic);
         (topic == t.color ? color : right)
-            .push_back({stamp(m.header), ros2::ColorImageOf(m, file, topic)});
+            .push_back({stamp(m.header), LazyImage(readers[i], file, false)});
       }
       if (!t.depth.empty() && topic == t.depth) {
         const auto m = ros2::DecodeImage(data, size, ctx);
         double scale = 0;
         int invalid = 0;
-        cv::Mat d = ros2::DepthImageOf(m, file, topic, &scale, &invalid);
+        ros2::CheckDepthImage(m, file, topic, &scale, &invalid);
         if (depth_scale_set && scale != s.depth_scale)
           throw InputError(file, topic,
                            "the depth encoding changes within the bag (" +
@@ -285,7 +308,7 @@ RecordedStreams ReadRosbag2(const fs::path& path, const Plan& plan) {
         s.depth_scale = scale;
         depth_scale_set = true;
         invalid_depth += invalid;
-        depth.push_back({stamp(m.header), d});
+        depth.push_back({stamp(m.header), LazyImage(readers[i], file, true)});
       }
       if (topic == t.camera_info ||
           (t.IsStereo() && topic == t.right_camera_info)) {
@@ -304,11 +327,11 @@ RecordedStreams ReadRosbag2(const fs::path& path, const Plan& plan) {
   for (const auto& e : view)
     s.view_pedal.push_back({SecondsBetween(e.t, begin), e.value});
   for (const auto& c : color)
-    s.color.push_back({SecondsBetween(c.t, begin), c.value});
+    s.color.push_back({SecondsBetween(c.t, begin), cv::Mat(), c.value});
   for (const auto& d : depth)
-    s.depth.push_back({SecondsBetween(d.t, begin), d.value});
+    s.depth.push_back({SecondsBetween(d.t, begin), cv::Mat(), d.value});
   for (const auto& r : right)
-    s.right.push_back({SecondsBetween(r.t, begin), r.value});
+    s.right.push_back({SecondsBetween(r.t, begin), cv::Mat(), r.value});
   FinishBagStreams(plan, eyes, invalid_depth, &s);
   return s;
 }

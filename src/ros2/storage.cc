@@ -104,33 +104,53 @@ class Db3Reader : public StorageReader {
   void Visit(const std::set<std::string>& topics,
              const MessageVisitor& visit) override {
     Statement s(db_.get(),
-                "SELECT topic_id, timestamp, data FROM messages ORDER BY "
+                "SELECT topic_id, timestamp, data, id FROM messages ORDER BY "
                 "timestamp, id");
     if (!s.ok()) Fail();
     int rc;
-    while ((rc = sqlite3_step(s.get())) == SQLITE_ROW) {
-      auto it = ids_.find(sqlite3_column_int64(s.get(), 0));
-      if (it == ids_.end())
-        throw InputError(source_, "",
-                         "a message names topic id " +
-                             std::to_string(sqlite3_column_int64(s.get(), 0)) +
-                             ", which the topics table does not have");
-      const StorageTopic& topic = topics_[it->second];
-      if (!topics.count(topic.name)) continue;
-      const int64_t t = sqlite3_column_int64(s.get(), 1);
-      if (t < 0)
-        throw InputError(source_, topic.name,
-                         "a message's timestamp is " + std::to_string(t) +
-                             " ns, before 1970 (a damaged .db3?)");
-      const void* blob = sqlite3_column_blob(s.get(), 2);
-      const int n = sqlite3_column_bytes(s.get(), 2);
-      visit(topic, t, static_cast<const uint8_t*>(blob),
-            blob ? static_cast<size_t>(n) : 0);
-    }
+    while ((rc = sqlite3_step(s.get())) == SQLITE_ROW) Row(s, &topics, visit);
     if (rc != SQLITE_DONE) Fail();
   }
 
+  MessageRef Current() const override { return current_; }
+
+  void Fetch(const MessageRef& ref, const MessageVisitor& visit) override {
+    Statement s(db_.get(),
+                "SELECT topic_id, timestamp, data, id FROM messages WHERE "
+                "id = ?");
+    if (!s.ok() ||
+        sqlite3_bind_int64(s.get(), 1, static_cast<sqlite3_int64>(ref.at)) !=
+            SQLITE_OK)
+      Fail();
+    if (sqlite3_step(s.get()) != SQLITE_ROW) Fail();
+    Row(s, nullptr, visit);
+  }
+
  private:
+  // The message of s's row (topic_id, timestamp, data, id) to visit, when
+  // topics (all when null) names its topic.
+  void Row(Statement& s, const std::set<std::string>* topics,
+           const MessageVisitor& visit) {
+    auto it = ids_.find(sqlite3_column_int64(s.get(), 0));
+    if (it == ids_.end())
+      throw InputError(source_, "",
+                       "a message names topic id " +
+                           std::to_string(sqlite3_column_int64(s.get(), 0)) +
+                           ", which the topics table does not have");
+    const StorageTopic& topic = topics_[it->second];
+    if (topics && !topics->count(topic.name)) return;
+    const int64_t t = sqlite3_column_int64(s.get(), 1);
+    if (t < 0)
+      throw InputError(source_, topic.name,
+                       "a message's timestamp is " + std::to_string(t) +
+                           " ns, before 1970 (a damaged .db3?)");
+    const void* blob = sqlite3_column_blob(s.get(), 2);
+    const int n = sqlite3_column_bytes(s.get(), 2);
+    current_.at = static_cast<uint64_t>(sqlite3_column_int64(s.get(), 3));
+    visit(topic, t, static_cast<const uint8_t*>(blob),
+          blob ? static_cast<size_t>(n) : 0);
+  }
+
   // A view (possibly recursive, and slow) or a missing table is refused
   // before any query runs on it.
   void RequireTable(const char* name) {
@@ -159,6 +179,7 @@ class Db3Reader : public StorageReader {
   Db db_{nullptr, &sqlite3_close};
   std::vector<StorageTopic> topics_;
   std::map<int64_t, size_t> ids_;
+  MessageRef current_;
 };
 
 class Db3Writer : public StorageWriter {
@@ -301,29 +322,46 @@ class McapReader : public StorageReader {
     for (const McapChunkRef& c : index.chunks) budget += c.size;
     size_t cached = McapMessageRef::kInFile;
     std::vector<uint8_t> chunk;
+    chunks_ = index;  // for Fetch: the chunks
+    chunks_.messages.clear();
     for (const McapMessageRef& m : index.messages) {
-      const uint8_t* base = file_.data();
-      if (m.chunk != McapMessageRef::kInFile) {
-        const McapChunkRef& c = index.chunks[m.chunk];
-        if (c.compression.empty()) {
-          base = file_.data() + c.records;
-        } else {
-          if (m.chunk != cached) {
-            if (c.size > budget) Interleaved();
-            budget -= c.size;
-            chunk = std::vector<uint8_t>();
-            chunk = DecompressChunk(file_.data(), index, m.chunk, source_);
-            cached = m.chunk;
-          }
-          base = chunk.data();
-        }
+      if (m.chunk != cached && m.chunk != McapMessageRef::kInFile &&
+          !index.chunks[m.chunk].compression.empty()) {
+        const uint64_t size = index.chunks[m.chunk].size;
+        if (size > budget) Interleaved();
+        budget -= size;
       }
-      visit(topics_[slot_.at(m.channel_id)], m.log_time, base + m.offset,
-            m.size);
+      current_ = {m.chunk, m.offset, m.size, m.channel_id};
+      visit(topics_[slot_.at(m.channel_id)], m.log_time,
+            Records(m.chunk, &cached, &chunk) + m.offset, m.size);
     }
   }
 
+  MessageRef Current() const override { return current_; }
+
+  void Fetch(const MessageRef& ref, const MessageVisitor& visit) override {
+    size_t cached = McapMessageRef::kInFile;
+    std::vector<uint8_t> chunk;
+    const uint8_t* base = Records(ref.at, &cached, &chunk);
+    visit(topics_[slot_.at(ref.channel)], 0, base + ref.offset, ref.size);
+  }
+
  private:
+  // Where the messages of chunk i are (the file for kInFile or an
+  // uncompressed chunk; else *chunk, decompressed unless *cached is i).
+  const uint8_t* Records(size_t i, size_t* cached,
+                         std::vector<uint8_t>* chunk) {
+    if (i == McapMessageRef::kInFile) return file_.data();
+    const McapChunkRef& c = chunks_.chunks[i];
+    if (c.compression.empty()) return file_.data() + c.records;
+    if (i != *cached) {
+      *chunk = std::vector<uint8_t>();
+      *chunk = DecompressChunk(file_.data(), chunks_, i, source_);
+      *cached = i;
+    }
+    return chunk->data();
+  }
+
   [[noreturn]] void Interleaved() const {
     throw InputError(
         source_, "",
@@ -339,6 +377,8 @@ class McapReader : public StorageReader {
   McapLimits limits_;
   std::vector<StorageTopic> topics_;
   std::map<uint16_t, size_t> slot_;
+  McapIndex chunks_;  // the last Visit's, without its messages
+  MessageRef current_;
 };
 
 class McapFileWriter : public StorageWriter {

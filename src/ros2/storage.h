@@ -28,6 +28,13 @@ using MessageVisitor =
     std::function<void(const StorageTopic& topic, int64_t time_ns,
                        const uint8_t* data, size_t size)>;
 
+// A message's place in its storage file: a .db3 row id (at), or an MCAP
+// message (at its McapMessageRef::chunk, then offset, size and channel).
+struct MessageRef {
+  uint64_t at = 0, offset = 0, size = 0;
+  uint16_t channel = 0;
+};
+
 class StorageReader {
  public:
   virtual ~StorageReader() = default;
@@ -35,6 +42,12 @@ class StorageReader {
   // The messages of the named topics in time order (ties: file order).
   virtual void Visit(const std::set<std::string>& topics,
                      const MessageVisitor& visit) = 0;
+  // Where the message that visit is called with is (valid during the
+  // call), to read it again with Fetch.
+  virtual MessageRef Current() const = 0;
+  // The message at ref again (visit called once): a .db3 row, or an MCAP
+  // message (its chunk decompressed again, checked as Visit checked it).
+  virtual void Fetch(const MessageRef& ref, const MessageVisitor& visit) = 0;
 };
 
 // Throw InputError naming the file: not a .db3 / MCAP file, truncated.
