@@ -311,7 +311,7 @@ TEST(Acquisition, PressCountMismatchListsTheFirstTen) {
       << e;
   EXPECT_NE(e.find("(10) pressed"), std::string::npos) << e;
   EXPECT_EQ(e.find("(11)"), std::string::npos) << e;
-  EXPECT_NE(e.find("; and 14 more. Record one press per planned touch"),
+  EXPECT_NE(e.find("; and 13 more; the last: (24) (no press) -> "),
             std::string::npos)
       << e;
 }

@@ -266,10 +266,11 @@ AcquiredSession AssembleSession(const Plan& plan,
        << " touches, in the plan's order:";
     // The first kListed pairs: enough to see where they part; a plan of
     // hundreds of touches would otherwise give a message of as many lines.
+    // Then the last pair, where the counts differ.
     constexpr size_t kListed = 10;
     const size_t n = std::max(presses.size(), slots.size());
-    for (size_t k = 0; k < std::min(n, kListed); ++k) {
-      os << (k ? ";" : "") << " (" << k + 1 << ") ";
+    auto pair = [&](size_t k) {
+      os << " (" << k + 1 << ") ";
       if (k < presses.size())
         os << "pressed " << RelativeTime(streams, presses[k].press) << " for "
            << Ms(presses[k].release - presses[k].press);
@@ -280,8 +281,14 @@ AcquiredSession AssembleSession(const Plan& plan,
            << slots[k].touch.Name();
       else
         os << " -> not in the plan";
+    };
+    for (size_t k = 0; k < std::min(n, kListed); ++k) {
+      if (k) os << ";";
+      pair(k);
     }
-    if (n > kListed) os << "; and " << n - kListed << " more";
+    if (n > kListed + 1)
+      os << "; and " << n - kListed - 1 << " more; the last:";
+    if (n > kListed) pair(n - 1);
     os << ". Record one press per planned touch, or fix the plan's dots "
           "lists";
     Fail(streams, plan.topics.touch_pedal, os.str());
