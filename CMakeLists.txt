@@ -363,7 +363,7 @@ if(TOUCHCAL_BUILD_TESTS)
       ros_bag_test ros_recorder_test pose_pair_test autotouch_study_test
       ros_autotouch_test cameras_equivalence_test endoscope_ecm_test
       endoscope_study_test d435_plus_endoscope_test rosbag2_simulate_stereo_test
-      stereo_depth_test)
+      stereo_depth_test ros_bag_memory_test rosbag2_memory_test)
   set(TOUCHCAL_FAST_TEST_BINARIES "")
   # touchcal_add_test(<name> <source>): one GoogleTest executable per file.
   function(touchcal_add_test name src)

@@ -55,15 +55,21 @@ inline void ExpectBoundedImport(const std::string& format,
   // Holding every frame would take over 4 times the ceiling.
   const double extra_mb = kExtraWidth * kExtraHeight * (3 + 2) / 1048576.0;
   ASSERT_GT(extra_mb * kExtraFrames, 4 * ceiling_mb);
+#ifndef TOUCHCAL_TEST_ASAN
   ASSERT_LT(ChildrenPeakMB(), ceiling_mb);  // no child so far over it
+#endif
 
   // An import that holds every frame fails on a bounded address
   // space (a soft limit, restored) rather than take the machine's memory.
+  // Under ASan (shadow memory, quarantine) neither the limit nor the peak
+  // measures the code: the Release suite checks the memory, ASan the rest.
   rlimit before{};
   getrlimit(RLIMIT_AS, &before);
+#ifndef TOUCHCAL_TEST_ASAN
   rlimit bounded = before;
   bounded.rlim_cur = std::min<rlim_t>(before.rlim_cur, rlim_t{4} << 30);
   setrlimit(RLIMIT_AS, &bounded);
+#endif
   const std::filesystem::path out = dir / "imported";
   const auto start = std::chrono::steady_clock::now();
   const RunResult r =
@@ -81,7 +87,9 @@ inline void ExpectBoundedImport(const std::string& format,
       "(ceiling %.0f MB)\n",
       format.c_str(), kExtraFrames, seconds, peak_mb, ceiling_mb);
   ASSERT_EQ(r.code, 0) << r.err;
+#ifndef TOUCHCAL_TEST_ASAN
   EXPECT_LT(peak_mb, ceiling_mb);
+#endif
 
   // The same YAML (but the name) and the same pixels.
   WriteSimulatedSession(sim, dir / "direct", false);

@@ -33,7 +33,8 @@ constexpr uint64_t kMiB = uint64_t{1} << 20;
 
 Bytes Le(uint64_t v, size_t n) {
   Bytes b;
-  for (size_t i = 0; i < n; ++i) b.push_back(static_cast<uint8_t>(v >> 8 * i));
+  for (size_t i = 0; i < n; ++i)
+    b.push_back(i < 8 ? static_cast<uint8_t>(v >> 8 * i) : uint8_t{0});
   return b;
 }
 void Append(Bytes* out, const Bytes& b) {
