@@ -135,17 +135,47 @@ std::string Index(const std::string& path, size_t i) {
   return path + "[" + std::to_string(i) + "]";
 }
 
+namespace {
+
+// The first content line of a second document (after a "---" marker that
+// follows content), or 0. Found in the text: yaml-cpp 0.7's LoadAll, which
+// would find it, runs without bound on some malformed inputs (found by the
+// fuzzers).
+size_t SecondDocumentLine(const std::string& text) {
+  bool content = false, second = false;
+  size_t line = 1;
+  for (size_t i = 0; i < text.size(); ++line) {
+    size_t end = text.find('\n', i);
+    if (end == std::string::npos) end = text.size();
+    const std::string l = text.substr(i, end - i);
+    const bool marker =
+        l.compare(0, 3, "---") == 0 &&
+        (l.size() == 3 || l[3] == ' ' || l[3] == '\t' || l[3] == '\r');
+    if (marker && content) second = true;
+    const std::string rest = marker ? l.substr(3) : l;
+    const size_t first = rest.find_first_not_of(" \t\r");
+    if (first != std::string::npos && rest[first] != '#' &&
+        (marker || rest[first] != '%')) {
+      if (second) return line;
+      content = true;
+    }
+    i = end + 1;
+  }
+  return 0;
+}
+
+}  // namespace
+
 YAML::Node Reader::Parse(const std::string& text) const {
   limits::CheckYamlText(text, file_);
+  if (const size_t line = SecondDocumentLine(text))
+    throw InputError(file_, "",
+                     "holds a second YAML document (after a '---' line) "
+                     "(line " + std::to_string(line) +
+                         "); a file is one document: merge them or split the "
+                         "file");
   try {
-    const std::vector<YAML::Node> documents = YAML::LoadAll(text);
-    for (size_t i = 1; i < documents.size(); ++i) {
-      if (documents[i].IsDefined() && !documents[i].IsNull())
-        Fail(documents[i], "",
-             "holds a second YAML document (after a '---' line); a file is "
-             "one document: merge them or split the file");
-    }
-    return documents.empty() ? YAML::Node(YAML::NodeType::Null) : documents[0];
+    return YAML::Load(text);
   } catch (const YAML::ParserException& e) {
     const std::string where =
         e.mark.is_null() ? ""
