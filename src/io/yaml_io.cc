@@ -171,7 +171,8 @@ YAML::Node Reader::Parse(const std::string& text) const {
   if (const size_t line = SecondDocumentLine(text))
     throw InputError(file_, "",
                      "holds a second YAML document (after a '---' line) "
-                     "(line " + std::to_string(line) +
+                     "(line " +
+                         std::to_string(line) +
                          "); a file is one document: merge them or split the "
                          "file");
   try {
